@@ -1,0 +1,1 @@
+"""Force models: terramechanics primitives, lateral resistance, the quasi-steady slope model."""

@@ -1,0 +1,220 @@
+"""Vehicle and soil parameters: frozen, validated dataclasses in SI units.
+
+Every field documents its unit and accepted range in its metadata; ``Vehicle.describe()`` and
+``Soil.describe()`` list them, and a test fails when a field is undocumented. Invalid values raise
+``ValueError`` naming the field, the value and the accepted range.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from .constants import GRAVITY
+
+
+def _f(doc: str, unit: str, lo: float | None = None, hi: float | None = None, *,
+       lo_open: bool = False, hi_open: bool = False, default: Any = dataclasses.MISSING,
+       optional: bool = False):
+    meta = dict(doc=doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
+                optional=optional)
+    if default is dataclasses.MISSING:
+        return field(metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def _range_text(m) -> str:
+    lo, hi = m["lo"], m["hi"]
+    left = "(" if m["lo_open"] else "["
+    right = ")" if m["hi_open"] else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    if lo is None:
+        left = "("
+    if hi is None:
+        right = ")"
+    return f"{left}{lo_s}, {hi_s}{right}"
+
+
+def _validate(obj) -> None:
+    cls = type(obj).__name__
+    for f in dataclasses.fields(obj):
+        m = f.metadata
+        if "unit" not in m:
+            continue
+        v = getattr(obj, f.name)
+        if v is None:
+            if m["optional"]:
+                continue
+            raise ValueError(f"{cls}.{f.name} is required (a number in {_range_text(m)} {m['unit']})")
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"{cls}.{f.name} must be a number, got {v!r} ({type(v).__name__})")
+        v = float(v)
+        if not math.isfinite(v):
+            raise ValueError(f"{cls}.{f.name} = {v!r} is not finite; accepted range {_range_text(m)} {m['unit']}")
+        lo, hi = m["lo"], m["hi"]
+        bad = (lo is not None and (v < lo or (m["lo_open"] and v == lo))) or \
+              (hi is not None and (v > hi or (m["hi_open"] and v == hi)))
+        if bad:
+            raise ValueError(f"{cls}.{f.name} = {v:g} is out of range; accepted range "
+                             f"{_range_text(m)} {m['unit']}")
+        object.__setattr__(obj, f.name, v)
+
+
+class _Params:
+    """Shared behaviour of the parameter dataclasses."""
+
+    def replace(self, **changes):
+        """A copy with some fields changed (validated again)."""
+        names = {f.name for f in dataclasses.fields(self)}
+        for k in changes:
+            if k not in names:
+                raise ValueError(f"{type(self).__name__} has no field {k!r}; fields: {', '.join(sorted(names))}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def describe(cls) -> list[dict]:
+        """One entry per physical field: name, unit, accepted range, description."""
+        out = []
+        for f in dataclasses.fields(cls):
+            m = f.metadata
+            if "unit" in m:
+                out.append(dict(name=f.name, unit=m["unit"], range=_range_text(m), doc=m["doc"],
+                                optional=m["optional"]))
+        return out
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        return [f.name for f in dataclasses.fields(cls)]
+
+
+@dataclass(frozen=True)
+class Vehicle(_Params):
+    """A skid-steered tracked vehicle (SI units; body axes x forward, y left).
+
+    Examples
+    --------
+    >>> import trackopt
+    >>> v = trackopt.Vehicle(mass=20380, contact_length=4.51, track_width=0.38, tread=2.84,
+    ...                      cg_height=1.11, sprocket_radius=0.26)
+    >>> round(v.weight)
+    199928
+    """
+
+    mass: float = _f("total mass", "kg", 0.0, None, lo_open=True)
+    contact_length: float = _f("track-ground contact length l (Tang's L)", "m", 0.0, None, lo_open=True)
+    track_width: float = _f("width b of one track's contact patch", "m", 0.0, None, lo_open=True)
+    tread: float = _f("tread B: lateral distance between the track centre lines", "m", 0.0, None, lo_open=True)
+    cg_height: float = _f("height h of the centre of gravity above the contact plane", "m", 0.0, None)
+    sprocket_radius: float = _f("sprocket (drive wheel) pitch radius r", "m", 0.0, None, lo_open=True)
+    yaw_inertia: float | None = _f("yaw moment of inertia about the CG; None: a uniform box, "
+                                   "m (l^2 + B^2) / 12", "kg m^2", 0.0, None, lo_open=True,
+                                   default=None, optional=True)
+    cg_offset: float = _f("longitudinal offset of the CG ahead of the patch centre (Tang's l_x, "
+                          "Baladi's C)", "m", None, None, default=0.0)
+    drag_coefficient: float = _f("aerodynamic drag coefficient C_D", "-", 0.0, None, default=0.0)
+    frontal_area: float = _f("frontal area A for aerodynamic drag", "m^2", 0.0, None, default=0.0)
+    mass_coefficient: float = _f("mass coefficient delta for rotating inertia (seed 000 eq. 15-16)",
+                                 "-", 1.0, None, default=1.0)
+    max_power: float | None = _f("total sprocket power the drivetrain can deliver; None: unlimited",
+                                 "W", 0.0, None, lo_open=True, default=None, optional=True)
+    max_speed: float | None = _f("top speed; None: unlimited", "m/s", 0.0, None, lo_open=True,
+                                 default=None, optional=True)
+    name: str = field(default="custom", compare=False)
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        _validate(self)
+        if self.track_width > self.tread:
+            raise ValueError(f"Vehicle.track_width = {self.track_width:g} m exceeds Vehicle.tread = "
+                             f"{self.tread:g} m; the tracks would overlap (accepted: track_width <= tread)")
+        if abs(self.cg_offset) >= self.contact_length / 2:
+            raise ValueError(f"Vehicle.cg_offset = {self.cg_offset:g} m puts the CG outside the contact "
+                             f"patch; accepted range (-{self.contact_length / 2:g}, {self.contact_length / 2:g}) m")
+
+    @property
+    def weight(self) -> float:
+        """G = m g, N."""
+        return self.mass * GRAVITY
+
+    @property
+    def inertia(self) -> float:
+        """Yaw inertia, kg m^2 (the given one, or that of a uniform box l x B)."""
+        if self.yaw_inertia is not None:
+            return self.yaw_inertia
+        return self.mass * (self.contact_length**2 + self.tread**2) / 12.0
+
+    @property
+    def contact_area(self) -> float:
+        """Contact area of one track, b l, m^2."""
+        return self.track_width * self.contact_length
+
+
+@dataclass(frozen=True)
+class Soil(_Params):
+    """Terrain parameters: Mohr-Coulomb / Janosi-Hanamoto shear, Bekker pressure-sinkage,
+    rolling resistance and the empirical lateral-resistance law (SI units).
+
+    ``n``, ``k_c``, ``k_phi`` set to None mean firm ground with no sinkage (no compaction or
+    bulldozing resistance); give all three or none.
+    """
+
+    cohesion: float = _f("cohesion c", "Pa", 0.0, None)
+    friction_angle: float = _f("angle of internal shearing resistance phi", "rad", 0.0, math.pi / 2,
+                               hi_open=True)
+    shear_modulus: float = _f("shear deformation modulus K (Janosi-Hanamoto)", "m", 0.0, None, lo_open=True)
+    n: float | None = _f("Bekker sinkage exponent n", "-", 0.0, None, lo_open=True, default=None,
+                         optional=True)
+    k_c: float | None = _f("Bekker cohesive modulus k_c", "N/m^(n+1)", 0.0, None, default=None,
+                           optional=True)
+    k_phi: float | None = _f("Bekker frictional modulus k_phi", "N/m^(n+2)", 0.0, None, default=None,
+                             optional=True)
+    unit_weight: float = _f("specific weight of the soil gamma_s (bulldozing)", "N/m^3", 0.0, None,
+                            default=0.0)
+    K_pc: float = _f("bulldozing capacity factor K_pc (seed 000 eq. 11)", "-", 0.0, None, default=0.0)
+    K_pgamma: float = _f("bulldozing capacity factor K_pgamma (seed 000 eq. 11)", "-", 0.0, None,
+                         default=0.0)
+    rolling_f0: float = _f("rolling-resistance coefficient f_0 (seed 000 eq. 5)", "-", 0.0, 1.0,
+                           default=0.05)
+    rolling_fs: float = _f("speed term f_s of the rolling-resistance coefficient (seed 000 eq. 5)",
+                           "s/m", 0.0, None, default=0.0)
+    mu_max: float | None = _f("lateral-resistance coefficient at R = B/2 (seed 000 eq. 19); None: "
+                              "tan(friction_angle)", "-", 0.0, None, lo_open=True, default=None,
+                              optional=True)
+    a_e: float = _f("empirical coefficient a of seed 000 eq. 19 (0.85 or 0.925)", "-", 0.0, 1.0,
+                    lo_open=True, hi_open=True, default=0.85)
+    friction_coefficient: float | None = _f(
+        "track-ground friction coefficient for Wong's general theory (seed 001 eqs. 17-24); None: "
+        "tan(friction_angle)", "-", 0.0, None, lo_open=True, default=None, optional=True)
+    name: str = field(default="custom", compare=False)
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        _validate(self)
+        bek = [self.n, self.k_c, self.k_phi]
+        if any(v is not None for v in bek) and any(v is None for v in bek):
+            missing = [nm for nm, v in zip(("n", "k_c", "k_phi"), bek) if v is None]
+            raise ValueError(f"Soil Bekker parameters must be given together: missing {', '.join(missing)} "
+                             "(give n, k_c and k_phi, or none of them for firm ground)")
+
+    @property
+    def deformable(self) -> bool:
+        """True when the Bekker parameters are given (sinkage, compaction, bulldozing)."""
+        return self.n is not None
+
+    @property
+    def lateral_coefficient_max(self) -> float:
+        """mu_max of seed 000 eq. 19 (the given one, or tan(phi))."""
+        return self.mu_max if self.mu_max is not None else math.tan(self.friction_angle)
+
+    @property
+    def coulomb_friction(self) -> float:
+        """Track-ground friction coefficient for the general theory."""
+        if self.friction_coefficient is not None:
+            return self.friction_coefficient
+        return math.tan(self.friction_angle)

@@ -1,0 +1,1 @@
+"""Plots (matplotlib, imported lazily; figures are drawn with the Agg canvas, no display needed)."""
