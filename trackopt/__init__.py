@@ -18,6 +18,37 @@ from .presets import soils, vehicles
 
 __version__ = "0.1.0"
 
+#: Names exported lazily (their modules import heavier parts: solvers, planners, dask).
+_LAZY = {
+    # terrain (DESIGN §6)
+    "Plane": "trackopt.terrain", "Terrain": "trackopt.terrain",
+    "terrain_from_spec": "trackopt.terrain",
+    # transient model (DESIGN §5)
+    "simulate": "trackopt.simulate", "steady_turn": "trackopt.models.steady_turn",
+    "understeer_parameter": "trackopt.models.steady_turn",
+    "yaw_velocity_gain": "trackopt.models.steady_turn",
+    # optimal control (DESIGN §7)
+    "Problem": "trackopt.problem", "load_problem": "trackopt.io.problem_file",
+    "solve": "trackopt.solvers", "Result": "trackopt.result",
+    # Wong's general theory for the lateral coefficient (seed 001 §III)
+    "WongLateral": "trackopt.models.wong",
+}
+
+
+def __getattr__(name):
+    mod = _LAZY.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'trackopt' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(mod), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 __all__ = [
     "GRAVITY", "Soil", "Vehicle", "soils", "vehicles",
     "steady_state", "steady_state_expressions", "steady_state_function", "SteadyStateResult",

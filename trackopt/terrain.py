@@ -93,3 +93,28 @@ class Plane(Terrain):
     def elevation(self, x, y):
         zx, zy = self.gradient(0.0, 0.0)
         return zx * x + zy * y
+
+
+def terrain_from_spec(spec: dict) -> Terrain:
+    """Build a terrain from a problem file's ``[terrain]`` table (angles in degrees, ``_deg`` keys).
+
+    ``type = "plane"``: ``slope_deg`` in [0, 90), ``uphill_deg`` (direction of steepest ascent from
+    +x, default 90). Unknown types or keys raise ``ValueError`` naming the key.
+    """
+    spec = dict(spec)
+    kind = spec.pop("type", "plane")
+    if kind == "plane":
+        allowed = {"slope_deg", "uphill_deg"}
+        extra = set(spec) - allowed
+        if extra:
+            raise ValueError(f"terrain: unknown key(s) {', '.join(sorted(extra))} for type = \"plane\" "
+                             f"(accepted: {', '.join(sorted(allowed))})")
+        slope = spec.get("slope_deg", 0.0)
+        uphill = spec.get("uphill_deg", 90.0)
+        for key, val in (("slope_deg", slope), ("uphill_deg", uphill)):
+            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+                raise ValueError(f"terrain.{key} must be a finite number (degrees), got {val!r}")
+        if not 0.0 <= slope < 90.0:
+            raise ValueError(f"terrain.slope_deg = {slope:g} is out of range; accepted range [0, 90) deg")
+        return Plane(math.radians(slope), math.radians(uphill))
+    raise ValueError(f"terrain.type = {kind!r} is not known (accepted: \"plane\")")

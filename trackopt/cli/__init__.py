@@ -1,7 +1,7 @@
 """Command-line interface: ``trackopt <command> ...``.
 
-Each command lives in its own module in this package exposing ``register(subparsers)``; the
-module's ``run(args)`` returns the exit code. Exit codes: 0 success, 1 infeasible/failed, 2 bad input.
+Each command lives in its own module in this package exposing ``register(subparsers)`` (found
+automatically: adding a module adds a command); ``args.run(args)`` returns the exit code. Exit codes: 0 success, 1 infeasible/failed, 2 bad input.
 Bad input (``ValueError``, ``KeyError`` from presets, ``FileNotFoundError``) becomes one line on
 stderr and exit code 2, never a traceback.
 """
@@ -12,8 +12,15 @@ import argparse
 import importlib
 import sys
 
-#: Command modules, in the order ``trackopt --help`` lists them.
-COMMANDS = ["presets", "forces"]
+#: Commands listed first, in this order; any other command module follows alphabetically.
+_ORDER = ["solve", "check", "forces", "turn", "map", "sweep", "report", "presets"]
+
+
+def _command_modules() -> list[str]:
+    import pkgutil
+
+    found = [m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_")]
+    return sorted(found, key=lambda n: (_ORDER.index(n) if n in _ORDER else len(_ORDER), n))
 
 
 class InputError(ValueError):
@@ -27,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
     parser.add_argument("--version", action="version", version=f"trackopt {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
+    for name in _command_modules():
         try:
             mod = importlib.import_module(f".{name}", __name__)
         except ModuleNotFoundError as exc:  # a command whose optional dependency is missing
