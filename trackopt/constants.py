@@ -21,3 +21,6 @@ LOAD_EPS = 1e-6
 
 #: Track ground speed below which the sign of a track's motion is smoothed, m/s.
 SPEED_EPS = 1e-3
+
+#: Width of the smooth |.| in the traversability margins, as a fraction of the vehicle weight.
+MARGIN_EPS = 1e-6

@@ -20,7 +20,12 @@ Regularisation (all widths in ``trackopt.constants``):
   speed), seed 000 eq. 24 would turn negative: the moment is taken as
   mu G cos(alpha) l / 4 * pos(1 - r^2), r = q / (mu cos(alpha)), with pos a smooth positive part
   1e-3 wide, so Mr -> 0 smoothly (the vehicle crabs, DESIGN §4) and equals eq. 24 to 1e-6 inside
-  the patch. The offset s0 = (l/2) sgn(kappa) r is clipped smoothly to the patch [-l/2, l/2].
+  the patch. The offset s0 = (l/2) sgn(kappa) clip(r) stays in the patch [-l/2, l/2] (clip smooth
+  over 1e-3); when crabbing straight across a side slope it goes from -l/2 to +l/2 over |kappa| ~ eps_k.
+  The reported ``turning_moment`` is sgn(kappa)^2 Mr (smooth, 0 when driving straight, Mr for
+  |kappa| >> eps_k); the forces use the couple sgn(kappa) Mr / B.
+* The margins take |F| and |q| as sqrt(x^2 + eps^2) with eps = 1e-6 (of G): smooth where a track
+  force or the lateral demand crosses zero, and conservative by at most 1e-6.
 * The sign of each track's ground speed (which decides driving vs braking slip) is smoothed over
   1 mm/s, so standstill is smooth: slip and sprocket speed go to 0 there.
 """
@@ -35,7 +40,8 @@ import casadi as ca
 import numpy as np
 
 from .. import _sym as s
-from ..constants import AIR_DENSITY, CURVATURE_EPS, GRAVITY, LOAD_EPS, PIVOT_EPS, SPEED_EPS
+from ..constants import (AIR_DENSITY, CURVATURE_EPS, GRAVITY, LOAD_EPS, MARGIN_EPS, PIVOT_EPS,
+                         SPEED_EPS)
 from . import terramechanics as tm
 from .lateral import EmpiricalLateral
 
@@ -115,7 +121,7 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     mu_c = mu * ca_
     r = q / mu_c
     Mr = 0.25 * mu_c * G * l * s.smooth_pos(1.0 - r * r, PIVOT_EPS)
-    s0 = 0.5 * l * s.smooth_clip(k_sgn * r, -1.0, 1.0, PIVOT_EPS)
+    s0 = 0.5 * l * k_sgn * s.smooth_clip(r, -1.0, 1.0, PIVOT_EPS)
 
     # each track's own resistances from its own load (seed 000 eqs. 4-12)
     load_eps = LOAD_EPS * G
@@ -153,16 +159,19 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     slip_right, om_right, T_right, P_right = drive(F_right, W_right, speed_right)
 
     mu_lat_c = lateral_capacity(vehicle, soil, slope) * ca_
-    q_abs = s.fabs(q)
+    # margins use |.| smoothed over 1e-6 (of G): C-infinity where a force or q crosses zero
+    q_abs = s.smooth_abs(q, MARGIN_EPS)
+    F_abs_left = s.smooth_abs(F_left, MARGIN_EPS * G)
+    F_abs_right = s.smooth_abs(F_right, MARGIN_EPS * G)
     return dict(
         F_left=F_left, F_right=F_right, W_left=W_left, W_right=W_right,
         Fmax_left=Fmax_left, Fmax_right=Fmax_right, R_left=R_left, R_right=R_right,
-        shared_resistance=shared, turning_moment=Mr, offset=s0, mu=mu, lateral_demand=q,
+        shared_resistance=shared, turning_moment=k_sgn * k_sgn * Mr, offset=s0, mu=mu, lateral_demand=q,
         speed_left=speed_left, speed_right=speed_right, slip_left=slip_left, slip_right=slip_right,
         sprocket_speed_left=om_left, sprocket_speed_right=om_right,
         torque_left=T_left, torque_right=T_right, power_left=P_left, power_right=P_right,
-        traction_margin_left=(Fmax_left - s.fabs(F_left)) / G,
-        traction_margin_right=(Fmax_right - s.fabs(F_right)) / G,
+        traction_margin_left=(Fmax_left - F_abs_left) / G,
+        traction_margin_right=(Fmax_right - F_abs_right) / G,
         side_slide_margin=mu_lat_c - q_abs,
         rollover_margin_left=W_left / G, rollover_margin_right=W_right / G,
         pivot_margin=mu_c - q_abs,

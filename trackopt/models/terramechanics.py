@@ -119,13 +119,15 @@ def shear_stress(soil, normal_stress, displacement):
     return shear_strength(soil, normal_stress) * -s.expm1(-displacement / soil.shear_modulus)
 
 
-def _thrust_shape(x):
-    """g(x) = 1 - (1 - exp(-x))/x for x >= 0 (the shape of the thrust-slip law, x = i l / K),
-    evaluated by its series 1/2 x - 1/6 x**2 + 1/24 x**3 near 0 where the closed form is 0/0."""
+def _thrust_shape_ratio(x):
+    """g(x)/x for x >= 0, where g(x) = 1 - (1 - exp(-x))/x is the shape of the thrust-slip law
+    (x = i l / K). Even in x, so ``x * _thrust_shape_ratio(|x|)`` is the odd, C-infinity-at-zero
+    extension of the law. Below |x| = 1e-4 it is the series 1/2 - x/6 + x**2/24 (the closed form
+    is 0/0 there)."""
     small = x < _SERIES_X
     xs = s.fmax(x, _SERIES_X)
-    closed = 1.0 + s.expm1(-xs) / xs
-    series = x * (0.5 - x * (1.0 / 6.0 - x / 24.0))
+    closed = (1.0 + s.expm1(-xs) / xs) / xs
+    series = 0.5 - x * (1.0 / 6.0 - x / 24.0)
     return s.where(small, series, closed)
 
 
@@ -144,7 +146,7 @@ def thrust(soil, slip, normal_load, contact_length, track_width):
     evaluated from its series: F ~ capacity i l / (2K)).
     """
     x = slip * contact_length / soil.shear_modulus
-    g = s.sign(x) * _thrust_shape(s.fabs(x))
+    g = x * _thrust_shape_ratio(s.fabs(x))
     return tractive_capacity(soil, normal_load, contact_length, track_width) * g
 
 
@@ -177,11 +179,14 @@ def slip_for_thrust(soil, force, normal_load, contact_length, track_width):
     w = 1.0 - us
     x = 2.0 * us / (w * w)
     for _ in range(_NEWTON_ITERATIONS):
-        ex = s.exp(-x)
-        x = x - (1.0 - w * x - ex) / (ex - w)
-    # series of the inverse near zero: x = 2u + 4/3 u^2 + ...
-    x = s.where(u < _SERIES_U, u * (2.0 + 4.0 / 3.0 * u), x)
-    return s.sign(u_signed) * x * soil.shear_modulus / contact_length
+        # e(x) = 1 - w x - exp(-x) and e'(x) = exp(-x) - w, written with expm1 so that the small-x
+        # end (u -> 0, where e ~ u x - x^2/2) keeps its digits
+        em = s.expm1(-x)
+        x = x - (-em - w * x) / (em + us)
+    # x/u is even in u and -> 2 as u -> 0 (series x = 2u + 4/3 u^2 + ...): the inverse is u times it,
+    # which keeps the slope 2 at zero thrust (an odd extension via sign(u) would give slope 0 there)
+    ratio = s.where(u < _SERIES_U, 2.0 + 4.0 / 3.0 * u, x / us)
+    return u_signed * ratio * soil.shear_modulus / contact_length
 
 
 def sprocket_rim_speed(track_speed, slip):
