@@ -13,7 +13,9 @@ def plot_forces(values, res, *, sweep="heading", path=None, title="", flat=None)
     Returns the figure (and saves it when ``path`` is given)."""
     fig, ax = new_figure(figsize=(8, 5))
     ax = ax[0, 0]
-    x = np.asarray(values)
+    x = np.asarray(values, dtype=float)
+    if sweep == "radius":
+        x = np.abs(x)   # right turns have R < 0: plot |R| (inner/outer already follow the sign)
     inner, outer = res.inner_outer("F")
     fmi, fmo = res.inner_outer("Fmax")
     ax.plot(x, outer / 1e3, "C3-", lw=2, label="outer track F")
@@ -31,7 +33,7 @@ def plot_forces(values, res, *, sweep="heading", path=None, title="", flat=None)
         ax.plot(x[bad], outer[bad] / 1e3, "kx", ms=5, label="limit violated")
         ax.plot(x[bad], inner[bad] / 1e3, "kx", ms=5)
     ax.axhline(0.0, color="0.5", lw=0.8)
-    ax.set_xlabel({"heading": "heading from uphill psi (deg)", "radius": "turning radius R (m)",
+    ax.set_xlabel({"heading": "heading from uphill psi (deg)", "radius": "turning radius |R| (m)",
                    "speed": "speed V (m/s)"}[sweep])
     if sweep == "radius":
         ax.set_xscale("log")
