@@ -2,7 +2,7 @@
 need from it: the local slope alpha, the uphill direction and the vehicle's heading on the slope.
 
 Every method accepts floats, numpy arrays and CasADi symbols (DESIGN §6). A terrain is a frozen
-dataclass; new kinds (analytic hills, elevation grids) implement ``elevation`` and ``gradient`` and
+value object; every kind (``Plane``, ``Hills``, ``ElevationGrid``) implements ``elevation`` and ``gradient`` and
 inherit the rest from ``Terrain``.
 
 Geometry: a planar direction ``yaw`` (radians from +x, counter-clockwise) at a point where the
@@ -20,6 +20,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
 
 from . import _sym as s
 
@@ -65,6 +68,9 @@ class Terrain:
         dz = zx * s.cos(yaw) + zy * s.sin(yaw)
         return s.sqrt(1.0 + dz * dz)
 
+    #: (x_min, x_max, y_min, y_max) in m where the terrain is defined; None: everywhere.
+    bounds = None
+
     def contains(self, x, y) -> bool:
         """True where the terrain is defined (planes: everywhere)."""
         return True
@@ -95,26 +101,469 @@ class Plane(Terrain):
         return zx * x + zy * y
 
 
-def terrain_from_spec(spec: dict) -> Terrain:
+# ----------------------------------------------------------------------------------------------
+# Analytic hills (sums of Gaussians on an optional inclined plane): known gradients, for tests
+# ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Hill:
+    """One Gaussian bump: ``height * exp(-((x - x0)^2 / (2 sigma_x^2) + (y - y0)^2 / (2 sigma_y^2)))``.
+
+    ``x0``, ``y0`` (m) centre; ``height`` (m, negative for a hollow); ``sigma_x``, ``sigma_y`` (m, > 0)
+    the standard deviations along x and y.
+    """
+
+    x0: float
+    y0: float
+    height: float
+    sigma_x: float
+    sigma_y: float | None = None
+
+    def __post_init__(self):
+        for name in ("x0", "y0", "height", "sigma_x"):
+            if not math.isfinite(float(getattr(self, name))):
+                raise ValueError(f"Hill.{name} must be finite, got {getattr(self, name)!r}")
+        if self.sigma_y is None:
+            object.__setattr__(self, "sigma_y", self.sigma_x)
+        for name in ("sigma_x", "sigma_y"):
+            v = float(getattr(self, name))
+            if not (v > 0.0 and math.isfinite(v)):
+                raise ValueError(f"Hill.{name} = {v:g} m is out of range; accepted range (0, inf) m")
+
+
+@dataclass(frozen=True)
+class Hills(Terrain):
+    """A sum of Gaussian hills on an inclined plane (``Plane(slope_angle, uphill_direction)``).
+
+    Elevation and gradient are closed-form (exact), so this terrain is the reference the DEM
+    interpolant is tested against. ``bounds`` (x_min, x_max, y_min, y_max, m) optionally limits
+    where it is defined (``contains``; planners use it as their window).
+    """
+
+    hills: tuple = ()
+    slope_angle: float = 0.0
+    uphill_direction: float = math.pi / 2
+    bounds: tuple | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "hills", tuple(h if isinstance(h, Hill) else Hill(*h)
+                                                for h in self.hills))
+        Plane(self.slope_angle, self.uphill_direction)   # validates the tilt
+        if self.bounds is not None:
+            object.__setattr__(self, "bounds", _check_bounds("Hills.bounds", self.bounds))
+
+    def _tilt(self):
+        t = math.tan(self.slope_angle)
+        return t * math.cos(self.uphill_direction), t * math.sin(self.uphill_direction)
+
+    def elevation(self, x, y):
+        px, py = self._tilt()
+        z = px * x + py * y
+        for h in self.hills:
+            z = z + h.height * s.exp(-0.5 * (((x - h.x0) / h.sigma_x) ** 2
+                                             + ((y - h.y0) / h.sigma_y) ** 2))
+        return z
+
+    def gradient(self, x, y):
+        px, py = self._tilt()
+        zx, zy = px + 0.0 * x, py + 0.0 * y
+        for h in self.hills:
+            e = h.height * s.exp(-0.5 * (((x - h.x0) / h.sigma_x) ** 2 + ((y - h.y0) / h.sigma_y) ** 2))
+            zx = zx - e * (x - h.x0) / h.sigma_x**2
+            zy = zy - e * (y - h.y0) / h.sigma_y**2
+        return zx, zy
+
+    def contains(self, x, y) -> bool:
+        return _in_bounds(self.bounds, x, y)
+
+
+# ----------------------------------------------------------------------------------------------
+# Elevation grids (DEM)
+# ----------------------------------------------------------------------------------------------
+#: WGS84 semi-major axis (m) and first eccentricity squared (NIMA TR8350.2, Table 3.1).
+WGS84_A = 6378137.0
+WGS84_E2 = 6.69437999014e-3
+
+
+def metres_per_degree(latitude_deg: float) -> tuple[float, float]:
+    """Length of one degree of longitude (east) and of latitude (north) at ``latitude_deg`` on the
+    WGS84 ellipsoid, m/deg: ``(pi/180) N cos(phi)`` and ``(pi/180) M`` with the prime-vertical
+    radius ``N = a / sqrt(1 - e^2 sin^2 phi)`` and the meridional radius
+    ``M = a (1 - e^2) / (1 - e^2 sin^2 phi)^(3/2)``."""
+    phi = math.radians(latitude_deg)
+    w = 1.0 - WGS84_E2 * math.sin(phi) ** 2
+    n = WGS84_A / math.sqrt(w)
+    m = WGS84_A * (1.0 - WGS84_E2) / w**1.5
+    return math.radians(1.0) * n * math.cos(phi), math.radians(1.0) * m
+
+
+class ElevationGrid(Terrain):
+    """A digital elevation model on a regular grid with a C2 interpolant usable inside CasADi.
+
+    ``elevation`` is a 2-D array indexed ``[row, column]`` with **row 0 the southern edge** and
+    column 0 the western edge; samples are ``dx`` (east) and ``dy`` (north) metres apart, and sample
+    [0, 0] sits at planar coordinates ``origin`` (default (0, 0)): x is metres east, y metres north
+    of the grid's south-west sample. The terrain is defined on the hull of the samples
+    (``bounds``); ``window`` = (x_min, x_max, y_min, y_max) crops it (coordinates are kept, so a
+    window does not move the map).
+
+    Interpolant: a tensor-product cubic B-spline that passes through every sample
+    (``casadi.interpolant(..., "bspline")``, not-a-knot end conditions), so it is C2, and the
+    gradient is its exact derivative (CasADi differentiates the spline). One ``casadi.Function``
+    ``(x, y) -> (z, z_x, z_y)`` serves numbers, numpy arrays (mapped) and SX/MX symbols alike.
+    ``smoothing`` (in cells, default 0) applies a Gaussian filter to the samples first, for noisy
+    or coarsely quantised DEMs. Outside the hull the spline extrapolates its edge polynomials:
+    check ``contains`` (problems and planners do).
+    """
+
+    def __init__(self, elevation, dx: float, dy: float, *, origin=(0.0, 0.0), window=None,
+                 smoothing: float = 0.0, name: str = "dem"):
+        z = np.asarray(elevation, dtype=float)
+        if z.ndim != 2 or min(z.shape) < 4:
+            raise ValueError(f"ElevationGrid.elevation must be a 2-D array with at least 4 x 4 samples, "
+                             f"got shape {z.shape}")
+        if not np.all(np.isfinite(z)):
+            raise ValueError("ElevationGrid.elevation has non-finite samples (NaN/inf: fill the voids "
+                             "first)")
+        for key, val in (("dx", dx), ("dy", dy)):
+            if not (math.isfinite(float(val)) and float(val) > 0.0):
+                raise ValueError(f"ElevationGrid.{key} = {val!r} m is out of range; accepted range "
+                                 "(0, inf) m")
+        if not (math.isfinite(float(smoothing)) and float(smoothing) >= 0.0):
+            raise ValueError(f"ElevationGrid.smoothing = {smoothing!r} cells is out of range; accepted "
+                             "range [0, inf) cells")
+        self.dx, self.dy = float(dx), float(dy)
+        self.origin = (float(origin[0]), float(origin[1]))
+        self.smoothing = float(smoothing)
+        self.name = name
+        self.full_bounds = (self.origin[0], self.origin[0] + (z.shape[1] - 1) * self.dx,
+                            self.origin[1], self.origin[1] + (z.shape[0] - 1) * self.dy)
+        i0, i1, j0, j1 = 0, z.shape[1] - 1, 0, z.shape[0] - 1
+        if window is not None:
+            w = _check_bounds("window", window)
+            fb = self.full_bounds
+            tol = 1e-6 * max(fb[1] - fb[0], fb[3] - fb[2])
+            for k, key in enumerate(("x_min", "x_max", "y_min", "y_max")):
+                outside = w[k] < fb[k] - tol if k % 2 == 0 else w[k] > fb[k] + tol
+                inverted = w[k] > fb[k + 1] if k % 2 == 0 else w[k] < fb[k - 1]
+                if outside or inverted:
+                    raise ValueError(f"terrain.{key} = {w[k]:g} m is outside the DEM's extent "
+                                     f"{_fmt_bounds(fb)} (m east/north of the south-west sample)")
+            w = (max(w[0], fb[0]), min(w[1], fb[1]), max(w[2], fb[2]), min(w[3], fb[3]))
+            i0 = int(math.floor((w[0] - self.origin[0]) / self.dx + 1e-9))
+            i1 = int(math.ceil((w[1] - self.origin[0]) / self.dx - 1e-9))
+            j0 = int(math.floor((w[2] - self.origin[1]) / self.dy + 1e-9))
+            j1 = int(math.ceil((w[3] - self.origin[1]) / self.dy - 1e-9))
+            # at least 4 samples per axis for a cubic
+            while i1 - i0 < 3:
+                i0, i1 = max(i0 - 1, 0), min(i1 + 1, z.shape[1] - 1)
+            while j1 - j0 < 3:
+                j0, j1 = max(j0 - 1, 0), min(j1 + 1, z.shape[0] - 1)
+        if self.smoothing > 0:
+            from scipy.ndimage import gaussian_filter
+            z = gaussian_filter(z, self.smoothing, mode="nearest")
+        self.z = np.ascontiguousarray(z[j0:j1 + 1, i0:i1 + 1])
+        self.x = self.origin[0] + self.dx * np.arange(i0, i1 + 1)
+        self.y = self.origin[1] + self.dy * np.arange(j0, j1 + 1)
+        self.bounds = (float(self.x[0]), float(self.x[-1]), float(self.y[0]), float(self.y[-1]))
+        self._fn = None
+
+    # -- construction --------------------------------------------------------------------------
+    @classmethod
+    def jacksboro(cls, window=None, smoothing: float = 0.0) -> "ElevationGrid":
+        """The Jacksboro fault DEM that ships with matplotlib (``jacksboro_fault_dem.npz``, USGS,
+        3 arc-second grid of 344 x 403 samples, 236-1076 m, near 36.6 N 84.2 W, Tennessee).
+
+        The degree spacing is converted to metres at the grid's mean latitude with
+        ``metres_per_degree`` (about 74.5 m east and 92.6 m north per sample); the file stores row 0
+        at the northern edge, which is flipped so that y grows northwards.
+        """
+        from matplotlib import cbook
+
+        data = cbook.get_sample_data("jacksboro_fault_dem.npz")
+        return cls._from_degree_npz(data, window=window, smoothing=smoothing, name="jacksboro")
+
+    @classmethod
+    def _from_degree_npz(cls, data, *, window, smoothing, name):
+        z = np.asarray(data["elevation"], dtype=float)
+        lat = 0.5 * (float(data["ymin"]) + float(data["ymax"]))
+        mx, my = metres_per_degree(lat)
+        return cls(z[::-1], float(data["dx"]) * mx, float(data["dy"]) * my, window=window,
+                   smoothing=smoothing, name=name)
+
+    @classmethod
+    def from_file(cls, path, *, dx=None, dy=None, north_up: bool = True, window=None,
+                  smoothing: float = 0.0) -> "ElevationGrid":
+        """Load a DEM from ``.npy`` (a 2-D array; ``dx``, ``dy`` in metres required), ``.npz`` (array
+        ``elevation``; spacing from ``dx``/``dy`` arguments, else the file's ``dx``/``dy``: in
+        degrees when the file also has ``ymin``/``ymax`` latitudes, as matplotlib's sample DEM, else
+        metres) or GeoTIFF ``.tif``/``.tiff`` (needs ``rasterio``; geographic CRSs are converted
+        from degrees at the mean latitude). ``north_up``: row 0 of the file is the northern edge
+        (the usual raster layout); it is flipped so that y grows northwards.
+        """
+        import os
+
+        path = os.fspath(path)
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"terrain.path = {path!r}: no such file")
+        ext = os.path.splitext(path)[1].lower()
+        name = os.path.basename(path)
+        if ext == ".npy":
+            z = np.load(path, allow_pickle=False)
+            if dx is None or dy is None:
+                raise ValueError(f"terrain.path = {path!r}: a .npy DEM needs dx and dy (m)")
+        elif ext == ".npz":
+            with np.load(path, allow_pickle=False) as data:
+                if "elevation" not in data.files:
+                    raise ValueError(f"terrain.path = {path!r}: the .npz has no 'elevation' array "
+                                     f"(arrays: {', '.join(data.files)})")
+                if dx is None and dy is None and {"dx", "dy", "ymin", "ymax"} <= set(data.files):
+                    return cls._from_degree_npz(data, window=window, smoothing=smoothing, name=name)
+                z = data["elevation"]
+                dx = float(data["dx"]) if dx is None and "dx" in data.files else dx
+                dy = float(data["dy"]) if dy is None and "dy" in data.files else dy
+            if dx is None or dy is None:
+                raise ValueError(f"terrain.path = {path!r}: no dx/dy in the file; give dx and dy (m)")
+        elif ext in (".tif", ".tiff"):
+            try:
+                import rasterio
+            except ModuleNotFoundError:
+                raise ValueError(f"terrain.path = {path!r}: reading GeoTIFF needs rasterio "
+                                 "(pip install rasterio)") from None
+            with rasterio.open(path) as src:
+                z = src.read(1, masked=True).filled(np.nan).astype(float)
+                tr = src.transform
+                gdx, gdy = abs(tr.a), abs(tr.e)
+                if src.crs is not None and src.crs.is_geographic:
+                    lat = src.bounds.bottom + 0.5 * (src.bounds.top - src.bounds.bottom)
+                    mx, my = metres_per_degree(lat)
+                    gdx, gdy = gdx * mx, gdy * my
+                north_up = tr.e < 0
+            dx = gdx if dx is None else dx
+            dy = gdy if dy is None else dy
+        else:
+            raise ValueError(f"terrain.path = {path!r}: unknown DEM format {ext!r} (accepted: .npy, "
+                             ".npz, .tif, .tiff)")
+        z = np.asarray(z, dtype=float)
+        return cls(z[::-1] if north_up else z, dx, dy, window=window, smoothing=smoothing, name=name)
+
+    # -- the interpolant ------------------------------------------------------------------------
+    @property
+    def function(self) -> ca.Function:
+        """``casadi.Function`` (x, y) -> (z, z_x, z_y): the B-spline and its exact gradient."""
+        if self._fn is None:
+            spline = ca.interpolant(f"{_safe(self.name)}_z", "bspline", [self.x, self.y],
+                                    self.z.T.ravel(order="F"))
+            x, y = ca.SX.sym("x"), ca.SX.sym("y")
+            z = spline(ca.vertcat(x, y))
+            g = ca.gradient(z, ca.vertcat(x, y))
+            self._fn = ca.Function(f"{_safe(self.name)}_terrain", [x, y], [z, g[0], g[1]],
+                                   ["x", "y"], ["z", "z_x", "z_y"])
+        return self._fn
+
+    def _eval(self, x, y):
+        if s.is_symbolic(x, y):
+            return self.function(x, y)
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        n = xa.size
+        if n == 0:
+            return tuple(np.zeros(xa.shape) for _ in range(3))
+        fn = self.function if n == 1 else self.function.map(n)
+        out = fn(xa.ravel()[None, :], ya.ravel()[None, :])
+        res = tuple(np.asarray(v, dtype=float).reshape(xa.shape) for v in out)
+        if xa.ndim == 0:
+            return tuple(float(v) for v in res)
+        return res
+
+    def elevation(self, x, y):
+        return self._eval(x, y)[0]
+
+    def gradient(self, x, y):
+        _, zx, zy = self._eval(x, y)
+        return zx, zy
+
+    def contains(self, x, y):
+        return _in_bounds(self.bounds, x, y)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows north, columns east) of the (windowed) grid."""
+        return self.z.shape
+
+    def describe(self) -> str:
+        b = self.bounds
+        return (f"DEM {self.name}: {self.z.shape[1]} x {self.z.shape[0]} samples, spacing "
+                f"{self.dx:.1f} m east x {self.dy:.1f} m north; extent x {b[0]:.0f}..{b[1]:.0f} m, "
+                f"y {b[2]:.0f}..{b[3]:.0f} m (east/north of the full grid's south-west sample); "
+                f"elevation {self.z.min():.0f}..{self.z.max():.0f} m")
+
+    def __repr__(self):
+        return f"ElevationGrid({self.describe()})"
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name) or "dem"
+
+
+def _check_bounds(field, b):
+    try:
+        vals = tuple(float(v) for v in b)
+    except (TypeError, ValueError):
+        raise ValueError(f"{field} must be (x_min, x_max, y_min, y_max) in m, got {b!r}") from None
+    if len(vals) != 4 or not all(math.isfinite(v) for v in vals):
+        raise ValueError(f"{field} must be four finite numbers (x_min, x_max, y_min, y_max) in m, "
+                         f"got {b!r}")
+    if not (vals[0] < vals[1] and vals[2] < vals[3]):
+        raise ValueError(f"{field} = {_fmt_bounds(vals)} is empty; need x_min < x_max and "
+                         "y_min < y_max")
+    return vals
+
+
+def _fmt_bounds(b):
+    return f"x {b[0]:g}..{b[1]:g} m, y {b[2]:g}..{b[3]:g} m"
+
+
+def _in_bounds(b, x, y):
+    if b is None:
+        return True if np.ndim(x) == 0 and np.ndim(y) == 0 else np.ones(np.broadcast(x, y).shape, bool)
+    xa, ya = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    tol = 1e-9 * max(1.0, abs(b[1] - b[0]), abs(b[3] - b[2]))
+    inside = ((xa >= b[0] - tol) & (xa <= b[1] + tol) & (ya >= b[2] - tol) & (ya <= b[3] + tol))
+    return bool(inside) if inside.ndim == 0 else inside
+
+
+# ----------------------------------------------------------------------------------------------
+# Problem-file tables
+# ----------------------------------------------------------------------------------------------
+_WINDOW_KEYS = ("x_min", "x_max", "y_min", "y_max")
+_HILL_KEYS = {"x", "y", "height", "sigma", "sigma_x", "sigma_y"}
+
+
+def _number(key, val, lo=None, hi=None, *, lo_open=False, unit=""):
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+        raise ValueError(f"terrain.{key} must be a finite number{f' ({unit})' if unit else ''}, "
+                         f"got {val!r}")
+    bad = (lo is not None and (val < lo or (lo_open and val == lo))) or (hi is not None and val >= hi)
+    if bad:
+        lo_t = "-inf" if lo is None else f"{lo:g}"
+        hi_t = "inf" if hi is None else f"{hi:g}"
+        raise ValueError(f"terrain.{key} = {val:g} is out of range; accepted range "
+                         f"{'(' if lo_open or lo is None else '['}{lo_t}, {hi_t}) {unit}".rstrip())
+    return float(val)
+
+
+def _reject_unknown(kind, spec, allowed):
+    extra = set(spec) - set(allowed)
+    if extra:
+        raise ValueError(f"terrain: unknown key(s) {', '.join(sorted(extra))} for type = \"{kind}\" "
+                         f"(accepted: {', '.join(sorted(allowed))})")
+
+
+def _window(spec, full=None):
+    given = {k: _number(k, spec[k], unit="m") for k in _WINDOW_KEYS if k in spec}
+    if not given:
+        return None
+    if full is None and len(given) < 4:
+        missing = [k for k in _WINDOW_KEYS if k not in given]
+        raise ValueError(f"terrain: window needs all of x_min, x_max, y_min, y_max (missing "
+                         f"{', '.join(missing)})")
+    b = tuple(given.get(k, full[i] if full else None) for i, k in enumerate(_WINDOW_KEYS))
+    for lo, hi in (("x_min", "x_max"), ("y_min", "y_max")):
+        i, j = _WINDOW_KEYS.index(lo), _WINDOW_KEYS.index(hi)
+        if not b[i] < b[j]:
+            raise ValueError(f"terrain.{lo} = {b[i]:g} must be below terrain.{hi} = {b[j]:g} (m)")
+    return b
+
+
+def terrain_from_spec(spec: dict, base_dir=None) -> Terrain:
     """Build a terrain from a problem file's ``[terrain]`` table (angles in degrees, ``_deg`` keys).
 
-    ``type = "plane"``: ``slope_deg`` in [0, 90), ``uphill_deg`` (direction of steepest ascent from
-    +x, default 90). Unknown types or keys raise ``ValueError`` naming the key.
+    * ``type = "plane"``: ``slope_deg`` in [0, 90), ``uphill_deg`` (direction of steepest ascent
+      from +x, default 90).
+    * ``type = "hills"``: ``hills = [{x, y, height, sigma} ...]`` (m; ``sigma_x``/``sigma_y`` for
+      elliptic hills) on an optional tilt ``slope_deg``/``uphill_deg``; optional extent ``x_min``,
+      ``x_max``, ``y_min``, ``y_max`` (m).
+    * ``type = "dem"``: ``source = "jacksboro"`` (the DEM shipped with matplotlib) or
+      ``path = "file.npz|.npy|.tif"`` (relative to ``base_dir`` when given), optional window
+      ``x_min``... (m east/north of the grid's south-west sample; a missing side keeps the full
+      extent), ``smoothing`` (cells), ``dx``/``dy`` (m, for .npy), ``north_up`` (bool, default true).
+
+    Unknown types or keys, wrong types and out-of-range values raise ``ValueError`` naming the key.
     """
+    if not isinstance(spec, dict):
+        raise ValueError(f"terrain must be a table, got {type(spec).__name__}")
     spec = dict(spec)
     kind = spec.pop("type", "plane")
     if kind == "plane":
-        allowed = {"slope_deg", "uphill_deg"}
-        extra = set(spec) - allowed
-        if extra:
-            raise ValueError(f"terrain: unknown key(s) {', '.join(sorted(extra))} for type = \"plane\" "
-                             f"(accepted: {', '.join(sorted(allowed))})")
-        slope = spec.get("slope_deg", 0.0)
-        uphill = spec.get("uphill_deg", 90.0)
-        for key, val in (("slope_deg", slope), ("uphill_deg", uphill)):
-            if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-                raise ValueError(f"terrain.{key} must be a finite number (degrees), got {val!r}")
-        if not 0.0 <= slope < 90.0:
-            raise ValueError(f"terrain.slope_deg = {slope:g} is out of range; accepted range [0, 90) deg")
+        _reject_unknown(kind, spec, {"slope_deg", "uphill_deg"})
+        slope = _number("slope_deg", spec.get("slope_deg", 0.0), 0.0, 90.0, unit="deg")
+        uphill = _number("uphill_deg", spec.get("uphill_deg", 90.0), unit="deg")
         return Plane(math.radians(slope), math.radians(uphill))
-    raise ValueError(f"terrain.type = {kind!r} is not known (accepted: \"plane\")")
+    if kind == "hills":
+        _reject_unknown(kind, spec, {"hills", "slope_deg", "uphill_deg", *_WINDOW_KEYS})
+        slope = _number("slope_deg", spec.get("slope_deg", 0.0), 0.0, 90.0, unit="deg")
+        uphill = _number("uphill_deg", spec.get("uphill_deg", 90.0), unit="deg")
+        raw = spec.get("hills", [])
+        if not isinstance(raw, (list, tuple)):
+            raise ValueError(f"terrain.hills must be an array of tables {{x, y, height, sigma}}, "
+                             f"got {raw!r}")
+        hills = []
+        for k, h in enumerate(raw):
+            where = f"hills[{k}]"
+            if not isinstance(h, dict):
+                raise ValueError(f"terrain.{where} must be a table {{x, y, height, sigma}}, got {h!r}")
+            extra = set(h) - _HILL_KEYS
+            if extra:
+                raise ValueError(f"terrain.{where}: unknown key(s) {', '.join(sorted(extra))} "
+                                 f"(accepted: {', '.join(sorted(_HILL_KEYS))})")
+            for req in ("x", "y", "height"):
+                if req not in h:
+                    raise ValueError(f"terrain.{where}.{req} is missing (m)")
+            if "sigma" in h and ("sigma_x" in h or "sigma_y" in h):
+                raise ValueError(f"terrain.{where}: give sigma or sigma_x/sigma_y, not both")
+            sx = h.get("sigma", h.get("sigma_x"))
+            sy = h.get("sigma", h.get("sigma_y", sx))
+            if sx is None:
+                raise ValueError(f"terrain.{where}.sigma is missing (m, > 0)")
+            vals = [_number(f"{where}.{key}", h[key] if key in h else v, unit="m")
+                    for key, v in (("x", None), ("y", None), ("height", None))]
+            sxv = _number(f"{where}.sigma_x" if "sigma_x" in h else f"{where}.sigma", sx, 0.0,
+                          lo_open=True, unit="m")
+            syv = _number(f"{where}.sigma_y" if "sigma_y" in h else f"{where}.sigma", sy, 0.0,
+                          lo_open=True, unit="m")
+            hills.append(Hill(*vals, sxv, syv))
+        return Hills(tuple(hills), math.radians(slope), math.radians(uphill), _window(spec))
+    if kind == "dem":
+        _reject_unknown(kind, spec, {"source", "path", "smoothing", "dx", "dy", "north_up",
+                                     *_WINDOW_KEYS})
+        source, path = spec.get("source"), spec.get("path")
+        if (source is None) == (path is None):
+            raise ValueError("terrain: type = \"dem\" needs exactly one of source = \"jacksboro\" or "
+                             "path = \"file.npz|.npy|.tif\"")
+        smoothing = _number("smoothing", spec.get("smoothing", 0.0), 0.0, unit="cells")
+        north_up = spec.get("north_up", True)
+        if not isinstance(north_up, bool):
+            raise ValueError(f"terrain.north_up must be true or false, got {north_up!r}")
+        spacing = {k: _number(k, spec[k], 0.0, lo_open=True, unit="m") for k in ("dx", "dy")
+                   if k in spec}
+        if source is not None:
+            if source != "jacksboro":
+                raise ValueError(f"terrain.source = {source!r} is not known (accepted: \"jacksboro\")")
+            for k in ("dx", "dy", "north_up"):
+                if k in spec:
+                    raise ValueError(f"terrain.{k} applies to path = ... only, not to source = "
+                                     f"\"jacksboro\"")
+            full = ElevationGrid.jacksboro(smoothing=0.0)
+            return ElevationGrid.jacksboro(window=_window(spec, full.bounds), smoothing=smoothing)
+        if not isinstance(path, str) or not path:
+            raise ValueError(f"terrain.path must be a file name, got {path!r}")
+        import os
+
+        if base_dir is not None and not os.path.isabs(path):
+            path = os.path.join(os.fspath(base_dir), path)
+        full = ElevationGrid.from_file(path, north_up=north_up, **spacing)
+        window = _window(spec, full.bounds)
+        if window is None and smoothing == 0.0:
+            return full
+        return ElevationGrid.from_file(path, north_up=north_up, window=window, smoothing=smoothing,
+                                       **spacing)
+    raise ValueError(f"terrain.type = {kind!r} is not known (accepted: \"plane\", \"hills\", \"dem\")")

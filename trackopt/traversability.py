@@ -1,0 +1,296 @@
+"""Traversability of a terrain for a vehicle and soil (DESIGN §4 limits, §6 terrain, §8 planning).
+
+Two layers:
+
+``HeadingTable``
+    The quasi-steady model (``trackopt.steady_state``, one vectorised call) over a grid of slope
+    angles x headings on the slope, at a nominal speed, straight and at the minimum turning radius
+    (left and right): the worst limit margin of each, the binding limit, and the energy per metre of
+    straight driving. On a terrain, the model sees a cell only through its slope and the heading
+    relative to the local uphill direction, so this table *is* the per-cell answer, up to the
+    interpolation in slope (linear) and heading (linear, periodic); it also gives the critical
+    climbing heading psi_c(alpha): the heading closest to the fall line that can be held straight
+    (refined by bisection on the model).
+
+``TraversabilityMap``
+    The table evaluated on the cells of a terrain (a DEM's own grid, or a regular grid over an
+    analytic terrain's window) x planar yaw directions (``Terrain.heading`` converts each yaw into
+    the heading on the slope): which directions can be held straight and in a minimum-radius turn,
+    psi_c per cell, and the cheapest direction and its energy per planar metre. Planners look states
+    up in it (``margin_at``, ``cost_at``).
+
+Limits used (each a margin >= 0 when satisfied): traction of each track ``tm Fmax - |F| >= 0``
+with the problem's traction margin ``tm`` (1 = the full Fmax), no side slide, no roll-over, and,
+when the vehicle has one, the sprocket power limit. Energy per metre: sum over the tracks of
+``max(P, 0) / eta_drive - eta_regen max(-P, 0)``, divided by the speed (J per metre of surface).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Names of the limits a table entry is checked against.
+TABLE_LIMITS = ("traction_left", "traction_right", "side_slide", "rollover_left", "rollover_right",
+                "power")
+
+
+@dataclass(frozen=True, eq=False)
+class HeadingTable:
+    """Margins and energy of the quasi-steady model over slope x heading (see module docstring).
+
+    Arrays are indexed ``[slope, heading]``; ``slopes`` (rad, ascending from 0), ``headings`` (rad,
+    ``[-pi, pi)``, uniform, 0 = straight uphill). Margins are dimensionless (forces per weight G,
+    power per its limit), >= 0 where the manoeuvre is traversable.
+    """
+
+    slopes: np.ndarray
+    headings: np.ndarray
+    speed: float
+    min_radius: float
+    traction_margin: float
+    straight: np.ndarray
+    turn_left: np.ndarray
+    turn_right: np.ndarray
+    binding_straight: np.ndarray
+    energy_per_metre: np.ndarray
+    critical_heading: np.ndarray
+
+    # -- lookup -------------------------------------------------------------------------------
+    def _weights(self, slope, heading):
+        slope = np.clip(np.asarray(slope, dtype=float), self.slopes[0], self.slopes[-1])
+        fs = np.interp(slope, self.slopes, np.arange(self.slopes.size))
+        i0 = np.minimum(np.floor(fs).astype(int), self.slopes.size - 2)
+        ws = fs - i0
+        nh = self.headings.size
+        dh = 2.0 * math.pi / nh
+        fh = (np.mod(np.asarray(heading, dtype=float) + math.pi, 2.0 * math.pi)) / dh
+        j0 = np.floor(fh).astype(int) % nh
+        wh = fh - np.floor(fh)
+        return i0, ws, j0, (j0 + 1) % nh, wh
+
+    def lookup(self, name: str, slope, heading):
+        """Bilinear (periodic in heading) interpolation of the array ``name`` at slope, heading."""
+        arr = getattr(self, name)
+        i0, ws, j0, j1, wh = self._weights(slope, heading)
+        a = (1 - wh) * arr[i0, j0] + wh * arr[i0, j1]
+        b = (1 - wh) * arr[i0 + 1, j0] + wh * arr[i0 + 1, j1]
+        return (1 - ws) * a + ws * b
+
+    def psi_c(self, slope):
+        """Critical climbing heading at ``slope``, rad (0: straight up is fine; nan: no heading
+        can be held)."""
+        return np.interp(np.asarray(slope, dtype=float), self.slopes, self.critical_heading)
+
+
+def _limit_margins(vehicle, res, traction_margin):
+    """Margins of ``TABLE_LIMITS`` from a SteadyStateResult (dimensionless, >= 0 when met)."""
+    G = vehicle.weight
+    tm = traction_margin
+    power = (np.maximum(res.power_left + res.power_right, 0.0) / vehicle.max_power
+             if vehicle.max_power else np.zeros_like(res.power_left))
+    return np.stack([(tm * res.Fmax_left - np.abs(res.F_left)) / G,
+                     (tm * res.Fmax_right - np.abs(res.F_right)) / G,
+                     res.side_slide_margin, res.rollover_margin_left, res.rollover_margin_right,
+                     1.0 - power])
+
+
+def energy_per_metre(res, drive_efficiency=1.0, regen_efficiency=0.0):
+    """Energy drawn per metre of surface, J/m, from a SteadyStateResult at speed > 0: per track
+    ``max(P, 0) / eta_drive - eta_regen max(-P, 0)`` (DESIGN §7 objective) over the speed."""
+    e = 0.0
+    for p in (res.power_left, res.power_right):
+        e = e + np.maximum(p, 0.0) / drive_efficiency - regen_efficiency * np.maximum(-p, 0.0)
+    return e / np.maximum(res.speed, 1e-9)
+
+
+def heading_table(vehicle, soil, *, speed: float = 1.0, min_radius: float = 10.0,
+                  traction_margin: float = 1.0, max_slope_deg: float = 60.0,
+                  slope_step_deg: float = 0.5, n_headings: int = 144, drive_efficiency: float = 1.0,
+                  regen_efficiency: float = 0.0) -> HeadingTable:
+    """Tabulate the quasi-steady model over slope x heading (DESIGN §4), one vectorised call.
+
+    speed (m/s, > 0) nominal speed; min_radius (m, > 0) radius of the turns checked;
+    traction_margin (-, (0, 1]) fraction of Fmax a track may use; slopes 0..max_slope_deg in steps
+    of slope_step_deg; n_headings uniform headings in [-pi, pi).
+    """
+    from .models.steady_state import steady_state
+
+    for key, val, lo, hi in (("speed", speed, 0.0, math.inf), ("min_radius", min_radius, 0.0, math.inf),
+                             ("traction_margin", traction_margin, 0.0, 1.0 + 1e-12),
+                             ("max_slope_deg", max_slope_deg, 0.0, 89.0),
+                             ("slope_step_deg", slope_step_deg, 0.0, 10.0)):
+        if not (isinstance(val, (int, float)) and lo < val <= hi):
+            raise ValueError(f"{key} = {val!r} is out of range; accepted range ({lo:g}, {hi:g}]")
+    if not (isinstance(n_headings, int) and 8 <= n_headings <= 3600):
+        raise ValueError(f"n_headings = {n_headings!r} is out of range; accepted range [8, 3600]")
+    n_s = int(math.ceil(max_slope_deg / slope_step_deg)) + 1
+    slopes = np.radians(np.linspace(0.0, max_slope_deg, n_s))
+    headings = -math.pi + 2.0 * math.pi * np.arange(n_headings) / n_headings
+    kappa = np.array([0.0, 1.0 / min_radius, -1.0 / min_radius])
+    S, H, K = np.meshgrid(slopes, headings, kappa, indexing="ij")
+    res = steady_state(vehicle, soil, slope=S, heading=H, speed=speed, curvature=K)
+    margins = _limit_margins(vehicle, res, traction_margin)
+    worst = margins.min(axis=0)
+    binding = np.asarray(TABLE_LIMITS, dtype=object)[np.argmin(margins[..., 0], axis=0)]
+    energy = energy_per_metre(res, drive_efficiency, regen_efficiency)[..., 0]
+    psi_c = _critical_heading(vehicle, soil, slopes, headings, worst[..., 0], speed, traction_margin)
+    return HeadingTable(slopes=slopes, headings=headings, speed=float(speed),
+                        min_radius=float(min_radius), traction_margin=float(traction_margin),
+                        straight=worst[..., 0], turn_left=worst[..., 1], turn_right=worst[..., 2],
+                        binding_straight=binding, energy_per_metre=energy, critical_heading=psi_c)
+
+
+def _critical_heading(vehicle, soil, slopes, headings, straight, speed, traction_margin):
+    """Smallest |psi| that can be held straight, per slope: grid bracket, then 40 bisection steps
+    on the model (vectorised over slopes). Straight driving is mirror-symmetric in psi."""
+    from .models.steady_state import steady_state
+
+    up = (headings >= 0.0)
+    psi_grid = headings[up]                        # 0 .. pi - dpsi, ascending
+    ok = straight[:, up] >= 0.0
+    psi_c = np.full(slopes.size, np.nan)
+    first = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
+    psi_c[first == 0] = 0.0
+    todo = np.nonzero(first > 0)[0]
+    if todo.size:
+        lo = psi_grid[first[todo] - 1].copy()     # infeasible
+        hi = psi_grid[first[todo]].copy()         # feasible
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            res = steady_state(vehicle, soil, slope=slopes[todo], heading=mid, speed=speed,
+                               curvature=0.0)
+            good = _limit_margins(vehicle, res, traction_margin).min(axis=0) >= 0.0
+            hi = np.where(good, mid, hi)
+            lo = np.where(good, lo, mid)
+        psi_c[todo] = hi
+    return psi_c
+
+
+@dataclass(frozen=True, eq=False)
+class TraversabilityMap:
+    """A ``HeadingTable`` evaluated on a terrain's cells x planar yaw directions.
+
+    Arrays are indexed ``[row (y), column (x)]`` or ``[row, column, yaw]``; ``x``, ``y`` (m) the
+    cell centres, ``yaws`` (rad from +x, uniform over [0, 2 pi)). ``straight``, ``turn`` (the worse
+    of the left and right minimum-radius turns) are margins (>= 0 traversable); ``cost`` is the
+    energy per *planar* metre (J/m: per surface metre times the stretch); ``critical_heading`` psi_c
+    (rad on the slope; nan where no heading can be held); ``best_yaw`` / ``best_energy`` the
+    cheapest direction that can be held straight and its cost (nan if none).
+    """
+
+    terrain: object
+    table: HeadingTable
+    x: np.ndarray
+    y: np.ndarray
+    yaws: np.ndarray
+    slope: np.ndarray
+    uphill: np.ndarray
+    straight: np.ndarray
+    turn: np.ndarray
+    cost: np.ndarray
+    critical_heading: np.ndarray
+    best_yaw: np.ndarray
+    best_energy: np.ndarray
+
+    @property
+    def fraction_straight(self) -> np.ndarray:
+        """Fraction of yaw directions that can be held straight, per cell."""
+        return np.mean(self.straight >= 0.0, axis=-1)
+
+    @property
+    def fraction_turn(self) -> np.ndarray:
+        """Fraction of yaw directions in which both minimum-radius turns are traversable."""
+        return np.mean(self.turn >= 0.0, axis=-1)
+
+    # -- point lookups for planners (pure Python floats, fast) ---------------------------------
+    def _index(self, x, y, yaw):
+        fx = (x - self.x[0]) / (self.x[1] - self.x[0])
+        fy = (y - self.y[0]) / (self.y[1] - self.y[0])
+        nx, ny = self.x.size, self.y.size
+        fx = min(max(fx, 0.0), nx - 1.000001)
+        fy = min(max(fy, 0.0), ny - 1.000001)
+        i, j = int(fy), int(fx)
+        nyaw = self.yaws.size
+        k = int(round((yaw % (2.0 * math.pi)) / (2.0 * math.pi) * nyaw)) % nyaw
+        return i, j, fy - i, fx - j, k
+
+    def _bilinear(self, arr, x, y, yaw):
+        i, j, wy, wx, k = self._index(x, y, yaw)
+        a = arr[i, j, k] * (1 - wx) + arr[i, j + 1, k] * wx
+        b = arr[i + 1, j, k] * (1 - wx) + arr[i + 1, j + 1, k] * wx
+        return float(a * (1 - wy) + b * wy)
+
+    def margin_at(self, x: float, y: float, yaw: float) -> float:
+        """Straight-driving margin at a planar pose (bilinear in x, y; nearest yaw bin)."""
+        return self._bilinear(self.straight, x, y, yaw)
+
+    def turn_margin_at(self, x: float, y: float, yaw: float) -> float:
+        return self._bilinear(self.turn, x, y, yaw)
+
+    def cost_at(self, x: float, y: float, yaw: float) -> float:
+        """Energy per planar metre at a planar pose, J/m."""
+        return self._bilinear(self.cost, x, y, yaw)
+
+
+def traversability_map(terrain, vehicle, soil, *, speed: float = 1.0, min_radius: float = 10.0,
+                       traction_margin: float = 1.0, n_yaw: int = 72, bounds=None,
+                       resolution: int | None = None, drive_efficiency: float = 1.0,
+                       regen_efficiency: float = 0.0, table: HeadingTable | None = None
+                       ) -> TraversabilityMap:
+    """Evaluate the traversability of ``terrain`` for ``vehicle`` on ``soil`` (see module docstring).
+
+    Cells: a DEM's own samples (inside ``bounds`` if given); other terrains a regular grid of
+    ``resolution`` (default 121) points per side over ``bounds`` (default ``terrain.bounds``; a
+    plane needs ``bounds``). ``n_yaw`` planar directions. The remaining arguments go to
+    ``heading_table``.
+    """
+    from .terrain import ElevationGrid
+
+    if not (isinstance(n_yaw, int) and 8 <= n_yaw <= 720):
+        raise ValueError(f"n_yaw = {n_yaw!r} is out of range; accepted range [8, 720]")
+    b = bounds if bounds is not None else getattr(terrain, "bounds", None)
+    if isinstance(terrain, ElevationGrid) and resolution is None:
+        xs, ys = terrain.x, terrain.y
+        if bounds is not None:
+            xs = xs[(xs >= b[0] - terrain.dx) & (xs <= b[1] + terrain.dx)]
+            ys = ys[(ys >= b[2] - terrain.dy) & (ys <= b[3] + terrain.dy)]
+    else:
+        if b is None:
+            raise ValueError("traversability_map: this terrain has no extent; give bounds = "
+                             "(x_min, x_max, y_min, y_max) in m")
+        n = 121 if resolution is None else int(resolution)
+        if not 4 <= n <= 2000:
+            raise ValueError(f"resolution = {resolution!r} is out of range; accepted range [4, 2000]")
+        xs, ys = np.linspace(b[0], b[1], n), np.linspace(b[2], b[3], n)
+    X, Y = np.meshgrid(xs, ys)                     # [row (y), column (x)]
+    slope = np.asarray(terrain.slope(X, Y), dtype=float)
+    uphill = np.asarray(terrain.uphill(X, Y), dtype=float)
+    if table is None:
+        max_slope = float(np.degrees(slope.max()))
+        table = heading_table(vehicle, soil, speed=speed, min_radius=min_radius,
+                              traction_margin=traction_margin,
+                              max_slope_deg=min(max(5.0, math.ceil(max_slope + 1.0)), 89.0),
+                              drive_efficiency=drive_efficiency, regen_efficiency=regen_efficiency)
+    yaws = 2.0 * math.pi * np.arange(n_yaw) / n_yaw
+    X3, Y3, W3 = X[..., None], Y[..., None], yaws[None, None, :]
+    psi = np.asarray(terrain.heading(np.broadcast_to(X3, X.shape + (n_yaw,)),
+                                     np.broadcast_to(Y3, X.shape + (n_yaw,)),
+                                     np.broadcast_to(W3, X.shape + (n_yaw,))), dtype=float)
+    stretch = np.asarray(terrain.stretch(X3, Y3, W3), dtype=float)
+    S3 = np.broadcast_to(slope[..., None], psi.shape)
+    straight = table.lookup("straight", S3, psi).astype(np.float32)
+    turn = np.minimum(table.lookup("turn_left", S3, psi),
+                      table.lookup("turn_right", S3, psi)).astype(np.float32)
+    cost = (table.lookup("energy_per_metre", S3, psi) * stretch).astype(np.float32)
+    masked = np.where(straight >= 0.0, cost, np.inf)
+    k = np.argmin(masked, axis=-1)
+    best = np.take_along_axis(masked, k[..., None], axis=-1)[..., 0]
+    any_ok = np.isfinite(best)
+    return TraversabilityMap(
+        terrain=terrain, table=table, x=np.asarray(xs, float), y=np.asarray(ys, float), yaws=yaws,
+        slope=slope, uphill=uphill, straight=straight, turn=turn, cost=cost,
+        critical_heading=table.psi_c(slope),
+        best_yaw=np.where(any_ok, yaws[k], np.nan), best_energy=np.where(any_ok, best, np.nan))
