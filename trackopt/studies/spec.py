@@ -1,0 +1,247 @@
+"""Study files: a base problem and what to vary, validated like problem files.
+
+```toml
+name = "switchback_soils"
+base = "steep_climb_switchback.toml"    # a problem file, relative to this file (or inline [problem])
+[problem]                               # optional: problem tables merged over the base
+solver = { intervals = 60 }
+[grid]                                  # every combination (cartesian product)
+"soil.preset" = ["dry_sand", "sandy_loam", "clay"]
+"terrain.slope_deg" = [5, 10, 15, 20, 25]
+[list]                                  # zipped: equal-length lists varied together
+[sample]                                # random cases: n, rng_seed, and per key [low, high]
+n = 10                                  # (uniform) or {choices = [...]}
+rng_seed = 1
+"limits.traction_margin" = [0.6, 1.0]
+[run]
+warm_start = true                       # start each case from its solved neighbour
+```
+
+A varied key is a dotted path into the problem spec (``table.key``); every case is checked with
+``problem_from_dict`` before anything runs, so a bad value is reported with its case, not as a
+failed solve. A case is identified by a hash of its full spec: the same case in another study, or
+in the same study run again, has the same id (that is what lets an interrupted study resume).
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import random
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+_TOP = {"name", "description", "base", "problem", "grid", "list", "sample", "run"}
+_RUN = {"warm_start": bool, "continuation": str}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case of a study: its id (hash of the spec), the varied values and the full problem spec."""
+
+    case_id: str
+    index: int
+    values: dict
+    spec: dict = field(repr=False)
+
+
+def case_hash(spec: dict) -> str:
+    """A stable 16-hex-digit id of a problem spec (canonical JSON, sorted keys)."""
+    text = json.dumps(spec, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _set_path(spec: dict, path: str, value, where: str) -> None:
+    parts = path.split(".")
+    if len(parts) < 2 or not all(parts):
+        raise ValueError(f"{where}: key {path!r} must be a dotted path 'table.key' into the problem "
+                         "(e.g. \"soil.preset\", \"terrain.slope_deg\")")
+    node = spec
+    for p in parts[:-1]:
+        nxt = node.setdefault(p, {})
+        if not isinstance(nxt, dict):
+            raise ValueError(f"{where}: {path!r}: {p!r} is not a table in the problem")
+        node = nxt
+    node[parts[-1]] = value
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study: base problem spec, varied keys and run options."""
+
+    name: str
+    base: dict = field(repr=False)
+    grid: dict = field(default_factory=dict)
+    zipped: dict = field(default_factory=dict)
+    sample: dict = field(default_factory=dict)
+    warm_start: bool = True
+    continuation: str | None = None
+    description: str = ""
+
+    @property
+    def varied(self) -> list[str]:
+        """The varied keys, grid first, then zipped lists, then sampled keys."""
+        keys = list(self.grid) + list(self.zipped)
+        return keys + [k for k in self.sample if k not in ("n", "rng_seed")]
+
+    def cases(self) -> list[Case]:
+        """Expand the study into cases (grid x zipped lists, or the random sample), in an order where
+        consecutive cases differ in one key where possible (neighbours for warm starts)."""
+        combos: list[dict] = []
+        gkeys = list(self.grid)
+        grid_iter = itertools.product(*(self.grid[k] for k in gkeys)) if gkeys else [()]
+        zkeys = list(self.zipped)
+        nz = len(next(iter(self.zipped.values()))) if zkeys else 1
+        for g in grid_iter:
+            for j in range(nz):
+                d = dict(zip(gkeys, g))
+                d.update({k: self.zipped[k][j] for k in zkeys})
+                combos.append(d)
+        if self.sample:
+            rng = random.Random(self.sample.get("rng_seed", 0))
+            skeys = [k for k in self.sample if k not in ("n", "rng_seed")]
+            sampled = []
+            for base in combos:
+                for _ in range(int(self.sample["n"])):
+                    d = dict(base)
+                    for k in skeys:
+                        r = self.sample[k]
+                        d[k] = rng.choice(r["choices"]) if isinstance(r, dict) else rng.uniform(*r)
+                    sampled.append(d)
+            combos = sampled
+        out = []
+        for i, values in enumerate(combos):
+            spec = copy.deepcopy(self.base)
+            for k, v in values.items():
+                _set_path(spec, k, v, "study")
+            out.append(Case(case_id=case_hash(spec), index=i, values=values, spec=spec))
+        return out
+
+    def validate_cases(self) -> list[Case]:
+        """Expand and check every case with ``problem_from_dict``; raises one ValueError naming the
+        case and the key."""
+        from ..io.problem_file import problem_from_dict
+
+        cases = self.cases()
+        if not cases:
+            raise ValueError("the study has no cases")
+        for c in cases:
+            try:
+                problem_from_dict(c.spec)
+            except ValueError as exc:
+                shown = ", ".join(f"{k} = {v!r}" for k, v in c.values.items())
+                raise ValueError(f"case {c.index} ({shown}): {exc}") from None
+        return cases
+
+
+def _check_values(where: str, key: str, values) -> list:
+    if not isinstance(values, list) or not values:
+        raise ValueError(f"{where}.{key!r} must be a non-empty array of values, got {values!r}")
+    return values
+
+
+def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None) -> Study:
+    """Validate a parsed study file and build the ``Study`` (``root``: folder for ``base``)."""
+    if not isinstance(spec, dict):
+        raise ValueError("a study must be a table")
+    unknown = set(spec) - _TOP
+    if unknown:
+        raise ValueError(f"study: unknown key(s) {', '.join(sorted(unknown))} (accepted: "
+                         f"{', '.join(sorted(_TOP))})")
+    if "base" not in spec and "problem" not in spec:
+        raise ValueError("study: give the base problem as base = \"file.toml\" or an inline [problem]")
+    base: dict = {}
+    if "base" in spec:
+        if not isinstance(spec["base"], str):
+            raise ValueError(f"study.base must be a path string, got {spec['base']!r}")
+        path = Path(spec["base"])
+        if not path.is_absolute() and root is not None:
+            path = root / path
+        if not path.is_file():
+            raise FileNotFoundError(f"study.base: problem file {str(path)!r} not found")
+        try:
+            base = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"study.base {path.name}: not valid TOML: {exc}") from None
+    if "problem" in spec:
+        if not isinstance(spec["problem"], dict):
+            raise ValueError("study.problem must be a table of problem tables")
+        base = _merge(base, spec["problem"])
+    grid = spec.get("grid", {})
+    zipped = spec.get("list", {})
+    sample = spec.get("sample", {})
+    for where, table in (("grid", grid), ("list", zipped), ("sample", sample)):
+        if not isinstance(table, dict):
+            raise ValueError(f"study.{where} must be a table")
+    for k, v in grid.items():
+        _check_values("grid", k, v)
+    lengths = {k: len(_check_values("list", k, v)) for k, v in zipped.items()}
+    if len(set(lengths.values())) > 1:
+        raise ValueError("study.list: the arrays must have equal lengths, got "
+                         + ", ".join(f"{k} ({n})" for k, n in lengths.items()))
+    if sample:
+        n = sample.get("n")
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 100000:
+            raise ValueError(f"study.sample.n must be an integer in [1, 100000], got {n!r}")
+        seed = sample.get("rng_seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int):
+            raise ValueError(f"study.sample.rng_seed must be an integer, got {seed!r}")
+        for k, r in sample.items():
+            if k in ("n", "rng_seed"):
+                continue
+            ok = (isinstance(r, list) and len(r) == 2 and all(isinstance(x, (int, float))
+                                                               and not isinstance(x, bool) for x in r)
+                  and r[0] <= r[1]) or (isinstance(r, dict) and set(r) == {"choices"}
+                                        and isinstance(r["choices"], list) and r["choices"])
+            if not ok:
+                raise ValueError(f"study.sample.{k!r} must be [low, high] (low <= high) or "
+                                 f"{{choices = [...]}}, got {r!r}")
+    overlap = (set(grid) & set(zipped)) | ((set(grid) | set(zipped)) & (set(sample) - {"n", "rng_seed"}))
+    if overlap:
+        raise ValueError(f"study: key(s) {', '.join(sorted(overlap))} are varied twice")
+    run = spec.get("run", {})
+    if not isinstance(run, dict):
+        raise ValueError("study.run must be a table")
+    for k, v in run.items():
+        if k not in _RUN:
+            raise ValueError(f"study.run: unknown key {k!r} (accepted: {', '.join(sorted(_RUN))})")
+        if not isinstance(v, _RUN[k]):
+            raise ValueError(f"study.run.{k} must be {_RUN[k].__name__}, got {v!r}")
+    cont = run.get("continuation")
+    varied = list(grid) + list(zipped)
+    if cont is not None and cont not in varied:
+        raise ValueError(f"study.run.continuation = {cont!r} is not a varied key (varied: "
+                         f"{', '.join(varied)})")
+    for key in list(grid) + list(zipped) + [k for k in sample if k not in ("n", "rng_seed")]:
+        _set_path(copy.deepcopy(base), key, None, "study")   # shape check of the path
+    return Study(name=spec.get("name", name), base=base, grid=grid, zipped=zipped, sample=sample,
+                 warm_start=run.get("warm_start", True), continuation=cont,
+                 description=spec.get("description", ""))
+
+
+def load_study(path) -> Study:
+    """Read and validate a study TOML file (messages prefixed with the file name)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"study file {str(path)!r} not found")
+    try:
+        spec = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path.name}: not valid TOML: {exc}") from None
+    try:
+        return study_from_dict(spec, name=path.stem, root=path.parent)
+    except ValueError as exc:
+        raise ValueError(f"{path.name}: {exc}") from None
