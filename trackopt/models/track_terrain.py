@@ -40,10 +40,12 @@ straight driving, zero slip and standstill):
   eps_w = 1e-6 rad/s. This only moves a quadrature breakpoint (the integral is exact for any
   breakpoint): it never changes the model, only the quadrature accuracy when omega ~ eps_w.
 
-Quadrature: Gauss-Legendre, split at the pivot line x0 = -v_t/omega (where Vy changes sign and
+Quadrature: Gauss-Legendre on panels: an entry panel at each end of the patch as wide as the
+shear boundary layer (where the exponential of eq. 1 rises, ~K r omega_s / |V| long: 40 mm for
+Baladi's clay with K = 0.5 mm, so a uniform rule would miss it), then splits at the pivot line x0 = -v_t/omega (where Vy changes sign and
 the lateral stress flips over a width ~|Vx|/omega) and at the zero-slip line
 y0 = (u_t - r omega_s)/omega (where Vx changes sign), each clipped smoothly into the patch, and
-at the kinks of the pressure distribution. ``nodes = (nx, ny)`` per panel; the default (12, 3)
+at the kinks of the pressure distribution. ``nodes = (nx, ny)`` per panel; the default (10, 3)
 reaches 1e-4 relative against a 96 x 24 reference on Tang's and Baladi's cases
 (tests/test_track_terrain.py).
 """
@@ -61,7 +63,10 @@ from .. import _sym as s
 from .pressure import Uniform
 
 #: Default Gauss-Legendre nodes per panel (along the track, across it).
-DEFAULT_NODES = (12, 3)
+DEFAULT_NODES = (10, 3)
+#: Width of the entry panels in shear-layer units: the layer where j grows to ENTRY_LAYER K,
+#: ENTRY_LAYER K |r omega_s| / |slip velocity|, clipped to [ENTRY_MIN, ENTRY_MAX] L.
+ENTRY_LAYER, ENTRY_MIN, ENTRY_MAX = 8.0, 1e-3, 0.2
 
 
 @dataclass(frozen=True)
@@ -157,10 +162,15 @@ def track_forces(soil, *, u_t, v_t, omega, rim_speed, normal_load, length, width
     inv_w = omega / (omega * omega + reg.yaw_rate ** 2)
     x0 = -v_t * inv_w
     y0 = (u_t - rim_speed) * inv_w
-    # along the track: fixed breakpoints of the pressure, each sub-interval split at the pivot line
-    edges = [-0.5 * L, *sorted(pressure.breakpoints(L)), 0.5 * L]
-    x_panels = []
-    for lo, hi in zip(edges[:-1], edges[1:]):
+    # along the track: an entry panel at each end, as wide as the shear boundary layer (the shear
+    # displacement reaches ENTRY_LAYER K within it), then the kinks of the pressure distribution,
+    # each sub-interval split at the pivot line
+    vc = s.sqrt((u_t - rim_speed) ** 2 + v_t * v_t + reg.slip**2)
+    layer = ENTRY_LAYER * soil.shear_modulus * s.smooth_abs(rim_speed, reg.rim_speed) / vc
+    d = s.smooth_clip(layer, L * ENTRY_MIN, L * ENTRY_MAX, L * ENTRY_MIN)
+    inner = [-0.5 * L + d, *sorted(pressure.breakpoints(L)), 0.5 * L - d]
+    x_panels = [(-0.5 * L, inner[0]), (inner[-1], 0.5 * L)]
+    for lo, hi in zip(inner[:-1], inner[1:]):
         x_panels.extend(_panels(lo, hi, x0, reg.clip))
     y_panels = _panels(-0.5 * b, 0.5 * b, y0, reg.clip)
     Fx = Fy = Mz = 0.0
