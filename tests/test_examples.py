@@ -34,7 +34,8 @@ def ran(tmp_path_factory):
     return get
 
 
-@pytest.mark.parametrize("script", sorted(CASES))
+@pytest.mark.parametrize("script", [pytest.param(s, marks=pytest.mark.slow) if s.startswith("almilli")
+                                    else s for s in sorted(CASES)])
 def test_example_writes_its_figures_and_its_claims_hold(script, ran):
     p, tmp_path = ran(script)
     assert p.returncode == 0, p.stdout + p.stderr

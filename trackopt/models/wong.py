@@ -355,6 +355,8 @@ class WongLateral:
         log-spaced from 20 km down to max(B/2 + b, 1 m)); curvature 0 is always added (solved at
         R = 100 km, in the linear range of the shear law). ``shear`` in ``SHEAR_LAWS``,
         ``moment`` in ``MOMENT_REFERENCES``, ``nodes`` = Gauss points (per panel along, across).
+        The interpolant is a cubic B-spline (C2) when each grid dimension has >= 4 nodes; a
+        coarser grid gets a lower degree (2 speeds: linear in speed, only C0 across nodes).
         """
         _check_choice("shear", shear, SHEAR_LAWS)
         _check_choice("moment", moment, MOMENT_REFERENCES)
@@ -400,8 +402,10 @@ class WongLateral:
         ns, nk = len(self.speeds), len(self.curvatures)
         vals = np.asarray(self.table).reshape(ns, nk)
         # casadi wants the first grid dimension fastest (Fortran order)
+        # cubic where the grid allows it (a cubic B-spline needs 4 nodes per dimension)
+        degree = [min(3, ns - 1), min(3, nk - 1)]
         return ca.interpolant("wong_mu_over_kappa", "bspline", [list(self.speeds), list(self.curvatures)],
-                              vals.ravel(order="F").tolist())
+                              vals.ravel(order="F").tolist(), {"degree": degree})
 
     @property
     def speed_max(self) -> float:
