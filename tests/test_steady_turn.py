@@ -119,13 +119,29 @@ def test_side_slope_turn_solves_and_loads_the_downhill_track():
 
 def test_spin_out_is_reported_as_a_failure_not_a_wrong_root():
     """70 km/h with Delta u/u = 0.3 asks for more than the sand's lateral capacity (tan 39 deg =
-    0.81 g): the steady branch ends near 0.73 g; Newton from a cold start would return a spin-out
-    root, continuation reports the end of the branch instead."""
+    0.81 g): the steady branch ends near 0.73 g, and continuation reports the end of the branch
+    (Newton from a cold start does not converge there either)."""
     r = steady_turn(TANG, SAND, speed=70 / 3.6, speed_difference_ratio=0.3)
     assert r.status == "failed"
     assert "continuation stalled" in r.message or "spins out" in r.message
     assert abs(r.lateral_acceleration) / 9.81 < math.tan(SAND.friction_angle)
     assert abs(math.degrees(r.side_slip)) < 45
+
+
+def test_continuation_stays_on_the_branch_where_a_second_root_exists():
+    """At 70 km/h, Delta u/u = 0.15 the equations have two roots: side-slip -9.0 deg (the branch
+    from straight running) and -25.7 deg (reached by Newton from beta = -0.5 rad): the latter is
+    the kind of spin-out root continuation must not return."""
+    import numpy as np_
+    from trackopt.models.pressure import Trapezoid
+    from trackopt.models.steady_turn import _functions, _newton
+    from trackopt.models.track_terrain import DEFAULT_NODES, Regularisation
+    V = 70 / 3.6
+    r = steady_turn(TANG, SAND, speed=V, speed_difference_ratio=0.15)
+    assert r.ok and math.degrees(r.side_slip) == pytest.approx(-9.0, abs=0.5)
+    fres, _, _ = _functions(TANG, SAND, Trapezoid(), DEFAULT_NODES, Regularisation())
+    z, _, _, ok = _newton(fres, [-0.5, 0.3, V], np_.array([V, 0.15, 0.0, 0.0, 0.0]), max_iter=100)
+    assert ok and math.degrees(z[0]) < -20
 
 
 def test_continuation_path_starts_straight_and_ends_at_the_input():
