@@ -12,6 +12,7 @@ measured steering ratio and speed, model curves at fixed speeds, and the no-slip
 from __future__ import annotations
 
 import argparse
+import os
 
 import numpy as np
 
@@ -33,8 +34,12 @@ def test107_like_history(t, r):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="baladi1981_field_data.png", help="figure file")
+    ap.add_argument("--out", default="baladi1981_field_data.png",
+                    help="figure file, or an existing directory to write baladi1981_field_data.png into")
+    ap.add_argument("--quick", action="store_true", help="fewer model points (for tests)")
     args = ap.parse_args(argv)
+    if os.path.isdir(args.out):
+        args.out = os.path.join(args.out, "baladi1981_field_data.png")
     veh, soil = trackopt.vehicles["apc"], trackopt.soils["new_ground_clay"]
     fig, ax = new_figure(1, 3, figsize=(16, 5))
     a, b, c = ax[0]
@@ -55,7 +60,7 @@ def main(argv=None):
                    mfc="white" if w["steering_ratio_uncertain"] else "k")
         a.plot([e], [r.radius / FT], "C3o", ms=6)
         a.annotate(w["test"], (e, meas / FT), textcoords="offset points", xytext=(5, 4), fontsize=8)
-    es = np.linspace(1.03, 1.65, 25)
+    es = np.linspace(1.03, 1.65, 9 if args.quick else 25)
     for sp, col in ((5.0, "C0"), (8.0, "C2")):
         rr = [steady_turn(veh, soil, speed=sp, steering_ratio=e) for e in es]
         a.plot(es, [x.radius / FT if x.ok else np.nan for x in rr], "-", color=col, lw=1,

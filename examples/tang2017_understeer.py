@@ -11,6 +11,7 @@ Delta u/u = 0.05, and the under-steer parameters at 55 km/h against the paper's.
 from __future__ import annotations
 
 import argparse
+import os
 import math
 
 import numpy as np
@@ -26,9 +27,12 @@ DELTA = 0.05
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="tang2017_understeer.png", help="figure file")
+    ap.add_argument("--out", default="tang2017_understeer.png",
+                    help="figure file, or an existing directory to write tang2017_understeer.png into")
     ap.add_argument("--quick", action="store_true", help="fewer speeds (for tests)")
     args = ap.parse_args(argv)
+    if os.path.isdir(args.out):
+        args.out = os.path.join(args.out, "tang2017_understeer.png")
     veh, soil = trackopt.vehicles["tang2017"], trackopt.soils["tang_sand"]
     kmh = np.linspace(40, 70, 4 if args.quick else 13)
     speeds = kmh / 3.6

@@ -89,7 +89,8 @@ def test_example_baladi1981_field_data_runs(tmp_path):
     from pathlib import Path
     out = tmp_path / "baladi.png"
     script = Path(__file__).resolve().parents[1] / "examples" / "baladi1981_field_data.py"
-    res = subprocess.run([sys.executable, str(script), "--out", str(out)], capture_output=True,
+    res = subprocess.run([sys.executable, str(script), "--out", str(out), "--quick"],
+                         capture_output=True,
                          text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert out.stat().st_size > 10_000

@@ -39,6 +39,11 @@ from .transient import OUTPUT_NAMES, vehicle_forces
 
 _TOL = 1e-10
 _MAX_NEWTON = 25
+#: Newton iterations allowed per continuation step (a good predictor converges in a few; failing
+#: fast and halving the step is cheaper than iterating far from the branch).
+_MAX_STEP_NEWTON = 15
+#: Smallest continuation step (fraction of the steering input) before the branch is declared ended.
+_MIN_STEP = 2e-4
 
 
 def _check_number(name, value, lo=None, hi=None, lo_open=False, unit=""):
@@ -271,12 +276,12 @@ def steady_turn(vehicle, soil, *, speed, steering_ratio=None, speed_difference_r
         steps += 1
         lam_new = min(1.0, lam + dlam)
         guess = z if z_prev is None else z + (z - z_prev) * (lam_new - lam) / (lam - lam_prev)
-        zn, nr, its, conv = _newton(fres, guess, params(lam_new))
+        zn, nr, its, conv = _newton(fres, guess, params(lam_new), max_iter=_MAX_STEP_NEWTON)
         total_its += its
         jump = conv and abs(zn[0] - z[0]) > max_step_sideslip
         if not conv or jump or not np.all(np.isfinite(zn)):
             dlam *= 0.5
-            if dlam < 1e-5:
+            if dlam < _MIN_STEP:
                 ok = False
                 message = (f"continuation stalled at {lam:.4f} of the steering input "
                            f"(Delta = {lam * delta:.4g}): the steady-turn branch ends (spin-out or "
