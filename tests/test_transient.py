@@ -139,19 +139,20 @@ def test_a_spatially_varying_terrain_works_through_the_terrain_interface():
     assert np.ptp(sim.heading) > 0.1     # the heading on the slope changes as it drives past
 
 
-@pytest.mark.parametrize("case", ["tang", "apc", "tang-slope"])
+@pytest.mark.parametrize("case", ["tang", "apc", "tang-cg-rearward-dual"])
 def test_simulated_steady_state_equals_steady_turn(case):
     veh, soil = (APC, CLAY) if case == "apc" else (TANG, SAND)
-    r = veh.sprocket_radius
-    slope = 0.0
+    kw = {}
+    if case == "tang-cg-rearward-dual":
+        veh, kw = veh.replace(cg_offset=-0.2), dict(pressure="dual:0.2")
     ur, delta = 7.0, 0.08
     st = steady_turn(veh, soil, speed=ur, speed_difference_ratio=delta, speed_reference="sprocket",
-                     slope=slope)
+                     **kw)
     assert st.ok
     t = np.linspace(0.0, 40.0, 41)
     u = np.column_stack([np.full(t.size, st.sprocket_speed_left),
                          np.full(t.size, st.sprocket_speed_right)])
-    sim = simulate(veh, soil, FLAT, u, t, x0=[0, 0, 0, ur, 0, 0])
+    sim = simulate(veh, soil, FLAT, u, t, x0=[0, 0, 0, ur, 0, 0], **kw)
     assert sim.status == "ok"
     assert sim.omega[-1] == pytest.approx(st.yaw_rate, rel=1e-6)
     assert sim.v[-1] == pytest.approx(st.outputs["v"], rel=1e-6)
