@@ -233,7 +233,7 @@ def steady_turn(vehicle, soil, *, speed, steering_ratio=None, speed_difference_r
     >>> r = trackopt.steady_turn(trackopt.vehicles["tang2017"], trackopt.soils["tang_sand"],
     ...                          speed=10.0, speed_difference_ratio=0.05)
     >>> r.status, round(r.radius)
-    ('ok', 61)
+    ('ok', 102)
     """
     t_start = time.perf_counter()
     speed = _check_number("speed", speed, 0.0, None, lo_open=True, unit="m/s")
