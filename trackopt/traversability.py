@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Names of the limits a table entry is checked against.
+#: Floor of the planning cost, as a fraction of the energy per metre on flat ground.
+COST_FLOOR = 0.02
 TABLE_LIMITS = ("traction_left", "traction_right", "side_slide", "rollover_left", "rollover_right",
                 "power")
 
@@ -176,7 +178,8 @@ class TraversabilityMap:
     Arrays are indexed ``[row (y), column (x)]`` or ``[row, column, yaw]``; ``x``, ``y`` (m) the
     cell centres, ``yaws`` (rad from +x, uniform over [0, 2 pi)). ``straight``, ``turn`` (the worse
     of the left and right minimum-radius turns) are margins (>= 0 traversable); ``cost`` is the
-    energy per *planar* metre (J/m: per surface metre times the stretch); ``critical_heading`` psi_c
+    energy per *planar* metre (J/m: per surface metre times the stretch, floored at ``COST_FLOOR`` x the flat-ground
+    value and capped where the heading cannot be held); ``critical_heading`` psi_c
     (rad on the slope; nan where no heading can be held); ``best_yaw`` / ``best_energy`` the
     cheapest direction that can be held straight and its cost (nan if none).
     """
@@ -207,8 +210,9 @@ class TraversabilityMap:
 
     # -- point lookups for planners (pure Python floats, fast) ---------------------------------
     def _index(self, x, y, yaw):
-        fx = (x - self.x[0]) / (self.x[1] - self.x[0])
-        fy = (y - self.y[0]) / (self.y[1] - self.y[0])
+        x0, dx, y0, dy = self._grid()
+        fx = (x - x0) / dx
+        fy = (y - y0) / dy
         nx, ny = self.x.size, self.y.size
         fx = min(max(fx, 0.0), nx - 1.000001)
         fy = min(max(fy, 0.0), ny - 1.000001)
@@ -217,22 +221,37 @@ class TraversabilityMap:
         k = int(round((yaw % (2.0 * math.pi)) / (2.0 * math.pi) * nyaw)) % nyaw
         return i, j, fy - i, fx - j, k
 
-    def _bilinear(self, arr, x, y, yaw):
+    def _grid(self):
+        g = self.__dict__.get("_grid_cache")
+        if g is None:
+            g = self.__dict__["_grid_cache"] = (float(self.x[0]), float(self.x[1] - self.x[0]),
+                                                float(self.y[0]), float(self.y[1] - self.y[0]))
+        return g
+
+    def _lists(self, name):
+        cache = self.__dict__.setdefault("_list_cache", {})
+        if name not in cache:
+            cache[name] = getattr(self, name).tolist()     # nested lists: fast scalar access
+        return cache[name]
+
+    def _bilinear(self, name, x, y, yaw):
+        arr = self._lists(name)
         i, j, wy, wx, k = self._index(x, y, yaw)
-        a = arr[i, j, k] * (1 - wx) + arr[i, j + 1, k] * wx
-        b = arr[i + 1, j, k] * (1 - wx) + arr[i + 1, j + 1, k] * wx
+        r0, r1 = arr[i], arr[i + 1]
+        a = r0[j][k] * (1 - wx) + r0[j + 1][k] * wx
+        b = r1[j][k] * (1 - wx) + r1[j + 1][k] * wx
         return float(a * (1 - wy) + b * wy)
 
     def margin_at(self, x: float, y: float, yaw: float) -> float:
         """Straight-driving margin at a planar pose (bilinear in x, y; nearest yaw bin)."""
-        return self._bilinear(self.straight, x, y, yaw)
+        return self._bilinear("straight", x, y, yaw)
 
     def turn_margin_at(self, x: float, y: float, yaw: float) -> float:
-        return self._bilinear(self.turn, x, y, yaw)
+        return self._bilinear("turn", x, y, yaw)
 
     def cost_at(self, x: float, y: float, yaw: float) -> float:
         """Energy per planar metre at a planar pose, J/m."""
-        return self._bilinear(self.cost, x, y, yaw)
+        return self._bilinear("cost", x, y, yaw)
 
 
 def traversability_map(terrain, vehicle, soil, *, speed: float = 1.0, min_radius: float = 10.0,
@@ -284,7 +303,14 @@ def traversability_map(terrain, vehicle, soil, *, speed: float = 1.0, min_radius
     straight = table.lookup("straight", S3, psi).astype(np.float32)
     turn = np.minimum(table.lookup("turn_left", S3, psi),
                       table.lookup("turn_right", S3, psi)).astype(np.float32)
-    cost = (table.lookup("energy_per_metre", S3, psi) * stretch).astype(np.float32)
+    cost = table.lookup("energy_per_metre", S3, psi) * stretch
+    # where a heading cannot be held the model's power runs away (slip -> 1): cap the cost at 10x
+    # the dearest holdable direction, and floor it at 2 % of the cheapest climb-free cost (a
+    # descent without recuperation costs nothing, which would make detours free for a planner)
+    ok = straight >= 0.0
+    hi = 10.0 * float(np.max(cost[ok])) if ok.any() else 1.0
+    flat = float(table.lookup("energy_per_metre", 0.0, 0.0))
+    cost = np.clip(cost, COST_FLOOR * flat, max(hi, COST_FLOOR * flat)).astype(np.float32)
     masked = np.where(straight >= 0.0, cost, np.inf)
     k = np.argmin(masked, axis=-1)
     best = np.take_along_axis(masked, k[..., None], axis=-1)[..., 0]
