@@ -1,0 +1,116 @@
+"""Terrains: plane geometry exact, Gaussian hills closed-form, the DEM interpolant against an
+analytic hill, the Jacksboro DEM's extent, and problem-file validation (issue 5)."""
+
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from trackopt.terrain import ElevationGrid, Hill, Hills, Plane, metres_per_degree, terrain_from_spec
+
+
+@pytest.mark.parametrize("slope_deg,uphill_deg", [(0.0, 90.0), (12.0, 90.0), (25.0, 30.0), (40.0, -135.0)])
+def test_plane_slope_and_uphill_exact(slope_deg, uphill_deg):
+    p = Plane(math.radians(slope_deg), math.radians(uphill_deg))
+    x, y = np.array([0.0, 13.0, -40.0]), np.array([0.0, 7.0, 100.0])
+    assert np.allclose(p.slope(x, y), math.radians(slope_deg), atol=1e-9)
+    if slope_deg > 0:
+        d = np.angle(np.exp(1j * (p.uphill(x, y) - math.radians(uphill_deg))))
+        assert np.allclose(d, 0.0, atol=1e-8)     # the 1e-9 flat-ground regularisation
+        # driving along the uphill direction is heading 0 on the slope
+        assert np.allclose(p.heading(x, y, math.radians(uphill_deg)), 0.0, atol=1e-8)
+
+
+_HILL = Hills((Hill(100.0, 80.0, 30.0, 50.0, 60.0), Hill(160.0, 150.0, -12.0, 45.0)),
+              slope_angle=math.radians(5.0), uphill_direction=math.radians(60.0))
+
+
+def test_hills_gradient_matches_casadi_derivative():
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    z = _HILL.elevation(x, y)
+    g = ca.Function("g", [x, y], [ca.gradient(z, ca.vertcat(x, y))])
+    for px, py in [(90.0, 70.0), (150.0, 160.0), (0.0, 0.0)]:
+        assert np.allclose(np.ravel(g(px, py)), _HILL.gradient(px, py), rtol=1e-12, atol=1e-14)
+
+
+def _sampled_hill(h=1.0):
+    xs, ys = np.arange(0.0, 240.0 + h / 2, h), np.arange(0.0, 220.0 + h / 2, h)
+    X, Y = np.meshgrid(xs, ys)
+    return ElevationGrid(_HILL.elevation(X, Y), h, h)
+
+
+def test_interpolant_reproduces_analytic_hill():
+    """Cubic B-spline through samples 1 m apart of hills with 45-60 m widths: elevation and
+    gradient within 1e-6 relative (of the elevation range / the largest gradient) inside."""
+    dem = _sampled_hill(1.0)
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(20, 220, 400), rng.uniform(20, 200, 400)
+    z_ref, (gx_ref, gy_ref) = _HILL.elevation(x, y), _HILL.gradient(x, y)
+    z, (gx, gy) = dem.elevation(x, y), dem.gradient(x, y)
+    zscale = np.ptp(dem.z)
+    gscale = np.max(np.hypot(gx_ref, gy_ref))
+    assert np.max(np.abs(z - z_ref)) / zscale < 1e-6
+    assert np.max(np.hypot(gx - gx_ref, gy - gy_ref)) / gscale < 1e-6
+
+
+def test_interpolant_symbolic_and_numeric_agree():
+    dem = _sampled_hill(4.0)
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    f = ca.Function("f", [x, y], [dem.slope(x, y), dem.heading(x, y, 0.3)])
+    s_sym, h_sym = (float(v) for v in f(101.0, 77.0))
+    assert s_sym == pytest.approx(dem.slope(101.0, 77.0), rel=1e-12)
+    assert h_sym == pytest.approx(dem.heading(101.0, 77.0, 0.3), rel=1e-12)
+    # gradient is the exact derivative of the interpolated elevation (C2 spline)
+    jac = ca.Function("j", [x, y], [ca.gradient(dem.elevation(x, y), ca.vertcat(x, y))])
+    assert np.allclose(np.ravel(jac(101.0, 77.0)), dem.gradient(101.0, 77.0), rtol=1e-10)
+
+
+def test_jacksboro_extent():
+    dem = ElevationGrid.jacksboro()
+    assert dem.z.shape == (344, 403)
+    mx, my = metres_per_degree(36.59)
+    assert dem.dx == pytest.approx(mx / 1200, rel=1e-3)      # 3 arc-seconds
+    assert dem.dy == pytest.approx(my / 1200, rel=1e-3)
+    assert 70 < dem.dx < 80 and 90 < dem.dy < 95
+    assert dem.bounds[0] == 0.0 and dem.bounds[2] == 0.0
+    assert dem.bounds[1] == pytest.approx(402 * dem.dx)
+    assert dem.z.min() == 236 and dem.z.max() == 1076
+
+
+def test_dem_window_keeps_coordinates():
+    full = ElevationGrid.jacksboro()
+    w = terrain_from_spec({"type": "dem", "source": "jacksboro", "x_min": 5000.0,
+                           "x_max": 8000.0, "y_min": 4000.0, "y_max": 6000.0})
+    assert w.bounds[0] <= 5000.0 and w.bounds[1] >= 8000.0
+    i, j = 80, 55
+    assert float(w.elevation(full.x[i], full.y[j])) == pytest.approx(full.z[j, i], abs=1e-6)
+
+
+def test_npy_and_npz_roundtrip(tmp_path):
+    z = np.add.outer(np.linspace(0, 10, 12), np.linspace(0, 5, 15))   # rows = north index
+    np.save(tmp_path / "dem.npy", z[::-1])                            # file: row 0 north
+    d = terrain_from_spec({"type": "dem", "path": str(tmp_path / "dem.npy"), "dx": 2.0, "dy": 3.0})
+    assert d.bounds == (0.0, 28.0, 0.0, 33.0)
+    assert float(d.elevation(0.0, 0.0)) == pytest.approx(0.0, abs=1e-9)
+    np.savez(tmp_path / "dem.npz", elevation=z[::-1], dx=2.0, dy=3.0)
+    d2 = terrain_from_spec({"type": "dem", "path": str(tmp_path / "dem.npz")})
+    assert float(d2.elevation(10.0, 12.0)) == pytest.approx(float(d.elevation(10.0, 12.0)))
+
+
+@pytest.mark.parametrize("spec,key", [
+    ({"type": "dem"}, "source"),
+    ({"type": "dem", "source": "everest"}, "terrain.source"),
+    ({"type": "dem", "source": "jacksboro", "x_min": -10.0}, "terrain.x_min"),
+    ({"type": "dem", "source": "jacksboro", "x_mni": 1.0}, "x_mni"),
+    ({"type": "dem", "source": "jacksboro", "smoothing": -1.0}, "terrain.smoothing"),
+    ({"type": "dem", "path": "/nonexistent/dem.npz"}, "terrain.path"),
+    ({"type": "hills", "hills": [{"x": 0.0, "y": 0.0, "height": 1.0}]}, "sigma"),
+    ({"type": "hills", "hills": [{"x": 0.0, "y": 0.0, "height": 1.0, "sigma": 0.0}]}, "sigma"),
+    ({"type": "hills", "hills": [{"x": 0.0, "y": 0.0, "height": 1.0, "sigma": 1.0, "h": 2}]}, "h"),
+    ({"type": "plane", "slope_deg": 90.0}, "terrain.slope_deg"),
+    ({"type": "volcano"}, "terrain.type"),
+])
+def test_bad_terrain_spec_names_the_key(spec, key):
+    with pytest.raises((ValueError, FileNotFoundError), match=key.replace(".", r"\.")):
+        terrain_from_spec(spec)
