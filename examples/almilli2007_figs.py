@@ -52,7 +52,7 @@ def main(argv=None):
         r_min[v] = 1.0 / k_grid[feas[i]].max()
         mu = wong.mu(v, 1.0 / radii)
         mu_curves[f"V = {v:g} m/s (general theory)"] = np.where(radii >= r_min[v], mu, np.nan)
-    emp = lateral_resistance_coefficient(sand.lateral_coefficient_max, sand.a_e, kar.tread, 1.0 / radii)
+    emp = lateral_resistance_coefficient(sand.lateral_coefficient_max(kar), sand.a_e, kar.tread, 1.0 / radii)
     mu_curves["seed 000 eq. 19 (empirical; Kar's Crosheck fit not given)"] = emp
     path6 = os.path.join(args.out, "almilli2007_fig6_mu_t.png")
     plot_family(radii, mu_curves, xlabel="turning radius R (m)", ylabel="mu_t", logx=True,
@@ -94,7 +94,7 @@ def main(argv=None):
             cells.append(f"{t.mu_t:7.3f}" if t.converged else "      -")
         print(f"  {v:7.4g} | " + " | ".join(cells) + f" | {r_min[v]:.1f}")
     print("  eq. 19  | " + " | ".join(
-        f"{float(lateral_resistance_coefficient(sand.lateral_coefficient_max, sand.a_e, kar.tread, 1 / R)):7.3f}"
+        f"{float(lateral_resistance_coefficient(sand.lateral_coefficient_max(kar), sand.a_e, kar.tread, 1 / R)):7.3f}"
         for R in show))
     rows = []
     m15 = [table[v, 15.0] for v in SPEEDS]

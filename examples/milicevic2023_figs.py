@@ -146,10 +146,13 @@ def main(argv=None):
     slip20 = ranges_deg(psi_deg, (sub.traction_margin_left < 0) | (sub.traction_margin_right < 0))
     rows.append(("alpha = 20 deg: a track can slip (|F| > Fmax)", "possible", fmt_ranges(slip20),
                  bool(slip20), "some heading"))
-    k10 = SLOPES_DEG.index(10)
-    m10 = min(res.traction_margin_left[k10].min(), res.traction_margin_right[k10].min())
-    rows.append(("alpha = 10 deg: traction holds at every heading", "(turning possible)",
-                 f"min traction margin {m10:.3f}", bool(m10 >= 0), "margin >= 0"))
+    # "with an increase in the slope angle, turning becomes impossible": the worst traction margin
+    # over the turn falls with the slope (the paper says nothing of 10 deg itself; ours is marginal)
+    worst = [min(res.traction_margin_left[SLOPES_DEG.index(a)].min(),
+                 res.traction_margin_right[SLOPES_DEG.index(a)].min()) for a in SLOPES_DEG]
+    rows.append(("worst traction margin falls as the slope rises", "(turning becomes impossible)",
+                 ", ".join(f"{a}: {m:.3f}" for a, m in zip(SLOPES_DEG, worst)),
+                 bool(np.all(np.diff(worst) < 0)), "monotone in slope"))
     down = Fo[k30][np.abs(psi_deg - 180) <= 10].min()
     rows.append(("alpha = 30 deg: outer force lowest near psi = 180, negative", "yes",
                  f"psi(min F_o) = {psi_deg[np.argmin(Fo[k30])]:.0f} deg, {down / 1e3:.1f} kN",

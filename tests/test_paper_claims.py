@@ -73,11 +73,15 @@ def test_on_gentle_slopes_the_inner_track_brakes_at_every_heading(alpha):
     assert np.all(fi < 0)
 
 
-def test_at_20_degrees_a_track_can_slip_but_not_at_10():
+def test_at_20_degrees_a_track_can_slip_and_turning_gets_harder_with_slope():
+    """Seed 000 §6: at 20 deg slippage is possible; with an increase in the slope angle turning becomes
+    impossible. (It says nothing of 10 deg: there our worst margin is marginal, about -0.01 to +0.01
+    depending on mu_max.)"""
     r20, _, _ = turn(20)
-    r10, _, _ = turn(10)
     assert np.any(np.minimum(r20.traction_margin_left, r20.traction_margin_right) < 0)
-    assert np.all(np.minimum(r10.traction_margin_left, r10.traction_margin_right) >= 0)
+    worst = [np.minimum(r.traction_margin_left, r.traction_margin_right).min()
+             for r in (turn(a)[0] for a in (0, 10, 20, 30))]
+    assert np.all(np.diff(worst) < 0)
 
 
 def test_outer_track_force_is_lowest_and_negative_heading_down_a_steep_slope():

@@ -82,7 +82,7 @@ def test_flat_thrusts_equal_wongs_equations(V, R):
 def eq24(veh, soil, alpha, psi, V, R):
     """Seed 000 eqs. 19, 22, 24 in their printed radius form (with the sin/cos of eq. 20 as in
     eqs. 21-26): mu, s0 and Mr for a left turn of radius R > 0."""
-    mu = soil.lateral_coefficient_max / (soil.a_e + (1 - soil.a_e) * (R / veh.tread + 0.5))
+    mu = soil.lateral_coefficient_max(veh) / (soil.a_e + (1 - soil.a_e) * (R / veh.tread + 0.5))
     q = V**2 / (G * R) - math.sin(alpha) * math.sin(psi)
     s0 = veh.contact_length / 2 * q / (mu * math.cos(alpha))
     Mr = mu * veh.weight * math.cos(alpha) * veh.contact_length / 4 * (

@@ -26,7 +26,10 @@ _LAZY = {
     # transient model (DESIGN §5)
     "simulate": "trackopt.simulate", "steady_turn": "trackopt.models.steady_turn",
     "understeer_parameter": "trackopt.models.steady_turn",
-    "yaw_velocity_gain": "trackopt.models.steady_turn",
+    "yaw_velocity_gain": "trackopt.models.steady_turn", "TurnResult": "trackopt.models.steady_turn",
+    "SimulationResult": "trackopt.simulate",
+    "Uniform": "trackopt.models.pressure", "Trapezoid": "trackopt.models.pressure",
+    "DualTrapezoid": "trackopt.models.pressure",
     # optimal control (DESIGN §7)
     "Problem": "trackopt.problem", "load_problem": "trackopt.io.problem_file",
     "solve": "trackopt.solvers", "Result": "trackopt.result",

@@ -115,8 +115,9 @@ class Vehicle(_Params):
     yaw_inertia: float | None = _f("yaw moment of inertia about the CG; None: a uniform box, "
                                    "m (l^2 + B^2) / 12", "kg m^2", 0.0, None, lo_open=True,
                                    default=None, optional=True)
-    cg_offset: float = _f("longitudinal offset of the CG ahead of the patch centre (Tang's l_x, "
-                          "Baladi's C)", "m", None, None, default=0.0)
+    cg_offset: float = _f("longitudinal offset of the CG AHEAD of the patch centre (Tang's l_x is "
+                          "positive rearward: cg_offset = -l_x; Baladi's C)", "m", None, None,
+                          default=0.0)
     drag_coefficient: float = _f("aerodynamic drag coefficient C_D", "-", 0.0, None, default=0.0)
     frontal_area: float = _f("frontal area A for aerodynamic drag", "m^2", 0.0, None, default=0.0)
     mass_coefficient: float = _f("mass coefficient delta for rotating inertia (seed 000 eq. 15-16)",
@@ -184,7 +185,7 @@ class Soil(_Params):
     rolling_fs: float = _f("speed term f_s of the rolling-resistance coefficient (seed 000 eq. 5)",
                            "s/m", 0.0, None, default=0.0)
     mu_max: float | None = _f("lateral-resistance coefficient at R = B/2 (seed 000 eq. 19); None: "
-                              "tan(friction_angle)", "-", 0.0, None, lo_open=True, default=None,
+                              "the soil's lateral capacity tan(phi) + 2 A c / G for the vehicle", "-", 0.0, None, lo_open=True, default=None,
                               optional=True)
     a_e: float = _f("empirical coefficient a of seed 000 eq. 19 (0.85 or 0.925)", "-", 0.0, 1.0,
                     lo_open=True, hi_open=True, default=0.85)
@@ -207,10 +208,16 @@ class Soil(_Params):
         """True when the Bekker parameters are given (sinkage, compaction, bulldozing)."""
         return self.n is not None
 
-    @property
-    def lateral_coefficient_max(self) -> float:
-        """mu_max of seed 000 eq. 19 (the given one, or tan(phi))."""
-        return self.mu_max if self.mu_max is not None else math.tan(self.friction_angle)
+    def lateral_coefficient_max(self, vehicle=None) -> float:
+        """mu_max of seed 000 eq. 19: the given one, or else the Mohr-Coulomb lateral capacity of both
+        patches per unit weight on flat ground, tan(phi) + 2 A c / G (a pivot turn slews the whole
+        patch sideways, mobilising c and sigma tan(phi) everywhere); without a vehicle, tan(phi)."""
+        if self.mu_max is not None:
+            return self.mu_max
+        mu = math.tan(self.friction_angle)
+        if vehicle is not None:
+            mu += 2.0 * vehicle.contact_area * self.cohesion / vehicle.weight
+        return mu
 
     @property
     def coulomb_friction(self) -> float:

@@ -89,8 +89,9 @@ vehicles = PresetRegistry("vehicle", {
         mass=20380.0, contact_length=4.51, tread=2.84, track_width=0.38, cg_height=1.11,
         sprocket_radius=0.26, cg_offset=0.0, name="tang2017",
         source="seed 003 (Tang et al. 2017) Table 1: m = 20380 kg, L = 4.51 m, B = 2.84 m, "
-               "b = 0.38 m, h = 1.11 m, r = 0.26 m. Table 1 also lists l_x = 0.358 m; Section 5 "
-               "takes l_x = 0 as its baseline (and studies 0.2 m), so the preset uses cg_offset = 0"),
+               "b = 0.38 m, h = 1.11 m, r = 0.26 m. Table 1 also lists l_x = 0.358 m (positive "
+               "rearward in Tang's eq. 13: cg_offset = -0.358); Section 5 takes l_x = 0 as its "
+               "baseline (and studies 0.2 m), so the preset uses cg_offset = 0"),
     "apc": Vehicle(
         mass=_APC_W_LB * LB, contact_length=_APC_L, track_width=_APC_B_TRACK, tread=90 * INCH,
         cg_height=35.7 * INCH, yaw_inertia=92000 * LBF * INCH, cg_offset=0.0,

@@ -36,7 +36,7 @@ class EmpiricalLateral:
 
     @classmethod
     def for_(cls, vehicle, soil) -> "EmpiricalLateral":
-        return cls(mu_max=soil.lateral_coefficient_max, a_e=soil.a_e, tread=vehicle.tread)
+        return cls(mu_max=soil.lateral_coefficient_max(vehicle), a_e=soil.a_e, tread=vehicle.tread)
 
     def mu(self, speed, curvature_abs):
         return lateral_resistance_coefficient(self.mu_max, self.a_e, self.tread, curvature_abs)
