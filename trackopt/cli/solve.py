@@ -1,0 +1,59 @@
+"""``trackopt solve [PROBLEM.toml]``: solve a traverse problem file and print a short summary.
+
+Without a file it solves the shipped default problem (``trackopt/data/gentle_climb.toml``: a
+20 t tracked vehicle climbing 100 m up a 10-degree dry-sand slope at minimum energy).
+Exit code 0 when optimal, 1 when infeasible or failed (the sentence says which limit), 2 on bad
+input.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+
+
+def default_problem_path():
+    """Path of the shipped default problem file."""
+    return resources.files("trackopt") / "data" / "gentle_climb.toml"
+
+
+def register(sub):
+    p = sub.add_parser("solve", help="solve a traverse problem file (minimum energy / time)",
+                       description="Solve a TOML problem file (see problems/*.toml) with direct "
+                                   "collocation and IPOPT; print status, energy, duration, the worst "
+                                   "margin and the solve time.")
+    p.add_argument("problem", nargs="?", help="problem file (default: the shipped gentle climb)")
+    p.add_argument("--json", metavar="OUT", help="write the result as JSON ('-' for stdout)")
+    p.add_argument("--csv", metavar="OUT", help="write the trajectory as CSV")
+    p.add_argument("--plot", metavar="OUT.png", help="draw path, forces, speed and power")
+    p.add_argument("--intervals", type=int, help="override solver.intervals")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..io.problem_file import load_problem
+    from ..solvers import solve
+
+    path = args.problem or str(default_problem_path())
+    problem = load_problem(path)
+    if args.intervals is not None:
+        if not 2 <= args.intervals <= 5000:
+            raise ValueError(f"--intervals = {args.intervals} is out of range; accepted range [2, 5000]")
+        problem = problem.with_options(intervals=args.intervals)
+    result = solve(problem)
+    print(f"trackopt solve: {problem.name}" + (f" ({problem.description})" if problem.description else ""))
+    print(result.summary())
+    if args.json:
+        text = result.to_json()
+        if args.json == "-":
+            print(text)
+        else:
+            with open(args.json, "w") as fh:
+                fh.write(text + "\n")
+            print(f"result written to {args.json}")
+    if args.csv:
+        result.to_csv(args.csv)
+        print(f"trajectory written to {args.csv}")
+    if args.plot:
+        result.plot(args.plot)
+        print(f"plot written to {args.plot}")
+    return 0 if result.status == "optimal" else 1

@@ -1,0 +1,227 @@
+"""Problem files: TOML in SI units, angles in degrees under ``_deg`` keys (issue 4 schema).
+
+```toml
+name = "gentle_climb"            # optional; description = "..." too
+[vehicle]                        # preset = "name" and/or Vehicle field names as overrides
+preset = "tang2017"
+[soil]                           # preset and/or Soil field names (friction_angle_deg in degrees)
+preset = "dry_sand"
+[terrain]                        # passed to trackopt.terrain_from_spec
+type = "plane"
+slope_deg = 10.0
+[start]                          # x, y (m), yaw_deg (planar, from +x, CCW), speed (m/s, default 0)
+x = 0.0
+y = 0.0
+yaw_deg = 90.0
+speed = 1.0
+[goal]                           # x, y; yaw_deg and speed optional (free when absent)
+x = 0.0
+y = 100.0
+[objective]                      # type = "energy" | "time" | "weighted"; drive_efficiency,
+type = "energy"                  # regen_efficiency, power_sharing, time_weight (W)
+[limits]                         # traction_margin, max_speed, max_power, max_curvature, max_accel,
+traction_margin = 1.0            # side_slide_margin, rollover_margin, max_heading_step_deg,
+                                 # corridor = {x_min, x_max, y_min, y_max},
+                                 # obstacles = [{x, y, radius}, ...]
+[solver]                         # intervals, transcription, degree, max_iter, tol, verbose,
+intervals = 100                  # time_regularisation, smoothness
+[seed]                           # optional OMPL seed: planner, time (s), rng_seed
+```
+
+Every error is one ``ValueError`` whose message names the key (``limits.traction_margin``), the
+value and what is accepted: unknown keys, wrong types, out-of-range values, missing fields.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+from ..params import Soil, Vehicle
+from ..presets import soils, vehicles
+from ..problem import (Corridor, Goal, Limits, Objective, Obstacle, Pose, Problem, SeedOptions,
+                       SolverOptions)
+from ..terrain import terrain_from_spec
+
+NUM, INT, BOOL, STR, TABLE, TABLES = "a number", "an integer", "true or false", "a string", \
+    "a table", "an array of tables"
+
+_TOP = {"name": STR, "description": STR, "vehicle": TABLE, "soil": TABLE, "terrain": TABLE,
+        "start": TABLE, "goal": TABLE, "objective": TABLE, "limits": TABLE, "solver": TABLE,
+        "seed": TABLE}
+_REQUIRED_TOP = ("vehicle", "soil", "terrain", "start", "goal")
+
+_VEHICLE_NUM = [f for f in Vehicle.field_names() if f not in ("name", "source")]
+_SOIL_NUM = [f for f in Soil.field_names() if f not in ("name", "source", "friction_angle")]
+
+_SCHEMA = {
+    "vehicle": {"preset": STR, **{f: NUM for f in _VEHICLE_NUM}},
+    "soil": {"preset": STR, "friction_angle_deg": NUM, **{f: NUM for f in _SOIL_NUM}},
+    "start": {"x": NUM, "y": NUM, "yaw_deg": NUM, "speed": NUM},
+    "goal": {"x": NUM, "y": NUM, "yaw_deg": NUM, "speed": NUM},
+    "objective": {"type": STR, "drive_efficiency": NUM, "regen_efficiency": NUM,
+                  "power_sharing": BOOL, "time_weight": NUM},
+    "limits": {"traction_margin": NUM, "max_speed": NUM, "max_power": NUM, "max_curvature": NUM,
+               "max_accel": NUM, "side_slide_margin": NUM, "rollover_margin": NUM,
+               "max_heading_step_deg": NUM, "corridor": TABLE, "obstacles": TABLES},
+    "solver": {"intervals": INT, "transcription": STR, "degree": INT, "max_iter": INT, "tol": NUM,
+               "verbose": BOOL, "time_regularisation": NUM, "smoothness": NUM},
+    "seed": {"planner": STR, "time": NUM, "rng_seed": INT},
+    "limits.corridor": {"x_min": NUM, "x_max": NUM, "y_min": NUM, "y_max": NUM},
+    "limits.obstacles": {"x": NUM, "y": NUM, "radius": NUM},
+}
+_REQUIRED = {"start": ("x", "y", "yaw_deg"), "goal": ("x", "y"),
+             "limits.obstacles": ("x", "y", "radius")}
+
+
+def _kind_ok(value, kind) -> bool:
+    if kind == NUM:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind == INT:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == BOOL:
+        return isinstance(value, bool)
+    if kind == STR:
+        return isinstance(value, str)
+    if kind == TABLE:
+        return isinstance(value, dict)
+    if kind == TABLES:
+        return isinstance(value, list) and all(isinstance(v, dict) for v in value)
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def _check_table(where: str, table: dict, schema: dict, required=()) -> None:
+    unknown = sorted(set(table) - set(schema))
+    if unknown:
+        raise ValueError(f"{where}.{unknown[0]}: unknown key (accepted in [{where}]: "
+                         f"{', '.join(schema)})")
+    for key in required:
+        if key not in table:
+            raise ValueError(f"{where}.{key} is missing (required in [{where}])")
+    for key, value in table.items():
+        kind = schema[key]
+        if not _kind_ok(value, kind):
+            raise ValueError(f"{where}.{key} must be {kind}, got {value!r} ({type(value).__name__})")
+        if kind == NUM and not math.isfinite(value):
+            raise ValueError(f"{where}.{key} = {value!r} is not finite")
+
+
+def _rename_error(exc: Exception, cls_name: str, table: str) -> ValueError:
+    msg = str(exc).replace(f"{cls_name}.", f"{table}.")
+    return ValueError(msg)
+
+
+def _vehicle(t: dict) -> Vehicle:
+    t = dict(t)
+    preset = t.pop("preset", None)
+    try:
+        if preset is not None:
+            try:
+                base = vehicles[preset]
+            except KeyError as exc:
+                raise ValueError(f"vehicle.preset: {exc.args[0]}") from None
+            return base.replace(**t) if t else base
+        missing = [f for f in ("mass", "contact_length", "track_width", "tread", "cg_height",
+                               "sprocket_radius") if f not in t]
+        if missing:
+            raise ValueError(f"vehicle.{missing[0]} is missing (give vehicle.preset or all of mass, "
+                             "contact_length, track_width, tread, cg_height, sprocket_radius)")
+        return Vehicle(**t)
+    except ValueError as exc:
+        raise _rename_error(exc, "Vehicle", "vehicle") from None
+
+
+def _soil(t: dict) -> Soil:
+    t = dict(t)
+    preset = t.pop("preset", None)
+    if "friction_angle_deg" in t:
+        phi = t.pop("friction_angle_deg")
+        if not 0.0 <= phi < 90.0:
+            raise ValueError(f"soil.friction_angle_deg = {phi:g} is out of range; accepted range "
+                             "[0, 90) deg")
+        t["friction_angle"] = math.radians(phi)
+    try:
+        if preset is not None:
+            try:
+                base = soils[preset]
+            except KeyError as exc:
+                raise ValueError(f"soil.preset: {exc.args[0]}") from None
+            return base.replace(**t) if t else base
+        missing = [f for f in ("cohesion", "friction_angle", "shear_modulus") if f not in t]
+        if missing:
+            key = "friction_angle_deg" if missing[0] == "friction_angle" else missing[0]
+            raise ValueError(f"soil.{key} is missing (give soil.preset or all of cohesion, "
+                             "friction_angle_deg, shear_modulus)")
+        return Soil(**t)
+    except ValueError as exc:
+        msg = str(exc).replace("Soil.friction_angle ", "soil.friction_angle (from friction_angle_deg) ")
+        raise _rename_error(ValueError(msg), "Soil", "soil") from None
+
+
+def _deg(v):
+    return None if v is None else math.radians(v)
+
+
+def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
+    """Validate a problem spec (the parsed TOML) and build the ``Problem``. Raises one
+    ``ValueError`` naming the offending key."""
+    if not isinstance(spec, dict):
+        raise ValueError(f"a problem spec must be a table (dict), got {type(spec).__name__}")
+    _check_table("problem", spec, _TOP)
+    for key in _REQUIRED_TOP:
+        if key not in spec:
+            raise ValueError(f"[{key}] is missing (required tables: {', '.join(_REQUIRED_TOP)})")
+    for table in ("vehicle", "soil", "start", "goal", "objective", "limits", "solver", "seed"):
+        if table in spec:
+            _check_table(table, spec[table], _SCHEMA[table], _REQUIRED.get(table, ()))
+    lim = dict(spec.get("limits", {}))
+    if "corridor" in lim:
+        _check_table("limits.corridor", lim["corridor"], _SCHEMA["limits.corridor"])
+    for o in lim.get("obstacles", []):
+        _check_table("limits.obstacles", o, _SCHEMA["limits.obstacles"], _REQUIRED["limits.obstacles"])
+
+    vehicle = _vehicle(spec["vehicle"])
+    soil = _soil(spec["soil"])
+    terrain = terrain_from_spec(spec["terrain"])
+    st, gl = spec["start"], spec["goal"]
+    start = Pose(st["x"], st["y"], math.radians(st["yaw_deg"]), st.get("speed", 0.0))
+    goal = Goal(gl["x"], gl["y"], _deg(gl.get("yaw_deg")), gl.get("speed"))
+    objective = Objective(**spec.get("objective", {}))
+    if "max_heading_step_deg" in lim:
+        step = lim.pop("max_heading_step_deg")
+        if not 0.0 < step <= 180.0:
+            raise ValueError(f"limits.max_heading_step_deg = {step:g} is out of range; accepted "
+                             "range (0, 180] deg")
+        lim["max_heading_step"] = math.radians(step)
+    if "corridor" in lim:
+        lim["corridor"] = Corridor(**lim["corridor"])
+    if "obstacles" in lim:
+        lim["obstacles"] = tuple(Obstacle(**o) for o in lim["obstacles"])
+    limits = Limits(**lim)
+    solver = SolverOptions(**spec.get("solver", {}))
+    seed = SeedOptions(**spec["seed"]) if "seed" in spec else None
+    return Problem(vehicle=vehicle, soil=soil, terrain=terrain, start=start, goal=goal,
+                   objective=objective, limits=limits, solver=solver, seed=seed,
+                   name=spec.get("name", name), description=spec.get("description", ""))
+
+
+def load_problem(path) -> Problem:
+    """Read and validate a TOML problem file; returns a ``trackopt.Problem``.
+
+    Raises ``FileNotFoundError`` for a missing file and one ``ValueError`` (message prefixed with
+    the file name, naming the key) for anything wrong inside it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"problem file {str(path)!r} not found")
+    try:
+        spec = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path.name}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{path.name}: not a text (UTF-8) file") from None
+    try:
+        return problem_from_dict(spec, name=path.stem)
+    except ValueError as exc:
+        raise ValueError(f"{path.name}: {exc}") from None

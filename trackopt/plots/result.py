@@ -1,0 +1,79 @@
+"""A solved traverse on one page: the path on the terrain with heading marks, both tracks' forces
+against +-Fmax, speed and sprocket power profiles, and the margins to every enforced limit."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._fig import new_figure, save
+
+
+def plot_result(result, path=None):
+    """Draw ``result`` (a ``trackopt.Result``); saves to ``path`` when given; returns the figure."""
+    tr = result.trajectory
+    fig, axes = new_figure(2, 2, figsize=(11, 8))
+    ax = axes[0, 0]
+    x, y, t = tr["x"], tr["y"], tr["t"]
+    prob = result.problem
+    if prob is not None and len(x):
+        pad = 0.1 * max(np.ptp(x), np.ptp(y), 1.0)
+        gx = np.linspace(x.min() - pad, x.max() + pad, 60)
+        gy = np.linspace(y.min() - pad, y.max() + pad, 60)
+        X, Y = np.meshgrid(gx, gy)
+        Z = np.asarray(prob.terrain.elevation(X, Y), dtype=float) + 0 * X
+        cs = ax.contour(X, Y, Z, levels=12, colors="0.6", linewidths=0.7)
+        ax.clabel(cs, fontsize=7, fmt="%.0f m")
+    worst = np.min(np.stack([v for k, v in tr.items() if k.startswith("limit_")]), axis=0)
+    sc = ax.scatter(x, y, c=worst, s=8, cmap="viridis", vmin=0.0, vmax=max(float(worst.max()), 1e-3),
+                    zorder=3)
+    fig.colorbar(sc, ax=ax, label="worst margin (per weight)")
+    step = max(1, len(x) // 25)
+    ax.quiver(x[::step], y[::step], np.cos(tr["yaw"][::step]), np.sin(tr["yaw"][::step]),
+              angles="xy", scale=25, width=0.004, color="C3", zorder=4)
+    if prob is not None:
+        ax.plot([prob.start.x], [prob.start.y], "go", ms=8, label="start")
+        ax.plot([prob.goal.x], [prob.goal.y], "r*", ms=12, label="goal")
+        for o in prob.limits.obstacles:
+            th = np.linspace(0, 2 * np.pi, 100)
+            ax.fill(o.x + o.radius * np.cos(th), o.y + o.radius * np.sin(th), color="0.3", alpha=0.5)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{getattr(prob, 'name', '')}: {result.status}")
+    ax.legend(fontsize=8, loc="best")
+
+    ax = axes[0, 1]
+    for side, col in (("left", "C0"), ("right", "C3")):
+        ax.plot(t, tr[f"F_{side}"] / 1e3, col + "-", label=f"F_{side}")
+        ax.plot(t, tr[f"Fmax_{side}"] / 1e3, col + "--", lw=0.8, label=f"+-Fmax_{side}")
+        ax.plot(t, -tr[f"Fmax_{side}"] / 1e3, col + "--", lw=0.8)
+    ax.axhline(0, color="0.5", lw=0.8)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("track force (kN)")
+    ax.legend(fontsize=8)
+
+    ax = axes[1, 0]
+    ax.plot(t, tr["speed"], "k-", label="speed (m/s)")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("speed (m/s)")
+    ax2 = ax.twinx()
+    ax2.plot(t, np.degrees(tr["heading"]), "C2-", lw=0.8, label="heading on slope (deg)")
+    ax2.set_ylabel("heading from uphill (deg)")
+    ax.legend(fontsize=8, loc="upper left")
+    ax2.legend(fontsize=8, loc="upper right")
+
+    ax = axes[1, 1]
+    ax.plot(t, tr["power_left"] / 1e3, "C0-", label="P_left")
+    ax.plot(t, tr["power_right"] / 1e3, "C3-", label="P_right")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("sprocket power (kW)")
+    ax3 = ax.twinx()
+    ax3.plot(t, tr["cumulative_energy"] / 1e6, "k:", label="cumulative energy (MJ)")
+    ax3.set_ylabel("energy (MJ)")
+    ax.legend(fontsize=8, loc="upper left")
+    ax3.legend(fontsize=8, loc="lower right")
+    for a in axes.ravel():
+        a.grid(True, alpha=0.3)
+    if path:
+        save(fig, path)
+    return fig

@@ -1,0 +1,341 @@
+"""The statement of a traverse: *what* is asked (DESIGN §7), apart from *how* it is solved
+(``trackopt.solvers``; rockit keeps its ``Stage``/``OCP`` apart from its transcriptions the same way).
+
+A ``Problem`` is a frozen dataclass of frozen parts, all in SI units and radians:
+
+* ``vehicle``, ``soil`` (``trackopt.Vehicle``, ``trackopt.Soil``), ``terrain`` (a ``trackopt.Terrain``);
+* ``start`` (``Pose``: x, y in m, planar yaw in rad from +x counter-clockwise, speed in m/s) and
+  ``goal`` (``Goal``: x, y; yaw and speed optional, free when None);
+* ``objective`` (``Objective``: "energy", "time" or "weighted"), ``limits`` (``Limits``),
+  ``solver`` (``SolverOptions``) and optionally ``seed`` (``SeedOptions``, the OMPL seed).
+
+Problem files (``trackopt.load_problem``) state the same in TOML with degrees under ``_deg`` keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from .params import Soil, Vehicle
+from .terrain import Terrain
+
+#: Objective types.
+OBJECTIVES = ("energy", "time", "weighted")
+#: Transcriptions known to ``trackopt.solvers``.
+TRANSCRIPTIONS = ("collocation",)
+#: Speed cap used when neither the limits nor the vehicle give one, m/s.
+DEFAULT_MAX_SPEED = 10.0
+#: Default |acceleration| bound, m/s^2 (a box for the NLP; traction usually binds first).
+DEFAULT_MAX_ACCEL = 2.0
+
+
+def _num(owner, name, value, lo=None, hi=None, *, lo_open=False, hi_open=False, optional=False):
+    """Check one number of a problem part; returns it as float (or None when optional)."""
+    if value is None:
+        if optional:
+            return None
+        raise ValueError(f"{owner}.{name} is required")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{owner}.{name} must be a number, got {value!r} ({type(value).__name__})")
+    v = float(value)
+    rng = f"{'(' if lo_open or lo is None else '['}{'-inf' if lo is None else f'{lo:g}'}, " \
+          f"{'inf' if hi is None else f'{hi:g}'}{')' if hi_open or hi is None else ']'}"
+    if not math.isfinite(v):
+        raise ValueError(f"{owner}.{name} = {v!r} is not finite; accepted range {rng}")
+    if (lo is not None and (v < lo or (lo_open and v == lo))) or \
+            (hi is not None and (v > hi or (hi_open and v == hi))):
+        raise ValueError(f"{owner}.{name} = {v:g} is out of range; accepted range {rng}")
+    return v
+
+
+def _set(obj, name, value):
+    object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Start state: position (m), planar yaw (rad from +x, counter-clockwise) and speed (m/s, >= 0)."""
+
+    x: float
+    y: float
+    yaw: float
+    speed: float = 0.0
+
+    def __post_init__(self):
+        for n in ("x", "y", "yaw"):
+            _set(self, n, _num("start", n, getattr(self, n)))
+        _set(self, "speed", _num("start", "speed", self.speed, 0.0))
+
+
+@dataclass(frozen=True)
+class Goal:
+    """Goal: position (m); planar yaw (rad) and speed (m/s) are free when None."""
+
+    x: float
+    y: float
+    yaw: float | None = None
+    speed: float | None = None
+
+    def __post_init__(self):
+        _set(self, "x", _num("goal", "x", self.x))
+        _set(self, "y", _num("goal", "y", self.y))
+        _set(self, "yaw", _num("goal", "yaw", self.yaw, optional=True))
+        _set(self, "speed", _num("goal", "speed", self.speed, 0.0, optional=True))
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What is minimised.
+
+    * ``"energy"``: E = ∫ sum_sides [max(P, 0) / drive_efficiency - regen_efficiency max(-P, 0)] dt
+      (DESIGN §7), J, with the sprocket powers P of the quasi-steady model. When ``power_sharing``
+      is true the two sides share one electrical bus (a double-differential or an electric drive):
+      the positive part is taken of P_left + P_right, so one track's braking feeds the other.
+    * ``"time"``: the duration T, s (free final time).
+    * ``"weighted"``: E + time_weight * T, J (``time_weight`` in W: what one second is worth).
+    """
+
+    type: str = "energy"
+    drive_efficiency: float = 1.0
+    regen_efficiency: float = 0.0
+    power_sharing: bool = False
+    time_weight: float = 0.0
+
+    def __post_init__(self):
+        if self.type not in OBJECTIVES:
+            raise ValueError(f"objective.type = {self.type!r} is not known (accepted: "
+                             f"{', '.join(repr(o) for o in OBJECTIVES)})")
+        _set(self, "drive_efficiency", _num("objective", "drive_efficiency", self.drive_efficiency,
+                                            0.0, 1.0, lo_open=True))
+        _set(self, "regen_efficiency", _num("objective", "regen_efficiency", self.regen_efficiency,
+                                            0.0, 1.0))
+        _set(self, "time_weight", _num("objective", "time_weight", self.time_weight, 0.0))
+        if not isinstance(self.power_sharing, bool):
+            raise ValueError(f"objective.power_sharing must be true or false, got {self.power_sharing!r}")
+        if self.type == "weighted" and self.time_weight <= 0.0:
+            raise ValueError("objective.time_weight must be > 0 W for type = \"weighted\"")
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """Planar box the whole path must stay inside, m."""
+
+    x_min: float = -math.inf
+    x_max: float = math.inf
+    y_min: float = -math.inf
+    y_max: float = math.inf
+
+    def __post_init__(self):
+        for n in ("x_min", "x_max", "y_min", "y_max"):
+            v = getattr(self, n)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
+                raise ValueError(f"limits.corridor.{n} must be a number (m), got {v!r}")
+            _set(self, n, float(v))
+        if not (self.x_min < self.x_max and self.y_min < self.y_max):
+            raise ValueError("limits.corridor: need x_min < x_max and y_min < y_max (m)")
+
+    def contains(self, x, y) -> bool:
+        return self.x_min <= x <= self.x_max and self.y_min <= y <= self.y_max
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A circular keep-out zone for the CG: centre (m) and radius (m, > 0)."""
+
+    x: float
+    y: float
+    radius: float
+
+    def __post_init__(self):
+        _set(self, "x", _num("limits.obstacles", "x", self.x))
+        _set(self, "y", _num("limits.obstacles", "y", self.y))
+        _set(self, "radius", _num("limits.obstacles", "radius", self.radius, 0.0, lo_open=True))
+
+    def contains(self, x, y) -> bool:
+        return (x - self.x) ** 2 + (y - self.y) ** 2 < self.radius ** 2
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Traversability and drive limits, enforced at every collocation point (DESIGN §4, §7).
+
+    traction_margin : -, (0, 1]; each track's |F| <= traction_margin * Fmax (traction and braking).
+        A margin below 1 also keeps the sprocket power finite (slip -> 100 % at F = Fmax).
+    max_speed : m/s; None: the vehicle's top speed, else ``DEFAULT_MAX_SPEED``.
+    max_power : W, total sprocket power P_left + P_right; None: the vehicle's, else unlimited.
+    max_curvature : 1/m, |kappa|; None: 1/B (the turn radius at least the tread).
+    max_accel : m/s^2, |a| along the path.
+    side_slide_margin, rollover_margin : -, required margins (fractions of G cos(alpha) / G), >= 0.
+    max_heading_step : rad, largest yaw change over one interval (so no turn can jump between
+        two samples across headings where it is infeasible, DESIGN §11).
+    corridor : ``Corridor`` or None; obstacles : tuple of ``Obstacle``.
+    """
+
+    traction_margin: float = 1.0
+    max_speed: float | None = None
+    max_power: float | None = None
+    max_curvature: float | None = None
+    max_accel: float = DEFAULT_MAX_ACCEL
+    side_slide_margin: float = 0.0
+    rollover_margin: float = 0.0
+    max_heading_step: float = math.radians(15.0)
+    corridor: Corridor | None = None
+    obstacles: tuple = ()
+
+    def __post_init__(self):
+        _set(self, "traction_margin", _num("limits", "traction_margin", self.traction_margin, 0.0, 1.0,
+                                           lo_open=True))
+        _set(self, "max_speed", _num("limits", "max_speed", self.max_speed, 0.0, lo_open=True,
+                                     optional=True))
+        _set(self, "max_power", _num("limits", "max_power", self.max_power, 0.0, lo_open=True,
+                                     optional=True))
+        _set(self, "max_curvature", _num("limits", "max_curvature", self.max_curvature, 0.0,
+                                         lo_open=True, optional=True))
+        _set(self, "max_accel", _num("limits", "max_accel", self.max_accel, 0.0, lo_open=True))
+        _set(self, "side_slide_margin", _num("limits", "side_slide_margin", self.side_slide_margin,
+                                             0.0, 1.0))
+        _set(self, "rollover_margin", _num("limits", "rollover_margin", self.rollover_margin, 0.0, 0.5))
+        _set(self, "max_heading_step", _num("limits", "max_heading_step", self.max_heading_step, 0.0,
+                                            math.pi, lo_open=True))
+        if self.corridor is not None and not isinstance(self.corridor, Corridor):
+            raise ValueError("limits.corridor must be a Corridor")
+        obs = tuple(self.obstacles)
+        if not all(isinstance(o, Obstacle) for o in obs):
+            raise ValueError("limits.obstacles must be Obstacle objects")
+        _set(self, "obstacles", obs)
+
+    def speed_cap(self, vehicle: Vehicle) -> float:
+        """The speed bound in force, m/s."""
+        caps = [v for v in (self.max_speed, vehicle.max_speed) if v is not None]
+        return min(caps) if caps else DEFAULT_MAX_SPEED
+
+    def power_cap(self, vehicle: Vehicle) -> float | None:
+        """The total sprocket power bound in force, W (None: unlimited)."""
+        caps = [v for v in (self.max_power, vehicle.max_power) if v is not None]
+        return min(caps) if caps else None
+
+    def curvature_cap(self, vehicle: Vehicle) -> float:
+        """The |curvature| bound in force, 1/m."""
+        return self.max_curvature if self.max_curvature is not None else 1.0 / vehicle.tread
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """How the transcription is set up (see ``trackopt.solvers.collocation``).
+
+    intervals : number of collocation intervals N (2..5000); transcription : "collocation";
+    degree : collocation points per interval (1..5, Radau); max_iter : IPOPT iteration cap;
+    tol : IPOPT tolerance; verbose : print IPOPT's log; time_regularisation and
+    smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module).
+    """
+
+    intervals: int = 100
+    transcription: str = "collocation"
+    degree: int = 3
+    max_iter: int = 1000
+    tol: float = 1e-7
+    verbose: bool = False
+    time_regularisation: float = 1e-4
+    smoothness: float = 1e-5
+
+    def __post_init__(self):
+        for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000)):
+            v = getattr(self, n)
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ValueError(f"solver.{n} must be an integer, got {v!r}")
+            if not lo <= v <= hi:
+                raise ValueError(f"solver.{n} = {v} is out of range; accepted range [{lo}, {hi}]")
+        if self.transcription not in TRANSCRIPTIONS:
+            raise ValueError(f"solver.transcription = {self.transcription!r} is not known (accepted: "
+                             f"{', '.join(repr(t) for t in TRANSCRIPTIONS)})")
+        _set(self, "tol", _num("solver", "tol", self.tol, 0.0, 1.0, lo_open=True))
+        _set(self, "time_regularisation", _num("solver", "time_regularisation",
+                                               self.time_regularisation, 0.0, 1.0))
+        _set(self, "smoothness", _num("solver", "smoothness", self.smoothness, 0.0, 1.0))
+        if not isinstance(self.verbose, bool):
+            raise ValueError(f"solver.verbose must be true or false, got {self.verbose!r}")
+
+
+#: Planners accepted by the [seed] table (run by ``trackopt.planners`` when it exists).
+SEED_PLANNERS = ("rrtstar", "prmstar", "bitstar", "informedrrtstar", "rrtconnect", "lbtrrt")
+
+
+@dataclass(frozen=True)
+class SeedOptions:
+    """Request for an OMPL initial guess: planner name, planning time (s) and RNG seed."""
+
+    planner: str = "rrtstar"
+    time: float = 1.0
+    rng_seed: int = 0
+
+    def __post_init__(self):
+        if not isinstance(self.planner, str) or self.planner.lower() not in SEED_PLANNERS:
+            raise ValueError(f"seed.planner = {self.planner!r} is not known (accepted: "
+                             f"{', '.join(SEED_PLANNERS)})")
+        _set(self, "planner", self.planner.lower())
+        _set(self, "time", _num("seed", "time", self.time, 0.0, 600.0, lo_open=True))
+        if isinstance(self.rng_seed, bool) or not isinstance(self.rng_seed, int) or self.rng_seed < 0:
+            raise ValueError(f"seed.rng_seed must be an integer >= 0, got {self.rng_seed!r}")
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A traverse: vehicle on soil over a terrain from ``start`` to ``goal``, minimising
+    ``objective`` under ``limits`` (DESIGN §7). Solve it with ``trackopt.solve(problem)``."""
+
+    vehicle: Vehicle
+    soil: Soil
+    terrain: Terrain
+    start: Pose
+    goal: Goal
+    objective: Objective = field(default_factory=Objective)
+    limits: Limits = field(default_factory=Limits)
+    solver: SolverOptions = field(default_factory=SolverOptions)
+    seed: SeedOptions | None = None
+    name: str = field(default="problem", compare=False)
+    description: str = field(default="", compare=False)
+
+    def __post_init__(self):
+        for n, cls in (("vehicle", Vehicle), ("soil", Soil), ("terrain", Terrain), ("start", Pose),
+                       ("goal", Goal), ("objective", Objective), ("limits", Limits),
+                       ("solver", SolverOptions)):
+            if not isinstance(getattr(self, n), cls):
+                raise ValueError(f"Problem.{n} must be a {cls.__name__}, got "
+                                 f"{type(getattr(self, n)).__name__}")
+        if self.seed is not None and not isinstance(self.seed, SeedOptions):
+            raise ValueError("Problem.seed must be a SeedOptions or None")
+        if math.hypot(self.goal.x - self.start.x, self.goal.y - self.start.y) < 1e-6:
+            raise ValueError("goal: (x, y) coincides with the start; give a goal at least 1e-6 m away")
+        if self.start.speed > self.limits.speed_cap(self.vehicle):
+            raise ValueError(f"start.speed = {self.start.speed:g} m/s exceeds the speed limit "
+                             f"{self.limits.speed_cap(self.vehicle):g} m/s")
+        if self.goal.speed is not None and self.goal.speed > self.limits.speed_cap(self.vehicle):
+            raise ValueError(f"goal.speed = {self.goal.speed:g} m/s exceeds the speed limit "
+                             f"{self.limits.speed_cap(self.vehicle):g} m/s")
+        c = self.limits.corridor
+        for n, p in (("start", self.start), ("goal", self.goal)):
+            if c is not None and not c.contains(p.x, p.y):
+                raise ValueError(f"{n}: ({p.x:g}, {p.y:g}) m lies outside limits.corridor")
+            for o in self.limits.obstacles:
+                if o.contains(p.x, p.y):
+                    raise ValueError(f"{n}: ({p.x:g}, {p.y:g}) m lies inside the obstacle at "
+                                     f"({o.x:g}, {o.y:g}) m of radius {o.radius:g} m")
+            if not self.terrain.contains(p.x, p.y):
+                raise ValueError(f"{n}: ({p.x:g}, {p.y:g}) m lies outside the terrain")
+
+    def replace(self, **changes) -> "Problem":
+        """A copy with some parts changed, e.g. ``p.replace(objective=Objective("time"))``."""
+        return dataclasses.replace(self, **changes)
+
+    def with_options(self, **solver_changes) -> "Problem":
+        """A copy with some solver options changed, e.g. ``p.with_options(intervals=50)``."""
+        return self.replace(solver=dataclasses.replace(self.solver, **solver_changes))
+
+    @classmethod
+    def from_dict(cls, spec: dict, *, name: str = "problem") -> "Problem":
+        """Build from a plain dict with the problem-file schema (degrees under ``_deg`` keys)."""
+        from .io.problem_file import problem_from_dict
+
+        return problem_from_dict(spec, name=name)

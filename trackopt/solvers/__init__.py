@@ -1,0 +1,69 @@
+"""Solving a ``trackopt.Problem``: ``solve(problem, guess=None, transcription=None) -> Result``.
+
+The transcription is a strategy object (``Collocation(intervals=..., degree=...)``; rockit style);
+the initial guess is pluggable (an ``InitialGuess``; default: ``default_guess``, or the OMPL seed
+of ``trackopt.planners.seed_guess`` when the problem has a ``[seed]`` table and that module
+exists). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can
+hold) are answered "infeasible" before any NLP is built.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+
+from .collocation import Collocation
+from .feasibility import critical_heading, hopeless
+from .guess import InitialGuess, default_guess, hermite_guess, switchback_guess
+
+__all__ = ["solve", "Collocation", "InitialGuess", "default_guess", "hermite_guess",
+           "switchback_guess", "critical_heading"]
+
+
+def _transcription_for(problem):
+    if problem.solver.transcription == "collocation":
+        return Collocation()
+    raise ValueError(f"solver.transcription = {problem.solver.transcription!r} is not known")
+
+
+def _seed(problem):
+    """(guess or None, note)."""
+    if importlib.util.find_spec("trackopt.planners") is None:
+        return None, "no OMPL seeder installed (trackopt.planners missing): default guess used"
+    from .. import planners
+
+    fn = getattr(planners, "seed_guess", None)
+    if fn is None:
+        return None, "trackopt.planners has no seed_guess: default guess used"
+    try:
+        return fn(problem), ""
+    except Exception as exc:  # noqa: BLE001 - a failed seed falls back, and says why
+        return None, f"OMPL seed failed ({type(exc).__name__}: {exc}): default guess used"
+
+
+def solve(problem, guess=None, transcription=None):
+    """Solve a traverse problem; returns a ``trackopt.Result`` (never raises on an infeasible or
+    failed solve; raises ``ValueError`` on bad arguments)."""
+    from ..problem import Problem
+    from ..result import hopeless_result
+
+    if not isinstance(problem, Problem):
+        raise ValueError(f"solve: problem must be a trackopt.Problem, got {type(problem).__name__}")
+    if guess is not None and not isinstance(guess, InitialGuess):
+        raise ValueError(f"solve: guess must be a trackopt.solvers.InitialGuess, got "
+                         f"{type(guess).__name__}")
+    if transcription is None:
+        transcription = _transcription_for(problem)
+    if not hasattr(transcription, "solve"):
+        raise ValueError("solve: transcription must be a transcription object such as Collocation()")
+    why = hopeless(problem)
+    if why is not None:
+        return hopeless_result(problem, why)
+    note = ""
+    if guess is None and problem.seed is not None:
+        guess, note = _seed(problem)
+    if guess is None:
+        guess = default_guess(problem)
+    result = transcription.solve(problem, guess)
+    if note:
+        result.stats["seed_note"] = note
+    return result

@@ -1,0 +1,340 @@
+"""Direct collocation of the traverse OCP on CasADi + IPOPT (DESIGN §7, §11).
+
+The transcription is a strategy object (rockit style): ``Collocation(intervals=100, degree=3)``
+is handed to ``trackopt.solve(problem, transcription=...)``; the problem says what, this says how.
+
+States (x, y, yaw, V) on the plane of the map, controls (kappa, a) constant over each of N
+intervals, free final time T. Kinematics on the surface (exact on a plane):
+
+    x' = V cos(yaw) / stretch,  y' = V sin(yaw) / stretch,  yaw' = V kappa / (d psi / d yaw),  V' = a,
+
+with ``stretch`` = surface / planar length along yaw and psi = terrain.heading(x, y, yaw): the
+vehicle turns at kappa per surface metre *on the slope* (psi' = V kappa), which the map yaw
+sees scaled by d psi / d yaw (from CasADi's exact derivative of ``Terrain.heading``).
+
+Radau collocation of degree d: the state polynomial through the node and d Radau points per
+interval; the model (``steady_state_function``, an SX ``casadi.Function`` mapped over all points
+and expanded, DESIGN §11) is evaluated at every collocation point and at every interval's start
+node with that interval's control, and every limit holds at each of them. The yaw change per
+interval is bounded (``Limits.max_heading_step``) so a turn cannot jump across infeasible
+headings between samples; ``Result`` re-checks the answer on a 5x finer grid.
+
+Scaling: positions in hundreds of metres, speed per speed cap, controls per their caps, time per
+the guess's duration, forces per vehicle weight G, powers per G * speed cap, energy per G * 100 m.
+
+Energy (DESIGN §7): sum_sides max(P, 0) / eta_drive - eta_regen max(-P, 0), exactly as
+(1/eta_drive - eta_regen) S + eta_regen P with slacks S >= P, S >= 0 at every collocation
+point, integrated with the Radau quadrature of the dynamics (not sampled at nodes, which the
+solver exploits by speeding up between samples, DESIGN §11). With ``power_sharing`` one slack
+per point bounds P_left + P_right.
+
+Regularisation (documented, small): ``time_regularisation`` * T / T_guess is added to an energy
+objective (a climb at constant heading costs the same at any speed, so the optimum is not unique
+and IPOPT wanders; this picks the fastest of the equal-energy profiles and is worth about
+time_regularisation * G * 100 m / T_guess watts, e.g. 20 W for a 20 t vehicle and T = 100 s),
+and ``smoothness`` * sum of squared control steps (per cap) to every objective.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..models.steady_state import OUTPUT_NAMES, steady_state_function
+from .feasibility import limit_terms
+
+#: Length scale of positions in the NLP, m (DESIGN §11: positions in hundreds of metres).
+LENGTH_SCALE = 100.0
+
+#: Parallel evaluation of the mapped model (CasADi map "thread" over this many threads; 1: serial).
+MAP_MODE, MAP_THREADS = "thread", 1
+_OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+
+
+def radau_tables(degree: int):
+    """Radau collocation: points tau (with 0 first), derivative matrix C[j, r] = dL_j/dtau(tau_r),
+    continuity D[j] = L_j(1), quadrature B[j] = int_0^1 L_j, and the cumulative quadrature
+    A[r, j] = int_0^{tau_r} l_j over the d Radau points (for the cumulative energy)."""
+    tau = np.array([0.0] + list(ca.collocation_points(degree, "radau")))
+    d = degree
+    C = np.zeros((d + 1, d + 1))
+    D = np.zeros(d + 1)
+    B = np.zeros(d + 1)
+    for j in range(d + 1):
+        p = np.poly1d([1.0])
+        for r in range(d + 1):
+            if r != j:
+                p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+        D[j] = p(1.0)
+        dp = np.polyder(p)
+        for r in range(d + 1):
+            C[j, r] = dp(tau[r])
+        B[j] = np.polyint(p)(1.0)
+    A = np.zeros((d, d))
+    pts = tau[1:]
+    for j in range(d):
+        p = np.poly1d([1.0])
+        for r in range(d):
+            if r != j:
+                p *= np.poly1d([1.0, -pts[r]]) / (pts[j] - pts[r])
+        P = np.polyint(p)
+        for r in range(d):
+            A[r, j] = P(pts[r]) - P(0.0)
+    return tau, C, D, B, A
+
+
+def lagrange_matrix(tau_nodes, tau_eval):
+    """M[e, j] = L_j(tau_eval[e]) for the Lagrange basis on tau_nodes."""
+    M = np.ones((len(tau_eval), len(tau_nodes)))
+    for j, tj in enumerate(tau_nodes):
+        for r, tr in enumerate(tau_nodes):
+            if r != j:
+                M[:, j] *= (np.asarray(tau_eval) - tr) / (tj - tr)
+    return M
+
+
+@dataclass(frozen=True)
+class Collocation:
+    """Radau direct collocation with ``intervals`` intervals of ``degree`` points (None: take the
+    problem's solver options). ``ipopt`` adds/overrides IPOPT options."""
+
+    intervals: int | None = None
+    degree: int | None = None
+    ipopt: tuple = ()
+
+    def __post_init__(self):
+        if self.intervals is not None and (isinstance(self.intervals, bool) or
+                                           not isinstance(self.intervals, int) or
+                                           not 2 <= self.intervals <= 5000):
+            raise ValueError(f"Collocation.intervals = {self.intervals!r}; accepted: an integer in "
+                             "[2, 5000]")
+        if self.degree is not None and (not isinstance(self.degree, int) or not 1 <= self.degree <= 5):
+            raise ValueError(f"Collocation.degree = {self.degree!r}; accepted: an integer in [1, 5]")
+
+    def solve(self, problem, guess):
+        """Transcribe and solve; returns a ``trackopt.Result``."""
+        return _solve(problem, guess, self.intervals or problem.solver.intervals,
+                      self.degree or problem.solver.degree, dict(self.ipopt))
+
+
+def _point_function(problem):
+    """SX Function of one point: (state scaled [4], control scaled [2]) -> (scaled state
+    derivative per second [4], limit terms >= 0 [m], sprocket powers per G * speed cap [2])."""
+    veh, ter, lim = problem.vehicle, problem.terrain, problem.limits
+    G = veh.weight
+    Vs = lim.speed_cap(veh)
+    kc, ac = lim.curvature_cap(veh), lim.max_accel
+    z = ca.SX.sym("z", 4)
+    u = ca.SX.sym("u", 2)
+    x, y, yaw, V = LENGTH_SCALE * z[0], LENGTH_SCALE * z[1], z[2], Vs * z[3]
+    kappa, a = kc * u[0], ac * u[1]
+    slope = ter.slope(x, y)
+    psi = ter.heading(x, y, yaw)
+    dpsi = ca.jacobian(psi, yaw)
+    stretch = ter.stretch(x, y, yaw)
+    model = steady_state_function(veh, problem.soil)
+    res = model(slope, psi, V, kappa, a)
+    out = {n: res[i] for n, i in _OUT.items()}
+    terms = limit_terms(problem, out, slope, V)
+    dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
+                    V * kappa / dpsi, a / Vs)
+    g = ca.vertcat(*[e for _, e in terms])
+    p = ca.vertcat(out["power_left"], out["power_right"]) / (G * Vs)
+    f = ca.Function("point", [z, u], [dz, g, p], ["z", "u"], ["dz", "g", "p"])
+    return f, [n for n, _ in terms]
+
+
+class _NLP:
+    """A minimal SX NLP builder: variables with bounds and initial values, constraints with
+    bounds, then one ``nlpsol`` (pure SX, so derivatives are built on the expanded graph)."""
+
+    def __init__(self, sym=ca.SX):
+        self.sym = sym
+        self.x, self.lbx, self.ubx, self.x0 = [], [], [], []
+        self.g, self.lbg, self.ubg = [], [], []
+
+    def variable(self, rows, cols=1, lb=-np.inf, ub=np.inf):
+        v = self.sym.sym(f"v{len(self.x)}", rows, cols)
+        n = rows * cols
+        self.x.append(ca.vec(v))
+        self.lbx.append(np.broadcast_to(np.asarray(lb, float).ravel(order="F") if np.ndim(lb) else lb, n))
+        self.ubx.append(np.broadcast_to(np.asarray(ub, float).ravel(order="F") if np.ndim(ub) else ub, n))
+        self.x0.append(np.zeros(n))
+        return v
+
+    def set_initial(self, v, value):
+        for k, xv in enumerate(self.x):
+            if xv.shape == ca.vec(v).shape and ca.is_equal(xv, ca.vec(v), 1):
+                self.x0[k] = np.broadcast_to(np.asarray(value, float).ravel(order="F"),
+                                             xv.shape[0]).copy()
+                return
+        raise KeyError("unknown variable")  # pragma: no cover
+
+    def subject_to(self, expr, lb=0.0, ub=0.0):
+        e = ca.vec(expr)
+        n = e.shape[0]
+        self.g.append(e)
+        self.lbg.append(np.broadcast_to(lb, n))
+        self.ubg.append(np.broadcast_to(ub, n))
+
+    def arrays(self):
+        return (ca.vertcat(*self.x), np.concatenate(self.lbx), np.concatenate(self.ubx),
+                np.concatenate(self.x0), ca.vertcat(*self.g), np.concatenate(self.lbg),
+                np.concatenate(self.ubg))
+
+
+def transcribe(problem, guess, N, d, sym=ca.MX):
+    """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales)."""
+    veh, lim, obj = problem.vehicle, problem.limits, problem.objective
+    Vs = lim.speed_cap(veh)
+    kc, ac = lim.curvature_cap(veh), lim.max_accel
+    tau, C, D, B, _ = radau_tables(d)
+    point, _ = _point_function(problem)
+    T0 = max(guess.duration, 1e-3)
+    st, gl = problem.start, problem.goal
+    c = lim.corridor
+    xlo, xhi = ((c.x_min, c.x_max) if c is not None else (-np.inf, np.inf))
+    ylo, yhi = ((c.y_min, c.y_max) if c is not None else (-np.inf, np.inf))
+    zlb = np.array([xlo / LENGTH_SCALE, ylo / LENGTH_SCALE, -np.inf, 0.0])[:, None]
+    zub = np.array([xhi / LENGTH_SCALE, yhi / LENGTH_SCALE, np.inf, 1.0])[:, None]
+
+    nlp = _NLP(sym)
+    lbn, ubn = np.repeat(zlb, N + 1, 1), np.repeat(zub, N + 1, 1)
+    z0 = [st.x / LENGTH_SCALE, st.y / LENGTH_SCALE, st.yaw, st.speed / Vs]
+    lbn[:, 0] = ubn[:, 0] = z0
+    lbn[0, N] = ubn[0, N] = gl.x / LENGTH_SCALE
+    lbn[1, N] = ubn[1, N] = gl.y / LENGTH_SCALE
+    if gl.speed is not None:
+        lbn[3, N] = ubn[3, N] = gl.speed / Vs
+    if gl.yaw is not None:
+        # the goal yaw modulo 2 pi: fixed to the branch nearest the guess's final yaw
+        yend = float(np.unwrap(guess.yaw)[-1]) - float(np.unwrap(guess.yaw)[0]) + st.yaw
+        lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
+    Xn = nlp.variable(4, N + 1, lbn, ubn)
+    Xc = nlp.variable(4, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
+    U = nlp.variable(2, N, -1.0, 1.0)
+    tT = nlp.variable(1, 1, 0.02, 50.0)
+    T = T0 * tT
+    h = T / N
+
+    Uc = ca.kron(U, ca.DM.ones(1, d))          # each interval's control at its d points
+    fmap = point.map(N * d + N, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else point.map(N * d + N)
+    dz_all, g_all, p_all = fmap(ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U))
+    dz_c = dz_all[:, :N * d]
+    for r in range(1, d + 1):
+        lhs = C[0, r] * Xn[:, :N]
+        for j in range(1, d + 1):
+            lhs = lhs + C[j, r] * Xc[:, j - 1::d]
+        nlp.subject_to(lhs - h * dz_c[:, r - 1::d])
+    end = D[0] * Xn[:, :N]
+    for j in range(1, d + 1):
+        end = end + D[j] * Xc[:, j - 1::d]
+    nlp.subject_to(Xn[:, 1:] - end)
+    nlp.subject_to(g_all, 0.0, np.inf)
+    step = lim.max_heading_step
+    nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
+    allx = ca.horzcat(Xn, Xc)
+    for o in lim.obstacles:
+        dx = allx[0, :] - o.x / LENGTH_SCALE
+        dy = allx[1, :] - o.y / LENGTH_SCALE
+        nlp.subject_to((dx * dx + dy * dy) / (o.radius / LENGTH_SCALE) ** 2, 1.0, np.inf)
+
+    p_c = p_all[:, :N * d]
+    Bw = ca.DM(np.kron(np.ones(N), B[1:]))
+    S = None
+    coef = 1.0 / obj.drive_efficiency - obj.regen_efficiency
+    energy_s = sym(0)
+    if obj.type in ("energy", "weighted"):
+        if obj.power_sharing:
+            S = nlp.variable(1, N * d, 0.0, np.inf)
+            ptot = p_c[0, :] + p_c[1, :]
+            nlp.subject_to(S - ptot, 0.0, np.inf)
+            rate = coef * S + obj.regen_efficiency * ptot
+        else:
+            S = nlp.variable(2, N * d, 0.0, np.inf)
+            nlp.subject_to(S - p_c, 0.0, np.inf)
+            rate = coef * (S[0, :] + S[1, :]) + obj.regen_efficiency * (p_c[0, :] + p_c[1, :])
+        energy_s = h * ca.mtimes(rate, Bw) * Vs / LENGTH_SCALE     # E / (G L)
+    dU = U[:, 1:] - U[:, :-1]
+    smooth = problem.solver.smoothness * ca.sumsqr(dU)
+    energy_scale = veh.weight * LENGTH_SCALE
+    if obj.type == "energy":
+        J = energy_s + problem.solver.time_regularisation * tT + smooth
+    elif obj.type == "time":
+        J = tT + smooth
+    else:
+        J = energy_s + obj.time_weight * T / energy_scale + smooth
+
+    # initial guess on the grid
+    tgrid = (np.arange(N)[:, None] + tau[None, 1:]).ravel() / N
+    gn, gc = guess.sample(np.arange(N + 1) / N), guess.sample(tgrid)
+    um = guess.sample((np.arange(N) + 0.5) / N)
+    shift = 2 * math.pi * round((gn["yaw"][0] - st.yaw) / (2 * math.pi))
+
+    def zs(gv):
+        return np.vstack([gv["x"] / LENGTH_SCALE, gv["y"] / LENGTH_SCALE, gv["yaw"] - shift,
+                          np.clip(gv["speed"] / Vs, 0.0, 1.0)])
+
+    Z0n, Z0c = zs(gn), zs(gc)
+    U0 = np.vstack([np.clip(um["curvature"] / kc, -1, 1), np.clip(um["accel"] / ac, -1, 1)])
+    nlp.set_initial(Xn, Z0n)
+    nlp.set_initial(Xc, Z0c)
+    nlp.set_initial(U, U0)
+    nlp.set_initial(tT, 1.0)
+    if S is not None:
+        pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
+        s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
+        nlp.set_initial(S, s0)
+    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J)
+    scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
+    return nlp, parts, scales
+
+
+def _solve(problem, guess, N, d, ipopt_extra):
+    from ..result import build_result
+
+    t_build = time.perf_counter()
+    nlp, parts, sc = transcribe(problem, guess, N, d)
+    w, lbx, ubx, x0, g, lbg, ubg = nlp.arrays()
+    opts = {"print_time": False,
+            "ipopt.print_level": 5 if problem.solver.verbose else 0,
+            "ipopt.sb": "yes", "ipopt.max_iter": problem.solver.max_iter,
+            "ipopt.tol": problem.solver.tol}
+    opts.update({(k if k.startswith("ipopt.") or k == "print_time" else f"ipopt.{k}"): v
+                 for k, v in ipopt_extra.items()})
+    solver = ca.nlpsol("traverse", "ipopt", {"x": w, "f": parts["J"], "g": g}, opts)
+    build_time = time.perf_counter() - t_build
+    t0 = time.perf_counter()
+    try:
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        wopt = np.array(sol["x"]).ravel()
+        stats = dict(solver.stats())
+    except RuntimeError as exc:   # an evaluation error: keep the initial point for diagnosis
+        wopt = x0
+        stats = dict(solver.stats())
+        stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
+    solve_time = time.perf_counter() - t0
+    ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"],
+                                 parts["energy_s"]])
+    Xn_v, Xc_v, U_v, T_v, J_v, E_v = (np.array(a) for a in ev(wopt))
+    Vs, kc, ac = sc["Vs"], sc["kc"], sc["ac"]
+    raw = dict(
+        N=N, degree=d, T=float(T_v.ravel()[0]),
+        nodes=np.vstack([Xn_v[0] * LENGTH_SCALE, Xn_v[1] * LENGTH_SCALE, Xn_v[2], Xn_v[3] * Vs]),
+        colloc=np.vstack([Xc_v[0] * LENGTH_SCALE, Xc_v[1] * LENGTH_SCALE, Xc_v[2], Xc_v[3] * Vs]),
+        controls=np.vstack([U_v[0] * kc, U_v[1] * ac]),
+        objective=float(J_v.ravel()[0]), energy_nlp=float(E_v.ravel()[0]) * sc["energy_scale"],
+    )
+    solver_stats = dict(
+        return_status=str(stats.get("return_status", "unknown")),
+        success=bool(stats.get("success", False)),
+        iterations=int(stats.get("iter_count", -1)),
+        build_time=build_time, solve_time=solve_time,
+        intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
+        initial_guess=guess.note,
+    )
+    return build_result(problem, raw, solver_stats)
