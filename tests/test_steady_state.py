@@ -73,10 +73,10 @@ def wong_thrusts(veh, soil, V, R, mu_t):
 def test_flat_thrusts_equal_wongs_equations(V, R):
     r = trackopt.steady_state(KAR, SAND, slope=0.0, heading=0.0, speed=V, curvature=1 / R)
     Fo, Fi = wong_thrusts(KAR, SAND, V, R, float(r.mu))
-    # 1e-5: the smooth corner of Mr where the turn centre leaves the patch (PIVOT_EPS = 1e-3) adds
+    # 2e-4: the smooth corner of Mr where the turn centre leaves the patch (PIVOT_EPS = 1e-2) adds
     # eps^2 / (4 (1 - r^2)) relative to 1 - r^2
-    assert r.F_right == pytest.approx(Fo, rel=1e-5)
-    assert r.F_left == pytest.approx(Fi, rel=1e-5, abs=1.0)
+    assert r.F_right == pytest.approx(Fo, rel=2e-4)
+    assert r.F_left == pytest.approx(Fi, rel=2e-4, abs=1.0)
 
 
 def eq24(veh, soil, alpha, psi, V, R):
@@ -97,10 +97,10 @@ def test_agrees_with_seed000_eq24_inside_the_patch(alpha, psi, V, R):
     mu, s0, Mr, q = eq24(KAR, SAND, a, p, V, R)
     assert abs(q) < 0.95 * mu * math.cos(a), "case must have the turn centre inside the patch"
     r = trackopt.steady_state(KAR, SAND, slope=a, heading=p, speed=V, curvature=1 / R)
-    # tolerances: the smooth pos/clip corners (PIVOT_EPS = 1e-3) add eps^2/(8 (1 - |r|)) relative
+    # tolerances: the smooth pos/clip corners (PIVOT_EPS = 1e-2) add eps^2/(4 (1 - r^2)) relative
     assert r.mu == pytest.approx(mu, rel=5e-6)   # |kappa| smoothed over 1e-4 1/m: eps^2/(2 kappa^2)
-    assert r.offset == pytest.approx(s0, rel=1e-5, abs=1e-6)
-    assert r.turning_moment == pytest.approx(Mr, rel=1e-5)
+    assert r.offset == pytest.approx(s0, rel=5e-4, abs=1e-6)
+    assert r.turning_moment == pytest.approx(Mr, rel=5e-4)
     assert r.pivot_margin > 0
 
 
@@ -205,7 +205,7 @@ def test_slips_and_powers_are_consistent():
     r = trackopt.steady_state(KAR, SAND, slope=0.1, heading=0.4, speed=3.0, curvature=1 / 15)
     for side in ("left", "right"):
         F, i, v = (float(getattr(r, f"{q}_{side}")) for q in ("F", "slip", "speed"))
-        rim = v / (1 - i) if i >= 0 else v * (1 + i)
+        rim = v / (1 - i)
         assert float(getattr(r, f"sprocket_speed_{side}")) * KAR.sprocket_radius == pytest.approx(rim)
         assert float(getattr(r, f"power_{side}")) == pytest.approx(F * rim)
         assert float(getattr(r, f"torque_{side}")) == pytest.approx(F * KAR.sprocket_radius)

@@ -133,14 +133,25 @@ def test_janosi_hanamoto_shear():
     assert trackopt.shear_stress(SAND, sigma, j) == pytest.approx(ref, rel=1e-12)
 
 
-def test_sprocket_speed_is_c1_through_zero_slip_and_locked_at_full_skid():
+def test_sprocket_speed_follows_the_shear_kinematics_in_driving_and_braking():
+    """j = (1 - V/(r omega)) x under the track for either sign, so r omega = V/(1 - i) throughout:
+    braking Fmax (i = -1) has the sprocket at V/2; the thrust law integrated over the patch with that
+    displacement gives the law itself (checked by quadrature here)."""
+    from scipy.integrate import quad
     V = 3.0
-    assert trackopt.sprocket_rim_speed(V, -1.0) == 0.0
-    assert trackopt.sprocket_rim_speed(V, 0.5) == pytest.approx(6.0)
+    assert trackopt.sprocket_rim_speed(V, -1.0) == pytest.approx(V / 2, rel=1e-6)
+    assert trackopt.sprocket_rim_speed(V, 0.5) == pytest.approx(6.0, rel=1e-5)
     h = 1e-7
     left = (trackopt.sprocket_rim_speed(V, 0.0) - trackopt.sprocket_rim_speed(V, -h)) / h
     right = (trackopt.sprocket_rim_speed(V, h) - trackopt.sprocket_rim_speed(V, 0.0)) / h
-    assert left == pytest.approx(V, rel=1e-6) and right == pytest.approx(V, rel=1e-6)
+    assert left == pytest.approx(V, rel=1e-5) and right == pytest.approx(V, rel=1e-5)
+    W = 80e3
+    sigma = W / (L * B_TRACK)
+    for rim in (0.6 * V, 0.95 * V, 1.05 * V, 1.8 * V):
+        i = 1 - V / rim
+        assert trackopt.sprocket_rim_speed(V, i) == pytest.approx(rim, rel=1e-6)
+        F = B_TRACK * quad(lambda x: np.sign(i) * trackopt.shear_stress(SAND, sigma, abs(i) * x), 0, L)[0]
+        assert trackopt.thrust(SAND, i, W, L, B_TRACK) == pytest.approx(F, rel=1e-8)
 
 
 @settings(max_examples=60, deadline=None)

@@ -115,8 +115,12 @@ def smooth_sign(x, eps):
 
 
 def smooth_pos(x, eps):
-    """``(x + sqrt(x**2 + eps**2)) / 2``: C-infinity, > 0, within eps/2 of max(x, 0)."""
-    return 0.5 * (x + sqrt(x * x + eps * eps))
+    """``(x + sqrt(x**2 + eps**2)) / 2``: C-infinity, > 0, within eps/2 of max(x, 0).
+
+    For x < 0 it is evaluated as the equal ``eps**2 / (2 (sqrt(x**2 + eps**2) - x))``, which does not
+    cancel to 0 for x << -eps (a power law of it would then have an infinite derivative)."""
+    r = sqrt(x * x + eps * eps)
+    return where(x > 0, 0.5 * (x + r), 0.5 * eps * eps / (r - x))
 
 
 def smooth_clip(x, lo, hi, eps):

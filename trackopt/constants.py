@@ -13,7 +13,7 @@ CURVATURE_EPS = 1e-4
 
 #: Width of the smooth corner where the turn centre leaves the contact patch (|q| = mu cos(alpha)),
 #: dimensionless, on the ratio q / (mu cos(alpha)).
-PIVOT_EPS = 1e-3
+PIVOT_EPS = 1e-2
 
 #: Width of the smooth positive part that keeps a track's normal load positive inside power laws,
 #: as a fraction of the vehicle weight.

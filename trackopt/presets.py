@@ -47,7 +47,8 @@ class PresetRegistry(Mapping):
         return f"<{self._kind} presets: {', '.join(self._items)}>"
 
 
-def baladi_to_janosi_hanamoto(A: float, M: float, N: float, G: float, pressure: float):
+def baladi_to_janosi_hanamoto(A: float, M: float, N: float, G: float, pressure: float,
+                              displacement_range: float = 0.025):
     """Map Baladi & Rohani's static soil model (seed 004 eqs. 1 and 3) to Mohr-Coulomb +
     Janosi-Hanamoto parameters (c, phi, K), all in SI units.
 
@@ -55,16 +56,34 @@ def baladi_to_janosi_hanamoto(A: float, M: float, N: float, G: float, pressure: 
     eq. 3: tau = G d tau_max / (tau_max + G d) (hyperbolic in the shear displacement d, with
     initial stiffness G).
 
-    The mapping linearises the envelope at the nominal ground pressure ``pressure`` (tangent:
-    the same strength *and* the same sensitivity to load transfer there):
-    ``tan(phi) = M N exp(-N p)``, ``c = tau_max(p) - p tan(phi)``, and matches the initial
-    stiffness of the shear law: Janosi-Hanamoto's initial slope is tau_max/K, so
-    ``K = tau_max(p) / G``. A, M, c in Pa; N in 1/Pa; G in Pa/m; pressure in Pa.
+    The envelope is linearised at the nominal ground pressure ``pressure`` (tangent: the same
+    strength *and* the same sensitivity to load transfer there): ``tan(phi) = M N exp(-N p)``,
+    ``c = tau_max(p) - p tan(phi)``. K is the least-squares fit of tau_max (1 - exp(-d/K)) to the
+    hyperbola over 0 <= d <= ``displacement_range`` (25 mm: the displacements a patch sees at the
+    slips of a turn). Matching only the initial stiffness (K = tau_max / G = 0.50 mm for the New
+    Ground clay) makes the soil about twice too stiff at those displacements (the hyperbola
+    approaches its strength slowly); the fit gives 1.11 mm and hardly depends on the range
+    (1.09-1.12 mm for 5-200 mm). A, M, c in Pa; N in 1/Pa; G in Pa/m; pressure in Pa; K in m.
     """
     tau = A - M * math.exp(-N * pressure)
     tan_phi = M * N * math.exp(-N * pressure)
     c = tau - pressure * tan_phi
-    return c, math.atan(tan_phi), tau / G
+    d = [displacement_range * k / 400 for k in range(401)]
+    hyperbola = [G * x * tau / (tau + G * x) for x in d]
+
+    def misfit(logK):
+        K = math.exp(logK)
+        return sum((tau * -math.expm1(-x / K) - h) ** 2 for x, h in zip(d, hyperbola))
+
+    lo, hi = math.log(tau / G) - 3.0, math.log(tau / G) + 5.0   # golden-section search on log K
+    ratio = (math.sqrt(5) - 1) / 2
+    for _ in range(80):
+        a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+        if misfit(a) < misfit(b):
+            hi = b
+        else:
+            lo = a
+    return c, math.atan(tan_phi), math.exp(0.5 * (lo + hi))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -118,8 +137,8 @@ _ng_c, _ng_phi, _ng_K = baladi_to_janosi_hanamoto(
 _WONG = ("Wong, Theory of Ground Vehicles (3rd ed., 2001), Table 2.3 (after Bekker): "
          "n, k_c, k_phi, c, phi")
 _K_ASSUMED = "K not in that table: {K} cm assumed, a typical value for this soil class (Wong 2001 §2.4)"
-_F0_TRACK = ("rolling_f0 = 0.03 is the track's internal resistance only (compaction and bulldozing "
-             "come from the Bekker terms)")
+_F0_TRACK = ("rolling_f0 = 0.03 is the track's internal resistance only (compaction comes from the "
+             "Bekker terms; bulldozing is off: K_pc = K_pgamma = 0, set them and unit_weight to use it)")
 
 soils = PresetRegistry("soil", {
     "dry_sand": Soil(
@@ -146,8 +165,9 @@ soils = PresetRegistry("soil", {
                "A = 5.00 psi, M = 4.06 psi, N = 0.22 1/psi, G = 200 psi/in, rolling resistance "
                "0.2 (as printed). Mapped to Janosi-Hanamoto by baladi_to_janosi_hanamoto at the APC's "
                f"nominal pressure {_APC_PRESSURE / PSI:.2f} psi: c = {_ng_c:.0f} Pa, "
-               f"phi = {math.degrees(_ng_phi):.2f} deg, K = {_ng_K * 1000:.2f} mm. The rate-dependent "
-               "(dynamic) terms Cd, lambda are not represented"),
+               f"phi = {math.degrees(_ng_phi):.2f} deg, K = {_ng_K * 1000:.2f} mm (least-squares fit of "
+               "the shear law to Baladi's hyperbola over 0-25 mm). The rate-dependent (dynamic) terms "
+               "Cd, lambda are not represented"),
     "dry_sand_bekker": Soil(
         cohesion=1040.0, friction_angle=math.radians(28.0), shear_modulus=0.025,
         n=1.1, k_c=0.99 * KN, k_phi=1528.43 * KN, rolling_f0=0.03, name="dry_sand_bekker",

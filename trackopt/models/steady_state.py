@@ -14,13 +14,15 @@ Regularisation (all widths in ``trackopt.constants``):
 
 * ``|kappa|`` -> sqrt(kappa^2 + eps_k^2) inside mu, and sgn(kappa) -> kappa / sqrt(kappa^2 + eps_k^2),
   eps_k = 1e-4 1/m (R = 10 km). The steering couple sgn(kappa) Mr is then exactly proportional to
-  kappa near straight driving (mu ~ |kappa|), finite and smooth through kappa = 0, and within
-  1e-4 relative of the unregularised model for R < 1 km.
+  kappa near straight driving (mu ~ |kappa|), finite and smooth through kappa = 0; the couple is
+  within 1e-4 relative of the unregularised model for R < 1 km, mu itself within 5e-3 at R = 1 km
+  and 5e-4 at R = 300 m (eps_k^2 / (2 kappa^2) plus the eq. 19 denominator).
 * Where the turn centre leaves the contact patch (|q| >= mu cos(alpha): side slope, or a turn at
   speed), seed 000 eq. 24 would turn negative: the moment is taken as
   mu G cos(alpha) l / 4 * pos(1 - r^2), r = q / (mu cos(alpha)), with pos a smooth positive part
-  1e-3 wide, so Mr -> 0 smoothly (the vehicle crabs, DESIGN §4) and equals eq. 24 to 1e-6 inside
-  the patch. The offset s0 = (l/2) sgn(kappa) clip(r) stays in the patch [-l/2, l/2] (clip smooth
+  1e-2 wide, so Mr -> 0 smoothly (the vehicle crabs, DESIGN §4) and equals eq. 24 to
+  eps^2 / (4 (1 - r^2)) inside the patch (2.5e-5 at r = 0, 1.3e-4 at r = 0.9). The width is a
+  trade: every turn on a side slope passes |r| = 1, and at 1e-3 the Hessian there reached ~3e3. The offset s0 = (l/2) sgn(kappa) clip(r) stays in the patch [-l/2, l/2] (clip smooth
   over 1e-3); when crabbing straight across a side slope it goes from -l/2 to +l/2 over |kappa| ~ eps_k.
   The reported ``turning_moment`` is sgn(kappa)^2 Mr (smooth, 0 when driving straight, Mr for
   |kappa| >> eps_k); the forces use the couple sgn(kappa) Mr / B.
@@ -28,6 +30,10 @@ Regularisation (all widths in ``trackopt.constants``):
   force or the lateral demand crosses zero, and conservative by at most 1e-6.
 * The sign of each track's ground speed (which decides driving vs braking slip) is smoothed over
   1 mm/s, so standstill is smooth: slip and sprocket speed go to 0 there.
+* Sprocket power F V / (1 - i) grows without bound as a track approaches 100 % slip (F -> Fmax):
+  that is the model's physics, and it keeps energy optima off the traction limit itself.
+* ``turning_moment`` and ``offset`` have very large second derivatives near kappa = 0 (they
+  switch over eps_k); the forces do not. Do not use those two outputs as optimisation constraints.
 """
 
 from __future__ import annotations
@@ -127,7 +133,8 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     load_eps = LOAD_EPS * G
 
     def own(W):
-        return (tm.rolling_resistance(soil, W, speed)
+        # rolling resistance on the smooth positive part of W: a lifted track neither rolls nor pushes
+        return (tm.rolling_resistance(soil, s.smooth_pos(W, load_eps), speed)
                 + tm.compaction_resistance(soil, W, l, b, load_eps)
                 + tm.bulldozing_resistance(soil, W, l, b, load_eps))
 
@@ -149,8 +156,10 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     speed_right = speed * (1.0 + 0.5 * curvature * B)
 
     def drive(F, W, v):
-        direction = s.smooth_sign(v, SPEED_EPS)
-        slip = tm.slip_for_thrust(soil, F * direction, W, l, b)
+        # slip relative to the track's own motion: odd in F, times the (smoothed) sign of the track
+        # speed, so a track running backwards (R < B/2) brakes with a forward force and standstill
+        # gives slip 0; the sign is applied outside the steep inverse so that it does not distort it
+        slip = s.smooth_sign(v, SPEED_EPS) * tm.slip_for_thrust(soil, F, W, l, b)
         rim = tm.sprocket_rim_speed(v, slip)
         omega = rim / vehicle.sprocket_radius
         return slip, omega, F * vehicle.sprocket_radius, F * rim

@@ -142,11 +142,11 @@ def thrust(soil, slip, normal_load, contact_length, track_width):
     F(i) = (A c + W tan(phi)) (1 - K/(i l) (1 - exp(-i l / K))).
 
     Driving slip i = 1 - V/(r omega) in [0, 1]; braking (skid, i < 0) uses the same law mirrored,
-    F(-i) = -F(i), so the law is odd and C1 through i = 0 (where it is 0/0 in closed form and is
-    evaluated from its series: F ~ capacity i l / (2K)).
+    F(-i) = -F(i), so the law is odd and C1 through i = 0 (not C2: its second derivative jumps
+    there; in closed form it is 0/0 at i = 0 and is evaluated from its series F ~ capacity i l/(2K)).
     """
     x = slip * contact_length / soil.shear_modulus
-    g = x * _thrust_shape_ratio(s.fabs(x))
+    g = x * _thrust_shape_ratio(s.fabs(x))   # odd in i; C1 at i = 0 (F''(0) jumps by -/+ 1/3)
     return tractive_capacity(soil, normal_load, contact_length, track_width) * g
 
 
@@ -191,18 +191,19 @@ def slip_for_thrust(soil, force, normal_load, contact_length, track_width):
 
 def sprocket_rim_speed(track_speed, slip):
     """Sprocket rim speed r omega of a track moving at ``track_speed`` over the ground with slip i,
-    m/s (seed 001 eq. 42).
+    m/s (seed 001 eqs. 41-42; DESIGN §4): r omega = V / (1 - i).
 
-    Driving (i >= 0): r omega = V / (1 - i) (slip i = 1 - V/(r omega)). Braking (i < 0) follows
-    Wong's definition of skid, i = r omega / V - 1 in [-1, 0], so r omega = V (1 + i): a locked
-    track (r omega = 0) is at i = -1, where braking reaches Fmax. Both branches have slope V at
-    i = 0 (C1). DESIGN §4 writes V/(1 - i) for both; for braking that would put the locked track
-    at i = -inf and make full braking need a turning sprocket, so we take Wong's skid instead.
-    The driving branch is guarded at i -> 1 (1 - i >= 1e-6): slip 1 is the traction limit.
+    The same formula holds for driving (0 <= i < 1, r omega > V) and braking (i < 0, r omega < V):
+    the shear displacement under the track is j = i x with i = 1 - V/(r omega) whatever the sign
+    (seed 003 eq. 7, t = x / (r omega)), which is what the mirrored thrust law F(i) = -F(-i) is
+    written in. A locked track (r omega = 0) is the limit i -> -inf, where the braking force tends
+    to the full shear capacity; braking reaches Fmax at i = -1, with the sprocket at V/2.
+    (An earlier version used Wong's skid, r omega = V (1 + i), for braking: that does not match this
+    shear kinematics and under-estimated regenerated power near the braking limit.)
+    The denominator is a smooth positive part of 1 - i (1e-3 wide, 2.5e-6 relative error at
+    i = 0.9): slip 1 is the traction limit, and past it the speed stays finite and positive.
     """
-    drive = track_speed / s.fmax(1.0 - slip, 1e-6)
-    brake = track_speed * (1.0 + slip)
-    return s.where(slip >= 0, drive, brake)
+    return track_speed / s.smooth_pos(1.0 - slip, 1e-3)
 
 
 def tractive_effort_budget(mass, rolling_coefficient, slope, top_speed, accel_time):
