@@ -9,7 +9,7 @@ hold) are answered "infeasible" before any NLP is built.
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 
 from .collocation import Collocation
 from .feasibility import critical_heading, hopeless
@@ -27,9 +27,10 @@ def _transcription_for(problem):
 
 def _seed(problem):
     """(guess or None, note)."""
-    if importlib.util.find_spec("trackopt.planners") is None:
+    try:
+        planners = importlib.import_module("trackopt.planners")
+    except ImportError:
         return None, "no OMPL seeder installed (trackopt.planners missing): default guess used"
-    from .. import planners
 
     fn = getattr(planners, "seed_guess", None)
     if fn is None:

@@ -44,7 +44,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .._sym import smooth_pos
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
+from ..models.terramechanics import sprocket_rim_speed
 from .feasibility import limit_terms
 
 #: Length scale of positions in the NLP, m (DESIGN §11: positions in hundreds of metres).
@@ -52,6 +54,11 @@ LENGTH_SCALE = 100.0
 
 #: Parallel evaluation of the mapped model (CasADi map "thread" over this many threads; 1: serial).
 MAP_MODE, MAP_THREADS = "thread", 1
+VMIN = 0.0
+#: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
+OBSTACLE_INFLATION = 0.01
+#: Slip above which the objective's sprocket power is capped (see ``_point_function``).
+SLIP_CAP = 0.9
 _OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
 
@@ -143,7 +150,16 @@ def _point_function(problem):
     dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
                     V * kappa / dpsi, a / Vs)
     g = ca.vertcat(*[e for _, e in terms])
-    p = ca.vertcat(out["power_left"], out["power_right"]) / (G * Vs)
+    # sprocket power for the objective: the model's F * r omega with the slip capped (smoothly) at
+    # SLIP_CAP, so iterates that break traction see a bounded power instead of the 1e6-fold
+    # plateau of slip -> 100 % (the model clips 1 - i at 1e-6); inactive at feasible points when
+    # traction_margin < 1 (slips of a few per cent), and the Result reports the model's own power
+    pw = []
+    for side in ("left", "right"):
+        slip = out[f"slip_{side}"]
+        slip_c = slip - smooth_pos(slip - SLIP_CAP, 1e-2)
+        pw.append(out[f"F_{side}"] * sprocket_rim_speed(out[f"speed_{side}"], slip_c))
+    p = ca.vertcat(*pw) / (G * Vs)
     f = ca.Function("point", [z, u], [dz, g, p], ["z", "u"], ["dz", "g", "p"])
     return f, [n for n, _ in terms]
 
@@ -199,7 +215,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
     c = lim.corridor
     xlo, xhi = ((c.x_min, c.x_max) if c is not None else (-np.inf, np.inf))
     ylo, yhi = ((c.y_min, c.y_max) if c is not None else (-np.inf, np.inf))
-    zlb = np.array([xlo / LENGTH_SCALE, ylo / LENGTH_SCALE, -np.inf, 0.0])[:, None]
+    zlb = np.array([xlo / LENGTH_SCALE, ylo / LENGTH_SCALE, -np.inf, VMIN / Vs])[:, None]
     zub = np.array([xhi / LENGTH_SCALE, yhi / LENGTH_SCALE, np.inf, 1.0])[:, None]
 
     nlp = _NLP(sym)
@@ -241,7 +257,15 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
     for o in lim.obstacles:
         dx = allx[0, :] - o.x / LENGTH_SCALE
         dy = allx[1, :] - o.y / LENGTH_SCALE
-        nlp.subject_to((dx * dx + dy * dy) / (o.radius / LENGTH_SCALE) ** 2, 1.0, np.inf)
+        nlp.subject_to((dx * dx + dy * dy) / (o.radius / LENGTH_SCALE) ** 2,
+                       (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
+    if lim.obstacles:
+        # no interval may be longer than half the smallest obstacle radius, so the path cannot
+        # jump an obstacle between collocation points, and with the radius inflated by 1 % the
+        # chord between points hugging a circle stays outside it (sag < 0.5 % of r)
+        rmin = 0.5 * min(o.radius for o in lim.obstacles) / LENGTH_SCALE
+        step_xy = Xn[:2, 1:] - Xn[:2, :N]
+        nlp.subject_to(ca.sum1(step_xy * step_xy) / rmin**2, -np.inf, 1.0)
 
     p_c = p_all[:, :N * d]
     Bw = ca.DM(np.kron(np.ones(N), B[1:]))

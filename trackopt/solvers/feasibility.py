@@ -25,7 +25,28 @@ LIMIT_TEXT = {
     "rollover_left": "roll-over (load on the left track >= 0)",
     "rollover_right": "roll-over (load on the right track >= 0)",
     "power": "drive power (P_left + P_right <= max_power)",
+    "corridor": "the corridor (limits.corridor)",
+    "obstacle": "an obstacle (limits.obstacles)",
 }
+
+#: Length per unit of the corridor margin, m (the NLP's position scale).
+_GEOMETRY_SCALE = 100.0
+
+
+def geometry_margins(problem, x, y) -> dict[str, np.ndarray]:
+    """Margins of the corridor ((distance inside) / 100 m) and of the obstacles (distance from the
+    centre / radius - 1), numpy; only the ones the problem has."""
+    lim = problem.limits
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    out = {}
+    c = lim.corridor
+    if c is not None:
+        out["corridor"] = np.minimum.reduce([x - c.x_min, c.x_max - x, y - c.y_min, c.y_max - y]) \
+            / _GEOMETRY_SCALE
+    if lim.obstacles:
+        out["obstacle"] = np.minimum.reduce([np.hypot(x - o.x, y - o.y) / o.radius - 1.0
+                                             for o in lim.obstacles] + [np.full(x.shape, np.inf)])
+    return out
 
 
 def limit_terms(problem, out: dict, slope, speed) -> list[tuple[str, object]]:
@@ -70,7 +91,9 @@ def evaluate_states(problem, x, y, yaw, speed, curvature, accel):
                        accel=accel)
     out = {n: getattr(res, n) for n in ("F_left", "F_right", "Fmax_left", "Fmax_right", "W_left",
                                         "W_right", "lateral_demand", "power_left", "power_right")}
-    return res, slope, heading, limit_margins(problem, out, slope, speed)
+    margins = limit_margins(problem, out, slope, speed)
+    margins.update(geometry_margins(problem, x, y))
+    return res, slope, heading, margins
 
 
 def worst(margins: dict) -> tuple[str, float, int]:
