@@ -27,8 +27,13 @@ TEST_INTERVALS = {"gentle_climb": 30, "side_slope_traverse": 30, "uturn_20deg": 
                   "steep_climb_switchback": 60, "steep_climb_min_time": 60}
 
 
-@functools.lru_cache(maxsize=None)
 def solved(name: str, cg_height: float | None = None):
+    """(problem, result) of a shipped problem at the test's interval count; solved once."""
+    return _solved(name, cg_height)
+
+
+@functools.lru_cache(maxsize=None)
+def _solved(name, cg_height):
     p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
     p = p.with_options(intervals=TEST_INTERVALS[name])
     if cg_height is not None:
