@@ -218,8 +218,9 @@ class TraversabilityMap:
         fy = min(max(fy, 0.0), ny - 1.000001)
         i, j = int(fy), int(fx)
         nyaw = self.yaws.size
-        k = int(round((yaw % (2.0 * math.pi)) / (2.0 * math.pi) * nyaw)) % nyaw
-        return i, j, fy - i, fx - j, k
+        fk = (yaw % (2.0 * math.pi)) / (2.0 * math.pi) * nyaw
+        k = int(fk)
+        return i, j, fy - i, fx - j, k % nyaw, (k + 1) % nyaw, fk - k
 
     def _grid(self):
         g = self.__dict__.get("_grid_cache")
@@ -235,15 +236,19 @@ class TraversabilityMap:
         return cache[name]
 
     def _bilinear(self, name, x, y, yaw):
+        """Trilinear lookup: bilinear in x, y, linear (periodic) in yaw."""
         arr = self._lists(name)
-        i, j, wy, wx, k = self._index(x, y, yaw)
+        i, j, wy, wx, k0, k1, wk = self._index(x, y, yaw)
         r0, r1 = arr[i], arr[i + 1]
-        a = r0[j][k] * (1 - wx) + r0[j + 1][k] * wx
-        b = r1[j][k] * (1 - wx) + r1[j + 1][k] * wx
-        return float(a * (1 - wy) + b * wy)
+        out = 0.0
+        for k, w in ((k0, 1.0 - wk), (k1, wk)):
+            a = r0[j][k] * (1 - wx) + r0[j + 1][k] * wx
+            b = r1[j][k] * (1 - wx) + r1[j + 1][k] * wx
+            out += w * (a * (1 - wy) + b * wy)
+        return float(out)
 
     def margin_at(self, x: float, y: float, yaw: float) -> float:
-        """Straight-driving margin at a planar pose (bilinear in x, y; nearest yaw bin)."""
+        """Straight-driving margin at a planar pose (bilinear in x, y, linear in yaw)."""
         return self._bilinear("straight", x, y, yaw)
 
     def turn_margin_at(self, x: float, y: float, yaw: float) -> float:

@@ -30,7 +30,7 @@ import numpy as np
 PLANNERS = {"rrtstar": "RRTstar", "informedrrtstar": "InformedRRTstar", "bitstar": "BITstar",
             "prmstar": "PRMstar", "rrtconnect": "RRTConnect", "sorrtstar": "SORRTstar",
             "fmt": "FMT", "bfmt": "BFMT", "aorrtc": "AORRTC", "prm": "PRM", "rrt": "RRT"}
-SPACES = ("dubins", "reedsshepp", "se2")
+SPACES = ("auto", "dubins", "reedsshepp", "polyline")
 #: Planner iterations per second of requested planning time (about real time for RRT* on a
 #: DEM window on a 2-core machine; the budget is counted, not timed, for reproducibility).
 ITERATIONS_PER_SECOND = 300
@@ -97,10 +97,10 @@ def _window(terrain, start, goal, turning_radius, bounds):
 
 def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goal=None,
          bounds=None, obstacles=(), planner: str | None = None, time: float | None = None,
-         rng_seed: int | None = None, iterations: int | None = None, space: str = "dubins",
+         rng_seed: int | None = None, iterations: int | None = None, space: str = "auto",
          turning_radius: float | None = None, speed: float | None = None,
          traction_margin: float | None = None, objective: str | None = None,
-         clearance: float = 0.005, log: bool = False, tmap=None) -> GeometricPath:
+         clearance: float = 0.002, log: bool = False, tmap=None) -> GeometricPath:
     """Plan a slope-aware geometric path with OMPL (see the module docstring).
 
     Either a ``trackopt.Problem`` (its terrain, vehicle, soil, start/goal poses, corridor,
@@ -192,36 +192,45 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
         tmap = traversability_map(terrain, vehicle, soil, speed=speed,
                                   min_radius=max(turning_radius, 1e-3), traction_margin=traction_margin,
                                   bounds=win)
-    if start and tmap.margin_at(*start) < clearance:
+    m0 = tmap.margin_at(*start)
+    if m0 < 0.0:
         raise PlanningError(f"start {where(start)}: its yaw {math.degrees(start[2]):.1f} deg cannot "
                             f"be held on the local slope "
                             f"({math.degrees(float(terrain.slope(start[0], start[1]))):.1f} deg) at "
-                            f"{speed:g} m/s (traversability margin {tmap.margin_at(*start):.3f})")
+                            f"{speed:g} m/s (traversability margin {m0:.3f})")
+    # a start the problem accepts may sit closer to a limit than the clearance: relax it to half
+    # the start's own margin rather than rejecting the start
+    clearance = min(clearance, 0.5 * m0)
+    goal_yaws = None
     if len(goal) == 2:
-        goal = goal + (_goal_yaw(tmap, start, goal, clearance),)
-    elif tmap.margin_at(*goal) < clearance:
+        goal_yaws = _goal_yaws(tmap, start, goal, clearance)
+        goal = goal + (goal_yaws[0],)
+    elif tmap.margin_at(*goal) < 0.0:
         raise PlanningError(f"goal {where(goal)}: its yaw {math.degrees(goal[2]):.1f} deg cannot be "
                             "held on the local slope at the nominal speed")
+    if space == "auto":
+        # Dubins connections always turn the short way: where some cell cannot be climbed straight
+        # (psi_c > 0) a switchback may be needed, and only the turn-drive-turn model links its legs
+        steep = np.nanmax(np.where(np.isfinite(tmap.critical_heading), tmap.critical_heading, 0.0))
+        space = "polyline" if steep > 0.0 else "dubins"
     return _run_ompl(tmap, win, obstacles, start, goal, planner, space, turning_radius, rng_seed,
                      iterations, time, objective, speed, clearance, log)
 
 
-def _goal_yaw(tmap, start, goal, clearance):
-    """A free goal yaw: the direction closest to the bearing from the start that can be held with
-    10 degrees to spare on either side (so the planner can reach it)."""
+def _goal_yaws(tmap, start, goal, clearance):
+    """Free goal yaw: the directions that can be held at the goal with 10 degrees to spare on
+    either side, closest to the bearing from the start first."""
     bearing = math.atan2(goal[1] - start[1], goal[0] - start[0])
     spare = math.radians(10.0)
-    best = None
+    found = []
     for yaw in tmap.yaws:
         if all(tmap.margin_at(goal[0], goal[1], yaw + d) >= clearance for d in (-spare, 0.0, spare)):
-            d = abs(math.remainder(yaw - bearing, 2 * math.pi))
-            if best is None or d < best[0]:
-                best = (d, float(yaw))
-    if best is None:
+            found.append((abs(math.remainder(yaw - bearing, 2 * math.pi)), float(yaw)))
+    if not found:
         slope = math.degrees(float(tmap.terrain.slope(goal[0], goal[1])))
         raise PlanningError(f"goal ({goal[0]:g}, {goal[1]:g}) m: no heading can be held on its slope "
                             f"({slope:.1f} deg) for this vehicle and soil")
-    return best[1]
+    return [y for _, y in sorted(found)]
 
 
 def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rng_seed, iterations,
@@ -241,6 +250,8 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
             space = ob.ReedsSheppStateSpace(radius)
         else:
             space = ob.SE2StateSpace()
+            # nearest neighbours: a turn of 1 rad counts like driving one turning radius
+            space.setSubspaceWeight(1, radius)
         b = ob.RealVectorBounds(2)
         b.setLow(0, win[0])
         b.setHigh(0, win[1])
@@ -271,6 +282,7 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
             cmin = 1.0 / speed
 
         cache: dict = {}
+        substep = 0.05 * extent
 
         def state_cost(st_):
             if objective == "time":
@@ -283,12 +295,38 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
                 c = cache[key] = max(tmap.cost_at(*key), 1e-6)
             return c
 
+        tdt = TurnDriveTurn(tmap, obstacles, clearance, radius, objective, speed) \
+            if space_name == "polyline" else None
+        if tdt is not None:
+            class _Validator(ob.MotionValidator):
+                def checkMotion(self, s1, s2, *rest):
+                    return tdt.motion((s1.getX(), s1.getY(), s1.getYaw()),
+                                      (s2.getX(), s2.getY(), s2.getYaw())) is not None
+
+            refs["mv"] = _Validator(si)
+            si.setMotionValidator(refs["mv"])
+
         class _Objective(ob.OptimizationObjective):
             def motionCost(self, s1, s2):
-                # trapezoid over the end states; motions are short (the planner's range is a few
-                # map cells), and the validity checker has checked the states in between
+                if tdt is not None:
+                    c = tdt.motion((s1.getX(), s1.getY(), s1.getYaw()),
+                                   (s2.getX(), s2.getY(), s2.getYaw()))
+                    return ob.Cost(math.inf if c is None else c)
+                # trapezoid rule over at most 2 sub-steps of 5 % of the window
                 d = refs["si"].distance(s1, s2)
-                return ob.Cost(0.5 * (state_cost(s1) + state_cost(s2)) * d)
+                n = max(1, min(2, int(d / substep) + 1))
+                if n == 1:
+                    return ob.Cost(0.5 * (state_cost(s1) + state_cost(s2)) * d)
+                total, prev = 0.0, state_cost(s1)
+                for k in range(1, n + 1):
+                    if k == n:
+                        cur = state_cost(s2)
+                    else:
+                        refs["space"].interpolate(s1, s2, k / n, refs["scratch"])
+                        cur = state_cost(refs["scratch"])
+                    total += 0.5 * (prev + cur) * d / n
+                    prev = cur
+                return ob.Cost(total)
 
             def motionCostHeuristic(self, s1, s2):
                 return ob.Cost(cmin * refs["si"].distance(s1, s2))
@@ -298,10 +336,12 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
         s0, s1 = space.allocState(), space.allocState()
         s0.setX(start[0]); s0.setY(start[1]); s0.setYaw(start[2])   # noqa: E702
         s1.setX(goal[0]); s1.setY(goal[1]); s1.setYaw(goal[2])      # noqa: E702
-        ss.setStartAndGoalStates(s0, s1, max(0.5 * cell, 1e-3 * extent))
+        # (a free goal yaw is fixed beforehand by _goal_yaws: a Python GoalSampleableRegion
+        # subclass is not honoured by these bindings, which leaves only a goal state)
+        ss.setStartAndGoalStates(s0, s1, max(1.5 * cell, 0.01 * extent))
         pl = getattr(og, PLANNERS[planner])(si)
         if hasattr(pl, "setRange"):
-            pl.setRange(max(4.0 * cell, 0.05 * extent))
+            pl.setRange(max(4.0 * cell, 0.2 * extent))
         ss.setPlanner(pl)
         counter = [0]
         t0 = _time.perf_counter()
@@ -325,11 +365,14 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
         cost = float(path.cost(obj).value())
         length = float(path.length())
         n = int(min(2000, max(50, length / (0.5 * cell) if cell > 0 else 200)))
-        path.interpolate(n)
+        if tdt is None:
+            path.interpolate(n)
         xs, ys, yaws = [], [], []
         for k in range(path.getStateCount()):
             st_ = path.getState(k)
             xs.append(st_.getX()); ys.append(st_.getY()); yaws.append(st_.getYaw())   # noqa: E702
+        if tdt is not None:
+            xs, ys, yaws = tdt.densify(list(zip(xs, ys, yaws)))
         return GeometricPath(x=np.array(xs), y=np.array(ys), yaw=np.unwrap(np.array(yaws)),
                              cost=cost, exact=exact, planner=planner, space=space_name,
                              rng_seed=rng_seed, turning_radius=float(radius), plan_time=plan_time,
@@ -337,3 +380,133 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
     finally:
         refs.clear()
         ou.setLogLevel(prev_level)
+
+
+# ----------------------------------------------------------------------------------------------
+# "turn-drive-turn" local planner (space = "polyline"): switchbacks on slopes too steep to climb
+# ----------------------------------------------------------------------------------------------
+_SWEEP_STEP = math.radians(10.0)
+
+
+class TurnDriveTurn:
+    """Motion model of ``space = "polyline"``: from pose (x1, y1, yaw1) to (x2, y2, yaw2) the vehicle
+    turns on the spot to the bearing b of the segment, drives straight, and turns to yaw2. Each turn
+    sweeps the side (left or right) on which every swept yaw can be held on the local slope (the
+    straight margin, every 10 deg; the shorter valid side when both are), so a switchback's turn
+    swings through the downhill side exactly when the uphill side is impassable. Cost: energy (or
+    time) along the segment plus that of an arc of ``turn_radius`` per turn.
+
+    A shortest (Dubins) connection always turns the short way, so on a slope steeper than the
+    critical climb it can never link two legs of a switchback; this motion model can.
+    """
+
+    def __init__(self, tmap, obstacles, clearance, turn_radius, objective, speed):
+        self.tmap, self.obstacles, self.clearance = tmap, obstacles, clearance
+        self.turn_radius, self.objective, self.speed = turn_radius, objective, speed
+        extent = max(tmap.x[-1] - tmap.x[0], tmap.y[-1] - tmap.y[0])
+        self.step = max(0.5 * min(tmap.x[1] - tmap.x[0], tmap.y[1] - tmap.y[0]), extent / 80.0)
+
+    def ok(self, x, y, yaw) -> bool:
+        for ox, oy, r in self.obstacles:
+            if (x - ox) ** 2 + (y - oy) ** 2 < r * r:
+                return False
+        return self.tmap.margin_at(x, y, yaw) >= self.clearance
+
+    def cost_per_metre(self, x, y, yaw) -> float:
+        if self.objective == "time":
+            return 1.0 / self.speed
+        return max(self.tmap.cost_at(x, y, yaw), 1e-6)
+
+    def sweep(self, x, y, a, b):
+        """(signed sweep angle, cost) of the valid turn from yaw a to yaw b at (x, y), or None."""
+        d = math.remainder(b - a, 2.0 * math.pi)
+        options = sorted([d, d - math.copysign(2.0 * math.pi, d)] if abs(d) > 1e-9 else [0.0],
+                         key=abs)
+        for th in options:
+            n = max(1, int(abs(th) / _SWEEP_STEP))
+            good, cost = True, 0.0
+            for k in range(n + 1):
+                yaw = a + th * k / n
+                if not self.ok(x, y, yaw):
+                    good = False
+                    break
+                cost += self.cost_per_metre(x, y, yaw)
+            if good:
+                return th, cost / (n + 1) * abs(th) * self.turn_radius
+        return None
+
+    def motion(self, p1, p2):
+        """Cost of the motion p1 -> p2 (poses), or None when it is invalid (memoised: planners
+        check a motion and then ask its cost)."""
+        key = (p1, p2)
+        cache = self.__dict__.setdefault("_cache", {})
+        if key in cache:
+            return cache[key]
+        if len(cache) > 100000:
+            cache.clear()
+        c = cache[key] = self._motion(p1, p2)
+        return c
+
+    def _motion(self, p1, p2):
+        x1, y1, a1 = p1
+        x2, y2, a2 = p2
+        dist = math.hypot(x2 - x1, y2 - y1)
+        if dist < 1e-9:
+            t = self.sweep(x1, y1, a1, a2)
+            return None if t is None else t[1]
+        b = math.atan2(y2 - y1, x2 - x1)
+        t1 = self.sweep(x1, y1, a1, b)
+        if t1 is None:
+            return None
+        n = max(1, int(dist / self.step))
+        total, prev = 0.0, None
+        for k in range(n + 1):
+            f = k / n
+            x, y = x1 + f * (x2 - x1), y1 + f * (y2 - y1)
+            if not self.ok(x, y, b):
+                return None
+            c = self.cost_per_metre(x, y, b)
+            if prev is not None:
+                total += 0.5 * (prev + c) * dist / n
+            prev = c
+        t2 = self.sweep(x2, y2, b, a2)
+        if t2 is None:
+            return None
+        return t1[1] + total + t2[1]
+
+    def densify(self, poses):
+        """The planned polyline as a drivable curve: straight legs at their bearings, each turn an
+        arc of ``turn_radius`` sweeping the valid side (a loop where it goes the long way round);
+        returns arrays x, y, yaw."""
+        R = self.turn_radius
+        xs, ys, yaws = [poses[0][0]], [poses[0][1]], [poses[0][2]]
+        # corners: bearings of the legs, with the turns between them
+        pts = [(p[0], p[1]) for p in poses]
+        legs = []
+        for (xa, ya), (xb, yb) in zip(pts[:-1], pts[1:]):
+            if math.hypot(xb - xa, yb - ya) > 1e-9:
+                legs.append(((xa, ya), (xb, yb), math.atan2(yb - ya, xb - xa)))
+        yaw = poses[0][2]
+        x, y = pts[0]
+        for k, (pa, pb, b) in enumerate(legs):
+            t = self.sweep(x, y, yaw, b)
+            th = t[0] if t is not None else math.remainder(b - yaw, 2.0 * math.pi)
+            n = max(2, int(abs(th) / _SWEEP_STEP))
+            side = math.copysign(1.0, th) if th != 0 else 0.0
+            for j in range(1, n + 1):
+                ang = yaw + th * j / n
+                # arc of radius R: centre at the left (side > 0) or right of the start pose
+                x_ = x + side * R * (math.sin(ang) - math.sin(yaw))
+                y_ = y - side * R * (math.cos(ang) - math.cos(yaw))
+                xs.append(x_); ys.append(y_); yaws.append(ang)   # noqa: E702
+            x, y, yaw = xs[-1], ys[-1], yaws[-1]
+            # straight to the end of the leg (re-aimed from where the turn ended)
+            b2 = math.atan2(pb[1] - y, pb[0] - x)
+            yaw_unw = yaw + math.remainder(b2 - yaw, 2.0 * math.pi)
+            dist = math.hypot(pb[0] - x, pb[1] - y)
+            m = max(2, int(dist / self.step))
+            for j in range(1, m + 1):
+                xs.append(x + (pb[0] - x) * j / m); ys.append(y + (pb[1] - y) * j / m)   # noqa: E702
+                yaws.append(yaw_unw)
+            x, y, yaw = pb[0], pb[1], yaw_unw
+        return np.array(xs), np.array(ys), np.unwrap(np.array(yaws))
