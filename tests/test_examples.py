@@ -70,3 +70,13 @@ def test_seed002_prints_the_total_force(ran):
     line = next(ln for ln in out.splitlines() if ln.startswith("total tractive force") and " N " in ln)
     ours, paper = (float(t) for t in line.split()[4:6])
     assert paper == 15.4595 and ours == pytest.approx(15.46, abs=0.005)
+
+
+def test_api_tour_runs_and_its_traverse_is_optimal(tmp_path):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    p = subprocess.run([sys.executable, str(EXAMPLES / "api_tour.py"), "--out", str(tmp_path), "--quick"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "status: optimal" in p.stdout and "nan" not in p.stdout.lower()
+    for name in ("api_tour_forces.png", "api_tour_traverse.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
