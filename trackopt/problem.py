@@ -7,7 +7,8 @@ A ``Problem`` is a frozen dataclass of frozen parts, all in SI units and radians
 * ``start`` (``Pose``: x, y in m, planar yaw in rad from +x counter-clockwise, speed in m/s) and
   ``goal`` (``Goal``: x, y; yaw and speed optional, free when None);
 * ``objective`` (``Objective``: "energy", "time" or "weighted"), ``limits`` (``Limits``),
-  ``solver`` (``SolverOptions``) and optionally ``seed`` (``SeedOptions``, the OMPL seed).
+  ``solver`` (``SolverOptions``), optionally ``seed`` (``SeedOptions``, the OMPL seed) and
+  ``model`` (``ModelOptions``: the quasi-steady model, default, or the transient 3-DOF model).
 
 Problem files (``trackopt.load_problem``) state the same in TOML with degrees under ``_deg`` keys.
 """
@@ -258,6 +259,57 @@ class SolverOptions:
             raise ValueError(f"solver.verbose must be true or false, got {self.verbose!r}")
 
 
+#: Dynamics models of the OCP (``ModelOptions.type``).
+MODEL_TYPES = ("quasi_steady", "transient")
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Which dynamics the OCP uses (DESIGN §4 / §5).
+
+    type : "quasi_steady" (default; ``trackopt.solvers.collocation``) or "transient" (the 3-DOF
+        model with sprocket speeds as states; ``trackopt.solvers.transient_collocation``).
+    pressure : normal-pressure distribution of the transient model (``pressure_from_spec``:
+        "trapezoid", "uniform", "trapezoid:K2", "dual:K").
+    quadrature : Gauss-Legendre nodes per patch panel (along, across) of the transient model;
+        None: the OCP's measured choice (``trackopt.solvers.transient_collocation.OCP_NODES``).
+    load_iterations : corrections of the load-transfer accelerations (transient model).
+    max_slip : -, (0, 1); the transient OCP bounds each track's slip |1 - u_t/(r omega_s)| by it.
+    """
+
+    type: str = "quasi_steady"
+    pressure: str = "trapezoid"
+    quadrature: tuple | None = None
+    load_iterations: int = 1
+    max_slip: float = 0.9
+
+    def __post_init__(self):
+        if self.type not in MODEL_TYPES:
+            raise ValueError(f"model.type = {self.type!r} is not known (accepted: "
+                             f"{', '.join(repr(m) for m in MODEL_TYPES)})")
+        from .models.pressure import pressure_from_spec
+
+        try:
+            pressure_from_spec(self.pressure)
+        except ValueError as exc:
+            raise ValueError(f"model.{exc}") from None
+        if self.quadrature is None:
+            q = None
+        elif not isinstance(self.quadrature, (list, tuple)) or len(self.quadrature) != 2 or \
+                not all(isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= 50
+                        for n in self.quadrature):
+            raise ValueError(f"model.quadrature = {self.quadrature!r}; accepted: two integers in "
+                             "[1, 50] (Gauss nodes per panel along and across the track)")
+        else:
+            q = tuple(self.quadrature)
+        _set(self, "quadrature", q)
+        v = self.load_iterations
+        if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 3:
+            raise ValueError(f"model.load_iterations = {v!r}; accepted: an integer in [0, 3]")
+        _set(self, "max_slip", _num("model", "max_slip", self.max_slip, 0.0, 1.0, lo_open=True,
+                                    hi_open=True))
+
+
 #: Planners accepted by the [seed] table (run by ``trackopt.planners`` when it exists).
 SEED_PLANNERS = ("rrtstar", "prmstar", "bitstar", "informedrrtstar", "rrtconnect", "lbtrrt")
 
@@ -294,13 +346,14 @@ class Problem:
     limits: Limits = field(default_factory=Limits)
     solver: SolverOptions = field(default_factory=SolverOptions)
     seed: SeedOptions | None = None
+    model: ModelOptions = field(default_factory=ModelOptions)
     name: str = field(default="problem", compare=False)
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
         for n, cls in (("vehicle", Vehicle), ("soil", Soil), ("terrain", Terrain), ("start", Pose),
                        ("goal", Goal), ("objective", Objective), ("limits", Limits),
-                       ("solver", SolverOptions)):
+                       ("solver", SolverOptions), ("model", ModelOptions)):
             if not isinstance(getattr(self, n), cls):
                 raise ValueError(f"Problem.{n} must be a {cls.__name__}, got "
                                  f"{type(getattr(self, n)).__name__}")

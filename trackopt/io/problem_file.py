@@ -26,6 +26,9 @@ traction_margin = 1.0            # side_slide_margin, rollover_margin, max_headi
 [solver]                         # intervals, transcription, degree, max_iter, tol, verbose,
 intervals = 100                  # time_regularisation, smoothness
 [seed]                           # optional OMPL seed: planner, time (s), rng_seed
+[model]                          # optional: type = "quasi_steady" (default) | "transient";
+type = "quasi_steady"            # transient only: pressure, quadrature = [nx, ny],
+                                 # load_iterations, max_slip
 ```
 
 Every error is one ``ValueError`` whose message names the key (``limits.traction_margin``), the
@@ -40,16 +43,17 @@ from pathlib import Path
 
 from ..params import Soil, Vehicle
 from ..presets import soils, vehicles
-from ..problem import (Corridor, Goal, Limits, Objective, Obstacle, Pose, Problem, SeedOptions,
-                       SolverOptions)
+from ..problem import (Corridor, Goal, Limits, ModelOptions, Objective, Obstacle, Pose, Problem,
+                       SeedOptions, SolverOptions)
 from ..terrain import terrain_from_spec
 
 NUM, INT, BOOL, STR, TABLE, TABLES = "a number", "an integer", "true or false", "a string", \
     "a table", "an array of tables"
+INTS = "an array of integers"
 
 _TOP = {"name": STR, "description": STR, "vehicle": TABLE, "soil": TABLE, "terrain": TABLE,
         "start": TABLE, "goal": TABLE, "objective": TABLE, "limits": TABLE, "solver": TABLE,
-        "seed": TABLE}
+        "seed": TABLE, "model": TABLE}
 _REQUIRED_TOP = ("vehicle", "soil", "terrain", "start", "goal")
 
 _VEHICLE_NUM = [f for f in Vehicle.field_names() if f not in ("name", "source")]
@@ -68,6 +72,8 @@ _SCHEMA = {
     "solver": {"intervals": INT, "transcription": STR, "degree": INT, "max_iter": INT, "tol": NUM,
                "verbose": BOOL, "time_regularisation": NUM, "smoothness": NUM},
     "seed": {"planner": STR, "time": NUM, "rng_seed": INT},
+    "model": {"type": STR, "pressure": STR, "quadrature": INTS, "load_iterations": INT,
+              "max_slip": NUM},
     "limits.corridor": {"x_min": NUM, "x_max": NUM, "y_min": NUM, "y_max": NUM},
     "limits.obstacles": {"x": NUM, "y": NUM, "radius": NUM},
 }
@@ -88,6 +94,9 @@ def _kind_ok(value, kind) -> bool:
         return isinstance(value, dict)
     if kind == TABLES:
         return isinstance(value, list) and all(isinstance(v, dict) for v in value)
+    if kind == INTS:
+        return isinstance(value, list) and all(isinstance(v, int) and not isinstance(v, bool)
+                                               for v in value)
     raise AssertionError(kind)  # pragma: no cover
 
 
@@ -172,7 +181,8 @@ def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
     for key in _REQUIRED_TOP:
         if key not in spec:
             raise ValueError(f"[{key}] is missing (required tables: {', '.join(_REQUIRED_TOP)})")
-    for table in ("vehicle", "soil", "start", "goal", "objective", "limits", "solver", "seed"):
+    for table in ("vehicle", "soil", "start", "goal", "objective", "limits", "solver", "seed",
+                  "model"):
         if table in spec:
             _check_table(table, spec[table], _SCHEMA[table], _REQUIRED.get(table, ()))
     lim = dict(spec.get("limits", {}))
@@ -201,8 +211,9 @@ def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
     limits = Limits(**lim)
     solver = SolverOptions(**spec.get("solver", {}))
     seed = SeedOptions(**spec["seed"]) if "seed" in spec else None
+    model = ModelOptions(**spec.get("model", {}))
     return Problem(vehicle=vehicle, soil=soil, terrain=terrain, start=start, goal=goal,
-                   objective=objective, limits=limits, solver=solver, seed=seed,
+                   objective=objective, limits=limits, solver=solver, seed=seed, model=model,
                    name=spec.get("name", name), description=spec.get("description", ""))
 
 

@@ -1,6 +1,7 @@
 """Solving a ``trackopt.Problem``: ``solve(problem, guess=None, transcription=None) -> Result``.
 
-The transcription is a strategy object (``Collocation(intervals=..., degree=...)``; rockit style);
+The transcription is a strategy object (``Collocation(intervals=..., degree=...)``; rockit style;
+``TransientCollocation`` when the problem's ``[model]`` says ``type = "transient"``);
 the initial guess is pluggable (an ``InitialGuess``; default: ``default_guess``, or the OMPL seed
 of ``trackopt.planners.seed_guess`` when the problem has a ``[seed]`` table and that module
 exists). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can
@@ -20,6 +21,11 @@ __all__ = ["solve", "Collocation", "InitialGuess", "default_guess", "hermite_gue
 
 
 def _transcription_for(problem):
+    if problem.model.type == "transient":
+        # the 3-DOF transient dynamics (warm-started from the quasi-steady solution)
+        from .transient_collocation import TransientCollocation
+
+        return TransientCollocation()
     if problem.solver.transcription == "collocation":
         return Collocation()
     raise ValueError(f"solver.transcription = {problem.solver.transcription!r} is not known")
