@@ -209,10 +209,11 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
         raise PlanningError(f"goal {where(goal)}: its yaw {math.degrees(goal[2]):.1f} deg cannot be "
                             "held on the local slope at the nominal speed")
     if space == "auto":
-        # Dubins connections always turn the short way: where some cell cannot be climbed straight
+        # Dubins connections always turn the short way: where the ground cannot be climbed straight
         # (psi_c > 0) a switchback may be needed, and only the turn-drive-turn model links its legs
-        steep = np.nanmax(np.where(np.isfinite(tmap.critical_heading), tmap.critical_heading, 0.0))
-        space = "polyline" if steep > 0.0 else "dubins"
+        # (most cells; a DEM with a few steep faces is better served by Dubins curves around them)
+        steep = np.mean(~np.isfinite(tmap.critical_heading) | (tmap.critical_heading > 0.0))
+        space = "polyline" if steep > 0.5 else "dubins"
     return _run_ompl(tmap, win, obstacles, start, goal, planner, space, turning_radius, rng_seed,
                      iterations, time, objective, speed, clearance, log)
 
@@ -475,9 +476,9 @@ class TurnDriveTurn:
         return t1[1] + total + t2[1]
 
     def densify(self, poses):
-        """The planned polyline as a drivable curve: straight legs at their bearings, each turn an
-        arc of ``turn_radius`` sweeping the valid side (a loop where it goes the long way round);
-        returns arrays x, y, yaw."""
+        """The planned polyline as a drivable curve: straight legs at their bearings and lengths,
+        each turn an arc of ``turn_radius`` sweeping the valid side (a loop where it goes the long
+        way round); returns arrays x, y, yaw."""
         R = self.turn_radius
         xs, ys, yaws = [poses[0][0]], [poses[0][1]], [poses[0][2]]
         # corners: bearings of the legs, with the turns between them
@@ -500,13 +501,15 @@ class TurnDriveTurn:
                 y_ = y - side * R * (math.cos(ang) - math.cos(yaw))
                 xs.append(x_); ys.append(y_); yaws.append(ang)   # noqa: E702
             x, y, yaw = xs[-1], ys[-1], yaws[-1]
-            # straight to the end of the leg (re-aimed from where the turn ended)
-            b2 = math.atan2(pb[1] - y, pb[0] - x)
+            # the leg keeps its (holdable) bearing and length: each turn's displacement shifts the
+            # rest of the path, so the guess may end a few turning radii from the goal, which the
+            # OCP's boundary condition corrects
+            b2, dist = b, math.hypot(pb[0] - pa[0], pb[1] - pa[1])
             yaw_unw = yaw + math.remainder(b2 - yaw, 2.0 * math.pi)
-            dist = math.hypot(pb[0] - x, pb[1] - y)
             m = max(2, int(dist / self.step))
             for j in range(1, m + 1):
-                xs.append(x + (pb[0] - x) * j / m); ys.append(y + (pb[1] - y) * j / m)   # noqa: E702
+                xs.append(x + dist * math.cos(b2) * j / m)
+                ys.append(y + dist * math.sin(b2) * j / m)
                 yaws.append(yaw_unw)
-            x, y, yaw = pb[0], pb[1], yaw_unw
+            x, y, yaw = xs[-1], ys[-1], yaw_unw
         return np.array(xs), np.array(ys), np.unwrap(np.array(yaws))
