@@ -123,3 +123,24 @@ def test_no_leak_warnings_at_exit(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "leak" not in out.stderr and "leak" not in out.stdout
     assert "Info:" not in out.stdout + out.stderr                # OMPL's log is silenced
+
+
+@pytest.mark.slow
+def test_seeded_solve_plane_obstacles_optimal_and_beats_default_guess():
+    """problems/plane_obstacles.toml: from the OMPL seed IPOPT converges ("optimal", within the
+    limits on the 5x re-check grid); from the default (Hermite) guess it either fails or costs more.
+    Measured when written: seeded 3.20 MJ optimal in 337 iterations; default guess: failed
+    (Maximum_Iterations_Exceeded at 1000 iterations). Uses 40 intervals here to stay lean."""
+    from pathlib import Path
+
+    from trackopt.io.problem_file import load_problem
+    from trackopt.solvers import default_guess, solve
+
+    prob = load_problem(Path(__file__).parent.parent / "problems" / "plane_obstacles.toml")
+    prob = prob.with_options(intervals=40, max_iter=400)
+    seeded = solve(prob)
+    assert "OMPL" in seeded.stats["initial_guess"]
+    assert seeded.status == "optimal", seeded.message
+    assert seeded.worst_margin >= -1e-3
+    plain = solve(prob, guess=default_guess(prob))
+    assert plain.status != "optimal" or plain.energy > seeded.energy * (1 - 1e-3)

@@ -1,0 +1,96 @@
+"""Seeded vs straight-line starts on generated Jacksboro routes (issue 5).
+
+For ``--pairs`` start/goal pairs drawn (numpy seed 0) from gentle cells (< 15 deg) of a 4 km x 4 km
+window of the Jacksboro DEM, 1.5-3 km apart, each solved twice with the same problem: from the OMPL
+seed (``trackopt.planners.seed_guess``: RRT*, ``--seed-time`` s) and from the default guess of the
+OCP layer (a Hermite curve start -> goal, i.e. the straight-line start). Prints per-pair rows and a
+table: success rate, median energy where both succeed, median plan + solve time.
+
+    python benchmarks/bench_planner.py --pairs 20 --intervals 60
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+
+def make_pairs(n, rng, dem, max_slope_deg=15.0):
+    X, Y = np.meshgrid(dem.x[2:-2], dem.y[2:-2])
+    slope = np.degrees(np.asarray(dem.slope(X, Y)))
+    ok = np.argwhere(slope < max_slope_deg)
+    pairs = []
+    while len(pairs) < n:
+        a, b = ok[rng.integers(len(ok))], ok[rng.integers(len(ok))]
+        p0, p1 = (X[tuple(a)], Y[tuple(a)]), (X[tuple(b)], Y[tuple(b)])
+        d = math.hypot(p1[0] - p0[0], p1[1] - p0[1])
+        if 1500.0 <= d <= 3000.0:
+            pairs.append((p0, p1))
+    return pairs
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pairs", type=int, default=20)
+    ap.add_argument("--intervals", type=int, default=60)
+    ap.add_argument("--seed-time", type=float, default=1.0)
+    ap.add_argument("--max-iter", type=int, default=600)
+    args = ap.parse_args(argv)
+
+    import trackopt as t
+    from trackopt.planners import seed_guess
+    from trackopt.problem import Goal, Limits, Pose, Problem, SeedOptions, SolverOptions
+    from trackopt.solvers import default_guess, solve
+    from trackopt.terrain import ElevationGrid
+
+    dem = ElevationGrid.jacksboro(window=(14500.0, 18500.0, 2500.0, 6500.0))
+    rng = np.random.default_rng(0)
+    rows = []
+    for k, (p0, p1) in enumerate(make_pairs(args.pairs, rng, dem)):
+        yaw = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
+        try:
+            prob = Problem(vehicle=t.vehicles["tang2017"], soil=t.soils["sandy_loam"], terrain=dem,
+                           start=Pose(p0[0], p0[1], yaw, 1.0), goal=Goal(p1[0], p1[1]),
+                           limits=Limits(traction_margin=0.9, max_speed=3.0, max_curvature=0.02),
+                           solver=SolverOptions(intervals=args.intervals, max_iter=args.max_iter),
+                           seed=SeedOptions("rrtstar", args.seed_time, k))
+        except ValueError as exc:
+            print(f"pair {k}: skipped ({exc})")
+            continue
+        out = {}
+        for label in ("seeded", "straight"):
+            t0 = time.perf_counter()
+            try:
+                guess = seed_guess(prob) if label == "seeded" else default_guess(prob)
+                res = solve(prob, guess=guess)
+                ok, energy = res.status == "optimal", res.energy
+            except ValueError as exc:           # e.g. no seed path found
+                ok, energy = False, math.nan
+                print(f"pair {k} {label}: {exc}")
+            out[label] = (ok, energy, time.perf_counter() - t0)
+        rows.append(out)
+        s, u = out["seeded"], out["straight"]
+        print(f"pair {k:2d} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): seeded "
+              f"{'ok ' if s[0] else 'FAIL'} {s[1] / 1e6:7.2f} MJ {s[2]:6.1f} s | straight "
+              f"{'ok ' if u[0] else 'FAIL'} {u[1] / 1e6:7.2f} MJ {u[2]:6.1f} s", flush=True)
+
+    def col(label, i):
+        return np.array([r[label][i] for r in rows], dtype=float)
+
+    both = col("seeded", 0).astype(bool) & col("straight", 0).astype(bool)
+    print(f"\n{len(rows)} pairs, {args.intervals} intervals, seed time {args.seed_time:g} s")
+    print(f"{'start':>10} {'success':>8} {'median E (both ok), MJ':>24} {'median plan+solve, s':>21}")
+    for label in ("seeded", "straight"):
+        succ = col(label, 0).mean() * 100 if rows else math.nan
+        e = np.median(col(label, 1)[both]) / 1e6 if both.any() else math.nan
+        print(f"{label:>10} {succ:7.0f}% {e:24.3f} {np.median(col(label, 2)):21.1f}")
+    if both.any():
+        ratio = np.median(col("seeded", 1)[both] / col("straight", 1)[both])
+        print(f"median energy ratio seeded / straight where both succeed: {ratio:.3f}")
+
+
+if __name__ == "__main__":
+    main()
