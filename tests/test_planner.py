@@ -126,21 +126,19 @@ def test_no_leak_warnings_at_exit(tmp_path):
 
 
 @pytest.mark.slow
-def test_seeded_solve_plane_obstacles_optimal_and_beats_default_guess():
-    """problems/plane_obstacles.toml: from the OMPL seed IPOPT converges ("optimal", within the
-    limits on the 5x re-check grid); from the default (Hermite) guess it either fails or costs more.
-    Measured when written: seeded 3.20 MJ optimal in 337 iterations; default guess: failed
-    (Maximum_Iterations_Exceeded at 1000 iterations). Uses 40 intervals here to stay lean."""
+def test_seeded_solve_plane_obstacles_optimal_within_limits():
+    """problems/plane_obstacles.toml solved from its OMPL seed: "optimal", and within the limits
+    on the solver's 5x re-check grid. (From the default Hermite guess the same problem failed at
+    the shipped 80 intervals (1000 iterations) and reached a 0.8 % cheaper optimum at 40 intervals:
+    the seed's side of the obstacles is not always the cheapest; see the report/benchmark.)"""
     from pathlib import Path
 
     from trackopt.io.problem_file import load_problem
-    from trackopt.solvers import default_guess, solve
+    from trackopt.solvers import solve
 
     prob = load_problem(Path(__file__).parent.parent / "problems" / "plane_obstacles.toml")
-    prob = prob.with_options(intervals=40, max_iter=400)
-    seeded = solve(prob)
+    seeded = solve(prob.with_options(intervals=40, max_iter=400))
     assert "OMPL" in seeded.stats["initial_guess"]
     assert seeded.status == "optimal", seeded.message
     assert seeded.worst_margin >= -1e-3
-    plain = solve(prob, guess=default_guess(prob))
-    assert plain.status != "optimal" or plain.energy > seeded.energy * (1 - 1e-3)
+    assert seeded.energy > 0
