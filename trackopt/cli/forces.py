@@ -3,10 +3,11 @@ heading (or radius, or speed) for a vehicle and soil preset."""
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
+
+from ._output import write_json
 
 
 def register(sub):
@@ -101,12 +102,7 @@ def run(args) -> int:
         data = dict(vehicle=args.vehicle, soil=args.soil, slope_deg=args.slope_deg, sweep=args.sweep,
                     values=values.tolist(), feasible=feas.tolist(), binding_limit=bind.tolist(),
                     result=res.to_dict())
-        text = json.dumps(data, indent=1)
-        if args.json == "-":
-            print(text)
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text + "\n")
+        write_json(args.json, data, indent=1)
     if args.plot:
         from ..plots.forces import plot_forces
         plot_forces(values, res, sweep=args.sweep, path=args.plot,

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import json
 import math
+
+from ._output import write_json
 
 
 def register(sub):
@@ -40,12 +41,7 @@ def run(args) -> int:
     if args.json:
         data = {g: {n: dict(values=v, units=u, source=o.source) for n, o, v, u in _rows(reg, cls)}
                 for g, reg, cls in groups}
-        text = json.dumps(data, indent=2)
-        if args.json == "-":
-            print(text)
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text + "\n")
+        write_json(args.json, data, indent=2)
         return 0
     for g, reg, cls in groups:
         print(f"== {g} ==")

@@ -3,8 +3,9 @@ side-slip, track slips, forces, loads and sprocket powers for a steering input."
 
 from __future__ import annotations
 
-import json
 import math
+
+from ._output import write_json
 
 
 def register(sub):
@@ -72,12 +73,7 @@ def run(args) -> int:
               f"{getattr(r, f'sprocket_speed_{side}'):8.3f} {o[f'power_{side}'] / 1e3:8.3f}")
     print(f"  total sprocket power {r.power / 1e3:.4g} kW")
     if args.json:
-        text = json.dumps(dict(vehicle=args.vehicle, soil=args.soil, result=r.to_dict()), indent=1)
-        if args.json == "-":
-            print(text)
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text + "\n")
+        write_json(args.json, dict(vehicle=args.vehicle, soil=args.soil, result=r.to_dict()), indent=1)
     if args.plot:
         from ..plots.turn import plot_turn
         plot_turn(r, vehicle, path=args.plot, title=f"{args.vehicle} on {args.soil}")
