@@ -41,12 +41,12 @@ def test_dem_path_valid_and_reaches_goal(dem):
     assert np.all(dem.contains(p.x, p.y))
 
 
-def _steep_plane_plan(goal):
+def _steep_plane_plan(goal, planner="rrt"):
     plane = Plane(math.radians(25.0))
     return plane, plan(terrain=plane, vehicle=VEH, soil=t.soils["dry_sand"],
                        start=(0.0, 0.0, math.radians(152.0)), goal=goal,
                        bounds=(-50, 50, -10, 70), traction_margin=0.8, turning_radius=3.0,
-                       speed=1.0, iterations=2000, planner="rrt", rng_seed=0)
+                       speed=1.0, iterations=2000, planner=planner, rng_seed=0)
 
 
 def _psi_c():
@@ -56,8 +56,9 @@ def _psi_c():
                                             traction_margin=0.8).psi_c(math.radians(25.0))))
 
 
-def _straight_headings(plane, p):
-    psi = np.abs(np.degrees(plane.heading(p.x, p.y, p.yaw)))
+def _straight_headings(plane, p, signed=False):
+    psi = np.degrees(plane.heading(p.x, p.y, p.yaw))
+    psi = psi if signed else np.abs(psi)
     seg = np.hypot(np.diff(p.x), np.diff(p.y))
     straight = (seg > 1e-6) & (np.abs(np.diff(p.yaw)) < 1e-9)
     return psi[1:][straight]
@@ -72,14 +73,23 @@ def test_steep_plane_legs_hold_the_critical_heading():
     assert legs.size and np.all(legs >= _psi_c() - 1.0)
 
 
-@pytest.mark.xfail(reason="known limitation: OMPL's samplers rarely link the legs of a switchback "
-                          "(the turn must swing through the downhill side); the OCP's own "
-                          "switchback guess covers this case", strict=False)
-def test_steep_plane_seed_bends_away_from_the_fall_line():
-    """A goal whose direct line is steeper than psi_c: the seed must zigzag at >= psi_c."""
-    plane, p = _steep_plane_plan((-15.0, 40.0))
+@pytest.mark.parametrize("planner", ["bitstar", "rrtconnect"])
+def test_steep_plane_seed_bends_away_from_the_fall_line(planner):
+    """A goal whose direct line is steeper than psi_c: the seed zigzags with every straight leg at
+    |psi| >= psi_c (a switchback whose turns swing through the downhill side)."""
+    plane, p = _steep_plane_plan((-15.0, 40.0), planner)
     legs = _straight_headings(plane, p)
     assert abs(90.0 - math.degrees(math.atan2(40.0, -15.0))) < _psi_c()
+    assert legs.size and np.all(legs >= _psi_c() - 1.0)
+    signed = _straight_headings(plane, p, signed=True)
+    assert signed.min() < 0 < signed.max()                    # legs on both sides: a switchback
+
+
+@pytest.mark.slow
+def test_rrtstar_falls_back_to_bitstar_on_a_steep_plane():
+    plane, p = _steep_plane_plan((0.0, 40.0), "rrtstar")
+    assert p.planner.startswith("bitstar")
+    legs = _straight_headings(plane, p)
     assert legs.size and np.all(legs >= _psi_c() - 1.0)
 
 
@@ -118,7 +128,11 @@ def test_no_leak_warnings_at_exit(tmp_path):
     code = ("import math, trackopt as t\nfrom trackopt.planners import plan\n"
             "from trackopt.terrain import Plane\n"
             "plan(terrain=Plane(0.1), vehicle=t.vehicles['tang2017'], soil=t.soils['dry_sand'], "
-            "start=(0, 0, 0), goal=(30, 10), iterations=100, turning_radius=5.0)\n")
+            "start=(0, 0, 0), goal=(30, 10), iterations=100, turning_radius=5.0)\n"
+            "plan(terrain=Plane(math.radians(25)), vehicle=t.vehicles['tang2017'], "
+            "soil=t.soils['dry_sand'], start=(0, 0, math.radians(152)), goal=(-40, 20), "
+            "bounds=(-50, 50, -10, 70), traction_margin=0.8, turning_radius=3.0, speed=1.0, "
+            "iterations=300, planner='rrtconnect', space='polyline')\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "leak" not in out.stderr and "leak" not in out.stdout

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +32,8 @@ PLANNERS = {"rrtstar": "RRTstar", "informedrrtstar": "InformedRRTstar", "bitstar
             "prmstar": "PRMstar", "rrtconnect": "RRTConnect", "sorrtstar": "SORRTstar",
             "fmt": "FMT", "bfmt": "BFMT", "aorrtc": "AORRTC", "prm": "PRM", "rrt": "RRT"}
 SPACES = ("auto", "dubins", "reedsshepp", "polyline")
+#: Tried, in order, when the requested planner finds no path in the polyline space.
+FALLBACK_PLANNERS = ("bitstar",)
 #: Planner iterations per second of requested planning time (about real time for RRT* on a
 #: DEM window on a 2-core machine; the budget is counted, not timed, for reproducibility).
 ITERATIONS_PER_SECOND = 300
@@ -100,7 +103,8 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
          rng_seed: int | None = None, iterations: int | None = None, space: str = "auto",
          turning_radius: float | None = None, speed: float | None = None,
          traction_margin: float | None = None, objective: str | None = None,
-         clearance: float = 0.002, log: bool = False, tmap=None) -> GeometricPath:
+         clearance: float = 0.002, log: bool = False, tmap=None,
+         fallback: bool = True) -> GeometricPath:
     """Plan a slope-aware geometric path with OMPL (see the module docstring).
 
     Either a ``trackopt.Problem`` (its terrain, vehicle, soil, start/goal poses, corridor,
@@ -110,7 +114,10 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     Keyword arguments given explicitly override the problem's. ``planner`` one of ``PLANNERS``;
     ``time`` (s) sets the iteration budget (``ITERATIONS_PER_SECOND`` per second) unless
     ``iterations`` is given; ``speed`` (m/s) the nominal speed of the traversability check;
-    ``clearance`` the straight-driving margin (per G) a state must keep.
+    ``clearance`` the straight-driving margin (per G) a state must keep. ``space = "auto"`` picks
+    ``"polyline"`` (turn-drive-turn, see ``TurnDriveTurn``) where most of the window cannot be
+    climbed straight, else ``"dubins"``; in the polyline space a failed planner is retried with
+    BIT* (``fallback``; the path's ``planner`` says so).
     Raises ``PlanningError`` (a ``ValueError``) naming the cause for a start or goal that is outside
     the window, inside an obstacle or on ground whose heading cannot be held, or when no path is
     found.
@@ -214,8 +221,22 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
         # (most cells; a DEM with a few steep faces is better served by Dubins curves around them)
         steep = np.mean(~np.isfinite(tmap.critical_heading) | (tmap.critical_heading > 0.0))
         space = "polyline" if steep > 0.5 else "dubins"
-    return _run_ompl(tmap, win, obstacles, start, goal, planner, space, turning_radius, rng_seed,
-                     iterations, time, objective, speed, clearance, log)
+    try:
+        return _run_ompl(tmap, win, obstacles, start, goal, planner, space, turning_radius,
+                         rng_seed, iterations, time, objective, speed, clearance, log)
+    except PlanningError as exc:
+        if space != "polyline" or planner in FALLBACK_PLANNERS or not fallback:
+            raise
+        # single-tree planners extend towards the goal from its nearest node, which on a steep
+        # slope sits below the goal, on a bearing that cannot be held: the informed batch planner
+        # connects the legs of a switchback (measured: RRT* 0/3, BIT* 3/3 on a 25-deg plane)
+        try:
+            path = _run_ompl(tmap, win, obstacles, start, goal, FALLBACK_PLANNERS[0], space,
+                             turning_radius, rng_seed, iterations, time, objective, speed,
+                             clearance, log)
+        except PlanningError:
+            raise exc from None
+        return dataclasses.replace(path, planner=f"{FALLBACK_PLANNERS[0]} (after {planner} failed)")
 
 
 def _goal_yaws(tmap, start, goal, clearance):
@@ -232,6 +253,11 @@ def _goal_yaws(tmap, start, goal, clearance):
         raise PlanningError(f"goal ({goal[0]:g}, {goal[1]:g}) m: no heading can be held on its slope "
                             f"({slope:.1f} deg) for this vehicle and soil")
     return [y for _, y in sorted(found)]
+
+
+def _goal_tolerance(cell, win):
+    """Distance (state-space metric) within which a state satisfies the goal, m."""
+    return max(1.5 * cell, 0.01 * max(win[1] - win[0], win[3] - win[2]))
 
 
 def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rng_seed, iterations,
@@ -304,7 +330,9 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
                     return tdt.motion((s1.getX(), s1.getY(), s1.getYaw()),
                                       (s2.getX(), s2.getY(), s2.getYaw())) is not None
 
-            refs["mv"] = _Validator(si)
+            # built on a throw-away SpaceInformation: nanobind keeps the constructor's argument
+            # alive, and with the real one that would be a cycle si <-> validator (leak at exit)
+            refs["mv"] = _Validator(ob.SpaceInformation(space))
             si.setMotionValidator(refs["mv"])
 
         class _Objective(ob.OptimizationObjective):
@@ -339,7 +367,7 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
         s1.setX(goal[0]); s1.setY(goal[1]); s1.setYaw(goal[2])      # noqa: E702
         # (a free goal yaw is fixed beforehand by _goal_yaws: a Python GoalSampleableRegion
         # subclass is not honoured by these bindings, which leaves only a goal state)
-        ss.setStartAndGoalStates(s0, s1, max(1.5 * cell, 0.01 * extent))
+        ss.setStartAndGoalStates(s0, s1, _goal_tolerance(cell, win))
         pl = getattr(og, PLANNERS[planner])(si)
         if hasattr(pl, "setRange"):
             pl.setRange(max(4.0 * cell, 0.2 * extent))
