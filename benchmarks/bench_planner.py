@@ -76,7 +76,11 @@ def main(argv=None):
         print(f"pair {k:2d} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): seeded "
               f"{'ok ' if s[0] else 'FAIL'} {s[1] / 1e6:7.2f} MJ {s[2]:6.1f} s | straight "
               f"{'ok ' if u[0] else 'FAIL'} {u[1] / 1e6:7.2f} MJ {u[2]:6.1f} s", flush=True)
+        table(rows, args)                  # running summary (the last one is the result)
 
+
+def table(rows, args):
+    """Print the summary table of the rows so far."""
     def col(label, i):
         return np.array([r[label][i] for r in rows], dtype=float)
 

@@ -88,3 +88,26 @@ def test_bad_arguments_name_the_field():
         heading_table(VEH, SOIL, speed=0.0)
     with pytest.raises(ValueError, match="bounds"):
         traversability_map(Plane(0.1), VEH, SOIL)
+
+
+def test_cli_map_prints_extent_and_draws(tmp_path, capsys):
+    from pathlib import Path
+
+    from trackopt.cli import main
+
+    prob = Path(__file__).parent.parent / "problems" / "jacksboro_steep_face.toml"
+    out = tmp_path / "map.png"
+    assert main(["map", str(prob), "--plot", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "DEM jacksboro" in text and "extent x" in text and "critical climbing heading" in text
+    assert out.stat().st_size > 10000
+
+
+def test_cli_map_bad_speed_is_exit_2(capsys):
+    from pathlib import Path
+
+    from trackopt.cli import main
+
+    prob = Path(__file__).parent.parent / "problems" / "plane_obstacles.toml"
+    assert main(["map", str(prob), "--speed", "-1"]) == 2
+    assert "--speed" in capsys.readouterr().err
