@@ -22,7 +22,11 @@ __version__ = "0.1.0"
 _LAZY = {
     # terrain (DESIGN §6)
     "Plane": "trackopt.terrain", "Terrain": "trackopt.terrain",
-    "terrain_from_spec": "trackopt.terrain",
+    "terrain_from_spec": "trackopt.terrain", "ElevationGrid": "trackopt.terrain",
+    "Hills": "trackopt.terrain", "Hill": "trackopt.terrain",
+    "traversability_map": "trackopt.traversability", "heading_table": "trackopt.traversability",
+    # OMPL seeds (DESIGN §8)
+    "plan": "trackopt.planners", "seed": "trackopt.planners", "GeometricPath": "trackopt.planners",
     # transient model (DESIGN §5)
     "simulate": "trackopt.simulate", "steady_turn": "trackopt.models.steady_turn",
     "understeer_parameter": "trackopt.models.steady_turn",
