@@ -1,0 +1,577 @@
+"""Direct collocation of the traverse OCP with the transient 3-DOF dynamics (DESIGN §5, §7).
+
+``TransientCollocation(intervals=..., degree=...)`` is the transcription ``trackopt.solve`` picks
+for a problem whose ``[model]`` table says ``type = "transient"``. The problem is the same
+``Problem`` as for the quasi-steady OCP; only the dynamics and the traversability limits change.
+
+States (8): x, y (m, planar), yaw (rad, planar), body velocities u, v (m/s, on the surface), yaw
+rate omega (rad/s, about the surface normal) and the two sprocket speeds omega_sL, omega_sR
+(rad/s), handled as rim speeds r omega_s. Controls: the rim accelerations r omega_s' (m/s^2),
+constant over each of N intervals, bounded by ``limits.max_accel``. Free final time T. The right
+-hand side is the one of ``trackopt.models.transient`` (``transient_outputs_function`` with
+``sprocket_states=True``, track forces by Gauss-Legendre quadrature of the shear stress over each
+patch with ``model.quadrature`` nodes per panel, default ``OCP_NODES``), one SX Function mapped
+over every collocation point and interval start.
+
+Radau collocation of degree d with the tables, the NLP builder and the position scale of the
+quasi-steady transcription (``trackopt.solvers.collocation``, imported, not copied). Every limit
+holds at every collocation point and at each interval's start node; the yaw change per interval
+is bounded by ``limits.max_heading_step``; the result is re-checked on a 5x finer grid (the state
+polynomials between the points).
+
+Traversability from the contact-patch forces (named margins, per vehicle weight unless said):
+
+* ``traction_left/right``: |thrust| <= traction_margin * Fmax(W) of each track, thrust the
+  longitudinal shear force of the patch, Fmax = (A c + W tan(phi))(1 - K/l (1 - exp(-l/K)))
+  at that track's own normal load W (DESIGN §3);
+* ``slip_left/right``: |1 - u_t/(r omega_s)| <= model.max_slip, written without the division as
+  max_slip^2 (r omega_s)^2 - (r omega_s - u_t)^2 >= 0 (per speed cap squared): smooth, and a
+  locked or spinning track is infeasible however small the speeds;
+* ``rollover_left/right``: W >= rollover_margin G;
+* ``curvature``: omega^2 <= max_curvature^2 (u^2 + v^2) (the problem's turn-radius bound);
+* ``power``: P_left + P_right <= max_power when a power cap is set;
+* speed 0 <= u <= speed cap, a box on the state; corridor and obstacles as in the quasi-steady
+  transcription.
+
+The start is a steady state: (x, y, yaw), u = start.speed and omega = 0; v and the sprocket
+speeds free but the accelerations u', v', omega' zero there (the vehicle was driving straight at that
+speed: the sprocket speeds and the crab angle v that hold it come out of the NLP). At the goal,
+(x, y) and, when given, yaw and u = goal.speed.
+
+Objectives as in the quasi-steady OCP: energy of the sprocket powers P = thrust * r omega_s with
+the exact slacks S >= P, S >= 0 at every collocation point, integrated with the Radau quadrature
+of the dynamics (never sampled at nodes only, DESIGN §11); time; weighted. The same small
+``time_regularisation`` and ``smoothness`` (on the rim accelerations) terms.
+
+Warm start (``warm_start=True``): the quasi-steady OCP of the same problem is solved first (from
+the guess handed in: the OMPL seed or the default guess) and its trajectory is turned into the
+8 states: u = V, v = 0, omega = V kappa, rim speeds V_side / (1 - i_side) from the quasi-steady
+slips. When that solve fails, the guess itself is used the same way.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..models.terramechanics import max_tractive_effort
+from ..models.transient import OUTPUT_NAMES, pose_rates, transient_outputs_function
+from .collocation import LENGTH_SCALE, OBSTACLE_INFLATION, _NLP, lagrange_matrix, radau_tables
+from .feasibility import LIMIT_TEXT as _QS_LIMIT_TEXT
+from .feasibility import geometry_margins, worst
+
+#: Gauss-Legendre nodes per patch panel (along, across the track) used by the OCP unless the
+#: problem's ``model.quadrature`` says otherwise: chosen by the accuracy/speed trade-off measured
+#: in ``benchmarks/bench_transient_ocp.py`` (0.1 % of the accelerations against (10, 3) on the
+#: U-turn, at a third of the cost).
+OCP_NODES = (4, 2)
+
+#: Limits of the transient OCP, with the sentence that names each in messages.
+LIMIT_TEXT = {
+    **_QS_LIMIT_TEXT,
+    "traction_left": "traction of the left track (|thrust_left| <= margin * Fmax_left)",
+    "traction_right": "traction of the right track (|thrust_right| <= margin * Fmax_right)",
+    "slip_left": "slip of the left track (|1 - u_t / (r omega_s)| <= model.max_slip)",
+    "slip_right": "slip of the right track (|1 - u_t / (r omega_s)| <= model.max_slip)",
+    "curvature": "path curvature (|omega| <= max_curvature * speed)",
+}
+
+#: IPOPT's Hessian: "limited-memory" (L-BFGS). Measured on the U-turn at 20 intervals: the same
+#: 52-54 iterations as the exact Hessian, whose evaluation (forward-over-reverse through the
+#: quadrature of both patches at every point) took 60 % of the solve time; override with
+#: ``TransientCollocation(ipopt=(("hessian_approximation", "exact"),))``.
+HESSIAN = "limited-memory"
+#: Limits re-checked on the 5x finer grid (the soil's and the geometry's; the curvature bound is a
+#: bound on the path enforced at the collocation points, where the polynomial of omega / speed
+#: may overshoot it in between by a fraction of a per cent).
+FINE_CHECKED = ("traction_left", "traction_right", "slip_left", "slip_right", "rollover_left",
+                "rollover_right", "power", "corridor", "obstacle")
+#: Re-check tolerance on the 5x finer grid (margins per weight), as the quasi-steady Result.
+FINE_TOLERANCE = 1e-3
+#: Margin below which a limit counts as binding in the message.
+BINDING = 1e-4
+_O = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+
+
+@dataclass(frozen=True)
+class _Scales:
+    L: float      # m, positions
+    Vs: float     # m/s, speeds and rim speeds
+    Ws: float     # rad/s, yaw rate (speed cap * curvature cap)
+    ac: float     # m/s^2, rim acceleration cap
+    r: float      # m, sprocket radius
+    G: float      # N
+
+
+def _scales(problem) -> _Scales:
+    veh, lim = problem.vehicle, problem.limits
+    Vs = lim.speed_cap(veh)
+    return _Scales(LENGTH_SCALE, Vs, Vs * lim.curvature_cap(veh), lim.max_accel,
+                   veh.sprocket_radius, veh.weight)
+
+
+def model_nodes(problem) -> tuple:
+    """The quadrature nodes per panel the OCP uses for this problem."""
+    return problem.model.quadrature or OCP_NODES
+
+
+def _outputs(problem):
+    veh, mo = problem.vehicle, problem.model
+    return transient_outputs_function(veh, problem.soil, problem.terrain, pressure=mo.pressure,
+                                      nodes=model_nodes(problem), load_iterations=mo.load_iterations,
+                                      sprocket_states=True)
+
+
+def _physical(sc: _Scales, z):
+    """Physical 8-state (sprocket speeds in rad/s) from the scaled one."""
+    return ca.vertcat(sc.L * z[0], sc.L * z[1], z[2], sc.Vs * z[3], sc.Vs * z[4], sc.Ws * z[5],
+                      sc.Vs * z[6] / sc.r, sc.Vs * z[7] / sc.r)
+
+
+def limit_terms(problem, out, u, v, omega, rim_left, rim_right):
+    """The transient limits as (name, expression >= 0), smooth, per weight (module docstring).
+    ``out`` is the model's output dict (CasADi or numpy)."""
+    veh, lim, soil = problem.vehicle, problem.limits, problem.soil
+    G, Vs, m = veh.weight, lim.speed_cap(veh), lim.traction_margin
+    B, L, b = veh.tread, veh.contact_length, veh.track_width
+    kc = lim.curvature_cap(veh)
+    smax = problem.model.max_slip
+    terms = []
+    for side, rim, ut in (("left", rim_left, u - 0.5 * B * omega),
+                          ("right", rim_right, u + 0.5 * B * omega)):
+        W = out[f"W_{side}"]
+        fmax = max_tractive_effort(soil, W, L, b)
+        F = out[f"thrust_{side}"]
+        terms += [(f"traction_{side}", (m * fmax - F) / G), (f"traction_{side}", (m * fmax + F) / G)]
+        terms.append((f"slip_{side}", (smax**2 * rim * rim - (rim - ut) ** 2) / Vs**2))
+    for side in ("left", "right"):
+        terms.append((f"rollover_{side}", out[f"W_{side}"] / G - lim.rollover_margin))
+    terms.append(("curvature", (kc * kc * (u * u + v * v) - omega * omega) / (kc * Vs) ** 2))
+    pmax = lim.power_cap(veh)
+    if pmax is not None:
+        terms.append(("power", (pmax - out["power_left"] - out["power_right"]) / (G * Vs)))
+    return terms
+
+
+def point_function(problem):
+    """SX Function of one point: (scaled state [8], scaled control [2]) -> (scaled state
+    derivative per second [8], limit terms >= 0 [m], sprocket powers per G * speed cap [2]);
+    and the names of the limit terms."""
+    sc = _scales(problem)
+    z = ca.SX.sym("z", 8)
+    w = ca.SX.sym("w", 2)
+    X = _physical(sc, z)
+    fout = _outputs(problem)
+    res = fout(X, ca.DM.zeros(2))
+    out = {n: res[i] for n, i in _O.items()}
+    x, y, yaw, u, v, om = (X[i] for i in range(6))
+    rimL, rimR = sc.r * X[6], sc.r * X[7]
+    xd, yd, yawd, _, _ = pose_rates(problem.terrain, x, y, yaw, u, v, om)
+    dz = ca.vertcat(xd / sc.L, yd / sc.L, yawd, out["u_dot"] / sc.Vs, out["v_dot"] / sc.Vs,
+                    out["omega_dot"] / sc.Ws, sc.ac * w[0] / sc.Vs, sc.ac * w[1] / sc.Vs)
+    terms = limit_terms(problem, out, u, v, om, rimL, rimR)
+    g = ca.vertcat(*[e for _, e in terms])
+    p = ca.vertcat(out["power_left"], out["power_right"]) / (sc.G * sc.Vs)
+    f = ca.Function("transient_point", [z, w], [dz, g, p], ["z", "w"], ["dz", "g", "p"])
+    return f, [n for n, _ in terms]
+
+
+# ------------------------------------------------------------------------------------------
+# initial guesses: quasi-steady trajectories -> the 8 states
+# ------------------------------------------------------------------------------------------
+def states_from_quasi_steady(problem, t, x, y, yaw, speed, curvature, accel):
+    """The 8 transient states (dict of arrays, SI; sprocket speeds in rad/s) of a quasi-steady
+    trajectory: u = V, v = 0, omega = V kappa (kappa per surface metre), sprocket speeds from the
+    quasi-steady slips, V_side / (1 - i_side) / r."""
+    from .feasibility import evaluate_states
+
+    res, _, _, _ = evaluate_states(problem, x, y, yaw, speed, curvature, accel)
+    V = np.maximum(np.asarray(speed, float), 0.0)
+    kap = np.asarray(curvature, float) + 0.0 * V
+    return dict(t=np.asarray(t, float), x=np.asarray(x, float), y=np.asarray(y, float),
+                yaw=np.unwrap(np.asarray(yaw, float)), u=V, v=0.0 * V, omega=V * kap,
+                omega_sL=np.asarray(res.sprocket_speed_left, float) + 0.0 * V,
+                omega_sR=np.asarray(res.sprocket_speed_right, float) + 0.0 * V)
+
+
+def _warm_start(problem, guess, N, d, warm_intervals):
+    """(states dict, note, quasi-steady Result or None)."""
+    from ..problem import ModelOptions
+    from .collocation import Collocation
+
+    qs_problem = problem.replace(model=ModelOptions())
+    t0 = time.perf_counter()
+    qs = Collocation(intervals=warm_intervals or N, degree=d).solve(qs_problem, guess)
+    wall = time.perf_counter() - t0
+    if qs.status == "optimal":
+        tr = qs.trajectory
+        st = states_from_quasi_steady(problem, tr["t"], tr["x"], tr["y"], tr["yaw"], tr["speed"],
+                                      tr["curvature"], tr["accel"])
+        return st, f"quasi-steady optimum ({qs.stats.get('intervals')} intervals, {wall:.2f} s) " \
+                   f"from {guess.note or 'the guess'}", qs
+    st = states_from_quasi_steady(problem, guess.t, guess.x, guess.y, guess.yaw, guess.speed,
+                                  guess.curvature, guess.accel)
+    return st, f"{guess.note or 'guess'} (the quasi-steady warm start ended {qs.status})", qs
+
+
+# ------------------------------------------------------------------------------------------
+# the transcription
+# ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TransientCollocation:
+    """Radau direct collocation of the transient OCP (module docstring). ``intervals`` and
+    ``degree`` default to the problem's solver options; ``ipopt`` adds/overrides IPOPT options;
+    ``warm_start`` solves the quasi-steady OCP first (on ``warm_intervals`` intervals, default
+    the same N) and starts from it; ``expand`` builds the NLP as one SX graph (4x faster Jacobians but
+    1.5 GB and 23 s of build at 20 intervals: off by default; the MX graph maps the one SX model
+    Function over the points)."""
+
+    intervals: int | None = None
+    degree: int | None = None
+    ipopt: tuple = ()
+    warm_start: bool = True
+    warm_intervals: int | None = None
+    expand: bool = False
+
+    def __post_init__(self):
+        for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5)):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi):
+                raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
+                                 f"[{lo}, {hi}]")
+        if not isinstance(self.warm_start, bool):
+            raise ValueError(f"TransientCollocation.warm_start must be True or False, got "
+                             f"{self.warm_start!r}")
+
+    def solve(self, problem, guess=None):
+        """Transcribe and solve; returns a ``trackopt.Result`` (``Result.stats['warm_start']``
+        holds the quasi-steady solve's statistics)."""
+        from .guess import default_guess
+
+        if problem.model.type != "transient":
+            problem = problem.replace(model=dataclasses.replace(problem.model, type="transient"))
+        if guess is None:
+            guess = default_guess(problem)
+        N = self.intervals or problem.solver.intervals
+        d = self.degree or problem.solver.degree
+        if self.warm_start:
+            states, note, qs = _warm_start(problem, guess, N, d, self.warm_intervals)
+        else:
+            states = states_from_quasi_steady(problem, guess.t, guess.x, guess.y, guess.yaw,
+                                              guess.speed, guess.curvature, guess.accel)
+            note, qs = guess.note, None
+        result = _solve(problem, states, note, N, d, dict(self.ipopt), self.expand)
+        if qs is not None:
+            result.stats["warm_start"] = dict(status=qs.status, energy=qs.energy,
+                                              duration=qs.duration,
+                                              iterations=qs.stats.get("iterations"),
+                                              solve_time=qs.stats.get("solve_time"),
+                                              build_time=qs.stats.get("build_time"))
+            result.stats["quasi_steady"] = qs
+        return result
+
+
+def _sample(states, tq):
+    """Linear interpolation of the guess states at physical times tq."""
+    t = states["t"]
+    return {k: np.interp(tq, t, np.asarray(v, float) + 0.0 * t) for k, v in states.items() if k != "t"}
+
+
+def transcribe(problem, states, N, d, sym=ca.MX):
+    """Build the NLP from a guess ``states`` (dict of arrays over t, SI): returns (nlp builder,
+    symbolic parts, scales, point function, limit names)."""
+    lim, obj = problem.limits, problem.objective
+    sc = _scales(problem)
+    tau, C, D, B, _ = radau_tables(d)
+    point, names = point_function(problem)
+    T0 = max(float(states["t"][-1]), 1e-3)
+    st, gl = problem.start, problem.goal
+    c = lim.corridor
+    xlo, xhi = ((c.x_min, c.x_max) if c is not None else (-np.inf, np.inf))
+    ylo, yhi = ((c.y_min, c.y_max) if c is not None else (-np.inf, np.inf))
+    zlb = np.array([xlo / sc.L, ylo / sc.L, -np.inf, 0.0, -1.0, -np.inf, -1.0, -1.0])[:, None]
+    zub = np.array([xhi / sc.L, yhi / sc.L, np.inf, 1.0, 1.0, np.inf, 2.0, 2.0])[:, None]
+
+    nlp = _NLP(sym)
+    lbn, ubn = np.repeat(zlb, N + 1, 1), np.repeat(zub, N + 1, 1)
+    for i, val in ((0, st.x / sc.L), (1, st.y / sc.L), (2, st.yaw), (3, st.speed / sc.Vs),
+                   (5, 0.0)):
+        lbn[i, 0] = ubn[i, 0] = val
+    lbn[0, N] = ubn[0, N] = gl.x / sc.L
+    lbn[1, N] = ubn[1, N] = gl.y / sc.L
+    if gl.speed is not None:
+        lbn[3, N] = ubn[3, N] = gl.speed / sc.Vs
+    yaw_g = np.unwrap(states["yaw"])
+    if gl.yaw is not None:
+        yend = float(yaw_g[-1]) - float(yaw_g[0]) + st.yaw
+        lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
+    Xn = nlp.variable(8, N + 1, lbn, ubn)
+    Xc = nlp.variable(8, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
+    U = nlp.variable(2, N, -1.0, 1.0)
+    tT = nlp.variable(1, 1, 0.02, 50.0)
+    T = T0 * tT
+    h = T / N
+
+    Uc = ca.kron(U, ca.DM.ones(1, d))
+    fmap = point.map(N * d + N)
+    dz_all, g_all, p_all = fmap(ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U))
+    dz_c = dz_all[:, :N * d]
+    for r in range(1, d + 1):
+        lhs = C[0, r] * Xn[:, :N]
+        for j in range(1, d + 1):
+            lhs = lhs + C[j, r] * Xc[:, j - 1::d]
+        nlp.subject_to(lhs - h * dz_c[:, r - 1::d])
+    end = D[0] * Xn[:, :N]
+    for j in range(1, d + 1):
+        end = end + D[j] * Xc[:, j - 1::d]
+    nlp.subject_to(Xn[:, 1:] - end)
+    nlp.subject_to(g_all, 0.0, np.inf)
+    # a steady start: zero body accelerations at t = 0 (the start node is column N*d of the map)
+    nlp.subject_to(dz_all[3:6, N * d])
+    nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -lim.max_heading_step, lim.max_heading_step)
+    allx = ca.horzcat(Xn, Xc)
+    for o in lim.obstacles:
+        dx = allx[0, :] - o.x / sc.L
+        dy = allx[1, :] - o.y / sc.L
+        nlp.subject_to((dx * dx + dy * dy) / (o.radius / sc.L) ** 2,
+                       (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
+    if lim.obstacles:
+        rmin = 0.5 * min(o.radius for o in lim.obstacles) / sc.L
+        step_xy = Xn[:2, 1:] - Xn[:2, :N]
+        nlp.subject_to(ca.sum1(step_xy * step_xy) / rmin**2, -np.inf, 1.0)
+
+    p_c = p_all[:, :N * d]
+    Bw = ca.DM(np.kron(np.ones(N), B[1:]))
+    S = None
+    coef = 1.0 / obj.drive_efficiency - obj.regen_efficiency
+    energy_s = sym(0)
+    if obj.type in ("energy", "weighted"):
+        if obj.power_sharing:
+            S = nlp.variable(1, N * d, 0.0, np.inf)
+            ptot = p_c[0, :] + p_c[1, :]
+            nlp.subject_to(S - ptot, 0.0, np.inf)
+            rate = coef * S + obj.regen_efficiency * ptot
+        else:
+            S = nlp.variable(2, N * d, 0.0, np.inf)
+            nlp.subject_to(S - p_c, 0.0, np.inf)
+            rate = coef * (S[0, :] + S[1, :]) + obj.regen_efficiency * (p_c[0, :] + p_c[1, :])
+        energy_s = h * ca.mtimes(rate, Bw) * sc.Vs / sc.L      # E / (G L)
+    dU = U[:, 1:] - U[:, :-1]
+    smooth = problem.solver.smoothness * ca.sumsqr(dU)
+    energy_scale = sc.G * sc.L
+    if obj.type == "energy":
+        J = energy_s + problem.solver.time_regularisation * tT + smooth
+    elif obj.type == "time":
+        J = tT + smooth
+    else:
+        J = energy_s + obj.time_weight * T / energy_scale + smooth
+
+    # initial values from the guess states
+    tn = np.arange(N + 1) / N * T0
+    tc = (np.arange(N)[:, None] + tau[None, 1:]).ravel() / N * T0
+    shift = 2 * math.pi * round((float(yaw_g[0]) - st.yaw) / (2 * math.pi))
+    guess = dict(states, yaw=yaw_g - shift)
+
+    def zs(tq):
+        g = _sample(guess, tq)
+        return np.vstack([g["x"] / sc.L, g["y"] / sc.L, g["yaw"], np.clip(g["u"] / sc.Vs, 0, 1),
+                          g["v"] / sc.Vs, g["omega"] / sc.Ws, sc.r * g["omega_sL"] / sc.Vs,
+                          sc.r * g["omega_sR"] / sc.Vs])
+
+    Z0n, Z0c = zs(tn), zs(tc)
+    rim_n = Z0n[6:8] * sc.Vs
+    U0 = np.clip(np.diff(rim_n, axis=1) / (T0 / N) / sc.ac, -1.0, 1.0)
+    nlp.set_initial(Xn, Z0n)
+    nlp.set_initial(Xc, Z0c)
+    nlp.set_initial(U, U0)
+    nlp.set_initial(tT, 1.0)
+    if S is not None:
+        pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
+        s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
+        nlp.set_initial(S, s0)
+    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J)
+    return nlp, parts, sc, point, names
+
+
+def _solve(problem, states, note, N, d, ipopt_extra, expand):
+    t_build = time.perf_counter()
+    nlp, parts, sc, point, names = transcribe(problem, states, N, d)
+    w, lbx, ubx, x0, g, lbg, ubg = nlp.arrays()
+    opts = {"print_time": False, "expand": expand,
+            "ipopt.hessian_approximation": HESSIAN,
+            "ipopt.print_level": 5 if problem.solver.verbose else 0,
+            "ipopt.sb": "yes", "ipopt.max_iter": problem.solver.max_iter,
+            "ipopt.tol": problem.solver.tol}
+    opts.update({(k if k.startswith("ipopt.") or k in ("print_time", "expand") else f"ipopt.{k}"): v
+                 for k, v in ipopt_extra.items()})
+    solver = ca.nlpsol("transient_traverse", "ipopt", {"x": w, "f": parts["J"], "g": g}, opts)
+    build_time = time.perf_counter() - t_build
+    t0 = time.perf_counter()
+    try:
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        wopt = np.array(sol["x"]).ravel()
+        stats = dict(solver.stats())
+    except RuntimeError as exc:   # an evaluation error: keep the initial point for diagnosis
+        wopt = x0
+        stats = dict(solver.stats())
+        stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
+    solve_time = time.perf_counter() - t0
+    ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"]])
+    Xn_v, Xc_v, U_v, T_v, J_v = (np.array(a) for a in ev(wopt))
+    solver_stats = dict(
+        return_status=str(stats.get("return_status", "unknown")),
+        success=bool(stats.get("success", False)),
+        iterations=int(stats.get("iter_count", -1)),
+        build_time=build_time, solve_time=solve_time, intervals=N, degree=d,
+        variables=int(w.shape[0]), constraints=int(g.shape[0]), initial_guess=note,
+        model="transient", quadrature=tuple(model_nodes(problem)), objective=float(J_v.ravel()[0]),
+        timing={k: float(v) for k, v in stats.items() if k.startswith("t_wall_")},
+    )
+    return build_transient_result(problem, dict(N=N, degree=d, T=float(T_v.ravel()[0]),
+                                                nodes=Xn_v, colloc=Xc_v, controls=U_v),
+                                  solver_stats, sc, point, names)
+
+
+# ------------------------------------------------------------------------------------------
+# the result
+# ------------------------------------------------------------------------------------------
+def _margins(problem, point, names, Z, W):
+    gv = np.array(point.map(Z.shape[1])(Z, W)[1])
+    out = {}
+    for i, n in enumerate(names):
+        out[n] = np.minimum(out[n], gv[i]) if n in out else gv[i].copy()
+    return out
+
+
+def evaluate_transient(problem, sc, point, names, t, Z, W) -> dict:
+    """Trajectory arrays at scaled states Z [8, n] and scaled controls W [2, n]: the 8 states
+    (SI), every output of the transient model, Fmax per track, speed, side slip, curvature,
+    and ``limit_<name>`` margins (< 0: violated)."""
+    fout = _outputs(problem)
+    X = np.vstack([sc.L * Z[0], sc.L * Z[1], Z[2], sc.Vs * Z[3], sc.Vs * Z[4], sc.Ws * Z[5],
+                   sc.Vs * Z[6] / sc.r, sc.Vs * Z[7] / sc.r])
+    res = fout.map(X.shape[1])(X, np.zeros((2, X.shape[1])))
+    tr = dict(t=np.asarray(t, float))
+    for i, n in enumerate(("x", "y", "yaw", "u", "v", "omega", "omega_sL", "omega_sR")):
+        tr[n] = X[i]
+    for n, a in zip(OUTPUT_NAMES, res):
+        tr[n] = np.asarray(a, float).ravel()
+    veh = problem.vehicle
+    for side in ("left", "right"):
+        tr[f"Fmax_{side}"] = np.asarray(max_tractive_effort(
+            problem.soil, np.maximum(tr[f"W_{side}"], 0.0), veh.contact_length, veh.track_width),
+            float)
+        tr[f"F_{side}"] = tr[f"thrust_{side}"]
+    tr["rim_accel_left"], tr["rim_accel_right"] = sc.ac * W[0], sc.ac * W[1]
+    tr["speed"] = np.hypot(tr["u"], tr["v"])
+    tr["side_slip"] = np.arctan2(tr["v"], np.maximum(tr["u"], 1e-9))
+    tr["curvature"] = tr["omega"] * tr["speed"] / (tr["speed"] ** 2 + 1e-6)
+    tr["accel"] = tr["a_x"]
+    for n, v in _margins(problem, point, names, Z, W).items():
+        tr[f"limit_{n}"] = v
+    for n, v in geometry_margins(problem, tr["x"], tr["y"]).items():
+        tr[f"limit_{n}"] = v
+    return tr
+
+
+def _where(tr, i) -> str:
+    return (f"t = {tr['t'][i]:.3g} s, (x, y) = ({tr['x'][i]:.4g}, {tr['y'][i]:.4g}) m, heading "
+            f"{math.degrees(tr['heading'][i]):.1f} deg on a {math.degrees(tr['slope'][i]):.1f}-degree "
+            f"slope, speed {tr['speed'][i]:.3g} m/s")
+
+
+def build_transient_result(problem, raw, stats, sc, point, names):
+    """A ``trackopt.Result`` of the transient OCP: the trajectory over the start node and every
+    collocation point (``evaluate_transient``), energy by the Radau quadrature, status and the
+    named binding/violated limit, re-checked on a 5x finer grid."""
+    from ..result import Result, energy_rate
+
+    N, d, T = raw["N"], raw["degree"], raw["T"]
+    tau, _, _, Bq, A = radau_tables(d)
+    h = T / N
+    nodes, colloc, U = raw["nodes"], raw["colloc"], raw["controls"]
+    t = np.concatenate([[0.0], ((np.arange(N)[:, None] + tau[None, 1:]) * h).ravel()])
+    Z = np.hstack([nodes[:, :1], colloc])
+    Wc = np.hstack([U[:, :1], np.repeat(U, d, axis=1)])
+    tr = evaluate_transient(problem, sc, point, names, t, Z, Wc)
+    rate = energy_rate(problem, tr["power_left"], tr["power_right"])
+    rc = rate[1:].reshape(N, d)
+    cum = np.zeros(N * d + 1)
+    e = 0.0
+    for k in range(N):
+        cum[1 + k * d: 1 + (k + 1) * d] = e + h * A @ rc[k]
+        e += h * float(Bq[1:] @ rc[k])
+    tr["cumulative_energy"] = cum
+    # the node values (sprocket speeds are piecewise linear there: what trackopt.simulate takes)
+    tr_nodes = dict(t=np.arange(N + 1) * h)
+    for i, n in enumerate(("x", "y", "yaw", "u", "v", "omega")):
+        tr_nodes[n] = nodes[i] * (sc.L if i < 2 else 1.0) * (sc.Vs if i in (3, 4) else 1.0) \
+            * (sc.Ws if i == 5 else 1.0)
+    tr_nodes["omega_sL"] = sc.Vs * nodes[6] / sc.r
+    tr_nodes["omega_sR"] = sc.Vs * nodes[7] / sc.r
+
+    # re-check on the 5x finer grid
+    m = 5 * d + 1
+    te = np.linspace(0.0, 1.0, m)
+    Lm = lagrange_matrix(tau, te)
+    fz = np.hstack([np.hstack([nodes[:, k:k + 1], colloc[:, k * d:(k + 1) * d]]) @ Lm.T
+                    for k in range(N)])
+    fw = np.repeat(U, m, axis=1)
+    ft = ((np.arange(N)[:, None] + te[None, :]) * h).ravel()
+    ftr = evaluate_transient(problem, sc, point, names, ft, fz, fw)
+    frate = energy_rate(problem, ftr["power_left"], ftr["power_right"]).reshape(N, m)
+    fine_energy = float(np.sum(np.trapezoid(frate, dx=h / (m - 1), axis=1)))
+    fine = dict(t=ft, x=ftr["x"], y=ftr["y"], heading=ftr["heading"], slope=ftr["slope"],
+                energy=fine_energy, **{k: v for k, v in ftr.items() if k.startswith("limit_")})
+    stats = dict(stats, energy_fine_grid=fine_energy, nodes=tr_nodes)
+
+    margins = {k[6:]: v for k, v in tr.items() if k.startswith("limit_")}
+    fmargins = {k[6:]: v for k, v in ftr.items() if k.startswith("limit_") and k[6:] in FINE_CHECKED}
+    name, val, idx = worst(margins)
+    fname, fval, fidx = worst(fmargins)
+    st = stats["return_status"]
+    if st in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        if fval < -FINE_TOLERANCE:
+            status = "failed"
+            msg = (f"the solution breaks the limit of {LIMIT_TEXT[fname]} by {-fval:.3g} (per weight) "
+                   f"between the collocation points (re-check on a 5x finer grid) at "
+                   f"{_where(ftr, fidx)}; use more intervals")
+        else:
+            status = "optimal"
+            bound = [(n, float(np.mean(v <= BINDING))) for n, v in margins.items()
+                     if np.any(v <= BINDING)]
+            if bound:
+                bound.sort(key=lambda kv: -kv[1])
+                n0, frac = bound[0]
+                first = int(np.argmax(margins[n0] <= BINDING))
+                others = "".join(f"; also {LIMIT_TEXT[n]} ({100 * f:.0f} %)" for n, f in bound[1:3])
+                msg = (f"binding limit: {LIMIT_TEXT[n0]} on {100 * frac:.0f} % of the points, first "
+                       f"at {_where(tr, first)}{others}")
+            else:
+                msg = (f"no limit binds; the closest is {LIMIT_TEXT[name]} with margin {val:.3g} at "
+                       f"{_where(tr, idx)}")
+    elif st == "Infeasible_Problem_Detected":
+        status = "infeasible"
+        if val < 0:
+            msg = (f"no feasible trajectory found with the transient model; at the last iterate the "
+                   f"limit of {LIMIT_TEXT[name]} is broken by {-val:.3g} (per weight) at "
+                   f"{_where(tr, idx)}")
+        else:
+            msg = ("no feasible trajectory found with the transient model: the start, goal and "
+                   "dynamics cannot be joined within the limits (heading step, speed or sprocket "
+                   "acceleration bounds)")
+    else:
+        status = "failed"
+        msg = (f"IPOPT stopped with {st} after {stats.get('iterations')} iterations; worst limit at "
+               f"the last iterate: {LIMIT_TEXT[name]}, margin {val:.3g} at {_where(tr, idx)}")
+    return Result(status=status, message=msg, energy=float(e), duration=float(T), trajectory=tr,
+                  stats=stats, fine=fine, problem=problem)
+
+
+__all__ = ["TransientCollocation", "OCP_NODES", "LIMIT_TEXT", "point_function", "limit_terms",
+           "states_from_quasi_steady", "evaluate_transient", "build_transient_result", "model_nodes"]
