@@ -55,6 +55,9 @@ LENGTH_SCALE = 100.0
 #: Parallel evaluation of the mapped model (CasADi map "thread" over this many threads; 1: serial).
 MAP_MODE, MAP_THREADS = "thread", 1
 VMIN = 0.0
+#: Enforce the limits at every interval's start node with that interval's control too (besides
+#: the d collocation points); off, the 5x re-check still covers those points.
+NODE_CHECKS = True
 #: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
@@ -238,8 +241,13 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
     h = T / N
 
     Uc = ca.kron(U, ca.DM.ones(1, d))          # each interval's control at its d points
-    fmap = point.map(N * d + N, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else point.map(N * d + N)
-    dz_all, g_all, p_all = fmap(ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U))
+    if NODE_CHECKS:      # also each interval's start node with that interval's control
+        Zall, Uall = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
+    else:
+        Zall, Uall = Xc, Uc
+    npts = Zall.shape[1]
+    fmap = point.map(npts, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else point.map(npts)
+    dz_all, g_all, p_all = fmap(Zall, Uall)
     dz_c = dz_all[:, :N * d]
     for r in range(1, d + 1):
         lhs = C[0, r] * Xn[:, :N]
