@@ -25,7 +25,7 @@ from trackopt.models.pressure import Trapezoid, Uniform
 from trackopt.models.steady_turn import _functions, _newton, steady_turn
 from trackopt.models.track_terrain import (DEFAULT_NODES, Regularisation, track_forces,
                                            track_forces_function)
-from trackopt.simulate import simulate
+from trackopt.simulation import simulate
 
 
 def timed(fn, repeat):

@@ -19,7 +19,7 @@ import numpy as np
 import trackopt
 from trackopt.models.steady_turn import kinematic_radius, seed004_windows, steady_turn
 from trackopt.plots._fig import new_figure, save
-from trackopt.simulate import simulate
+from trackopt.simulation import simulate
 
 FT, MPH = 0.3048, 0.44704
 

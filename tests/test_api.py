@@ -9,8 +9,16 @@ import trackopt
 
 
 @pytest.mark.parametrize("name", sorted(trackopt._LAZY) + sorted(trackopt.__all__))
-def test_every_exported_name_resolves(name):
-    assert getattr(trackopt, name) is not None
+def test_every_exported_name_resolves_to_the_object_not_a_module(name):
+    """Importing every submodule first: a submodule named like an export would shadow it."""
+    import importlib
+    import pkgutil
+    import types
+    for m in pkgutil.walk_packages(trackopt.__path__, "trackopt."):
+        if not m.name.startswith("trackopt.cli") and m.name != "trackopt.__main__":
+            importlib.import_module(m.name)
+    obj = getattr(trackopt, name)
+    assert obj is not None and not isinstance(obj, types.ModuleType)
 
 
 def test_unknown_attribute_is_an_attribute_error():

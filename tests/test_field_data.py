@@ -69,7 +69,7 @@ def test_measured_windows_ordered_by_steering_ratio_have_falling_radii_except_th
 def test_test107_like_transient_run_turns_on_a_circle_of_the_steady_radius():
     """Accelerate straight, then hold an outer/inner track-speed ratio: the trajectory settles on
     the steady-turn circle (in the spirit of test 107, Fig. 13 and Fig. 17)."""
-    from trackopt.simulate import simulate
+    from trackopt.simulation import simulate
     r = APC.sprocket_radius
     t = np.linspace(0.0, 60.0, 121)
     inner = np.interp(t, [0, 20, 60], [1.0, 9.5, 9.5]) / r

@@ -14,7 +14,7 @@ from trackopt import _sym as s
 from trackopt.models.steady_turn import steady_turn
 from trackopt.models.transient import (OUTPUT_NAMES, transient_function,
                                        transient_outputs_function)
-from trackopt.simulate import simulate
+from trackopt.simulation import simulate
 from trackopt.terrain import Plane, Terrain
 
 TANG, SAND = trackopt.vehicles["tang2017"], trackopt.soils["tang_sand"]

@@ -28,10 +28,14 @@ _LAZY = {
     # OMPL seeds (DESIGN §8)
     "plan": "trackopt.planners", "seed": "trackopt.planners", "GeometricPath": "trackopt.planners",
     # transient model (DESIGN §5)
-    "simulate": "trackopt.simulate", "steady_turn": "trackopt.models.steady_turn",
+    "simulate": "trackopt.simulation", "steady_turn": "trackopt.models.steady_turn",
     "understeer_parameter": "trackopt.models.steady_turn",
     "yaw_velocity_gain": "trackopt.models.steady_turn", "TurnResult": "trackopt.models.steady_turn",
-    "SimulationResult": "trackopt.simulate",
+    "ModelOptions": "trackopt.problem",
+    "InitialGuess": "trackopt.solvers.guess", "Collocation": "trackopt.solvers.collocation",
+    "TransientCollocation": "trackopt.solvers.transient_collocation",
+    "critical_heading": "trackopt.solvers.feasibility",
+    "SimulationResult": "trackopt.simulation",
     "Uniform": "trackopt.models.pressure", "Trapezoid": "trackopt.models.pressure",
     "DualTrapezoid": "trackopt.models.pressure",
     # optimal control (DESIGN §7)

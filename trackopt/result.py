@@ -109,7 +109,12 @@ class Result:
                 w.writerow([f"{v:.10g}" for v in row])
 
     def plot(self, path):
-        """Path on the terrain with heading marks, forces against Fmax, speed and power."""
+        """Path on the terrain with heading marks, forces against Fmax, speed and power; for a
+        transient-model result also side-slip, track slips and sprocket speeds."""
+        if "side_slip" in self.trajectory:
+            from .plots.transient_result import plot_transient_result
+
+            return plot_transient_result(self, path)
         from .plots.result import plot_result
 
         return plot_result(self, path)

@@ -20,8 +20,10 @@ from ..constants import GRAVITY
 _SERIES_X = 1e-4
 #: Below this |F| / F_capacity the inverse thrust-slip law is evaluated from its series.
 _SERIES_U = 1e-6
-#: Newton iterations of the inverse thrust-slip law (monotone from the right; 1e-14 at 12).
-_NEWTON_ITERATIONS = 14
+#: Newton iterations of the inverse thrust-slip law: monotone from the right of the root, measured
+#: 1.3e-8 relative after 4 and 2e-16 after 6 over u = |F|/capacity in [1e-6, 1 - 1e-6]. Each one
+#: adds to every optimiser's graph, so no more than needed.
+_NEWTON_ITERATIONS = 6
 
 
 def _bekker_modulus(soil, track_width):
