@@ -6,6 +6,7 @@ and the plot."""
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -97,6 +98,9 @@ def uturn():
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("TRACKOPT_FULL"),
+                    reason="known failure of open issue 7 that costs 100-200 s of solving: run with "
+                           "TRACKOPT_FULL=1 (it is a strict xfail, so a fix shows up as a failure)")
 @pytest.mark.xfail(strict=True, reason="issue 7 open: measured at 20 intervals the transient energy "
                    "optimum decelerates to 0.25 m/s right after the steady start (left slip bound "
                    "active) and costs 2.1x the quasi-steady energy, path 0.86 m apart; not yet "
