@@ -30,6 +30,29 @@ def make_study(n_cases: int, intervals: int):
                             "run": {"warm_start": False}})
 
 
+def _burn(n: int) -> float:
+    s = 0.0
+    for i in range(n):
+        s += i * 0.5
+    return s
+
+
+def machine_parallel_speedup(workers: int, n: int = 10_000_000) -> float:
+    """What this machine gives a perfectly parallel CPU-bound job in ``workers`` processes: the
+    ceiling for any study speed-up (shared VMs often give less than the core count)."""
+    import multiprocessing as mp
+    t = time.perf_counter()
+    for _ in range(workers):
+        _burn(n)
+    serial = time.perf_counter() - t
+    with mp.get_context("spawn").Pool(workers) as pool:
+        pool.map(_burn, [1000] * workers)   # start-up outside the timing
+        t = time.perf_counter()
+        pool.map(_burn, [n] * workers)
+        parallel = time.perf_counter() - t
+    return serial / parallel
+
+
 def worker_memory(client) -> list[float]:
     def rss():
         import resource
@@ -65,10 +88,13 @@ def main():
         mem = worker_memory(client)
     ok_dask = sum(r["status"] == "optimal" for r in rows)
 
+    ceiling = machine_parallel_speedup(args.workers)
     print(f"{n} cases (energy traverses, {args.intervals} intervals), {args.workers} workers")
     print(f"{'mode':<22}{'wall s':>8}{'cases/min':>11}{'speed-up':>10}{'optimal':>9}")
     print(f"{'serial (1 process)':<22}{t_serial:8.2f}{60 * n / t_serial:11.1f}{1.0:10.2f}{ok_serial:9d}")
     print(f"{'dask local cluster':<22}{t_dask:8.2f}{60 * n / t_dask:11.1f}{t_serial / t_dask:10.2f}{ok_dask:9d}")
+    print(f"{'ideal (CPU loop)':<22}{'':>8}{'':>11}{ceiling:10.2f}   <- this machine's ceiling")
+    print(f"parallel efficiency of the study vs that ceiling: {t_serial / t_dask / ceiling:.0%}")
     print("peak RSS per worker (MiB): " + ", ".join(f"{m:.0f}" for m in mem))
 
 
