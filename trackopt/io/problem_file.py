@@ -38,7 +38,6 @@ value and what is accepted: unknown keys, wrong types, out-of-range values, miss
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 from ..params import Soil, Vehicle
@@ -46,6 +45,7 @@ from ..presets import soils, vehicles
 from ..problem import (Corridor, Goal, Limits, ModelOptions, Objective, Obstacle, Pose, Problem,
                        SeedOptions, SolverOptions)
 from ..terrain import terrain_from_spec
+from .toml import read_toml
 
 NUM, INT, BOOL, STR, TABLE, TABLES = "a number", "an integer", "true or false", "a string", \
     "a table", "an array of tables"
@@ -224,14 +224,7 @@ def load_problem(path) -> Problem:
     the file name, naming the key) for anything wrong inside it.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"problem file {str(path)!r} not found")
-    try:
-        spec = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path.name}: not valid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path.name}: not a text (UTF-8) file") from None
+    spec = read_toml(path, "problem")
     try:
         return problem_from_dict(spec, name=path.stem)
     except ValueError as exc:

@@ -30,9 +30,10 @@ import hashlib
 import itertools
 import json
 import random
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from ..io.toml import read_toml
 
 _TOP = {"name", "description", "base", "problem", "grid", "list", "sample", "run"}
 _RUN = {"warm_start": bool, "continuation": str}
@@ -170,12 +171,10 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
         path = Path(spec["base"])
         if not path.is_absolute() and root is not None:
             path = root / path
-        if not path.is_file():
-            raise FileNotFoundError(f"study.base: problem file {str(path)!r} not found")
         try:
-            base = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"study.base {path.name}: not valid TOML: {exc}") from None
+            base = read_toml(path, "study.base: problem")
+        except ValueError as exc:
+            raise ValueError(f"study.base {exc}") from None
     if "problem" in spec:
         if not isinstance(spec["problem"], dict):
             raise ValueError("study.problem must be a table of problem tables")
@@ -235,12 +234,7 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
 def load_study(path) -> Study:
     """Read and validate a study TOML file (messages prefixed with the file name)."""
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"study file {str(path)!r} not found")
-    try:
-        spec = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"{path.name}: not valid TOML: {exc}") from None
+    spec = read_toml(path, "study")
     try:
         return study_from_dict(spec, name=path.stem, root=path.parent)
     except ValueError as exc:
