@@ -206,6 +206,39 @@ class _NLP:
                 np.concatenate(self.ubg))
 
 
+def add_obstacle_steps(nlp, lim, Xn, N, length_scale):
+    """No interval may be longer than half the smallest obstacle radius, so the path cannot jump an
+    obstacle between collocation points; with the radius inflated by 1 % the chord between points
+    hugging a circle stays outside it (sag < 0.5 % of r). ``Xn`` holds scaled positions."""
+    if not lim.obstacles:
+        return
+    rmin = 0.5 * min(o.radius for o in lim.obstacles) / length_scale
+    step_xy = Xn[:2, 1:] - Xn[:2, :N]
+    nlp.subject_to(ca.sum1(step_xy * step_xy) / rmin**2, -np.inf, 1.0)
+
+
+def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
+    """The energy objective with exact slacks (DESIGN §7): S >= P, S >= 0 at every collocation
+    point (per side, or of P_left + P_right when the sides share power), integrated over each
+    interval with the collocation quadrature weights B. ``p_c`` are the scaled sprocket powers at
+    the N*d collocation points, ``rate_scale`` turns h * sum(rate) into E / (G L).
+    Returns (slack variable or None, scaled energy expression)."""
+    if obj.type not in ("energy", "weighted"):
+        return None, sym(0)
+    Bw = ca.DM(np.kron(np.ones(N), B[1:]))
+    coef = 1.0 / obj.drive_efficiency - obj.regen_efficiency
+    if obj.power_sharing:
+        S = nlp.variable(1, N * d, 0.0, np.inf)
+        ptot = p_c[0, :] + p_c[1, :]
+        nlp.subject_to(S - ptot, 0.0, np.inf)
+        rate = coef * S + obj.regen_efficiency * ptot
+    else:
+        S = nlp.variable(2, N * d, 0.0, np.inf)
+        nlp.subject_to(S - p_c, 0.0, np.inf)
+        rate = coef * (S[0, :] + S[1, :]) + obj.regen_efficiency * (p_c[0, :] + p_c[1, :])
+    return S, h * ca.mtimes(rate, Bw) * rate_scale
+
+
 def transcribe(problem, guess, N, d, sym=ca.MX):
     """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales)."""
     veh, lim, obj = problem.vehicle, problem.limits, problem.objective
@@ -267,30 +300,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
         dy = allx[1, :] - o.y / LENGTH_SCALE
         nlp.subject_to((dx * dx + dy * dy) / (o.radius / LENGTH_SCALE) ** 2,
                        (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
-    if lim.obstacles:
-        # no interval may be longer than half the smallest obstacle radius, so the path cannot
-        # jump an obstacle between collocation points, and with the radius inflated by 1 % the
-        # chord between points hugging a circle stays outside it (sag < 0.5 % of r)
-        rmin = 0.5 * min(o.radius for o in lim.obstacles) / LENGTH_SCALE
-        step_xy = Xn[:2, 1:] - Xn[:2, :N]
-        nlp.subject_to(ca.sum1(step_xy * step_xy) / rmin**2, -np.inf, 1.0)
-
-    p_c = p_all[:, :N * d]
-    Bw = ca.DM(np.kron(np.ones(N), B[1:]))
-    S = None
-    coef = 1.0 / obj.drive_efficiency - obj.regen_efficiency
-    energy_s = sym(0)
-    if obj.type in ("energy", "weighted"):
-        if obj.power_sharing:
-            S = nlp.variable(1, N * d, 0.0, np.inf)
-            ptot = p_c[0, :] + p_c[1, :]
-            nlp.subject_to(S - ptot, 0.0, np.inf)
-            rate = coef * S + obj.regen_efficiency * ptot
-        else:
-            S = nlp.variable(2, N * d, 0.0, np.inf)
-            nlp.subject_to(S - p_c, 0.0, np.inf)
-            rate = coef * (S[0, :] + S[1, :]) + obj.regen_efficiency * (p_c[0, :] + p_c[1, :])
-        energy_s = h * ca.mtimes(rate, Bw) * Vs / LENGTH_SCALE     # E / (G L)
+    add_obstacle_steps(nlp, lim, Xn, N, LENGTH_SCALE)
+    S, energy_s = add_energy_slacks(nlp, obj, p_all[:, :N * d], B, N, d, h, Vs / LENGTH_SCALE, sym)
     dU = U[:, 1:] - U[:, :-1]
     smooth = problem.solver.smoothness * ca.sumsqr(dU)
     energy_scale = veh.weight * LENGTH_SCALE

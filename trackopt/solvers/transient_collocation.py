@@ -61,7 +61,8 @@ import numpy as np
 
 from ..models.terramechanics import max_tractive_effort
 from ..models.transient import OUTPUT_NAMES, pose_rates, transient_outputs_function
-from .collocation import LENGTH_SCALE, OBSTACLE_INFLATION, _NLP, lagrange_matrix, radau_tables
+from .collocation import (LENGTH_SCALE, OBSTACLE_INFLATION, _NLP, add_energy_slacks,
+                          add_obstacle_steps, lagrange_matrix, radau_tables)
 from .feasibility import LIMIT_TEXT as _QS_LIMIT_TEXT
 from .feasibility import geometry_margins, worst
 
@@ -340,27 +341,8 @@ def transcribe(problem, states, N, d, sym=ca.MX):
         dy = allx[1, :] - o.y / sc.L
         nlp.subject_to((dx * dx + dy * dy) / (o.radius / sc.L) ** 2,
                        (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
-    if lim.obstacles:
-        rmin = 0.5 * min(o.radius for o in lim.obstacles) / sc.L
-        step_xy = Xn[:2, 1:] - Xn[:2, :N]
-        nlp.subject_to(ca.sum1(step_xy * step_xy) / rmin**2, -np.inf, 1.0)
-
-    p_c = p_all[:, :N * d]
-    Bw = ca.DM(np.kron(np.ones(N), B[1:]))
-    S = None
-    coef = 1.0 / obj.drive_efficiency - obj.regen_efficiency
-    energy_s = sym(0)
-    if obj.type in ("energy", "weighted"):
-        if obj.power_sharing:
-            S = nlp.variable(1, N * d, 0.0, np.inf)
-            ptot = p_c[0, :] + p_c[1, :]
-            nlp.subject_to(S - ptot, 0.0, np.inf)
-            rate = coef * S + obj.regen_efficiency * ptot
-        else:
-            S = nlp.variable(2, N * d, 0.0, np.inf)
-            nlp.subject_to(S - p_c, 0.0, np.inf)
-            rate = coef * (S[0, :] + S[1, :]) + obj.regen_efficiency * (p_c[0, :] + p_c[1, :])
-        energy_s = h * ca.mtimes(rate, Bw) * sc.Vs / sc.L      # E / (G L)
+    add_obstacle_steps(nlp, lim, Xn, N, sc.L)
+    S, energy_s = add_energy_slacks(nlp, obj, p_all[:, :N * d], B, N, d, h, sc.Vs / sc.L, sym)
     dU = U[:, 1:] - U[:, :-1]
     smooth = problem.solver.smoothness * ca.sumsqr(dU)
     energy_scale = sc.G * sc.L
