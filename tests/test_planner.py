@@ -156,3 +156,8 @@ def test_seeded_solve_plane_obstacles_optimal_within_limits():
     assert seeded.status == "optimal", seeded.message
     assert seeded.worst_margin >= -1e-3
     assert seeded.energy > 0
+    # the result records the seed path (for JSON and the plot, which draws it beside the optimum)
+    sp = seeded.stats["seed_path"]
+    assert sp["planner"] == "rrtstar" and len(sp["x"]) == len(sp["y"]) >= 2
+    assert (sp["x"][0], sp["y"][0]) == pytest.approx((prob.start.x, prob.start.y), abs=1e-6)
+    assert '"seed_path"' in seeded.to_json()

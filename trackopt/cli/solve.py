@@ -42,6 +42,12 @@ def run(args) -> int:
     result = solve(problem)
     print(f"trackopt solve: {problem.name}" + (f" ({problem.description})" if problem.description else ""))
     print(result.summary())
+    if result.stats.get("seed_path"):
+        sp = result.stats["seed_path"]
+        print(f"seed: OMPL {sp.get('planner')} in {sp.get('space')} space, "
+              f"{sp.get('plan_time', 0.0):.2f} s, rng_seed {sp.get('rng_seed')}")
+    if result.stats.get("seed_note"):
+        print(f"seed: {result.stats['seed_note']}")
     if args.json:
         text = result.to_json()
         if args.json == "-":

@@ -30,6 +30,10 @@ def plot_result(result, path=None):
     step = max(1, len(x) // 25)
     ax.quiver(x[::step], y[::step], np.cos(tr["yaw"][::step]), np.sin(tr["yaw"][::step]),
               angles="xy", scale=25, width=0.004, color="C3", zorder=4)
+    seed_path = result.stats.get("seed_path")
+    if seed_path:
+        ax.plot(seed_path["x"], seed_path["y"], "--", color="C1", lw=1.2, zorder=2,
+                label=f"OMPL seed ({seed_path.get('planner', '')})")
     if prob is not None:
         ax.plot([prob.start.x], [prob.start.y], "go", ms=8, label="start")
         ax.plot([prob.goal.x], [prob.goal.y], "r*", ms=12, label="goal")

@@ -32,19 +32,28 @@ def _transcription_for(problem):
 
 
 def _seed(problem):
-    """(guess or None, note)."""
+    """(guess or None, note, seed path as a plain dict or None)."""
     try:
         planners = importlib.import_module("trackopt.planners")
     except ImportError:
-        return None, "no OMPL seeder installed (trackopt.planners missing): default guess used"
+        return None, "no OMPL seeder installed (trackopt.planners missing): default guess used", None
 
-    fn = getattr(planners, "seed_guess", None)
+    fn = getattr(planners, "plan_and_seed", None)
     if fn is None:
-        return None, "trackopt.planners has no seed_guess: default guess used"
+        return None, "trackopt.planners has no plan_and_seed: default guess used", None
     try:
-        return fn(problem), ""
+        path, guess = fn(problem)
     except Exception as exc:  # noqa: BLE001 - a failed seed falls back, and says why
-        return None, f"OMPL seed failed ({type(exc).__name__}: {exc}): default guess used"
+        return None, f"OMPL seed failed ({type(exc).__name__}: {exc}): default guess used", None
+    return guess, "", path.to_dict()
+
+
+def _seeded_by_default(problem) -> bool:
+    """DEM problems are seeded unless told otherwise: a straight line over real ground rarely
+    starts IPOPT anywhere useful (issue 5; DESIGN §8)."""
+    from ..terrain import ElevationGrid
+
+    return problem.seed is None and isinstance(problem.terrain, ElevationGrid)
 
 
 def solve(problem, guess=None, transcription=None):
@@ -65,12 +74,14 @@ def solve(problem, guess=None, transcription=None):
     why = hopeless(problem)
     if why is not None:
         return hopeless_result(problem, why)
-    note = ""
-    if guess is None and problem.seed is not None:
-        guess, note = _seed(problem)
+    note, seed_path = "", None
+    if guess is None and (problem.seed is not None or _seeded_by_default(problem)):
+        guess, note, seed_path = _seed(problem)
     if guess is None:
         guess = default_guess(problem)
     result = transcription.solve(problem, guess)
     if note:
         result.stats["seed_note"] = note
+    if seed_path is not None:
+        result.stats["seed_path"] = seed_path   # drawn by Result.plot beside the optimised path
     return result
