@@ -156,26 +156,20 @@ def energy_rate(problem, p_left, p_right):
 
 def build_result(problem, raw: dict, stats: dict) -> Result:
     """Assemble a Result from the collocation solution ``raw`` (see solvers.collocation)."""
-    from .solvers.collocation import lagrange_matrix, radau_tables
+    from .solvers.collocation import (collocation_times, cumulative_energy, lagrange_matrix,
+                                      radau_tables)
 
     N, d, T = raw["N"], raw["degree"], raw["T"]
     tau, _, _, B, A = radau_tables(d)
     h = T / N
     nodes, colloc, U = raw["nodes"], raw["colloc"], raw["controls"]
     # time-ordered points: node 0, then the d collocation points of each interval
-    t = np.concatenate([[0.0], ((np.arange(N)[:, None] + tau[None, 1:]) * h).ravel()])
+    t = collocation_times(N, d, T, tau)
     Z = np.hstack([nodes[:, :1], colloc])
     Uc = np.hstack([U[:, :1], np.repeat(U, d, axis=1)])
     traj = evaluate_trajectory(problem, t, Z[0], Z[1], Z[2], Z[3], Uc[0], Uc[1])
     rate = energy_rate(problem, traj["power_left"], traj["power_right"])
-    rc = rate[1:].reshape(N, d)
-    cum = np.zeros(N * d + 1)
-    e = 0.0
-    for k in range(N):
-        cum[1 + k * d: 1 + (k + 1) * d] = e + h * A @ rc[k]
-        e += h * float(B[1:] @ rc[k])
-    traj["cumulative_energy"] = cum
-    energy = float(e)
+    traj["cumulative_energy"], energy = cumulative_energy(rate, N, d, h, A, B)
 
     # re-check on a 5x finer grid: the state polynomial of each interval at 5 d + 1 points
     m = 5 * d + 1

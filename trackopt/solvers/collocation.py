@@ -206,6 +206,54 @@ class _NLP:
                 np.concatenate(self.ubg))
 
 
+def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_options=None):
+    """Create IPOPT for an NLP given as ``_NLP.arrays()`` and solve it from its initial values.
+
+    ``problem.solver`` gives verbosity, iteration cap and tolerance; ``base_options`` (plain
+    nlpsol/IPOPT options) and ``ipopt_extra`` (keys without the ``ipopt.`` prefix allowed) are
+    added. An evaluation error inside IPOPT keeps the initial point for diagnosis and puts the
+    error in ``return_status``. Returns (optimal w, IPOPT stats, build time, solve time); the
+    build time counts from ``t_build``.
+    """
+    w, lbx, ubx, x0, g, lbg, ubg = arrays
+    opts = {"print_time": False,
+            "ipopt.print_level": 5 if problem.solver.verbose else 0,
+            "ipopt.sb": "yes", "ipopt.max_iter": problem.solver.max_iter,
+            "ipopt.tol": problem.solver.tol}
+    opts.update(base_options or {})
+    opts.update({(k if k.startswith("ipopt.") or k in ("print_time", "expand") else f"ipopt.{k}"): v
+                 for k, v in ipopt_extra.items()})
+    solver = ca.nlpsol(name, "ipopt", {"x": w, "f": objective, "g": g}, opts)
+    build_time = time.perf_counter() - t_build
+    t0 = time.perf_counter()
+    try:
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        wopt = np.array(sol["x"]).ravel()
+        stats = dict(solver.stats())
+    except RuntimeError as exc:   # an evaluation error: keep the initial point for diagnosis
+        wopt = x0
+        stats = dict(solver.stats())
+        stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
+    return wopt, stats, build_time, time.perf_counter() - t0
+
+
+def collocation_times(N, d, T, tau):
+    """Times of the start node and of the d Radau points of each of N intervals over [0, T]."""
+    return np.concatenate([[0.0], ((np.arange(N)[:, None] + tau[None, 1:]) * (T / N)).ravel()])
+
+
+def cumulative_energy(rate, N, d, h, A, B):
+    """Energy (J) integrated by the collocation quadrature from the energy rate at the start node
+    and the N*d collocation points: (cumulative energy at those points, total)."""
+    rc = rate[1:].reshape(N, d)
+    cum = np.zeros(N * d + 1)
+    e = 0.0
+    for k in range(N):
+        cum[1 + k * d: 1 + (k + 1) * d] = e + h * A @ rc[k]
+        e += h * float(B[1:] @ rc[k])
+    return cum, float(e)
+
+
 def add_obstacle_steps(nlp, lim, Xn, N, length_scale):
     """No interval may be longer than half the smallest obstacle radius, so the path cannot jump an
     obstacle between collocation points; with the radius inflated by 1 % the chord between points
@@ -342,25 +390,10 @@ def _solve(problem, guess, N, d, ipopt_extra):
 
     t_build = time.perf_counter()
     nlp, parts, sc = transcribe(problem, guess, N, d)
-    w, lbx, ubx, x0, g, lbg, ubg = nlp.arrays()
-    opts = {"print_time": False,
-            "ipopt.print_level": 5 if problem.solver.verbose else 0,
-            "ipopt.sb": "yes", "ipopt.max_iter": problem.solver.max_iter,
-            "ipopt.tol": problem.solver.tol}
-    opts.update({(k if k.startswith("ipopt.") or k == "print_time" else f"ipopt.{k}"): v
-                 for k, v in ipopt_extra.items()})
-    solver = ca.nlpsol("traverse", "ipopt", {"x": w, "f": parts["J"], "g": g}, opts)
-    build_time = time.perf_counter() - t_build
-    t0 = time.perf_counter()
-    try:
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        wopt = np.array(sol["x"]).ravel()
-        stats = dict(solver.stats())
-    except RuntimeError as exc:   # an evaluation error: keep the initial point for diagnosis
-        wopt = x0
-        stats = dict(solver.stats())
-        stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
-    solve_time = time.perf_counter() - t0
+    arrays = nlp.arrays()
+    w, g = arrays[0], arrays[4]
+    wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
+                                                    ipopt_extra, t_build)
     ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"],
                                  parts["energy_s"]])
     Xn_v, Xc_v, U_v, T_v, J_v, E_v = (np.array(a) for a in ev(wopt))

@@ -62,7 +62,8 @@ import numpy as np
 from ..models.terramechanics import max_tractive_effort
 from ..models.transient import OUTPUT_NAMES, pose_rates, transient_outputs_function
 from .collocation import (LENGTH_SCALE, OBSTACLE_INFLATION, _NLP, add_energy_slacks,
-                          add_obstacle_steps, lagrange_matrix, radau_tables)
+                          add_obstacle_steps, collocation_times, cumulative_energy,
+                          lagrange_matrix, radau_tables, run_ipopt)
 from .feasibility import LIMIT_TEXT as _QS_LIMIT_TEXT
 from .feasibility import geometry_margins, worst
 
@@ -383,26 +384,11 @@ def transcribe(problem, states, N, d, sym=ca.MX):
 def _solve(problem, states, note, N, d, ipopt_extra, expand):
     t_build = time.perf_counter()
     nlp, parts, sc, point, names = transcribe(problem, states, N, d)
-    w, lbx, ubx, x0, g, lbg, ubg = nlp.arrays()
-    opts = {"print_time": False, "expand": expand,
-            "ipopt.hessian_approximation": HESSIAN,
-            "ipopt.print_level": 5 if problem.solver.verbose else 0,
-            "ipopt.sb": "yes", "ipopt.max_iter": problem.solver.max_iter,
-            "ipopt.tol": problem.solver.tol}
-    opts.update({(k if k.startswith("ipopt.") or k in ("print_time", "expand") else f"ipopt.{k}"): v
-                 for k, v in ipopt_extra.items()})
-    solver = ca.nlpsol("transient_traverse", "ipopt", {"x": w, "f": parts["J"], "g": g}, opts)
-    build_time = time.perf_counter() - t_build
-    t0 = time.perf_counter()
-    try:
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        wopt = np.array(sol["x"]).ravel()
-        stats = dict(solver.stats())
-    except RuntimeError as exc:   # an evaluation error: keep the initial point for diagnosis
-        wopt = x0
-        stats = dict(solver.stats())
-        stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
-    solve_time = time.perf_counter() - t0
+    arrays = nlp.arrays()
+    w, g = arrays[0], arrays[4]
+    wopt, stats, build_time, solve_time = run_ipopt(
+        "transient_traverse", arrays, parts["J"], problem, ipopt_extra, t_build,
+        {"expand": expand, "ipopt.hessian_approximation": HESSIAN})
     ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"]])
     Xn_v, Xc_v, U_v, T_v, J_v = (np.array(a) for a in ev(wopt))
     solver_stats = dict(
@@ -477,18 +463,12 @@ def build_transient_result(problem, raw, stats, sc, point, names):
     tau, _, _, Bq, A = radau_tables(d)
     h = T / N
     nodes, colloc, U = raw["nodes"], raw["colloc"], raw["controls"]
-    t = np.concatenate([[0.0], ((np.arange(N)[:, None] + tau[None, 1:]) * h).ravel()])
+    t = collocation_times(N, d, T, tau)
     Z = np.hstack([nodes[:, :1], colloc])
     Wc = np.hstack([U[:, :1], np.repeat(U, d, axis=1)])
     tr = evaluate_transient(problem, sc, point, names, t, Z, Wc)
     rate = energy_rate(problem, tr["power_left"], tr["power_right"])
-    rc = rate[1:].reshape(N, d)
-    cum = np.zeros(N * d + 1)
-    e = 0.0
-    for k in range(N):
-        cum[1 + k * d: 1 + (k + 1) * d] = e + h * A @ rc[k]
-        e += h * float(Bq[1:] @ rc[k])
-    tr["cumulative_energy"] = cum
+    tr["cumulative_energy"], e = cumulative_energy(rate, N, d, h, A, Bq)
     # the node values (sprocket speeds are piecewise linear there: what trackopt.simulate takes)
     tr_nodes = dict(t=np.arange(N + 1) * h)
     for i, n in enumerate(("x", "y", "yaw", "u", "v", "omega")):
