@@ -183,6 +183,65 @@ def point_function(problem):
     return f, [n for n, _ in terms]
 
 
+#: Parallel evaluation of the mapped point function and of its Jacobian: CasADi map
+#: parallelisation ("serial" or "thread") and the thread count (measured in
+#: ``benchmarks/bench_transient_ocp.py``).
+MAP_MODE, MAP_THREADS = "serial", 1
+#: The mapped point function carries its own SX Jacobian (``mapped_point``); False: CasADi's
+#: default AD of the map (kept as the benchmark's baseline).
+CUSTOM_JACOBIAN = True
+
+
+def mapped_point(point, n, mode=None, threads=None):
+    """``point`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
+    Jacobian, mapped (block diagonal), instead of CasADi's default: forward sweeps of the map with
+    one direction per colour of the whole NLP Jacobian (~40 for Radau degree 3: every state of
+    every point of an interval meets in that interval's collocation rows), which evaluated the
+    quadrature ~4x more often than its 10 inputs require. Exact (the same derivatives), measured
+    in ``benchmarks/bench_transient_ocp.py``."""
+    mode = MAP_MODE if mode is None else mode
+    threads = MAP_THREADS if threads is None else threads
+    if not CUSTOM_JACOBIAN:
+        return point.map(n, mode, threads) if mode != "serial" and threads > 1 else point.map(n)
+    ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
+    outs = point(*ins)
+    outs = outs if isinstance(outs, (list, tuple)) else [outs]
+    # one Jacobian of all outputs w.r.t. all inputs (one sweep, shared subexpressions: half the
+    # instructions of one Jacobian per block), cut into the blocks CasADi's signature wants
+    jall = ca.jacobian(ca.vertcat(*outs), ca.vertcat(*ins))
+    jac_names, jac_exprs = [], []
+    r0 = 0
+    for o, on in zip(outs, point.name_out()):
+        c0 = 0
+        for i, iname in zip(ins, point.name_in()):
+            jac_names.append(f"jac_{on}_{iname}")
+            jac_exprs.append(jall[r0:r0 + o.numel(), c0:c0 + i.numel()])
+            c0 += i.numel()
+        r0 += o.numel()
+    jp = ca.Function("jac_point", ins, jac_exprs)
+
+    def par(f):
+        return f.map(n, mode, threads) if mode != "serial" and threads > 1 else f.map(n)
+
+    fmap, jmap = par(point), par(jp)
+    Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), n) for i in range(point.n_in())]
+    Outs = [ca.MX.sym(f"out_{point.name_out(k)}", point.size1_out(k), n)
+            for k in range(point.n_out())]
+    blocks = jmap(*Ins)
+    blocks = blocks if isinstance(blocks, (list, tuple)) else [blocks]
+    jacs = []
+    for blk, sp in zip(blocks, (jp.sparsity_out(k) for k in range(jp.n_out()))):
+        sp_all = ca.diagcat(*[ca.DM(sp, 1.0)] * n).sparsity()
+        jacs.append(ca.MX(sp_all, blk.nz[:]) if sp.nnz() else ca.MX(sp_all.size1(), sp_all.size2()))
+    name = f"{point.name()}_map{n}"
+    jf = ca.Function(f"jac_{name}", Ins + Outs, jacs,
+                     list(point.name_in()) + [f"out_{m}" for m in point.name_out()], jac_names)
+    res = fmap(*Ins)
+    res = res if isinstance(res, (list, tuple)) else [res]
+    return ca.Function(name, Ins, list(res), list(point.name_in()), list(point.name_out()),
+                       {"custom_jacobian": jf, "jac_penalty": 0})
+
+
 # ------------------------------------------------------------------------------------------
 # initial guesses: quasi-steady trajectories -> the 8 states
 # ------------------------------------------------------------------------------------------
@@ -201,6 +260,105 @@ def states_from_quasi_steady(problem, t, x, y, yaw, speed, curvature, accel):
                 omega_sR=np.asarray(res.sprocket_speed_right, float) + 0.0 * V)
 
 
+#: Damped Newton of ``steady_states``: iterations, residual tolerance (per g), largest step per
+#: iteration of the side velocity and of the rim speeds (per speed cap).
+STEADY_ITERATIONS, STEADY_TOL, STEADY_STEP = 40, 1e-8, (0.02, 0.05)
+
+
+def _steady_residual_function(problem):
+    """SX Function (8 states, unknowns q = (v, rim_left, rim_right) per speed cap, targets
+    (u', omega')) -> (residual [3] per g, its Jacobian in q [3x3])."""
+    from ..constants import GRAVITY
+
+    veh = problem.vehicle
+    Vs = problem.limits.speed_cap(veh)
+    fout = _outputs(problem)
+    X = ca.SX.sym("X", 8)
+    q = ca.SX.sym("q", 3)
+    a = ca.SX.sym("a", 2)
+    Xf = ca.vertcat(X[0], X[1], X[2], X[3], Vs * q[0], X[5], Vs * q[1] / veh.sprocket_radius,
+                    Vs * q[2] / veh.sprocket_radius)
+    res = fout(Xf, ca.DM.zeros(2))
+    F = ca.vertcat(res[_O["u_dot"]] - a[0], res[_O["v_dot"]],
+                   (res[_O["omega_dot"]] - a[1]) * 0.5 * veh.contact_length) / GRAVITY
+    return ca.Function("steady_residual", [X, q, a], [F, ca.jacobian(F, q)])
+
+
+def steady_states(problem, states, accel=None):
+    """The transient model's own quasi-equilibrium along a trajectory: at each sample, the side
+    velocity v and the two sprocket speeds for which u' = accel (default 0), v' = 0 and omega'
+    = d(omega)/dt of the samples, at the sample's pose, u and omega (damped Newton from the
+    given v and sprocket speeds, vectorised over the samples). ``states`` as returned by
+    ``states_from_quasi_steady``; returns (new states dict, residual per g at each sample).
+    Samples where Newton does not reach ``STEADY_TOL`` keep the smaller residual it reached (the
+    OCP only needs a good start)."""
+    veh = problem.vehicle
+    Vs = problem.limits.speed_cap(veh)
+    r = veh.sprocket_radius
+    t = np.asarray(states["t"], float)
+    n = t.size
+    X = np.vstack([np.asarray(states[k], float) + 0.0 * t for k in
+                   ("x", "y", "yaw", "u", "v", "omega", "omega_sL", "omega_sR")])
+    om_dot = np.gradient(X[5], t) if n > 1 else np.zeros(1)
+    A = np.vstack([np.zeros(n) if accel is None else np.asarray(accel, float) + 0.0 * t, om_dot])
+    Q = np.vstack([X[4], r * X[6], r * X[7]]) / Vs
+    fm = _steady_residual_function(problem).map(n)
+    step = np.array([STEADY_STEP[0], STEADY_STEP[1], STEADY_STEP[1]])[:, None]
+
+    def resid(Qv):
+        F, J = fm(X, Qv, A)
+        F = np.array(F)
+        return F, np.array(J), np.linalg.norm(F, axis=0)
+
+    F, J, nrm = resid(Q)
+    for _ in range(STEADY_ITERATIONS):
+        if nrm.max() < STEADY_TOL:
+            break
+        Jb = J.reshape(3, 3, n, order="F").transpose(2, 0, 1) + 1e-12 * np.eye(3)
+        try:
+            dq = -np.linalg.solve(Jb, F.T[:, :, None])[:, :, 0].T
+        except np.linalg.LinAlgError:
+            dq = -np.einsum("nij,jn->in", np.linalg.pinv(Jb), F)
+        dq *= np.minimum(1.0, 1.0 / np.maximum(np.max(np.abs(dq) / step, axis=0), 1e-300))
+        lam = np.ones(n)
+        Qn = Q
+        for _ in range(8):   # backtracking, per sample
+            Qt = Q + lam * dq
+            Ft, Jt, nt = resid(Qt)
+            ok = nt < (1.0 - 1e-4 * lam) * nrm
+            Qn = np.where(ok, Qt, Qn)
+            if ok.all():
+                break
+            lam = np.where(ok, lam, 0.5 * lam)
+        moved = np.any(Qn != Q, axis=0)
+        if not moved.any():
+            break
+        Q = Qn
+        F, J, nrm = resid(Q)
+    out = dict(states, v=Vs * Q[0], omega_sL=Vs * Q[1] / r, omega_sR=Vs * Q[2] / r)
+    return out, nrm
+
+
+#: Warm start: replace the quasi-steady trajectory's v = 0 and sprocket speeds (from the
+#: quasi-steady slips) by the transient model's own quasi-equilibrium (``steady_states``).
+STEADY_WARM_START = True
+
+
+def _projected(problem, st, accel):
+    """``steady_states`` kept only where Newton converged to a plausible state (|v| below half
+    the speed cap, rim speeds inside the NLP's bounds); elsewhere the given states."""
+    Vs = problem.limits.speed_cap(problem.vehicle)
+    r = problem.vehicle.sprocket_radius
+    new, nrm = steady_states(problem, st, accel)
+    ok = (nrm < 1e-6) & (np.abs(new["v"]) < 0.5 * Vs)
+    for k in ("omega_sL", "omega_sR"):
+        ok &= (r * new[k] > -Vs) & (r * new[k] < 2 * Vs)
+    out = dict(st)
+    for k in ("v", "omega_sL", "omega_sR"):
+        out[k] = np.where(ok, new[k], np.asarray(st[k], float) + 0.0 * new[k])
+    return out, np.where(ok, nrm, np.inf)
+
+
 def _warm_start(problem, guess, N, d, warm_intervals):
     """(states dict, note, quasi-steady Result or None)."""
     from ..problem import ModelOptions
@@ -208,14 +366,22 @@ def _warm_start(problem, guess, N, d, warm_intervals):
 
     qs_problem = problem.replace(model=ModelOptions())
     t0 = time.perf_counter()
-    qs = Collocation(intervals=warm_intervals or N, degree=d).solve(qs_problem, guess)
+    # the quasi-steady NLP is small (no patch quadrature): expanded to SX it solves 3x faster
+    # (measured on the U-turn at 100 intervals: 4.2 s instead of 13.6 s)
+    qs = Collocation(intervals=warm_intervals or N, degree=d,
+                     ipopt=(("expand", True),)).solve(qs_problem, guess)
     wall = time.perf_counter() - t0
     if qs.status == "optimal":
         tr = qs.trajectory
         st = states_from_quasi_steady(problem, tr["t"], tr["x"], tr["y"], tr["yaw"], tr["speed"],
                                       tr["curvature"], tr["accel"])
+        note = ""
+        if STEADY_WARM_START:
+            st, nrm = _projected(problem, st, tr["accel"])
+            note = f", side velocity and sprocket speeds from the transient model's quasi-" \
+                   f"equilibrium at {100 * np.mean(nrm < 1e-6):.0f} % of the points"
         return st, f"quasi-steady optimum ({qs.stats.get('intervals')} intervals, {wall:.2f} s) " \
-                   f"from {guess.note or 'the guess'}", qs
+                   f"from {guess.note or 'the guess'}{note}", qs
     st = states_from_quasi_steady(problem, guess.t, guess.x, guess.y, guess.yaw, guess.speed,
                                   guess.curvature, guess.accel)
     return st, f"{guess.note or 'guess'} (the quasi-steady warm start ended {qs.status})", qs
@@ -320,7 +486,7 @@ def transcribe(problem, states, N, d, sym=ca.MX):
     h = T / N
 
     Uc = ca.kron(U, ca.DM.ones(1, d))
-    fmap = point.map(N * d + N)
+    fmap = mapped_point(point, N * d + N)
     dz_all, g_all, p_all = fmap(ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U))
     dz_c = dz_all[:, :N * d]
     for r in range(1, d + 1):
