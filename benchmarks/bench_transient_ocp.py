@@ -63,6 +63,23 @@ def _timeit(f, *args, k=5):
     return (time.perf_counter() - t0) / k
 
 
+def _resimulate(r, nodes):
+    """Final position (m) and yaw (deg) error of ``trackopt.simulate`` with ``nodes`` driven by
+    the optimal sprocket-speed history of ``r`` against the optimum's final node."""
+    import math
+
+    p, nd = r.problem, r.stats["nodes"]
+    x0 = [nd[k][0] for k in ("x", "y", "yaw", "u", "v", "omega")]
+    sim = trackopt.simulate(p.vehicle, p.soil, p.terrain,
+                            np.column_stack([nd["omega_sL"], nd["omega_sR"]]), nd["t"], x0=x0,
+                            pressure=p.model.pressure, nodes=nodes,
+                            load_iterations=p.model.load_iterations)
+    if sim.status != "ok":
+        return float("nan"), float("nan")
+    return (math.hypot(sim.x[-1] - nd["x"][-1], sim.y[-1] - nd["y"][-1]),
+            abs(math.degrees(sim.yaw[-1] - nd["yaw"][-1])))
+
+
 def bench_quadrature(quick):
     print(f"\n1. quadrature accuracy vs speed (U-turn optimum's states, N = 30; errors against "
           f"{REFERENCE} nodes per panel, relative to the largest value)")
@@ -96,19 +113,24 @@ def bench_quadrature(quick):
                        X[6:8] * p.vehicle.sprocket_radius / p.limits.speed_cap(p.vehicle)])
         tj = _timeit(jf.map(n), Z, np.zeros((2, n))) / n
         if quick and nodes not in (tc.OCP_NODES, (3, 1), (10, 3)):
-            ts = T = float("nan")
+            ts = T = exy = eyaw = float("nan")
         else:
             r, _ = _solve(_problem(30, nodes))
             ts, T = r.stats["solve_time"], r.duration
-        rows.append((nodes, f.n_instructions(), tj, err, ts, T))
+            exy, eyaw = _resimulate(r, (10, 3))
+        rows.append((nodes, f.n_instructions(), tj, err, ts, T, exy, eyaw))
     t_default = next(r[4] for r in rows if r[0] == tc.OCP_NODES)
     T_fine = rows[-1][5]
     print(f"{'nodes':>8} {'SX instr':>9} {'jac us/pt':>10} {'u_dot':>9} {'v_dot':>9} "
-          f"{'omega_dot':>9} {'thrust':>9} {'solve s':>8} {'ratio':>6} {'T s':>7} {'T - T(10,3)':>12}")
-    for nodes, ni, tj, err, ts, T in rows:
+          f"{'omega_dot':>9} {'thrust':>9} {'solve s':>8} {'ratio':>6} {'T s':>7} {'T-T(10,3)':>10}"
+          f" {'resim m':>8} {'deg':>6}")
+    for nodes, ni, tj, err, ts, T, exy, eyaw in rows:
         print(f"{str(nodes):>8} {ni:9d} {tj * 1e6:10.1f} {err[0]:9.1e} {err[1]:9.1e} {err[2]:9.1e} "
               f"{max(err[3], err[4]):9.1e} {ts:8.2f} {ts / t_default:6.2f} {T:7.3f} "
-              f"{T - T_fine:12.2e}" + ("   <- OCP_NODES" if nodes == tc.OCP_NODES else ""))
+              f"{T - T_fine:10.1e} {exy:8.3f} {eyaw:6.2f}"
+              + ("   <- OCP_NODES" if nodes == tc.OCP_NODES else ""))
+    print("resim = final-pose error when the optimal sprocket-speed history drives the model "
+          "with (10, 3) nodes (trackopt.simulate)")
 
 
 def bench_jacobian():

@@ -45,8 +45,26 @@ of the dynamics (never sampled at nodes only, DESIGN §11); time; weighted. The 
 
 Warm start (``warm_start=True``): the quasi-steady OCP of the same problem is solved first (from
 the guess handed in: the OMPL seed or the default guess) and its trajectory is turned into the
-8 states: u = V, v = 0, omega = V kappa, rim speeds V_side / (1 - i_side) from the quasi-steady
-slips. When that solve fails, the guess itself is used the same way.
+8 states: u = V, omega = V kappa, and v and the sprocket speeds of the transient model's own
+quasi-equilibrium at those (u, omega, accel) (``steady_states``, a vectorised damped Newton;
+where it does not converge, v = 0 and rim speeds V_side / (1 - i_side) from the quasi-steady
+slips). When that solve fails, the guess itself is used the same way. Measured: 73 instead of
+130 iterations on the fall-line lane change.
+
+Derivatives: the point function is mapped with its own SX Jacobian (``mapped_point``; CasADi's
+default AD of the map sweeps it once per colour of the whole NLP Jacobian, ~40 for degree 3:
+3.3x slower). IPOPT runs with L-BFGS (``HESSIAN``); a solve that has not converged after
+``LBFGS_ITERATIONS`` restarts from the warm start with the exact Hessian, which converges on
+the near-nonsmooth problems where L-BFGS stalls (brake-steer optima, heavy clay) but costs
+~10x more per iteration (``Result.stats['hessian']`` says what ran).
+
+Where the two models differ (measured with ``steady_states``, see tests/test_transient_ocp.py):
+on Tang's sand the steering couples agree within 4 % (flat) and 8 % (fall line of 10 deg) for
+radii of 30-500 m; across a slope the transient model needs a thrust couple to drive straight
+(the lateral shear grows towards the rear of the patch and turns the nose downhill: 0.044 G at
+1 m/s across 5 degrees), which the quasi-steady model lacks; on heavy clay its steering couple
+saturates at small yaw rates (0.4 G at R = 300 m, 1.1 G at 30 m, against 0.04 G and 0.26 G on
+Tang's sand) and on dry sand it is 2-4x the quasi-steady one.
 """
 
 from __future__ import annotations
@@ -88,6 +106,14 @@ LIMIT_TEXT = {
 #: quadrature of both patches at every point) took 60 % of the solve time; override with
 #: ``TransientCollocation(ipopt=(("hessian_approximation", "exact"),))``.
 HESSIAN = "limited-memory"
+#: L-BFGS iterations after which a solve that has not converged (``FALLBACK_STATUSES``) is
+#: restarted from the warm start with the exact Hessian (for the rest of the iteration cap).
+#: Measured: the U-turn converges in 48-57 L-BFGS iterations, the fall-line lane change in 73;
+#: the flat lane change (brake-steer optimum) and the firm-clay turn never do (> 1000), and
+#: converge with the exact Hessian in 70 and 215 iterations (20 and 30 intervals).
+LBFGS_ITERATIONS = 250
+FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
+                     "Error_In_Step_Computation")
 #: Limits re-checked on the 5x finer grid (the soil's and the geometry's; the curvature bound is a
 #: bound on the path enforced at the collocation points, where the polynomial of omega / speed
 #: may overshoot it in between by a fraction of a per cent).
@@ -547,24 +573,71 @@ def transcribe(problem, states, N, d, sym=ca.MX):
     return nlp, parts, sc, point, names
 
 
+#: Range of IPOPT's objective scaling factor (``objective_scaling``).
+OBJ_SCALING_RANGE = (1e-2, 1e4)
+
+
+def objective_scaling(J, w, w0) -> float:
+    """IPOPT ``obj_scaling_factor`` that makes the objective about one at the warm start.
+
+    The energy objective per G * 100 m is ~1e-3 to 1e-1 (85 kJ of a 20 t vehicle: 0.004), tiny
+    beside constraint residuals of order one: L-BFGS then needed > 1000 iterations on the
+    lane changes (measured: the flat lane change at 20 intervals converges in 63 iterations
+    with the factor, none in 1000 without; the same optimum as the exact Hessian to 3e-4). A
+    uniform factor keeps the documented relative weights of the regularising terms."""
+    J0 = abs(float(ca.Function("J0", [w], [J])(w0)))
+    lo, hi = OBJ_SCALING_RANGE
+    return float(min(max(1.0 / max(J0, 1e-12), lo), hi))
+
+
 def _solve(problem, states, note, N, d, ipopt_extra, expand):
     t_build = time.perf_counter()
     nlp, parts, sc, point, names = transcribe(problem, states, N, d)
     arrays = nlp.arrays()
     w, g = arrays[0], arrays[4]
+    keys = {k.split(".")[-1] for k in ipopt_extra}
+    base = {"expand": expand, "ipopt.hessian_approximation": HESSIAN}
+    if "obj_scaling_factor" not in keys:
+        base["ipopt.obj_scaling_factor"] = objective_scaling(parts["J"], w, arrays[3])
+    cap = int(ipopt_extra.get("max_iter", ipopt_extra.get("ipopt.max_iter",
+                                                          problem.solver.max_iter)))
+    fallback = HESSIAN == "limited-memory" and "hessian_approximation" not in keys \
+        and cap > LBFGS_ITERATIONS
+    first = dict(ipopt_extra, max_iter=LBFGS_ITERATIONS) if fallback else ipopt_extra
+    first = {k: v for k, v in first.items() if k != "ipopt.max_iter"} if fallback else first
     wopt, stats, build_time, solve_time = run_ipopt(
-        "transient_traverse", arrays, parts["J"], problem, ipopt_extra, t_build,
-        {"expand": expand, "ipopt.hessian_approximation": HESSIAN})
+        "transient_traverse", arrays, parts["J"], problem, first, t_build, base)
+    iterations = int(stats.get("iter_count", -1))
+    hessian = str(ipopt_extra.get("hessian_approximation",
+                                  ipopt_extra.get("ipopt.hessian_approximation", HESSIAN)))
+    timing = {k: float(v) for k, v in stats.items() if k.startswith("t_wall_")}
+    if fallback and str(stats.get("return_status")) in FALLBACK_STATUSES:
+        # L-BFGS stalled: the exact Hessian, from the same warm start (module docstring)
+        first_status = str(stats.get("return_status"))
+        t1 = time.perf_counter()
+        rest = {k: v for k, v in ipopt_extra.items() if k not in ("max_iter", "ipopt.max_iter")}
+        rest["max_iter"] = max(cap - iterations, 1)
+        wopt, stats, b2, s2 = run_ipopt(
+            "transient_traverse_exact", arrays, parts["J"], problem, rest, t1,
+            dict(base, **{"ipopt.hessian_approximation": "exact"}))
+        solve_time += b2 + s2
+        iterations += int(stats.get("iter_count", -1))
+        hessian = f"limited-memory ({LBFGS_ITERATIONS} iterations, {first_status}), then exact"
+        for k, v in stats.items():
+            if k.startswith("t_wall_"):
+                timing[k] = timing.get(k, 0.0) + float(v)
     ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"]])
     Xn_v, Xc_v, U_v, T_v, J_v = (np.array(a) for a in ev(wopt))
     solver_stats = dict(
         return_status=str(stats.get("return_status", "unknown")),
         success=bool(stats.get("success", False)),
-        iterations=int(stats.get("iter_count", -1)),
+        iterations=iterations, hessian=hessian,
+        obj_scaling=float(base.get("ipopt.obj_scaling_factor", ipopt_extra.get(
+            "obj_scaling_factor", ipopt_extra.get("ipopt.obj_scaling_factor", 1.0)))),
         build_time=build_time, solve_time=solve_time, intervals=N, degree=d,
         variables=int(w.shape[0]), constraints=int(g.shape[0]), initial_guess=note,
         model="transient", quadrature=tuple(model_nodes(problem)), objective=float(J_v.ravel()[0]),
-        timing={k: float(v) for k, v in stats.items() if k.startswith("t_wall_")},
+        timing=timing,
     )
     return build_transient_result(problem, dict(N=N, degree=d, T=float(T_v.ravel()[0]),
                                                 nodes=Xn_v, colloc=Xc_v, controls=U_v),
