@@ -57,6 +57,8 @@ class GeometricPath:
     plan_time: float
     iterations: int
     objective: str = "energy"
+    #: the planner's own path cost before simplification (same units as ``cost``)
+    raw_cost: float | None = None
 
     @property
     def s(self) -> np.ndarray:
@@ -70,7 +72,8 @@ class GeometricPath:
         return dict(x=self.x.tolist(), y=self.y.tolist(), yaw=self.yaw.tolist(), cost=self.cost,
                     exact=self.exact, planner=self.planner, space=self.space,
                     rng_seed=self.rng_seed, turning_radius=self.turning_radius,
-                    plan_time=self.plan_time, iterations=self.iterations, objective=self.objective)
+                    plan_time=self.plan_time, iterations=self.iterations, objective=self.objective,
+                    raw_cost=self.raw_cost)
 
 
 class PlanningError(ValueError):
@@ -104,7 +107,7 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
          turning_radius: float | None = None, speed: float | None = None,
          traction_margin: float | None = None, objective: str | None = None,
          clearance: float = 0.002, log: bool = False, tmap=None,
-         fallback: bool = True) -> GeometricPath:
+         fallback: bool = True, simplify: bool = True) -> GeometricPath:
     """Plan a slope-aware geometric path with OMPL (see the module docstring).
 
     Either a ``trackopt.Problem`` (its terrain, vehicle, soil, start/goal poses, corridor,
@@ -117,7 +120,9 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     ``clearance`` the straight-driving margin (per G) a state must keep. ``space = "auto"`` picks
     ``"polyline"`` (turn-drive-turn, see ``TurnDriveTurn``) where most of the window cannot be
     climbed straight, else ``"dubins"``; in the polyline space a failed planner is retried with
-    BIT* (``fallback``; the path's ``planner`` says so).
+    BIT* (``fallback``; the path's ``planner`` says so). ``simplify`` (default True) post-processes
+    the planner's path with OMPL's ``PathSimplifier`` under the same objective and validity checks
+    (see ``_simplify``); ``raw_cost`` keeps the planner's own cost.
     Raises ``PlanningError`` (a ``ValueError``) naming the cause for a start or goal that is outside
     the window, inside an obstacle or on ground whose heading cannot be held, or when no path is
     found.
@@ -223,7 +228,7 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
         space = "polyline" if steep > 0.5 else "dubins"
     try:
         return _run_ompl(tmap, win, obstacles, start, goal, planner, space, turning_radius,
-                         rng_seed, iterations, time, objective, speed, clearance, log)
+                         rng_seed, iterations, time, objective, speed, clearance, log, simplify)
     except PlanningError as exc:
         if space != "polyline" or planner in FALLBACK_PLANNERS or not fallback:
             raise
@@ -233,7 +238,7 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
         try:
             path = _run_ompl(tmap, win, obstacles, start, goal, FALLBACK_PLANNERS[0], space,
                              turning_radius, rng_seed, iterations, time, objective, speed,
-                             clearance, log)
+                             clearance, log, simplify)
         except PlanningError:
             raise exc from None
         return dataclasses.replace(path, planner=f"{FALLBACK_PLANNERS[0]} (after {planner} failed)")
@@ -261,7 +266,7 @@ def _goal_tolerance(cell, win):
 
 
 def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rng_seed, iterations,
-              time_s, objective, speed, clearance, log):
+              time_s, objective, speed, clearance, log, simplify=True):
     import ompl.base as ob
     import ompl.geometric as og
     import ompl.util as ou
@@ -309,7 +314,6 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
             cmin = 1.0 / speed
 
         cache: dict = {}
-        substep = 0.05 * extent
 
         def state_cost(st_):
             if objective == "time":
@@ -335,32 +339,43 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
             refs["mv"] = _Validator(ob.SpaceInformation(space))
             si.setMotionValidator(refs["mv"])
 
+        def integrated_cost(s1, s2, step):
+            # the objective integrated along the motion (trapezoid rule on sub-steps <= step)
+            if tdt is not None:
+                c = tdt.motion((s1.getX(), s1.getY(), s1.getYaw()),
+                               (s2.getX(), s2.getY(), s2.getYaw()))
+                return math.inf if c is None else c
+            d = refs["si"].distance(s1, s2)
+            n = max(1, int(math.ceil(d / step)))
+            total, prev = 0.0, state_cost(s1)
+            for k in range(1, n + 1):
+                if k == n:
+                    cur = state_cost(s2)
+                else:
+                    refs["space"].interpolate(s1, s2, k / n, refs["scratch"])
+                    cur = state_cost(refs["scratch"])
+                total += 0.5 * (prev + cur) * d / n
+                prev = cur
+            return total
+
+        def fine_cost(s1, s2):
+            return integrated_cost(s1, s2, 0.5 * cell)
+
         class _Objective(ob.OptimizationObjective):
             def motionCost(self, s1, s2):
-                if tdt is not None:
-                    c = tdt.motion((s1.getX(), s1.getY(), s1.getYaw()),
-                                   (s2.getX(), s2.getY(), s2.getYaw()))
-                    return ob.Cost(math.inf if c is None else c)
-                # trapezoid rule over at most 2 sub-steps of 5 % of the window
+                # coarse on purpose: at most two sub-steps of 5 % of the window. It under-estimates
+                # long edges over ridges (the RRT* path on the Jacksboro ridge route: 65 MJ
+                # estimated, 342 MJ on half-cell steps), which ``_simplify`` corrects with the fine
+                # cost; one-cell steps here made planning 9x slower (21.5 s against 2.4 s) and
+                # the simplified path dearer (92 MJ against 85 MJ)
                 d = refs["si"].distance(s1, s2)
-                n = max(1, min(2, int(d / substep) + 1))
-                if n == 1:
-                    return ob.Cost(0.5 * (state_cost(s1) + state_cost(s2)) * d)
-                total, prev = 0.0, state_cost(s1)
-                for k in range(1, n + 1):
-                    if k == n:
-                        cur = state_cost(s2)
-                    else:
-                        refs["space"].interpolate(s1, s2, k / n, refs["scratch"])
-                        cur = state_cost(refs["scratch"])
-                    total += 0.5 * (prev + cur) * d / n
-                    prev = cur
-                return ob.Cost(total)
+                return ob.Cost(integrated_cost(s1, s2, max(0.5 * d, 0.05 * extent)))
 
             def motionCostHeuristic(self, s1, s2):
                 return ob.Cost(cmin * refs["si"].distance(s1, s2))
 
         obj = _Objective(si)
+
         ss.setOptimizationObjective(obj)
         s0, s1 = space.allocState(), space.allocState()
         s0.setX(start[0]); s0.setY(start[1]); s0.setYaw(start[2])   # noqa: E702
@@ -391,7 +406,10 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
                 "not connect them for this vehicle and soil; try a longer seed time, another "
                 "planner or a wider window")
         path = ss.getSolutionPath()
-        cost = float(path.cost(obj).value())
+        raw_cost = _path_cost(path, fine_cost)
+        if simplify:
+            _simplify(og, si, fine_cost, path)
+        cost = _path_cost(path, fine_cost)
         length = float(path.length())
         n = int(min(2000, max(50, length / (0.5 * cell) if cell > 0 else 200)))
         if tdt is None:
@@ -405,10 +423,62 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
         return GeometricPath(x=np.array(xs), y=np.array(ys), yaw=np.unwrap(np.array(yaws)),
                              cost=cost, exact=exact, planner=planner, space=space_name,
                              rng_seed=rng_seed, turning_radius=float(radius), plan_time=plan_time,
-                             iterations=counter[0], objective=objective)
+                             iterations=counter[0], objective=objective, raw_cost=raw_cost)
     finally:
         refs.clear()
         ou.setLogLevel(prev_level)
+
+
+def _path_cost(path, cost):
+    """Sum of ``cost`` over the path's motions."""
+    return float(sum(cost(path.getState(k), path.getState(k + 1))
+                     for k in range(path.getStateCount() - 1)))
+
+
+#: Vertices of the planner's path beyond which the shortcut search only looks this far ahead.
+SHORTCUT_REACH = 60
+
+
+def _simplify(og, si, cost, path):
+    """Cost-aware shortcutting of the planner's path: the cheapest subsequence of its vertices.
+
+    An asymptotically optimal planner stopped after a few hundred iterations returns a path that
+    still wanders: on the Jacksboro ridge route RRT* (600 iterations, Dubins R = 100 m) gave
+    7.7 km with 39 rad of turning and a full loop for a 2.9 km crossing, which no collocation grid
+    of a hundred intervals can follow (the OCP started 6.5 rad away from its own yaw dynamics).
+    OMPL's ``PathSimplifier.reduceVertices`` does not look at the objective (it turned that path
+    into the straight line over the summit, 62 % dearer), so the shortcut is done here: a
+    shortest path over the vertices (a DAG, vertex i -> j > i wherever the direct motion is valid,
+    costed by ``cost(s1, s2)``: the planning objective integrated on sub-steps of half a map cell,
+    finer than the planner's own estimate, so a long shortcut cannot jump a ridge between two
+    samples), so the result is never dearer than the planner's path and keeps its detours where
+    they pay. Deterministic (no sampling).
+    """
+    n = path.getStateCount()
+    if n <= 2:
+        return path
+    states = [path.getState(k) for k in range(n)]
+    best = [math.inf] * n
+    prev = [-1] * n
+    best[0] = 0.0
+    for i in range(n - 1):
+        if not math.isfinite(best[i]):
+            continue
+        for j in range(i + 1, min(n, i + 1 + SHORTCUT_REACH)):
+            if j > i + 1 and not si.checkMotion(states[i], states[j]):
+                continue
+            c = best[i] + cost(states[i], states[j])
+            if c < best[j] - 1e-12 * abs(c):
+                best[j], prev[j] = c, i
+    keep, k = [], n - 1
+    while k >= 0:
+        keep.append(k)
+        k = prev[k]
+    keep = keep[::-1]
+    if len(keep) == n or keep[0] != 0:
+        return path
+    path.assign(og.PathGeometric(si, [states[k] for k in keep]))   # (copies the states)
+    return path
 
 
 # ----------------------------------------------------------------------------------------------
