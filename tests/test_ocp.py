@@ -255,3 +255,25 @@ def test_seed_failure_falls_back_to_the_default_guess(monkeypatch):
     r = solve(p)
     assert r.status == "optimal"
     assert "default guess used" in r.stats["seed_note"]
+
+
+def test_mesh_refinement_repairs_a_grid_too_coarse_for_the_limits():
+    """The switchback at 16 intervals converges but breaks traction between the collocation
+    points (5x re-check: -0.0042 G, measured); with ``solver.refine = 1`` the same problem is
+    re-solved on 32 intervals from that solution and is optimal within the re-check tolerance."""
+    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_switchback.toml")
+    coarse = trackopt.solve(p.with_options(intervals=16, refine=0))
+    assert coarse.status == "failed" and coarse.stats["fine_grid_failed"], coarse.message
+    assert "between the collocation points" in coarse.message
+    refined = trackopt.solve(p.with_options(intervals=16, refine=1))
+    assert refined.status == "optimal", refined.message
+    hist = refined.stats["refinements"]
+    assert [h["intervals"] for h in hist] == [16, 32]
+    assert hist[0]["fine_grid_margin"] < -1e-3 <= hist[1]["fine_grid_margin"]
+    assert refined.stats["intervals"] == 32
+    assert refined.stats["solve_time"] == pytest.approx(sum(h["solve_time"] for h in hist))
+
+
+def test_refine_option_is_validated():
+    with pytest.raises(ValueError, match=r"solver.refine = 9 is out of range; accepted range \[0, 4\]"):
+        SolverOptions(refine=9)

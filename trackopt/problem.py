@@ -229,7 +229,10 @@ class SolverOptions:
     intervals : number of collocation intervals N (2..5000); transcription : "collocation";
     degree : collocation points per interval (1..5, Radau); max_iter : IPOPT iteration cap;
     tol : IPOPT tolerance; verbose : print IPOPT's log; time_regularisation and
-    smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module).
+    smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module);
+    refine : how many times a solution that the 5x re-check finds breaking a limit between the
+    collocation points is re-solved on twice as many intervals, warm-started from itself (0..4;
+    quasi-steady transcription).
     """
 
     intervals: int = 100
@@ -240,9 +243,11 @@ class SolverOptions:
     verbose: bool = False
     time_regularisation: float = 1e-4
     smoothness: float = 1e-5
+    refine: int = 1
 
     def __post_init__(self):
-        for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000)):
+        for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000),
+                          ("refine", 0, 4)):
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"solver.{n} must be an integer, got {v!r}")

@@ -196,9 +196,11 @@ def build_result(problem, raw: dict, stats: dict) -> Result:
     status_ipopt = stats.get("return_status", "")
     margins = {k[6:]: v for k, v in traj.items() if k.startswith("limit_")}
     name, val, idx = worst(margins)
+    stats["fine_grid_worst"] = {"limit": fname, "margin": float(fval)}
     if status_ipopt in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
         if fval < -FINE_TOLERANCE:
             status = "failed"
+            stats["fine_grid_failed"] = True
             msg = (f"the solution breaks the limit of {LIMIT_TEXT[fname]} by {-fval:.3g} (per weight) "
                    f"between the collocation points (re-check on a 5x finer grid) at "
                    f"{_limit_location(ftraj, fidx)}; use more intervals or a smaller "

@@ -29,6 +29,32 @@ from . import _sym as s
 _GRAD_EPS = 1e-9
 
 
+def slope_from_gradient(zx, zy):
+    """Inclination alpha = atan(|grad z|) (rad) of a surface with gradient (z_x, z_y); smooth at
+    a flat point through the width _GRAD_EPS."""
+    return s.atan2(s.sqrt(zx * zx + zy * zy + _GRAD_EPS**2) - _GRAD_EPS, 1.0)
+
+
+def heading_from_gradient(zx, zy, yaw):
+    """Heading on the slope psi (rad; DESIGN §2: 0 = straight uphill, CCW positive) of planar yaw
+    ``yaw`` on a surface with gradient (z_x, z_y)."""
+    g2 = zx * zx + zy * zy
+    gn = s.sqrt(g2 + _GRAD_EPS**2)
+    cos_a = 1.0 / s.sqrt(1.0 + g2)
+    # d = yaw - uphill, via the unit gradient (finite on flat ground)
+    ux, uy = (zx + _GRAD_EPS) / gn, zy / gn
+    cy, sy = s.cos(yaw), s.sin(yaw)
+    cos_d = cy * ux + sy * uy
+    sin_d = sy * ux - cy * uy
+    return s.atan2(sin_d * cos_a, cos_d)
+
+
+def stretch_from_gradient(zx, zy, yaw):
+    """Surface length per planar length along ``yaw``: sqrt(1 + (grad z . t)^2) >= 1."""
+    dz = zx * s.cos(yaw) + zy * s.sin(yaw)
+    return s.sqrt(1.0 + dz * dz)
+
+
 class Terrain:
     """Base class: subclasses define ``elevation(x, y)`` and ``gradient(x, y) -> (z_x, z_y)``."""
 
@@ -40,8 +66,7 @@ class Terrain:
 
     def slope(self, x, y):
         """Local inclination alpha = atan(|grad z|), rad."""
-        zx, zy = self.gradient(x, y)
-        return s.atan2(s.sqrt(zx * zx + zy * zy + _GRAD_EPS**2) - _GRAD_EPS, 1.0)
+        return slope_from_gradient(*self.gradient(x, y))
 
     def uphill(self, x, y):
         """Planar direction of steepest ascent, rad from +x (counter-clockwise)."""
@@ -51,22 +76,20 @@ class Terrain:
     def heading(self, x, y, yaw):
         """Heading on the slope psi (DESIGN §2: 0 = straight uphill, CCW positive) of a vehicle whose
         planar yaw is ``yaw`` at (x, y), rad."""
-        zx, zy = self.gradient(x, y)
-        g2 = zx * zx + zy * zy
-        gn = s.sqrt(g2 + _GRAD_EPS**2)
-        cos_a = 1.0 / s.sqrt(1.0 + g2)
-        # d = yaw - uphill, via the unit gradient (finite on flat ground)
-        ux, uy = (zx + _GRAD_EPS) / gn, zy / gn
-        cy, sy = s.cos(yaw), s.sin(yaw)
-        cos_d = cy * ux + sy * uy
-        sin_d = sy * ux - cy * uy
-        return s.atan2(sin_d * cos_a, cos_d)
+        return heading_from_gradient(*self.gradient(x, y), yaw)
 
     def stretch(self, x, y, yaw):
         """Surface length per planar length along ``yaw``: sqrt(1 + (grad z . t)^2), >= 1."""
+        return stretch_from_gradient(*self.gradient(x, y), yaw)
+
+    def local(self, x, y, yaw):
+        """(slope, heading on the slope, stretch) at (x, y) for planar yaw ``yaw``, from ONE
+        gradient evaluation: what the OCP's point function needs. On a DEM each evaluation of the
+        B-spline is a call node in the SX graph, and the Hessian multiplies them (52 per point
+        with three separate calls), so this keeps the derivative graph three times smaller."""
         zx, zy = self.gradient(x, y)
-        dz = zx * s.cos(yaw) + zy * s.sin(yaw)
-        return s.sqrt(1.0 + dz * dz)
+        return (slope_from_gradient(zx, zy), heading_from_gradient(zx, zy, yaw),
+                stretch_from_gradient(zx, zy, yaw))
 
     #: (x_min, x_max, y_min, y_max) in m where the terrain is defined; None: everywhere.
     bounds = None
@@ -266,6 +289,7 @@ class ElevationGrid(Terrain):
         self.y = self.origin[1] + self.dy * np.arange(j0, j1 + 1)
         self.bounds = (float(self.x[0]), float(self.x[-1]), float(self.y[0]), float(self.y[-1]))
         self._fn = None
+        self._gfn = None
 
     # -- construction --------------------------------------------------------------------------
     @classmethod
@@ -359,6 +383,18 @@ class ElevationGrid(Terrain):
             self._fn = ca.Function(f"{_safe(self.name)}_terrain", [x, y], [z, g[0], g[1]],
                                    ["x", "y"], ["z", "z_x", "z_y"])
         return self._fn
+
+    @property
+    def gradient_function(self) -> ca.Function:
+        """``casadi.Function`` (x, y) -> (z_x, z_y), the exact gradient of the B-spline. The OCP
+        maps it over all its points in one call outside its SX point function (see
+        ``trackopt.solvers.collocation._point_function``)."""
+        if self._gfn is None:
+            x, y = ca.SX.sym("x"), ca.SX.sym("y")
+            _, zx, zy = self.function(x, y)
+            self._gfn = ca.Function(f"{_safe(self.name)}_gradient", [x, y], [zx, zy], ["x", "y"],
+                                    ["z_x", "z_y"])
+        return self._gfn
 
     def _eval(self, x, y):
         if s.is_symbolic(x, y):

@@ -48,6 +48,7 @@ from .._sym import smooth_pos
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
 from ..models.terramechanics import sprocket_rim_speed
 from .feasibility import limit_terms
+from ..terrain import heading_from_gradient, slope_from_gradient, stretch_from_gradient
 
 #: Length scale of positions in the NLP, m (DESIGN §11: positions in hundreds of metres).
 LENGTH_SCALE = 100.0
@@ -126,14 +127,68 @@ class Collocation:
             raise ValueError(f"Collocation.degree = {self.degree!r}; accepted: an integer in [1, 5]")
 
     def solve(self, problem, guess):
-        """Transcribe and solve; returns a ``trackopt.Result``."""
-        return _solve(problem, guess, self.intervals or problem.solver.intervals,
-                      self.degree or problem.solver.degree, dict(self.ipopt))
+        """Transcribe and solve; returns a ``trackopt.Result``.
+
+        Mesh refinement: when IPOPT converges but the re-check on the 5x finer grid finds a limit
+        broken between the collocation points (terrain that changes faster than the grid, e.g.
+        a DEM's cells), the problem is solved again on twice the intervals, warm-started from
+        that solution (``problem.solver.refine`` times at most); ``stats["refinements"]`` lists
+        each attempt (intervals, status, iterations, solve time, worst fine-grid margin) and the
+        solve time covers all of them.
+        """
+        N = self.intervals or problem.solver.intervals
+        d = self.degree or problem.solver.degree
+        result = _solve(problem, guess, N, d, dict(self.ipopt))
+        history = []
+        while (result.stats.get("fine_grid_failed") and len(history) < problem.solver.refine
+               and 2 * N <= 5000):
+            history.append(_attempt(result, N))
+            N *= 2
+            warm = _guess_from_result(result)
+            # start near the previous optimum; and accept a point whose error stays below 1e-5
+            # (constraints to 1e-6) for 5 iterations: measured on the Jacksboro steep-face route,
+            # the 160-interval refinement sat within the fine-grid tolerance at 67.9 MJ but crept
+            # to the 1000-iteration cap without reaching tol = 1e-7
+            opts = {"mu_init": 1e-4, "acceptable_tol": 1e-5, "acceptable_iter": 5,
+                    "acceptable_constr_viol_tol": 1e-6, **dict(self.ipopt)}
+            result = _solve(problem, warm, N, d, opts)
+        if history:
+            history.append(_attempt(result, N))
+            result.stats["refinements"] = history
+            result.stats["solve_time"] = sum(h["solve_time"] for h in history)
+        return result
+
+
+def _attempt(result, N):
+    fw = result.stats.get("fine_grid_worst", {})
+    return dict(intervals=N, status=result.status, iterations=result.stats.get("iterations"),
+                solve_time=float(result.stats.get("solve_time", 0.0)),
+                fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"))
+
+
+def _guess_from_result(result):
+    from .guess import InitialGuess
+
+    tr = result.trajectory
+    return InitialGuess(t=tr["t"], x=tr["x"], y=tr["y"], yaw=tr["yaw"], speed=tr["speed"],
+                        curvature=tr["curvature"], accel=tr["accel"],
+                        note=f"refined from the {result.stats.get('intervals')}-interval solution")
+
+
+def _external_terrain(terrain) -> bool:
+    """True when the terrain's gradient is a lookup (a DEM's B-spline) rather than SX algebra."""
+    return getattr(terrain, "gradient_function", None) is not None
 
 
 def _point_function(problem):
     """SX Function of one point: (state scaled [4], control scaled [2]) -> (scaled state
-    derivative per second [4], limit terms >= 0 [m], sprocket powers per G * speed cap [2])."""
+    derivative per second [4], limit terms >= 0 [m], sprocket powers per G * speed cap [2]).
+
+    On a DEM (``_external_terrain``) the function takes two more inputs, the terrain gradient
+    (z_x, z_y) at the point, which ``transcribe`` evaluates with ONE mapped call of the B-spline
+    over all points: inside this SX function each point's spline would be a call node, and the
+    Hessian of the Lagrangian multiplied them to 26-52 calls per point (measured: Hessian 8x and
+    constraint Jacobian 11x dearer than on a plane, at the same size)."""
     veh, ter, lim = problem.vehicle, problem.terrain, problem.limits
     G = veh.weight
     Vs = lim.speed_cap(veh)
@@ -142,10 +197,15 @@ def _point_function(problem):
     u = ca.SX.sym("u", 2)
     x, y, yaw, V = LENGTH_SCALE * z[0], LENGTH_SCALE * z[1], z[2], Vs * z[3]
     kappa, a = kc * u[0], ac * u[1]
-    slope = ter.slope(x, y)
-    psi = ter.heading(x, y, yaw)
+    extra = []
+    if _external_terrain(ter):
+        zx, zy = ca.SX.sym("z_x"), ca.SX.sym("z_y")
+        extra = [zx, zy]
+        slope, psi, stretch = (slope_from_gradient(zx, zy), heading_from_gradient(zx, zy, yaw),
+                               stretch_from_gradient(zx, zy, yaw))
+    else:
+        slope, psi, stretch = ter.local(x, y, yaw)      # one terrain evaluation per point
     dpsi = ca.jacobian(psi, yaw)
-    stretch = ter.stretch(x, y, yaw)
     model = steady_state_function(veh, problem.soil)
     res = model(slope, psi, V, kappa, a)
     out = {n: res[i] for n, i in _OUT.items()}
@@ -163,8 +223,24 @@ def _point_function(problem):
         slip_c = slip - smooth_pos(slip - SLIP_CAP, 1e-2)
         pw.append(out[f"F_{side}"] * sprocket_rim_speed(out[f"speed_{side}"], slip_c))
     p = ca.vertcat(*pw) / (G * Vs)
-    f = ca.Function("point", [z, u], [dz, g, p], ["z", "u"], ["dz", "g", "p"])
+    f = ca.Function("point", [z, u, *extra], [dz, g, p],
+                    ["z", "u"] + (["z_x", "z_y"] if extra else []), ["dz", "g", "p"])
     return f, [n for n, _ in terms]
+
+
+def _terrain_inputs(terrain, Z, numeric=False):
+    """The extra point-function inputs for the scaled states ``Z`` (4 x n): [] on analytic
+    terrain, else [z_x, z_y] (1 x n each) from one mapped B-spline call (numbers when
+    ``numeric``)."""
+    if not _external_terrain(terrain):
+        return []
+    n = Z.shape[1]
+    if numeric:
+        zx, zy = terrain.gradient(LENGTH_SCALE * np.asarray(Z[0]), LENGTH_SCALE * np.asarray(Z[1]))
+        return [np.atleast_2d(zx), np.atleast_2d(zy)]
+    fm = terrain.gradient_function.map(n)
+    zx, zy = fm(LENGTH_SCALE * Z[0, :], LENGTH_SCALE * Z[1, :])
+    return [zx, zy]
 
 
 class _NLP:
@@ -287,6 +363,18 @@ def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
     return S, h * ca.mtimes(rate, Bw) * rate_scale
 
 
+def position_box(problem):
+    """(x_min, x_max, y_min, y_max) in m for every point of the path: the corridor, intersected
+    with the terrain's extent (a DEM's B-spline extrapolates its edge cells outside it, so a
+    path may not leave it; DESIGN §7 "terrain bounds")."""
+    c = problem.limits.corridor
+    box = [c.x_min, c.x_max, c.y_min, c.y_max] if c is not None else [-np.inf, np.inf] * 2
+    tb = getattr(problem.terrain, "bounds", None)
+    if tb is not None:
+        box = [max(box[0], tb[0]), min(box[1], tb[1]), max(box[2], tb[2]), min(box[3], tb[3])]
+    return tuple(float(v) for v in box)
+
+
 def transcribe(problem, guess, N, d, sym=ca.MX):
     """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales)."""
     veh, lim, obj = problem.vehicle, problem.limits, problem.objective
@@ -296,9 +384,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
     point, _ = _point_function(problem)
     T0 = max(guess.duration, 1e-3)
     st, gl = problem.start, problem.goal
-    c = lim.corridor
-    xlo, xhi = ((c.x_min, c.x_max) if c is not None else (-np.inf, np.inf))
-    ylo, yhi = ((c.y_min, c.y_max) if c is not None else (-np.inf, np.inf))
+    xlo, xhi, ylo, yhi = position_box(problem)
     zlb = np.array([xlo / LENGTH_SCALE, ylo / LENGTH_SCALE, -np.inf, VMIN / Vs])[:, None]
     zub = np.array([xhi / LENGTH_SCALE, yhi / LENGTH_SCALE, np.inf, 1.0])[:, None]
 
@@ -328,7 +414,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
         Zall, Uall = Xc, Uc
     npts = Zall.shape[1]
     fmap = point.map(npts, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else point.map(npts)
-    dz_all, g_all, p_all = fmap(Zall, Uall)
+    dz_all, g_all, p_all = fmap(Zall, Uall, *_terrain_inputs(problem.terrain, Zall))
     dz_c = dz_all[:, :N * d]
     for r in range(1, d + 1):
         lhs = C[0, r] * Xn[:, :N]
@@ -377,7 +463,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
     nlp.set_initial(U, U0)
     nlp.set_initial(tT, 1.0)
     if S is not None:
-        pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
+        pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1),
+                                       *_terrain_inputs(problem.terrain, Z0c, numeric=True))[2])
         s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
         nlp.set_initial(S, s0)
     parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J)
