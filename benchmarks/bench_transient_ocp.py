@@ -17,7 +17,8 @@ in the same run):
 3. the U-turn (problems/transient_uturn_20deg.toml) at 50 and 100 intervals: the quasi-steady
    warm start (solve s, iterations), the transient NLP (build s, solve s, iterations, time in the
    constraint Jacobian), wall time of the whole ``solve``, the result (T, E, status), for the
-   default settings and for the alternatives (default map AD, 2 map threads, exact Hessian),
+   default settings and for the alternatives (default map AD, 2 map threads, the quasi-steady
+   warm start on N/2 intervals, exact Hessian),
    ratio = solve time / the default's solve time at the same N.
 """
 
@@ -56,11 +57,14 @@ def _solve(p, **kw):
 
 
 def _timeit(f, *args, k=5):
+    """Smallest of k timed calls (s): the machine is shared."""
     f(*args)
-    t0 = time.perf_counter()
+    best = float("inf")
     for _ in range(k):
+        t0 = time.perf_counter()
         f(*args)
-    return (time.perf_counter() - t0) / k
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def _resimulate(r, nodes):
@@ -114,19 +118,20 @@ def bench_quadrature(quick):
         tj = _timeit(jf.map(n), Z, np.zeros((2, n))) / n
         if quick and nodes not in (tc.OCP_NODES, (3, 1), (10, 3)):
             ts = T = exy = eyaw = float("nan")
+            it = -1
         else:
             r, _ = _solve(_problem(30, nodes))
-            ts, T = r.stats["solve_time"], r.duration
+            ts, T, it = r.stats["solve_time"], r.duration, r.stats["iterations"]
             exy, eyaw = _resimulate(r, (10, 3))
-        rows.append((nodes, f.n_instructions(), tj, err, ts, T, exy, eyaw))
+        rows.append((nodes, f.n_instructions(), tj, err, ts, it, T, exy, eyaw))
     t_default = next(r[4] for r in rows if r[0] == tc.OCP_NODES)
-    T_fine = rows[-1][5]
+    T_fine = rows[-1][6]
     print(f"{'nodes':>8} {'SX instr':>9} {'jac us/pt':>10} {'u_dot':>9} {'v_dot':>9} "
-          f"{'omega_dot':>9} {'thrust':>9} {'solve s':>8} {'ratio':>6} {'T s':>7} {'T-T(10,3)':>10}"
-          f" {'resim m':>8} {'deg':>6}")
-    for nodes, ni, tj, err, ts, T, exy, eyaw in rows:
+          f"{'omega_dot':>9} {'thrust':>9} {'solve s':>8} {'iters':>5} {'ratio':>6} {'T s':>7} "
+          f"{'T-T(10,3)':>10} {'resim m':>8} {'deg':>6}")
+    for nodes, ni, tj, err, ts, it, T, exy, eyaw in rows:
         print(f"{str(nodes):>8} {ni:9d} {tj * 1e6:10.1f} {err[0]:9.1e} {err[1]:9.1e} {err[2]:9.1e} "
-              f"{max(err[3], err[4]):9.1e} {ts:8.2f} {ts / t_default:6.2f} {T:7.3f} "
+              f"{max(err[3], err[4]):9.1e} {ts:8.2f} {it:5d} {ts / t_default:6.2f} {T:7.3f} "
               f"{T - T_fine:10.1e} {exy:8.3f} {eyaw:6.2f}"
               + ("   <- OCP_NODES" if nodes == tc.OCP_NODES else ""))
     print("resim = final-pose error when the optimal sprocket-speed history drives the model "
@@ -166,6 +171,8 @@ def _variant(name, N):
         tc.MAP_MODE, tc.MAP_THREADS = "thread", 2
     elif name == "exact Hessian":
         kw = dict(ipopt=(("hessian_approximation", "exact"),))
+    elif name == "QS on N/2":
+        kw = dict(warm_intervals=N // 2)
     try:
         r, wall = _solve(_problem(N), **kw)
     finally:
@@ -178,7 +185,7 @@ def bench_uturn(intervals, quick):
           f"{tc.OCP_NODES} per panel, Radau degree 3")
     print(f"{'N':>4} {'variant':>15} {'QS s':>6} {'QS it':>6} {'build s':>7} {'solve s':>8} "
           f"{'iters':>5} {'jac_g s':>7} {'wall s':>7} {'T s':>7} {'E kJ':>8} {'ratio':>6}  status")
-    variants = ["default", "default map AD", "2 map threads", "exact Hessian"]
+    variants = ["default", "default map AD", "2 map threads", "QS on N/2", "exact Hessian"]
     for N in intervals:
         t_def = None
         for v in variants:

@@ -66,6 +66,62 @@ def test_transcription_rejects_bad_options():
 
 
 # ------------------------------------------------------------------------------------------
+# derivatives and IPOPT settings of the transcription
+# ------------------------------------------------------------------------------------------
+def test_mapped_point_jacobian_is_casadis_own():
+    """The NLP's constraint Jacobian with the point function's own SX Jacobian (mapped_point)
+    equals CasADi's AD of the plain map, entry by entry (same sparsity, 1e-12 relative)."""
+    import casadi as ca
+
+    import trackopt.solvers.transient_collocation as tc
+    from trackopt.solvers.guess import default_guess
+
+    p = _uturn_problem(speed=1.5, intervals=4)
+    g0 = default_guess(p)
+    states = tc.states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
+                                         g0.accel)
+    jac = {}
+    for custom in (True, False):
+        old, tc.CUSTOM_JACOBIAN = tc.CUSTOM_JACOBIAN, custom
+        try:
+            nlp, *_ = tc.transcribe(p, states, 4, 3)
+        finally:
+            tc.CUSTOM_JACOBIAN = old
+        w, _, _, x0, g, _, _ = nlp.arrays()
+        x0 = x0 + 1e-2 * np.random.default_rng(0).standard_normal(x0.shape)
+        jac[custom] = ca.Function("jg", [w], [ca.jacobian(g, w)])(x0)
+    assert jac[True].sparsity() == jac[False].sparsity()
+    a, b = np.array(jac[True].nonzeros()), np.array(jac[False].nonzeros())
+    np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
+
+
+@pytest.mark.parametrize("J0, expected", [(0.004, 250.0), (1.0, 1.0), (1e-9, 1e4), (1e3, 1e-2)],
+                         ids=["energy", "time", "tiny-clipped", "huge-clipped"])
+def test_objective_scaling_makes_the_warm_start_objective_one(J0, expected):
+    import casadi as ca
+
+    from trackopt.solvers.transient_collocation import objective_scaling
+
+    w = ca.MX.sym("w", 2)
+    assert objective_scaling(J0 * (w[0] + w[1]), w, np.array([0.5, 0.5])) == pytest.approx(expected)
+
+
+@pytest.mark.slow
+def test_stalled_lbfgs_restarts_with_the_exact_hessian(monkeypatch):
+    """When L-BFGS has not converged after LBFGS_ITERATIONS, the solve restarts with the exact
+    Hessian and says so (forced here with a cap of 3 iterations on a small problem)."""
+    import trackopt.solvers.transient_collocation as tc
+
+    monkeypatch.setattr(tc, "LBFGS_ITERATIONS", 3)
+    p = _gentle_problem().with_options(intervals=6)
+    r = tc.TransientCollocation(warm_start=False).solve(p)
+    assert r.status == "optimal", r.message
+    assert r.stats["hessian"].startswith("limited-memory (3 iterations") and \
+        r.stats["hessian"].endswith("then exact")
+    assert r.stats["iterations"] > 3
+
+
+# ------------------------------------------------------------------------------------------
 # the transient model's quasi-equilibrium (the warm start, and where the two models agree)
 # ------------------------------------------------------------------------------------------
 def _equilibria(soil, slope_deg, yaw, radii, speed=1.0):

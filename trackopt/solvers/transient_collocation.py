@@ -48,8 +48,8 @@ the guess handed in: the OMPL seed or the default guess) and its trajectory is t
 8 states: u = V, omega = V kappa, and v and the sprocket speeds of the transient model's own
 quasi-equilibrium at those (u, omega, accel) (``steady_states``, a vectorised damped Newton;
 where it does not converge, v = 0 and rim speeds V_side / (1 - i_side) from the quasi-steady
-slips). When that solve fails, the guess itself is used the same way. Measured: 73 instead of
-130 iterations on the fall-line lane change.
+slips; for minimum time only the latter, see ``STEADY_WARM_START``). When that solve fails, the
+guess itself is used the same way.
 
 Derivatives: the point function is mapped with its own SX Jacobian (``mapped_point``; CasADi's
 default AD of the map sweeps it once per colour of the whole NLP Jacobian, ~40 for degree 3:
@@ -87,8 +87,12 @@ from .feasibility import geometry_margins, worst
 
 #: Gauss-Legendre nodes per patch panel (along, across the track) used by the OCP unless the
 #: problem's ``model.quadrature`` says otherwise: chosen by the accuracy/speed trade-off measured
-#: in ``benchmarks/bench_transient_ocp.py`` (0.1 % of the accelerations against (10, 3) on the
-#: U-turn, at a third of the cost).
+#: in ``benchmarks/bench_transient_ocp.py`` (table 1, U-turn at 30 intervals): the optimal sprocket
+#: history re-simulated with the (10, 3) model ends 4 mm / 0.02 deg from the plan and the optimal
+#: time is within 0.02 % of (10, 3)'s, at a third of (10, 3)'s solve time; (3, 2) is 10-25 %
+#: cheaper but lands 27 mm / 0.13 deg off, (2, 1) 36 mm / 0.5 deg. The accelerations themselves
+#: are less accurate (v' within 7 % of its largest value against (24, 6) on the U-turn, 24 % on
+#: heavy clay, where (10, 3) reaches 2 %): set ``model.quadrature`` for soils with a small K.
 OCP_NODES = (4, 2)
 
 #: Limits of the transient OCP, with the sentence that names each in messages.
@@ -292,8 +296,8 @@ STEADY_ITERATIONS, STEADY_TOL, STEADY_STEP = 40, 1e-8, (0.02, 0.05)
 
 
 def _steady_residual_function(problem):
-    """SX Function (8 states, unknowns q = (v, rim_left, rim_right) per speed cap, targets
-    (u', omega')) -> (residual [3] per g, its Jacobian in q [3x3])."""
+    """SX Functions of (8 states, unknowns q = (v, rim_left, rim_right) per speed cap, targets
+    (u', omega')): the residual [3] per g, and (residual, its Jacobian in q [3x3])."""
     from ..constants import GRAVITY
 
     veh = problem.vehicle
@@ -307,17 +311,18 @@ def _steady_residual_function(problem):
     res = fout(Xf, ca.DM.zeros(2))
     F = ca.vertcat(res[_O["u_dot"]] - a[0], res[_O["v_dot"]],
                    (res[_O["omega_dot"]] - a[1]) * 0.5 * veh.contact_length) / GRAVITY
-    return ca.Function("steady_residual", [X, q, a], [F, ca.jacobian(F, q)])
+    return (ca.Function("steady_residual", [X, q, a], [F]),
+            ca.Function("steady_residual_jac", [X, q, a], [F, ca.jacobian(F, q)]))
 
 
 def steady_states(problem, states, accel=None):
     """The transient model's own quasi-equilibrium along a trajectory: at each sample, the side
-    velocity v and the two sprocket speeds for which u' = accel (default 0), v' = 0 and omega'
-    = d(omega)/dt of the samples, at the sample's pose, u and omega (damped Newton from the
-    given v and sprocket speeds, vectorised over the samples). ``states`` as returned by
-    ``states_from_quasi_steady``; returns (new states dict, residual per g at each sample).
-    Samples where Newton does not reach ``STEADY_TOL`` keep the smaller residual it reached (the
-    OCP only needs a good start)."""
+    velocity v and the two sprocket speeds for which u' = accel (default 0), v' = 0 and
+    omega' = 0, at the sample's pose, u and omega (damped Newton with a
+    backtracking line search from the given v and sprocket speeds, vectorised over the samples
+    still iterating). ``states`` as returned by ``states_from_quasi_steady``; returns (new
+    states dict, residual per g at each sample). Samples where Newton does not reach
+    ``STEADY_TOL`` keep the smallest residual it reached (the OCP only needs a good start)."""
     veh = problem.vehicle
     Vs = problem.limits.speed_cap(veh)
     r = veh.sprocket_radius
@@ -325,48 +330,61 @@ def steady_states(problem, states, accel=None):
     n = t.size
     X = np.vstack([np.asarray(states[k], float) + 0.0 * t for k in
                    ("x", "y", "yaw", "u", "v", "omega", "omega_sL", "omega_sR")])
-    om_dot = np.gradient(X[5], t) if n > 1 else np.zeros(1)
-    A = np.vstack([np.zeros(n) if accel is None else np.asarray(accel, float) + 0.0 * t, om_dot])
+    # omega' = 0: the quasi-steady model holds each turn's yaw moment in balance (its curvature is
+    # piecewise constant; d(omega)/dt of its samples is infinite at the steps of a bang-bang turn)
+    A = np.vstack([np.zeros(n) if accel is None else np.asarray(accel, float) + 0.0 * t,
+                   np.zeros(n)])
     Q = np.vstack([X[4], r * X[6], r * X[7]]) / Vs
-    fm = _steady_residual_function(problem).map(n)
+    f_res, f_jac = _steady_residual_function(problem)
+    maps: dict = {}
     step = np.array([STEADY_STEP[0], STEADY_STEP[1], STEADY_STEP[1]])[:, None]
 
-    def resid(Qv):
-        F, J = fm(X, Qv, A)
-        F = np.array(F)
-        return F, np.array(J), np.linalg.norm(F, axis=0)
+    def call(f, idx, Qv):
+        key = (f.name(), idx.size)
+        if key not in maps:
+            maps[key] = f.map(idx.size)
+        return maps[key](X[:, idx], Qv, A[:, idx])
 
-    F, J, nrm = resid(Q)
+    nrm = np.linalg.norm(np.array(call(f_res, np.arange(n), Q)), axis=0)
+    active = np.flatnonzero(nrm >= STEADY_TOL)
     for _ in range(STEADY_ITERATIONS):
-        if nrm.max() < STEADY_TOL:
+        if active.size == 0:
             break
-        Jb = J.reshape(3, 3, n, order="F").transpose(2, 0, 1) + 1e-12 * np.eye(3)
+        Qa = Q[:, active]
+        F, J = (np.array(a) for a in call(f_jac, active, Qa))
+        k = active.size
+        Jb = J.reshape(3, 3, k, order="F").transpose(2, 0, 1) + 1e-12 * np.eye(3)
         try:
             dq = -np.linalg.solve(Jb, F.T[:, :, None])[:, :, 0].T
         except np.linalg.LinAlgError:
             dq = -np.einsum("nij,jn->in", np.linalg.pinv(Jb), F)
         dq *= np.minimum(1.0, 1.0 / np.maximum(np.max(np.abs(dq) / step, axis=0), 1e-300))
-        lam = np.ones(n)
-        Qn = Q
+        lam = np.ones(k)
+        n0 = nrm[active]
+        new_q, new_n = Qa.copy(), n0.copy()
+        todo = np.ones(k, bool)
         for _ in range(8):   # backtracking, per sample
-            Qt = Q + lam * dq
-            Ft, Jt, nt = resid(Qt)
-            ok = nt < (1.0 - 1e-4 * lam) * nrm
-            Qn = np.where(ok, Qt, Qn)
-            if ok.all():
+            Qt = Qa + lam * dq
+            nt = np.linalg.norm(np.array(call(f_res, active, Qt)), axis=0)
+            ok = todo & (nt < (1.0 - 1e-4 * lam) * n0)
+            new_q[:, ok], new_n[ok] = Qt[:, ok], nt[ok]
+            todo &= ~ok
+            if not todo.any():
                 break
-            lam = np.where(ok, lam, 0.5 * lam)
-        moved = np.any(Qn != Q, axis=0)
-        if not moved.any():
-            break
-        Q = Qn
-        F, J, nrm = resid(Q)
+            lam = np.where(todo, 0.5 * lam, lam)
+        Q[:, active], nrm[active] = new_q, new_n
+        # keep iterating the samples that moved and have not converged
+        active = active[(~todo) & (new_n >= STEADY_TOL)]
     out = dict(states, v=Vs * Q[0], omega_sL=Vs * Q[1] / r, omega_sR=Vs * Q[2] / r)
     return out, nrm
 
 
-#: Warm start: replace the quasi-steady trajectory's v = 0 and sprocket speeds (from the
-#: quasi-steady slips) by the transient model's own quasi-equilibrium (``steady_states``).
+#: Warm start of energy (and weighted) objectives: replace the quasi-steady trajectory's v = 0 and
+#: sprocket speeds (from the quasi-steady slips) by the transient model's own quasi-equilibrium
+#: (``steady_states``). Measured (L-BFGS iterations, 20 intervals): flat lane change 48 instead
+#: of 105, fall-line lane change 69 instead of 130. Not for minimum time, whose optimum is far
+#: from equilibrium (bang-bang sprocket accelerations): the U-turn took 79 / 61 iterations at
+#: 50 / 100 intervals with it, 44 / 54 without.
 STEADY_WARM_START = True
 
 
@@ -402,7 +420,7 @@ def _warm_start(problem, guess, N, d, warm_intervals):
         st = states_from_quasi_steady(problem, tr["t"], tr["x"], tr["y"], tr["yaw"], tr["speed"],
                                       tr["curvature"], tr["accel"])
         note = ""
-        if STEADY_WARM_START:
+        if STEADY_WARM_START and problem.objective.type != "time":
             st, nrm = _projected(problem, st, tr["accel"])
             note = f", side velocity and sprocket speeds from the transient model's quasi-" \
                    f"equilibrium at {100 * np.mean(nrm < 1e-6):.0f} % of the points"
