@@ -4,7 +4,9 @@ For ``--pairs`` start/goal pairs drawn (numpy seed 0) from gentle cells (< 15 de
 window of the Jacksboro DEM, 1.5-3 km apart, each solved twice with the same problem: from the OMPL
 seed (``trackopt.planners.seed_guess``: RRT*, ``--seed-time`` s) and from the default guess of the
 OCP layer (a Hermite curve start -> goal, i.e. the straight-line start). Prints per-pair rows and a
-table: success rate, median energy where both succeed, median plan + solve time.
+table: success rate, median energy where both succeed, median plan + solve time. The objective is
+energy plus time valued at ``--time-weight`` W (2 kW, as the shipped ridge route); "success" is
+status "optimal" (IPOPT converged and the 5x re-check holds, after the automatic mesh refinement).
 
     python benchmarks/bench_planner.py --pairs 20 --intervals 60
 """
@@ -38,11 +40,14 @@ def main(argv=None):
     ap.add_argument("--intervals", type=int, default=60)
     ap.add_argument("--seed-time", type=float, default=1.0)
     ap.add_argument("--max-iter", type=int, default=600)
+    ap.add_argument("--time-weight", type=float, default=2000.0,
+                    help="W: the objective is energy + time_weight * T, as in "
+                         "problems/jacksboro_ridge_energy.toml (0: pure energy, which crawls)")
     args = ap.parse_args(argv)
 
     import trackopt as t
     from trackopt.planners import seed_guess
-    from trackopt.problem import Goal, Limits, Pose, Problem, SeedOptions, SolverOptions
+    from trackopt.problem import Goal, Limits, Objective, Pose, Problem, SeedOptions, SolverOptions
     from trackopt.solvers import default_guess, solve
     from trackopt.terrain import ElevationGrid
 
@@ -55,6 +60,8 @@ def main(argv=None):
             prob = Problem(vehicle=t.vehicles["tang2017"], soil=t.soils["sandy_loam"], terrain=dem,
                            start=Pose(p0[0], p0[1], yaw, 1.0), goal=Goal(p1[0], p1[1]),
                            limits=Limits(traction_margin=0.9, max_speed=3.0, max_curvature=0.02),
+                           objective=(Objective("weighted", time_weight=args.time_weight)
+                                      if args.time_weight > 0 else Objective("energy")),
                            solver=SolverOptions(intervals=args.intervals, max_iter=args.max_iter),
                            seed=SeedOptions("rrtstar", args.seed_time, k))
         except ValueError as exc:

@@ -161,3 +161,66 @@ def test_seeded_solve_plane_obstacles_optimal_within_limits():
     assert sp["planner"] == "rrtstar" and len(sp["x"]) == len(sp["y"]) >= 2
     assert (sp["x"][0], sp["y"][0]) == pytest.approx((prob.start.x, prob.start.y), abs=1e-6)
     assert '"seed_path"' in seeded.to_json()
+
+
+# ------------------------------------------------------------------------------------------
+# the shipped Jacksboro routes: seeded solves are optimal; the straight-line start is not better
+# ------------------------------------------------------------------------------------------
+ROUTES = ("jacksboro_ridge_energy", "jacksboro_steep_face", "jacksboro_min_time")
+
+
+def _route(name):
+    from pathlib import Path
+
+    from trackopt.io.problem_file import load_problem
+
+    return load_problem(Path(__file__).parent.parent / "problems" / f"{name}.toml")
+
+
+def _cost(res):
+    """The route's objective in its own units (J for energy/weighted, s for time)."""
+    obj = res.problem.objective
+    if obj.type == "time":
+        return res.duration
+    return res.energy + (obj.time_weight * res.duration if obj.type == "weighted" else 0.0)
+
+
+@pytest.fixture(scope="module")
+def seeded_routes():
+    from trackopt.solvers import solve
+
+    return {name: solve(_route(name)) for name in ROUTES}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ROUTES)
+def test_seeded_solve_of_each_shipped_route_is_optimal_within_limits(seeded_routes, name):
+    """Each Jacksboro route, as shipped (seeded by OMPL, automatic mesh refinement on): status
+    "optimal" means IPOPT converged and the 5x re-check holds every limit to 1e-3 G."""
+    res = seeded_routes[name]
+    assert res.status == "optimal", res.message
+    assert res.worst_margin >= -1e-6
+    assert min(np.min(v) for k, v in res.fine.items() if k.startswith("limit_")) >= -1e-3
+    assert res.stats["seed_path"]["planner"].startswith("rrtstar")
+    prob = res.problem
+    assert (res.trajectory["x"][-1], res.trajectory["y"][-1]) == pytest.approx(
+        (prob.goal.x, prob.goal.y), abs=1e-3)
+    b = prob.terrain.bounds                      # the path stays on the DEM
+    assert np.all((res.fine["x"] >= b[0] - 1e-6) & (res.fine["x"] <= b[1] + 1e-6))
+    assert np.all((res.fine["y"] >= b[2] - 1e-6) & (res.fine["y"] <= b[3] + 1e-6))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ROUTES)
+def test_straight_line_start_fails_or_costs_more_than_the_seed(seeded_routes, name):
+    """The same route from the default guess (a Hermite curve start -> goal over the ridge),
+    capped at 300 IPOPT iterations (the seeded solves take 90-350): either it does not reach an
+    optimum, or its optimum is no cheaper than the seeded one (0.1 % slack for two optima of the
+    same valley). Which of the two happens is printed with -s and reported in the issue note."""
+    from trackopt.solvers import default_guess, solve
+
+    prob = _route(name).with_options(max_iter=300)
+    straight = solve(prob, guess=default_guess(prob))
+    seeded = seeded_routes[name]
+    print(f"{name}: seeded {_cost(seeded):.6g}, straight {straight.status} {_cost(straight):.6g}")
+    assert straight.status != "optimal" or _cost(straight) >= _cost(seeded) * (1 - 1e-3)

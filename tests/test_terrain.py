@@ -31,19 +31,22 @@ def test_hills_gradient_matches_casadi_derivative():
     z = _HILL.elevation(x, y)
     g = ca.Function("g", [x, y], [ca.gradient(z, ca.vertcat(x, y))])
     for px, py in [(90.0, 70.0), (150.0, 160.0), (0.0, 0.0)]:
-        assert np.allclose(np.ravel(g(px, py)), _HILL.gradient(px, py), rtol=1e-12, atol=1e-14)
+        assert np.allclose(g(px, py).full().ravel(), _HILL.gradient(px, py), rtol=1e-12, atol=1e-14)
 
 
-def _sampled_hill(h=1.0):
+def _sampled_hill(h=1.0, degree=None):
     xs, ys = np.arange(0.0, 240.0 + h / 2, h), np.arange(0.0, 220.0 + h / 2, h)
     X, Y = np.meshgrid(xs, ys)
-    return ElevationGrid(_HILL.elevation(X, Y), h, h)
+    return ElevationGrid(_HILL.elevation(X, Y), h, h, degree=degree)
 
 
-def test_interpolant_reproduces_analytic_hill():
-    """Cubic B-spline through samples 1 m apart of hills with 45-60 m widths: elevation and
-    gradient within 1e-6 relative (of the elevation range / the largest gradient) inside."""
-    dem = _sampled_hill(1.0)
+@pytest.mark.parametrize("degree", [3, 5])
+def test_interpolant_reproduces_analytic_hill(degree):
+    """Cubic and quintic B-splines through samples 1 m apart of hills with 45-60 m widths:
+    elevation and gradient within 1e-6 relative (of the elevation range / the largest
+    gradient) inside."""
+    dem = _sampled_hill(1.0, degree)
+    assert dem.degree == degree
     rng = np.random.default_rng(0)
     x, y = rng.uniform(20, 220, 400), rng.uniform(20, 200, 400)
     z_ref, (gx_ref, gy_ref) = _HILL.elevation(x, y), _HILL.gradient(x, y)
@@ -63,7 +66,7 @@ def test_interpolant_symbolic_and_numeric_agree():
     assert h_sym == pytest.approx(dem.heading(101.0, 77.0, 0.3), rel=1e-12)
     # gradient is the exact derivative of the interpolated elevation (C2 spline)
     jac = ca.Function("j", [x, y], [ca.gradient(dem.elevation(x, y), ca.vertcat(x, y))])
-    assert np.allclose(np.ravel(jac(101.0, 77.0)), dem.gradient(101.0, 77.0), rtol=1e-10)
+    assert np.allclose(jac(101.0, 77.0).full().ravel(), dem.gradient(101.0, 77.0), rtol=1e-10)
 
 
 def test_jacksboro_extent():
@@ -114,3 +117,34 @@ def test_npy_and_npz_roundtrip(tmp_path):
 def test_bad_terrain_spec_names_the_key(spec, key):
     with pytest.raises((ValueError, FileNotFoundError), match=key.replace(".", r"\.")):
         terrain_from_spec(spec)
+
+
+@pytest.mark.parametrize("terrain", [_HILL, _sampled_hill(4.0)], ids=["hills", "dem"])
+def test_local_geometry_is_slope_heading_and_stretch_from_one_gradient(terrain):
+    """``Terrain.local`` (what the OCP evaluates per point) equals the three separate methods."""
+    for px, py, yaw in [(101.0, 77.0, 0.3), (150.0, 160.0, -2.0), (60.0, 40.0, 3.1)]:
+        s_, psi, st = terrain.local(px, py, yaw)
+        assert s_ == pytest.approx(terrain.slope(px, py), rel=1e-14)
+        assert psi == pytest.approx(terrain.heading(px, py, yaw), rel=1e-14, abs=1e-15)
+        assert st == pytest.approx(terrain.stretch(px, py, yaw), rel=1e-14)
+
+
+def test_dem_gradient_function_is_the_interpolant_gradient():
+    dem = _sampled_hill(4.0)
+    zx, zy = dem.gradient_function(101.0, 77.0)
+    assert (float(zx), float(zy)) == pytest.approx(dem.gradient(101.0, 77.0), rel=1e-14)
+    assert _HILL.__class__.__name__ == "Hills" and getattr(_HILL, "gradient_function", None) is None
+
+
+@pytest.mark.parametrize("degree", [4, 7, True])
+def test_spline_degree_is_validated(degree):
+    with pytest.raises(ValueError, match="ElevationGrid.degree .* accepted: 3, 5"):
+        ElevationGrid(np.zeros((8, 8)), 1.0, 1.0, degree=degree)
+    with pytest.raises(ValueError, match="terrain.degree .* accepted: 3, 5"):
+        terrain_from_spec({"type": "dem", "source": "jacksboro", "degree": degree})
+
+
+def test_quintic_needs_six_samples_per_axis():
+    with pytest.raises(ValueError, match="at least 6 x 6 samples for a degree-5 spline"):
+        ElevationGrid(np.zeros((5, 8)), 1.0, 1.0)
+    assert ElevationGrid(np.zeros((5, 8)), 1.0, 1.0, degree=3).shape == (5, 8)

@@ -219,8 +219,14 @@ def metres_per_degree(latitude_deg: float) -> tuple[float, float]:
     return math.radians(1.0) * n * math.cos(phi), math.radians(1.0) * m
 
 
+#: Accepted degrees of the DEM's interpolating B-spline (odd: the knots sit at the samples).
+SPLINE_DEGREES = (3, 5)
+#: The default degree (see ``ElevationGrid``).
+DEFAULT_SPLINE_DEGREE = 5
+
+
 class ElevationGrid(Terrain):
-    """A digital elevation model on a regular grid with a C2 interpolant usable inside CasADi.
+    """A digital elevation model on a regular grid with a smooth interpolant usable inside CasADi.
 
     ``elevation`` is a 2-D array indexed ``[row, column]`` with **row 0 the southern edge** and
     column 0 the western edge; samples are ``dx`` (east) and ``dy`` (north) metres apart, and sample
@@ -229,9 +235,16 @@ class ElevationGrid(Terrain):
     (``bounds``); ``window`` = (x_min, x_max, y_min, y_max) crops it (coordinates are kept, so a
     window does not move the map).
 
-    Interpolant: a tensor-product cubic B-spline that passes through every sample
-    (``casadi.interpolant(..., "bspline")``, not-a-knot end conditions), so it is C2, and the
-    gradient is its exact derivative (CasADi differentiates the spline). One ``casadi.Function``
+    Interpolant: a tensor-product B-spline of ``degree`` 5 (default; C4) or 3 (C2) that passes
+    through every sample (``casadi.interpolant(..., "bspline")``), and the gradient is its exact
+    derivative (CasADi differentiates the spline). Why quintic: the OCP's limits depend on the
+    gradient, so IPOPT's Hessian holds third derivatives of the elevation, which a cubic makes
+    piecewise constant, jumping at every cell boundary a collocation point crosses. Measured on
+    the Jacksboro routes (weighted objective, 80 intervals + one refinement): the steep-face
+    route never converged with a cubic (1000 iterations at 160 and at 240 intervals) and was
+    optimal in 509 + 264 iterations with a quintic; the ridge crossing needed 80 + 160 intervals
+    (52 s) with a cubic and 80 intervals, 128 iterations (18 s) with a quintic, at the same
+    energy to 0.05 %. One ``casadi.Function``
     ``(x, y) -> (z, z_x, z_y)`` serves numbers, numpy arrays (mapped) and SX/MX symbols alike.
     ``smoothing`` (in cells, default 0) applies a Gaussian filter to the samples first, for noisy
     or coarsely quantised DEMs. Outside the hull the spline extrapolates its edge polynomials:
@@ -239,11 +252,16 @@ class ElevationGrid(Terrain):
     """
 
     def __init__(self, elevation, dx: float, dy: float, *, origin=(0.0, 0.0), window=None,
-                 smoothing: float = 0.0, name: str = "dem"):
+                 smoothing: float = 0.0, name: str = "dem", degree: int = None):
         z = np.asarray(elevation, dtype=float)
-        if z.ndim != 2 or min(z.shape) < 4:
-            raise ValueError(f"ElevationGrid.elevation must be a 2-D array with at least 4 x 4 samples, "
-                             f"got shape {z.shape}")
+        degree = DEFAULT_SPLINE_DEGREE if degree is None else degree
+        if degree not in SPLINE_DEGREES or isinstance(degree, bool):
+            raise ValueError(f"ElevationGrid.degree = {degree!r} is out of range; accepted: "
+                             f"{', '.join(map(str, SPLINE_DEGREES))}")
+        if z.ndim != 2 or min(z.shape) < degree + 1:
+            raise ValueError(f"ElevationGrid.elevation must be a 2-D array with at least "
+                             f"{degree + 1} x {degree + 1} samples for a degree-{degree} spline, got "
+                             f"shape {z.shape}")
         if not np.all(np.isfinite(z)):
             raise ValueError("ElevationGrid.elevation has non-finite samples (NaN/inf: fill the voids "
                              "first)")
@@ -257,6 +275,7 @@ class ElevationGrid(Terrain):
         self.dx, self.dy = float(dx), float(dy)
         self.origin = (float(origin[0]), float(origin[1]))
         self.smoothing = float(smoothing)
+        self.degree = int(degree)
         self.name = name
         self.full_bounds = (self.origin[0], self.origin[0] + (z.shape[1] - 1) * self.dx,
                             self.origin[1], self.origin[1] + (z.shape[0] - 1) * self.dy)
@@ -276,10 +295,10 @@ class ElevationGrid(Terrain):
             i1 = int(math.ceil((w[1] - self.origin[0]) / self.dx - 1e-9))
             j0 = int(math.floor((w[2] - self.origin[1]) / self.dy + 1e-9))
             j1 = int(math.ceil((w[3] - self.origin[1]) / self.dy - 1e-9))
-            # at least 4 samples per axis for a cubic
-            while i1 - i0 < 3:
+            # at least degree + 1 samples per axis
+            while i1 - i0 < degree:
                 i0, i1 = max(i0 - 1, 0), min(i1 + 1, z.shape[1] - 1)
-            while j1 - j0 < 3:
+            while j1 - j0 < degree:
                 j0, j1 = max(j0 - 1, 0), min(j1 + 1, z.shape[0] - 1)
         if self.smoothing > 0:
             from scipy.ndimage import gaussian_filter
@@ -293,7 +312,8 @@ class ElevationGrid(Terrain):
 
     # -- construction --------------------------------------------------------------------------
     @classmethod
-    def jacksboro(cls, window=None, smoothing: float = 0.0) -> "ElevationGrid":
+    def jacksboro(cls, window=None, smoothing: float = 0.0,
+                  degree: int = DEFAULT_SPLINE_DEGREE) -> "ElevationGrid":
         """The Jacksboro fault DEM that ships with matplotlib (``jacksboro_fault_dem.npz``, USGS,
         3 arc-second grid of 344 x 403 samples, 236-1076 m, near 36.6 N 84.2 W, Tennessee).
 
@@ -304,19 +324,20 @@ class ElevationGrid(Terrain):
         from matplotlib import cbook
 
         data = cbook.get_sample_data("jacksboro_fault_dem.npz")
-        return cls._from_degree_npz(data, window=window, smoothing=smoothing, name="jacksboro")
+        return cls._from_degree_npz(data, window=window, smoothing=smoothing, name="jacksboro",
+                                    degree=degree)
 
     @classmethod
-    def _from_degree_npz(cls, data, *, window, smoothing, name):
+    def _from_degree_npz(cls, data, *, window, smoothing, name, degree=None):
         z = np.asarray(data["elevation"], dtype=float)
         lat = 0.5 * (float(data["ymin"]) + float(data["ymax"]))
         mx, my = metres_per_degree(lat)
         return cls(z[::-1], float(data["dx"]) * mx, float(data["dy"]) * my, window=window,
-                   smoothing=smoothing, name=name)
+                   smoothing=smoothing, name=name, degree=degree or DEFAULT_SPLINE_DEGREE)
 
     @classmethod
     def from_file(cls, path, *, dx=None, dy=None, north_up: bool = True, window=None,
-                  smoothing: float = 0.0) -> "ElevationGrid":
+                  smoothing: float = 0.0, degree: int = None) -> "ElevationGrid":
         """Load a DEM from ``.npy`` (a 2-D array; ``dx``, ``dy`` in metres required), ``.npz`` (array
         ``elevation``; spacing from ``dx``/``dy`` arguments, else the file's ``dx``/``dy``: in
         degrees when the file also has ``ymin``/``ymax`` latitudes, as matplotlib's sample DEM, else
@@ -341,7 +362,8 @@ class ElevationGrid(Terrain):
                     raise ValueError(f"terrain.path = {path!r}: the .npz has no 'elevation' array "
                                      f"(arrays: {', '.join(data.files)})")
                 if dx is None and dy is None and {"dx", "dy", "ymin", "ymax"} <= set(data.files):
-                    return cls._from_degree_npz(data, window=window, smoothing=smoothing, name=name)
+                    return cls._from_degree_npz(data, window=window, smoothing=smoothing, name=name,
+                                                degree=degree)
                 z = data["elevation"]
                 dx = float(data["dx"]) if dx is None and "dx" in data.files else dx
                 dy = float(data["dy"]) if dy is None and "dy" in data.files else dy
@@ -368,7 +390,8 @@ class ElevationGrid(Terrain):
             raise ValueError(f"terrain.path = {path!r}: unknown DEM format {ext!r} (accepted: .npy, "
                              ".npz, .tif, .tiff)")
         z = np.asarray(z, dtype=float)
-        return cls(z[::-1] if north_up else z, dx, dy, window=window, smoothing=smoothing, name=name)
+        return cls(z[::-1] if north_up else z, dx, dy, window=window, smoothing=smoothing, name=name,
+                   degree=degree or DEFAULT_SPLINE_DEGREE)
 
     # -- the interpolant ------------------------------------------------------------------------
     @property
@@ -376,7 +399,7 @@ class ElevationGrid(Terrain):
         """``casadi.Function`` (x, y) -> (z, z_x, z_y): the B-spline and its exact gradient."""
         if self._fn is None:
             spline = ca.interpolant(f"{_safe(self.name)}_z", "bspline", [self.x, self.y],
-                                    self.z.T.ravel(order="F"))
+                                    self.z.T.ravel(order="F"), {"degree": [self.degree] * 2})
             x, y = ca.SX.sym("x"), ca.SX.sym("y")
             z = spline(ca.vertcat(x, y))
             g = ca.gradient(z, ca.vertcat(x, y))
@@ -521,7 +544,8 @@ def terrain_from_spec(spec: dict, base_dir=None) -> Terrain:
     * ``type = "dem"``: ``source = "jacksboro"`` (the DEM shipped with matplotlib) or
       ``path = "file.npz|.npy|.tif"`` (relative to ``base_dir`` when given), optional window
       ``x_min``... (m east/north of the grid's south-west sample; a missing side keeps the full
-      extent), ``smoothing`` (cells), ``dx``/``dy`` (m, for .npy), ``north_up`` (bool, default true).
+      extent), ``smoothing`` (cells), ``degree`` of the B-spline (3 or 5, default 5), ``dx``/``dy``
+      (m, for .npy), ``north_up`` (bool, default true).
 
     Unknown types or keys, wrong types and out-of-range values raise ``ValueError`` naming the key.
     """
@@ -570,12 +594,16 @@ def terrain_from_spec(spec: dict, base_dir=None) -> Terrain:
         return Hills(tuple(hills), math.radians(slope), math.radians(uphill), _window(spec))
     if kind == "dem":
         _reject_unknown(kind, spec, {"source", "path", "smoothing", "dx", "dy", "north_up",
-                                     *_WINDOW_KEYS})
+                                     "degree", *_WINDOW_KEYS})
         source, path = spec.get("source"), spec.get("path")
         if (source is None) == (path is None):
             raise ValueError("terrain: type = \"dem\" needs exactly one of source = \"jacksboro\" or "
                              "path = \"file.npz|.npy|.tif\"")
         smoothing = _number("smoothing", spec.get("smoothing", 0.0), 0.0, unit="cells")
+        degree = spec.get("degree", DEFAULT_SPLINE_DEGREE)
+        if degree not in SPLINE_DEGREES or isinstance(degree, bool):
+            raise ValueError(f"terrain.degree = {degree!r} is out of range; accepted: "
+                             f"{', '.join(map(str, SPLINE_DEGREES))}")
         north_up = spec.get("north_up", True)
         if not isinstance(north_up, bool):
             raise ValueError(f"terrain.north_up must be true or false, got {north_up!r}")
@@ -589,7 +617,8 @@ def terrain_from_spec(spec: dict, base_dir=None) -> Terrain:
                     raise ValueError(f"terrain.{k} applies to path = ... only, not to source = "
                                      f"\"jacksboro\"")
             full = ElevationGrid.jacksboro(smoothing=0.0)
-            return ElevationGrid.jacksboro(window=_window(spec, full.bounds), smoothing=smoothing)
+            return ElevationGrid.jacksboro(window=_window(spec, full.bounds), smoothing=smoothing,
+                                           degree=degree)
         if not isinstance(path, str) or not path:
             raise ValueError(f"terrain.path must be a file name, got {path!r}")
         import os
@@ -598,8 +627,8 @@ def terrain_from_spec(spec: dict, base_dir=None) -> Terrain:
             path = os.path.join(os.fspath(base_dir), path)
         full = ElevationGrid.from_file(path, north_up=north_up, **spacing)
         window = _window(spec, full.bounds)
-        if window is None and smoothing == 0.0:
+        if window is None and smoothing == 0.0 and degree == DEFAULT_SPLINE_DEGREE:
             return full
         return ElevationGrid.from_file(path, north_up=north_up, window=window, smoothing=smoothing,
-                                       **spacing)
+                                       degree=degree, **spacing)
     raise ValueError(f"terrain.type = {kind!r} is not known (accepted: \"plane\", \"hills\", \"dem\")")
