@@ -74,15 +74,19 @@ def main(argv=None):
                 guess = seed_guess(prob) if label == "seeded" else default_guess(prob)
                 res = solve(prob, guess=guess)
                 ok, energy = res.status == "optimal", res.energy
+                cost = energy + args.time_weight * res.duration
+                if not ok:
+                    print(f"pair {k} {label}: {res.status}: {res.message[:160]}")
             except ValueError as exc:           # e.g. no seed path found
-                ok, energy = False, math.nan
+                ok, energy, cost = False, math.nan, math.nan
                 print(f"pair {k} {label}: {exc}")
-            out[label] = (ok, energy, time.perf_counter() - t0)
+            out[label] = (ok, energy, time.perf_counter() - t0, cost)
         rows.append(out)
         s, u = out["seeded"], out["straight"]
         print(f"pair {k:2d} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): seeded "
-              f"{'ok ' if s[0] else 'FAIL'} {s[1] / 1e6:7.2f} MJ {s[2]:6.1f} s | straight "
-              f"{'ok ' if u[0] else 'FAIL'} {u[1] / 1e6:7.2f} MJ {u[2]:6.1f} s", flush=True)
+              f"{'ok ' if s[0] else 'FAIL'} E {s[1] / 1e6:7.2f} MJ J {s[3] / 1e6:7.2f} MJ {s[2]:6.1f} s"
+              f" | straight {'ok ' if u[0] else 'FAIL'} E {u[1] / 1e6:7.2f} MJ J {u[3] / 1e6:7.2f} MJ"
+              f" {u[2]:6.1f} s", flush=True)
         table(rows, args)                  # running summary (the last one is the result)
 
 
@@ -93,14 +97,19 @@ def table(rows, args):
 
     both = col("seeded", 0).astype(bool) & col("straight", 0).astype(bool)
     print(f"\n{len(rows)} pairs, {args.intervals} intervals, seed time {args.seed_time:g} s")
-    print(f"{'start':>10} {'success':>8} {'median E (both ok), MJ':>24} {'median plan+solve, s':>21}")
+    print(f"{'start':>10} {'success':>8} {'median E (both ok), MJ':>24} "
+          f"{'median J = E + wT (both ok), MJ':>32} {'median plan+solve, s':>21}")
     for label in ("seeded", "straight"):
         succ = col(label, 0).mean() * 100 if rows else math.nan
         e = np.median(col(label, 1)[both]) / 1e6 if both.any() else math.nan
-        print(f"{label:>10} {succ:7.0f}% {e:24.3f} {np.median(col(label, 2)):21.1f}")
+        j = np.median(col(label, 3)[both]) / 1e6 if both.any() else math.nan
+        print(f"{label:>10} {succ:7.0f}% {e:24.3f} {j:32.3f} {np.median(col(label, 2)):21.1f}")
     if both.any():
         ratio = np.median(col("seeded", 1)[both] / col("straight", 1)[both])
-        print(f"median energy ratio seeded / straight where both succeed: {ratio:.3f}")
+        jr = np.median(col("seeded", 3)[both] / col("straight", 3)[both])
+        wins = int(np.sum(col("seeded", 3)[both] < col("straight", 3)[both] * (1 - 1e-3)))
+        print(f"median ratio seeded / straight where both succeed: energy {ratio:.3f}, objective "
+              f"{jr:.3f}; seeded cheaper (objective, by > 0.1 %) on {wins} of {int(both.sum())}")
 
 
 if __name__ == "__main__":

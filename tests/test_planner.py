@@ -41,6 +41,19 @@ def test_dem_path_valid_and_reaches_goal(dem):
     assert np.all(dem.contains(p.x, p.y))
 
 
+def test_shortcut_never_raises_the_cost_and_removes_the_wander(dem):
+    """The cost-aware shortcut (``simplify=True``, the default) keeps the cheapest subsequence of
+    the planner's vertices: never dearer than the planner's own path (both costed on the same
+    half-cell integral), and on this route shorter with less turning."""
+    raw, short = _dem_plan(dem, simplify=False), _dem_plan(dem)
+    assert raw.cost == pytest.approx(raw.raw_cost, rel=1e-12)
+    assert short.raw_cost == pytest.approx(raw.cost, rel=1e-12)   # same planner run
+    assert short.cost <= short.raw_cost * (1 + 1e-12)
+    assert short.length <= raw.length + 1e-6
+    turning = [np.abs(np.diff(np.unwrap(p.yaw))).sum() for p in (raw, short)]
+    assert turning[1] <= turning[0] + 1e-9
+
+
 def _steep_plane_plan(goal, planner="rrt"):
     plane = Plane(math.radians(25.0))
     return plane, plan(terrain=plane, vehicle=VEH, soil=t.soils["dry_sand"],

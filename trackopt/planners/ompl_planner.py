@@ -37,6 +37,8 @@ FALLBACK_PLANNERS = ("bitstar",)
 #: Planner iterations per second of requested planning time (about real time for RRT* on a
 #: DEM window on a 2-core machine; the budget is counted, not timed, for reproducibility).
 ITERATIONS_PER_SECOND = 300
+#: When no path is found, the planner is run again with this many times the iterations.
+RETRY_FACTOR = 4
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,7 +109,8 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
          turning_radius: float | None = None, speed: float | None = None,
          traction_margin: float | None = None, objective: str | None = None,
          clearance: float = 0.002, log: bool = False, tmap=None,
-         fallback: bool = True, simplify: bool = True) -> GeometricPath:
+         fallback: bool = True, simplify: bool = True,
+         time_weight: float | None = None) -> GeometricPath:
     """Plan a slope-aware geometric path with OMPL (see the module docstring).
 
     Either a ``trackopt.Problem`` (its terrain, vehicle, soil, start/goal poses, corridor,
@@ -119,10 +122,14 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     ``iterations`` is given; ``speed`` (m/s) the nominal speed of the traversability check;
     ``clearance`` the straight-driving margin (per G) a state must keep. ``space = "auto"`` picks
     ``"polyline"`` (turn-drive-turn, see ``TurnDriveTurn``) where most of the window cannot be
-    climbed straight, else ``"dubins"``; in the polyline space a failed planner is retried with
-    BIT* (``fallback``; the path's ``planner`` says so). ``simplify`` (default True) post-processes
+    climbed straight, else ``"dubins"``. A planner that finds no path is retried (``fallback``;
+    the path's ``planner`` says so): in the polyline space with BIT*, then with ``RETRY_FACTOR``
+    times the iterations. ``simplify`` (default True) post-processes
     the planner's path with OMPL's ``PathSimplifier`` under the same objective and validity checks
-    (see ``_simplify``); ``raw_cost`` keeps the planner's own cost.
+    (see ``_simplify``); ``raw_cost`` keeps the planner's own cost. ``time_weight`` (W; from a
+    problem's ``"weighted"`` objective) adds time_weight / speed to the energy cost per metre, so
+    the seed optimises what the OCP will (on the first Jacksboro benchmark pair the energy-only
+    seed led to an optimum 7 % dearer in E + wT than the straight-line start).
     Raises ``PlanningError`` (a ``ValueError``) naming the cause for a start or goal that is outside
     the window, inside an obstacle or on ground whose heading cannot be held, or when no path is
     found.
@@ -154,6 +161,8 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
             speed = min(max(st.speed, 0.5 * lim.speed_cap(vehicle)), lim.speed_cap(vehicle), 3.0)
         if objective is None:
             objective = "time" if problem.objective.type == "time" else "energy"
+        if time_weight is None and problem.objective.type == "weighted":
+            time_weight = problem.objective.time_weight
         if problem.seed is not None:
             planner = planner or problem.seed.planner
             time = time if time is not None else problem.seed.time
@@ -226,22 +235,30 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
         # (most cells; a DEM with a few steep faces is better served by Dubins curves around them)
         steep = np.mean(~np.isfinite(tmap.critical_heading) | (tmap.critical_heading > 0.0))
         space = "polyline" if steep > 0.5 else "dubins"
-    try:
-        return _run_ompl(tmap, win, obstacles, start, goal, planner, space, turning_radius,
-                         rng_seed, iterations, time, objective, speed, clearance, log, simplify)
-    except PlanningError as exc:
-        if space != "polyline" or planner in FALLBACK_PLANNERS or not fallback:
-            raise
-        # single-tree planners extend towards the goal from its nearest node, which on a steep
-        # slope sits below the goal, on a bearing that cannot be held: the informed batch planner
-        # connects the legs of a switchback (measured: RRT* 0/3, BIT* 3/3 on a 25-deg plane)
+    # attempts, in order: the request; in the polyline space the informed batch planner (single
+    # -tree planners extend towards the goal from its nearest node, which on a steep slope sits
+    # below the goal on a bearing that cannot be held; measured: RRT* 0/3, BIT* 3/3 on a 25-deg
+    # plane); then the requested planner with RETRY_FACTOR times the iterations (on the Jacksboro
+    # benchmark pair 1 RRT* needed 1200 iterations; 600 found nothing, nor BIT* with 600)
+    attempts = [(planner, iterations, time)]
+    if fallback:
+        if space == "polyline" and planner not in FALLBACK_PLANNERS:
+            attempts.append((FALLBACK_PLANNERS[0], iterations, time))
+        attempts.append((planner, RETRY_FACTOR * iterations, RETRY_FACTOR * time))
+    first_error = None
+    for k, (pl_name, its, t_s) in enumerate(attempts):
         try:
-            path = _run_ompl(tmap, win, obstacles, start, goal, FALLBACK_PLANNERS[0], space,
-                             turning_radius, rng_seed, iterations, time, objective, speed,
-                             clearance, log, simplify)
-        except PlanningError:
-            raise exc from None
-        return dataclasses.replace(path, planner=f"{FALLBACK_PLANNERS[0]} (after {planner} failed)")
+            path = _run_ompl(tmap, win, obstacles, start, goal, pl_name, space, turning_radius,
+                             rng_seed, its, t_s, objective, speed, clearance, log, simplify,
+                             float(time_weight or 0.0))
+        except PlanningError as exc:
+            first_error = first_error or exc
+            continue
+        if k == 0:
+            return path
+        label = pl_name if pl_name != planner else f"{pl_name} x{RETRY_FACTOR} iterations"
+        return dataclasses.replace(path, planner=f"{label} (after {planner} failed)")
+    raise first_error
 
 
 def _goal_yaws(tmap, start, goal, clearance):
@@ -266,7 +283,7 @@ def _goal_tolerance(cell, win):
 
 
 def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rng_seed, iterations,
-              time_s, objective, speed, clearance, log, simplify=True):
+              time_s, objective, speed, clearance, log, simplify=True, time_weight=0.0):
     import ompl.base as ob
     import ompl.geometric as og
     import ompl.util as ou
@@ -309,7 +326,7 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
         refs = {"si": si, "space": space, "scratch": space.allocState()}
         if objective == "energy":
             cmin = float(max(np.nanmin(np.where(tmap.straight >= clearance, tmap.cost, np.nan)),
-                             1e-6))
+                             1e-6)) + time_weight / speed
         else:
             cmin = 1.0 / speed
 
@@ -323,10 +340,10 @@ def _run_ompl(tmap, win, obstacles, start, goal, planner, space_name, radius, rn
             if c is None:
                 if len(cache) > 200000:
                     cache.clear()
-                c = cache[key] = max(tmap.cost_at(*key), 1e-6)
+                c = cache[key] = max(tmap.cost_at(*key), 1e-6) + time_weight / speed
             return c
 
-        tdt = TurnDriveTurn(tmap, obstacles, clearance, radius, objective, speed) \
+        tdt = TurnDriveTurn(tmap, obstacles, clearance, radius, objective, speed, time_weight) \
             if space_name == "polyline" else None
         if tdt is not None:
             class _Validator(ob.MotionValidator):
@@ -499,8 +516,9 @@ class TurnDriveTurn:
     critical climb it can never link two legs of a switchback; this motion model can.
     """
 
-    def __init__(self, tmap, obstacles, clearance, turn_radius, objective, speed):
+    def __init__(self, tmap, obstacles, clearance, turn_radius, objective, speed, time_weight=0.0):
         self.tmap, self.obstacles, self.clearance = tmap, obstacles, clearance
+        self.time_weight = float(time_weight)
         self.turn_radius, self.objective, self.speed = turn_radius, objective, speed
         extent = max(tmap.x[-1] - tmap.x[0], tmap.y[-1] - tmap.y[0])
         self.step = max(0.5 * min(tmap.x[1] - tmap.x[0], tmap.y[1] - tmap.y[0]), extent / 80.0)
@@ -514,7 +532,7 @@ class TurnDriveTurn:
     def cost_per_metre(self, x, y, yaw) -> float:
         if self.objective == "time":
             return 1.0 / self.speed
-        return max(self.tmap.cost_at(x, y, yaw), 1e-6)
+        return max(self.tmap.cost_at(x, y, yaw), 1e-6) + self.time_weight / self.speed
 
     def sweep(self, x, y, a, b):
         """(signed sweep angle, cost) of the valid turn from yaw a to yaw b at (x, y), or None."""
