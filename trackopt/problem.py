@@ -243,7 +243,7 @@ class SolverOptions:
     verbose: bool = False
     time_regularisation: float = 1e-4
     smoothness: float = 1e-5
-    refine: int = 1
+    refine: int = 2
 
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000),
