@@ -227,9 +227,9 @@ def test_seeded_solve_of_each_shipped_route_is_optimal_within_limits(seeded_rout
 @pytest.mark.parametrize("name", ROUTES)
 def test_straight_line_start_fails_or_costs_more_than_the_seed(seeded_routes, name):
     """The same route from the default guess (a Hermite curve start -> goal over the ridge),
-    capped at 300 IPOPT iterations (the seeded solves take 90-350): either it does not reach an
-    optimum, or its optimum is no cheaper than the seeded one (0.1 % slack for two optima of the
-    same valley). Which of the two happens is printed with -s and reported in the issue note."""
+    with the same mesh refinement, each attempt capped at 300 IPOPT iterations (the seeded
+    attempts take 90-510): either it does not reach an optimum, or its optimum is no cheaper than
+    the seeded one (0.1 % slack for two optima of the same valley). Which of the two happens is printed with -s and reported in the issue note."""
     from trackopt.solvers import default_guess, solve
 
     prob = _route(name).with_options(max_iter=300)
