@@ -271,6 +271,7 @@ def test_mesh_refinement_repairs_a_grid_too_coarse_for_the_limits():
     assert [h["intervals"] for h in hist] == [16, 32]
     assert hist[0]["fine_grid_margin"] < -1e-3 <= hist[1]["fine_grid_margin"]
     assert refined.stats["intervals"] == 32
+    assert "mesh refinement: 16 (failed" in refined.summary()
     assert refined.stats["solve_time"] == pytest.approx(sum(h["solve_time"] for h in hist))
 
 

@@ -67,6 +67,11 @@ class Result:
         lines.append(f"solver: {st.get('return_status', '-')}, {st.get('iterations', 0)} iterations, "
                      f"{st.get('solve_time', 0.0):.3g} s solve + {st.get('build_time', 0.0):.3g} s build, "
                      f"{st.get('intervals', 0)} intervals; guess: {st.get('initial_guess', '-')}")
+        ref = st.get("refinements")
+        if ref:
+            steps = ", ".join(f"{h['intervals']} ({h['status']}, {h['iterations']} it., fine-grid "
+                              f"margin {h['fine_grid_margin']:.2g})" for h in ref)
+            lines.append(f"mesh refinement: {steps}")
         return "\n".join(lines)
 
     def __str__(self):
