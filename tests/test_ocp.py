@@ -278,3 +278,62 @@ def test_mesh_refinement_repairs_a_grid_too_coarse_for_the_limits():
 def test_refine_option_is_validated():
     with pytest.raises(ValueError, match=r"solver.refine = 9 is out of range; accepted range \[0, 4\]"):
         SolverOptions(refine=9)
+
+
+def _geodesic_curvature_of_ocp_path(terrain, kappa, dem_inputs=False):
+    """Integrate the OCP's own kinematics (the point function, RK4, V = 1 m/s) at constant
+    steering kappa on ``terrain`` and return the geodesic curvature of the 3-D curve it traces,
+    by finite differences (rad/m)."""
+    import casadi as ca
+
+    from trackopt.solvers.collocation import LENGTH_SCALE, _point_function, _terrain_inputs
+
+    veh = trackopt.vehicles["tang2017"]
+    prob = Problem(veh, trackopt.soils["dry_sand"], terrain, Pose(60.0, 40.0, 0.7, 1.0),
+                   Goal(200.0, 150.0), limits=Limits(max_speed=1.0))
+    point, _ = _point_function(prob)
+    kc = prob.limits.curvature_cap(veh)
+
+    def rhs(z):
+        Z = np.array([[z[0]], [z[1]], [z[2]], [1.0]])
+        extra = _terrain_inputs(terrain, Z, numeric=True)
+        return np.array(point(Z, np.array([[kappa / kc], [0.0]]), *extra)[0]).ravel()[:3]
+
+    z, h, pts = np.array([0.6, 0.4, 0.7]), 0.04, []
+    for _ in range(750):             # 30 s at 1 m/s
+        pts.append(z.copy())
+        k1 = rhs(z); k2 = rhs(z + h / 2 * k1); k3 = rhs(z + h / 2 * k2); k4 = rhs(z + h * k3)  # noqa: E702
+        z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    P = np.array(pts)
+    X, Y = LENGTH_SCALE * P[:, 0], LENGTH_SCALE * P[:, 1]
+    R = np.stack([X, Y, np.asarray(terrain.elevation(X, Y), float)], 1)
+    d1 = np.gradient(R, h, axis=0)
+    d2 = np.gradient(d1, h, axis=0)
+    zx, zy = terrain.gradient(X, Y)
+    n = np.stack([-np.asarray(zx), -np.asarray(zy), np.ones(len(X))], 1)
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    kg = np.einsum("ij,ij->i", d2, np.cross(n, d1)) / np.linalg.norm(d1, axis=1) ** 3
+    return kg[5:-5], np.linalg.norm(d1, axis=1)[5:-5]
+
+
+@pytest.mark.parametrize("kind,kappa", [("hills", 0.0), ("hills", 0.01), ("hills", -0.02),
+                                        ("dem", 0.0)])
+def test_ocp_kinematics_steer_the_geodesic_curvature_on_curved_ground(kappa, kind):
+    """On curved ground the control kappa is the path's geodesic curvature: the curve the OCP's
+    kinematics trace at constant kappa bends by exactly kappa on the surface (kappa = 0: a
+    geodesic, which curves in the plan), at the commanded surface speed. Without the
+    geodesic term of ``geodesic_yaw_rate`` the same check gave kappa_g up to 3.4e-4 rad/m at
+    kappa = 0 and -0.0229 at -0.02 on these hills. Tolerance 1e-5 rad/m (finite differences)."""
+    from trackopt.terrain import ElevationGrid, Hill, Hills
+
+    hills = Hills((Hill(100.0, 80.0, 30.0, 50.0, 60.0), Hill(160.0, 150.0, -12.0, 45.0)),
+                  slope_angle=math.radians(5.0), uphill_direction=math.radians(60.0))
+    if kind == "dem":
+        xs, ys = np.arange(0.0, 241.0, 2.0), np.arange(0.0, 221.0, 2.0)
+        Xg, Yg = np.meshgrid(xs, ys)
+        terrain = ElevationGrid(hills.elevation(Xg, Yg), 2.0, 2.0)
+    else:
+        terrain = hills
+    kg, speed = _geodesic_curvature_of_ocp_path(terrain, kappa)
+    assert np.max(np.abs(kg - kappa)) < 1e-5
+    assert np.max(np.abs(speed - 1.0)) < 1e-6

@@ -131,8 +131,14 @@ def test_local_geometry_is_slope_heading_and_stretch_from_one_gradient(terrain):
 
 def test_dem_gradient_function_is_the_interpolant_gradient():
     dem = _sampled_hill(4.0)
-    zx, zy = dem.gradient_function(101.0, 77.0)
+    zx, zy, zxx, zxy, zyy = dem.gradient_function(101.0, 77.0)
     assert (float(zx), float(zy)) == pytest.approx(dem.gradient(101.0, 77.0), rel=1e-14)
+    # second derivatives of the spline against the analytic hill's (4 m samples: 1e-4 relative
+    # of the largest curvature on these 45-60 m hills)
+    ref = _HILL.hessian(101.0, 77.0)
+    scale = max(abs(v) for v in ref)
+    assert max(abs(float(a) - b) for a, b in zip((zxx, zxy, zyy), ref)) < 1e-4 * scale
+    assert dem.hessian(101.0, 77.0) == pytest.approx((float(zxx), float(zxy), float(zyy)), rel=1e-14)
     assert _HILL.__class__.__name__ == "Hills" and getattr(_HILL, "gradient_function", None) is None
 
 
@@ -148,3 +154,13 @@ def test_quintic_needs_six_samples_per_axis():
     with pytest.raises(ValueError, match="at least 6 x 6 samples for a degree-5 spline"):
         ElevationGrid(np.zeros((5, 8)), 1.0, 1.0)
     assert ElevationGrid(np.zeros((5, 8)), 1.0, 1.0, degree=3).shape == (5, 8)
+
+
+def test_hills_hessian_matches_casadi_derivative_and_plane_is_flat():
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    gx, gy = _HILL.gradient(x, y)
+    J = ca.Function("J", [x, y], [ca.jacobian(ca.vertcat(gx, gy), ca.vertcat(x, y))])
+    for px, py in [(90.0, 70.0), (150.0, 160.0)]:
+        Jv = J(px, py).full()
+        assert _HILL.hessian(px, py) == pytest.approx((Jv[0, 0], Jv[0, 1], Jv[1, 1]), rel=1e-12)
+    assert Plane(0.3).hessian(5.0, 7.0) == (0.0, 0.0, 0.0)

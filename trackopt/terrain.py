@@ -49,6 +49,29 @@ def heading_from_gradient(zx, zy, yaw):
     return s.atan2(sin_d * cos_a, cos_d)
 
 
+def geodesic_yaw_rate(zx, zy, zxx, zxy, zyy, yaw):
+    """Planar yaw rate per unit surface speed (rad/m) of a path that does not steer on a curved
+    surface z(x, y): yaw' = V (kappa / (d psi / d yaw) - geodesic_yaw_rate), kappa the geodesic
+    curvature (what the tracks steer), rad/m.
+
+    Derivation (DESIGN §2 conventions; planar tangent t = (cos yaw, sin yaw)): the surface curve
+    r = (x, y, z) has geodesic curvature kappa_g = (r'' . (n x r')) / |r'|^3. With
+    p = grad z . t (along-track gradient), m = grad z . (-sin yaw, cos yaw) (cross gradient),
+    H = t' Hess(z) t, W^2 = 1 + |grad z|^2 = 1 + p^2 + m^2 and S = sqrt(1 + p^2) (``stretch``),
+    it is kappa_g = (H m / W + W dyaw/ds_p) / S^3 per planar metre s_p, so
+    dyaw/dt = V (kappa_g S^2 - H m / (W S)) / W. The first term is the plane's (it equals
+    V kappa / (d psi / d yaw), since d psi / d yaw = W / S^2); the second, returned here as
+    H m / (W^2 S), is the turning a planar-straight line needs on curved ground, where driving
+    straight on the surface (a geodesic) bends in the plan. Zero on planes.
+    """
+    c, sn = s.cos(yaw), s.sin(yaw)
+    p = zx * c + zy * sn
+    m = zy * c - zx * sn
+    H = zxx * c * c + 2.0 * zxy * c * sn + zyy * sn * sn
+    W2 = 1.0 + zx * zx + zy * zy
+    return H * m / (W2 * s.sqrt(1.0 + p * p))
+
+
 def stretch_from_gradient(zx, zy, yaw):
     """Surface length per planar length along ``yaw``: sqrt(1 + (grad z . t)^2) >= 1."""
     dz = zx * s.cos(yaw) + zy * s.sin(yaw)
@@ -63,6 +86,25 @@ class Terrain:
 
     def gradient(self, x, y):  # pragma: no cover - abstract
         raise NotImplementedError
+
+    def hessian(self, x, y):
+        """Second derivatives (z_xx, z_xy, z_yy) of the elevation, 1/m. This generic version
+        differentiates ``gradient`` with CasADi (any terrain written with ``trackopt._sym``);
+        subclasses with closed forms override it."""
+        fn = getattr(self, "_hess_fn", None)
+        if fn is None:
+            xs, ys = ca.SX.sym("x"), ca.SX.sym("y")
+            gx, gy = self.gradient(xs, ys)
+            J = ca.jacobian(ca.vertcat(gx, gy), ca.vertcat(xs, ys))
+            fn = ca.Function("terrain_hessian", [xs, ys], [J[0, 0], 0.5 * (J[0, 1] + J[1, 0]),
+                                                           J[1, 1]])
+            object.__setattr__(self, "_hess_fn", fn)
+        if s.is_symbolic(x, y):
+            return tuple(fn(x, y))
+        xa, ya = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        out = fn.map(max(xa.size, 1))(xa.ravel()[None, :], ya.ravel()[None, :])
+        res = tuple(np.asarray(v, float).reshape(xa.shape) for v in out)
+        return tuple(float(v) for v in res) if xa.ndim == 0 else res
 
     def slope(self, x, y):
         """Local inclination alpha = atan(|grad z|), rad."""
@@ -122,6 +164,10 @@ class Plane(Terrain):
     def elevation(self, x, y):
         zx, zy = self.gradient(0.0, 0.0)
         return zx * x + zy * y
+
+    def hessian(self, x, y):
+        zero = 0.0 * x + 0.0 * y
+        return zero, zero, zero
 
 
 # ----------------------------------------------------------------------------------------------
@@ -194,6 +240,16 @@ class Hills(Terrain):
             zx = zx - e * (x - h.x0) / h.sigma_x**2
             zy = zy - e * (y - h.y0) / h.sigma_y**2
         return zx, zy
+
+    def hessian(self, x, y):
+        zxx = zxy = zyy = 0.0 * x + 0.0 * y
+        for h in self.hills:
+            e = h.height * s.exp(-0.5 * (((x - h.x0) / h.sigma_x) ** 2 + ((y - h.y0) / h.sigma_y) ** 2))
+            ux, uy = (x - h.x0) / h.sigma_x**2, (y - h.y0) / h.sigma_y**2
+            zxx = zxx + e * (ux * ux - 1.0 / h.sigma_x**2)
+            zyy = zyy + e * (uy * uy - 1.0 / h.sigma_y**2)
+            zxy = zxy + e * ux * uy
+        return zxx, zxy, zyy
 
     def contains(self, x, y) -> bool:
         return _in_bounds(self.bounds, x, y)
@@ -409,15 +465,25 @@ class ElevationGrid(Terrain):
 
     @property
     def gradient_function(self) -> ca.Function:
-        """``casadi.Function`` (x, y) -> (z_x, z_y), the exact gradient of the B-spline. The OCP
-        maps it over all its points in one call outside its SX point function (see
-        ``trackopt.solvers.collocation._point_function``)."""
+        """``casadi.Function`` (x, y) -> (z_x, z_y, z_xx, z_xy, z_yy): the exact gradient and
+        second derivatives of the B-spline. The OCP maps it over all its points in one call
+        outside its SX point function (see ``trackopt.solvers.collocation._point_function``)."""
         if self._gfn is None:
             x, y = ca.SX.sym("x"), ca.SX.sym("y")
             _, zx, zy = self.function(x, y)
-            self._gfn = ca.Function(f"{_safe(self.name)}_gradient", [x, y], [zx, zy], ["x", "y"],
-                                    ["z_x", "z_y"])
+            J = ca.jacobian(ca.vertcat(zx, zy), ca.vertcat(x, y))
+            self._gfn = ca.Function(f"{_safe(self.name)}_derivatives", [x, y],
+                                    [zx, zy, J[0, 0], 0.5 * (J[0, 1] + J[1, 0]), J[1, 1]],
+                                    ["x", "y"], ["z_x", "z_y", "z_xx", "z_xy", "z_yy"])
         return self._gfn
+
+    def hessian(self, x, y):
+        if s.is_symbolic(x, y):
+            return tuple(self.gradient_function(x, y)[2:])
+        xa, ya = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
+        out = self.gradient_function.map(max(xa.size, 1))(xa.ravel()[None, :], ya.ravel()[None, :])
+        res = tuple(np.asarray(v, float).reshape(xa.shape) for v in out[2:])
+        return tuple(float(v) for v in res) if xa.ndim == 0 else res
 
     def _eval(self, x, y):
         if s.is_symbolic(x, y):

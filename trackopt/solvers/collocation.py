@@ -6,11 +6,15 @@ is handed to ``trackopt.solve(problem, transcription=...)``; the problem says wh
 States (x, y, yaw, V) on the plane of the map, controls (kappa, a) constant over each of N
 intervals, free final time T. Kinematics on the surface (exact on a plane):
 
-    x' = V cos(yaw) / stretch,  y' = V sin(yaw) / stretch,  yaw' = V kappa / (d psi / d yaw),  V' = a,
+    x' = V cos(yaw) / stretch,  y' = V sin(yaw) / stretch,  V' = a,
+    yaw' = V (kappa / (d psi / d yaw) - g),
 
 with ``stretch`` = surface / planar length along yaw and psi = terrain.heading(x, y, yaw): the
-vehicle turns at kappa per surface metre *on the slope* (psi' = V kappa), which the map yaw
-sees scaled by d psi / d yaw (from CasADi's exact derivative of ``Terrain.heading``).
+vehicle turns at kappa per surface metre *on the slope* (kappa is the path's geodesic
+curvature, what the tracks steer), which the map yaw sees scaled by d psi / d yaw (from CasADi's
+exact derivative of ``Terrain.heading``); g = ``trackopt.terrain.geodesic_yaw_rate`` is the
+planar turning of a path that does not steer on curved ground (zero on a plane; from the
+terrain's second derivatives).
 
 Radau collocation of degree d: the state polynomial through the node and d Radau points per
 interval; the model (``steady_state_function``, an SX ``casadi.Function`` mapped over all points
@@ -48,7 +52,8 @@ from .._sym import smooth_pos
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
 from ..models.terramechanics import sprocket_rim_speed
 from .feasibility import limit_terms
-from ..terrain import heading_from_gradient, slope_from_gradient, stretch_from_gradient
+from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
+                       stretch_from_gradient)
 
 #: Length scale of positions in the NLP, m (DESIGN §11: positions in hundreds of metres).
 LENGTH_SCALE = 100.0
@@ -175,6 +180,10 @@ def _guess_from_result(result):
                         note=f"refined from the {result.stats.get('intervals')}-interval solution")
 
 
+#: Terrain values a DEM hands the point function (gradient and second derivatives, SI).
+TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
+
+
 def _external_terrain(terrain) -> bool:
     """True when the terrain's gradient is a lookup (a DEM's B-spline) rather than SX algebra."""
     return getattr(terrain, "gradient_function", None) is not None
@@ -199,19 +208,21 @@ def _point_function(problem):
     kappa, a = kc * u[0], ac * u[1]
     extra = []
     if _external_terrain(ter):
-        zx, zy = ca.SX.sym("z_x"), ca.SX.sym("z_y")
-        extra = [zx, zy]
-        slope, psi, stretch = (slope_from_gradient(zx, zy), heading_from_gradient(zx, zy, yaw),
-                               stretch_from_gradient(zx, zy, yaw))
-    else:
-        slope, psi, stretch = ter.local(x, y, yaw)      # one terrain evaluation per point
+        extra = [ca.SX.sym(n) for n in TERRAIN_INPUTS]
+        zx, zy, zxx, zxy, zyy = extra
+    else:                                              # one terrain evaluation per point
+        zx, zy = ter.gradient(x, y)
+        zxx, zxy, zyy = ter.hessian(x, y)
+    slope, psi, stretch = (slope_from_gradient(zx, zy), heading_from_gradient(zx, zy, yaw),
+                           stretch_from_gradient(zx, zy, yaw))
     dpsi = ca.jacobian(psi, yaw)
+    geo = geodesic_yaw_rate(zx, zy, zxx, zxy, zyy, yaw)
     model = steady_state_function(veh, problem.soil)
     res = model(slope, psi, V, kappa, a)
     out = {n: res[i] for n, i in _OUT.items()}
     terms = limit_terms(problem, out, slope, V)
     dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
-                    V * kappa / dpsi, a / Vs)
+                    V * (kappa / dpsi - geo), a / Vs)
     g = ca.vertcat(*[e for _, e in terms])
     # sprocket power for the objective: the model's F * r omega with the slip capped (smoothly) at
     # SLIP_CAP, so iterates that break traction see a bounded power instead of the 1e6-fold
@@ -224,23 +235,23 @@ def _point_function(problem):
         pw.append(out[f"F_{side}"] * sprocket_rim_speed(out[f"speed_{side}"], slip_c))
     p = ca.vertcat(*pw) / (G * Vs)
     f = ca.Function("point", [z, u, *extra], [dz, g, p],
-                    ["z", "u"] + (["z_x", "z_y"] if extra else []), ["dz", "g", "p"])
+                    ["z", "u"] + (list(TERRAIN_INPUTS) if extra else []), ["dz", "g", "p"])
     return f, [n for n, _ in terms]
 
 
 def _terrain_inputs(terrain, Z, numeric=False):
     """The extra point-function inputs for the scaled states ``Z`` (4 x n): [] on analytic
-    terrain, else [z_x, z_y] (1 x n each) from one mapped B-spline call (numbers when
-    ``numeric``)."""
+    terrain, else the ``TERRAIN_INPUTS`` (1 x n each) from one mapped B-spline call (numbers
+    when ``numeric``)."""
     if not _external_terrain(terrain):
         return []
     n = Z.shape[1]
-    if numeric:
-        zx, zy = terrain.gradient(LENGTH_SCALE * np.asarray(Z[0]), LENGTH_SCALE * np.asarray(Z[1]))
-        return [np.atleast_2d(zx), np.atleast_2d(zy)]
     fm = terrain.gradient_function.map(n)
-    zx, zy = fm(LENGTH_SCALE * Z[0, :], LENGTH_SCALE * Z[1, :])
-    return [zx, zy]
+    if numeric:
+        out = fm(LENGTH_SCALE * np.atleast_2d(np.asarray(Z[0], float)),
+                 LENGTH_SCALE * np.atleast_2d(np.asarray(Z[1], float)))
+        return [np.asarray(v, float) for v in out]
+    return list(fm(LENGTH_SCALE * Z[0, :], LENGTH_SCALE * Z[1, :]))
 
 
 class _NLP:
