@@ -164,7 +164,10 @@ def test_seeded_solve_plane_obstacles_optimal_within_limits():
     from trackopt.solvers import solve
 
     prob = load_problem(Path(__file__).parent.parent / "problems" / "plane_obstacles.toml")
-    seeded = solve(prob.with_options(intervals=40, max_iter=400))
+    # (IPOPT needs 220-630 iterations here depending on floating-point rounding: the same NLP
+    # written V * (kappa / dpsi - 0) instead of V * kappa / dpsi took 629 instead of 223; the
+    # obstacle constraints make this problem sensitive, so it gets the default cap)
+    seeded = solve(prob.with_options(intervals=40))
     assert "OMPL" in seeded.stats["initial_guess"]
     assert seeded.status == "optimal", seeded.message
     assert seeded.worst_margin >= -1e-3
