@@ -137,7 +137,10 @@ class Collocation:
         Mesh refinement: when IPOPT converges but the re-check on the 5x finer grid finds a limit
         broken between the collocation points (terrain that changes faster than the grid, e.g.
         a DEM's cells), the problem is solved again on twice the intervals, warm-started from
-        that solution (``problem.solver.refine`` times at most); ``stats["refinements"]`` lists
+        that solution (``problem.solver.refine`` times at most), keeping ``REFINE_MARGIN`` on
+        every limit at the points (a Jacksboro benchmark pair broke side slide between points by
+        0.0038 G at 60 intervals and still by 0.0011 G at 240: where a limit binds along a
+        stretch the overshoot between points shrinks slowly with h); ``stats["refinements"]`` lists
         each attempt (intervals, status, iterations, solve time, worst fine-grid margin) and the
         solve time covers all of them.
         """
@@ -156,7 +159,7 @@ class Collocation:
             # to the 1000-iteration cap without reaching tol = 1e-7
             opts = {"mu_init": 1e-4, "acceptable_tol": 1e-5, "acceptable_iter": 5,
                     "acceptable_constr_viol_tol": 1e-6, **dict(self.ipopt)}
-            result = _solve(problem, warm, N, d, opts)
+            result = _solve(problem, warm, N, d, opts, margin=REFINE_MARGIN)
         if history:
             history.append(_attempt(result, N))
             result.stats["refinements"] = history
@@ -178,6 +181,11 @@ def _guess_from_result(result):
     return InitialGuess(t=tr["t"], x=tr["x"], y=tr["y"], yaw=tr["yaw"], speed=tr["speed"],
                         curvature=tr["curvature"], accel=tr["accel"],
                         note=f"refined from the {result.stats.get('intervals')}-interval solution")
+
+
+#: Margin (per weight) every limit keeps at the points in a mesh-refinement solve: the re-check
+#: tolerance, so an overshoot between points up to twice the tolerance still passes.
+REFINE_MARGIN = 1e-3
 
 
 #: Terrain values a DEM hands the point function (gradient and second derivatives, SI).
@@ -386,8 +394,10 @@ def position_box(problem):
     return tuple(float(v) for v in box)
 
 
-def transcribe(problem, guess, N, d, sym=ca.MX):
-    """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales)."""
+def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
+    """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales).
+    ``margin`` (per weight, >= 0) is kept on every limit at every point but the start node
+    (mesh-refinement solves use it, see ``Collocation.solve``)."""
     veh, lim, obj = problem.vehicle, problem.limits, problem.objective
     Vs = lim.speed_cap(veh)
     kc, ac = lim.curvature_cap(veh), lim.max_accel
@@ -436,7 +446,13 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
     for j in range(1, d + 1):
         end = end + D[j] * Xc[:, j - 1::d]
     nlp.subject_to(Xn[:, 1:] - end)
-    nlp.subject_to(g_all, 0.0, np.inf)
+    if margin > 0.0:
+        lb = np.full(g_all.shape, float(margin))
+        if NODE_CHECKS:
+            lb[:, N * d] = 0.0      # the start node: the given state may sit on a limit
+        nlp.subject_to(g_all, lb.ravel(order="F"), np.inf)
+    else:
+        nlp.subject_to(g_all, 0.0, np.inf)
     step = lim.max_heading_step
     nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
@@ -483,11 +499,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX):
     return nlp, parts, scales
 
 
-def _solve(problem, guess, N, d, ipopt_extra):
+def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
     from ..result import build_result
 
     t_build = time.perf_counter()
-    nlp, parts, sc = transcribe(problem, guess, N, d)
+    nlp, parts, sc = transcribe(problem, guess, N, d, margin=margin)
     arrays = nlp.arrays()
     w, g = arrays[0], arrays[4]
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
