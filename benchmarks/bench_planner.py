@@ -9,6 +9,10 @@ energy plus time valued at ``--time-weight`` W (2 kW, as the shipped ridge route
 status "optimal" (IPOPT converged and the 5x re-check holds, after the automatic mesh refinement).
 
     python benchmarks/bench_planner.py --pairs 20 --intervals 60
+    # or in slices on separate cores, then one table:
+    python benchmarks/bench_planner.py --only 0-9 --rows-out a.json &
+    python benchmarks/bench_planner.py --only 10-19 --rows-out b.json
+    python benchmarks/bench_planner.py --summarise a.json b.json
 """
 
 from __future__ import annotations
@@ -43,7 +47,22 @@ def main(argv=None):
     ap.add_argument("--time-weight", type=float, default=2000.0,
                     help="W: the objective is energy + time_weight * T, as in "
                          "problems/jacksboro_ridge_energy.toml (0: pure energy, which crawls)")
+    ap.add_argument("--only", type=str, default=None,
+                    help="pairs to run, e.g. 10-19 (the pairs are always drawn in the same order, "
+                         "so slices run in separate processes give the same cases)")
+    ap.add_argument("--rows-out", type=str, default=None, help="write the rows as JSON here")
+    ap.add_argument("--summarise", nargs="+", default=None,
+                    help="print the table of saved --rows-out files and exit")
     args = ap.parse_args(argv)
+    if args.summarise:
+        import json
+
+        rows = [r for fn in args.summarise for r in json.load(open(fn))]
+        table(rows, args)
+        return
+    lo, hi = 0, args.pairs - 1
+    if args.only:
+        lo, hi = (int(v) for v in args.only.split("-"))
 
     import trackopt as t
     from trackopt.planners import seed_guess
@@ -55,6 +74,8 @@ def main(argv=None):
     rng = np.random.default_rng(0)
     rows = []
     for k, (p0, p1) in enumerate(make_pairs(args.pairs, rng, dem)):
+        if not lo <= k <= hi:
+            continue
         yaw = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
         try:
             prob = Problem(vehicle=t.vehicles["tang2017"], soil=t.soils["sandy_loam"], terrain=dem,
@@ -82,6 +103,11 @@ def main(argv=None):
                 print(f"pair {k} {label}: {exc}")
             out[label] = (ok, energy, time.perf_counter() - t0, cost)
         rows.append(out)
+        if args.rows_out:
+            import json
+
+            with open(args.rows_out, "w") as fh:
+                json.dump(rows, fh)
         s, u = out["seeded"], out["straight"]
         print(f"pair {k:2d} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): seeded "
               f"{'ok ' if s[0] else 'FAIL'} E {s[1] / 1e6:7.2f} MJ J {s[3] / 1e6:7.2f} MJ {s[2]:6.1f} s"
