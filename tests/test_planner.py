@@ -1,6 +1,7 @@
 """OMPL seeds (issue 5): reproducible, slope-aware, clear input errors, and InitialGuess output."""
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -227,6 +228,10 @@ def test_seeded_solve_of_each_shipped_route_is_optimal_within_limits(seeded_rout
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("TRACKOPT_FULL"),
+                    reason="three more DEM solves (4-5 min on 2 cores, which would take the suite "
+                           "near its 10-minute budget): run with TRACKOPT_FULL=1; the 20-pair "
+                           "benchmark (benchmarks/bench_planner.py) measures the same comparison")
 @pytest.mark.parametrize("name", ROUTES)
 def test_straight_line_start_fails_or_costs_more_than_the_seed(seeded_routes, name):
     """The same route from the default guess (a Hermite curve start -> goal over the ridge),
