@@ -131,11 +131,16 @@ def table(rows, args):
         j = np.median(col(label, 3)[both]) / 1e6 if both.any() else math.nan
         print(f"{label:>10} {succ:7.0f}% {e:24.3f} {j:32.3f} {np.median(col(label, 2)):21.1f}")
     if both.any():
-        ratio = np.median(col("seeded", 1)[both] / col("straight", 1)[both])
-        jr = np.median(col("seeded", 3)[both] / col("straight", 3)[both])
-        wins = int(np.sum(col("seeded", 3)[both] < col("straight", 3)[both] * (1 - 1e-3)))
-        print(f"median ratio seeded / straight where both succeed: energy {ratio:.3f}, objective "
-              f"{jr:.3f}; seeded cheaper (objective, by > 0.1 %) on {wins} of {int(both.sum())}")
+        es, eu = col("seeded", 1)[both], col("straight", 1)[both]
+        pos = eu > 1e3                      # a pure descent can cost 0 J
+        ratio = np.median(es[pos] / eu[pos]) if pos.any() else math.nan
+        js, ju = col("seeded", 3)[both], col("straight", 3)[both]
+        jr = np.median(js / ju)
+        wins = int(np.sum(js < ju * (1 - 1e-3)))
+        losses = int(np.sum(ju < js * (1 - 1e-3)))
+        print(f"median ratio seeded / straight where both succeed: objective {jr:.3f}, energy "
+              f"{ratio:.3f} (pairs with E > 1 kJ); by more than 0.1 % in the objective the seeded "
+              f"start is cheaper on {wins} and dearer on {losses} of {int(both.sum())}")
 
 
 if __name__ == "__main__":
