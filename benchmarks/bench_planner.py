@@ -7,6 +7,8 @@ OCP layer (a Hermite curve start -> goal, i.e. the straight-line start). Prints 
 table: success rate, median energy where both succeed, median plan + solve time. The objective is
 energy plus time valued at ``--time-weight`` W (2 kW, as the shipped ridge route); "success" is
 status "optimal" (IPOPT converged and the 5x re-check holds, after the automatic mesh refinement).
+The last row is what ``trackopt.solve`` does by default on a DEM problem (the seeded solve, then
+the straight start when that does not end optimal), derived from the two columns.
 
     python benchmarks/bench_planner.py --pairs 20 --intervals 60
     # or in slices on separate cores, then one table:
@@ -130,6 +132,13 @@ def table(rows, args):
         e = np.median(col(label, 1)[both]) / 1e6 if both.any() else math.nan
         j = np.median(col(label, 3)[both]) / 1e6 if both.any() else math.nan
         print(f"{label:>10} {succ:7.0f}% {e:24.3f} {j:32.3f} {np.median(col(label, 2)):21.1f}")
+    # what trackopt.solve does on a DEM problem: the seeded solve, and the straight start when that
+    # does not end optimal (derived from the two columns: the same deterministic solves)
+    s_ok, u_ok = col("seeded", 0).astype(bool), col("straight", 0).astype(bool)
+    fb_ok = s_ok | u_ok
+    fb_t = col("seeded", 2) + np.where(s_ok, 0.0, col("straight", 2))
+    print(f"{'seeded, falling back to straight (trackopt.solve)':>10}: success "
+          f"{fb_ok.mean() * 100:.0f}%, median plan+solve {np.median(fb_t):.1f} s")
     if both.any():
         es, eu = col("seeded", 1)[both], col("straight", 1)[both]
         pos = eu > 1e3                      # a pure descent can cost 0 J

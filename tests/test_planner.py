@@ -245,3 +245,30 @@ def test_straight_line_start_fails_or_costs_more_than_the_seed(seeded_routes, na
     seeded = seeded_routes[name]
     print(f"{name}: seeded {_cost(seeded):.6g}, straight {straight.status} {_cost(straight):.6g}")
     assert straight.status != "optimal" or _cost(straight) >= _cost(seeded) * (1 - 1e-3)
+
+
+def test_a_failed_seeded_solve_falls_back_to_the_default_guess():
+    """When the OMPL-seeded solve does not end optimal, ``solve`` tries the default guess and
+    says so (here the first, seeded, attempt is forced to fail)."""
+    import dataclasses
+
+    from trackopt.problem import Goal, Pose, Problem, SeedOptions, SolverOptions
+    from trackopt.solvers import Collocation, solve
+
+    calls = []
+
+    @dataclasses.dataclass(frozen=True)
+    class FirstFails(Collocation):
+        def solve(self, problem, guess):
+            calls.append(guess.note)
+            res = super().solve(problem, guess)
+            return dataclasses.replace(res, status="failed", message="forced") if len(calls) == 1 else res
+
+    prob = Problem(VEH, t.soils["dry_sand"], Plane(math.radians(5.0)), Pose(0.0, 0.0, math.pi / 2, 1.0),
+                   Goal(20.0, 60.0), solver=SolverOptions(intervals=20),
+                   seed=SeedOptions("rrtstar", 0.5, 1))
+    res = solve(prob, transcription=FirstFails())
+    assert len(calls) == 2 and "OMPL" in calls[0] and "OMPL" not in calls[1]
+    assert res.status == "optimal", res.message
+    assert "fell back to the default guess" in res.stats["seed_note"]
+    assert "seed_path" in res.stats

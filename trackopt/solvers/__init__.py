@@ -4,8 +4,9 @@ The transcription is a strategy object (``Collocation(intervals=..., degree=...)
 ``TransientCollocation`` when the problem's ``[model]`` says ``type = "transient"``);
 the initial guess is pluggable (an ``InitialGuess``; default: ``default_guess``, or the OMPL seed
 of ``trackopt.planners.seed_guess`` when the problem has a ``[seed]`` table and that module
-exists). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can
-hold) are answered "infeasible" before any NLP is built.
+exists; when a quasi-steady seeded solve does not end optimal, the default guess is tried as
+well). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can hold)
+are answered "infeasible" before any NLP is built.
 """
 
 from __future__ import annotations
@@ -74,12 +75,24 @@ def solve(problem, guess=None, transcription=None):
     why = hopeless(problem)
     if why is not None:
         return hopeless_result(problem, why)
-    note, seed_path = "", None
+    note, seed_path, seeded = "", None, False
     if guess is None and (problem.seed is not None or _seeded_by_default(problem)):
         guess, note, seed_path = _seed(problem)
+        seeded = guess is not None
     if guess is None:
         guess = default_guess(problem)
     result = transcription.solve(problem, guess)
+    if seeded and result.status != "optimal" and problem.model.type == "quasi_steady":
+        # a seed that leads IPOPT astray is no proof: try the default guess too (on the 20
+        # Jacksboro benchmark pairs the seeded solve failed on one that the straight start solved;
+        # not for the transient model, whose failed solves already take many minutes)
+        alt = transcription.solve(problem, default_guess(problem))
+        if alt.status == "optimal":
+            note = (f"the OMPL-seeded solve ended {result.status} ({result.message[:120]}); fell "
+                    "back to the default guess, which solved it")
+            result = alt
+        else:
+            note = (note + "; " if note else "") + (f"the default guess also ended {alt.status}")
     if note:
         result.stats["seed_note"] = note
     if seed_path is not None:
