@@ -349,6 +349,22 @@ def cumulative_energy(rate, N, d, h, A, B):
     return cum, float(e)
 
 
+def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d):
+    """Radau collocation of the dynamics: at each of the d points of every interval the state
+    polynomial's derivative (``C``) equals h times the state derivative ``dz_c`` there, and each
+    interval ends (``D``) on the next node. ``Xn`` nodes (n x N+1), ``Xc`` and ``dz_c`` the
+    collocation points (n x N*d, interval-major)."""
+    for r in range(1, d + 1):
+        lhs = C[0, r] * Xn[:, :N]
+        for j in range(1, d + 1):
+            lhs = lhs + C[j, r] * Xc[:, j - 1::d]
+        nlp.subject_to(lhs - h * dz_c[:, r - 1::d])
+    end = D[0] * Xn[:, :N]
+    for j in range(1, d + 1):
+        end = end + D[j] * Xc[:, j - 1::d]
+    nlp.subject_to(Xn[:, 1:] - end)
+
+
 def add_obstacle_steps(nlp, lim, Xn, N, length_scale):
     """No interval may be longer than half the smallest obstacle radius, so the path cannot jump an
     obstacle between collocation points; with the radius inflated by 1 % the chord between points
@@ -437,15 +453,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     fmap = point.map(npts, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else point.map(npts)
     dz_all, g_all, p_all = fmap(Zall, Uall, *_terrain_inputs(problem.terrain, Zall))
     dz_c = dz_all[:, :N * d]
-    for r in range(1, d + 1):
-        lhs = C[0, r] * Xn[:, :N]
-        for j in range(1, d + 1):
-            lhs = lhs + C[j, r] * Xc[:, j - 1::d]
-        nlp.subject_to(lhs - h * dz_c[:, r - 1::d])
-    end = D[0] * Xn[:, :N]
-    for j in range(1, d + 1):
-        end = end + D[j] * Xc[:, j - 1::d]
-    nlp.subject_to(Xn[:, 1:] - end)
+    add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
     if margin > 0.0:
         lb = np.full(g_all.shape, float(margin))
         if NODE_CHECKS:

@@ -79,9 +79,9 @@ import numpy as np
 
 from ..models.terramechanics import max_tractive_effort
 from ..models.transient import OUTPUT_NAMES, pose_rates, transient_outputs_function
-from .collocation import (LENGTH_SCALE, OBSTACLE_INFLATION, _NLP, add_energy_slacks,
-                          add_obstacle_steps, collocation_times, cumulative_energy,
-                          lagrange_matrix, radau_tables, run_ipopt)
+from .collocation import (LENGTH_SCALE, OBSTACLE_INFLATION, _NLP, add_collocation_equations,
+                          add_energy_slacks, add_obstacle_steps, collocation_times,
+                          cumulative_energy, lagrange_matrix, radau_tables, run_ipopt)
 from .feasibility import LIMIT_TEXT as _QS_LIMIT_TEXT
 from .feasibility import geometry_margins, worst
 
@@ -533,15 +533,7 @@ def transcribe(problem, states, N, d, sym=ca.MX):
     fmap = mapped_point(point, N * d + N)
     dz_all, g_all, p_all = fmap(ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U))
     dz_c = dz_all[:, :N * d]
-    for r in range(1, d + 1):
-        lhs = C[0, r] * Xn[:, :N]
-        for j in range(1, d + 1):
-            lhs = lhs + C[j, r] * Xc[:, j - 1::d]
-        nlp.subject_to(lhs - h * dz_c[:, r - 1::d])
-    end = D[0] * Xn[:, :N]
-    for j in range(1, d + 1):
-        end = end + D[j] * Xc[:, j - 1::d]
-    nlp.subject_to(Xn[:, 1:] - end)
+    add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
     nlp.subject_to(g_all, 0.0, np.inf)
     # a steady start: zero body accelerations at t = 0 (the start node is column N*d of the map)
     nlp.subject_to(dz_all[3:6, N * d])
