@@ -272,3 +272,9 @@ def test_a_failed_seeded_solve_falls_back_to_the_default_guess():
     assert res.status == "optimal", res.message
     assert "fell back to the default guess" in res.stats["seed_note"]
     assert "seed_path" in res.stats
+
+
+@pytest.mark.parametrize("tw", [-1.0, float("nan")])
+def test_bad_time_weight_is_a_clear_input_error(dem, tw):
+    with pytest.raises(ValueError, match=r"time_weight = .* W is out of range; accepted \[0, inf\) W"):
+        _dem_plan(dem, time_weight=tw)

@@ -120,13 +120,18 @@ def test_bad_terrain_spec_names_the_key(spec, key):
 
 
 @pytest.mark.parametrize("terrain", [_HILL, _sampled_hill(4.0)], ids=["hills", "dem"])
-def test_local_geometry_is_slope_heading_and_stretch_from_one_gradient(terrain):
-    """``Terrain.local`` (what the OCP evaluates per point) equals the three separate methods."""
+def test_geometry_from_one_gradient_is_slope_heading_and_stretch(terrain):
+    """The OCP's point function builds slope, heading and stretch from one gradient evaluation
+    (``*_from_gradient``); they equal the terrain's own methods."""
+    from trackopt.terrain import heading_from_gradient, slope_from_gradient, stretch_from_gradient
+
     for px, py, yaw in [(101.0, 77.0, 0.3), (150.0, 160.0, -2.0), (60.0, 40.0, 3.1)]:
-        s_, psi, st = terrain.local(px, py, yaw)
-        assert s_ == pytest.approx(terrain.slope(px, py), rel=1e-14)
-        assert psi == pytest.approx(terrain.heading(px, py, yaw), rel=1e-14, abs=1e-15)
-        assert st == pytest.approx(terrain.stretch(px, py, yaw), rel=1e-14)
+        zx, zy = terrain.gradient(px, py)
+        assert slope_from_gradient(zx, zy) == pytest.approx(terrain.slope(px, py), rel=1e-14)
+        assert heading_from_gradient(zx, zy, yaw) == pytest.approx(terrain.heading(px, py, yaw),
+                                                                   rel=1e-14, abs=1e-15)
+        assert stretch_from_gradient(zx, zy, yaw) == pytest.approx(terrain.stretch(px, py, yaw),
+                                                                   rel=1e-14)
 
 
 def test_dem_gradient_function_is_the_interpolant_gradient():

@@ -124,15 +124,6 @@ class Terrain:
         """Surface length per planar length along ``yaw``: sqrt(1 + (grad z . t)^2), >= 1."""
         return stretch_from_gradient(*self.gradient(x, y), yaw)
 
-    def local(self, x, y, yaw):
-        """(slope, heading on the slope, stretch) at (x, y) for planar yaw ``yaw``, from ONE
-        gradient evaluation: what the OCP's point function needs. On a DEM each evaluation of the
-        B-spline is a call node in the SX graph, and the Hessian multiplies them (52 per point
-        with three separate calls), so this keeps the derivative graph three times smaller."""
-        zx, zy = self.gradient(x, y)
-        return (slope_from_gradient(zx, zy), heading_from_gradient(zx, zy, yaw),
-                stretch_from_gradient(zx, zy, yaw))
-
     #: (x_min, x_max, y_min, y_max) in m where the terrain is defined; None: everywhere.
     bounds = None
 

@@ -182,6 +182,9 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     objective = objective or "energy"
     if objective not in ("energy", "time"):
         raise ValueError(f"objective = {objective!r} is not known (accepted: energy, time)")
+    time_weight = 0.0 if time_weight is None else float(time_weight)
+    if not (math.isfinite(time_weight) and time_weight >= 0.0):
+        raise ValueError(f"time_weight = {time_weight!r} W is out of range; accepted [0, inf) W")
     speed = 1.0 if speed is None else float(speed)
     traction_margin = 1.0 if traction_margin is None else float(traction_margin)
     turning_radius = 2.0 * vehicle.tread if turning_radius is None else float(turning_radius)
@@ -250,7 +253,7 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
         try:
             path = _run_ompl(tmap, win, obstacles, start, goal, pl_name, space, turning_radius,
                              rng_seed, its, t_s, objective, speed, clearance, log, simplify,
-                             float(time_weight or 0.0))
+                             time_weight)
         except PlanningError as exc:
             first_error = first_error or exc
             continue
