@@ -21,6 +21,7 @@ def dem():
 
 
 def _dem_plan(dem, seed_=3, **kw):
+    kw.setdefault("planner", "rrtstar")            # these tests are about OMPL's runs
     return plan(terrain=dem, vehicle=VEH, soil=t.soils["sandy_loam"], start=(14900, 4700, 0.0),
                 goal=(17800, 4700), rng_seed=seed_, iterations=150, turning_radius=100.0, **kw)
 
@@ -107,12 +108,13 @@ def test_rrtstar_falls_back_to_bitstar_on_a_steep_plane():
     assert legs.size and np.all(legs >= _psi_c() - 1.0)
 
 
+@pytest.mark.parametrize("planner", ["rrtstar", "lattice"])
 @pytest.mark.parametrize("goal,match", [((99999.0, 4700.0), "outside the terrain"),
                                         ((16000.0, 4000.0), "inside the obstacle")])
-def test_bad_goal_is_a_clear_input_error(dem, goal, match):
+def test_bad_goal_is_a_clear_input_error(dem, goal, match, planner):
     with pytest.raises(PlanningError, match=match):
         plan(terrain=dem, vehicle=VEH, soil=t.soils["sandy_loam"], start=(14900, 4700, 0.0),
-             goal=goal, obstacles=[(16000.0, 4000.0, 200.0)], iterations=10)
+             goal=goal, obstacles=[(16000.0, 4000.0, 200.0)], iterations=10, planner=planner)
 
 
 def test_unknown_planner_names_the_choices(dem):
@@ -142,7 +144,7 @@ def test_no_leak_warnings_at_exit(tmp_path):
     code = ("import math, trackopt as t\nfrom trackopt.planners import plan\n"
             "from trackopt.terrain import Plane\n"
             "plan(terrain=Plane(0.1), vehicle=t.vehicles['tang2017'], soil=t.soils['dry_sand'], "
-            "start=(0, 0, 0), goal=(30, 10), iterations=100, turning_radius=5.0)\n"
+            "start=(0, 0, 0), goal=(30, 10), iterations=100, turning_radius=5.0, planner='rrtstar')\n"
             "plan(terrain=Plane(math.radians(25)), vehicle=t.vehicles['tang2017'], "
             "soil=t.soils['dry_sand'], start=(0, 0, math.radians(152)), goal=(-40, 20), "
             "bounds=(-50, 50, -10, 70), traction_margin=0.8, turning_radius=3.0, speed=1.0, "

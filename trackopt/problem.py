@@ -316,12 +316,15 @@ class ModelOptions:
 
 
 #: Planners accepted by the [seed] table (run by ``trackopt.planners`` when it exists).
-SEED_PLANNERS = ("rrtstar", "prmstar", "bitstar", "informedrrtstar", "rrtconnect", "lbtrrt")
+#: (the keys of ``trackopt.planners.PLANNERS``; a test keeps the two lists equal)
+SEED_PLANNERS = ("lattice", "rrtstar", "informedrrtstar", "bitstar", "prmstar", "rrtconnect",
+                 "sorrtstar", "fmt", "bfmt", "aorrtc", "prm", "rrt")
 
 
 @dataclass(frozen=True)
 class SeedOptions:
-    """Request for an OMPL initial guess: planner name, planning time (s) and RNG seed."""
+    """Request for a planned initial guess: planner name (``"lattice"``: the lattice search of
+    ``trackopt.planners.lattice``; the others are OMPL's), planning time (s) and RNG seed."""
 
     planner: str = "rrtstar"
     time: float = 1.0

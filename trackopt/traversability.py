@@ -247,6 +247,29 @@ class TraversabilityMap:
             out += w * (a * (1 - wy) + b * wy)
         return float(out)
 
+    def values_at(self, name: str, x, y, yaw) -> np.ndarray:
+        """``name`` ("straight", "turn" or "cost") at planar poses, arrays of any (broadcast)
+        shape: the interpolation of ``_bilinear`` (bilinear in x, y, linear and periodic in yaw,
+        clamped to the map), vectorised for the lattice planner's batches of edges."""
+        arr = getattr(self, name)
+        x0, dx, y0, dy = self._grid()
+        x, y, yaw = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float),
+                                        np.asarray(yaw, float))
+        fx = np.clip((x - x0) / dx, 0.0, self.x.size - 1.000001)
+        fy = np.clip((y - y0) / dy, 0.0, self.y.size - 1.000001)
+        j, i = fx.astype(int), fy.astype(int)
+        wx, wy = fx - j, fy - i
+        nyaw = self.yaws.size
+        fk = np.mod(yaw, 2.0 * math.pi) / (2.0 * math.pi) * nyaw
+        k = fk.astype(int)
+        wk = fk - k
+        out = np.zeros(x.shape)
+        for kk, w in ((k % nyaw, 1.0 - wk), ((k + 1) % nyaw, wk)):
+            a = arr[i, j, kk] * (1 - wx) + arr[i, j + 1, kk] * wx
+            b = arr[i + 1, j, kk] * (1 - wx) + arr[i + 1, j + 1, kk] * wx
+            out += w * (a * (1 - wy) + b * wy)
+        return out
+
     def margin_at(self, x: float, y: float, yaw: float) -> float:
         """Straight-driving margin at a planar pose (bilinear in x, y, linear in yaw)."""
         return self._bilinear("straight", x, y, yaw)

@@ -30,7 +30,9 @@ import numpy as np
 #: Planner names -> OMPL class names in ``ompl.geometric``.
 PLANNERS = {"rrtstar": "RRTstar", "informedrrtstar": "InformedRRTstar", "bitstar": "BITstar",
             "prmstar": "PRMstar", "rrtconnect": "RRTConnect", "sorrtstar": "SORRTstar",
-            "fmt": "FMT", "bfmt": "BFMT", "aorrtc": "AORRTC", "prm": "PRM", "rrt": "RRT"}
+            "fmt": "FMT", "bfmt": "BFMT", "aorrtc": "AORRTC", "prm": "PRM", "rrt": "RRT",
+            # not OMPL: the deterministic anisotropic lattice search of ``trackopt.planners.lattice``
+            "lattice": None}
 SPACES = ("auto", "dubins", "reedsshepp", "polyline")
 #: Tried, in order, when the requested planner finds no path in the polyline space.
 FALLBACK_PLANNERS = ("bitstar",)
@@ -117,7 +119,9 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     obstacles, traction margin, curvature and speed limits, objective type and ``[seed]`` options),
     or the plain arguments: ``start`` = (x, y, yaw), ``goal`` = (x, y) or (x, y, yaw) (m, rad),
     ``bounds`` = (x_min, x_max, y_min, y_max) m, ``obstacles`` = [(x, y, radius), ...] m.
-    Keyword arguments given explicitly override the problem's. ``planner`` one of ``PLANNERS``;
+    Keyword arguments given explicitly override the problem's. ``planner`` one of ``PLANNERS``
+    (``"lattice"``: the deterministic lattice search of ``trackopt.planners.lattice``, over the
+    same validity and cost; the others are OMPL's);
     ``time`` (s) sets the iteration budget (``ITERATIONS_PER_SECOND`` per second) unless
     ``iterations`` is given; ``speed`` (m/s) the nominal speed of the traversability check;
     ``clearance`` the straight-driving margin (per G) a state must keep. ``space = "auto"`` picks
@@ -232,6 +236,17 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     elif tmap.margin_at(*goal) < 0.0:
         raise PlanningError(f"goal {where(goal)}: its yaw {math.degrees(goal[2]):.1f} deg cannot be "
                             "held on the local slope at the nominal speed")
+    if planner == "lattice":
+        from .lattice import lattice_plan
+
+        t0 = _time.perf_counter()
+        x, y, yaw, cost, lattice_cost = lattice_plan(
+            tmap, win, obstacles, start, goal, objective=objective, speed=speed,
+            clearance=clearance, time_weight=time_weight, turning_radius=turning_radius)
+        return GeometricPath(x=x, y=y, yaw=yaw, cost=cost, exact=True, planner="lattice",
+                             space="lattice", rng_seed=rng_seed, turning_radius=turning_radius,
+                             plan_time=_time.perf_counter() - t0, iterations=0,
+                             objective=objective, raw_cost=lattice_cost)
     if space == "auto":
         # Dubins connections always turn the short way: where the ground cannot be climbed straight
         # (psi_c > 0) a switchback may be needed, and only the turn-drive-turn model links its legs

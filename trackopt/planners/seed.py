@@ -52,7 +52,9 @@ def seed(problem, path, *, speed: float | None = None):
     t = np.concatenate([[0.0], np.cumsum(dt)])
     accel = np.gradient(v, t)
     return InitialGuess(t=t, x=x, y=y, yaw=yaw, speed=v, curvature=kappa, accel=accel,
-                        note=(f"OMPL {path.planner} seed ({path.space}, R = {path.turning_radius:.3g} m, "
+                        note=(f"lattice seed ({path.objective} cost {path.cost:.4g})"
+                              if path.space == "lattice" else
+                              f"OMPL {path.planner} seed ({path.space}, R = {path.turning_radius:.3g} m, "
                               f"rng_seed {path.rng_seed}, {path.objective} cost {path.cost:.4g})"))
 
 
