@@ -337,3 +337,24 @@ def test_ocp_kinematics_steer_the_geodesic_curvature_on_curved_ground(kappa, kin
     kg, speed = _geodesic_curvature_of_ocp_path(terrain, kappa)
     assert np.max(np.abs(kg - kappa)) < 1e-5
     assert np.max(np.abs(speed - 1.0)) < 1e-6
+
+
+def test_a_solve_stopped_at_max_iter_is_restarted_from_its_last_iterate():
+    """``solver.restart`` (default 1): a solve that stops at the iteration cap is solved again
+    from its last iterate on the same grid (a fresh IPOPT escapes the cycling at a fixed barrier
+    parameter seen on a Jacksboro benchmark pair); ``stats["refinements"]`` records it."""
+    p = _climb("energy").with_options(max_iter=8)
+    capped = solve(p.with_options(restart=0))
+    assert capped.status == "failed" and capped.stats["return_status"] == "Maximum_Iterations_Exceeded"
+    assert "refinements" not in capped.stats
+    again = solve(p.with_options(max_iter=60, restart=1))          # converges on the first try
+    assert "restarted" not in again.stats
+    r = solve(p)
+    hist = r.stats["refinements"]
+    assert hist[0]["then"] == "restarted" and hist[0]["status"] == "failed"
+    assert hist[0]["intervals"] == hist[1]["intervals"] == 20
+    assert r.stats["restarted"] == 1 and r.stats["iterations"] <= 8
+    assert "then restarted" in r.summary()
+    assert r.stats["solve_time"] == pytest.approx(sum(h["solve_time"] for h in hist))
+    with pytest.raises(ValueError, match=r"solver.restart = 4 is out of range; accepted range \[0, 3\]"):
+        p.with_options(restart=4)

@@ -232,7 +232,9 @@ class SolverOptions:
     smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module);
     refine : how many times a solution that the 5x re-check finds breaking a limit between the
     collocation points is re-solved on twice as many intervals, warm-started from itself (0..4;
-    quasi-steady transcription).
+    quasi-steady transcription); restart : how many times a solve that stops at ``max_iter`` is
+    restarted from its last iterate on the same grid (0..3; quasi-steady transcription; see
+    ``Collocation.solve``).
     """
 
     intervals: int = 100
@@ -244,10 +246,11 @@ class SolverOptions:
     time_regularisation: float = 1e-4
     smoothness: float = 1e-5
     refine: int = 2
+    restart: int = 1
 
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000),
-                          ("refine", 0, 4)):
+                          ("refine", 0, 4), ("restart", 0, 3)):
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"solver.{n} must be an integer, got {v!r}")

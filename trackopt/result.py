@@ -69,9 +69,14 @@ class Result:
                      f"{st.get('intervals', 0)} intervals; guess: {st.get('initial_guess', '-')}")
         ref = st.get("refinements")
         if ref:
-            steps = ", ".join(f"{h['intervals']} ({h['status']}, {h['iterations']} it., fine-grid "
-                              f"margin {h['fine_grid_margin']:.2g})" for h in ref)
-            lines.append(f"mesh refinement: {steps}")
+            def step(h):
+                fm = h.get("fine_grid_margin")
+                fm = "-" if fm is None or not math.isfinite(fm) else f"{fm:.2g}"
+                then = {"restarted": ", then restarted"}.get(h.get("then"), "")
+                return (f"{h['intervals']} ({h['status']}, {h['iterations']} it., fine-grid "
+                        f"margin {fm}{then})")
+
+            lines.append(f"mesh refinement: {', '.join(step(h) for h in ref)}")
         return "\n".join(lines)
 
     def __str__(self):

@@ -134,6 +134,9 @@ class Collocation:
     def solve(self, problem, guess):
         """Transcribe and solve; returns a ``trackopt.Result``.
 
+        Restart: a solve that stops at ``max_iter`` is restarted from its last iterate on the
+        same grid (``problem.solver.restart`` times at most) with the warm settings below.
+
         Mesh refinement: when IPOPT converges but the re-check on the 5x finer grid finds a limit
         broken between the collocation points (terrain that changes faster than the grid, e.g.
         a DEM's cells), the problem is solved again on twice the intervals, warm-started from
@@ -148,18 +151,28 @@ class Collocation:
         d = self.degree or problem.solver.degree
         result = _solve(problem, guess, N, d, dict(self.ipopt))
         history = []
-        while (result.stats.get("fine_grid_failed") and len(history) < problem.solver.refine
+        restarts = 0
+        while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
+               and restarts < problem.solver.restart):
+            # IPOPT can cycle at a fixed barrier parameter near the optimum when a limit binds
+            # along a stretch (Jacksboro benchmark pair 9: 600 iterations at mu = 2e-6, the
+            # objective steady to 1e-4, the constraint violation swinging between 1e-9 and 4e-2);
+            # a fresh IPOPT from the last iterate, with the refinement's settings, converged there
+            # in 35 iterations where no start had converged before
+            history.append(_attempt(result, N, then="restarted"))
+            restarts += 1
+            result = _solve(problem, _guess_from_result(result), N, d,
+                            {**WARM_OPTIONS, **dict(self.ipopt)}, margin=REFINE_MARGIN)
+            result.stats["restarted"] = restarts
+        refined = 0
+        while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
                and 2 * N <= 5000):
-            history.append(_attempt(result, N))
+            history.append(_attempt(result, N, then="refined"))
+            refined += 1
             N *= 2
             warm = _guess_from_result(result)
-            # start near the previous optimum; and accept a point whose error stays below 1e-5
-            # (constraints to 1e-6) for 5 iterations: measured on the Jacksboro steep-face route,
-            # the 160-interval refinement sat within the fine-grid tolerance at 67.9 MJ but crept
-            # to the 1000-iteration cap without reaching tol = 1e-7
-            opts = {"mu_init": 1e-4, "acceptable_tol": 1e-5, "acceptable_iter": 5,
-                    "acceptable_constr_viol_tol": 1e-6, **dict(self.ipopt)}
-            result = _solve(problem, warm, N, d, opts, margin=REFINE_MARGIN)
+            result = _solve(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
+                            margin=REFINE_MARGIN)
         if history:
             history.append(_attempt(result, N))
             result.stats["refinements"] = history
@@ -167,11 +180,13 @@ class Collocation:
         return result
 
 
-def _attempt(result, N):
-    fw = result.stats.get("fine_grid_worst", {})
+def _attempt(result, N, then=None):
+    """One solve of ``stats["refinements"]``; ``then``: "restarted" (from its last iterate, on
+    the same grid) or "refined" (on twice the intervals), None for the final one."""
+    fw = result.stats.get("fine_grid_worst") or {}
     return dict(intervals=N, status=result.status, iterations=result.stats.get("iterations"),
                 solve_time=float(result.stats.get("solve_time", 0.0)),
-                fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"))
+                fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"), then=then)
 
 
 def _guess_from_result(result):
@@ -182,6 +197,13 @@ def _guess_from_result(result):
                         curvature=tr["curvature"], accel=tr["accel"],
                         note=f"refined from the {result.stats.get('intervals')}-interval solution")
 
+
+#: IPOPT options of a warm re-solve (mesh refinement, restart): start near the previous point
+#: (mu_init) and accept one whose error stays below 1e-5 (constraints to 1e-6) for 5 iterations:
+#: measured on the Jacksboro steep-face route, the 160-interval refinement sat within the
+#: fine-grid tolerance at 67.9 MJ but crept to the 1000-iteration cap without reaching tol = 1e-7.
+WARM_OPTIONS = {"mu_init": 1e-4, "acceptable_tol": 1e-5, "acceptable_iter": 5,
+                "acceptable_constr_viol_tol": 1e-6}
 
 #: Margin (per weight) every limit keeps at the points in a mesh-refinement solve: the re-check
 #: tolerance, so an overshoot between points up to twice the tolerance still passes.
