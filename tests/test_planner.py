@@ -249,9 +249,13 @@ def test_straight_line_start_fails_or_costs_more_than_the_seed(seeded_routes, na
     assert straight.status != "optimal" or _cost(straight) >= _cost(seeded) * (1 - 1e-3)
 
 
-def test_a_failed_seeded_solve_falls_back_to_the_default_guess():
-    """When the OMPL-seeded solve does not end optimal, ``solve`` tries the default guess and
-    says so (here the first, seeded, attempt is forced to fail)."""
+@pytest.mark.parametrize("planner,first,second,fell_back_to,path_planner", [
+    ("rrtstar", "OMPL rrtstar", "cubic Hermite", "the default guess", "rrtstar"),
+    ("lattice", "lattice seed", "OMPL rrtstar", "the OMPL RRT* seed", "rrtstar")])
+def test_a_failed_seeded_solve_falls_back(planner, first, second, fell_back_to, path_planner):
+    """When the seeded solve does not end optimal, ``solve`` tries the next start and says so:
+    after an OMPL seed the default guess; after a lattice seed the OMPL RRT* seed (then the
+    default guess). Here the first, seeded, attempt is forced to fail."""
     import dataclasses
 
     from trackopt.problem import Goal, Pose, Problem, SeedOptions, SolverOptions
@@ -268,12 +272,12 @@ def test_a_failed_seeded_solve_falls_back_to_the_default_guess():
 
     prob = Problem(VEH, t.soils["dry_sand"], Plane(math.radians(5.0)), Pose(0.0, 0.0, math.pi / 2, 1.0),
                    Goal(20.0, 60.0), solver=SolverOptions(intervals=20),
-                   seed=SeedOptions("rrtstar", 0.5, 1))
+                   seed=SeedOptions(planner, 0.5, 1))
     res = solve(prob, transcription=FirstFails())
-    assert len(calls) == 2 and "OMPL" in calls[0] and "OMPL" not in calls[1]
+    assert len(calls) == 2 and first in calls[0] and second in calls[1]
     assert res.status == "optimal", res.message
-    assert "fell back to the default guess" in res.stats["seed_note"]
-    assert "seed_path" in res.stats
+    assert f"fell back to {fell_back_to}" in res.stats["seed_note"]
+    assert res.stats["seed_path"]["planner"] == path_planner
 
 
 @pytest.mark.parametrize("tw", [-1.0, float("nan")])

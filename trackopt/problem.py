@@ -326,10 +326,15 @@ SEED_PLANNERS = ("lattice", "rrtstar", "informedrrtstar", "bitstar", "prmstar", 
 
 @dataclass(frozen=True)
 class SeedOptions:
-    """Request for a planned initial guess: planner name (``"lattice"``: the lattice search of
-    ``trackopt.planners.lattice``; the others are OMPL's), planning time (s) and RNG seed."""
+    """Request for a planned initial guess: planner name, planning time (s) and RNG seed.
 
-    planner: str = "rrtstar"
+    ``planner = "lattice"`` (the default) is the deterministic lattice search of the planning cost
+    (``trackopt.planners.lattice``; ``time`` and ``rng_seed`` unused); the others are OMPL
+    planners run for ``time`` s worth of iterations from ``rng_seed``. On the 20 Jacksboro
+    benchmark pairs the lattice-seeded solve succeeded on 19 (RRT* 18, straight line 16), in a
+    median 36 s of plan + solve (RRT* 49 s, straight 82 s) (``benchmarks/bench_planner.py``)."""
+
+    planner: str = "lattice"
     time: float = 1.0
     rng_seed: int = 0
 

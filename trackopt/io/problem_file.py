@@ -25,7 +25,8 @@ traction_margin = 1.0            # side_slide_margin, rollover_margin, max_headi
                                  # obstacles = [{x, y, radius}, ...]
 [solver]                         # intervals, transcription, degree, max_iter, tol, verbose,
 intervals = 100                  # time_regularisation, smoothness, refine, restart
-[seed]                           # optional OMPL seed: planner, time (s), rng_seed
+[seed]                           # optional seed: planner = "lattice" (default) or an OMPL
+                                 # planner ("rrtstar", ...), time (s), rng_seed
 [model]                          # optional: type = "quasi_steady" (default) | "transient";
 type = "quasi_steady"            # transient only: pressure, quadrature = [nx, ny],
                                  # load_iterations, max_slip

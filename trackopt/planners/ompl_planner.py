@@ -120,8 +120,8 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     or the plain arguments: ``start`` = (x, y, yaw), ``goal`` = (x, y) or (x, y, yaw) (m, rad),
     ``bounds`` = (x_min, x_max, y_min, y_max) m, ``obstacles`` = [(x, y, radius), ...] m.
     Keyword arguments given explicitly override the problem's. ``planner`` one of ``PLANNERS``
-    (``"lattice"``: the deterministic lattice search of ``trackopt.planners.lattice``, over the
-    same validity and cost; the others are OMPL's);
+    (default ``"lattice"``: the deterministic lattice search of ``trackopt.planners.lattice``,
+    over the same validity and cost; the others are OMPL's);
     ``time`` (s) sets the iteration budget (``ITERATIONS_PER_SECOND`` per second) unless
     ``iterations`` is given; ``speed`` (m/s) the nominal speed of the traversability check;
     ``clearance`` the straight-driving margin (per G) a state must keep. ``space = "auto"`` picks
@@ -175,7 +175,7 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
                       ("goal", goal)):
         if val is None:
             raise ValueError(f"plan: {name} is required (or give a Problem)")
-    planner = (planner or "rrtstar").lower()
+    planner = (planner or "lattice").lower()
     if planner not in PLANNERS:
         raise ValueError(f"planner = {planner!r} is not known (accepted: {', '.join(PLANNERS)})")
     space = space.lower()

@@ -4,8 +4,8 @@ The transcription is a strategy object (``Collocation(intervals=..., degree=...)
 ``TransientCollocation`` when the problem's ``[model]`` says ``type = "transient"``);
 the initial guess is pluggable (an ``InitialGuess``; default: ``default_guess``, or the OMPL seed
 of ``trackopt.planners.seed_guess`` when the problem has a ``[seed]`` table and that module
-exists; when a quasi-steady seeded solve does not end optimal, the default guess is tried as
-well). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can hold)
+exists; when a quasi-steady seeded solve does not end optimal, the OMPL RRT* seed (after a
+lattice seed) and the default guess are tried in turn). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can hold)
 are answered "infeasible" before any NLP is built.
 """
 
@@ -32,7 +32,7 @@ def _transcription_for(problem):
     raise ValueError(f"solver.transcription = {problem.solver.transcription!r} is not known")
 
 
-def _seed(problem):
+def _seed(problem, **plan_options):
     """(guess or None, note, seed path as a plain dict or None)."""
     try:
         planners = importlib.import_module("trackopt.planners")
@@ -43,7 +43,7 @@ def _seed(problem):
     if fn is None:
         return None, "trackopt.planners has no plan_and_seed: default guess used", None
     try:
-        path, guess = fn(problem)
+        path, guess = fn(problem, **plan_options)
     except Exception as exc:  # noqa: BLE001 - a failed seed falls back, and says why
         return None, f"OMPL seed failed ({type(exc).__name__}: {exc}): default guess used", None
     return guess, "", path.to_dict()
@@ -83,16 +83,33 @@ def solve(problem, guess=None, transcription=None):
         guess = default_guess(problem)
     result = transcription.solve(problem, guess)
     if seeded and result.status != "optimal" and problem.model.type == "quasi_steady":
-        # a seed that leads IPOPT astray is no proof: try the default guess too (on the 20
-        # Jacksboro benchmark pairs the seeded solve failed on one that the straight start solved;
-        # not for the transient model, whose failed solves already take many minutes)
-        alt = transcription.solve(problem, default_guess(problem))
-        if alt.status == "optimal":
-            note = (f"the OMPL-seeded solve ended {result.status} ({result.message[:120]}); fell "
-                    "back to the default guess, which solved it")
-            result = alt
+        # a seed that leads IPOPT astray is no proof: try the other starts too, in turn (on the 20
+        # Jacksboro benchmark pairs the lattice-seeded solve failed on ones that the OMPL seed or
+        # the straight start solved); not for the transient model, whose failed solves already
+        # take many minutes
+        planner = seed_path["planner"] if seed_path else ""
+        others = [("the OMPL RRT* seed", "rrtstar")] if planner == "lattice" else []
+        others.append(("the default guess", None))
+        tried = []
+        for label, alt_planner in others:
+            if alt_planner is not None:
+                alt_guess, alt_note, alt_path = _seed(problem, planner=alt_planner)
+                if alt_guess is None:
+                    tried.append(f"{label} could not be made ({alt_note})")
+                    continue
+            else:
+                alt_guess, alt_path = default_guess(problem), None
+            alt = transcription.solve(problem, alt_guess)
+            if alt.status == "optimal":
+                note = (f"the {planner or 'OMPL'}-seeded solve ended {result.status} "
+                        f"({result.message[:120]}); " + "".join(f"{t}; " for t in tried)
+                        + f"fell back to {label}, which solved it")
+                result = alt
+                seed_path = alt_path or seed_path
+                break
+            tried.append(f"{label} also ended {alt.status}")
         else:
-            note = (note + "; " if note else "") + (f"the default guess also ended {alt.status}")
+            note = (note + "; " if note else "") + "; ".join(tried)
     if note:
         result.stats["seed_note"] = note
     if seed_path is not None:
