@@ -1,17 +1,20 @@
 """Seeded vs straight-line starts on generated Jacksboro routes (issue 5).
 
 For ``--pairs`` start/goal pairs drawn (numpy seed 0) from gentle cells (< 15 deg) of a 4 km x 4 km
-window of the Jacksboro DEM, 1.5-3 km apart, each solved twice with the same problem: from the OMPL
-seed (``trackopt.planners.seed_guess``: RRT*, ``--seed-time`` s) and from the default guess of the
-OCP layer (a Hermite curve start -> goal, i.e. the straight-line start). Prints per-pair rows and a
-table: success rate, median energy where both succeed, median plan + solve time. The objective is
-energy plus time valued at ``--time-weight`` W (2 kW, as the shipped ridge route); "success" is
-status "optimal" (IPOPT converged and the 5x re-check holds, after the automatic mesh refinement).
-The last row is what ``trackopt.solve`` does by default on a DEM problem (the seeded solve, then
-the straight start when that does not end optimal), derived from the two columns.
+window of the Jacksboro DEM, 1.5-3 km apart, each solved once per start in ``--starts`` with the
+same problem: from a planner's seed (``trackopt.planners.seed_guess``; ``lattice``: the
+anisotropic lattice search, ``rrtstar`` etc.: OMPL with ``--seed-time`` s) and from the default
+guess of the OCP layer (``straight``: a Hermite curve start -> goal, i.e. the straight-line start).
+Prints per-pair rows and, for each seeded start against the straight one: success rate, median
+energy where both succeed, median plan + solve time. The objective is energy plus time valued at
+``--time-weight`` W (2 kW, as the shipped ridge route); "success" is status "optimal" (IPOPT
+converged and the 5x re-check holds, after the automatic mesh refinement). The "falling back"
+line is what ``trackopt.solve`` does on a DEM problem (the seeded solve; when that does not end
+optimal, after a lattice seed the RRT* seed, then the straight start), derived from the columns.
 
     python benchmarks/bench_planner.py --pairs 20 --intervals 60
-    # or in slices on separate cores, then one table:
+    # or in slices on separate cores, then one table (rows of the same pair are merged, so
+    # starts can be run separately too):
     python benchmarks/bench_planner.py --only 0-9 --rows-out a.json &
     python benchmarks/bench_planner.py --only 10-19 --rows-out b.json
     python benchmarks/bench_planner.py --summarise a.json b.json
@@ -49,6 +52,8 @@ def main(argv=None):
     ap.add_argument("--time-weight", type=float, default=2000.0,
                     help="W: the objective is energy + time_weight * T, as in "
                          "problems/jacksboro_ridge_energy.toml (0: pure energy, which crawls)")
+    ap.add_argument("--starts", type=str, default="lattice,rrtstar,straight",
+                    help="comma-separated starts: planner names (seeded) and/or straight")
     ap.add_argument("--only", type=str, default=None,
                     help="pairs to run, e.g. 10-19 (the pairs are always drawn in the same order, "
                          "so slices run in separate processes give the same cases)")
@@ -59,8 +64,11 @@ def main(argv=None):
     if args.summarise:
         import json
 
-        rows = [r for fn in args.summarise for r in json.load(open(fn))]
-        table(rows, args)
+        merged = {}
+        for fn in args.summarise:
+            for r in json.load(open(fn)):
+                merged.setdefault(r["pair"], {}).update(r)
+        table([merged[k] for k in sorted(merged)], args)
         return
     lo, hi = 0, args.pairs - 1
     if args.only:
@@ -90,11 +98,12 @@ def main(argv=None):
         except ValueError as exc:
             print(f"pair {k}: skipped ({exc})")
             continue
-        out = {}
-        for label in ("seeded", "straight"):
+        out = {"pair": k}
+        for label in args.starts.split(","):
             t0 = time.perf_counter()
             try:
-                guess = seed_guess(prob) if label == "seeded" else default_guess(prob)
+                guess = (default_guess(prob) if label == "straight" else
+                         seed_guess(prob, planner=label))
                 res = solve(prob, guess=guess)
                 ok, energy = res.status == "optimal", res.energy
                 cost = energy + args.time_weight * res.duration
@@ -110,46 +119,62 @@ def main(argv=None):
 
             with open(args.rows_out, "w") as fh:
                 json.dump(rows, fh)
-        s, u = out["seeded"], out["straight"]
-        print(f"pair {k:2d} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): seeded "
-              f"{'ok ' if s[0] else 'FAIL'} E {s[1] / 1e6:7.2f} MJ J {s[3] / 1e6:7.2f} MJ {s[2]:6.1f} s"
-              f" | straight {'ok ' if u[0] else 'FAIL'} E {u[1] / 1e6:7.2f} MJ J {u[3] / 1e6:7.2f} MJ"
-              f" {u[2]:6.1f} s", flush=True)
+        print(f"pair {k:2d} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): " + " | ".join(
+            f"{lab} {'ok ' if v[0] else 'FAIL'} E {v[1] / 1e6:7.2f} MJ J {v[3] / 1e6:7.2f} MJ "
+            f"{v[2]:6.1f} s" for lab, v in out.items() if lab != "pair"), flush=True)
         table(rows, args)                  # running summary (the last one is the result)
 
 
 def table(rows, args):
-    """Print the summary table of the rows so far."""
-    def col(label, i):
-        return np.array([r[label][i] for r in rows], dtype=float)
-
-    both = col("seeded", 0).astype(bool) & col("straight", 0).astype(bool)
+    """Print the summary table of the rows so far: each seeded start against the straight one."""
+    starts = [lab for lab in dict.fromkeys(k for r in rows for k in r) if lab != "pair"]
     print(f"\n{len(rows)} pairs, {args.intervals} intervals, seed time {args.seed_time:g} s")
-    print(f"{'start':>10} {'success':>8} {'median E (both ok), MJ':>24} "
-          f"{'median J = E + wT (both ok), MJ':>32} {'median plan+solve, s':>21}")
-    for label in ("seeded", "straight"):
-        succ = col(label, 0).mean() * 100 if rows else math.nan
-        e = np.median(col(label, 1)[both]) / 1e6 if both.any() else math.nan
-        j = np.median(col(label, 3)[both]) / 1e6 if both.any() else math.nan
-        print(f"{label:>10} {succ:7.0f}% {e:24.3f} {j:32.3f} {np.median(col(label, 2)):21.1f}")
-    # what trackopt.solve does on a DEM problem: the seeded solve, and the straight start when that
-    # does not end optimal (derived from the two columns: the same deterministic solves)
-    s_ok, u_ok = col("seeded", 0).astype(bool), col("straight", 0).astype(bool)
-    fb_ok = s_ok | u_ok
-    fb_t = col("seeded", 2) + np.where(s_ok, 0.0, col("straight", 2))
-    print(f"{'seeded, falling back to straight (trackopt.solve)':>10}: success "
-          f"{fb_ok.mean() * 100:.0f}%, median plan+solve {np.median(fb_t):.1f} s")
-    if both.any():
-        es, eu = col("seeded", 1)[both], col("straight", 1)[both]
-        pos = eu > 1e3                      # a pure descent can cost 0 J
-        ratio = np.median(es[pos] / eu[pos]) if pos.any() else math.nan
-        js, ju = col("seeded", 3)[both], col("straight", 3)[both]
-        jr = np.median(js / ju)
-        wins = int(np.sum(js < ju * (1 - 1e-3)))
-        losses = int(np.sum(ju < js * (1 - 1e-3)))
-        print(f"median ratio seeded / straight where both succeed: objective {jr:.3f}, energy "
-              f"{ratio:.3f} (pairs with E > 1 kJ); by more than 0.1 % in the objective the seeded "
-              f"start is cheaper on {wins} and dearer on {losses} of {int(both.sum())}")
+    if "straight" not in starts:
+        print("(no straight-line rows: nothing to compare)")
+        return
+    for lab in starts:
+        if lab == "straight":
+            continue
+        have = [r for r in rows if lab in r and "straight" in r]
+        if not have:
+            continue
+
+        def col(label, i, have=have):
+            return np.array([r[label][i] for r in have], dtype=float)
+
+        s_ok, u_ok = col(lab, 0).astype(bool), col("straight", 0).astype(bool)
+        both = s_ok & u_ok
+        print(f"\n{lab} seed vs straight line, {len(have)} pairs")
+        print(f"{'start':>10} {'success':>8} {'median E (both ok), MJ':>24} "
+              f"{'median J = E + wT (both ok), MJ':>32} {'median plan+solve, s':>21}")
+        for label in (lab, "straight"):
+            succ = col(label, 0).mean() * 100
+            e = np.median(col(label, 1)[both]) / 1e6 if both.any() else math.nan
+            j = np.median(col(label, 3)[both]) / 1e6 if both.any() else math.nan
+            print(f"{label:>10} {succ:7.0f}% {e:24.3f} {j:32.3f} {np.median(col(label, 2)):21.1f}")
+        # what trackopt.solve does on a DEM problem: the seeded solve, and the straight start
+        # when that does not end optimal (derived from the two columns: the same deterministic
+        # solves)
+        chain = [lab] + (["rrtstar"] if lab == "lattice" and all("rrtstar" in r for r in have)
+                         else []) + ["straight"]
+        done = np.zeros(len(have), bool)
+        fb_t = np.zeros(len(have))
+        for c in chain:
+            fb_t += np.where(done, 0.0, col(c, 2))
+            done |= col(c, 0).astype(bool)
+        print(f"{lab + ', falling back to ' + ', then '.join(chain[1:]) + ' (trackopt.solve)':>10}: "
+              f"success {done.mean() * 100:.0f}%, median plan+solve {np.median(fb_t):.1f} s")
+        if both.any():
+            es, eu = col(lab, 1)[both], col("straight", 1)[both]
+            pos = eu > 1e3                      # a pure descent can cost 0 J
+            ratio = np.median(es[pos] / eu[pos]) if pos.any() else math.nan
+            js, ju = col(lab, 3)[both], col("straight", 3)[both]
+            wins = int(np.sum(js < ju * (1 - 1e-3)))
+            losses = int(np.sum(ju < js * (1 - 1e-3)))
+            print(f"median ratio {lab} / straight where both succeed: objective "
+                  f"{np.median(js / ju):.3f}, energy {ratio:.3f} (pairs with E > 1 kJ); by more "
+                  f"than 0.1 % in the objective the {lab} start is cheaper on {wins} and dearer "
+                  f"on {losses} of {int(both.sum())}")
 
 
 if __name__ == "__main__":
