@@ -23,7 +23,7 @@ A deterministic global search of the same cost model the OMPL planners use (DESI
 Why it exists: on 4 km windows of the Jacksboro DEM the sampling planners, stopped after the
 1-2 s seed budget, return detours. RRT* (300 iterations) put benchmark pair 19 at 109.5 MJ of
 planning cost and more iterations did not help (1200: 120.6 MJ; its own edge estimate is coarse,
-see ``_Objective.motionCost``); this search finds 70.4 MJ in 0.5 s, and the OCP seeded from it
+see ``_Objective.motionCost``); this search finds 72.8 MJ in 0.6 s, and the OCP seeded from it
 reached J = 65.6 MJ against 84.3 MJ from the RRT* seed and 82.3 MJ from the straight line.
 
 What it simplifies: a turn is costed but not checked (the swept headings may not be holdable, and
