@@ -113,3 +113,18 @@ def test_check_valid_file_exits_0_and_notes_hopeless(tmp_path, capsys):
     assert "valid problem" in capsys.readouterr().out
     assert main(["check", str(ROOT / "problems" / "impossible_climb.toml")]) == 0
     assert "infeasible before solving" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("planner,line", [("lattice", "seed: lattice search"),
+                                          ("rrtstar", "seed: OMPL rrtstar in")])
+def test_seeded_solve_says_which_planner_seeded_it(tmp_path, capsys, planner, line):
+    pytest.importorskip("ompl")
+    text = GOOD.replace("[solver]", "[limits.corridor]\nx_min = -30.0\nx_max = 30.0\n"
+                        "y_min = -10.0\ny_max = 50.0\n[solver]")
+    text += f'[seed]\nplanner = "{planner}"\ntime = 0.5\n'
+    out_png = tmp_path / "r.png"
+    code = main(["solve", _file(tmp_path, text), "--plot", str(out_png)])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert "status: optimal" in out and line in out and "OMPL lattice" not in out
+    assert out_png.stat().st_size > 10_000             # the plot draws the seed beside the optimum

@@ -44,8 +44,12 @@ def run(args) -> int:
     print(result.summary())
     if result.stats.get("seed_path"):
         sp = result.stats["seed_path"]
-        print(f"seed: OMPL {sp.get('planner')} in {sp.get('space')} space, "
-              f"{sp.get('plan_time', 0.0):.2f} s, rng_seed {sp.get('rng_seed')}")
+        if sp.get("space") == "lattice":
+            print(f"seed: lattice search, {sp.get('plan_time', 0.0):.2f} s, planning cost "
+                  f"{sp.get('cost', 0.0):.4g}")
+        else:
+            print(f"seed: OMPL {sp.get('planner')} in {sp.get('space')} space, "
+                  f"{sp.get('plan_time', 0.0):.2f} s, rng_seed {sp.get('rng_seed')}")
     if result.stats.get("seed_note"):
         print(f"seed: {result.stats['seed_note']}")
     if args.json:
