@@ -7,7 +7,7 @@ A ``Problem`` is a frozen dataclass of frozen parts, all in SI units and radians
 * ``start`` (``Pose``: x, y in m, planar yaw in rad from +x counter-clockwise, speed in m/s) and
   ``goal`` (``Goal``: x, y; yaw and speed optional, free when None);
 * ``objective`` (``Objective``: "energy", "time" or "weighted"), ``limits`` (``Limits``),
-  ``solver`` (``SolverOptions``), optionally ``seed`` (``SeedOptions``, the OMPL seed) and
+  ``solver`` (``SolverOptions``), optionally ``seed`` (``SeedOptions``, the planned seed) and
   ``model`` (``ModelOptions``: the quasi-steady model, default, or the transient 3-DOF model).
 
 Problem files (``trackopt.load_problem``) state the same in TOML with degrees under ``_deg`` keys.

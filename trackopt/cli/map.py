@@ -20,7 +20,8 @@ def register(sub):
     p.add_argument("--plot", metavar="OUT.png", help="draw the map over a hillshade")
     p.add_argument("--speed", type=float, default=None, help="nominal speed, m/s (default: the "
                    "planner's, half the speed cap up to 3 m/s)")
-    p.add_argument("--path", action="store_true", help="also plan the OMPL seed path and draw it")
+    p.add_argument("--path", action="store_true", help="also plan the seed path (the problem's [seed] planner, default "
+                   "the lattice search) and draw it")
     p.set_defaults(run=run)
 
 
@@ -78,7 +79,8 @@ def run(args) -> int:
             from ..planners import plan
 
             gp = plan(problem, tmap=None)
-            paths.append((gp.x, gp.y, f"OMPL {gp.planner} seed"))
+            paths.append((gp.x, gp.y, "lattice seed" if gp.planner == "lattice"
+                          else f"OMPL {gp.planner} seed"))
         plot_traversability(tmap, args.plot, title=f"{problem.name}: traversability",
                             paths=paths, start=(problem.start.x, problem.start.y),
                             goal=(problem.goal.x, problem.goal.y),

@@ -1,4 +1,5 @@
-"""Geometric planners that seed the OCP (DESIGN §8): ``plan`` (OMPL, slope-aware),
+"""Geometric planners that seed the OCP (DESIGN §8): ``plan`` (slope-aware: the lattice search of
+``lattice`` by default, or an OMPL planner),
 ``seed`` (path -> time-parametrised ``InitialGuess``), ``seed_guess`` (both, for the solver).
 
 OMPL is imported only when a plan is made, so ``import trackopt.planners`` stays cheap.

@@ -2,8 +2,8 @@
 
 The transcription is a strategy object (``Collocation(intervals=..., degree=...)``; rockit style;
 ``TransientCollocation`` when the problem's ``[model]`` says ``type = "transient"``);
-the initial guess is pluggable (an ``InitialGuess``; default: ``default_guess``, or the OMPL seed
-of ``trackopt.planners.seed_guess`` when the problem has a ``[seed]`` table and that module
+the initial guess is pluggable (an ``InitialGuess``; default: ``default_guess``, or the planned seed
+(lattice or OMPL) of ``trackopt.planners.seed_guess`` when the problem has a ``[seed]`` table and that module
 exists; when a quasi-steady seeded solve does not end optimal, the OMPL RRT* seed (after a
 lattice seed) and the default guess are tried in turn). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can hold)
 are answered "infeasible" before any NLP is built.
@@ -45,7 +45,7 @@ def _seed(problem, **plan_options):
     try:
         path, guess = fn(problem, **plan_options)
     except Exception as exc:  # noqa: BLE001 - a failed seed falls back, and says why
-        return None, f"OMPL seed failed ({type(exc).__name__}: {exc}): default guess used", None
+        return None, f"seed planning failed ({type(exc).__name__}: {exc}): default guess used", None
     return guess, "", path.to_dict()
 
 
