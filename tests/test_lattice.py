@@ -113,3 +113,17 @@ def test_problem_files_accept_exactly_the_planners_plan_runs():
     from trackopt.problem import SEED_PLANNERS
 
     assert set(SEED_PLANNERS) == set(PLANNERS)
+
+
+def test_a_large_window_is_searched_on_every_kth_cell(dem, monkeypatch):
+    """Beyond MAX_CELLS cells the lattice takes every k-th cell as a node (the whole Jacksboro
+    DEM has 139 k cells: 35 M edges at full resolution); the path still joins start and goal,
+    and on the ridge route it costs within 10 % of the full-resolution one."""
+    import trackopt.planners.lattice as lat
+
+    full = _ridge(dem, "lattice")
+    monkeypatch.setattr(lat, "MAX_CELLS", 300)        # 2520 cells -> every 3rd
+    coarse = _ridge(dem, "lattice")
+    assert (coarse.x[-1], coarse.y[-1]) == pytest.approx((17800, 4700), abs=1e-9)
+    assert not np.array_equal(coarse.x, full.x)
+    assert full.cost * 0.9 <= coarse.cost <= full.cost * 1.1

@@ -2,8 +2,9 @@
 
 A deterministic global search of the same cost model the OMPL planners use (DESIGN §8):
 
-* nodes: the cells of the ``TraversabilityMap`` inside the planning window (a DEM's own samples),
-  plus the start and the goal, each joined to the cells within ``CONNECT_RADIUS`` cells;
+* nodes: the cells of the ``TraversabilityMap`` inside the planning window (a DEM's own samples;
+  every k-th of them beyond ``MAX_CELLS``), plus the start and the goal, each joined to the
+  cells within ``CONNECT_RADIUS`` cells;
 * edges: 16-connected (the 8 neighbours and the 8 knight moves, so bearings every 22.5-26.6 deg);
   an edge is a straight drive at its bearing, valid where the straight-driving margin at that
   bearing is >= ``clearance`` at every sub-step of half a cell and it misses every obstacle;
@@ -43,6 +44,10 @@ MOVES = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1),
          (2, 1), (1, 2), (-1, 2), (-2, 1), (-2, -1), (-1, -2), (1, -2), (2, -1))
 #: The start and the goal are joined to the cells within this many cell sizes.
 CONNECT_RADIUS = 2.5
+#: Largest number of lattice cells (nodes / 16); a larger window is searched on every k-th cell.
+#: (the 4 km x 4 km Jacksboro window has 2520 cells; the whole DEM 139 k, which at full resolution
+#: would be a graph of 35 M edges)
+MAX_CELLS = 10000
 #: Chaikin corner-cutting passes applied to the shortcut polyline.
 SMOOTHING_PASSES = 3
 #: The shortcut looks this many vertices ahead (the lattice path has tens of vertices).
@@ -98,6 +103,15 @@ def lattice_plan(tmap, win, obstacles, start, goal, *, objective="energy", speed
 
     edge = _EdgeCost(tmap, obstacles, clearance, objective, speed, time_weight)
     xs, ys = np.asarray(tmap.x, float), np.asarray(tmap.y, float)
+    xs = xs[(xs >= win[0]) & (xs <= win[1])]
+    ys = ys[(ys >= win[2]) & (ys <= win[3])]
+    if xs.size < 2 or ys.size < 2:
+        raise PlanningError(f"lattice: the window x {win[0]:g}..{win[1]:g} m, y {win[2]:g}..{win[3]:g} m "
+                            "holds fewer than 2 x 2 map cells")
+    # on a large window every stride-th cell is a node (the edges are still costed and checked
+    # on half-cell sub-steps of the map), so the graph stays below MAX_CELLS x 16 nodes
+    stride = max(1, math.ceil(math.sqrt(xs.size * ys.size / MAX_CELLS)))
+    xs, ys = xs[::stride], ys[::stride]
     nx, ny = xs.size, ys.size
     rows_i, cols_j = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
     inside = ((xs[cols_j] >= win[0]) & (xs[cols_j] <= win[1]) &
