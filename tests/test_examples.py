@@ -80,3 +80,13 @@ def test_api_tour_runs_and_its_traverse_is_optimal(tmp_path):
     assert "status: optimal" in p.stdout and "nan" not in p.stdout.lower()
     for name in ("api_tour_forces.png", "api_tour_traverse.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_dem_route_example_plans_solves_and_draws(tmp_path):
+    pytest.importorskip("ompl")
+    env = dict(os.environ, MPLBACKEND="Agg")
+    p = subprocess.run([sys.executable, str(EXAMPLES / "dem_route.py"), "--out", str(tmp_path), "--quick"],
+                       capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "lattice" in p.stdout and " optimal " in p.stdout and "nan" not in p.stdout.lower()
+    assert (tmp_path / "dem_route.png").stat().st_size > 10_000
