@@ -127,3 +127,12 @@ def test_a_large_window_is_searched_on_every_kth_cell(dem, monkeypatch):
     assert (coarse.x[-1], coarse.y[-1]) == pytest.approx((17800, 4700), abs=1e-9)
     assert not np.array_equal(coarse.x, full.x)
     assert full.cost * 0.9 <= coarse.cost <= full.cost * 1.1
+
+
+def test_shortcut_of_vertices_that_do_not_chain_is_none():
+    from trackopt.planners.lattice import _shortcut
+
+    px, py = np.array([0.0, 1.0, 2.0]), np.array([0.0, 0.0, 0.0])
+    assert _shortcut(lambda x1, y1, x2, y2: np.full(np.shape(x2), np.inf), px, py) is None
+    qx, qy, cost = _shortcut(lambda x1, y1, x2, y2: np.hypot(x2 - x1, y2 - y1), px, py)
+    assert qx.tolist() == [0.0, 2.0] and cost == pytest.approx(2.0)

@@ -190,7 +190,8 @@ def lattice_plan(tmap, win, obstacles, start, goal, *, objective="energy", speed
     seq = seq[::-1]
     px = np.array([start[0] if k == S else goal[0] if k == G else xs[(k // nh) % nx] for k in seq])
     py = np.array([start[1] if k == S else goal[1] if k == G else ys[(k // nh) // nx] for k in seq])
-    qx, qy, cost = _shortcut(edge, px, py)
+    short = _shortcut(edge, px, py)
+    qx, qy, cost = short if short is not None else (px, py, float(dist[G]))
     x, y = _smooth(qx, qy, edge.step)
     yaw = np.unwrap(np.arctan2(np.gradient(y), np.gradient(x)))
     return x, y, yaw, cost, float(dist[G])
@@ -198,7 +199,9 @@ def lattice_plan(tmap, win, obstacles, start, goal, *, objective="energy", speed
 
 def _shortcut(edge, px, py):
     """Cheapest subsequence of the vertices (DAG shortest path, each link a valid straight
-    motion); the consecutive links are the lattice's own edges, so a path always exists."""
+    motion), as (x, y, cost); None if the vertices do not chain (the consecutive links are the
+    lattice's own edges, but a batch of longer links is sampled more finely, which could in
+    principle flag one of them; the lattice path is then kept as it is)."""
     P = px.size
     best = np.full(P, np.inf)
     prev = np.full(P, -1)
@@ -209,6 +212,8 @@ def _shortcut(edge, px, py):
         better = c < best[js] * (1.0 - 1e-12)        # (inf stays inf: no nan)
         best[js[better]] = c[better]
         prev[js[better]] = i
+    if not np.isfinite(best[-1]):
+        return None
     keep = [P - 1]
     while keep[-1] != 0:
         keep.append(int(prev[keep[-1]]))
