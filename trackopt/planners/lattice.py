@@ -114,8 +114,6 @@ def lattice_plan(tmap, win, obstacles, start, goal, *, objective="energy", speed
     xs, ys = xs[::stride], ys[::stride]
     nx, ny = xs.size, ys.size
     rows_i, cols_j = np.meshgrid(np.arange(ny), np.arange(nx), indexing="ij")
-    inside = ((xs[cols_j] >= win[0]) & (xs[cols_j] <= win[1]) &
-              (ys[rows_i] >= win[2]) & (ys[rows_i] <= win[3]))
     nh = len(MOVES)
     dxc, dyc = float(xs[1] - xs[0]), float(ys[1] - ys[0])
     bearings = np.array([math.atan2(di * dyc, dj * dxc) for dj, di in MOVES])
@@ -133,8 +131,7 @@ def lattice_plan(tmap, win, obstacles, start, goal, *, objective="energy", speed
     every = np.arange(nh)
     for h, (dj, di) in enumerate(MOVES):
         i2, j2 = rows_i + di, cols_j + dj
-        m = inside & (i2 >= 0) & (i2 < ny) & (j2 >= 0) & (j2 < nx)
-        m[m] &= inside[i2[m], j2[m]]
+        m = (i2 >= 0) & (i2 < ny) & (j2 >= 0) & (j2 < nx)
         a_i, a_j, b_i, b_j = rows_i[m], cols_j[m], i2[m], j2[m]
         c = edge(xs[a_j], ys[a_i], xs[b_j], ys[b_i])
         ok = np.isfinite(c)
@@ -148,7 +145,7 @@ def lattice_plan(tmap, win, obstacles, start, goal, *, objective="energy", speed
                     * per_metre[:, None]).ravel())
     cell = min(abs(dxc), abs(dyc))
     for p, outgoing in ((start, True), (goal, False)):
-        near = inside & (np.hypot(xs[cols_j] - p[0], ys[rows_i] - p[1]) <= CONNECT_RADIUS * cell)
+        near = (np.hypot(xs[cols_j] - p[0], ys[rows_i] - p[1]) <= CONNECT_RADIUS * cell)
         ii, jj = rows_i[near], cols_j[near]
         px, py = np.full(ii.size, p[0]), np.full(ii.size, p[1])
         c = edge(px, py, xs[jj], ys[ii]) if outgoing else edge(xs[jj], ys[ii], px, py)
