@@ -136,3 +136,27 @@ def test_shortcut_of_vertices_that_do_not_chain_is_none():
     assert _shortcut(lambda x1, y1, x2, y2: np.full(np.shape(x2), np.inf), px, py) is None
     qx, qy, cost = _shortcut(lambda x1, y1, x2, y2: np.hypot(x2 - x1, y2 - y1), px, py)
     assert qx.tolist() == [0.0, 2.0] and cost == pytest.approx(2.0)
+
+
+def test_a_lattice_that_finds_no_path_hands_over_to_the_ompl_seed(monkeypatch):
+    """The fallback chain also covers planning: when the lattice finds no path, ``solve`` plans
+    with RRT* before falling back to the default guess."""
+    import trackopt.planners as planners
+    from trackopt.problem import Goal, Pose, Problem, SeedOptions, SolverOptions
+    from trackopt.solvers import solve
+
+    real = planners.plan_and_seed
+
+    def no_lattice(problem, **kw):
+        if kw.get("planner") == "lattice":
+            raise PlanningError("lattice: no path (forced)")
+        return real(problem, **kw)
+
+    monkeypatch.setattr(planners, "plan_and_seed", no_lattice)
+    prob = Problem(VEH, t.soils["dry_sand"], Plane(math.radians(5.0)), Pose(0.0, 0.0, math.pi / 2, 1.0),
+                   Goal(20.0, 60.0), solver=SolverOptions(intervals=20), seed=SeedOptions("lattice"))
+    res = solve(prob)
+    assert res.status == "optimal", res.message
+    assert "OMPL rrtstar" in res.stats["initial_guess"]
+    assert "the lattice seed could not be made" in res.stats["seed_note"]
+    assert res.stats["seed_path"]["planner"] == "rrtstar"

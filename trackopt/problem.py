@@ -324,6 +324,13 @@ SEED_PLANNERS = ("lattice", "rrtstar", "informedrrtstar", "bitstar", "prmstar", 
                  "sorrtstar", "fmt", "bfmt", "aorrtc", "prm", "rrt")
 
 
+def seed_label(planner: str) -> str:
+    """How results, plots and the CLI name a seed: "lattice seed" or "OMPL <planner> seed"."""
+    if planner == "lattice":
+        return "lattice seed"
+    return f"OMPL {'RRT*' if planner == 'rrtstar' else planner} seed"
+
+
 @dataclass(frozen=True)
 class SeedOptions:
     """Request for a planned initial guess: planner name, planning time (s) and RNG seed.

@@ -77,10 +77,10 @@ def run(args) -> int:
         paths = []
         if args.path:
             from ..planners import plan
+            from ..problem import seed_label
 
             gp = plan(problem, tmap=None)
-            paths.append((gp.x, gp.y, "lattice seed" if gp.planner == "lattice"
-                          else f"OMPL {gp.planner} seed"))
+            paths.append((gp.x, gp.y, seed_label(gp.planner)))
         plot_traversability(tmap, args.plot, title=f"{problem.name}: traversability",
                             paths=paths, start=(problem.start.x, problem.start.y),
                             goal=(problem.goal.x, problem.goal.y),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..problem import seed_label
 from ._fig import new_figure, save
 
 
@@ -33,8 +34,7 @@ def plot_result(result, path=None):
     seed_path = result.stats.get("seed_path")
     if seed_path:
         ax.plot(seed_path["x"], seed_path["y"], "--", color="C1", lw=1.2, zorder=2,
-                label=("lattice seed" if seed_path.get("planner") == "lattice"
-                       else f"OMPL seed ({seed_path.get('planner', '')})"))
+                label=seed_label(seed_path.get("planner", "")))
     if prob is not None:
         ax.plot([prob.start.x], [prob.start.y], "go", ms=8, label="start")
         ax.plot([prob.goal.x], [prob.goal.y], "r*", ms=12, label="goal")

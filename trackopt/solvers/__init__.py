@@ -4,8 +4,9 @@ The transcription is a strategy object (``Collocation(intervals=..., degree=...)
 ``TransientCollocation`` when the problem's ``[model]`` says ``type = "transient"``);
 the initial guess is pluggable (an ``InitialGuess``; default: ``default_guess``, or the planned seed
 (lattice or OMPL) of ``trackopt.planners.seed_guess`` when the problem has a ``[seed]`` table and that module
-exists; when a quasi-steady seeded solve does not end optimal, the OMPL RRT* seed (after a
-lattice seed) and the default guess are tried in turn). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can hold)
+exists; when a quasi-steady seeded solve does not end optimal, or a planner finds no path,
+the next start is tried: after a lattice seed the OMPL RRT* seed (``FALLBACK_SEEDS``), then
+the default guess). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can hold)
 are answered "infeasible" before any NLP is built.
 """
 
@@ -33,20 +34,26 @@ def _transcription_for(problem):
 
 
 def _seed(problem, **plan_options):
-    """(guess or None, note, seed path as a plain dict or None)."""
+    """(guess or None, why not, seed path as a plain dict or None)."""
     try:
         planners = importlib.import_module("trackopt.planners")
     except ImportError:
-        return None, "no OMPL seeder installed (trackopt.planners missing): default guess used", None
+        return None, "no seed planner installed (trackopt.planners missing)", None
 
     fn = getattr(planners, "plan_and_seed", None)
     if fn is None:
-        return None, "trackopt.planners has no plan_and_seed: default guess used", None
+        return None, "trackopt.planners has no plan_and_seed", None
     try:
         path, guess = fn(problem, **plan_options)
     except Exception as exc:  # noqa: BLE001 - a failed seed falls back, and says why
-        return None, f"seed planning failed ({type(exc).__name__}: {exc}): default guess used", None
+        return None, f"seed planning failed ({type(exc).__name__}: {exc})", None
     return guess, "", path.to_dict()
+
+
+#: Starts tried after the requested seed when a seeded quasi-steady solve does not end optimal
+#: (then the default guess): on the 20 Jacksboro benchmark pairs the lattice-seeded solve failed
+#: on one (pair 12) that the RRT* seed solved.
+FALLBACK_SEEDS = {"lattice": ("rrtstar",)}
 
 
 def _seeded_by_default(problem) -> bool:
@@ -60,7 +67,7 @@ def _seeded_by_default(problem) -> bool:
 def solve(problem, guess=None, transcription=None):
     """Solve a traverse problem; returns a ``trackopt.Result`` (never raises on an infeasible or
     failed solve; raises ``ValueError`` on bad arguments)."""
-    from ..problem import Problem
+    from ..problem import Problem, seed_label
     from ..result import hopeless_result
 
     if not isinstance(problem, Problem):
@@ -75,43 +82,36 @@ def solve(problem, guess=None, transcription=None):
     why = hopeless(problem)
     if why is not None:
         return hopeless_result(problem, why)
-    note, seed_path, seeded = "", None, False
-    if guess is None and (problem.seed is not None or _seeded_by_default(problem)):
-        guess, note, seed_path = _seed(problem)
-        seeded = guess is not None
-    if guess is None:
-        guess = default_guess(problem)
-    result = transcription.solve(problem, guess)
-    if seeded and result.status != "optimal" and problem.model.type == "quasi_steady":
-        # a seed that leads IPOPT astray is no proof: try the other starts too, in turn (on the 20
-        # Jacksboro benchmark pairs the lattice-seeded solve failed on ones that the OMPL seed or
-        # the straight start solved); not for the transient model, whose failed solves already
-        # take many minutes
-        planner = seed_path["planner"] if seed_path else ""
-        others = [("the OMPL RRT* seed", "rrtstar")] if planner == "lattice" else []
-        others.append(("the default guess", None))
-        tried = []
-        for label, alt_planner in others:
-            if alt_planner is not None:
-                alt_guess, alt_note, alt_path = _seed(problem, planner=alt_planner)
-                if alt_guess is None:
-                    tried.append(f"{label} could not be made ({alt_note})")
-                    continue
-            else:
-                alt_guess, alt_path = default_guess(problem), None
-            alt = transcription.solve(problem, alt_guess)
-            if alt.status == "optimal":
-                note = (f"the {planner or 'OMPL'}-seeded solve ended {result.status} "
-                        f"({result.message[:120]}); " + "".join(f"{t}; " for t in tried)
-                        + f"fell back to {label}, which solved it")
-                result = alt
-                seed_path = alt_path or seed_path
-                break
-            tried.append(f"{label} also ended {alt.status}")
+    if guess is not None or not (problem.seed is not None or _seeded_by_default(problem)):
+        return transcription.solve(problem, guess if guess is not None else default_guess(problem))
+    # the seeded starts in turn, then the default guess: a seed that leads IPOPT astray (or a
+    # planner that finds no path) is no proof; the transient model is not retried after a solve,
+    # whose failures already take many minutes
+    first = problem.seed.planner if problem.seed is not None else "lattice"
+    retry = problem.model.type == "quasi_steady"
+    notes, result, seed_path = [], None, None
+    for planner in (first, *FALLBACK_SEEDS.get(first, ()), None):
+        if planner is None:
+            guess, path, label = default_guess(problem), None, "the default guess"
+            if result is None:
+                notes.append("default guess used")
         else:
-            note = (note + "; " if note else "") + "; ".join(tried)
-    if note:
-        result.stats["seed_note"] = note
+            label = f"the {seed_label(planner)}"
+            guess, why, path = _seed(problem, planner=planner)
+            if guess is None:
+                notes.append(f"{label} could not be made: {why}")
+                continue
+        attempt = transcription.solve(problem, guess)
+        if result is None:
+            result, seed_path = attempt, path
+        elif attempt.status == "optimal":
+            notes.append(f"fell back to {label}, which solved it")
+            result, seed_path = attempt, path or seed_path
+        if attempt.status == "optimal" or not retry:
+            break
+        notes.append(f"{label} ended {attempt.status} ({attempt.message[:120]})")
+    if notes:
+        result.stats["seed_note"] = "; ".join(notes)
     if seed_path is not None:
         result.stats["seed_path"] = seed_path   # drawn by Result.plot beside the optimised path
     return result
