@@ -119,8 +119,11 @@ def main(argv=None):
 
             with open(args.rows_out, "w") as fh:
                 json.dump(rows, fh)
+        def mj(v):
+            return f"{v / 1e6:7.2f}" if math.isfinite(v) else "      -"    # (no seed: no value)
+
         print(f"pair {k:2d} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): " + " | ".join(
-            f"{lab} {'ok ' if v[0] else 'FAIL'} E {v[1] / 1e6:7.2f} MJ J {v[3] / 1e6:7.2f} MJ "
+            f"{lab} {'ok ' if v[0] else 'FAIL'} E {mj(v[1])} MJ J {mj(v[3])} MJ "
             f"{v[2]:6.1f} s" for lab, v in out.items() if lab != "pair"), flush=True)
         table(rows, args)                  # running summary (the last one is the result)
 
@@ -151,7 +154,8 @@ def table(rows, args):
             succ = col(label, 0).mean() * 100
             e = np.median(col(label, 1)[both]) / 1e6 if both.any() else math.nan
             j = np.median(col(label, 3)[both]) / 1e6 if both.any() else math.nan
-            print(f"{label:>10} {succ:7.0f}% {e:24.3f} {j:32.3f} {np.median(col(label, 2)):21.1f}")
+            e, j = (f"{v:.3f}" if math.isfinite(v) else "-" for v in (e, j))   # "-": none both ok
+            print(f"{label:>10} {succ:7.0f}% {e:>24} {j:>32} {np.median(col(label, 2)):21.1f}")
         # what trackopt.solve does on a DEM problem: the seeded solve, and the straight start
         # when that does not end optimal (derived from the two columns: the same deterministic
         # solves)
@@ -171,8 +175,9 @@ def table(rows, args):
             js, ju = col(lab, 3)[both], col("straight", 3)[both]
             wins = int(np.sum(js < ju * (1 - 1e-3)))
             losses = int(np.sum(ju < js * (1 - 1e-3)))
+            ratio = f"{ratio:.3f}" if math.isfinite(ratio) else "-"
             print(f"median ratio {lab} / straight where both succeed: objective "
-                  f"{np.median(js / ju):.3f}, energy {ratio:.3f} (pairs with E > 1 kJ); by more "
+                  f"{np.median(js / ju):.3f}, energy {ratio} (pairs with E > 1 kJ); by more "
                   f"than 0.1 % in the objective the {lab} start is cheaper on {wins} and dearer "
                   f"on {losses} of {int(both.sum())}")
 
