@@ -1,6 +1,7 @@
-"""Seed 004 (Baladi & Rohani 1981): the APC (Table 1) on New Ground clay (Table 2, mapped to
-Janosi-Hanamoto by trackopt.presets.baladi_to_janosi_hanamoto): turning radius against the
-steering ratio of the Table 3 windows, and a test-107-like transient run."""
+"""Baladi & Rohani (1981): the APC (Table 1) on New Ground clay (Table 2, its shear stiffness G
+normalised as in AGIL and mapped to Janosi-Hanamoto by trackopt.presets.baladi_to_janosi_hanamoto):
+turning radius against the steering ratio of the Table 3 windows, and a test-107-like transient
+run."""
 
 import math
 
@@ -13,6 +14,22 @@ from trackopt.models.steady_turn import kinematic_radius, seed004_windows, stead
 APC, CLAY = trackopt.vehicles["apc"], trackopt.soils["new_ground_clay"]
 WINDOWS = {w["test"]: w for w in seed004_windows()}
 G_FT = 32.174
+
+
+def test_agil_normalised_shear_stiffness_and_the_K_it_implies():
+    """Baladi & Rohani (1981), footnote to §10: G (200 psi/in, shear box) times 4 in / L (L = 105 in)
+    = 7.62 psi/in; tau_max / G' = 13.1 mm (initial stiffness); the least-squares fit of the
+    exponential law to the hyperbola over the patch displacements (0-0.3 m) gives K = 29.25 mm,
+    the preset's K, and the fit barely moves beyond 0.2 m."""
+    from trackopt.presets import INCH, PSI, agil_shear_stiffness, baladi_to_janosi_hanamoto
+    G = agil_shear_stiffness(200 * PSI / INCH, APC.contact_length)
+    assert G / (PSI / INCH) == pytest.approx(200 * 4 / 105, rel=1e-12)
+    p = APC.weight / 2 / APC.contact_area
+    tau = CLAY.cohesion + p * math.tan(CLAY.friction_angle)
+    assert tau / G == pytest.approx(13.05e-3, rel=2e-3)
+    assert CLAY.shear_modulus == pytest.approx(29.25e-3, rel=1e-3)
+    K02 = baladi_to_janosi_hanamoto(5.0 * PSI, 4.06 * PSI, 0.22 / PSI, G, p, 0.2)[2]
+    assert K02 == pytest.approx(CLAY.shear_modulus, rel=5e-3)
 
 
 def test_table3_reconstruction_is_consistent_with_a_y_equals_v2_over_Rg():
@@ -35,11 +52,13 @@ def predictions():
 
 @pytest.mark.parametrize("name", list(WINDOWS))
 def test_predicted_radius_is_closer_to_the_measured_one_than_the_kinematic_radius(name, predictions):
-    """Errors (model vs measured radius, ft): 107 132 vs 156 (-15 %), 108 36 vs 64 (-44 %),
-    109a 92 vs 104 (-11 %), 109b 110 vs 121 (-10 %), 110 43 vs 83 (-48 %), 111 22 vs 34 (-34 %);
-    kinematic: -37, -57, -36, -35, -61, -50 %. The model under-predicts the radius everywhere:
-    the mapped clay (K = 0.5 mm, c = 17 kPa) slips too little; Baladi's rate-dependent strength
-    is not represented."""
+    """Errors (model vs measured radius, ft): 107 158 vs 156 (+1 %), 108 39 vs 64 (-39 %),
+    109a 93 vs 104 (-10 %), 109b 114 vs 121 (-6 %), 110 47 vs 83 (-43 %), 111 23 vs 34 (-32 %);
+    kinematic: -37, -57, -36, -35, -61, -50 %. (With the raw shear-box G, K = 1.1 mm, they were
+    -15/-44/-11/-10/-48/-34 %.) The model under-predicts the radius of the sharp turns:
+    isotropic Coulomb lateral shear gives too small a turning resistance there (see
+    test_paper_claims and examples/baladi1981_field_data.py for the lateral-resistance model and
+    the steering-ratio sensitivity)."""
     w, r = WINDOWS[name], predictions[name]
     assert r.ok, r.message
     kin = kinematic_radius(APC.tread, w["steering_ratio"])

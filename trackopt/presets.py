@@ -47,23 +47,48 @@ class PresetRegistry(Mapping):
         return f"<{self._kind} presets: {', '.join(self._items)}>"
 
 
-def baladi_to_janosi_hanamoto(A: float, M: float, N: float, G: float, pressure: float,
-                              displacement_range: float = 0.025):
-    """Map Baladi & Rohani's static soil model (seed 004 eqs. 1 and 3) to Mohr-Coulomb +
-    Janosi-Hanamoto parameters (c, phi, K), all in SI units.
+#: Length of the WES field direct-shear box, m (Baladi & Rohani 1981, footnote to §10: 4 in).
+SHEAR_BOX_LENGTH = 4 * INCH
+#: Shear-displacement range of the least-squares fit in ``baladi_to_janosi_hanamoto``, m.
+BALADI_FIT_RANGE = 0.30
 
-    Seed 004 eq. 1: tau_max(sigma) = A - M exp(-N sigma) (a curved failure envelope);
-    eq. 3: tau = G d tau_max / (tau_max + G d) (hyperbolic in the shear displacement d, with
-    initial stiffness G).
+
+def agil_shear_stiffness(G: float, track_length: float, box_length: float = SHEAR_BOX_LENGTH) -> float:
+    """Initial shear stiffness of Baladi's eq. 3 scaled from the shear box to the track, Pa/m.
+
+    Baladi & Rohani (1981), footnote to §10: "To account for the effect of the size of the shear
+    box on the shear stiffness G, the measured value of G is normalized in AGIL by multiplying it by
+    4/L (the length of the shear box = 4 in.)", L the track length in inches: G' = G b_box / L.
+    (The stiffness of a shear plate falls with its length: the displacement needed to mobilise the
+    strength grows with the sheared length.) For the APC (L = 105 in) on New Ground clay
+    (G = 200 psi/in), G' = 7.62 psi/in. G in Pa/m; lengths in m.
+    """
+    return G * box_length / track_length
+
+
+def baladi_to_janosi_hanamoto(A: float, M: float, N: float, G: float, pressure: float,
+                              displacement_range: float = BALADI_FIT_RANGE):
+    """Map Baladi & Rohani's static soil model (Baladi & Rohani 1981, eqs. 1 and 3) to
+    Mohr-Coulomb + Janosi-Hanamoto parameters (c, phi, K), all in SI units.
+
+    Eq. 1: tau_max(sigma) = A - M exp(-N sigma) (a curved failure envelope); eq. 3:
+    tau = G d tau_max / (tau_max + G d) (hyperbolic in the shear displacement d, initial stiffness
+    G; pass the stiffness AGIL uses for the track, ``agil_shear_stiffness``).
 
     The envelope is linearised at the nominal ground pressure ``pressure`` (tangent: the same
     strength *and* the same sensitivity to load transfer there): ``tan(phi) = M N exp(-N p)``,
-    ``c = tau_max(p) - p tan(phi)``. K is the least-squares fit of tau_max (1 - exp(-d/K)) to the
-    hyperbola over 0 <= d <= ``displacement_range`` (25 mm: the displacements a patch sees at the
-    slips of a turn). Matching only the initial stiffness (K = tau_max / G = 0.50 mm for the New
-    Ground clay) makes the soil about twice too stiff at those displacements (the hyperbola
-    approaches its strength slowly); the fit gives 1.11 mm and hardly depends on the range
-    (1.09-1.12 mm for 5-200 mm). A, M, c in Pa; N in 1/Pa; G in Pa/m; pressure in Pa; K in m.
+    ``c = tau_max(p) - p tan(phi)``.
+
+    K is the least-squares fit of tau_max (1 - exp(-d/K)) to the hyperbola over
+    0 <= d <= ``displacement_range``, not the initial stiffness K = tau_max / G. The two differ by
+    2.2x for the New Ground clay under the APC (13.1 mm vs 29.2 mm): the hyperbola approaches its
+    strength slowly (75 % at d = 3 tau_max/G, where the exponential with the same initial slope has
+    95 %). The track forces integrate the stress over the displacements of the whole patch, which
+    in the Table 3 turns reach 80-460 mm (median 20-130 mm per window, measured on the steady-turn
+    solutions), so the law should match the hyperbola over that range rather than at its origin.
+    The default range, 0.30 m, covers it; the fit hardly depends on it beyond 0.2 m (K = 29.18,
+    29.25, 29.25 mm for 0.2, 0.3, 0.5 m; 19.7 mm for 25 mm). A, M, c in Pa; N in 1/Pa; G in Pa/m;
+    pressure in Pa; K and the range in m.
     """
     tau = A - M * math.exp(-N * pressure)
     tan_phi = M * N * math.exp(-N * pressure)
@@ -131,8 +156,9 @@ vehicles = PresetRegistry("vehicle", {
 # Soils
 # ----------------------------------------------------------------------------------------------
 _APC_PRESSURE = _APC_W_LB * LBF / (2 * _APC_L * _APC_B_TRACK)   # nominal ground pressure, Pa
+_NG_G = agil_shear_stiffness(200 * PSI / INCH, _APC_L)     # 7.62 psi/in for the 105 in track
 _ng_c, _ng_phi, _ng_K = baladi_to_janosi_hanamoto(
-    A=5.00 * PSI, M=4.06 * PSI, N=0.22 / PSI, G=200 * PSI / INCH, pressure=_APC_PRESSURE)
+    A=5.00 * PSI, M=4.06 * PSI, N=0.22 / PSI, G=_NG_G, pressure=_APC_PRESSURE)
 
 _WONG = ("Wong, Theory of Ground Vehicles (3rd ed., 2001), Table 2.3 (after Bekker): "
          "n, k_c, k_phi, c, phi")
@@ -162,12 +188,15 @@ soils = PresetRegistry("soil", {
         cohesion=_ng_c, friction_angle=_ng_phi, shear_modulus=_ng_K, rolling_f0=0.2,
         name="new_ground_clay",
         source="seed 004 Table 2 (New Ground Area, soft plastic clay CH): static envelope "
-               "A = 5.00 psi, M = 4.06 psi, N = 0.22 1/psi, G = 200 psi/in, rolling resistance "
-               "0.2 (as printed). Mapped to Janosi-Hanamoto by baladi_to_janosi_hanamoto at the APC's "
-               f"nominal pressure {_APC_PRESSURE / PSI:.2f} psi: c = {_ng_c:.0f} Pa, "
-               f"phi = {math.degrees(_ng_phi):.2f} deg, K = {_ng_K * 1000:.2f} mm (least-squares fit of "
-               "the shear law to Baladi's hyperbola over 0-25 mm). The rate-dependent (dynamic) terms "
-               "Cd, lambda are not represented"),
+               "A = 5.00 psi, M = 4.06 psi, N = 0.22 1/psi, G = 200 psi/in (shear box), rolling "
+               "resistance 0.2 (as printed). G normalised as in AGIL (the footnote to its §10: times "
+               f"4 in / L) to {_NG_G / (PSI / INCH):.2f} psi/in for the APC's 105 in track. Mapped to "
+               "Janosi-Hanamoto by baladi_to_janosi_hanamoto at the APC's nominal pressure "
+               f"{_APC_PRESSURE / PSI:.2f} psi: c = {_ng_c:.0f} Pa, phi = {math.degrees(_ng_phi):.2f} deg, "
+               f"K = {_ng_K * 1000:.1f} mm (least-squares fit of the shear law to Baladi's hyperbola "
+               "over 0-0.3 m, the displacements of the patch in the Table 3 turns; the initial "
+               "stiffness alone would give 13.1 mm). The rate-dependent (dynamic) terms Cd, lambda "
+               "are not represented"),
     "dry_sand_bekker": Soil(
         cohesion=1040.0, friction_angle=math.radians(28.0), shear_modulus=0.025,
         n=1.1, k_c=0.99 * KN, k_phi=1528.43 * KN, rolling_f0=0.03, name="dry_sand_bekker",
