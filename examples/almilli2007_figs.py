@@ -7,8 +7,9 @@ K = 2.5 cm, track-ground friction mu = 0.4, mu_r = 0.0765).
 mu_t comes from ``trackopt.WongLateral`` (shear mu sigma (1 - exp(-j/K)) as eqs. 17-24 print it,
 moments about O1/O2 as eq. 29 prints it). The paper's comparison curve "KAR [2]" is Crosheck's
 empirical formula, whose constants E1-E3 the paper does not give; we draw seed 000's empirical
-law (eq. 19, mu_max = tan(phi), a = 0.85) instead, and say so in the legend. Curves stop where
-the theory has no steady solution (the turn centre would leave the patch): the paper reports
+law (eq. 19, a = 0.85, mu_max = tan(phi) + 2 A c / G = 0.550, the lateral capacity of both
+patches per unit weight; tan(phi) alone is 0.532) instead, and say so in the legend. Curves stop
+where the theory has no steady solution (the turn centre would leave the patch): the paper reports
 that its solver failed to converge there too ("at high vehicle velocities").
 
 Run:  python examples/almilli2007_figs.py --out DIR   (add --quick for a coarse grid)

@@ -6,7 +6,9 @@ high-speed tracked vehicle, the class seed 000 is about) on ``dry_sand`` (seed 0
 firm ground - no sinkage - with a motion-resistance coefficient 0.0765), turning left at
 V = 2 m/s on R = 10 m, well below the free turning radius R0 (~88 m here), as seed 000 §6 says
 ("the turning radius is constant and smaller than the free turning radius R0"). Lateral
-resistance: seed 000 eq. 19 (mu_max = tan(phi), a = 0.85).
+resistance: seed 000 eq. 19 with a = 0.85 and mu_max = tan(phi) + 2 A c / G, the Mohr-Coulomb
+lateral capacity of both patches per unit weight (0.550 here; tan(phi) alone, 0.532, would change
+the forces by about 3 %).
 
 Headings: psi from the uphill fall line, counter-clockwise (DESIGN §2); the vehicle starts its
 left turn climbing straight up (psi = 0), as in seed 000 Fig. 5.

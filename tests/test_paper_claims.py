@@ -5,7 +5,8 @@ Vehicle: seed 000 gives no vehicle table; we use ``tang2017`` (seed 003 Table 1,
 high-speed tracked vehicle, the class seed 000 models) on ``dry_sand`` (seed 001 Table 3, firm
 ground with motion-resistance coefficient 0.0765), left turn at V = 2 m/s on R = 10 m, far below
 the free turning radius (R0 = 87 m), as seed 000 §6 prescribes (R < R0, firm ground, constant
-speed). Lateral resistance: seed 000 eq. 19 (mu_max = tan(phi), a = 0.85).
+speed). Lateral resistance: seed 000 eq. 19 with a = 0.85 and mu_max = tan(phi) + 2 A c / G
+(``Soil.lateral_coefficient_max``: 0.550 here; tan(phi) alone is 0.532).
 
 Honest limits: the braking window at 30 deg is [100, 257] deg (paper: "100 to 250"; tolerance
 15 deg on each end). The inner track is positive on a wider window than the paper's [-70, 70]
