@@ -50,11 +50,12 @@ PAPER_DUAL = {-0.4: 4.1, -0.2: 5.57, 0.0: 9.23, 0.2: 11.38}
 
 
 def test_understeer_rises_with_the_dual_trapezoid_factor(kappa):
-    """The trend of seed 003 §5.2 is reproduced; the spread is not: ours 7.24 / 8.18 / 9.11 /
-    10.04 deg/g against the paper's 4.1 / 5.57 / 9.23 / 11.38 (k in 1/m with eq. 26 normalised to
-    mean 1; no reading of eq. 26 we tried, nor |k| up to 4/L, reaches 4.1, see the report)."""
+    """The trend of seed 003 §5.2 is reproduced; the values are not: ours -0.16 / 4.77 / 9.11 /
+    13.29 deg/g against the paper's 4.1 / 5.57 / 9.23 / 11.38 (eq. 26 as printed, k in 1/m^2;
+    k = -0.4 and +0.2 need negative pressure there, hence allow_negative; see
+    trackopt.models.pressure.DualTrapezoid)."""
     ks = sorted(PAPER_DUAL)
-    vals = [kappa("uniform" if k == 0 else f"dual:{k}") for k in ks]
+    vals = [kappa("uniform" if k == 0 else f"dual:{k}:allow_negative") for k in ks]
     assert all(np.diff(vals) > 0.5), vals
     assert vals[ks.index(0.0)] == pytest.approx(PAPER_DUAL[0.0], rel=0.05)
 
@@ -82,7 +83,7 @@ def test_yaw_velocity_gain_saturates_with_speed_for_an_understeering_vehicle():
     assert np.all(g < kinematic)
 
 
-@pytest.mark.parametrize("pressure", ["uniform", "trapezoid", "dual:0.2"])
+@pytest.mark.parametrize("pressure", ["uniform", "trapezoid", "dual:0.15"])
 def test_left_right_mirror(pressure):
     a = steady_turn(TANG, SAND, speed=12.0, speed_difference_ratio=0.06, pressure=pressure)
     b = steady_turn(TANG, SAND, speed=12.0, speed_difference_ratio=-0.06, pressure=pressure)

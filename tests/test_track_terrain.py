@@ -43,7 +43,7 @@ TURN_CASES = {
     "tang-outer": dict(veh=TANG, soil=SAND, u_t=15.49, v_t=-0.26, omega=0.24, rim_speed=15.64),
     "tang-inner": dict(veh=TANG, soil=SAND, u_t=14.81, v_t=-0.26, omega=0.24, rim_speed=14.88),
     "tang-dual": dict(veh=TANG, soil=SAND, u_t=15.49, v_t=-0.26, omega=0.24, rim_speed=15.64,
-                      pressure=DualTrapezoid(-0.4)),
+                      pressure=DualTrapezoid(-0.15)),
     "tang-trapezoid": dict(veh=TANG, soil=SAND, u_t=15.49, v_t=-0.26, omega=0.24, rim_speed=15.64,
                            pressure=Trapezoid(), centroid=-0.3),
     # Baladi's APC on clay (K = 0.5 mm: Coulomb-like, the lateral stress flips at the pivot line)

@@ -144,7 +144,7 @@ def test_simulated_steady_state_equals_steady_turn(case):
     veh, soil = (APC, CLAY) if case == "apc" else (TANG, SAND)
     kw = {}
     if case == "tang-cg-rearward-dual":
-        veh, kw = veh.replace(cg_offset=-0.2), dict(pressure="dual:0.2")
+        veh, kw = veh.replace(cg_offset=-0.2), dict(pressure="dual:0.15")
     ur, delta = 7.0, 0.08
     st = steady_turn(veh, soil, speed=ur, speed_difference_ratio=delta, speed_reference="sprocket",
                      **kw)

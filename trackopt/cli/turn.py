@@ -28,7 +28,7 @@ def register(sub):
     p.add_argument("--heading-deg", type=float, default=0.0, help="heading from the uphill fall line, deg")
     p.add_argument("--pressure", default="trapezoid",
                    help="normal pressure: uniform | trapezoid (k2 from load transfer) | "
-                        "trapezoid:K2 | dual:K (K in 1/m)")
+                        "trapezoid:K2 | dual:K (K in 1/m^2, |K| <= 4/L^2)")
     p.add_argument("--json", metavar="FILE", help="write the result as JSON ('-' for stdout)")
     p.add_argument("--plot", metavar="FILE", help="draw radius vs steering ratio and the turn")
     p.set_defaults(run=run)

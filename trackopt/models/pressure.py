@@ -1,26 +1,25 @@
-"""Normal-pressure distributions along a track's contact patch (seed 003 §3.2 and §5.2-5.3).
+"""Normal-pressure distributions along a track's contact patch (Tang et al. (2017), §3.2 and
+§5.2-5.3).
 
 A distribution is a density ``s(x)`` over the patch x in [-L/2, L/2] (x forward from the patch
 centre, m) with mean 1, so the normal pressure under a track carrying the load W is
 
-    p(x) = W / (b L) * s(x)          (seed 003 eqs. 20-21)
+    p(x) = W / (b L) * s(x)          (Tang et al. (2017), eqs. 20-21)
 
 and the patch always carries exactly W. Tang et al. neglect the variation across the width
 (b << B), and so do we. Every ``density`` accepts floats, numpy arrays and CasADi symbols.
 
 * ``Uniform``: s = 1.
-* ``Trapezoid``: s = 1 + 2 k2 x / L (seed 003 eq. 28), front/rear factor k2 in [-1, 1]; its
-  centroid is at x = k2 L / 6. With ``k2=None`` (the default of the transient model) k2 follows
-  the load: the centroid sits under the CG, moved back by the pitch load transfer
-  h (a_x + g sin(alpha) cos(psi)) / (g cos(alpha)) (DESIGN §5), i.e. k2 = 6 x_p / L, clipped
-  smoothly to [-1, 1] (past |k2| = 1 the pressure would turn negative at one end: the patch
-  would shorten, which this model does not represent).
-* ``DualTrapezoid``: s = 1 + k (|x| - L/4) (seed 003 eq. 26; k in 1/m, the slope of the two
-  diagonal lines). Normalisation: the OCR of eq. 26 reads "k x + 1 - k L/4" for x >= 0 (mirrored
-  for x < 0); that is exactly the mean-1 normalisation (the mean of |x| over the patch is L/4), so
-  the load of the patch does not depend on k. k > 0 concentrates the load at the ends, k < 0 in
-  the middle; s >= 0 needs |k| <= 4/L. ``|x|`` has a kink at x = 0, so the quadrature splits the
-  patch there (``breakpoints``).
+* ``Trapezoid``: s = 1 + 2 k2 x / L (Tang et al. (2017), eq. 28), front/rear factor k2 in
+  [-1, 1]; its centroid is at x = k2 L / 6. With ``k2=None`` (the default of the transient model)
+  k2 follows the load: the centroid sits under the CG, moved back by the pitch load transfer
+  h (a_x + g sin(alpha) cos(psi)) / (g cos(alpha)) (``trackopt.models.transient``), i.e.
+  k2 = 6 x_p / L, clipped smoothly to [-1, 1] (past |k2| = 1 the pressure would turn negative at
+  one end: the patch would shorten, which this model does not represent).
+* ``DualTrapezoid``: s = 1 + k L (|x| - L/4) (Tang et al. (2017), eq. 26 as printed; k in
+  1/m^2). See the class for the reading of the equation, its admissible range |k| <= 4/L^2 and
+  the paper's values that lie outside it. ``|x|`` has a kink at x = 0, so the quadrature splits
+  the patch there (``breakpoints``).
 """
 
 from __future__ import annotations
@@ -35,7 +34,7 @@ K2_CLIP_EPS = 1e-3
 
 @dataclass(frozen=True)
 class Uniform:
-    """Uniform pressure s(x) = 1 (seed 003 §3.2: s(x_tL) = s(x_tR) = 1)."""
+    """Uniform pressure s(x) = 1 (Tang et al. (2017), §3.2: s(x_tL) = s(x_tR) = 1)."""
 
     def density(self, x, length, centroid=0.0):
         """s(x), - ; x and length in m. ``centroid`` (m) is ignored: a uniform patch cannot move
@@ -51,7 +50,7 @@ class Uniform:
 
 @dataclass(frozen=True)
 class Trapezoid:
-    """Trapezoid s(x) = 1 + 2 k2 x / L (seed 003 eq. 28); ``k2=None``: from the centre of pressure."""
+    """Trapezoid s(x) = 1 + 2 k2 x / L (Tang et al. (2017), eq. 28); ``k2=None``: from the centre of pressure."""
 
     k2: float | None = None
 
@@ -81,27 +80,61 @@ class Trapezoid:
 
 @dataclass(frozen=True)
 class DualTrapezoid:
-    """Dual trapezoid s(x) = 1 + k (|x| - L/4), k in 1/m (seed 003 eq. 26, normalised to mean 1)."""
+    """Dual trapezoid s(x) = 1 + k L (|x| - L/4), k in 1/m^2 (Tang et al. (2017), eq. 26).
+
+    Reading of eq. 26: the OCR prints, for x >= 0 and (mirrored) x < 0, the tokens of
+    ``s(x) = k L x + 1 - k L^2 / 4`` (the fraction kL^2/4 split over three lines, the minus
+    signs lost as everywhere in that OCR); every token fits this form, which is
+    s = 1 + k L (|x| - L/4). Its mean over the patch is 1 (the mean of |x| is L/4), so the patch
+    carries its load whatever k. The diagonal lines have slope ds/dx = k L (the paper's text calls
+    k itself "the slope of the diagonal line"; the printed formula is used here). k > 0 concentrates
+    the load at the ends, k < 0 in the middle.
+
+    Admissible range: s >= 0 on the whole patch needs |k| <= 4/L^2 (0.197 1/m^2 for Tang's
+    L = 4.51 m). Three of the paper's four values lie outside it: k = -0.4 gives s = -1.03 at the
+    track ends, k = -0.2 gives s = -0.017 there and k = +0.2 gives s = -0.017 at the middle (only
+    k = 0 is admissible). The paper does not say how it treated the negative pressure; ``allow_negative=True`` evaluates the printed formula
+    anyway (the shear strength c + p tan(phi) is then negative where p < 0, i.e. those parts of the
+    patch push along the slip, which is not physical) and is meant only for reproducing the paper.
+
+    What the printed form reproduces and what it does not (55 km/h, Delta u/u = 0.05, Table 1
+    vehicle on Table 2 sand; examples/tang2017_understeer.py prints it): k = -0.4 over-steers
+    (the yaw-velocity gain rises with speed at an increasing rate and there is no steady turn
+    above about 57 km/h), as the paper's Fig. 10 text and its conclusion (2) say; the slope-k
+    reading used before (s = 1 + k (|x| - L/4), no source) cannot over-steer for any admissible k.
+    The paper's four under-steer parameters are not reproduced as one family: its steps from
+    k = -0.2 to 0 and from 0 to +0.2 differ by a factor 1.7, the model's by 0.85-1.05 at every
+    speed, and the paper gives a positive under-steer parameter (4.1 deg/g) to the k = -0.4 case
+    that it calls over-steering.
+    """
 
     k: float = 0.0
+    allow_negative: bool = False
+
+    def check(self, length):
+        """Raise ValueError if s(x) < 0 somewhere on a patch of ``length`` m (unless allowed)."""
+        limit = 4.0 / (length * length)
+        if not self.allow_negative and abs(self.k) > limit * (1 + 1e-12):
+            raise ValueError(f"DualTrapezoid.k = {self.k:g} 1/m^2 is out of range for L = {length:g} m; "
+                             f"accepted range [-{limit:.4g}, {limit:.4g}] 1/m^2 (4/L^2: s(x) >= 0)")
 
     def density(self, x, length, centroid=0.0):
-        """s(x), - ; ``centroid`` ignored (the distribution is symmetric)."""
-        if abs(self.k) > 4.0 / length + 1e-12:
-            raise ValueError(f"DualTrapezoid.k = {self.k:g} 1/m is out of range for L = {length:g} m; "
-                             f"accepted range [-{4 / length:.4g}, {4 / length:.4g}] 1/m (s(x) >= 0)")
-        return 1.0 + self.k * (s.fabs(x) - 0.25 * length)
+        """s(x), - ; x and length in m; ``centroid`` ignored (the distribution is symmetric)."""
+        self.check(length)
+        return 1.0 + self.k * length * (s.fabs(x) - 0.25 * length)
 
     def breakpoints(self, length):
         return (0.0,) if self.k != 0.0 else ()
 
     def describe(self) -> str:
-        return f"dual trapezoid k={self.k:g} 1/m"
+        return f"dual trapezoid k={self.k:g} 1/m^2" + (" (negative pressure allowed)"
+                                                       if self.allow_negative else "")
 
 
 def pressure_from_spec(spec) -> object:
     """A distribution from a short spec: a distribution object, ``"uniform"``, ``"trapezoid"``
-    (automatic k2), ``"trapezoid:K2"`` or ``"dual:K"`` (k in 1/m)."""
+    (automatic k2), ``"trapezoid:K2"``, ``"dual:K"`` (k in 1/m^2, |k| <= 4/L^2) or
+    ``"dual:K:allow_negative"`` (eq. 26 evaluated beyond that range, for the paper's values)."""
     if hasattr(spec, "density") and hasattr(spec, "breakpoints"):
         return spec   # any distribution object (duck-typed: density(x, L, centroid), breakpoints(L))
     if not isinstance(spec, str):
@@ -109,16 +142,20 @@ def pressure_from_spec(spec) -> object:
                          "Trapezoid(k2), DualTrapezoid(k), 'uniform', 'trapezoid[:k2]', 'dual:k')")
     name, _, arg = spec.partition(":")
     name = name.strip().lower()
+    arg, _, flag = arg.partition(":") if name in ("dual", "dual_trapezoid") else (arg, "", "")
+    if flag and flag.strip() != "allow_negative":
+        raise ValueError(f"pressure = {spec!r}: {flag!r} is not known (accepted: 'dual:K' or "
+                         "'dual:K:allow_negative')")
     try:
         if name == "uniform" and not arg:
             return Uniform()
         if name == "trapezoid":
             return Trapezoid(float(arg) if arg else None)
         if name in ("dual", "dual_trapezoid") and arg:
-            return DualTrapezoid(float(arg))
+            return DualTrapezoid(float(arg), allow_negative=bool(flag))
     except ValueError as exc:
         if "accepted range" in str(exc):
             raise
         raise ValueError(f"pressure = {spec!r}: {arg!r} is not a number") from None
     raise ValueError(f"pressure = {spec!r} is not known (accepted: 'uniform', 'trapezoid', "
-                     "'trapezoid:K2' with K2 in [-1, 1], 'dual:K' with K in 1/m)")
+                     "'trapezoid:K2' with K2 in [-1, 1], 'dual:K' with K in 1/m^2)")
