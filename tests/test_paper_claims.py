@@ -109,3 +109,30 @@ def test_flat_ground_inner_track_brakes_below_the_free_turning_radius(speed):
     assert np.all(fo > 0)
     wide = radii > 8.0
     assert np.all(np.diff(fo[wide]) < 0)                       # outer force grows as R shrinks
+
+
+# ----------------------------------------------------------------------------------------------
+# Tang et al. (2017), §5.2 and conclusion (2): the dual trapezoid k = -0.4 over-steers
+# ----------------------------------------------------------------------------------------------
+
+def test_tang_dual_trapezoid_k_minus_0_4_over_steers():
+    """Fig. 10's text: "When k = -0.4, the yaw velocity gain increases with the forward speed at an
+    increasing rate. The vehicle ... has over-steer characteristic." With eq. 26 as printed
+    (s = 1 + k L (|x| - L/4)) the gain rises 3.73 -> 4.81 -> 5.51 1/s at 40 / 50 / 55 km/h (an
+    increasing rate) and the steady turn ends between 58 and 60 km/h (no steady turn past a critical
+    speed). k = -0.4 lies outside the printed form's admissible range (negative pressure at the track
+    ends), hence allow_negative. The admissible k = -0.15 (load in the middle too) under-steers: its
+    gain rises at a falling rate."""
+    from trackopt.models.steady_turn import steady_turn, yaw_velocity_gain
+    veh, soil = trackopt.vehicles["tang2017"], trackopt.soils["tang_sand"]
+    kmh = np.array([40.0, 47.5, 55.0])
+    g = yaw_velocity_gain(veh, soil, speeds=kmh / 3.6, speed_difference_ratio=0.05,
+                          pressure="dual:-0.4:allow_negative")
+    assert np.all(np.diff(g) > 0) and np.diff(g, 2)[0] > 0, g
+    assert g[0] == pytest.approx(3.73, abs=0.02) and g[-1] == pytest.approx(5.51, abs=0.02)
+    past = steady_turn(veh, soil, speed=60 / 3.6, speed_difference_ratio=0.05,
+                       pressure="dual:-0.4:allow_negative")
+    assert not past.ok
+    g2 = yaw_velocity_gain(veh, soil, speeds=kmh / 3.6, speed_difference_ratio=0.05,
+                           pressure="dual:-0.15")
+    assert np.all(np.diff(g2) > 0) and np.diff(g2, 2)[0] < 0, g2
