@@ -126,8 +126,10 @@ def shear_stress_vector(soil, pressure, u_t, v_t, omega, rim_speed, x, y, length
     j = s.sqrt(jx * jx + jy * jy + (t * reg.slip) ** 2)
     vnorm = s.sqrt(vx * vx + vy * vy + reg.slip * reg.slip)
     tau_max = soil.cohesion + pressure * math.tan(soil.friction_angle)
-    h = -tau_max * s.expm1(-j / soil.shear_modulus) / vnorm
-    return -h * vx, -h * vy
+    m = s.expm1(-j / soil.shear_modulus) / vnorm
+    # a lateral law may add lateral strength, Pa (trackopt.models.lateral.SideBulldozing)
+    lateral = tau_max + getattr(soil, "lateral_strength", 0.0)
+    return tau_max * m * vx, lateral * m * vy
 
 
 def _panels(lo, hi, split, eps):
