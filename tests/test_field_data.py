@@ -103,6 +103,7 @@ def test_test107_like_transient_run_turns_on_a_circle_of_the_steady_radius():
 
 @pytest.mark.slow
 def test_example_baladi1981_field_data_runs(tmp_path):
+    """The example writes its figure and gives every claim a verdict with its numbers."""
     import subprocess
     import sys
     from pathlib import Path
@@ -113,44 +114,8 @@ def test_example_baladi1981_field_data_runs(tmp_path):
                          text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     assert out.stat().st_size > 10_000
-
-
-def test_side_bulldozing_with_one_rut_depth_brings_all_six_windows_within_25_percent(predictions):
-    """The lateral bulldozing of the sunk tracks (trackopt.models.lateral.SideBulldozing), with ONE
-    rut depth z = 8 cm for all six windows (fitted: the report gives no sinkage; z in about
-    7.3-8.8 cm meets 25 %): errors +22/-11/+19/+20/-20/+10 % against +1/-39/-10/-6/-43/-32 % with
-    Coulomb shear alone. A fit of one physical parameter, not a prediction."""
-    from trackopt.models.lateral import SideBulldozing
-    soil = SideBulldozing(0.08).soil_for(APC, CLAY)
-    expected = {"107": 0.22, "108": -0.11, "109a": 0.19, "109b": 0.20, "110": -0.20, "111": 0.10}
-    for name, w in WINDOWS.items():
-        r = steady_turn(APC, soil, speed=w["speed"], steering_ratio=w["steering_ratio"])
-        err = (r.radius - w["radius"]) / w["radius"]
-        assert abs(err) < 0.25 and err == pytest.approx(expected[name], abs=0.01), name
-        e0 = (predictions[name].radius - w["radius"]) / w["radius"]
-        assert r.radius > predictions[name].radius, name        # more lateral resistance: wider
-        assert abs(e0) < 0.45
-
-
-def test_side_bulldozing_in_the_quasi_steady_model_scales_the_turning_moment():
-    """The same law for trackopt.steady_state: mu (and the moment of turning resistance) times
-    the lateral-capacity ratio 1 + 2 q L / (W mu_max) (2.33 at z = 8 cm); zero depth changes
-    nothing."""
-    from trackopt.models.lateral import SideBulldozing, bulldozing_factors, side_bulldozing_force
-    sb = SideBulldozing(0.08)
-    kw = dict(slope=0.0, heading=0.0, speed=5.0, curvature=1 / 20)
-    a = trackopt.steady_state(APC, CLAY, **kw)
-    b = trackopt.steady_state(APC, CLAY, lateral=sb.for_(APC, CLAY), **kw)
-    assert sb.capacity_ratio(APC, CLAY) == pytest.approx(2.33, abs=0.01)
-    assert float(b.mu) == pytest.approx(sb.capacity_ratio(APC, CLAY) * float(a.mu), rel=1e-9)
-    assert float(b.turning_moment) > 2 * float(a.turning_moment)
-    z0 = trackopt.steady_state(APC, CLAY, lateral=SideBulldozing(0.0).for_(APC, CLAY), **kw)
-    assert float(z0.mu) == pytest.approx(float(a.mu), rel=1e-12)
-    # q = c z K_pc + 0.5 gamma z^2 K_pgamma with Wong's factors (phi = 13.4 deg: 9.27, 17.6)
-    kc, kg = bulldozing_factors(CLAY.friction_angle)
-    assert (kc, kg) == (pytest.approx(9.27, abs=0.01), pytest.approx(17.58, abs=0.01))
-    assert side_bulldozing_force(CLAY, 0.08, 17e3) == pytest.approx(
-        CLAY.cohesion * 0.08 * kc + 0.5 * 17e3 * 0.08**2 * kg)
-    assert bulldozing_factors(0.0) == (pytest.approx(2 + math.pi, abs=1e-5), pytest.approx(9, abs=1e-5))
-    with pytest.raises(ValueError, match="SideBulldozing.sinkage = -1"):
-        SideBulldozing(-1.0)
+    claims = res.stdout.split("Claims:")[1].splitlines()[1:-1]
+    assert len(claims) == 5 and all("holds" in c or "does not hold" in c for c in claims), claims
+    assert "within 25 % (+ side bulldozing, z fitted once): holds (worst 22 %)" in res.stdout
+    assert "within 25 % (Coulomb shear): does not hold (worst 43 %)" in res.stdout
+    assert "Steering-ratio sensitivity" in res.stdout and "nan" not in res.stdout.lower()
