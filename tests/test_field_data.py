@@ -66,10 +66,10 @@ def test_predicted_radius_is_closer_to_the_measured_one_than_the_kinematic_radiu
 
 
 def test_radius_falls_as_the_steering_ratio_rises():
-    """Seed 004 Fig. 7: the model's radius falls monotonically with e over the table's range at
-    5 m/s (the speed of the sharpest window, 111). At 7 m/s it stops falling past e = 1.45, where
-    the lateral acceleration (0.53 g) nears the clay's lateral capacity tan(phi) + 2 A c / G =
-    0.65: the steady branch bends towards spin-out."""
+    """Baladi & Rohani (1981) Fig. 7: the model's radius falls monotonically with e over the
+    table's range at 5 m/s (the speed of the sharpest window, 111). At 7 m/s it stops falling
+    past e = 1.45, where the lateral acceleration (0.52 g) nears the clay's lateral capacity
+    tan(phi) + 2 A c / G = 0.65: the steady branch bends towards spin-out."""
     es = np.linspace(1.05, 1.6, 8)
     radii = [steady_turn(APC, CLAY, speed=5.0, steering_ratio=e).radius for e in es]
     assert np.all(np.diff(radii) < 0), radii

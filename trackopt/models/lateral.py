@@ -1,5 +1,6 @@
 """Lateral-resistance coefficient mu of skid steering: how much lateral shear the soil mobilises
-when the tracks slew sideways during a turn (the mu of seed 000 eq. 17-19; Wong's mu_t).
+when the tracks slew sideways during a turn (the mu of Milicevic & Blagojevic (2023), eqs. 17-19;
+Wong's mu_t).
 
 A lateral model is any object with ``mu(speed, curvature_abs)`` that accepts numbers, numpy arrays
 and CasADi symbols (``curvature_abs`` > 0 is the regularised |kappa|, 1/m). ``EmpiricalLateral``
@@ -18,10 +19,12 @@ from ..params import Soil
 
 
 def lateral_resistance_coefficient(mu_max, a_e, tread, curvature_abs):
-    """Empirical lateral-resistance coefficient (seed 000 eq. 19, after Nikitin/Merhof), - .
+    """Empirical lateral-resistance coefficient (Milicevic & Blagojevic (2023), eq. 19, after
+    Nikitin/Merhof), - .
 
     Printed in radius form mu = mu_max / (a + (1 - a)(R/B + 1/2)); multiplied through by |kappa| B
-    it becomes the curvature form used here (DESIGN §4), defined at kappa = 0 (straight: mu = 0):
+    it becomes the curvature form used here (trackopt.models.steady_state), defined at kappa = 0
+    (straight: mu = 0):
 
         mu = mu_max |kappa| B / (a |kappa| B + (1 - a)(1 + |kappa| B / 2)).
 
@@ -34,7 +37,8 @@ def lateral_resistance_coefficient(mu_max, a_e, tread, curvature_abs):
 
 @dataclass(frozen=True)
 class EmpiricalLateral:
-    """Seed 000 eq. 19 for a given vehicle tread and soil (mu_max, a_e); speed-independent."""
+    """Milicevic & Blagojevic (2023), eq. 19 for a given vehicle tread and soil (mu_max, a_e);
+    speed-independent."""
 
     mu_max: float
     a_e: float
