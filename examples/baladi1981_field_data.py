@@ -14,7 +14,8 @@ z = 8 cm is ONE value fitted to all six windows together (every z in about 7.3-8
 six within 25 %), not a prediction. The tables printed:
 
 1. the six windows: measured radius, the model's with and without side bulldozing, the errors,
-   and a verdict against the 25 % target;
+   the steering ratio at which each model would reproduce the measured radius ("e fit", Coulomb /
+   with bulldozing), and a verdict against the 25 % target;
 2. the steering-ratio sensitivity of the windows whose ratio is illegible in the OCR (107, 108,
    109b): the model's radius error over each window's admissible range of e, which shows how much
    of their error is the reconstructed datum rather than the model;
@@ -51,6 +52,24 @@ def verdict(ok):
     return "holds" if ok else "does not hold"
 
 
+def ratio_for_radius(veh, soil, speed, radius, e0):
+    """The steering ratio at which the model turns on ``radius`` (m) at ``speed`` (m/s): secant
+    iteration on log R(e) from the window's ratio ``e0``; nan if it does not converge."""
+    def f(e):
+        r = steady_turn(veh, soil, speed=speed, steering_ratio=e)
+        return np.log(r.radius / radius) if r.ok and r.radius > 0 else np.nan
+    a, b = e0, 1.0 + 1.1 * (e0 - 1.0)
+    fa, fb = f(a), f(b)
+    for _ in range(10):
+        if not (np.isfinite(fa) and np.isfinite(fb)) or fb == fa:
+            return np.nan
+        if abs(fb) < 1e-3:
+            return b
+        a, fa, b = b, fb, float(np.clip(b - fb * (b - a) / (fb - fa), 1.001, 3.0))
+        fb = f(b)
+    return np.nan
+
+
 def test107_like_history(t, r):
     """Sprocket speeds (rad/s): the inner track accelerates to 22 mph in 60 s and holds; the
     outer/inner ratio rises to 1.09 by 30 s (Fig. 13's filtered records reach ~24 and ~27 mph)."""
@@ -75,7 +94,7 @@ def main(argv=None):
     print(f"Table 3 windows: transient model, Coulomb shear vs + side bulldozing (z = {SINKAGE * 100:.0f} cm, "
           f"lateral capacity x{SideBulldozing(SINKAGE).capacity_ratio(veh, soil):.2f})")
     print(f"{'test':5} {'e':>5} {'mph':>6} {'R meas ft':>9} {'Coulomb':>8} {'err':>6} "
-          f"{'+bulld.':>8} {'err':>6} {'R kin':>6} {'err':>6}  within 25 %?")
+          f"{'+bulld.':>8} {'err':>6} {'R kin':>6} {'err':>6} {'e fit C/b':>11}  within 25 %?")
     errors, closer = {}, []
     for w in seed004_windows():
         r = steady_turn(veh, soil, speed=w["speed"], steering_ratio=w["steering_ratio"])
@@ -86,9 +105,11 @@ def main(argv=None):
         errors[w["test"]] = (e0, eb)
         closer.append(abs(r.radius - meas) < abs(kin - meas))
         note = " (e reconstructed)" if w["steering_ratio_uncertain"] else ""
+        fit0 = ratio_for_radius(veh, soil, w["speed"], meas, w["steering_ratio"])
+        fitb = ratio_for_radius(veh, bull, w["speed"], meas, w["steering_ratio"])
         print(f"{w['test']:5} {w['steering_ratio']:5.2f} {w['speed'] / MPH:6.2f} {meas / FT:9.1f} "
               f"{r.radius / FT:8.1f} {100 * e0:+5.0f}% {rb.radius / FT:8.1f} {100 * eb:+5.0f}% "
-              f"{kin / FT:6.1f} {100 * (kin - meas) / meas:+5.0f}%  Coulomb {'yes' if abs(e0) <= TARGET else 'no'}, "
+              f"{kin / FT:6.1f} {100 * (kin - meas) / meas:+5.0f}% {fit0:5.3f}/{fitb:5.3f}  Coulomb {'yes' if abs(e0) <= TARGET else 'no'}, "
               f"bulldozing {'yes' if abs(eb) <= TARGET else 'no'}{note}"
               f"{'' if r.ok and rb.ok else ' FAILED: ' + r.message + rb.message}")
         e = w["steering_ratio"]
