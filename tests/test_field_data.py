@@ -119,3 +119,21 @@ def test_example_baladi1981_field_data_runs(tmp_path):
     assert "within 25 % (+ side bulldozing, z fitted once): holds (worst 22 %)" in res.stdout
     assert "within 25 % (Coulomb shear): does not hold (worst 43 %)" in res.stdout
     assert "Steering-ratio sensitivity" in res.stdout and "nan" not in res.stdout.lower()
+
+
+def test_side_bulldozing_soil_runs_in_the_simulator_and_settles_on_its_steady_turn():
+    """The transient model takes the LateralSoil as any soil: constant sprocket speeds from its
+    steady turn (window 110's ratio) hold that turn in simulation."""
+    from trackopt.models.lateral import SideBulldozing
+    from trackopt.simulation import simulate
+    soil = SideBulldozing(0.08).soil_for(APC, CLAY)
+    st = steady_turn(APC, soil, speed=7.0, steering_ratio=1.26, speed_reference="sprocket")
+    assert st.ok
+    t = np.linspace(0.0, 30.0, 31)
+    u = np.column_stack([np.full(t.size, st.sprocket_speed_left),
+                         np.full(t.size, st.sprocket_speed_right)])
+    sim = simulate(APC, soil, None, u, t, x0=[0, 0, 0, st.outputs["u"], st.outputs["v"], st.yaw_rate])
+    assert sim.status == "ok"
+    assert sim.radius[-1] == pytest.approx(st.radius, rel=1e-4)
+    plain = steady_turn(APC, CLAY, speed=7.0, steering_ratio=1.26, speed_reference="sprocket")
+    assert st.radius > 1.3 * plain.radius
