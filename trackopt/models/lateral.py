@@ -57,8 +57,8 @@ def bulldozing_factors(friction_angle):
 
         K_pc = (N_c - tan(phi)) cos^2(phi),   K_pgamma = (2 N_gamma / tan(phi) + 1) cos^2(phi)
 
-    (Wong (2001), Theory of Ground Vehicles, ch. 2, bulldozing resistance), with the bearing-
-    capacity factors in closed form: N_q = exp(pi tan(phi)) tan^2(pi/4 + phi/2) and
+    (Bekker's bulldozing factors, as given by Wong (2001), Theory of Ground Vehicles), with the
+    bearing-capacity factors in closed form: N_q = exp(pi tan(phi)) tan^2(pi/4 + phi/2) and
     N_c = (N_q - 1) / tan(phi) (Prandtl; Reissner), N_gamma = 2 (N_q + 1) tan(phi) (Vesic 1973).
     phi -> 0 gives the limits K_pc -> 2 + pi, K_pgamma -> 9. For the New Ground clay
     (phi = 13.4 deg): K_pc = 9.27, K_pgamma = 17.6.
@@ -78,7 +78,8 @@ def side_bulldozing_force(soil, depth, unit_weight):
         q = c z K_pc + 0.5 gamma z^2 K_pgamma
 
     (the bulldozing resistance per unit width of Milicevic & Blagojevic (2023), eq. 11, after
-    Bekker and Wong, applied to the side face). K_pc, K_pgamma: the soil's own when it gives them
+    Bekker and Wong, with the full cohesion term of general shear failure, applied to the side
+    face). K_pc, K_pgamma: the soil's own when it gives them
     (> 0), otherwise ``bulldozing_factors(phi)``. c from ``soil`` (Pa), z in m, gamma in N/m^3.
     """
     kc, kg = bulldozing_factors(soil.friction_angle)
@@ -94,8 +95,9 @@ class SideBulldozing:
 
     When a track that has sunk to depth z slews sideways in a turn, its side face pushes a wedge
     of soil, as a bulldozer blade (or the front of a sunk track, Milicevic & Blagojevic (2023),
-    eq. 11) does: the lateral bulldozing that Wong (2001, Theory of Ground Vehicles) lists among
-    the lateral resistances of tracks on soft ground. Here each track side carries the bulldozing
+    eq. 11) does. Shear under the belt, which is all the Coulomb models of the source papers
+    count, leaves this lateral bulldozing out; on soft soil, where the tracks sink, it is of the
+    same order as the lateral shear. Here each track side carries the bulldozing
     force ``q = side_bulldozing_force(soil, z, gamma)`` per metre of track length, mobilised and
     directed like the lateral shear at the same station (one face pushes ahead of the pivot line,
     the other behind it). Spread over the track width it is an extra lateral shear strength
@@ -112,7 +114,13 @@ class SideBulldozing:
 
     Parameters: ``sinkage`` z (m, the rut depth: not in the soil tables of the source papers; it
     must be measured or estimated), ``unit_weight`` gamma (N/m^3, 17 kN/m^3 a wet clay). Only the
-    vertical side face below the surface is counted; the berm the track pushes up is not.
+    vertical side face below the surface is counted; the berm the track pushes up is not, and z
+    does not grow with slip (no slip-sinkage).
+
+    Measured on Baladi & Rohani's (1981) six field windows (examples/baladi1981_field_data.py):
+    with z = 8 cm for all six (lateral capacity x2.33) the radius errors are +22/-11/+19/+20/-20/
+    +10 %, against +1/-39/-10/-6/-43/-32 % without; any z in about 7.3-8.8 cm keeps all six
+    within 25 %. The report gives no sinkage, so that z is fitted, one value for all windows.
     """
 
     sinkage: float
@@ -134,7 +142,8 @@ class SideBulldozing:
         return self.force_per_length(soil) / vehicle.track_width
 
     def soil_for(self, vehicle, soil) -> "LateralSoil":
-        """``soil`` with the extra lateral strength, for the transient model."""
+        """``soil`` with the extra lateral strength (replacing any it had), for the transient
+        model."""
         fields = {f.name: getattr(soil, f.name) for f in dataclasses.fields(soil)
                   if f.name != "lateral_strength"}
         return LateralSoil(**fields, lateral_strength=self.lateral_strength(vehicle, soil))

@@ -93,14 +93,15 @@ class DualTrapezoid:
     Admissible range: s >= 0 on the whole patch needs |k| <= 4/L^2 (0.197 1/m^2 for Tang's
     L = 4.51 m). Three of the paper's four values lie outside it: k = -0.4 gives s = -1.03 at the
     track ends, k = -0.2 gives s = -0.017 there and k = +0.2 gives s = -0.017 at the middle (only
-    k = 0 is admissible). The paper does not say how it treated the negative pressure; ``allow_negative=True`` evaluates the printed formula
-    anyway (the shear strength c + p tan(phi) is then negative where p < 0, i.e. those parts of the
-    patch push along the slip, which is not physical) and is meant only for reproducing the paper.
+    k = 0 is admissible). The paper does not say how it treated the negative pressure;
+    ``allow_negative=True`` evaluates the printed formula anyway (the shear strength
+    c + p tan(phi) is then negative where p < 0, i.e. those parts of the patch push along the slip,
+    which is not physical) and is meant only for reproducing the paper.
 
     What the printed form reproduces and what it does not (55 km/h, Delta u/u = 0.05, Table 1
     vehicle on Table 2 sand; examples/tang2017_understeer.py prints it): k = -0.4 over-steers
-    (the yaw-velocity gain rises with speed at an increasing rate and there is no steady turn
-    above about 57 km/h), as the paper's Fig. 10 text and its conclusion (2) say; the slope-k
+    (the yaw-velocity gain rises with speed at an increasing rate, 3.73 -> 5.51 1/s from 40 to
+    55 km/h, and there is no steady turn above 58-60 km/h), as the paper's Fig. 10 text and its conclusion (2) say; the slope-k
     reading used before (s = 1 + k (|x| - L/4), no source) cannot over-steer for any admissible k.
     The paper's four under-steer parameters are not reproduced as one family: its steps from
     k = -0.2 to 0 and from 0 to +0.2 differ by a factor 1.7, the model's by 0.85-1.05 at every
