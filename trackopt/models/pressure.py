@@ -101,12 +101,13 @@ class DualTrapezoid:
     What the printed form reproduces and what it does not (55 km/h, Delta u/u = 0.05, Table 1
     vehicle on Table 2 sand; examples/tang2017_understeer.py prints it): k = -0.4 over-steers
     (the yaw-velocity gain rises with speed at an increasing rate, 3.73 -> 5.51 1/s from 40 to
-    55 km/h, and there is no steady turn above 58-60 km/h), as the paper's Fig. 10 text and its conclusion (2) say; the slope-k
-    reading used before (s = 1 + k (|x| - L/4), no source) cannot over-steer for any admissible k.
-    The paper's four under-steer parameters are not reproduced as one family: its steps from
-    k = -0.2 to 0 and from 0 to +0.2 differ by a factor 1.7, the model's by 0.85-1.05 at every
-    speed, and the paper gives a positive under-steer parameter (4.1 deg/g) to the k = -0.4 case
-    that it calls over-steering.
+    55 km/h, and there is no steady turn above 58-60 km/h), as the paper's Fig. 10 text and its
+    conclusion (2) say; the slope-k reading used before (s = 1 + k (|x| - L/4), no source) cannot
+    over-steer for any admissible k. The paper's four under-steer parameters (4.1 / 5.57 / 9.23 /
+    11.38 deg/g; ours -0.16 / 4.77 / 9.11 / 13.29) are not one smooth family: its steps from
+    k = -0.2 to 0 and from 0 to +0.2 differ by a factor 1.7 (3.66 vs 2.15 deg/g), the model's by
+    1.04 (4.34 vs 4.18), and the paper gives a positive under-steer parameter (4.1 deg/g) to the
+    k = -0.4 case that it calls over-steering.
     """
 
     k: float = 0.0
