@@ -1,0 +1,843 @@
+"""The speed profile along a fixed path (TOPP-RA style) under the free-path OCP's own limits.
+
+``drive_path(problem_or_parts, path, objective=None)`` answers: along this path, how fast can the
+vehicle go (or how cheaply), where does it fail and why. The path is fixed in the plane
+(``trackopt.paths``); the speed profile V(s) over the surface arc length s is the unknown.
+
+Formulation (Pham & Pham's reachability analysis, TOPP-RA, 2018): the state is b = V^2 and the
+control a = b' / 2 = dV/dt (the path acceleration). On a grid s_0 < ... < s_{N-1} the steps obey
+b_{i+1} = b_i + 2 a_i (s_{i+1} - s_i) exactly, and at every grid point (b_i, a_i) must satisfy
+every limit of the quasi-steady OCP, evaluated by the same model and limit functions
+(``steady_state_function`` and the limit terms of ``trackopt.solvers.feasibility``) at that
+point's slope, heading on the slope and geodesic curvature; plus the OCP's boxes
+0 <= V <= speed cap, |a| <= max_accel, and the path's own |kappa| <= curvature cap, corridor,
+obstacles and terrain extent.
+
+The admissible accelerations at a point and a speed form an interval [a_min(b), a_max(b)]: each
+limit is monotone in a (a enters the model only through the inertial resistance, so traction is
+affine in a; the power limit is monotone and not affine, because the slip grows with the
+thrust) or independent of it (side slide, roll-over). Each bound is the root in a of its limit:
+Newton from a = 0 with CasADi's exact derivative, exact in one step for an affine limit, and
+repeated where a limit is not yet met to 1e-9 (the power limit, whose tangent always lands on
+its infeasible side, converges from there). The bounds are tabulated on ``LEVELS`` speed levels
+per point and interpolated linearly in b; the highest admissible b (the speed-limit curve) is
+the root of the feasibility (a_max - a_min and the a-free limits) between levels, refined by
+secant steps. Then the backward pass computes the controllable sets [L_i, U_i] (speeds from
+which the end can be reached) and the forward pass drives the fastest admissible profile inside
+them, as TOPP-RA does with its linear programs (here 1-D root finds on piecewise-linear
+functions). The tables are then re-evaluated on a narrow band of speeds around that profile and
+the passes repeated, so the profile's constraints are exact to second order in the band; the
+result's margins are evaluated from the model at the final profile (``Result.worst_margin``).
+
+``objective = "energy"`` or ``"weighted"``: a sparse NLP in b (CasADi + IPOPT): the same limit
+terms at every grid point, energy with the OCP's exact slacks, warm-started from the
+time-optimal profile.
+
+Infeasible paths: the first stretch where no speed satisfies the limits is found point by
+point; the answer names it (s from-to, x, y), the limit that fails at every speed, the geometry
+there, and the profile up to it.
+"""
+
+from __future__ import annotations
+
+import bisect
+import functools
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..models.steady_state import OUTPUT_NAMES, steady_state_function
+from ..result import Result, energy_rate, evaluate_trajectory
+from .feasibility import LIMIT_TEXT, geometry_margins, limit_terms
+
+#: Speed levels per point of the first table (equally spaced in V from 0 to the cap).
+LEVELS = 9
+#: Relative half-width of the band of the second table around the first profile (in V).
+BAND = 0.02
+#: Tolerance of a limit at a root, per weight.
+ROOT_TOL = 1e-9
+#: Newton steps at most per bound.
+NEWTON_STEPS = 8
+#: Secant steps refining the speed-limit curve between levels.
+MVC_STEPS = 3
+#: Extra texts of the path's own limits.
+PATH_LIMIT_TEXT = {
+    "curvature": "the curvature cap (|kappa| <= limits.max_curvature, default 1 / tread)",
+    "terrain": "the terrain's extent",
+    "accel": "the acceleration cap (|a| <= limits.max_accel)",
+    "controllable": "the braking and driving limits along the path",
+}
+_OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+
+
+def _text(name):
+    return LIMIT_TEXT.get(name) or PATH_LIMIT_TEXT.get(name, name)
+
+
+# ----------------------------------------------------------------------------------------------
+# the limits at a point, from the model
+# ----------------------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=16)
+def _limit_function_cached(problem_key):
+    problem = problem_key.problem
+    syms = [ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a")]
+    slope, psi, kappa, b, a = syms
+    V = ca.sqrt(ca.fmax(b, 0.0))
+    model = steady_state_function(problem.vehicle, problem.soil)
+    res = model(slope, psi, V, kappa, a)
+    out = {n: res[i] for n, i in _OUT.items()}
+    terms = limit_terms(problem, out, slope, V)
+    g = ca.vertcat(*[e for _, e in terms])
+    f = ca.Function("drive_limits", syms, [g, ca.jacobian(g, a)])
+    return f, tuple(n for n, _ in terms)
+
+
+@dataclass(frozen=True)
+class _Key:
+    """Hashable by identity of the problem's model-relevant parts."""
+
+    problem: object
+
+    def __hash__(self):
+        p = self.problem
+        return hash((p.vehicle, p.soil, p.limits))
+
+    def __eq__(self, other):
+        p, q = self.problem, other.problem
+        return (p.vehicle, p.soil, p.limits) == (q.vehicle, q.soil, q.limits)
+
+
+@functools.lru_cache(maxsize=16)
+def _bounds_function_cached(problem_key):
+    problem = problem_key.problem
+    f, names = limit_function(problem)
+    slope, psi, kappa, b, a = (ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a"))
+    g, _ = f(slope, psi, kappa, b, a)
+    big = 10.0 * problem.limits.max_accel
+    a_hi, a_lo, stat = ca.inf, -ca.inf, ca.inf
+    for j in range(g.shape[0]):
+        gj = g[j]
+        if not ca.depends_on(gj, a):             # side slide, roll-over: no acceleration in it
+            stat = ca.fmin(stat, gj)
+            continue
+        dj = ca.jacobian(gj, a)
+        g0, d0 = ca.substitute(gj, a, 0.0), ca.substitute(dj, a, 0.0)
+        r = ca.fmin(ca.fmax(-g0 / ca.if_else(ca.fabs(d0) > 1e-12, d0, 1e-12), -big), big)
+        d_r = d0
+        if ca.depends_on(dj, a):                 # not affine in a (the power limit): Newton
+            for _ in range(NEWTON_STEPS):
+                gk, d_r = ca.substitute(gj, a, r), ca.substitute(dj, a, r)
+                r = ca.fmin(ca.fmax(r - gk / ca.if_else(ca.fabs(d_r) > 1e-12, d_r, 1e-12), -big),
+                            big)
+        a_hi = ca.if_else(d_r < 0, ca.fmin(a_hi, r), a_hi)
+        a_lo = ca.if_else(d_r > 0, ca.fmax(a_lo, r), a_lo)
+    return ca.Function("drive_bounds", [slope, psi, kappa, b],
+                       [ca.vertcat(a_lo, a_hi, stat)], ["slope", "heading", "curvature", "b"],
+                       ["bounds"])
+
+
+def bounds_function(problem):
+    """casadi.Function (slope, heading, curvature, b) -> [a_min, a_max, static margin]: the
+    acceleration interval every limit term leaves at one point and speed b = V^2 (module doc:
+    an affine term's root in one step, CasADi telling which terms are affine in a; Newton steps
+    for the others), and the smallest margin of the terms without a (unclipped by the box)."""
+    return _bounds_function_cached(_Key(problem))
+
+
+def limit_function(problem):
+    """(casadi.Function (slope, heading, curvature, b, a) -> (limit terms g >= 0, dg/da), names):
+    the free-path OCP's limit terms at one point of a path, with V = sqrt(b)."""
+    return _limit_function_cached(_Key(problem))
+
+
+class _Evaluator:
+    """Vectorised evaluation of the limit terms at points (slope, heading, curvature) repeated
+    over levels."""
+
+    def __init__(self, problem, geom_slope, geom_heading, geom_curv):
+        self.f, self.names = limit_function(problem)
+        self.slope, self.psi, self.kappa = geom_slope, geom_heading, geom_curv
+        self._maps = {}
+
+    def __call__(self, idx, b, a):
+        n = len(idx)
+        if n == 0:
+            m = len(self.names)
+            return np.zeros((m, 0)), np.zeros((m, 0))
+        fm = self._maps.get(n)
+        if fm is None:
+            fm = self._maps[n] = self.f.map(n)
+        g, d = fm(self.slope[idx][None, :], self.psi[idx][None, :], self.kappa[idx][None, :],
+                  np.asarray(b, float)[None, :], np.asarray(a, float)[None, :])
+        return np.asarray(g), np.asarray(d)
+
+
+def _accel_bounds(ev, idx, b, amax_box):
+    """For points ``idx`` at speeds b (arrays): (a_min, a_max, static margin, per-name alone-
+    feasibility dict). a bounds are clipped to the box; a_min > a_max means no acceleration fits."""
+    n = len(idx)
+    g, d = ev(idx, b, np.zeros(n))
+    m = g.shape[0]
+    up = d < -1e-12          # g decreases with a: an upper bound on a
+    lo = d > 1e-12           # a lower bound
+    static = ~(up | lo)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.where(static, np.nan, -g / np.where(static, 1.0, d))
+    root = np.clip(root, -10 * amax_box, 10 * amax_box)
+    # Newton where a bound is not affine: evaluate each bounding term at its own root
+    for _ in range(NEWTON_STEPS):
+        cand = np.where(static, 0.0, root)
+        bad_any = np.zeros(n, bool)
+        # evaluate all terms at the tightest upper and lower root (the ones that matter)
+        a_hi = np.min(np.where(up, cand, np.inf), axis=0)
+        a_lo = np.max(np.where(lo, cand, -np.inf), axis=0)
+        for a_eval, mask in ((a_hi, up), (a_lo, lo)):
+            fin = np.isfinite(a_eval)
+            if not fin.any():
+                continue
+            sel = np.nonzero(fin)[0]
+            g2, d2 = ev(idx[sel], b[sel], a_eval[sel])
+            # terms of that kind whose value at a_eval is off zero by more than the tolerance and
+            # whose root equals a_eval (the binding one) get a Newton step from there
+            bind = mask[:, sel] & (np.abs(cand[:, sel] - a_eval[sel][None, :]) <= 1e-12 +
+                                   1e-9 * np.abs(a_eval[sel][None, :]))
+            off = bind & (np.abs(g2) > ROOT_TOL) & (np.abs(d2) > 1e-12)
+            if off.any():
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    step = np.where(off, -g2 / np.where(off, d2, 1.0), 0.0)
+                sub = root[:, sel]
+                sub[off] = np.clip(a_eval[sel][None, :].repeat(m, 0)[off] + step[off],
+                                   -10 * amax_box, 10 * amax_box)
+                root[:, sel] = sub
+                bad_any[sel] |= off.any(axis=0)
+        if not bad_any.any():
+            break
+    a_max = np.minimum(np.min(np.where(up, root, np.inf), axis=0), amax_box)
+    a_min = np.maximum(np.max(np.where(lo, root, -np.inf), axis=0), -amax_box)
+    gs = np.where(static, g, np.inf)
+    stat = np.min(gs, axis=0)
+    return a_min, a_max, stat, (g, root, up, lo, static)
+
+
+def _feasibility(a_min, a_max, stat, amax_box):
+    """A margin >= 0 where some acceleration satisfies every limit (per cap / per weight)."""
+    return np.minimum(stat, (a_max - a_min) / amax_box)
+
+
+def _alone(names, g, root, up, lo, static, amax_box):
+    """Per limit name: True where that limit alone leaves some acceleration (per column)."""
+    out = {}
+    for name in dict.fromkeys(names):
+        rows = [k for k, n in enumerate(names) if n == name]
+        hi = np.full(g.shape[1], amax_box)
+        lw = np.full(g.shape[1], -amax_box)
+        ok = np.ones(g.shape[1], bool)
+        for k in rows:
+            hi = np.where(up[k], np.minimum(hi, root[k]), hi)
+            lw = np.where(lo[k], np.maximum(lw, root[k]), lw)
+            ok &= ~static[k] | (g[k] >= 0)
+        out[name] = ok & (lw <= hi)
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# the table: a_min, a_max at speed levels of every point
+# ----------------------------------------------------------------------------------------------
+class _Table:
+    """The tabulated bounds: entries (point, b, a_min, a_max, feasibility) gathered in any order;
+    ``rows(ds)`` sorts them per point into Python lists for the passes: b, a_min, a_max and the
+    next step's reach b + 2 ds a_min, b + 2 ds a_max at each level."""
+
+    def __init__(self, n):
+        self.n = n
+        self.parts = []
+
+    def add(self, idx, b, amin, amax, phi):
+        self.parts.append((np.asarray(idx), np.asarray(b, float), amin, amax, phi))
+
+    def rows(self, ds):
+        idx, b, amin, amax, _ = (np.concatenate(c) for c in zip(*self.parts))
+        order = np.lexsort((b, idx))
+        idx, b, amin, amax = idx[order], b[order], amin[order], amax[order]
+        keep = np.ones(len(b), bool)
+        keep[1:] = (idx[1:] != idx[:-1]) | (b[1:] > b[:-1] * (1 + 1e-12) + 1e-15)
+        idx, b, amin, amax = idx[keep], b[keep], amin[keep], amax[keep]
+        d2 = 2.0 * np.append(ds, ds[-1] if len(ds) else 1.0)[idx]
+        ends = np.cumsum(np.bincount(idx, minlength=self.n)).tolist()
+        starts = [0] + ends[:-1]
+        out = []
+        for v in (b, amin, amax, b + d2 * amin, b + d2 * amax):
+            lst = v.tolist()
+            out.append([lst[s:e] for s, e in zip(starts, ends)])
+        return out
+
+
+# ----------------------------------------------------------------------------------------------
+# the profile solver
+# ----------------------------------------------------------------------------------------------
+class _Solver:
+    def __init__(self, problem, geom):
+        self.problem = problem
+        self.geom = geom
+        lim, veh = problem.limits, problem.vehicle
+        self.A = lim.max_accel
+        self.bcap = lim.speed_cap(veh) ** 2
+        self.ev = _Evaluator(problem, geom.slope, geom.heading, geom.curvature)
+        self.fb = bounds_function(problem)
+        self._maps = {}
+        self.n = len(geom.s)
+        self.ds = np.diff(geom.s).tolist()
+        self.table = _Table(self.n)
+        self.evaluations = 0
+
+    def bounds(self, idx, b):
+        n = len(idx)
+        self.evaluations += n
+        if n == 0:
+            return np.zeros(0), np.zeros(0), np.zeros(0)
+        fm = self._maps.get(n)
+        if fm is None:
+            fm = self._maps[n] = self.fb.map(n)
+        g = self.geom
+        out = np.asarray(fm(g.slope[idx][None, :], g.heading[idx][None, :],
+                            g.curvature[idx][None, :], np.asarray(b, float)[None, :]))
+        a_min = np.maximum(out[0], -self.A)
+        a_max = np.minimum(out[1], self.A)
+        return a_min, a_max, _feasibility(a_min, a_max, out[2], self.A)
+
+    def tabulate(self, idx, b):
+        a_min, a_max, phi = self.bounds(idx, b)
+        self.table.add(idx, b, a_min, a_max, phi)
+        return phi
+
+    def first_table(self, idx):
+        V = np.linspace(0.0, math.sqrt(self.bcap), LEVELS)
+        ii = np.repeat(idx, LEVELS)
+        bb = np.tile(V * V, len(idx))
+        phi = self.tabulate(ii, bb).reshape(len(idx), LEVELS)
+        return V * V, phi
+
+    def speed_window(self, idx, levels, phi):
+        """(b_lo, b_hi) per point: the lowest run of admissible speeds (NaN where none), the
+        edges refined by secant steps on the feasibility margin between levels."""
+        ok = phi >= 0
+        n = len(idx)
+        b_lo = np.full(n, np.nan)
+        b_hi = np.full(n, np.nan)
+        any_ok = ok.any(axis=1)
+        first = np.argmax(ok, axis=1)
+        # last level of the first run
+        run_end = first.copy()
+        for k in range(1, len(levels)):
+            ext = any_ok & (run_end == k - 1) & ok[np.arange(n), k]
+            run_end = np.where(ext, k, run_end)
+        b_lo[any_ok] = levels[first[any_ok]]
+        b_hi[any_ok] = levels[run_end[any_ok]]
+        # refine the upper edge where the next level is infeasible
+        for edge, side in ((b_hi, "hi"), (b_lo, "lo")):
+            if side == "hi":
+                sel = np.nonzero(any_ok & (run_end < len(levels) - 1))[0]
+                k0, k1 = run_end[sel], run_end[sel] + 1
+            else:
+                sel = np.nonzero(any_ok & (first > 0))[0]
+                k0, k1 = first[sel], first[sel] - 1
+            if not len(sel):
+                continue
+            ba, bb = levels[k0].astype(float), levels[k1].astype(float)   # a: feasible side
+            fa, fb = phi[sel, k0], phi[sel, k1]
+            for _ in range(MVC_STEPS):
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    bc = ba - fa * (bb - ba) / (fb - fa)
+                bc = np.where(np.isfinite(bc), bc, 0.5 * (ba + bb))
+                # keep inside the bracket, away from its ends
+                lo_, hi_ = np.minimum(ba, bb), np.maximum(ba, bb)
+                bc = np.clip(bc, lo_ + 1e-3 * (hi_ - lo_), hi_ - 1e-3 * (hi_ - lo_))
+                fc = self.tabulate(idx[sel], bc)
+                good = fc >= 0
+                ba, fa = np.where(good, bc, ba), np.where(good, fc, fa)
+                bb, fb = np.where(good, bb, bc), np.where(good, fb, fc)
+            edge[sel] = ba
+        return b_lo, b_hi
+
+    def band(self, idx, b_prof):
+        """Tabulate a narrow band of speeds around a profile (speeds within BAND of it)."""
+        v = np.sqrt(np.maximum(b_prof, 0.0))
+        vb = np.concatenate([v * (1 - BAND), v * (1 + BAND), v])
+        bb = np.minimum(vb * vb, self.bcap)
+        self.tabulate(np.tile(idx, 3), bb)
+
+    def passes(self, hi, b_lo, b_hi, b_start, b_end):
+        """Backward (controllable sets) and forward passes over points 0..hi.
+
+        Returns (b, a, event): the profile over 0..hi, or up to where it ends, with event None
+        or ("stall", i) (no acceleration at i keeps the vehicle on a speed from which the rest
+        can be driven: the speed runs out, or it cannot brake enough: ("overspeed", i)),
+        ("start", L, U) (the start speed lies outside the controllable set [L, U] of the first
+        point), ("end", i) (the end speed is not admissible at the last point). Where no speed
+        at a point leads on (the set is empty) the backward pass restarts from that point with
+        a free end, so the forward pass drives as far as the vehicle can get."""
+        B, AMIN, AMAX, FLO, FHI = self.table.rows(self.ds)
+        bl, bh = b_lo.tolist(), b_hi.tolist()
+        L = [0.0] * (hi + 1)
+        U = [0.0] * (hi + 1)
+        if b_end is not None:
+            if not (bl[hi] - 1e-9 <= b_end <= bh[hi] + 1e-9):
+                return None, None, ("end", hi)
+            L[hi] = U[hi] = min(max(b_end, bl[hi]), bh[hi])
+        else:
+            L[hi], U[hi] = bl[hi], bh[hi]
+        left, right = bisect.bisect_left, bisect.bisect_right
+        for i in range(hi - 1, -1, -1):
+            rb, fl, fh = B[i], FLO[i], FHI[i]
+            blo, bhi = bl[i], bh[i]
+            klo = left(rb, blo * (1 - 1e-12) - 1e-15)
+            khi = right(rb, bhi * (1 + 1e-12) + 1e-15) - 1
+            un, ln = U[i + 1], L[i + 1]
+            u = lw = None
+            # the fastest speed at i that can still brake into [L, U] of i + 1
+            for k in range(khi, klo - 1, -1):
+                if fl[k] <= un:
+                    if k == khi:
+                        u = rb[k]
+                    else:
+                        f0, f1 = fl[k], fl[k + 1]
+                        u = rb[k] + (un - f0) / (f1 - f0) * (rb[k + 1] - rb[k])
+                    break
+            # the slowest speed at i that can still drive up to it
+            for k in range(klo, khi + 1):
+                if fh[k] >= ln:
+                    if k == klo:
+                        lw = rb[k]
+                    else:
+                        f0, f1 = fh[k - 1], fh[k]
+                        lw = rb[k - 1] + (ln - f0) / (f1 - f0) * (rb[k] - rb[k - 1])
+                    break
+            if u is None or lw is None or lw > u + 1e-12:
+                lw, u = blo, bhi        # nothing from here reaches the end: a free end here
+            L[i], U[i] = lw, u
+        if not (L[0] - 1e-9 <= b_start <= U[0] + 1e-9):
+            return None, None, ("start", L[0], U[0])
+        b = np.zeros(hi + 1)
+        a = np.zeros(hi + 1)
+        bi = min(max(b_start, L[0]), U[0])
+
+        def at(row_b, row_v, x):
+            k = right(row_b, x)
+            if k <= 0:
+                return row_v[0]
+            if k >= len(row_b):
+                return row_v[-1]
+            b0, b1 = row_b[k - 1], row_b[k]
+            return row_v[k - 1] + (x - b0) / (b1 - b0) * (row_v[k] - row_v[k - 1])
+
+        ds = self.ds
+        for i in range(hi):
+            d2 = 2.0 * ds[i]
+            lo_next = bi + d2 * at(B[i], AMIN[i], bi)
+            hi_next = bi + d2 * at(B[i], AMAX[i], bi)
+            b[i] = bi
+            if hi_next < L[i + 1] - 1e-12:
+                a[i] = (max(hi_next, 0.0) - bi) / d2
+                return b[:i + 1], a[:i + 1], ("stall", i)
+            if lo_next > U[i + 1] + 1e-12:
+                a[i] = (lo_next - bi) / d2
+                return b[:i + 1], a[:i + 1], ("overspeed", i)
+            nxt = max(min(U[i + 1], hi_next), L[i + 1], 0.0)
+            a[i] = (nxt - bi) / d2
+            bi = nxt
+        b[hi] = bi
+        a[hi] = min(max(0.0, at(B[hi], AMIN[hi], bi)), at(B[hi], AMAX[hi], bi))
+        return b, a, None
+
+    def binding(self, i, b, upper=True):
+        """(name, a bound) of the limit that bounds the acceleration at point i and speed b."""
+        idx = np.array([i])
+        a_min, a_max, _, (g, root, up, lo, static) = _accel_bounds(self.ev, idx, np.array([b]),
+                                                                   self.A)
+        mask = up[:, 0] if upper else lo[:, 0]
+        if not mask.any():
+            return "accel", float(a_max[0] if upper else a_min[0])
+        r = np.where(mask, root[:, 0], np.inf if upper else -np.inf)
+        k = int(np.argmin(r) if upper else np.argmax(r))
+        bound = float(r[k])
+        if upper and bound > self.A:
+            return "accel", self.A
+        if not upper and bound < -self.A:
+            return "accel", -self.A
+        return self.ev.names[k], bound
+
+
+def _time_profile(solver, b_lo, b_hi, b_start, b_end, hi):
+    b, a, ev = solver.passes(hi, b_lo, b_hi, b_start, b_end)
+    if b is None or len(b) < 2:
+        return b, a, ev
+    solver.band(np.arange(len(b)), b)
+    b, a, ev = solver.passes(hi, b_lo, b_hi, b_start, b_end)
+    return b, a, ev
+
+
+# ----------------------------------------------------------------------------------------------
+# public API
+# ----------------------------------------------------------------------------------------------
+def _as_problem(problem_or_parts, geom_start, geom_end, start_speed=None, end_speed=None):
+    from ..problem import Goal, Limits, Objective, Pose, Problem
+
+    if isinstance(problem_or_parts, Problem):
+        p = problem_or_parts
+        st = Pose(geom_start[0], geom_start[1], geom_start[2],
+                  p.start.speed if start_speed is None else start_speed)
+        gl = Goal(geom_end[0], geom_end[1], None,
+                  p.goal.speed if end_speed is None else end_speed)
+        if math.hypot(gl.x - st.x, gl.y - st.y) < 1e-6:     # a closed route: the Problem's check
+            gl = Goal(gl.x + 1e-3, gl.y, None, gl.speed)
+        return p.replace(start=st, goal=gl)
+    if not isinstance(problem_or_parts, dict):
+        raise ValueError("drive_path: problem_or_parts must be a trackopt.Problem or a dict of its "
+                         "parts (vehicle, soil, terrain, limits, objective, start_speed, end_speed)")
+    parts = dict(problem_or_parts)
+    known = {"vehicle", "soil", "terrain", "limits", "objective", "start_speed", "end_speed"}
+    extra = set(parts) - known
+    if extra:
+        raise ValueError(f"drive_path: unknown part(s) {', '.join(sorted(extra))} (accepted: "
+                         f"{', '.join(sorted(known))})")
+    for req in ("vehicle", "soil", "terrain"):
+        if req not in parts:
+            raise ValueError(f"drive_path: the parts need {req}")
+    v0 = parts.get("start_speed", 0.0) if start_speed is None else start_speed
+    v1 = parts.get("end_speed") if end_speed is None else end_speed
+    obj = parts.get("objective", Objective("time"))
+    if isinstance(obj, str):
+        obj = Objective(obj)
+    gx, gy = geom_end[0], geom_end[1]
+    if math.hypot(gx - geom_start[0], gy - geom_start[1]) < 1e-6:
+        gx += 1e-3
+    return Problem(parts["vehicle"], parts["soil"], parts["terrain"],
+                   Pose(geom_start[0], geom_start[1], geom_start[2], v0), Goal(gx, gy, None, v1),
+                   objective=obj, limits=parts.get("limits", Limits()))
+
+
+def _as_path(path, **kw):
+    from ..paths import Path
+
+    if isinstance(path, Path):
+        return path
+    if isinstance(path, (str, bytes)) or hasattr(path, "__fspath__"):
+        from ..io.routes import read_route
+
+        pts, label = read_route(path, **{k: v for k, v in kw.items() if k == "terrain"})
+        return Path.from_points(pts, smoothing=kw.get("smoothing") or 0.0, n=kw.get("n"),
+                                step=kw.get("step"), source=label)
+    return Path.from_points(path, smoothing=kw.get("smoothing") or 0.0, n=kw.get("n"),
+                            step=kw.get("step"))
+
+
+def drive_path(problem_or_parts, path, objective=None, *, n=None, step=None, smoothing=None,
+               start_speed=None, end_speed=None, time_weight=None):
+    """The fastest (``objective="time"``), cheapest (``"energy"``) or best weighted
+    (``"weighted"``, E + time_weight T) speed profile along a fixed path; a ``DriveResult``.
+
+    problem_or_parts : a ``trackopt.Problem`` (its vehicle, soil, terrain, limits, objective,
+        start speed and goal speed; its start and goal positions are replaced by the path's
+        ends) or a dict with vehicle, soil, terrain and optionally limits, objective,
+        start_speed (m/s, default 0), end_speed (m/s, default free).
+    path : a ``trackopt.paths.Path``, an (n, 2) array of planar points (m), or a route file
+        (``trackopt.io.routes``: .gpx, .geojson, .csv).
+    objective : "time" | "energy" | "weighted" | None (the problem's).
+    n, step, smoothing : resampling and spline smoothing (``Path.from_points``) when ``path`` is
+        points or a file.
+    """
+    from ..problem import Objective
+    from ..paths import Path
+
+    t0 = time.perf_counter()
+    terrain = problem_or_parts.terrain if hasattr(problem_or_parts, "terrain") else \
+        (problem_or_parts or {}).get("terrain") if isinstance(problem_or_parts, dict) else None
+    pth = _as_path(path, n=n, step=step, smoothing=smoothing, terrain=terrain)
+    if not isinstance(pth, Path):  # pragma: no cover
+        raise ValueError("drive_path: path must be a Path, points or a route file")
+    problem = _as_problem(problem_or_parts, (pth.x[0], pth.y[0], pth.yaw[0]),
+                          (pth.x[-1], pth.y[-1]), start_speed, end_speed)
+    if objective is not None or time_weight is not None:
+        kind = objective or problem.objective.type
+        ob = problem.objective
+        tw = ob.time_weight if time_weight is None else time_weight
+        problem = problem.replace(objective=Objective(kind, ob.drive_efficiency,
+                                                      ob.regen_efficiency, ob.power_sharing,
+                                                      tw if kind == "weighted" else ob.time_weight))
+    geom = pth.on(problem.terrain)
+    t_geom = time.perf_counter() - t0
+    return _solve(problem, geom, t0, t_geom)
+
+
+def _stretch_text(problem, geom, i0, i1):
+    """Where and what the path is over points i0..i1: s, x, y, turn radius and slope."""
+    s, x, y = geom.s, geom.x, geom.y
+    k = int(i0 + np.argmax(np.abs(geom.curvature[i0:i1 + 1])))
+    kap = abs(float(geom.curvature[k]))
+    slope = math.degrees(float(np.max(geom.slope[i0:i1 + 1])))
+    psi = math.degrees(float(geom.heading[k]))
+    side = ""
+    if slope > 0.5:
+        along = abs(abs(psi) - 90.0)
+        side = ("side " if along < 30.0 else "")
+    turn = (f"the path turns at R = {1.0 / kap:.3g} m" if kap > 1e-3
+            else "the path runs straight")
+    where = (f"between s = {s[i0]:.4g} and {s[i1]:.4g} m ((x, y) = ({x[i0]:.5g}, {y[i0]:.5g}) to "
+             f"({x[i1]:.5g}, {y[i1]:.5g}) m)")
+    geo = f"{turn} on a {slope:.3g}-degree {side}slope (heading {psi:.0f} deg from the fall line)"
+    return where, geo
+
+
+def _runs(mask):
+    """(start, end) index pairs of the True runs of a boolean array."""
+    out, start = [], None
+    for i, m in enumerate(mask):
+        if m and start is None:
+            start = i
+        if not m and start is not None:
+            out.append((start, i - 1))
+            start = None
+    if start is not None:
+        out.append((start, len(mask) - 1))
+    return out
+
+
+def _solve(problem, geom, t0, t_geom):
+    lim, veh = problem.limits, problem.vehicle
+    n = len(geom.s)
+    solver = _Solver(problem, geom)
+    idx = np.arange(n)
+    stats = dict(points=n, path=geom.path.fit, geometry_time=t_geom, objective=problem.objective.type,
+                 path_length=geom.length)
+
+    # the path's own limits: curvature cap, terrain extent, corridor, obstacles
+    bad = {}
+    kc = lim.curvature_cap(veh)
+    bad["curvature"] = np.abs(geom.curvature) > kc * (1 + 1e-9)
+    inside = problem.terrain.contains(geom.x, geom.y)
+    bad["terrain"] = ~np.broadcast_to(np.asarray(inside, bool), (n,))
+    for name, m in geometry_margins(problem, geom.x, geom.y).items():
+        bad[name] = np.asarray(m) < 0
+
+    levels, phi = solver.first_table(idx)
+    b_lo, b_hi = solver.speed_window(idx, levels, phi)
+    none_ok = ~np.isfinite(b_hi)
+    geo_bad = np.zeros(n, bool)
+    for m in bad.values():
+        geo_bad |= m
+    first_bad = np.nonzero(none_ok | geo_bad)[0]
+    b0 = problem.start.speed ** 2
+    b_end = None if problem.goal.speed is None else problem.goal.speed ** 2
+    why = None
+    if first_bad.size:
+        i0 = int(first_bad[0])
+        # the stretch: the run of bad points from i0
+        mask = (none_ok | geo_bad)
+        i1 = i0
+        while i1 + 1 < n and mask[i1 + 1]:
+            i1 += 1
+        name = _failing_limit(solver, problem, bad, levels, i0, i1)
+        where, geo = _stretch_text(problem, geom, i0, i1)
+        if name in bad:
+            extra = ""
+            if name == "curvature":
+                kap = float(np.max(np.abs(geom.curvature[i0:i1 + 1])))
+                extra = (f" (R = {1 / kap:.3g} m; the cap allows R >= {1 / kc:.3g} m: smooth the "
+                         f"route more, path.smoothing)")
+            msg = f"the path breaks {_text(name)} {where}{extra}: {geo}"
+        else:
+            msg = f"{_text(name)} fails at any speed {where}: {geo}"
+        why = (msg, i0, i1, name)
+        hi = i0 - 1
+        b_end_part = None
+    else:
+        hi = n - 1
+        b_end_part = b_end
+    b = a = None
+    if hi >= 1:
+        b, a, event = _time_profile(solver, b_lo, b_hi, b0, b_end_part, hi)
+        if event is not None:
+            # a failure on the way (the stretch, if any, lies beyond it and is said too)
+            later = why
+            why = _pass_failure(solver, problem, geom, event, b, b_lo, b_hi)
+            if later is not None:
+                why = (f"{why[0]}; further on, {later[0]}",) + why[1:]
+                stats["stretch"] = dict(limit=later[3], s_from=float(geom.s[later[1]]),
+                                        s_to=float(geom.s[later[2]]))
+    elif why is None:  # pragma: no cover - a path of one point
+        why = ("the path has fewer than 2 points", 0, 0, "terrain")
+    t_solve = time.perf_counter() - t0
+    stats.update(tables=solver.evaluations, solve_time=t_solve)
+    status = "optimal"
+    if why is not None:
+        status = "infeasible"
+    if b is None:
+        b = np.array([b0])
+        a = np.array([0.0])
+    m = len(b)
+    speed_limit = np.sqrt(np.where(np.isfinite(b_hi), b_hi, 0.0))
+    if problem.objective.type in ("energy", "weighted") and status == "optimal":
+        from .drive_nlp import energy_profile
+
+        b, a, nlp_stats = energy_profile(problem, geom, b, a, solver)
+        stats.update(nlp_stats)
+        if nlp_stats.get("nlp_status") not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+            status = "failed"
+            why = (f"IPOPT stopped with {nlp_stats.get('nlp_status')} on the "
+                   f"{problem.objective.type} profile (the time-optimal one was found)", 0, 0, None)
+        stats["solve_time"] = time.perf_counter() - t0
+    return _result(problem, geom, b[:m], a[:m], speed_limit, status, why, stats)
+
+
+def _failing_limit(solver, problem, bad, levels, i0, i1):
+    """The name of the limit that fails over points i0..i1 at every speed level (the path's own
+    limits first), else the one that fails on most (point, level) pairs."""
+    for name, m in bad.items():
+        if m[i0:i1 + 1].any():
+            return name
+    idx = np.arange(i0, i1 + 1)
+    ii = np.repeat(idx, len(levels))
+    bb = np.tile(levels, len(idx))
+    _, _, _, (g, root, up, lo, static) = _accel_bounds(solver.ev, ii, bb, solver.A)
+    alone = _alone(solver.ev.names, g, root, up, lo, static, solver.A)
+    # a limit that alone fails at every level of some point
+    counts = {}
+    for name, ok in alone.items():
+        okp = ok.reshape(len(idx), len(levels))
+        counts[name] = int(np.sum(~okp.any(axis=1)))
+    name = max(counts, key=lambda k: counts[k])
+    if counts[name] > 0:
+        return name
+    fails = {name: int(np.sum(~ok)) for name, ok in alone.items()}
+    return max(fails, key=lambda k: fails[k])
+
+
+def _pass_failure(solver, problem, geom, event, b, b_lo, b_hi):
+    """(message, i0, i1, limit) of a failure of the passes (``_Solver.passes``)."""
+    kind = event[0]
+    s, x, y = geom.s, geom.x, geom.y
+    if kind == "start":
+        Lo, Up = event[1], event[2]
+        v0 = problem.start.speed
+        if v0 * v0 > Up:
+            name, _ = solver.binding(0, min(v0 * v0, b_hi[0]), upper=False)
+            msg = (f"the start speed {v0:g} m/s is too high: from it the vehicle cannot brake in "
+                   f"time within {_text(name)}; at most {math.sqrt(max(Up, 0)):.3g} m/s at the "
+                   "first point")
+        else:
+            name, _ = solver.binding(0, v0 * v0, upper=True)
+            msg = (f"the start speed {v0:g} m/s is too low: at least {math.sqrt(Lo):.3g} m/s is "
+                   f"needed at the first point ({_text(name)})")
+        return (msg, 0, 0, name)
+    if kind == "end":
+        i = event[1]
+        v1 = problem.goal.speed
+        lo_v = math.sqrt(max(b_lo[i], 0)) if np.isfinite(b_lo[i]) else math.nan
+        msg = (f"the end speed {v1:g} m/s is not admissible at the path's last point "
+               f"((x, y) = ({x[i]:.5g}, {y[i]:.5g}) m): {lo_v:.3g} to {math.sqrt(b_hi[i]):.3g} m/s")
+        return (msg, i, i, "speed")
+    i = event[1]
+    bi = float(b[-1]) if b is not None and len(b) else 0.0
+    where, geo = _stretch_text(problem, geom, i, min(i + 1, len(s) - 1))
+    if kind == "stall":
+        name, abound = solver.binding(i, bi, upper=True)
+        msg = (f"the vehicle stalls at s = {s[i]:.4g} m ((x, y) = ({x[i]:.5g}, {y[i]:.5g}) m): "
+               f"{_text(name)} allows at most a = {abound:.3g} m/s^2 there, and the speed runs "
+               f"out before the limits ahead can be met; {geo}")
+    else:
+        name, abound = solver.binding(i, bi, upper=False)
+        msg = (f"the vehicle cannot brake enough at s = {s[i]:.4g} m ((x, y) = ({x[i]:.5g}, "
+               f"{y[i]:.5g}) m): {_text(name)} allows at least a = {abound:.3g} m/s^2 there, and "
+               f"the speed ahead exceeds what the limits allow; {geo}")
+    return (msg, i, i, name)
+
+
+def _result(problem, geom, b, a, speed_limit, status, why, stats):
+    m = len(b)
+    v = np.sqrt(np.maximum(b, 0.0))
+    ds = np.diff(geom.s[:m])
+    with np.errstate(divide="ignore"):
+        dt = np.where(v[1:] + v[:-1] > 0, 2.0 * ds / np.maximum(v[1:] + v[:-1], 1e-300), np.inf)
+    stopped = ~np.isfinite(dt)
+    if stopped.any() and status == "optimal":
+        i = int(np.argmax(stopped))
+        status = "infeasible"
+        where, geo = _stretch_text(problem, geom, i, i + 1)
+        why = (f"the vehicle cannot move off {where}: no positive acceleration at rest fits the "
+               f"limits ({geo})", i, i + 1, "controllable")
+    dt = np.where(np.isfinite(dt), dt, 0.0)
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    traj = evaluate_trajectory(problem, t, geom.x[:m], geom.y[:m], geom.yaw[:m], v,
+                               geom.curvature[:m], a)
+    traj["s"] = geom.s[:m].copy()
+    traj["speed_limit"] = speed_limit[:m].copy()
+    rate = energy_rate(problem, traj["power_left"], traj["power_right"])
+    cum = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * dt)])
+    traj["cumulative_energy"] = cum
+    order = ["t", "s"] + [k for k in traj if k not in ("t", "s")]
+    traj = {k: traj[k] for k in order}
+    energy, duration = float(cum[-1]), float(t[-1])
+    stats = dict(stats, return_status=status, iterations=0, intervals=m - 1)
+    from ..solvers.feasibility import worst
+
+    margins = {k[6:]: v for k, v in traj.items() if k.startswith("limit_")}
+    if why is None:
+        name, val, i = worst(margins)
+        msg = (f"driven in {duration:.4g} s; worst margin {val:.3g} ({_text(name)}) at s = "
+               f"{traj['s'][i]:.4g} m, (x, y) = ({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m")
+        stats["worst"] = dict(limit=name, margin=float(val), s=float(traj["s"][i]),
+                              x=float(traj["x"][i]), y=float(traj["y"][i]))
+    else:
+        msg, i0, i1, name = why
+        s_all = geom.s
+        stats["infeasible"] = dict(limit=name, s_from=float(s_all[i0]), s_to=float(s_all[i1]),
+                                   x_from=float(geom.x[i0]), y_from=float(geom.y[i0]),
+                                   x_to=float(geom.x[i1]), y_to=float(geom.y[i1]),
+                                   profile_to_s=float(traj["s"][-1]))
+        if status == "infeasible":
+            energy = duration = math.nan if m <= 1 else math.nan
+    return DriveResult(status=status, message=msg, energy=energy, duration=duration,
+                       trajectory=traj, stats=stats, problem=problem, geometry=geom)
+
+
+@dataclass(frozen=True)
+class DriveResult(Result):
+    """A ``trackopt.Result`` of ``drive_path``: the trajectory arrays of ``Result`` over the
+    path's grid points plus ``s`` (surface arc length, m) and ``speed_limit`` (the highest
+    admissible speed at each point, m/s); ``stats`` has the path fit, the infeasible stretch or
+    the worst margin, and timings. An infeasible result keeps the profile up to the stretch
+    (``trajectory``), with ``energy`` and ``duration`` NaN."""
+
+    geometry: object = None
+
+    def summary(self) -> str:
+        st = self.stats
+        lines = [f"status: {self.status}: {self.message}"]
+        if self.status == "optimal" or self.status == "failed":
+            w = st.get("worst", {})
+            lines.append(f"duration: {self.duration:.4g} s   energy: {self.energy / 1e6:.4g} MJ   "
+                         f"worst margin: {self.worst_margin:.3g}"
+                         + (f" ({w.get('limit')} at s = {w.get('s', 0):.4g} m)" if w else ""))
+        else:
+            inf = st.get("infeasible", {})
+            lines.append(f"profile driven up to s = {inf.get('profile_to_s', 0):.4g} m of "
+                         f"{st.get('path_length', 0):.4g} m")
+        f = st.get("path", {})
+        lines.append(f"path: {f.get('n_points', '?')} points, {st.get('path_length', 0):.4g} m "
+                     f"(surface), {st.get('points')} grid points; smoothing {f.get('smoothing', 0):g} m "
+                     f"(points within {f.get('max_deviation', 0):.2g} m), tightest radius "
+                     f"{f.get('min_radius', math.inf):.3g} m")
+        extra = ""
+        if "nlp_iterations" in st:
+            extra = f"; IPOPT {st.get('nlp_status')}, {st['nlp_iterations']} iterations"
+        lines.append(f"solver: fixed-path profile ({self.stats.get('objective')}), "
+                     f"{st.get('solve_time', 0):.3g} s{extra}")
+        return "\n".join(lines)
+
+    def plot(self, path):
+        from ..plots.drive import plot_drive
+
+        return plot_drive(self, path)
