@@ -298,6 +298,10 @@ class ElevationGrid(Terrain):
     check ``contains`` (problems and planners do).
     """
 
+    #: How x, y relate to a map projection and to longitude/latitude (``trackopt.io.geotiff.Georef``)
+    #: when the grid came from a georeferenced file; None otherwise.
+    georef = None
+
     def __init__(self, elevation, dx: float, dy: float, *, origin=(0.0, 0.0), window=None,
                  smoothing: float = 0.0, name: str = "dem", degree: int = None):
         z = np.asarray(elevation, dtype=float)
@@ -417,22 +421,13 @@ class ElevationGrid(Terrain):
             if dx is None or dy is None:
                 raise ValueError(f"terrain.path = {path!r}: no dx/dy in the file; give dx and dy (m)")
         elif ext in (".tif", ".tiff"):
-            try:
-                import rasterio
-            except ModuleNotFoundError:
-                raise ValueError(f"terrain.path = {path!r}: reading GeoTIFF needs rasterio "
-                                 "(pip install rasterio)") from None
-            with rasterio.open(path) as src:
-                z = src.read(1, masked=True).filled(np.nan).astype(float)
-                tr = src.transform
-                gdx, gdy = abs(tr.a), abs(tr.e)
-                if src.crs is not None and src.crs.is_geographic:
-                    lat = src.bounds.bottom + 0.5 * (src.bounds.top - src.bounds.bottom)
-                    mx, my = metres_per_degree(lat)
-                    gdx, gdy = gdx * mx, gdy * my
-                north_up = tr.e < 0
-            dx = gdx if dx is None else dx
-            dy = gdy if dy is None else dy
+            from .io.geotiff import read_geotiff   # the geo extra: rasterio, pyproj
+
+            z, gdx, gdy, georef = read_geotiff(path)
+            grid = cls(z, gdx if dx is None else dx, gdy if dy is None else dy, window=window,
+                       smoothing=smoothing, name=name, degree=degree or DEFAULT_SPLINE_DEGREE)
+            grid.georef = georef
+            return grid
         else:
             raise ValueError(f"terrain.path = {path!r}: unknown DEM format {ext!r} (accepted: .npy, "
                              ".npz, .tif, .tiff)")
