@@ -54,7 +54,7 @@ INTS = "an array of integers"
 
 _TOP = {"name": STR, "description": STR, "vehicle": TABLE, "soil": TABLE, "terrain": TABLE,
         "start": TABLE, "goal": TABLE, "objective": TABLE, "limits": TABLE, "solver": TABLE,
-        "seed": TABLE, "model": TABLE}
+        "seed": TABLE, "model": TABLE, "path": TABLE}
 _REQUIRED_TOP = ("vehicle", "soil", "terrain", "start", "goal")
 
 _VEHICLE_NUM = [f for f in Vehicle.field_names() if f not in ("name", "source")]
@@ -174,12 +174,18 @@ def _deg(v):
     return None if v is None else math.radians(v)
 
 
-def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
+def problem_from_dict(spec: dict, *, name: str = "problem", base_dir=None) -> Problem:
     """Validate a problem spec (the parsed TOML) and build the ``Problem``. Raises one
-    ``ValueError`` naming the offending key."""
+    ``ValueError`` naming the offending key. A ``[path]`` table (a fixed path, read by
+    ``trackopt.io.routes``; files relative to ``base_dir``) gives the start position and heading
+    and the goal when those are absent."""
     if not isinstance(spec, dict):
         raise ValueError(f"a problem spec must be a table (dict), got {type(spec).__name__}")
     _check_table("problem", spec, _TOP)
+    if "path" in spec:
+        from .routes import with_path_ends
+
+        spec = with_path_ends(spec, base_dir)
     for key in _REQUIRED_TOP:
         if key not in spec:
             raise ValueError(f"[{key}] is missing (required tables: {', '.join(_REQUIRED_TOP)})")
@@ -228,6 +234,6 @@ def load_problem(path) -> Problem:
     path = Path(path)
     spec = read_toml(path, "problem")
     try:
-        return problem_from_dict(spec, name=path.stem)
+        return problem_from_dict(spec, name=path.stem, base_dir=path.parent)
     except ValueError as exc:
         raise ValueError(f"{path.name}: {exc}") from None
