@@ -13,7 +13,7 @@ import importlib
 import sys
 
 #: Commands listed first, in this order; any other command module follows alphabetically.
-_ORDER = ["solve", "check", "forces", "turn", "map", "sweep", "report", "presets"]
+_ORDER = ["solve", "drive", "check", "forces", "turn", "map", "sweep", "report", "presets"]
 
 
 def _command_modules() -> list[str]:
