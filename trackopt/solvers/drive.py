@@ -63,6 +63,13 @@ ROOT_TOL = 1e-9
 NEWTON_STEPS = 8
 #: Secant steps refining the speed-limit curve between levels.
 MVC_STEPS = 3
+#: Relative excess of the curvature cap accepted on a path: a spline through the points of a path
+#: that rides the cap (the OCP's piecewise-constant curvature) overshoots it by up to about 1 %
+#: (0.3 % measured on the OCP's own U-turn on a 20-degree slope); the model is evaluated at the
+#: path's own curvature either way, and ``stats["curvature_over_cap"]`` reports the ratio.
+CURVATURE_TOLERANCE = 0.02
+#: b below which the model sees V = 1e-6 m/s (b floored: finite derivatives at standstill).
+B_FLOOR = 1e-12
 #: Extra texts of the path's own limits.
 PATH_LIMIT_TEXT = {
     "curvature": "the curvature cap (|kappa| <= limits.max_curvature, default 1 / tread)",
@@ -85,7 +92,7 @@ def _limit_function_cached(problem_key):
     problem = problem_key.problem
     syms = [ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a")]
     slope, psi, kappa, b, a = syms
-    V = ca.sqrt(ca.fmax(b, 0.0))
+    V = ca.sqrt(ca.fmax(b, B_FLOOR))
     model = steady_state_function(problem.vehicle, problem.soil)
     res = model(slope, psi, V, kappa, a)
     out = {n: res[i] for n, i in _OUT.items()}
@@ -616,7 +623,8 @@ def _solve(problem, geom, t0, t_geom):
     # the path's own limits: curvature cap, terrain extent, corridor, obstacles
     bad = {}
     kc = lim.curvature_cap(veh)
-    bad["curvature"] = np.abs(geom.curvature) > kc * (1 + 1e-9)
+    bad["curvature"] = np.abs(geom.curvature) > kc * (1 + CURVATURE_TOLERANCE)
+    stats["curvature_over_cap"] = float(np.max(np.abs(geom.curvature)) / kc)
     inside = problem.terrain.contains(geom.x, geom.y)
     bad["terrain"] = ~np.broadcast_to(np.asarray(inside, bool), (n,))
     for name, m in geometry_margins(problem, geom.x, geom.y).items():
@@ -774,8 +782,7 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
                                geom.curvature[:m], a)
     traj["s"] = geom.s[:m].copy()
     traj["speed_limit"] = speed_limit[:m].copy()
-    rate = energy_rate(problem, traj["power_left"], traj["power_right"])
-    cum = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * dt)])
+    cum = path_energy(problem, traj, geom, a)
     traj["cumulative_energy"] = cum
     order = ["t", "s"] + [k for k in traj if k not in ("t", "s")]
     traj = {k: traj[k] for k in order}
@@ -801,6 +808,35 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
             energy = duration = math.nan if m <= 1 else math.nan
     return DriveResult(status=status, message=msg, energy=energy, duration=duration,
                        trajectory=traj, stats=stats, problem=problem, geometry=geom)
+
+
+#: Speed below which a point's energy per metre is not used (the interval's other end is), m/s.
+ENERGY_SPEED_FLOOR = 0.01
+
+
+def path_energy(problem, traj, geom, a):
+    """Cumulative energy (J) along a profile: the objective's drive-model rate (``energy_rate``)
+    per metre, rate / V, at both ends of every interval, each evaluated with that interval's
+    own acceleration a_i, averaged and times the interval's length (a point's sampled power
+    would miss a hard acceleration off a slow point; a point slower than ENERGY_SPEED_FLOOR
+    gives its interval the other end's value). ``traj`` holds the model at (b_i, a_i)."""
+    m = len(traj["speed"])
+    if m < 2:
+        return np.zeros(m)
+    v = np.asarray(traj["speed"], float)
+    ends = evaluate_trajectory(problem, traj["t"][1:], traj["x"][1:], traj["y"][1:],
+                               traj["yaw"][1:], v[1:], traj["curvature"][1:], np.asarray(a)[:-1])
+    r_left = energy_rate(problem, traj["power_left"][:-1], traj["power_right"][:-1])
+    r_right = energy_rate(problem, ends["power_left"], ends["power_right"])
+    floor = ENERGY_SPEED_FLOOR
+    with np.errstate(divide="ignore", invalid="ignore"):
+        e_left = np.where(v[:-1] >= floor, r_left / np.maximum(v[:-1], floor), np.nan)
+        e_right = np.where(v[1:] >= floor, r_right / np.maximum(v[1:], floor), np.nan)
+    e_left = np.where(np.isnan(e_left), e_right, e_left)
+    e_right = np.where(np.isnan(e_right), e_left, e_right)
+    e = np.nan_to_num(0.5 * (e_left + e_right))
+    ds = np.diff(np.asarray(traj["s"], float))
+    return np.concatenate([[0.0], np.cumsum(e * ds)])
 
 
 @dataclass(frozen=True)
