@@ -19,24 +19,28 @@ Two layers:
     psi_c per cell, and the cheapest direction and its energy per planar metre. Planners look states
     up in it (``margin_at``, ``cost_at``).
 
-Limits used (each a margin >= 0 when satisfied): traction of each track ``tm Fmax - |F| >= 0``
-with the problem's traction margin ``tm`` (1 = the full Fmax), no side slide, no roll-over, and,
-when the vehicle has one, the sprocket power limit. Energy per metre: sum over the tracks of
-``max(P, 0) / eta_drive - eta_regen max(-P, 0)``, divided by the speed (J per metre of surface).
+Limits and energy are ``trackopt.limits``'s, the ones the OCP enforces: traction of each track
+with the traction margin, side slide and roll-over with their required margins, and the power cap
+of the limits or the vehicle (give ``limits`` = a problem's ``Limits`` for all of them; by default
+``Limits(traction_margin=...)``); energy per metre is the objective's drive model
+(``limits.energy_per_metre``) over the speed.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-#: Names of the limits a table entry is checked against.
+from ._validate import check_int, check_number
+from .limits import critical_headings, energy_per_metre, limit_set, manoeuvre_margins
+from .problem import Limits, Objective
+from .terrain import ElevationGrid
+
 #: Floor of the planning cost, as a fraction of the energy per metre on flat ground.
 COST_FLOOR = 0.02
-TABLE_LIMITS = ("traction_left", "traction_right", "side_slide", "rollover_left", "rollover_right",
-                "power")
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,88 +91,48 @@ class HeadingTable:
         return np.interp(np.asarray(slope, dtype=float), self.slopes, self.critical_heading)
 
 
-def _limit_margins(vehicle, res, traction_margin):
-    """Margins of ``TABLE_LIMITS`` from a SteadyStateResult (dimensionless, >= 0 when met)."""
-    G = vehicle.weight
-    tm = traction_margin
-    power = (np.maximum(res.power_left + res.power_right, 0.0) / vehicle.max_power
-             if vehicle.max_power else np.zeros_like(res.power_left))
-    return np.stack([(tm * res.Fmax_left - np.abs(res.F_left)) / G,
-                     (tm * res.Fmax_right - np.abs(res.F_right)) / G,
-                     res.side_slide_margin, res.rollover_margin_left, res.rollover_margin_right,
-                     1.0 - power])
-
-
-def energy_per_metre(res, drive_efficiency=1.0, regen_efficiency=0.0):
-    """Energy drawn per metre of surface, J/m, from a SteadyStateResult at speed > 0: per track
-    ``max(P, 0) / eta_drive - eta_regen max(-P, 0)`` (DESIGN §7 objective) over the speed."""
-    e = 0.0
-    for p in (res.power_left, res.power_right):
-        e = e + np.maximum(p, 0.0) / drive_efficiency - regen_efficiency * np.maximum(-p, 0.0)
-    return e / np.maximum(res.speed, 1e-9)
-
-
 def heading_table(vehicle, soil, *, speed: float = 1.0, min_radius: float = 10.0,
-                  traction_margin: float = 1.0, max_slope_deg: float = 60.0,
+                  traction_margin: float | None = None, max_slope_deg: float = 60.0,
                   slope_step_deg: float = 0.5, n_headings: int = 144, drive_efficiency: float = 1.0,
-                  regen_efficiency: float = 0.0) -> HeadingTable:
-    """Tabulate the quasi-steady model over slope x heading (DESIGN §4), one vectorised call.
+                  regen_efficiency: float = 0.0, limits=None, objective=None) -> HeadingTable:
+    """Tabulate the quasi-steady model over slope x heading, one vectorised call.
 
     speed (m/s, > 0) nominal speed; min_radius (m, > 0) radius of the turns checked;
-    traction_margin (-, (0, 1]) fraction of Fmax a track may use; slopes 0..max_slope_deg in steps
-    of slope_step_deg; n_headings uniform headings in [-pi, pi).
+    traction_margin (-, (0, 1]) fraction of Fmax a track may use (default: that of ``limits``,
+    else 1); ``limits`` (a ``trackopt.problem.Limits``) the other limits (side slide, roll-over,
+    power cap); ``objective`` (a ``trackopt.problem.Objective``) the drive model of the energy,
+    else ``drive_efficiency`` and ``regen_efficiency``; slopes 0..max_slope_deg in steps of
+    slope_step_deg; n_headings uniform headings in [-pi, pi).
     """
-    from .models.steady_state import steady_state
-
-    for key, val, lo, hi in (("speed", speed, 0.0, math.inf), ("min_radius", min_radius, 0.0, math.inf),
-                             ("traction_margin", traction_margin, 0.0, 1.0 + 1e-12),
-                             ("max_slope_deg", max_slope_deg, 0.0, 89.0),
-                             ("slope_step_deg", slope_step_deg, 0.0, 10.0)):
-        if not (isinstance(val, (int, float)) and lo < val <= hi):
-            raise ValueError(f"{key} = {val!r} is out of range; accepted range ({lo:g}, {hi:g}]")
-    if not (isinstance(n_headings, int) and 8 <= n_headings <= 3600):
-        raise ValueError(f"n_headings = {n_headings!r} is out of range; accepted range [8, 3600]")
+    check_number("speed", speed, 0.0, math.inf, lo_open=True)
+    check_number("min_radius", min_radius, 0.0, math.inf, lo_open=True)
+    check_number("max_slope_deg", max_slope_deg, 0.0, 89.0, lo_open=True)
+    check_number("slope_step_deg", slope_step_deg, 0.0, 10.0, lo_open=True)
+    check_int("n_headings", n_headings, 8, 3600)
+    if limits is None:
+        limits = Limits(traction_margin=1.0 if traction_margin is None else traction_margin)
+    elif traction_margin is not None and traction_margin != limits.traction_margin:
+        limits = dataclasses.replace(limits, traction_margin=traction_margin)
+    if objective is None:
+        objective = Objective(drive_efficiency=drive_efficiency, regen_efficiency=regen_efficiency)
+    ls = limit_set(vehicle, soil, limits)
     n_s = int(math.ceil(max_slope_deg / slope_step_deg)) + 1
     slopes = np.radians(np.linspace(0.0, max_slope_deg, n_s))
     headings = -math.pi + 2.0 * math.pi * np.arange(n_headings) / n_headings
     kappa = np.array([0.0, 1.0 / min_radius, -1.0 / min_radius])
     S, H, K = np.meshgrid(slopes, headings, kappa, indexing="ij")
-    res = steady_state(vehicle, soil, slope=S, heading=H, speed=speed, curvature=K)
-    margins = _limit_margins(vehicle, res, traction_margin)
+    res, m = manoeuvre_margins(ls, S, H, speed, K)
+    names = list(m)
+    margins = np.stack([np.broadcast_to(m[n], S.shape) for n in names])
     worst = margins.min(axis=0)
-    binding = np.asarray(TABLE_LIMITS, dtype=object)[np.argmin(margins[..., 0], axis=0)]
-    energy = energy_per_metre(res, drive_efficiency, regen_efficiency)[..., 0]
-    psi_c = _critical_heading(vehicle, soil, slopes, headings, worst[..., 0], speed, traction_margin)
+    binding = np.asarray(names, dtype=object)[np.argmin(margins[..., 0], axis=0)]
+    energy = energy_per_metre(objective, res)[..., 0]
+    up = headings >= 0.0                   # 0 .. pi - dpsi, ascending
+    psi_c = critical_headings(ls, slopes, speed, grid=headings[up], values=worst[:, up, 0])
     return HeadingTable(slopes=slopes, headings=headings, speed=float(speed),
-                        min_radius=float(min_radius), traction_margin=float(traction_margin),
+                        min_radius=float(min_radius), traction_margin=float(limits.traction_margin),
                         straight=worst[..., 0], turn_left=worst[..., 1], turn_right=worst[..., 2],
                         binding_straight=binding, energy_per_metre=energy, critical_heading=psi_c)
-
-
-def _critical_heading(vehicle, soil, slopes, headings, straight, speed, traction_margin):
-    """Smallest |psi| that can be held straight, per slope: grid bracket, then 40 bisection steps
-    on the model (vectorised over slopes). Straight driving is mirror-symmetric in psi."""
-    from .models.steady_state import steady_state
-
-    up = (headings >= 0.0)
-    psi_grid = headings[up]                        # 0 .. pi - dpsi, ascending
-    ok = straight[:, up] >= 0.0
-    psi_c = np.full(slopes.size, np.nan)
-    first = np.where(ok.any(axis=1), ok.argmax(axis=1), -1)
-    psi_c[first == 0] = 0.0
-    todo = np.nonzero(first > 0)[0]
-    if todo.size:
-        lo = psi_grid[first[todo] - 1].copy()     # infeasible
-        hi = psi_grid[first[todo]].copy()         # feasible
-        for _ in range(40):
-            mid = 0.5 * (lo + hi)
-            res = steady_state(vehicle, soil, slope=slopes[todo], heading=mid, speed=speed,
-                               curvature=0.0)
-            good = _limit_margins(vehicle, res, traction_margin).min(axis=0) >= 0.0
-            hi = np.where(good, mid, hi)
-            lo = np.where(good, lo, mid)
-        psi_c[todo] = hi
-    return psi_c
 
 
 @dataclass(frozen=True, eq=False)
@@ -283,10 +247,10 @@ class TraversabilityMap:
 
 
 def traversability_map(terrain, vehicle, soil, *, speed: float = 1.0, min_radius: float = 10.0,
-                       traction_margin: float = 1.0, n_yaw: int = 72, bounds=None,
+                       traction_margin: float | None = None, n_yaw: int = 72, bounds=None,
                        resolution: int | None = None, drive_efficiency: float = 1.0,
-                       regen_efficiency: float = 0.0, table: HeadingTable | None = None
-                       ) -> TraversabilityMap:
+                       regen_efficiency: float = 0.0, table: HeadingTable | None = None,
+                       limits=None, objective=None) -> TraversabilityMap:
     """Evaluate the traversability of ``terrain`` for ``vehicle`` on ``soil`` (see module docstring).
 
     Cells: a DEM's own samples (inside ``bounds`` if given); other terrains a regular grid of
@@ -294,10 +258,7 @@ def traversability_map(terrain, vehicle, soil, *, speed: float = 1.0, min_radius
     plane needs ``bounds``). ``n_yaw`` planar directions. The remaining arguments go to
     ``heading_table``.
     """
-    from .terrain import ElevationGrid
-
-    if not (isinstance(n_yaw, int) and 8 <= n_yaw <= 720):
-        raise ValueError(f"n_yaw = {n_yaw!r} is out of range; accepted range [8, 720]")
+    check_int("n_yaw", n_yaw, 8, 720)
     b = bounds if bounds is not None else getattr(terrain, "bounds", None)
     if isinstance(terrain, ElevationGrid) and resolution is None:
         xs, ys = terrain.x, terrain.y
@@ -308,9 +269,7 @@ def traversability_map(terrain, vehicle, soil, *, speed: float = 1.0, min_radius
         if b is None:
             raise ValueError("traversability_map: this terrain has no extent; give bounds = "
                              "(x_min, x_max, y_min, y_max) in m")
-        n = 121 if resolution is None else int(resolution)
-        if not 4 <= n <= 2000:
-            raise ValueError(f"resolution = {resolution!r} is out of range; accepted range [4, 2000]")
+        n = 121 if resolution is None else check_int("resolution", int(resolution), 4, 2000)
         xs, ys = np.linspace(b[0], b[1], n), np.linspace(b[2], b[3], n)
     X, Y = np.meshgrid(xs, ys)                     # [row (y), column (x)]
     slope = np.asarray(terrain.slope(X, Y), dtype=float)
@@ -320,7 +279,8 @@ def traversability_map(terrain, vehicle, soil, *, speed: float = 1.0, min_radius
         table = heading_table(vehicle, soil, speed=speed, min_radius=min_radius,
                               traction_margin=traction_margin,
                               max_slope_deg=min(max(5.0, math.ceil(max_slope + 1.0)), 89.0),
-                              drive_efficiency=drive_efficiency, regen_efficiency=regen_efficiency)
+                              drive_efficiency=drive_efficiency, regen_efficiency=regen_efficiency,
+                              limits=limits, objective=objective)
     yaws = 2.0 * math.pi * np.arange(n_yaw) / n_yaw
     X3, Y3, W3 = X[..., None], Y[..., None], yaws[None, None, :]
     psi = np.asarray(terrain.heading(np.broadcast_to(X3, X.shape + (n_yaw,)),

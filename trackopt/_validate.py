@@ -1,0 +1,65 @@
+"""The one validator of numbers and ranges: every dataclass, loader and factory of trackopt checks
+its numbers here, so every bad value is reported the same way, as one ``ValueError`` naming the
+field, the value and the accepted range (``limits.traction_margin = 1.5 is out of range;
+accepted range (0, 1]``). Imports nothing of trackopt (the bottom layer).
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def range_text(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
+               hi_open: bool = False) -> str:
+    """The interval as text: ``[0, 1)``, ``(0, inf)``, ``(-inf, 5]``."""
+    left = "(" if lo_open or lo is None else "["
+    right = ")" if hi_open or hi is None else "]"
+    return f"{left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{right}"
+
+
+def check_number(name: str, value, lo: float | None = None, hi: float | None = None, *,
+                 lo_open: bool = False, hi_open: bool = False, optional: bool = False,
+                 unit: str = "") -> float | None:
+    """``value`` as a float when it is a finite number in the range (None when ``optional`` and
+    None); else ``ValueError`` naming ``name``, the value, the range and ``unit``."""
+    rng = range_text(lo, hi, lo_open=lo_open, hi_open=hi_open) + (f" {unit}" if unit else "")
+    if value is None:
+        if optional:
+            return None
+        raise ValueError(f"{name} is required (a number in {rng})")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
+    v = float(value)
+    if not math.isfinite(v):
+        raise ValueError(f"{name} = {v!r} is not finite; accepted range {rng}")
+    if (lo is not None and (v < lo or (lo_open and v == lo))) or \
+            (hi is not None and (v > hi or (hi_open and v == hi))):
+        raise ValueError(f"{name} = {v:g} is out of range; accepted range {rng}")
+    return v
+
+
+def check_int(name: str, value, lo: int | None = None, hi: int | None = None, *,
+              optional: bool = False) -> int | None:
+    """``value`` when it is an integer (not a bool) in [lo, hi]; else ``ValueError``."""
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{name} must be an integer in {range_text(lo, hi)}, got {value!r}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise ValueError(f"{name} = {value!r} is out of range; accepted range {range_text(lo, hi)}")
+    return value
+
+
+def check_bool(name: str, value) -> bool:
+    """``value`` when it is True or False; else ``ValueError``."""
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} must be true or false, got {value!r}")
+    return value
+
+
+def check_choice(name: str, value, choices) -> str:
+    """``value`` when it is one of ``choices``; else ``ValueError`` listing them."""
+    if value not in choices:
+        raise ValueError(f"{name} = {value!r} is not known (accepted: "
+                         f"{', '.join(repr(c) for c in choices)})")
+    return value
