@@ -49,11 +49,14 @@ import casadi as ca
 import numpy as np
 
 from .._sym import smooth_pos
+from ..limits import limit_terms
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
 from ..models.terramechanics import sprocket_rim_speed
-from .feasibility import limit_terms
+from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
+from .postprocess import collocation_result, evaluate_trajectory
+from .radau import radau_tables
 
 #: Length scale of positions in the NLP, m (DESIGN §11: positions in hundreds of metres).
 LENGTH_SCALE = 100.0
@@ -69,48 +72,6 @@ OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
 SLIP_CAP = 0.9
 _OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
-
-
-def radau_tables(degree: int):
-    """Radau collocation: points tau (with 0 first), derivative matrix C[j, r] = dL_j/dtau(tau_r),
-    continuity D[j] = L_j(1), quadrature B[j] = int_0^1 L_j, and the cumulative quadrature
-    A[r, j] = int_0^{tau_r} l_j over the d Radau points (for the cumulative energy)."""
-    tau = np.array([0.0] + list(ca.collocation_points(degree, "radau")))
-    d = degree
-    C = np.zeros((d + 1, d + 1))
-    D = np.zeros(d + 1)
-    B = np.zeros(d + 1)
-    for j in range(d + 1):
-        p = np.poly1d([1.0])
-        for r in range(d + 1):
-            if r != j:
-                p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
-        D[j] = p(1.0)
-        dp = np.polyder(p)
-        for r in range(d + 1):
-            C[j, r] = dp(tau[r])
-        B[j] = np.polyint(p)(1.0)
-    A = np.zeros((d, d))
-    pts = tau[1:]
-    for j in range(d):
-        p = np.poly1d([1.0])
-        for r in range(d):
-            if r != j:
-                p *= np.poly1d([1.0, -pts[r]]) / (pts[j] - pts[r])
-        P = np.polyint(p)
-        for r in range(d):
-            A[r, j] = P(pts[r]) - P(0.0)
-    return tau, C, D, B, A
-
-
-def lagrange_matrix(tau_nodes, tau_eval):
-    """M[e, j] = L_j(tau_eval[e]) for the Lagrange basis on tau_nodes."""
-    M = np.ones((len(tau_eval), len(tau_nodes)))
-    for j, tj in enumerate(tau_nodes):
-        for r, tr in enumerate(tau_nodes):
-            if r != j:
-                M[:, j] *= (np.asarray(tau_eval) - tr) / (tj - tr)
-    return M
 
 
 @dataclass(frozen=True)
@@ -143,7 +104,7 @@ class Collocation:
         that solution (``problem.solver.refine`` times at most), keeping ``REFINE_MARGIN`` on
         every limit at the points (a Jacksboro benchmark pair broke side slide between points by
         0.0038 G at 60 intervals and still by 0.0011 G at 240: where a limit binds along a
-        stretch the overshoot between points shrinks slowly with h); ``stats["refinements"]`` lists
+        stretch the overshoot between points shrinks slowly with h); ````Result.refinements`` lists
         each attempt (intervals, status, iterations, solve time, worst fine-grid margin) and the
         solve time covers all of them.
         """
@@ -175,8 +136,8 @@ class Collocation:
                             margin=REFINE_MARGIN)
         if history:
             history.append(_attempt(result, N))
-            result.stats["refinements"] = history
-            result.stats["solve_time"] = sum(h["solve_time"] for h in history)
+            result.stats["solve_time"] = sum(h.solve_time for h in history)
+            result = result.replace(refinements=tuple(history))
         return result
 
 
@@ -184,9 +145,9 @@ def _attempt(result, N, then=None):
     """One solve of ``stats["refinements"]``; ``then``: "restarted" (from its last iterate, on
     the same grid) or "refined" (on twice the intervals), None for the final one."""
     fw = result.stats.get("fine_grid_worst") or {}
-    return dict(intervals=N, status=result.status, iterations=result.stats.get("iterations"),
-                solve_time=float(result.stats.get("solve_time", 0.0)),
-                fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"), then=then)
+    return Refinement(intervals=N, status=str(result.status), iterations=result.stats.get("iterations"),
+                      solve_time=float(result.stats.get("solve_time", 0.0)),
+                      fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"), then=then)
 
 
 def _guess_from_result(result):
@@ -250,7 +211,7 @@ def _point_function(problem):
     model = steady_state_function(veh, problem.soil)
     res = model(slope, psi, V, kappa, a)
     out = {n: res[i] for n, i in _OUT.items()}
-    terms = limit_terms(problem, out, slope, V)
+    terms = limit_terms(problem, out, slope)
     dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
                     V * (kappa / dpsi - geo), a / Vs)
     g = ca.vertcat(*[e for _, e in terms])
@@ -352,23 +313,6 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
         stats = dict(solver.stats())
         stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
     return wopt, stats, build_time, time.perf_counter() - t0
-
-
-def collocation_times(N, d, T, tau):
-    """Times of the start node and of the d Radau points of each of N intervals over [0, T]."""
-    return np.concatenate([[0.0], ((np.arange(N)[:, None] + tau[None, 1:]) * (T / N)).ravel()])
-
-
-def cumulative_energy(rate, N, d, h, A, B):
-    """Energy (J) integrated by the collocation quadrature from the energy rate at the start node
-    and the N*d collocation points: (cumulative energy at those points, total)."""
-    rc = rate[1:].reshape(N, d)
-    cum = np.zeros(N * d + 1)
-    e = 0.0
-    for k in range(N):
-        cum[1 + k * d: 1 + (k + 1) * d] = e + h * A @ rc[k]
-        e += h * float(B[1:] @ rc[k])
-    return cum, float(e)
 
 
 def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d):
@@ -530,8 +474,6 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
 
 
 def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
-    from ..result import build_result
-
     t_build = time.perf_counter()
     nlp, parts, sc = transcribe(problem, guess, N, d, margin=margin)
     arrays = nlp.arrays()
@@ -557,4 +499,5 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note,
     )
-    return build_result(problem, raw, solver_stats)
+    return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
+        problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))
