@@ -77,13 +77,15 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..limits import TRANSIENT_LIMIT_TEXT as LIMIT_TEXT
+from ..limits import evaluate_states, geometry_margins
+from ..limits import transient_limit_terms as limit_terms
 from ..models.terramechanics import max_tractive_effort
 from ..models.transient import OUTPUT_NAMES, pose_rates, transient_outputs_function
 from .collocation import (LENGTH_SCALE, OBSTACLE_INFLATION, _NLP, add_collocation_equations,
-                          add_energy_slacks, add_obstacle_steps, collocation_times,
-                          cumulative_energy, lagrange_matrix, radau_tables, run_ipopt)
-from .feasibility import LIMIT_TEXT as _QS_LIMIT_TEXT
-from .feasibility import geometry_margins, worst
+                          add_energy_slacks, add_obstacle_steps, run_ipopt)
+from .postprocess import Wording, collocation_result
+from .radau import radau_tables
 
 #: Gauss-Legendre nodes per patch panel (along, across the track) used by the OCP unless the
 #: problem's ``model.quadrature`` says otherwise: chosen by the accuracy/speed trade-off measured
@@ -94,16 +96,6 @@ from .feasibility import geometry_margins, worst
 #: are less accurate (v' within 7 % of its largest value against (24, 6) on the U-turn, 24 % on
 #: heavy clay, where (10, 3) reaches 2 %): set ``model.quadrature`` for soils with a small K.
 OCP_NODES = (4, 2)
-
-#: Limits of the transient OCP, with the sentence that names each in messages.
-LIMIT_TEXT = {
-    **_QS_LIMIT_TEXT,
-    "traction_left": "traction of the left track (|thrust_left| <= margin * Fmax_left)",
-    "traction_right": "traction of the right track (|thrust_right| <= margin * Fmax_right)",
-    "slip_left": "slip of the left track (|1 - u_t / (r omega_s)| <= model.max_slip)",
-    "slip_right": "slip of the right track (|1 - u_t / (r omega_s)| <= model.max_slip)",
-    "curvature": "path curvature (|omega| <= max_curvature * speed)",
-}
 
 #: IPOPT's Hessian: "limited-memory" (L-BFGS). Measured on the U-turn at 20 intervals: the same
 #: 52-54 iterations as the exact Hessian, whose evaluation (forward-over-reverse through the
@@ -123,10 +115,6 @@ FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
 #: may overshoot it in between by a fraction of a per cent).
 FINE_CHECKED = ("traction_left", "traction_right", "slip_left", "slip_right", "rollover_left",
                 "rollover_right", "power", "corridor", "obstacle")
-#: Re-check tolerance on the 5x finer grid (margins per weight), as the quasi-steady Result.
-FINE_TOLERANCE = 1e-3
-#: Margin below which a limit counts as binding in the message.
-BINDING = 1e-4
 _O = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
 
@@ -163,31 +151,6 @@ def _physical(sc: _Scales, z):
     """Physical 8-state (sprocket speeds in rad/s) from the scaled one."""
     return ca.vertcat(sc.L * z[0], sc.L * z[1], z[2], sc.Vs * z[3], sc.Vs * z[4], sc.Ws * z[5],
                       sc.Vs * z[6] / sc.r, sc.Vs * z[7] / sc.r)
-
-
-def limit_terms(problem, out, u, v, omega, rim_left, rim_right):
-    """The transient limits as (name, expression >= 0), smooth, per weight (module docstring).
-    ``out`` is the model's output dict (CasADi or numpy)."""
-    veh, lim, soil = problem.vehicle, problem.limits, problem.soil
-    G, Vs, m = veh.weight, lim.speed_cap(veh), lim.traction_margin
-    B, L, b = veh.tread, veh.contact_length, veh.track_width
-    kc = lim.curvature_cap(veh)
-    smax = problem.model.max_slip
-    terms = []
-    for side, rim, ut in (("left", rim_left, u - 0.5 * B * omega),
-                          ("right", rim_right, u + 0.5 * B * omega)):
-        W = out[f"W_{side}"]
-        fmax = max_tractive_effort(soil, W, L, b)
-        F = out[f"thrust_{side}"]
-        terms += [(f"traction_{side}", (m * fmax - F) / G), (f"traction_{side}", (m * fmax + F) / G)]
-        terms.append((f"slip_{side}", (smax**2 * rim * rim - (rim - ut) ** 2) / Vs**2))
-    for side in ("left", "right"):
-        terms.append((f"rollover_{side}", out[f"W_{side}"] / G - lim.rollover_margin))
-    terms.append(("curvature", (kc * kc * (u * u + v * v) - omega * omega) / (kc * Vs) ** 2))
-    pmax = lim.power_cap(veh)
-    if pmax is not None:
-        terms.append(("power", (pmax - out["power_left"] - out["power_right"]) / (G * Vs)))
-    return terms
 
 
 def point_function(problem):
@@ -279,8 +242,6 @@ def states_from_quasi_steady(problem, t, x, y, yaw, speed, curvature, accel):
     """The 8 transient states (dict of arrays, SI; sprocket speeds in rad/s) of a quasi-steady
     trajectory: u = V, v = 0, omega = V kappa (kappa per surface metre), sprocket speeds from the
     quasi-steady slips, V_side / (1 - i_side) / r."""
-    from .feasibility import evaluate_states
-
     res, _, _, _ = evaluate_states(problem, x, y, yaw, speed, curvature, accel)
     V = np.maximum(np.asarray(speed, float), 0.0)
     kap = np.asarray(curvature, float) + 0.0 * V
@@ -696,92 +657,27 @@ def evaluate_transient(problem, sc, point, names, t, Z, W) -> dict:
     return tr
 
 
-def _where(tr, i) -> str:
-    return (f"t = {tr['t'][i]:.3g} s, (x, y) = ({tr['x'][i]:.4g}, {tr['y'][i]:.4g}) m, heading "
-            f"{math.degrees(tr['heading'][i]):.1f} deg on a {math.degrees(tr['slope'][i]):.1f}-degree "
-            f"slope, speed {tr['speed'][i]:.3g} m/s")
+#: How the transient result's messages differ from the quasi-steady one's.
+WORDING = Wording(LIMIT_TEXT, model=" with the transient model",
+                  bounds="heading step, speed or sprocket acceleration bounds",
+                  refine_hint="use more intervals", with_speed=True, fine_checked=FINE_CHECKED)
 
 
 def build_transient_result(problem, raw, stats, sc, point, names):
-    """A ``trackopt.Result`` of the transient OCP: the trajectory over the start node and every
-    collocation point (``evaluate_transient``), energy by the Radau quadrature, status and the
-    named binding/violated limit, re-checked on a 5x finer grid."""
-    from ..result import Result, energy_rate
-
-    N, d, T = raw["N"], raw["degree"], raw["T"]
-    tau, _, _, Bq, A = radau_tables(d)
-    h = T / N
-    nodes, colloc, U = raw["nodes"], raw["colloc"], raw["controls"]
-    t = collocation_times(N, d, T, tau)
-    Z = np.hstack([nodes[:, :1], colloc])
-    Wc = np.hstack([U[:, :1], np.repeat(U, d, axis=1)])
-    tr = evaluate_transient(problem, sc, point, names, t, Z, Wc)
-    rate = energy_rate(problem, tr["power_left"], tr["power_right"])
-    tr["cumulative_energy"], e = cumulative_energy(rate, N, d, h, A, Bq)
-    # the node values (sprocket speeds are piecewise linear there: what trackopt.simulate takes)
-    tr_nodes = dict(t=np.arange(N + 1) * h)
+    """A ``trackopt.Result`` of the transient OCP (``postprocess.collocation_result``): the
+    trajectory over the start node and every collocation point (``evaluate_transient``); the
+    node values (sprocket speeds are piecewise linear there: what ``trackopt.simulate`` takes) in
+    ``stats["nodes"]``."""
+    nodes = raw["nodes"]
+    tr_nodes = dict(t=np.arange(raw["N"] + 1) * raw["T"] / raw["N"])
     for i, n in enumerate(("x", "y", "yaw", "u", "v", "omega")):
         tr_nodes[n] = nodes[i] * (sc.L if i < 2 else 1.0) * (sc.Vs if i in (3, 4) else 1.0) \
             * (sc.Ws if i == 5 else 1.0)
     tr_nodes["omega_sL"] = sc.Vs * nodes[6] / sc.r
     tr_nodes["omega_sR"] = sc.Vs * nodes[7] / sc.r
-
-    # re-check on the 5x finer grid
-    m = 5 * d + 1
-    te = np.linspace(0.0, 1.0, m)
-    Lm = lagrange_matrix(tau, te)
-    fz = np.hstack([np.hstack([nodes[:, k:k + 1], colloc[:, k * d:(k + 1) * d]]) @ Lm.T
-                    for k in range(N)])
-    fw = np.repeat(U, m, axis=1)
-    ft = ((np.arange(N)[:, None] + te[None, :]) * h).ravel()
-    ftr = evaluate_transient(problem, sc, point, names, ft, fz, fw)
-    frate = energy_rate(problem, ftr["power_left"], ftr["power_right"]).reshape(N, m)
-    fine_energy = float(np.sum(np.trapezoid(frate, dx=h / (m - 1), axis=1)))
-    fine = dict(t=ft, x=ftr["x"], y=ftr["y"], heading=ftr["heading"], slope=ftr["slope"],
-                energy=fine_energy, **{k: v for k, v in ftr.items() if k.startswith("limit_")})
-    stats = dict(stats, energy_fine_grid=fine_energy, nodes=tr_nodes)
-
-    margins = {k[6:]: v for k, v in tr.items() if k.startswith("limit_")}
-    fmargins = {k[6:]: v for k, v in ftr.items() if k.startswith("limit_") and k[6:] in FINE_CHECKED}
-    name, val, idx = worst(margins)
-    fname, fval, fidx = worst(fmargins)
-    st = stats["return_status"]
-    if st in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-        if fval < -FINE_TOLERANCE:
-            status = "failed"
-            msg = (f"the solution breaks the limit of {LIMIT_TEXT[fname]} by {-fval:.3g} (per weight) "
-                   f"between the collocation points (re-check on a 5x finer grid) at "
-                   f"{_where(ftr, fidx)}; use more intervals")
-        else:
-            status = "optimal"
-            bound = [(n, float(np.mean(v <= BINDING))) for n, v in margins.items()
-                     if np.any(v <= BINDING)]
-            if bound:
-                bound.sort(key=lambda kv: -kv[1])
-                n0, frac = bound[0]
-                first = int(np.argmax(margins[n0] <= BINDING))
-                others = "".join(f"; also {LIMIT_TEXT[n]} ({100 * f:.0f} %)" for n, f in bound[1:3])
-                msg = (f"binding limit: {LIMIT_TEXT[n0]} on {100 * frac:.0f} % of the points, first "
-                       f"at {_where(tr, first)}{others}")
-            else:
-                msg = (f"no limit binds; the closest is {LIMIT_TEXT[name]} with margin {val:.3g} at "
-                       f"{_where(tr, idx)}")
-    elif st == "Infeasible_Problem_Detected":
-        status = "infeasible"
-        if val < 0:
-            msg = (f"no feasible trajectory found with the transient model; at the last iterate the "
-                   f"limit of {LIMIT_TEXT[name]} is broken by {-val:.3g} (per weight) at "
-                   f"{_where(tr, idx)}")
-        else:
-            msg = ("no feasible trajectory found with the transient model: the start, goal and "
-                   "dynamics cannot be joined within the limits (heading step, speed or sprocket "
-                   "acceleration bounds)")
-    else:
-        status = "failed"
-        msg = (f"IPOPT stopped with {st} after {stats.get('iterations')} iterations; worst limit at "
-               f"the last iterate: {LIMIT_TEXT[name]}, margin {val:.3g} at {_where(tr, idx)}")
-    return Result(status=status, message=msg, energy=float(e), duration=float(T), trajectory=tr,
-                  stats=stats, fine=fine, problem=problem)
+    return collocation_result(problem, raw, dict(stats, nodes=tr_nodes),
+                              lambda t, Z, W: evaluate_transient(problem, sc, point, names, t, Z, W),
+                              WORDING)
 
 
 __all__ = ["TransientCollocation", "OCP_NODES", "LIMIT_TEXT", "point_function", "limit_terms",
