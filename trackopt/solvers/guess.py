@@ -190,7 +190,7 @@ def _fits(problem, g: InitialGuess) -> bool:
 def default_guess(problem) -> InitialGuess:
     """The Hermite guess, unless its straight stretches cannot be held (a climb steeper than the
     traction allows): then a switchback at psi_c + 3 deg with the fewest legs that fit."""
-    from .feasibility import critical_heading, evaluate_states
+    from ..limits import critical_heading, evaluate_states
 
     g = hermite_guess(problem)
     _, slope, heading, margins = evaluate_states(problem, g.x, g.y, g.yaw, g.speed, 0.0, 0.0)
