@@ -143,7 +143,7 @@ def test_a_lattice_that_finds_no_path_hands_over_to_the_ompl_seed(monkeypatch):
     with RRT* before falling back to the default guess."""
     import trackopt.planners as planners
     from trackopt.problem import Goal, Pose, Problem, SeedOptions, SolverOptions
-    from trackopt.solvers import solve
+    from trackopt.pipeline import solve
 
     real = planners.plan_and_seed
 
@@ -158,5 +158,5 @@ def test_a_lattice_that_finds_no_path_hands_over_to_the_ompl_seed(monkeypatch):
     res = solve(prob)
     assert res.status == "optimal", res.message
     assert "OMPL rrtstar" in res.stats["initial_guess"]
-    assert "the lattice seed could not be made" in res.stats["seed_note"]
-    assert res.stats["seed_path"]["planner"] == "rrtstar"
+    assert "the lattice seed could not be made" in res.seed_note
+    assert res.seed_path["planner"] == "rrtstar"

@@ -237,24 +237,21 @@ def test_initial_guess_is_validated():
         solve(_climb("energy"), guess="straight")
 
 
-def test_seed_failure_falls_back_to_the_default_guess(monkeypatch):
-    import sys
-    import types
-
+def test_seed_failure_falls_back_to_the_default_guess():
+    """A seeding strategy that raises is no proof: every seeded start is tried, then the default
+    guess, and the note says so."""
     from trackopt.problem import SeedOptions
 
-    fake = types.ModuleType("trackopt.planners")
-
-    def broken(problem):
+    def broken(problem, planner):
         raise RuntimeError("no path")
 
-    fake.seed_guess = broken
-    monkeypatch.setitem(sys.modules, "trackopt.planners", fake)
-    monkeypatch.setattr(trackopt, "planners", fake, raising=False)
     p = _climb("energy").replace(seed=SeedOptions())
-    r = solve(p)
+    r = solve(p, seeder=broken)
     assert r.status == "optimal"
-    assert "default guess used" in r.stats["seed_note"]
+    assert "seed planning failed (RuntimeError: no path)" in r.seed_note
+    assert "default guess used" in r.seed_note
+    with pytest.raises(ValueError, match="seeder must be callable"):
+        solve(p, seeder="lattice")
 
 
 def test_mesh_refinement_repairs_a_grid_too_coarse_for_the_limits():
@@ -267,7 +264,7 @@ def test_mesh_refinement_repairs_a_grid_too_coarse_for_the_limits():
     assert "between the collocation points" in coarse.message
     refined = trackopt.solve(p.with_options(intervals=16, refine=1))
     assert refined.status == "optimal", refined.message
-    hist = refined.stats["refinements"]
+    hist = refined.refinements
     assert [h["intervals"] for h in hist] == [16, 32]
     assert hist[0]["fine_grid_margin"] < -1e-3 <= hist[1]["fine_grid_margin"]
     assert refined.stats["intervals"] == 32
@@ -346,11 +343,11 @@ def test_a_solve_stopped_at_max_iter_is_restarted_from_its_last_iterate():
     p = _climb("energy").with_options(max_iter=8)
     capped = solve(p.with_options(restart=0))
     assert capped.status == "failed" and capped.stats["return_status"] == "Maximum_Iterations_Exceeded"
-    assert "refinements" not in capped.stats
+    assert capped.refinements == ()
     again = solve(p.with_options(max_iter=60, restart=1))          # converges on the first try
     assert "restarted" not in again.stats
     r = solve(p)
-    hist = r.stats["refinements"]
+    hist = r.refinements
     assert hist[0]["then"] == "restarted" and hist[0]["status"] == "failed"
     assert hist[0]["intervals"] == hist[1]["intervals"] == 20
     assert r.stats["restarted"] == 1 and r.stats["iterations"] <= 8

@@ -164,7 +164,7 @@ def test_seeded_solve_plane_obstacles_optimal_within_limits():
     from pathlib import Path
 
     from trackopt.io.problem_file import load_problem
-    from trackopt.solvers import solve
+    from trackopt.pipeline import solve
 
     prob = load_problem(Path(__file__).parent.parent / "problems" / "plane_obstacles.toml")
     # (IPOPT needs 220-630 iterations here depending on floating-point rounding: the same NLP
@@ -176,7 +176,7 @@ def test_seeded_solve_plane_obstacles_optimal_within_limits():
     assert seeded.worst_margin >= -1e-3
     assert seeded.energy > 0
     # the result records the seed path (for JSON and the plot, which draws it beside the optimum)
-    sp = seeded.stats["seed_path"]
+    sp = seeded.seed_path
     assert sp["planner"] == "rrtstar" and len(sp["x"]) == len(sp["y"]) >= 2
     assert (sp["x"][0], sp["y"][0]) == pytest.approx((prob.start.x, prob.start.y), abs=1e-6)
     assert '"seed_path"' in seeded.to_json()
@@ -206,7 +206,7 @@ def _cost(res):
 
 @pytest.fixture(scope="module")
 def seeded_routes():
-    from trackopt.solvers import solve
+    from trackopt.pipeline import solve
 
     return {name: solve(_route(name)) for name in ROUTES}
 
@@ -220,7 +220,7 @@ def test_seeded_solve_of_each_shipped_route_is_optimal_within_limits(seeded_rout
     assert res.status == "optimal", res.message
     assert res.worst_margin >= -1e-6
     assert min(np.min(v) for k, v in res.fine.items() if k.startswith("limit_")) >= -1e-3
-    assert res.stats["seed_path"]["planner"].startswith("rrtstar")
+    assert res.seed_path["planner"].startswith("rrtstar")
     prob = res.problem
     assert (res.trajectory["x"][-1], res.trajectory["y"][-1]) == pytest.approx(
         (prob.goal.x, prob.goal.y), abs=1e-3)
@@ -240,7 +240,8 @@ def test_straight_line_start_fails_or_costs_more_than_the_seed(seeded_routes, na
     with the same mesh refinement, each attempt capped at 300 IPOPT iterations (the seeded
     attempts take 90-510): either it does not reach an optimum, or its optimum is no cheaper than
     the seeded one (0.1 % slack for two optima of the same valley). Which of the two happens is printed with -s and reported in the issue note."""
-    from trackopt.solvers import default_guess, solve
+    from trackopt.pipeline import solve
+    from trackopt.solvers import default_guess
 
     prob = _route(name).with_options(max_iter=300)
     straight = solve(prob, guess=default_guess(prob))
@@ -259,7 +260,8 @@ def test_a_failed_seeded_solve_falls_back(planner, first, second, fell_back_to, 
     import dataclasses
 
     from trackopt.problem import Goal, Pose, Problem, SeedOptions, SolverOptions
-    from trackopt.solvers import Collocation, solve
+    from trackopt.pipeline import solve
+    from trackopt.solvers import Collocation
 
     calls = []
 
@@ -276,8 +278,8 @@ def test_a_failed_seeded_solve_falls_back(planner, first, second, fell_back_to, 
     res = solve(prob, transcription=FirstFails())
     assert len(calls) == 2 and first in calls[0] and second in calls[1]
     assert res.status == "optimal", res.message
-    assert f"fell back to {fell_back_to}" in res.stats["seed_note"]
-    assert res.stats["seed_path"]["planner"] == path_planner
+    assert f"fell back to {fell_back_to}" in res.seed_note
+    assert res.seed_path["planner"] == path_planner
 
 
 @pytest.mark.parametrize("tw", [-1.0, float("nan")])

@@ -34,13 +34,13 @@ _LAZY = {
     "ModelOptions": "trackopt.problem",
     "InitialGuess": "trackopt.solvers.guess", "Collocation": "trackopt.solvers.collocation",
     "TransientCollocation": "trackopt.solvers.transient_collocation",
-    "critical_heading": "trackopt.solvers.feasibility",
+    "critical_heading": "trackopt.limits",
     "SimulationResult": "trackopt.simulation",
     "Uniform": "trackopt.models.pressure", "Trapezoid": "trackopt.models.pressure",
     "DualTrapezoid": "trackopt.models.pressure",
     # optimal control (DESIGN §7)
     "Problem": "trackopt.problem", "load_problem": "trackopt.io.problem_file",
-    "solve": "trackopt.solvers", "Result": "trackopt.result",
+    "solve": "trackopt.pipeline", "Result": "trackopt.result",
     # Wong's general theory for the lateral coefficient (seed 001 §III)
     "WongLateral": "trackopt.models.wong",
 }

@@ -1,44 +1,111 @@
-"""The answer to a ``Problem``: status, energy, duration, the trajectory as named arrays, solver
-statistics; ``to_json``, ``to_csv``, ``plot``.
+"""The answer to a ``Problem``, as data: status, energy, duration, the trajectory as named arrays,
+the binding limit, the seed, the mesh refinements and the solver statistics; ``to_json`` /
+``from_json`` (a round trip), ``to_csv``, ``plot``.
 
-``status`` is "optimal", "infeasible" or "failed"; ``message`` is one sentence naming the binding
-(optimal) or violated (otherwise) limit and where. A failed or infeasible result keeps the last
-iterate in ``trajectory`` for diagnosis; it is never None.
+``status`` is a ``Status`` ("optimal", "infeasible" or "failed"; a ``str``, so JSON and the CLI
+see the plain word); ``message`` is one sentence naming the binding (optimal) or violated
+(otherwise) limit and where, and ``binding_limit`` that limit's name (a key of
+``trackopt.limits.LIMIT_TEXT``; None when none binds). A failed or infeasible result keeps the
+last iterate in ``trajectory`` for diagnosis; it is never None.
 
 Trajectory arrays (all equal length, SI units, time-ordered over the node and the collocation
 points of every interval): t, x, y, yaw, speed, curvature, accel, heading (on the slope, from the
 uphill fall line), slope, F_left/right, Fmax_left/right, W_left/right, power_left/right, slip_left/
-right, cumulative_energy, the model's margins (traction_margin_left/right, side_slide_margin,
+right, sprocket_speed_left/right (rad/s), cumulative_energy, the model's margins (traction_margin_left/right, side_slide_margin,
 rollover_margin_left/right, pivot_margin) and ``limit_<name>``: the margin to each enforced limit
-of the problem (``trackopt.solvers.feasibility.LIMIT_TEXT``), per weight; < 0 means violated.
+of the problem (``trackopt.limits.LIMIT_TEXT``), per weight; < 0 means violated.
+
+This module holds data only: it is built by ``trackopt.solvers.postprocess`` and read by the plots,
+the studies and the CLI; it imports nothing of trackopt (``plot`` hands the result to
+``trackopt.plots``, the one lazy call upwards, a convenience of the public API).
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
+import enum
 import json
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Relative tolerance of the re-check on the 5x finer grid (margins are per vehicle weight).
-FINE_TOLERANCE = 1e-3
-
 TRAJECTORY_NAMES = (
     "t", "x", "y", "yaw", "speed", "curvature", "accel", "heading", "slope", "F_left", "F_right",
     "Fmax_left", "Fmax_right", "W_left", "W_right", "power_left", "power_right", "slip_left",
-    "slip_right", "cumulative_energy", "traction_margin_left", "traction_margin_right",
+    "slip_right", "sprocket_speed_left", "sprocket_speed_right", "cumulative_energy", "traction_margin_left", "traction_margin_right",
     "side_slide_margin", "rollover_margin_left", "rollover_margin_right", "pivot_margin")
+
+
+class Status(enum.StrEnum):
+    """How a solve ended: "optimal" (converged, every limit re-checked), "infeasible" (proven:
+    refused before solving, or IPOPT's infeasibility), "failed" (anything else; the message says
+    what was tried)."""
+
+    OPTIMAL = "optimal"
+    INFEASIBLE = "infeasible"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """One solve of a restart / mesh-refinement sequence: its intervals, status, iterations,
+    solve time (s), worst margin on the 5x finer grid and that limit's name, and ``then``:
+    "restarted" (from its last iterate, same grid), "refined" (on twice the intervals) or None
+    for the final solve."""
+
+    intervals: int
+    status: str
+    iterations: int | None
+    solve_time: float
+    fine_grid_margin: float | None = None
+    fine_grid_limit: str | None = None
+    then: str | None = None
+
+    def __getitem__(self, key):          # dict-style reading, as the statistics were
+        return getattr(self, key)
+
+    def get(self, key, default=None):
+        return getattr(self, key, default)
+
+
+def _clean(v):
+    """A JSON-ready copy: numpy to lists and floats, non-finite floats to None, nested results
+    and dataclasses to dicts."""
+    if isinstance(v, Result):
+        return v.to_dict()
+    if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        return _clean(dataclasses.asdict(v))
+    if isinstance(v, enum.Enum):
+        return v.value
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, np.ndarray):
+        return [_clean(x) for x in v.tolist()]
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
+    return v
+
+
+def _nan(v):
+    return math.nan if v is None else float(v)
 
 
 @dataclass(frozen=True)
 class Result:
     """Outcome of ``trackopt.solve``. ``energy`` in J, ``duration`` in s, ``trajectory`` a dict
-    of equal-length numpy arrays (see module doc), ``stats`` solver statistics (iterations,
-    build_time, solve_time, return_status, ...), ``fine`` the re-check on the 5x grid."""
+    of equal-length numpy arrays (see module doc), ``binding_limit`` the name of the binding or
+    violated limit, ``seed_path`` the planned seed (``GeometricPath.to_dict()``) and ``seed_note``
+    what happened to the seeded starts, ``refinements`` the restarts / mesh refinements
+    (``Refinement``s), ``stats`` solver statistics (iterations, build_time, solve_time,
+    return_status, ...), ``fine`` the re-check on the 5x grid."""
 
-    status: str
+    status: Status
     message: str
     energy: float
     duration: float
@@ -46,10 +113,19 @@ class Result:
     stats: dict = field(default_factory=dict)
     fine: dict = field(default_factory=dict, repr=False)
     problem: object = field(default=None, repr=False, compare=False)
+    binding_limit: str | None = None
+    seed_path: dict | None = field(default=None, repr=False)
+    seed_note: str = ""
+    refinements: tuple = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "status", Status(self.status))
+        object.__setattr__(self, "refinements", tuple(
+            r if isinstance(r, Refinement) else Refinement(**r) for r in self.refinements))
 
     @property
     def ok(self) -> bool:
-        return self.status == "optimal"
+        return self.status == Status.OPTIMAL
 
     @property
     def worst_margin(self) -> float:
@@ -57,49 +133,55 @@ class Result:
         vals = [np.min(v) for k, v in self.trajectory.items() if k.startswith("limit_") and len(v)]
         return float(min(vals)) if vals else math.nan
 
+    def replace(self, **changes) -> Result:
+        """A copy with some fields changed."""
+        return dataclasses.replace(self, **changes)
+
     def summary(self) -> str:
         """A few lines for the terminal."""
         st = self.stats
         lines = [f"status: {self.status}: {self.message}"]
-        if self.status != "infeasible" or st.get("iterations", 0) > 0:
+        if self.status != Status.INFEASIBLE or st.get("iterations", 0) > 0:
             lines.append(f"energy: {self.energy / 1e6:.4g} MJ   duration: {self.duration:.4g} s   "
                          f"worst margin: {self.worst_margin:.3g}")
         lines.append(f"solver: {st.get('return_status', '-')}, {st.get('iterations', 0)} iterations, "
                      f"{st.get('solve_time', 0.0):.3g} s solve + {st.get('build_time', 0.0):.3g} s build, "
                      f"{st.get('intervals', 0)} intervals; guess: {st.get('initial_guess', '-')}")
-        ref = st.get("refinements")
-        if ref:
+        if self.refinements:
             def step(h):
-                fm = h.get("fine_grid_margin")
+                fm = h.fine_grid_margin
                 fm = "-" if fm is None or not math.isfinite(fm) else f"{fm:.2g}"
-                then = {"restarted": ", then restarted"}.get(h.get("then"), "")
-                return (f"{h['intervals']} ({h['status']}, {h['iterations']} it., fine-grid "
-                        f"margin {fm}{then})")
+                then = {"restarted": ", then restarted"}.get(h.then, "")
+                return f"{h.intervals} ({h.status}, {h.iterations} it., fine-grid margin {fm}{then})"
 
-            lines.append(f"mesh refinement: {', '.join(step(h) for h in ref)}")
+            lines.append(f"mesh refinement: {', '.join(step(h) for h in self.refinements)}")
         return "\n".join(lines)
 
     def __str__(self):
         return self.summary()
 
     def to_dict(self) -> dict:
-        """Plain JSON-ready dict: status, message, energy, duration, trajectory, stats."""
-        def clean(v):
-            if isinstance(v, (float, np.floating)):
-                return float(v) if math.isfinite(v) else None
-            if isinstance(v, (np.integer,)):
-                return int(v)
-            if isinstance(v, np.ndarray):
-                return [clean(x) for x in v.tolist()]
-            if isinstance(v, (list, tuple)):
-                return [clean(x) for x in v]
-            if isinstance(v, dict):
-                return {k: clean(x) for k, x in v.items()}
-            return v
+        """Plain JSON-ready dict: status, message, energy, duration, worst_margin, binding_limit,
+        seed_path, seed_note, refinements, trajectory, stats, fine (non-finite numbers as None)."""
+        return _clean(dict(status=self.status, message=self.message, energy=self.energy,
+                           duration=self.duration, worst_margin=self.worst_margin,
+                           binding_limit=self.binding_limit, seed_path=self.seed_path,
+                           seed_note=self.seed_note, refinements=self.refinements,
+                           trajectory=self.trajectory, stats=self.stats, fine=self.fine))
 
-        return clean(dict(status=self.status, message=self.message, energy=self.energy,
-                          duration=self.duration, worst_margin=self.worst_margin,
-                          trajectory=self.trajectory, stats=self.stats))
+    @classmethod
+    def from_dict(cls, d: dict, problem=None) -> Result:
+        """The Result of ``to_dict`` (arrays back to numpy; the problem is not stored: pass it)."""
+        def arrays(tab):
+            return {k: (np.array([_nan(x) for x in v], float) if isinstance(v, list) else _nan(v))
+                    for k, v in (tab or {}).items()}
+
+        return cls(status=d["status"], message=d["message"], energy=_nan(d["energy"]),
+                   duration=_nan(d["duration"]), trajectory=arrays(d["trajectory"]),
+                   stats=dict(d.get("stats") or {}), fine=arrays(d.get("fine")), problem=problem,
+                   binding_limit=d.get("binding_limit"), seed_path=d.get("seed_path"),
+                   seed_note=d.get("seed_note") or "",
+                   refinements=tuple(Refinement(**r) for r in d.get("refinements") or ()))
 
     def to_json(self, path=None) -> str:
         """JSON text; written to ``path`` when given."""
@@ -108,6 +190,15 @@ class Result:
             with open(path, "w") as fh:
                 fh.write(text + "\n")
         return text
+
+    @classmethod
+    def from_json(cls, text_or_path, problem=None) -> Result:
+        """The Result of ``to_json`` text, or of a file holding it."""
+        text = str(text_or_path)
+        if not text.lstrip().startswith("{"):
+            with open(text_or_path) as fh:
+                text = fh.read()
+        return cls.from_dict(json.loads(text), problem=problem)
 
     def to_csv(self, path) -> None:
         """The trajectory as CSV, one column per array, one row per point."""
@@ -128,141 +219,3 @@ class Result:
         from .plots.result import plot_result
 
         return plot_result(self, path)
-
-
-def _limit_location(traj, idx) -> str:
-    return (f"t = {traj['t'][idx]:.3g} s, (x, y) = ({traj['x'][idx]:.4g}, {traj['y'][idx]:.4g}) m, "
-            f"heading {math.degrees(traj['heading'][idx]):.1f} deg on a "
-            f"{math.degrees(traj['slope'][idx]):.1f}-degree slope")
-
-
-def evaluate_trajectory(problem, t, x, y, yaw, speed, curvature, accel) -> dict:
-    """Every trajectory array (module doc) of the states and controls given, from the model."""
-    from .solvers.feasibility import evaluate_states
-
-    res, slope, heading, margins = evaluate_states(problem, x, y, yaw, speed, curvature, accel)
-    traj = dict(t=np.asarray(t, float), x=np.asarray(x, float), y=np.asarray(y, float),
-                yaw=np.asarray(yaw, float), speed=np.asarray(speed, float),
-                curvature=np.asarray(curvature, float) + 0 * np.asarray(t, float),
-                accel=np.asarray(accel, float) + 0 * np.asarray(t, float), heading=heading,
-                slope=slope)
-    for n in TRAJECTORY_NAMES:
-        if n not in traj and n != "cumulative_energy":
-            traj[n] = np.asarray(getattr(res, n), float)
-    for n, v in margins.items():
-        traj[f"limit_{n}"] = np.asarray(v, float)
-    return traj
-
-
-def energy_rate(problem, p_left, p_right):
-    """Electrical power drawn (W) of the objective's drive model (DESIGN §7), numpy."""
-    obj = problem.objective
-    if obj.power_sharing:
-        p = p_left + p_right
-        return np.maximum(p, 0) / obj.drive_efficiency - obj.regen_efficiency * np.maximum(-p, 0)
-    return sum(np.maximum(p, 0) / obj.drive_efficiency - obj.regen_efficiency * np.maximum(-p, 0)
-               for p in (p_left, p_right))
-
-
-def build_result(problem, raw: dict, stats: dict) -> Result:
-    """Assemble a Result from the collocation solution ``raw`` (see solvers.collocation)."""
-    from .solvers.collocation import (collocation_times, cumulative_energy, lagrange_matrix,
-                                      radau_tables)
-
-    N, d, T = raw["N"], raw["degree"], raw["T"]
-    tau, _, _, B, A = radau_tables(d)
-    h = T / N
-    nodes, colloc, U = raw["nodes"], raw["colloc"], raw["controls"]
-    # time-ordered points: node 0, then the d collocation points of each interval
-    t = collocation_times(N, d, T, tau)
-    Z = np.hstack([nodes[:, :1], colloc])
-    Uc = np.hstack([U[:, :1], np.repeat(U, d, axis=1)])
-    traj = evaluate_trajectory(problem, t, Z[0], Z[1], Z[2], Z[3], Uc[0], Uc[1])
-    rate = energy_rate(problem, traj["power_left"], traj["power_right"])
-    traj["cumulative_energy"], energy = cumulative_energy(rate, N, d, h, A, B)
-
-    # re-check on a 5x finer grid: the state polynomial of each interval at 5 d + 1 points
-    m = 5 * d + 1
-    te = np.linspace(0.0, 1.0, m)
-    L = lagrange_matrix(tau, te)
-    fine_pts = []
-    for k in range(N):
-        Zk = np.hstack([nodes[:, k:k + 1], colloc[:, k * d:(k + 1) * d]])
-        fine_pts.append(((k + te) * h, Zk @ L.T, np.repeat(U[:, k:k + 1], m, axis=1)))
-    ft = np.concatenate([f[0] for f in fine_pts])
-    fz = np.hstack([f[1] for f in fine_pts])
-    fu = np.hstack([f[2] for f in fine_pts])
-    ftraj = evaluate_trajectory(problem, ft, fz[0], fz[1], fz[2], np.maximum(fz[3], 0.0), fu[0], fu[1])
-    frate = energy_rate(problem, ftraj["power_left"], ftraj["power_right"]).reshape(N, m)
-    fine_energy = float(np.sum(np.trapezoid(frate, dx=h / (m - 1), axis=1)))
-    fine = dict(t=ft, **{k: v for k, v in ftraj.items() if k.startswith("limit_")}, x=ftraj["x"],
-                y=ftraj["y"], heading=ftraj["heading"], slope=ftraj["slope"], energy=fine_energy)
-    stats = dict(stats, energy_fine_grid=fine_energy)
-
-    from .solvers.feasibility import LIMIT_TEXT, worst
-
-    fmargins = {k[6:]: v for k, v in ftraj.items() if k.startswith("limit_")}
-    fname, fval, fidx = worst(fmargins)
-    status_ipopt = stats.get("return_status", "")
-    margins = {k[6:]: v for k, v in traj.items() if k.startswith("limit_")}
-    name, val, idx = worst(margins)
-    stats["fine_grid_worst"] = {"limit": fname, "margin": float(fval)}
-    if status_ipopt in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-        if fval < -FINE_TOLERANCE:
-            status = "failed"
-            stats["fine_grid_failed"] = True
-            msg = (f"the solution breaks the limit of {LIMIT_TEXT[fname]} by {-fval:.3g} (per weight) "
-                   f"between the collocation points (re-check on a 5x finer grid) at "
-                   f"{_limit_location(ftraj, fidx)}; use more intervals or a smaller "
-                   "max_heading_step_deg")
-        else:
-            status = "optimal"
-            binding = np.zeros(len(t), bool)
-            bound_names = []
-            for n, v in margins.items():
-                close = v <= 1e-4
-                if close.any():
-                    bound_names.append((n, float(np.mean(close))))
-                binding |= close
-            if bound_names:
-                bound_names.sort(key=lambda kv: -kv[1])
-                n0, frac = bound_names[0]
-                first = int(np.argmax(margins[n0] <= 1e-4))
-                others = "".join(f"; also {LIMIT_TEXT[n]} ({100 * f:.0f} %)" for n, f in bound_names[1:3])
-                msg = (f"binding limit: {LIMIT_TEXT[n0]} on {100 * frac:.0f} % of the points, first at "
-                       f"{_limit_location(traj, first)}{others}")
-            else:
-                msg = (f"no limit binds; the closest is {LIMIT_TEXT[name]} with margin {val:.3g} at "
-                       f"{_limit_location(traj, idx)}")
-    elif status_ipopt in ("Infeasible_Problem_Detected",):
-        status = "infeasible"
-        if val < 0:
-            msg = (f"no feasible trajectory found; at the last iterate the limit of {LIMIT_TEXT[name]} "
-                   f"is broken by {-val:.3g} (per weight) at {_limit_location(traj, idx)}")
-        else:
-            msg = ("no feasible trajectory found: the start, goal and dynamics cannot be joined "
-                   "within the limits (corridor, obstacles, heading step or speed bounds)")
-    else:
-        status = "failed"
-        msg = (f"IPOPT stopped with {status_ipopt} after {stats.get('iterations')} iterations; "
-               f"worst limit at the last iterate: {LIMIT_TEXT[name]}, margin {val:.3g} at "
-               f"{_limit_location(traj, idx)}")
-    return Result(status=status, message=msg, energy=energy, duration=float(T), trajectory=traj,
-                  stats=stats, fine=fine, problem=problem)
-
-
-def hopeless_result(problem, message: str, guess=None) -> Result:
-    """Result for a problem refused before solving: trajectory = the initial guess, evaluated."""
-    if guess is None:
-        from .solvers.guess import hermite_guess
-
-        guess = hermite_guess(problem, n=51)
-    traj = evaluate_trajectory(problem, guess.t, guess.x, guess.y, guess.yaw, guess.speed,
-                               guess.curvature, guess.accel)
-    rate = energy_rate(problem, traj["power_left"], traj["power_right"])
-    traj["cumulative_energy"] = np.concatenate(
-        [[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(guess.t))])
-    stats = dict(return_status="not solved (pre-check)", iterations=0, solve_time=0.0,
-                 build_time=0.0, intervals=0, initial_guess=guess.note)
-    return Result(status="infeasible", message=message, energy=math.nan, duration=math.nan,
-                  trajectory=traj, stats=stats, problem=problem)

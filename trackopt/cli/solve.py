@@ -31,7 +31,7 @@ def register(sub):
 
 def run(args) -> int:
     from ..io.problem_file import load_problem
-    from ..solvers import solve
+    from ..pipeline import solve
 
     path = args.problem or str(default_problem_path())
     problem = load_problem(path)
@@ -42,16 +42,16 @@ def run(args) -> int:
     result = solve(problem)
     print(f"trackopt solve: {problem.name}" + (f" ({problem.description})" if problem.description else ""))
     print(result.summary())
-    if result.stats.get("seed_path"):
-        sp = result.stats["seed_path"]
+    if result.seed_path:
+        sp = result.seed_path
         if sp.get("space") == "lattice":
             print(f"seed: lattice search, {sp.get('plan_time', 0.0):.2f} s, planning cost "
                   f"{sp.get('cost', 0.0):.4g}")
         else:
             print(f"seed: OMPL {sp.get('planner')} in {sp.get('space')} space, "
                   f"{sp.get('plan_time', 0.0):.2f} s, rng_seed {sp.get('rng_seed')}")
-    if result.stats.get("seed_note"):
-        print(f"seed: {result.stats['seed_note']}")
+    if result.seed_note:
+        print(f"seed: {result.seed_note}")
     if args.json:
         text = result.to_json()
         if args.json == "-":

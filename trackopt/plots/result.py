@@ -31,7 +31,7 @@ def plot_result(result, path=None):
     step = max(1, len(x) // 25)
     ax.quiver(x[::step], y[::step], np.cos(tr["yaw"][::step]), np.sin(tr["yaw"][::step]),
               angles="xy", scale=25, width=0.004, color="C3", zorder=4)
-    seed_path = result.stats.get("seed_path")
+    seed_path = result.seed_path
     if seed_path:
         ax.plot(seed_path["x"], seed_path["y"], "--", color="C1", lw=1.2, zorder=2,
                 label=seed_label(seed_path.get("planner", "")))

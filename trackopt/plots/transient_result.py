@@ -94,13 +94,9 @@ def plot_transient_result(result, path=None):
     ax.plot(t, tr["omega_sL"], "C0-", label="omega_sL")
     ax.plot(t, tr["omega_sR"], "C3-", label="omega_sR")
     if qs is not None and getattr(qs, "status", "") == "optimal":
-        from ..solvers.transient_collocation import states_from_quasi_steady
-
         q = qs.trajectory
-        st = states_from_quasi_steady(prob, q["t"], q["x"], q["y"], q["yaw"], q["speed"],
-                                      q["curvature"], q["accel"])
-        ax.plot(st["t"], st["omega_sL"], "C0--", lw=0.8, label="quasi-steady L")
-        ax.plot(st["t"], st["omega_sR"], "C3--", lw=0.8, label="quasi-steady R")
+        ax.plot(q["t"], q["sprocket_speed_left"], "C0--", lw=0.8, label="quasi-steady L")
+        ax.plot(q["t"], q["sprocket_speed_right"], "C3--", lw=0.8, label="quasi-steady R")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("sprocket speed (rad/s)")
     ax3 = ax.twinx()

@@ -1,25 +1,37 @@
-"""Solving a ``trackopt.Problem``: ``solve(problem, guess=None, transcription=None) -> Result``.
+"""Solving a ``trackopt.Problem``: ``solve(problem, guess=None, transcription=None, seeder=None)
+-> Result``.
 
 The transcription is a strategy object (``Collocation(intervals=..., degree=...)``; rockit style;
-``TransientCollocation`` when the problem's ``[model]`` says ``type = "transient"``);
-the initial guess is pluggable (an ``InitialGuess``; default: ``default_guess``, or the planned seed
-(lattice or OMPL) of ``trackopt.planners.seed_guess`` when the problem has a ``[seed]`` table and that module
-exists; when a quasi-steady seeded solve does not end optimal, or a planner finds no path,
-the next start is tried: after a lattice seed the OMPL RRT* seed (``FALLBACK_SEEDS``), then
-the default guess). Hopeless problems (a start or goal state that breaks a limit, a climb no heading can hold)
-are answered "infeasible" before any NLP is built.
+``TransientCollocation`` when the problem's ``[model]`` says ``type = "transient"``); the initial
+guess is pluggable (an ``InitialGuess``; default: ``default_guess``), and so is the seeding: a
+``seeder`` is a callable ``seeder(problem, planner=name) -> (path, InitialGuess)`` (``path`` with
+a ``to_dict()``), such as ``trackopt.planners.plan_and_seed``, which ``trackopt.solve`` hands in.
+With a seeder, a problem with a ``[seed]`` table (and a DEM problem without one) is started from
+the planned seed; when a quasi-steady seeded solve does not end optimal, or a planner finds no
+path, the next start is tried: after a lattice seed the OMPL RRT* seed (``FALLBACK_SEEDS``), then
+the default guess. Without a seeder those problems start from the default guess (the solvers
+import nothing of the planners, which sit above them). Hopeless problems (a start or goal state
+that breaks a limit, a climb no heading can hold) are answered "infeasible" before any NLP is
+built.
 """
 
 from __future__ import annotations
 
-import importlib
+from collections.abc import Callable
 
+from ..problem import Problem, seed_label
+from ..result import Result
+from ..terrain import ElevationGrid
 from .collocation import Collocation
 from .feasibility import critical_heading, hopeless
 from .guess import InitialGuess, default_guess, hermite_guess, switchback_guess
+from .postprocess import hopeless_result
 
 __all__ = ["solve", "Collocation", "InitialGuess", "default_guess", "hermite_guess",
-           "switchback_guess", "critical_heading"]
+           "switchback_guess", "critical_heading", "FALLBACK_SEEDS"]
+
+#: A seeding strategy: ``seeder(problem, planner=name) -> (path, InitialGuess)``.
+Seeder = Callable[..., tuple]
 
 
 def _transcription_for(problem):
@@ -33,18 +45,10 @@ def _transcription_for(problem):
     raise ValueError(f"solver.transcription = {problem.solver.transcription!r} is not known")
 
 
-def _seed(problem, **plan_options):
+def _seed(seeder, problem, planner):
     """(guess or None, why not, seed path as a plain dict or None)."""
     try:
-        planners = importlib.import_module("trackopt.planners")
-    except ImportError:
-        return None, "no seed planner installed (trackopt.planners missing)", None
-
-    fn = getattr(planners, "plan_and_seed", None)
-    if fn is None:
-        return None, "trackopt.planners has no plan_and_seed", None
-    try:
-        path, guess = fn(problem, **plan_options)
+        path, guess = seeder(problem, planner=planner)
     except Exception as exc:  # noqa: BLE001 - a failed seed falls back, and says why
         return None, f"seed planning failed ({type(exc).__name__}: {exc})", None
     return guess, "", path.to_dict()
@@ -58,18 +62,15 @@ FALLBACK_SEEDS = {"lattice": ("rrtstar",)}
 
 def _seeded_by_default(problem) -> bool:
     """DEM problems are seeded unless told otherwise: a straight line over real ground rarely
-    starts IPOPT anywhere useful (issue 5; DESIGN §8)."""
-    from ..terrain import ElevationGrid
-
+    starts IPOPT anywhere useful."""
     return problem.seed is None and isinstance(problem.terrain, ElevationGrid)
 
 
-def solve(problem, guess=None, transcription=None):
+def solve(problem: Problem, guess: InitialGuess | None = None, transcription=None,
+          seeder: Seeder | None = None) -> Result:
     """Solve a traverse problem; returns a ``trackopt.Result`` (never raises on an infeasible or
-    failed solve; raises ``ValueError`` on bad arguments)."""
-    from ..problem import Problem, seed_label
-    from ..result import hopeless_result
-
+    failed solve; raises ``ValueError`` on bad arguments). ``seeder``: the seeding strategy
+    (module docstring); None: no planned seeds."""
     if not isinstance(problem, Problem):
         raise ValueError(f"solve: problem must be a trackopt.Problem, got {type(problem).__name__}")
     if guess is not None and not isinstance(guess, InitialGuess):
@@ -79,11 +80,19 @@ def solve(problem, guess=None, transcription=None):
         transcription = _transcription_for(problem)
     if not hasattr(transcription, "solve"):
         raise ValueError("solve: transcription must be a transcription object such as Collocation()")
+    if seeder is not None and not callable(seeder):
+        raise ValueError(f"solve: seeder must be callable (problem, planner=...) -> (path, guess), "
+                         f"got {type(seeder).__name__}")
     why = hopeless(problem)
     if why is not None:
         return hopeless_result(problem, why)
-    if guess is not None or not (problem.seed is not None or _seeded_by_default(problem)):
+    wants_seed = problem.seed is not None or _seeded_by_default(problem)
+    if guess is not None or not wants_seed:
         return transcription.solve(problem, guess if guess is not None else default_guess(problem))
+    if seeder is None:
+        result = transcription.solve(problem, default_guess(problem))
+        return result.replace(seed_note="no seeder given (trackopt.solvers.solve without "
+                                        "seeder=; trackopt.solve plans one): default guess used")
     # the seeded starts in turn, then the default guess: a seed that leads IPOPT astray (or a
     # planner that finds no path) is no proof; the transient model is not retried after a solve,
     # whose failures already take many minutes
@@ -97,7 +106,7 @@ def solve(problem, guess=None, transcription=None):
                 notes.append("default guess used")
         else:
             label = f"the {seed_label(planner)}"
-            guess, why, path = _seed(problem, planner=planner)
+            guess, why, path = _seed(seeder, problem, planner)
             if guess is None:
                 notes.append(f"{label} could not be made: {why}")
                 continue
@@ -110,8 +119,5 @@ def solve(problem, guess=None, transcription=None):
         if attempt.status == "optimal" or not retry:
             break
         notes.append(f"{label} ended {attempt.status} ({attempt.message[:120]})")
-    if notes:
-        result.stats["seed_note"] = "; ".join(notes)
-    if seed_path is not None:
-        result.stats["seed_path"] = seed_path   # drawn by Result.plot beside the optimised path
-    return result
+    # the seed path is drawn by Result.plot beside the optimised path
+    return result.replace(seed_note="; ".join(notes), seed_path=seed_path)
