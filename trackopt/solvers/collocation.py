@@ -61,12 +61,7 @@ from .radau import radau_tables
 #: Length scale of positions in the NLP, m (DESIGN §11: positions in hundreds of metres).
 LENGTH_SCALE = 100.0
 
-#: Parallel evaluation of the mapped model (CasADi map "thread" over this many threads; 1: serial).
-MAP_MODE, MAP_THREADS = "thread", 1
 VMIN = 0.0
-#: Enforce the limits at every interval's start node with that interval's control too (besides
-#: the d collocation points); off, the 5x re-check still covers those points.
-NODE_CHECKS = True
 #: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
@@ -411,19 +406,16 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     h = T / N
 
     Uc = ca.kron(U, ca.DM.ones(1, d))          # each interval's control at its d points
-    if NODE_CHECKS:      # also each interval's start node with that interval's control
-        Zall, Uall = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
-    else:
-        Zall, Uall = Xc, Uc
-    npts = Zall.shape[1]
-    fmap = point.map(npts, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else point.map(npts)
+    # the limits hold at the d collocation points and at each interval's start node with that
+    # interval's control
+    Zall, Uall = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
+    fmap = point.map(Zall.shape[1])
     dz_all, g_all, p_all = fmap(Zall, Uall, *_terrain_inputs(problem.terrain, Zall))
     dz_c = dz_all[:, :N * d]
     add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
     if margin > 0.0:
         lb = np.full(g_all.shape, float(margin))
-        if NODE_CHECKS:
-            lb[:, N * d] = 0.0      # the start node: the given state may sit on a limit
+        lb[:, N * d] = 0.0          # the start node: the given state may sit on a limit
         nlp.subject_to(g_all, lb.ravel(order="F"), np.inf)
     else:
         nlp.subject_to(g_all, 0.0, np.inf)
