@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from ._validate import check_number, range_text
 from .constants import GRAVITY
 
 
@@ -26,16 +27,7 @@ def _f(doc: str, unit: str, lo: float | None = None, hi: float | None = None, *,
 
 
 def _range_text(m) -> str:
-    lo, hi = m["lo"], m["hi"]
-    left = "(" if m["lo_open"] else "["
-    right = ")" if m["hi_open"] else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    if lo is None:
-        left = "("
-    if hi is None:
-        right = ")"
-    return f"{left}{lo_s}, {hi_s}{right}"
+    return range_text(m["lo"], m["hi"], lo_open=m["lo_open"], hi_open=m["hi_open"])
 
 
 def _validate(obj) -> None:
@@ -44,23 +36,11 @@ def _validate(obj) -> None:
         m = f.metadata
         if "unit" not in m:
             continue
-        v = getattr(obj, f.name)
-        if v is None:
-            if m["optional"]:
-                continue
-            raise ValueError(f"{cls}.{f.name} is required (a number in {_range_text(m)} {m['unit']})")
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ValueError(f"{cls}.{f.name} must be a number, got {v!r} ({type(v).__name__})")
-        v = float(v)
-        if not math.isfinite(v):
-            raise ValueError(f"{cls}.{f.name} = {v!r} is not finite; accepted range {_range_text(m)} {m['unit']}")
-        lo, hi = m["lo"], m["hi"]
-        bad = (lo is not None and (v < lo or (m["lo_open"] and v == lo))) or \
-              (hi is not None and (v > hi or (m["hi_open"] and v == hi)))
-        if bad:
-            raise ValueError(f"{cls}.{f.name} = {v:g} is out of range; accepted range "
-                             f"{_range_text(m)} {m['unit']}")
-        object.__setattr__(obj, f.name, v)
+        v = check_number(f"{cls}.{f.name}", getattr(obj, f.name), m["lo"], m["hi"],
+                         lo_open=m["lo_open"], hi_open=m["hi_open"], optional=m["optional"],
+                         unit=m["unit"])
+        if v is not None:
+            object.__setattr__(obj, f.name, v)
 
 
 class _Params:

@@ -19,6 +19,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from ._validate import check_number
 from .params import Soil, Vehicle
 from .terrain import Terrain
 
@@ -34,21 +35,8 @@ DEFAULT_MAX_ACCEL = 2.0
 
 def _num(owner, name, value, lo=None, hi=None, *, lo_open=False, hi_open=False, optional=False):
     """Check one number of a problem part; returns it as float (or None when optional)."""
-    if value is None:
-        if optional:
-            return None
-        raise ValueError(f"{owner}.{name} is required")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r} ({type(value).__name__})")
-    v = float(value)
-    rng = f"{'(' if lo_open or lo is None else '['}{'-inf' if lo is None else f'{lo:g}'}, " \
-          f"{'inf' if hi is None else f'{hi:g}'}{')' if hi_open or hi is None else ']'}"
-    if not math.isfinite(v):
-        raise ValueError(f"{owner}.{name} = {v!r} is not finite; accepted range {rng}")
-    if (lo is not None and (v < lo or (lo_open and v == lo))) or \
-            (hi is not None and (v > hi or (hi_open and v == hi))):
-        raise ValueError(f"{owner}.{name} = {v:g} is out of range; accepted range {rng}")
-    return v
+    return check_number(f"{owner}.{name}", value, lo, hi, lo_open=lo_open, hi_open=hi_open,
+                        optional=optional)
 
 
 def _set(obj, name, value):
@@ -408,10 +396,3 @@ class Problem:
     def with_options(self, **solver_changes) -> "Problem":
         """A copy with some solver options changed, e.g. ``p.with_options(intervals=50)``."""
         return self.replace(solver=dataclasses.replace(self.solver, **solver_changes))
-
-    @classmethod
-    def from_dict(cls, spec: dict, *, name: str = "problem") -> "Problem":
-        """Build from a plain dict with the problem-file schema (degrees under ``_deg`` keys)."""
-        from .io.problem_file import problem_from_dict
-
-        return problem_from_dict(spec, name=name)
