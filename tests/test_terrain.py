@@ -7,7 +7,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from trackopt.terrain import ElevationGrid, Hill, Hills, Plane, metres_per_degree, terrain_from_spec
+from trackopt.io.terrain_file import terrain_from_spec
+from trackopt.terrain import ElevationGrid, Hill, Hills, Plane, metres_per_degree
 
 
 @pytest.mark.parametrize("slope_deg,uphill_deg", [(0.0, 90.0), (12.0, 90.0), (25.0, 30.0), (40.0, -135.0)])

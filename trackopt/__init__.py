@@ -22,7 +22,7 @@ __version__ = "0.1.0"
 _LAZY = {
     # terrain (DESIGN §6)
     "Plane": "trackopt.terrain", "Terrain": "trackopt.terrain",
-    "terrain_from_spec": "trackopt.terrain", "ElevationGrid": "trackopt.terrain",
+    "terrain_from_spec": "trackopt.io.terrain_file", "ElevationGrid": "trackopt.terrain",
     "Hills": "trackopt.terrain", "Hill": "trackopt.terrain",
     "traversability_map": "trackopt.traversability", "heading_table": "trackopt.traversability",
     # OMPL seeds (DESIGN §8)

@@ -6,7 +6,7 @@ name = "gentle_climb"            # optional; description = "..." too
 preset = "tang2017"
 [soil]                           # preset and/or Soil field names (friction_angle_deg in degrees)
 preset = "dry_sand"
-[terrain]                        # passed to trackopt.terrain_from_spec
+[terrain]                        # trackopt.io.terrain_file (a relative path: beside this file)
 type = "plane"
 slope_deg = 10.0
 [start]                          # x, y (m), yaw_deg (planar, from +x, CCW), speed (m/s, default 0)
@@ -45,7 +45,7 @@ from ..params import Soil, Vehicle
 from ..presets import soils, vehicles
 from ..problem import (Corridor, Goal, Limits, ModelOptions, Objective, Obstacle, Pose, Problem,
                        SeedOptions, SolverOptions)
-from ..terrain import terrain_from_spec
+from .terrain_file import terrain_from_spec
 from .toml import read_toml
 
 NUM, INT, BOOL, STR, TABLE, TABLES = "a number", "an integer", "true or false", "a string", \
@@ -174,9 +174,10 @@ def _deg(v):
     return None if v is None else math.radians(v)
 
 
-def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
+def problem_from_dict(spec: dict, *, name: str = "problem", base_dir=None) -> Problem:
     """Validate a problem spec (the parsed TOML) and build the ``Problem``. Raises one
-    ``ValueError`` naming the offending key."""
+    ``ValueError`` naming the offending key. Relative file names in it (``terrain.path``) are
+    taken relative to ``base_dir`` (the problem file's folder; None: the current directory)."""
     if not isinstance(spec, dict):
         raise ValueError(f"a problem spec must be a table (dict), got {type(spec).__name__}")
     _check_table("problem", spec, _TOP)
@@ -195,7 +196,7 @@ def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
 
     vehicle = _vehicle(spec["vehicle"])
     soil = _soil(spec["soil"])
-    terrain = terrain_from_spec(spec["terrain"])
+    terrain = terrain_from_spec(spec["terrain"], base_dir=base_dir)
     st, gl = spec["start"], spec["goal"]
     start = Pose(st["x"], st["y"], math.radians(st["yaw_deg"]), st.get("speed", 0.0))
     goal = Goal(gl["x"], gl["y"], _deg(gl.get("yaw_deg")), gl.get("speed"))
@@ -228,6 +229,6 @@ def load_problem(path) -> Problem:
     path = Path(path)
     spec = read_toml(path, "problem")
     try:
-        return problem_from_dict(spec, name=path.stem)
+        return problem_from_dict(spec, name=path.stem, base_dir=path.parent)
     except ValueError as exc:
         raise ValueError(f"{path.name}: {exc}") from None

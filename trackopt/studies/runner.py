@@ -49,7 +49,7 @@ def _result_row(result) -> dict:
     return dict(status=str(result.status), energy=_finite_or_none(result.energy),
                 duration=_finite_or_none(result.duration),
                 worst_margin=_finite_or_none(getattr(result, "worst_margin", None)),
-                binding_limit=getattr(result, "binding_limit", None) or "",
+                binding_limit=result.binding_limit or "",
                 solve_time=_finite_or_none(stats.get("solve_time", stats.get("t_wall_total"))),
                 iterations=stats.get("iterations", stats.get("iter_count")),
                 message=str(getattr(result, "message", "")))
@@ -65,11 +65,12 @@ def _trajectory_payload(result) -> dict | None:
         return None
 
 
-def run_case(spec: dict, warm: dict | None = None) -> dict:
+def run_case(spec: dict, warm: dict | None = None, base_dir: str | None = None) -> dict:
     """Solve one case from its plain problem spec; never raises (errors become a row).
 
     Returns ``{"row": {...}, "guess": {...} | None}`` with only plain values (picklable, JSON-able).
-    ``warm`` is a previous solution's trajectory arrays (t, x, y, yaw, speed, curvature, accel).
+    ``warm`` is a previous solution's trajectory arrays (t, x, y, yaw, speed, curvature, accel);
+    ``base_dir`` the folder relative file names of the spec are relative to (``Study.base_dir``).
     """
     t0 = time.perf_counter()
     try:
@@ -77,7 +78,7 @@ def run_case(spec: dict, warm: dict | None = None) -> dict:
         from ..io.problem_file import problem_from_dict
         from ..solvers.guess import InitialGuess
 
-        problem = problem_from_dict(spec)
+        problem = problem_from_dict(spec, base_dir=base_dir)
         result, warm_used = None, False
         if warm is not None:
             try:
@@ -199,7 +200,7 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
                     continue
                 if budget <= 0:
                     break
-                payload = run_case(c.spec, warm if study.warm_start else None)
+                payload = run_case(c.spec, warm if study.warm_start else None, study.base_dir)
                 budget -= 1
                 finish(c, payload)
                 warm = payload.get("guess")
@@ -243,7 +244,7 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
                 if submitted >= budget:
                     return
                 fut = client.submit(run_case, c.spec, warm if study.warm_start else None,
-                                    key=f"case-{c.case_id}", pure=False)
+                                    study.base_dir, key=f"case-{c.case_id}", pure=False)
                 owner[fut.key] = (ch, c)
                 futures.add(fut)
                 submitted += 1

@@ -91,6 +91,9 @@ class Study:
     warm_start: bool = True
     continuation: str | None = None
     description: str = ""
+    #: folder that relative file names of the problem (``terrain.path``) are relative to: the base
+    #: problem file's, else the study file's (None: the current directory)
+    base_dir: str | None = None
 
     @property
     def varied(self) -> list[str]:
@@ -141,7 +144,7 @@ class Study:
             raise ValueError("the study has no cases")
         for c in cases:
             try:
-                problem_from_dict(c.spec)
+                problem_from_dict(c.spec, base_dir=self.base_dir)
             except ValueError as exc:
                 shown = ", ".join(f"{k} = {v!r}" for k, v in c.values.items())
                 raise ValueError(f"case {c.index} ({shown}): {exc}") from None
@@ -165,12 +168,14 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
     if "base" not in spec and "problem" not in spec:
         raise ValueError("study: give the base problem as base = \"file.toml\" or an inline [problem]")
     base: dict = {}
+    base_dir = None if root is None else str(root)
     if "base" in spec:
         if not isinstance(spec["base"], str):
             raise ValueError(f"study.base must be a path string, got {spec['base']!r}")
         path = Path(spec["base"])
         if not path.is_absolute() and root is not None:
             path = root / path
+        base_dir = str(path.parent)
         try:
             base = read_toml(path, "study.base: problem")
         except ValueError as exc:
@@ -228,7 +233,7 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
         _set_path(copy.deepcopy(base), key, None, "study")   # shape check of the path
     return Study(name=spec.get("name", name), base=base, grid=grid, zipped=zipped, sample=sample,
                  warm_start=run.get("warm_start", True), continuation=cont,
-                 description=spec.get("description", ""))
+                 description=spec.get("description", ""), base_dir=base_dir)
 
 
 def load_study(path) -> Study:
