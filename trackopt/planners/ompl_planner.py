@@ -140,7 +140,9 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     """
     from ..traversability import traversability_map
 
+    limits = drive = None
     if problem is not None:
+        limits, drive = problem.limits, problem.objective
         terrain = terrain if terrain is not None else problem.terrain
         vehicle = vehicle if vehicle is not None else problem.vehicle
         soil = soil if soil is not None else problem.soil
@@ -190,7 +192,7 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     if not (math.isfinite(time_weight) and time_weight >= 0.0):
         raise ValueError(f"time_weight = {time_weight!r} W is out of range; accepted [0, inf) W")
     speed = 1.0 if speed is None else float(speed)
-    traction_margin = 1.0 if traction_margin is None else float(traction_margin)
+    traction_margin = None if traction_margin is None else float(traction_margin)
     turning_radius = 2.0 * vehicle.tread if turning_radius is None else float(turning_radius)
     if not turning_radius > 0:
         raise ValueError(f"turning_radius = {turning_radius!r} m is out of range; accepted (0, inf)")
@@ -217,9 +219,11 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
                 raise PlanningError(f"{label} {where(p)} lies inside the obstacle at "
                                     f"({o[0]:g}, {o[1]:g}) m of radius {o[2]:g} m")
     if tmap is None:
+        # every limit the OCP enforces (power cap, side-slide and roll-over margins) and the
+        # objective's drive efficiencies, not only the traction margin
         tmap = traversability_map(terrain, vehicle, soil, speed=speed,
                                   min_radius=max(turning_radius, 1e-3), traction_margin=traction_margin,
-                                  bounds=win)
+                                  bounds=win, limits=limits, objective=drive)
     m0 = tmap.margin_at(*start)
     if m0 < 0.0:
         raise PlanningError(f"start {where(start)}: its yaw {math.degrees(start[2]):.1f} deg cannot "
