@@ -263,7 +263,7 @@ def _points(pts):
 def with_path_ends(spec, base_dir=None):
     """A problem spec whose [start] position/heading and [goal] come from its [path] (module
     doc): what ``problem_from_dict`` calls when a spec has [path]."""
-    from ..terrain import terrain_from_spec
+    from .terrain_file import terrain_from_spec
 
     _check_path_table(spec["path"])
     spec = dict(spec)
@@ -276,7 +276,7 @@ def with_path_ends(spec, base_dir=None):
     terrain = None
     crs = spec["path"].get("crs", "local" if "points" in spec["path"] else None)
     if crs != "local" and "terrain" in spec:
-        terrain = terrain_from_spec(spec["terrain"])
+        terrain = terrain_from_spec(spec["terrain"], base_dir=base_dir)
     p = path_from_table(spec["path"], terrain, base_dir)
     st.setdefault("x", float(p.x[0]))
     st.setdefault("y", float(p.y[0]))
