@@ -8,7 +8,7 @@ Formulation (Pham & Pham's reachability analysis, TOPP-RA, 2018): the state is b
 control a = b' / 2 = dV/dt (the path acceleration). On a grid s_0 < ... < s_{N-1} the steps obey
 b_{i+1} = b_i + 2 a_i (s_{i+1} - s_i) exactly, and at every grid point (b_i, a_i) must satisfy
 every limit of the quasi-steady OCP, evaluated by the same model and limit functions
-(``steady_state_function`` and the limit terms of ``trackopt.solvers.feasibility``) at that
+(``steady_state_function`` and ``trackopt.limits.limit_terms``) at that
 point's slope, heading on the slope and geodesic curvature; plus the OCP's boxes
 0 <= V <= speed cap, |a| <= max_accel, and the path's own |kappa| <= curvature cap, corridor,
 obstacles and terrain extent.
@@ -49,9 +49,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..limits import LIMIT_TEXT, energy_rate, geometry_margins, limit_terms, worst
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
-from ..result import Result, energy_rate, evaluate_trajectory
-from .feasibility import LIMIT_TEXT, geometry_margins, limit_terms
+from ..result import Result
+from .postprocess import evaluate_trajectory
 
 #: Speed levels per point of the first table (equally spaced in V from 0 to the cap).
 LEVELS = 9
@@ -96,7 +97,7 @@ def _limit_function_cached(problem_key):
     model = steady_state_function(problem.vehicle, problem.soil)
     res = model(slope, psi, V, kappa, a)
     out = {n: res[i] for n, i in _OUT.items()}
-    terms = limit_terms(problem, out, slope, V)
+    terms = limit_terms(problem, out, slope)
     g = ca.vertcat(*[e for _, e in terms])
     f = ca.Function("drive_limits", syms, [g, ca.jacobian(g, a)])
     return f, tuple(n for n, _ in terms)
@@ -788,8 +789,6 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
     traj = {k: traj[k] for k in order}
     energy, duration = float(cum[-1]), float(t[-1])
     stats = dict(stats, return_status=status, iterations=0, intervals=m - 1)
-    from ..solvers.feasibility import worst
-
     margins = {k[6:]: v for k, v in traj.items() if k.startswith("limit_")}
     if why is None:
         name, val, i = worst(margins)
@@ -806,8 +805,10 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
                                    profile_to_s=float(traj["s"][-1]))
         if status == "infeasible":
             energy = duration = math.nan if m <= 1 else math.nan
+    binding = stats.get("worst", {}).get("limit") if why is None else why[3]
     return DriveResult(status=status, message=msg, energy=energy, duration=duration,
-                       trajectory=traj, stats=stats, problem=problem, geometry=geom)
+                       trajectory=traj, stats=stats, problem=problem, geometry=geom,
+                       binding_limit=binding)
 
 
 #: Speed below which a point's energy per metre is not used (the interval's other end is), m/s.
@@ -826,8 +827,8 @@ def path_energy(problem, traj, geom, a):
     v = np.asarray(traj["speed"], float)
     ends = evaluate_trajectory(problem, traj["t"][1:], traj["x"][1:], traj["y"][1:],
                                traj["yaw"][1:], v[1:], traj["curvature"][1:], np.asarray(a)[:-1])
-    r_left = energy_rate(problem, traj["power_left"][:-1], traj["power_right"][:-1])
-    r_right = energy_rate(problem, ends["power_left"], ends["power_right"])
+    r_left = energy_rate(problem.objective, traj["power_left"][:-1], traj["power_right"][:-1])
+    r_right = energy_rate(problem.objective, ends["power_left"], ends["power_right"])
     floor = ENERGY_SPEED_FLOOR
     with np.errstate(divide="ignore", invalid="ignore"):
         e_left = np.where(v[:-1] >= floor, r_left / np.maximum(v[:-1], floor), np.nan)
