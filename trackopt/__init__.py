@@ -41,6 +41,9 @@ _LAZY = {
     # optimal control (DESIGN §7)
     "Problem": "trackopt.problem", "load_problem": "trackopt.io.problem_file",
     "solve": "trackopt.pipeline", "Result": "trackopt.result",
+    # fixed paths: the speed profile along a given route
+    "drive_path": "trackopt.solvers.drive", "DriveResult": "trackopt.solvers.drive",
+    "read_route": "trackopt.io.routes",
     # Wong's general theory for the lateral coefficient (seed 001 §III)
     "WongLateral": "trackopt.models.wong",
 }
