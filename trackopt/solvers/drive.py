@@ -61,7 +61,10 @@ BAND = 0.02
 #: Tolerance of a limit at a root, per weight.
 ROOT_TOL = 1e-9
 #: Newton steps at most per bound.
-NEWTON_STEPS = 8
+NEWTON_STEPS = 3
+#: Refinements of the table around the profile at most, and the speed change (per speed cap) of
+#: the profile below which they stop.
+ROUNDS, PROFILE_TOL = 8, 1e-6
 #: Secant steps refining the speed-limit curve between levels.
 MVC_STEPS = 3
 #: Relative excess of the curvature cap accepted on a path: a spline through the points of a path
@@ -124,22 +127,38 @@ def _bounds_function_cached(problem_key):
     f, names = limit_function(problem)
     slope, psi, kappa, b, a = (ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a"))
     g, _ = f(slope, psi, kappa, b, a)
-    big = 10.0 * problem.limits.max_accel
-    a_hi, a_lo, stat = ca.inf, -ca.inf, ca.inf
+    A = problem.limits.max_accel
+    big = 10.0 * A
+
+    def newton_step(r, gk, dk):
+        return r - gk / ca.if_else(ca.fabs(dk) > 1e-12, dk, 1e-12)
+
+    # the terms without a, the affine ones (one step from a = 0 is their root) and the others
+    stat, a_hi, a_lo, curved = ca.inf, A, -A, []
     for j in range(g.shape[0]):
         gj = g[j]
         if not ca.depends_on(gj, a):             # side slide, roll-over: no acceleration in it
             stat = ca.fmin(stat, gj)
             continue
         dj = ca.jacobian(gj, a)
-        g0, d0 = ca.substitute(gj, a, 0.0), ca.substitute(dj, a, 0.0)
-        r = ca.fmin(ca.fmax(-g0 / ca.if_else(ca.fabs(d0) > 1e-12, d0, 1e-12), -big), big)
-        d_r = d0
-        if ca.depends_on(dj, a):                 # not affine in a (the power limit): Newton
-            for _ in range(NEWTON_STEPS):
-                gk, d_r = ca.substitute(gj, a, r), ca.substitute(dj, a, r)
-                r = ca.fmin(ca.fmax(r - gk / ca.if_else(ca.fabs(d_r) > 1e-12, d_r, 1e-12), -big),
-                            big)
+        if ca.depends_on(dj, a):                 # not affine in a (the power limit): below
+            curved.append((gj, dj))
+            continue
+        d0 = ca.substitute(dj, a, 0.0)
+        r = ca.fmin(ca.fmax(newton_step(0.0, ca.substitute(gj, a, 0.0), d0), -big), big)
+        a_hi = ca.if_else(d0 < 0, ca.fmin(a_hi, r), a_hi)
+        a_lo = ca.if_else(d0 > 0, ca.fmax(a_lo, r), a_lo)
+    # Newton for the others, each iterate kept inside the affine bounds and the box [a_lo, a_hi]
+    # (beyond them its root does not matter, and the model leaves its range: slip -> 1 past
+    # Fmax): from the tangent at a = 0 a concave decreasing limit is approached from the right
+    hi_aff, lo_aff = a_hi, a_lo
+    for gj, dj in curved:
+        r = ca.fmin(ca.fmax(newton_step(0.0, ca.substitute(gj, a, 0.0), ca.substitute(dj, a, 0.0)),
+                            lo_aff), hi_aff)
+        d_r = ca.substitute(dj, a, r)
+        for _ in range(NEWTON_STEPS):
+            gk, d_r = ca.substitute(gj, a, r), ca.substitute(dj, a, r)
+            r = ca.fmin(ca.fmax(newton_step(r, gk, d_r), lo_aff), hi_aff)
         a_hi = ca.if_else(d_r < 0, ca.fmin(a_hi, r), a_hi)
         a_lo = ca.if_else(d_r > 0, ca.fmax(a_lo, r), a_lo)
     return ca.Function("drive_bounds", [slope, psi, kappa, b],
@@ -300,6 +319,8 @@ class _Solver:
         self.ds = np.diff(geom.s).tolist()
         self.table = _Table(self.n)
         self.evaluations = 0
+        self.rounds = 0
+        self.moves = []
 
     def bounds(self, idx, b):
         n = len(idx)
@@ -479,11 +500,27 @@ class _Solver:
 
 
 def _time_profile(solver, b_lo, b_hi, b_start, b_end, hi):
+    """The passes on the first table, then on tables refined around each profile: a band of
+    speeds (``BAND``) the first time, the profile's own speeds after that, until the profile
+    moves by less than ``PROFILE_TOL`` of the speed cap (at most ``ROUNDS`` refinements)."""
     b, a, ev = solver.passes(hi, b_lo, b_hi, b_start, b_end)
-    if b is None or len(b) < 2:
-        return b, a, ev
-    solver.band(np.arange(len(b)), b)
-    b, a, ev = solver.passes(hi, b_lo, b_hi, b_start, b_end)
+    vcap = math.sqrt(solver.bcap)
+    for k in range(ROUNDS):
+        if b is None or len(b) < 2:
+            break
+        idx = np.arange(len(b))
+        if k == 0:
+            solver.band(idx, b)
+        else:
+            solver.tabulate(idx, np.minimum(b, solver.bcap))
+        b_new, a_new, ev_new = solver.passes(hi, b_lo, b_hi, b_start, b_end)
+        m = min(len(b), len(b_new)) if b_new is not None else 0
+        moved = (np.max(np.abs(np.sqrt(b_new[:m]) - np.sqrt(b[:m]))) / vcap if m else 0.0)
+        b, a, ev = b_new, a_new, ev_new
+        solver.rounds = k + 1
+        solver.moves.append(moved)
+        if k > 0 and moved < PROFILE_TOL and (b is None or len(b) == m):
+            break
     return b, a, ev
 
 
@@ -595,7 +632,8 @@ def _stretch_text(problem, geom, i0, i1):
             else "the path runs straight")
     where = (f"between s = {s[i0]:.4g} and {s[i1]:.4g} m ((x, y) = ({x[i0]:.5g}, {y[i0]:.5g}) to "
              f"({x[i1]:.5g}, {y[i1]:.5g}) m)")
-    geo = f"{turn} on a {slope:.3g}-degree {side}slope (heading {psi:.0f} deg from the fall line)"
+    geo = (f"{turn} on a {slope:.3g}-degree {side}slope (heading {psi:.0f} deg from the fall line)"
+           if slope > 0.5 else f"{turn} on level ground")
     return where, geo
 
 
@@ -679,7 +717,7 @@ def _solve(problem, geom, t0, t_geom):
     elif why is None:  # pragma: no cover - a path of one point
         why = ("the path has fewer than 2 points", 0, 0, "terrain")
     t_solve = time.perf_counter() - t0
-    stats.update(tables=solver.evaluations, solve_time=t_solve)
+    stats.update(tables=solver.evaluations, table_rounds=solver.rounds, table_moves=solver.moves, solve_time=t_solve)
     status = "optimal"
     if why is not None:
         status = "infeasible"
