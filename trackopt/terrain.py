@@ -368,9 +368,11 @@ class ElevationGrid(Terrain):
         """The Jacksboro fault DEM that ships with matplotlib (``jacksboro_fault_dem.npz``, USGS,
         3 arc-second grid of 344 x 403 samples, 236-1076 m, near 36.6 N 84.2 W, Tennessee).
 
-        The degree spacing is converted to metres at the grid's mean latitude with
-        ``metres_per_degree`` (about 74.5 m east and 92.6 m north per sample); the file stores row 0
-        at the northern edge, which is flipped so that y grows northwards.
+        The degree spacing is converted to metres at the grid's mean latitude with pyproj's
+        geodesic on WGS84 (``trackopt.io.geotiff.Georef``; about 74.5 m east and 92.6 m north per
+        sample, equal to ``metres_per_degree`` to 1e-9), and ``georef`` places longitude/latitude
+        on the grid; the file stores row 0 at the northern edge, which is flipped so that y grows
+        northwards.
         """
         from matplotlib import cbook
 
@@ -380,11 +382,18 @@ class ElevationGrid(Terrain):
 
     @classmethod
     def _from_degree_npz(cls, data, *, window, smoothing, name, degree=None):
+        from .io.geotiff import Georef   # pyproj's geodesic on WGS84
+
         z = np.asarray(data["elevation"], dtype=float)
+        south = min(float(data["ymin"]), float(data["ymax"]))     # the file's extents are cell edges
         lat = 0.5 * (float(data["ymin"]) + float(data["ymax"]))
-        mx, my = metres_per_degree(lat)
-        return cls(z[::-1], float(data["dx"]) * mx, float(data["dy"]) * my, window=window,
-                   smoothing=smoothing, name=name, degree=degree or DEFAULT_SPLINE_DEGREE)
+        cx, cy = float(data["dx"]), float(data["dy"])
+        georef, dx, dy = Georef.geographic("EPSG:4326", float(data["xmin"]) + 0.5 * cx,
+                                           south + 0.5 * cy, cx, cy, lat)
+        grid = cls(z[::-1], dx, dy, window=window, smoothing=smoothing, name=name,
+                   degree=degree or DEFAULT_SPLINE_DEGREE)
+        grid.georef = georef
+        return grid
 
     @classmethod
     def from_file(cls, path, *, dx=None, dy=None, north_up: bool = True, window=None,

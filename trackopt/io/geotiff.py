@@ -1,4 +1,4 @@
-"""GeoTIFF elevation models and the georeference of a grid (the ``geo`` extra: rasterio, pyproj).
+"""GeoTIFF elevation models (the ``geo`` extra: rasterio) and the georeference of a grid (pyproj).
 
 ``read_geotiff(path)`` returns the elevation samples with row 0 at the southern edge, the sample
 spacing in metres and a ``Georef``: how trackopt's planar coordinates (x east, y north, metres
