@@ -65,6 +65,8 @@ NEWTON_STEPS = 3
 #: Refinements of the table around the profile at most, and the speed change (per speed cap) of
 #: the profile below which they stop.
 ROUNDS, PROFILE_TOL = 8, 1e-6
+#: Halvings of the speed levels at most when a profile ends early.
+LEVEL_REFINES = 2
 #: Secant steps refining the speed-limit curve between levels.
 MVC_STEPS = 3
 #: Relative excess of the curvature cap accepted on a path: a spline through the points of a path
@@ -178,6 +180,20 @@ def limit_function(problem):
     """(casadi.Function (slope, heading, curvature, b, a) -> (limit terms g >= 0, dg/da), names):
     the free-path OCP's limit terms at one point of a path, with V = sqrt(b)."""
     return _limit_function_cached(_Key(problem))
+
+
+_MAPS: dict = {}
+
+
+def _mapped(f, n):
+    """``f.map(n)``, kept (maps of the same function and size are reused across calls)."""
+    key = (id(f), n)
+    fm = _MAPS.get(key)
+    if fm is None:
+        if len(_MAPS) > 64:
+            _MAPS.clear()
+        fm = _MAPS[key] = (f, f.map(n))
+    return fm[1]
 
 
 class _Evaluator:
@@ -320,6 +336,7 @@ class _Solver:
         self.table = _Table(self.n)
         self.evaluations = 0
         self.rounds = 0
+        self.level_refines = 0
         self.moves = []
 
     def bounds(self, idx, b):
@@ -327,9 +344,7 @@ class _Solver:
         self.evaluations += n
         if n == 0:
             return np.zeros(0), np.zeros(0), np.zeros(0)
-        fm = self._maps.get(n)
-        if fm is None:
-            fm = self._maps[n] = self.fb.map(n)
+        fm = _mapped(self.fb, n)
         g = self.geom
         out = np.asarray(fm(g.slope[idx][None, :], g.heading[idx][None, :],
                             g.curvature[idx][None, :], np.asarray(b, float)[None, :]))
@@ -344,10 +359,19 @@ class _Solver:
 
     def first_table(self, idx):
         V = np.linspace(0.0, math.sqrt(self.bcap), LEVELS)
+        self.levels_v = V
         ii = np.repeat(idx, LEVELS)
         bb = np.tile(V * V, len(idx))
         phi = self.tabulate(ii, bb).reshape(len(idx), LEVELS)
         return V * V, phi
+
+    def finer_levels(self):
+        """Tabulate every point at the midpoints of its speed levels (halving their spacing)."""
+        V = self.levels_v
+        mid = 0.5 * (V[1:] + V[:-1])
+        self.levels_v = np.sort(np.concatenate([V, mid]))
+        self.level_refines += 1
+        self.tabulate(np.repeat(np.arange(self.n), len(mid)), np.tile(mid * mid, self.n))
 
     def speed_window(self, idx, levels, phi):
         """(b_lo, b_hi) per point: the lowest run of admissible speeds (NaN where none), the
@@ -404,54 +428,72 @@ class _Solver:
         Returns (b, a, event): the profile over 0..hi, or up to where it ends, with event None
         or ("stall", i) (no acceleration at i keeps the vehicle on a speed from which the rest
         can be driven: the speed runs out, or it cannot brake enough: ("overspeed", i)),
-        ("start", L, U) (the start speed lies outside the controllable set [L, U] of the first
-        point), ("end", i) (the end speed is not admissible at the last point). Where no speed
+        ("start", L, U) (the start speed lies outside the controllable set of the first point,
+        which spans L to U), ("end", i) (the end speed is not admissible at the last point). Where no speed
         at a point leads on (the set is empty) the backward pass restarts from that point with
         a free end, so the forward pass drives as far as the vehicle can get."""
         B, AMIN, AMAX, FLO, FHI = self.table.rows(self.ds)
         bl, bh = b_lo.tolist(), b_hi.tolist()
-        L = [0.0] * (hi + 1)
-        U = [0.0] * (hi + 1)
+        # the controllable set of each point: a union of intervals (sorted), since with a limit
+        # that is not affine (power) the reach b + 2 ds a_max(b) need not grow with b
+        K = [None] * (hi + 1)
         if b_end is not None:
             if not (bl[hi] - 1e-9 <= b_end <= bh[hi] + 1e-9):
                 return None, None, ("end", hi)
-            L[hi] = U[hi] = min(max(b_end, bl[hi]), bh[hi])
+            be = min(max(b_end, bl[hi]), bh[hi])
+            K[hi] = [(be, be)]
         else:
-            L[hi], U[hi] = bl[hi], bh[hi]
+            K[hi] = [(bl[hi], bh[hi])]
         left, right = bisect.bisect_left, bisect.bisect_right
         for i in range(hi - 1, -1, -1):
             rb, fl, fh = B[i], FLO[i], FHI[i]
             blo, bhi = bl[i], bh[i]
             klo = left(rb, blo * (1 - 1e-12) - 1e-15)
             khi = right(rb, bhi * (1 + 1e-12) + 1e-15) - 1
-            un, ln = U[i + 1], L[i + 1]
-            u = lw = None
-            # the fastest speed at i that can still brake into [L, U] of i + 1
-            for k in range(khi, klo - 1, -1):
-                if fl[k] <= un:
-                    if k == khi:
-                        u = rb[k]
-                    else:
-                        f0, f1 = fl[k], fl[k + 1]
-                        u = rb[k] + (un - f0) / (f1 - f0) * (rb[k + 1] - rb[k])
-                    break
-            # the slowest speed at i that can still drive up to it
-            for k in range(klo, khi + 1):
-                if fh[k] >= ln:
-                    if k == klo:
-                        lw = rb[k]
-                    else:
-                        f0, f1 = fh[k - 1], fh[k]
-                        lw = rb[k - 1] + (ln - f0) / (f1 - f0) * (rb[k] - rb[k - 1])
-                    break
-            if u is None or lw is None or lw > u + 1e-12:
-                lw, u = blo, bhi        # nothing from here reaches the end: a free end here
-            L[i], U[i] = lw, u
-        if not (L[0] - 1e-9 <= b_start <= U[0] + 1e-9):
-            return None, None, ("start", L[0], U[0])
+            nxt = K[i + 1]
+            out = []
+            if khi <= klo:                                   # a window of one speed
+                for k in range(klo, khi + 1):
+                    if any(fl[k] <= U + 1e-12 and fh[k] >= L - 1e-12 for L, U in nxt):
+                        out.append((rb[k], rb[k]))
+            for k in range(klo, khi):
+                b0, b1 = rb[k], rb[k + 1]
+                fl0, fl1, fh0, fh1 = fl[k], fl[k + 1], fh[k], fh[k + 1]
+                dl, dh = fl1 - fl0, fh1 - fh0
+                for L, U in nxt:
+                    lo_t, hi_t = 0.0, 1.0
+                    # reach from below: b + 2 ds a_min(b) <= U
+                    if dl > 0.0:
+                        hi_t = min(hi_t, (U - fl0) / dl)
+                    elif dl < 0.0:
+                        lo_t = max(lo_t, (U - fl0) / dl)
+                    elif fl0 > U + 1e-12:
+                        continue
+                    # and from above: b + 2 ds a_max(b) >= L
+                    if dh > 0.0:
+                        lo_t = max(lo_t, (L - fh0) / dh)
+                    elif dh < 0.0:
+                        hi_t = min(hi_t, (L - fh0) / dh)
+                    elif fh0 < L - 1e-12:
+                        continue
+                    if lo_t <= hi_t + 1e-12:
+                        out.append((b0 + lo_t * (b1 - b0), b0 + min(hi_t, 1.0) * (b1 - b0)))
+            if not out:
+                K[i] = [(blo, bhi)]     # nothing from here reaches the end: a free end here
+                continue
+            out.sort()
+            merged = [list(out[0])]
+            for lo_, hi_ in out[1:]:
+                if lo_ <= merged[-1][1] + 1e-12 * max(1.0, hi_):
+                    merged[-1][1] = max(merged[-1][1], hi_)
+                else:
+                    merged.append([lo_, hi_])
+            K[i] = [tuple(m) for m in merged]
+        if not any(L - 1e-9 <= b_start <= U + 1e-9 for L, U in K[0]):
+            return None, None, ("start", K[0][0][0], K[0][-1][1])
         b = np.zeros(hi + 1)
         a = np.zeros(hi + 1)
-        bi = min(max(b_start, L[0]), U[0])
+        bi = b_start
 
         def at(row_b, row_v, x):
             k = right(row_b, x)
@@ -468,13 +510,17 @@ class _Solver:
             lo_next = bi + d2 * at(B[i], AMIN[i], bi)
             hi_next = bi + d2 * at(B[i], AMAX[i], bi)
             b[i] = bi
-            if hi_next < L[i + 1] - 1e-12:
-                a[i] = (max(hi_next, 0.0) - bi) / d2
-                return b[:i + 1], a[:i + 1], ("stall", i)
-            if lo_next > U[i + 1] + 1e-12:
+            nxt = None
+            for L, U in reversed(K[i + 1]):       # the fastest reachable controllable speed
+                if L <= hi_next + 1e-12 and U >= lo_next - 1e-12:
+                    nxt = max(min(U, hi_next), L, lo_next, 0.0)
+                    break
+            if nxt is None:
+                if hi_next < K[i + 1][-1][1]:
+                    a[i] = (max(hi_next, 0.0) - bi) / d2
+                    return b[:i + 1], a[:i + 1], ("stall", i)
                 a[i] = (lo_next - bi) / d2
                 return b[:i + 1], a[:i + 1], ("overspeed", i)
-            nxt = max(min(U[i + 1], hi_next), L[i + 1], 0.0)
             a[i] = (nxt - bi) / d2
             bi = nxt
         b[hi] = bi
@@ -502,7 +548,19 @@ class _Solver:
 def _time_profile(solver, b_lo, b_hi, b_start, b_end, hi):
     """The passes on the first table, then on tables refined around each profile: a band of
     speeds (``BAND``) the first time, the profile's own speeds after that, until the profile
-    moves by less than ``PROFILE_TOL`` of the speed cap (at most ``ROUNDS`` refinements)."""
+    moves by less than ``PROFILE_TOL`` of the speed cap (at most ``ROUNDS`` refinements). When
+    the profile ends early (a stall, or no braking in time) the speed levels of every point are
+    halved (``LEVEL_REFINES`` times at most) and it is tried again: between coarse levels the
+    interpolated bounds can close a gap that the model leaves open."""
+    for attempt in range(LEVEL_REFINES + 1):
+        b, a, ev = _refined_passes(solver, b_lo, b_hi, b_start, b_end, hi)
+        if ev is None or ev[0] in ("start", "end") or attempt == LEVEL_REFINES:
+            return b, a, ev
+        solver.finer_levels()
+    return b, a, ev   # pragma: no cover
+
+
+def _refined_passes(solver, b_lo, b_hi, b_start, b_end, hi):
     b, a, ev = solver.passes(hi, b_lo, b_hi, b_start, b_end)
     vcap = math.sqrt(solver.bcap)
     for k in range(ROUNDS):
@@ -516,10 +574,11 @@ def _time_profile(solver, b_lo, b_hi, b_start, b_end, hi):
         b_new, a_new, ev_new = solver.passes(hi, b_lo, b_hi, b_start, b_end)
         m = min(len(b), len(b_new)) if b_new is not None else 0
         moved = (np.max(np.abs(np.sqrt(b_new[:m]) - np.sqrt(b[:m]))) / vcap if m else 0.0)
+        same_length = b_new is not None and len(b_new) == len(b)
         b, a, ev = b_new, a_new, ev_new
-        solver.rounds = k + 1
-        solver.moves.append(moved)
-        if k > 0 and moved < PROFILE_TOL and (b is None or len(b) == m):
+        solver.rounds += 1
+        solver.moves.append(float(moved))
+        if moved < PROFILE_TOL and same_length:
             break
     return b, a, ev
 
@@ -717,7 +776,7 @@ def _solve(problem, geom, t0, t_geom):
     elif why is None:  # pragma: no cover - a path of one point
         why = ("the path has fewer than 2 points", 0, 0, "terrain")
     t_solve = time.perf_counter() - t0
-    stats.update(tables=solver.evaluations, table_rounds=solver.rounds, table_moves=solver.moves, solve_time=t_solve)
+    stats.update(tables=solver.evaluations, table_rounds=solver.rounds, level_refines=solver.level_refines, solve_time=t_solve)
     status = "optimal"
     if why is not None:
         status = "infeasible"
@@ -794,12 +853,41 @@ def _pass_failure(solver, problem, geom, event, b, b_lo, b_hi):
         msg = (f"the vehicle stalls at s = {s[i]:.4g} m ((x, y) = ({x[i]:.5g}, {y[i]:.5g}) m): "
                f"{_text(name)} allows at most a = {abound:.3g} m/s^2 there, and the speed runs "
                f"out before the limits ahead can be met; {geo}")
+        ahead = _decelerating_stretch(solver, geom, i, b_lo, b_hi)
+        if ahead is not None:
+            j0, j1, jname = ahead
+            where2, geo2 = _stretch_text(problem, geom, j0, j1)
+            msg += (f"; ahead, {_text(jname)} allows only deceleration at every speed {where2} "
+                    f"({geo2}), and the vehicle cannot arrive fast enough to coast through")
+            return (msg, j0, j1, jname)
     else:
         name, abound = solver.binding(i, bi, upper=False)
         msg = (f"the vehicle cannot brake enough at s = {s[i]:.4g} m ((x, y) = ({x[i]:.5g}, "
                f"{y[i]:.5g}) m): {_text(name)} allows at least a = {abound:.3g} m/s^2 there, and "
                f"the speed ahead exceeds what the limits allow; {geo}")
     return (msg, i, i, name)
+
+
+def _decelerating_stretch(solver, geom, i, b_lo, b_hi):
+    """(j0, j1, limit) of the first run of points from i on where no admissible speed allows
+    a >= 0 (the tables' levels), or None."""
+    B, _, AMAX, _, _ = solver.table.rows(solver.ds)
+    n = len(B)
+    bad = []
+    for j in range(i, n):
+        lo, hi = b_lo[j], b_hi[j]
+        vals = [am for bb, am in zip(B[j], AMAX[j]) if lo - 1e-12 <= bb <= hi + 1e-12]
+        bad.append(bool(vals) and max(vals) < 0.0)
+        if len(bad) > 1 and bad[-2] and not bad[-1]:
+            break
+    if not any(bad):
+        return None
+    j0 = i + bad.index(True)
+    j1 = j0
+    while j1 + 1 < i + len(bad) and bad[j1 + 1 - i]:
+        j1 += 1
+    name, _ = solver.binding(j0, max(b_lo[j0], 0.0), upper=True)
+    return j0, j1, name
 
 
 def _result(problem, geom, b, a, speed_limit, status, why, stats):
