@@ -309,13 +309,19 @@ class _Table:
         keep[1:] = (idx[1:] != idx[:-1]) | (b[1:] > b[:-1] * (1 + 1e-12) + 1e-15)
         idx, b, amin, amax = idx[keep], b[keep], amin[keep], amax[keep]
         d2 = 2.0 * np.append(ds, ds[-1] if len(ds) else 1.0)[idx]
-        ends = np.cumsum(np.bincount(idx, minlength=self.n)).tolist()
+        counts = np.bincount(idx, minlength=self.n)
+        ends = np.cumsum(counts).tolist()
         starts = [0] + ends[:-1]
+        flo, fhi = b + d2 * amin, b + d2 * amax
+        # rows whose reach b + 2 ds a_min/max(b) grows with b everywhere (the passes' fast path)
+        same = idx[1:] == idx[:-1]
+        dec = same & ((np.diff(flo) < 0) | (np.diff(fhi) < 0))
+        mono = np.bincount(idx[1:][dec], minlength=self.n) == 0
         out = []
-        for v in (b, amin, amax, b + d2 * amin, b + d2 * amax):
+        for v in (b, amin, amax, flo, fhi):
             lst = v.tolist()
             out.append([lst[s:e] for s, e in zip(starts, ends)])
-        return out
+        return out + [mono.tolist()]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -432,7 +438,7 @@ class _Solver:
         which spans L to U), ("end", i) (the end speed is not admissible at the last point). Where no speed
         at a point leads on (the set is empty) the backward pass restarts from that point with
         a free end, so the forward pass drives as far as the vehicle can get."""
-        B, AMIN, AMAX, FLO, FHI = self.table.rows(self.ds)
+        B, AMIN, AMAX, FLO, FHI, MONO = self.table.rows(self.ds)
         bl, bh = b_lo.tolist(), b_hi.tolist()
         # the controllable set of each point: a union of intervals (sorted), since with a limit
         # that is not affine (power) the reach b + 2 ds a_max(b) need not grow with b
@@ -451,6 +457,28 @@ class _Solver:
             klo = left(rb, blo * (1 - 1e-12) - 1e-15)
             khi = right(rb, bhi * (1 + 1e-12) + 1e-15) - 1
             nxt = K[i + 1]
+            if MONO[i] and len(nxt) == 1 and khi > klo:
+                # both reaches grow with b: the set is one interval, found by bisection
+                L, U = nxt[0]
+                k = right(fl, U, klo, khi + 1) - 1
+                if k < klo:
+                    u = None
+                elif k >= khi:
+                    u = rb[khi]
+                else:
+                    u = rb[k] + (U - fl[k]) / (fl[k + 1] - fl[k]) * (rb[k + 1] - rb[k])
+                k = left(fh, L, klo, khi + 1)
+                if k > khi:
+                    lw = None
+                elif k <= klo:
+                    lw = rb[klo]
+                else:
+                    lw = rb[k - 1] + (L - fh[k - 1]) / (fh[k] - fh[k - 1]) * (rb[k] - rb[k - 1])
+                if u is None or lw is None or lw > u + 1e-12:
+                    K[i] = [(blo, bhi)]  # nothing from here reaches the end: a free end here
+                else:
+                    K[i] = [(lw, u)]
+                continue
             out = []
             if khi <= klo:                                   # a window of one speed
                 for k in range(klo, khi + 1):
@@ -871,7 +899,7 @@ def _pass_failure(solver, problem, geom, event, b, b_lo, b_hi):
 def _decelerating_stretch(solver, geom, i, b_lo, b_hi):
     """(j0, j1, limit) of the first run of points from i on where no admissible speed allows
     a >= 0 (the tables' levels), or None."""
-    B, _, AMAX, _, _ = solver.table.rows(solver.ds)
+    B, _, AMAX, _, _, _ = solver.table.rows(solver.ds)
     n = len(B)
     bad = []
     for j in range(i, n):
