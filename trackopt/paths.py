@@ -1,10 +1,12 @@
 """Fixed paths: a smoothing spline through planar points (x, y in m) and, on a terrain, everything
 the quasi-steady model needs along it.
 
-``Path.from_points(points, smoothing=0.0)`` fits a parametric cubic smoothing spline (FITPACK
-``splprep``, chord-length parameter) with smoothing ``smoothing`` = the RMS distance (m) allowed
-between the points and the spline (``s = n smoothing^2``; 0: the spline passes through every
-point). The spline is resampled at ``n`` points equally spaced in planar arc length sigma; yaw
+``Path.from_points(points, smoothing=0.0)`` fits a cubic spline through the points in their
+chord-length parameter: the interpolating one (``smoothing`` = 0), or per coordinate the
+penalised smoothing spline with a knot at every point (``make_smoothing_spline``; its penalty on
+the second derivative chosen so that the RMS distance of the points from the spline is
+``smoothing``, m). FITPACK's ``splprep`` smoothing places its own few knots and, measured on
+the Jacksboro route, left kinks tighter than the points' own turns at every smoothing tried. The spline is resampled at ``n`` points equally spaced in planar arc length sigma; yaw
 (planar direction, rad from +x counter-clockwise, unwrapped) and the planar curvature
 kappa_p = d yaw / d sigma (1/m, > 0 turning left) are the spline's exact derivatives there.
 ``Path.fit`` reports what the smoothing did: RMS and largest distance of the points from the
@@ -34,8 +36,42 @@ import numpy as np
 from .terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                       stretch_from_gradient)
 
+#: Bisection steps at most for the smoothing spline's penalty.
+SMOOTHING_STEPS = 40
 #: Default resampling: one point per metre of planar length, within these bounds.
 DEFAULT_STEP, MIN_POINTS, MAX_POINTS = 1.0, 101, 20001
+
+
+def _fit(u, p, smoothing):
+    """(spline(u, derivative) -> (n, 2) array, penalty lambda or None): the interpolating cubic
+    (``smoothing`` = 0) or the penalised cubic smoothing spline of each coordinate (knots at every
+    point; ``scipy.interpolate.make_smoothing_spline``) whose lambda gives an RMS distance of the
+    points from the spline within 5 % of ``smoothing``, found by bisection in log(lambda)."""
+    from scipy.interpolate import make_interp_spline, make_smoothing_spline
+
+    k = min(3, len(p) - 1)
+    if smoothing == 0.0 or len(p) < 5:
+        spl = make_interp_spline(u, p, k=k)
+        return (lambda s, der: spl(s, der) if der <= k else np.zeros((len(s), 2))), None
+
+    def fit(lam):
+        return [make_smoothing_spline(u, p[:, j], lam=lam) for j in range(2)]
+
+    def rms(sp):
+        return float(np.sqrt(np.mean((sp[0](u) - p[:, 0]) ** 2 + (sp[1](u) - p[:, 1]) ** 2)))
+
+    scale = float(np.mean(np.diff(u)))
+    lo, hi = math.log(1e-6 * scale ** 3), math.log(1e12 * scale ** 3)
+    sp = None
+    for _ in range(SMOOTHING_STEPS):
+        mid = 0.5 * (lo + hi)
+        sp = fit(math.exp(mid))
+        r = rms(sp)
+        if abs(r - smoothing) <= 0.05 * smoothing:
+            break
+        lo, hi = (mid, hi) if r < smoothing else (lo, mid)
+    lam = math.exp(mid)
+    return (lambda s, der: np.column_stack([c(s, der) for c in sp])), lam
 
 
 def _points_array(points, where="path.points"):
@@ -85,23 +121,18 @@ class Path:
                     step: float | None = None, source: str = "points") -> "Path":
         """Fit the smoothing spline (module doc) and resample it at ``n`` points (default: every
         ``step`` m of planar length, default ``DEFAULT_STEP``, within [MIN_POINTS, MAX_POINTS])."""
-        from scipy.interpolate import splev, splprep
-
         p = _points_array(points)
         if isinstance(smoothing, bool) or not isinstance(smoothing, (int, float)) or \
                 not (math.isfinite(smoothing) and smoothing >= 0):
             raise ValueError(f"path.smoothing = {smoothing!r} is out of range; accepted range "
                              "[0, inf) m (RMS distance of the points from the spline)")
-        chord = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
-        u = chord / chord[-1]
-        k = min(3, len(p) - 1)
-        tck, _ = splprep([p[:, 0], p[:, 1]], u=u, k=k, s=len(p) * float(smoothing) ** 2)
-        # planar arc length of the spline, from a fine quadrature in u (Simpson on 8 sub-steps
-        # per given point), inverted by interpolation
+        u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(p, axis=0).T))])
+        spline, lam = _fit(u, p, float(smoothing))
+        # planar arc length of the spline, from a fine quadrature in u, inverted by interpolation
         m = max(8 * len(p), 2001)
-        uf = np.linspace(0.0, 1.0, m)
-        dx, dy = splev(uf, tck, der=1)
-        speed = np.hypot(dx, dy)
+        uf = np.linspace(0.0, u[-1], m)
+        d = spline(uf, 1)
+        speed = np.hypot(d[:, 0], d[:, 1])
         sig = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(uf))])
         L = float(sig[-1])
         if n is None:
@@ -113,20 +144,18 @@ class Path:
             raise ValueError(f"path.n = {n!r} is out of range; accepted: an integer in [3, 1e6]")
         sigma = np.linspace(0.0, L, int(n))
         us = np.interp(sigma, sig, uf)
-        x, y = (np.asarray(v) for v in splev(us, tck))
-        d1 = np.array(splev(us, tck, der=1))
-        d2 = np.array(splev(us, tck, der=2)) if k >= 2 else np.zeros_like(d1)
-        yaw = np.unwrap(np.arctan2(d1[1], d1[0]))
-        sp = np.hypot(d1[0], d1[1])
-        curv = (d1[0] * d2[1] - d1[1] * d2[0]) / np.maximum(sp, 1e-12) ** 3
+        xy, d1, d2 = spline(us, 0), spline(us, 1), spline(us, 2)
+        x, y = xy[:, 0], xy[:, 1]
+        yaw = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
+        sp = np.hypot(d1[:, 0], d1[:, 1])
+        curv = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / np.maximum(sp, 1e-12) ** 3
         # how far the points are from the spline (at their own parameter)
-        px, py = splev(u, tck)
-        dev = np.hypot(np.asarray(px) - p[:, 0], np.asarray(py) - p[:, 1])
+        dev = np.hypot(*(spline(u, 0) - p).T)
         i = int(np.argmax(np.abs(curv)))
         fit = dict(n_points=int(len(p)), smoothing=float(smoothing),
                    rms_deviation=float(np.sqrt(np.mean(dev ** 2))), max_deviation=float(dev.max()),
                    max_curvature=float(abs(curv[i])), at_sigma=float(sigma[i]),
-                   min_radius=float(1.0 / max(abs(curv[i]), 1e-12)), degree=k)
+                   min_radius=float(1.0 / max(abs(curv[i]), 1e-12)), penalty=lam)
         return cls(sigma, x, y, yaw, curv, fit, source)
 
     def describe(self) -> str:
