@@ -5,7 +5,7 @@
 Paths: a switchback on a 10-degree dry-sand plane (four 60 m legs joined by 20 m half-circles,
 tang2017, 2 m/s cap, from rest), the same with a 60 kW drive-power cap (the one limit that is
 not affine in the acceleration), and a Jacksboro route (the spline through problems/
-jacksboro_route.gpx, sandy loam, 4 m/s, 200 kW, from 1 m/s), each resampled at 100, 1,000 and
+jacksboro_route.gpx smoothed by 5 cm, sandy loam, 4 m/s, 200 kW, from 1 m/s), each resampled at 100, 1,000 and
 10,000 points; minimum time, to a stop at the end.
 
 TOPP-RA (Pham & Pham 2018; the ``toppra`` package, a benchmark-only dependency: the ``bench``
@@ -163,7 +163,7 @@ def main(argv=None) -> int:
     print("|" + "---|" * 10)
     for name, problem, pts, v0 in cases():
         for n in counts:
-            path = Path.from_points(pts, smoothing=1.0 if "Jacksboro" in name else 0.0, n=n)
+            path = Path.from_points(pts, smoothing=0.05 if "Jacksboro" in name else 0.0, n=n)
             drive_path(problem, path)                       # warm-up (compiles the functions)
             el, r = _median_time(lambda: drive_path(problem, path), args.repeat)
             geom = r.geometry

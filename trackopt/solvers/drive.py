@@ -126,7 +126,7 @@ class _Key:
 @functools.lru_cache(maxsize=16)
 def _bounds_function_cached(problem_key):
     problem = problem_key.problem
-    f, names = limit_function(problem)
+    f, _ = limit_function(problem)
     slope, psi, kappa, b, a = (ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a"))
     g, _ = f(slope, psi, kappa, b, a)
     A = problem.limits.max_accel
@@ -163,9 +163,10 @@ def _bounds_function_cached(problem_key):
             r = ca.fmin(ca.fmax(newton_step(r, gk, d_r), lo_aff), hi_aff)
         a_hi = ca.if_else(d_r < 0, ca.fmin(a_hi, r), a_hi)
         a_lo = ca.if_else(d_r > 0, ca.fmax(a_lo, r), a_lo)
+    # common subexpressions eliminated: the Newton steps' values and derivatives share the model
     return ca.Function("drive_bounds", [slope, psi, kappa, b],
                        [ca.vertcat(a_lo, a_hi, stat)], ["slope", "heading", "curvature", "b"],
-                       ["bounds"])
+                       ["bounds"], {"cse": True})
 
 
 def bounds_function(problem):
@@ -558,7 +559,7 @@ class _Solver:
     def binding(self, i, b, upper=True):
         """(name, a bound) of the limit that bounds the acceleration at point i and speed b."""
         idx = np.array([i])
-        a_min, a_max, _, (g, root, up, lo, static) = _accel_bounds(self.ev, idx, np.array([b]),
+        a_min, a_max, _, (_g, root, up, lo, _static) = _accel_bounds(self.ev, idx, np.array([b]),
                                                                    self.A)
         mask = up[:, 0] if upper else lo[:, 0]
         if not mask.any():
@@ -958,7 +959,7 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
                                    x_to=float(geom.x[i1]), y_to=float(geom.y[i1]),
                                    profile_to_s=float(traj["s"][-1]))
         if status == "infeasible":
-            energy = duration = math.nan if m <= 1 else math.nan
+            energy = duration = math.nan
     binding = stats.get("worst", {}).get("limit") if why is None else why[3]
     return DriveResult(status=status, message=msg, energy=energy, duration=duration,
                        trajectory=traj, stats=stats, problem=problem, geometry=geom,

@@ -57,7 +57,7 @@ def energy_profile(problem, geom, b_time, a_time, solver):
     V = ca.sqrt(b)
     dt = 2.0 * ca.DM(ds) / (V[1:] + V[:-1])
     geo = [ca.DM(np.asarray(v[:m], float)).T for v in (geom.slope, geom.heading, geom.curvature)]
-    f, names = limit_function(problem)
+    f, _ = limit_function(problem)
     g_all, _ = f.map(m)(*geo, b.T, a.T)
     # energy per metre at both ends of every interval with that interval's acceleration
     # (``energy_per_metre``): the sampled power of a point would miss a hard acceleration off a
