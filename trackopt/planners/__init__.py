@@ -1,11 +1,16 @@
-"""Geometric planners that seed the OCP (DESIGN §8): ``plan`` (slope-aware: the lattice search of
-``lattice`` by default, or an OMPL planner),
-``seed`` (path -> time-parametrised ``InitialGuess``), ``seed_guess`` (both, for the solver).
+"""Geometric planners that seed the OCP: ``plan`` (slope-aware: the lattice search of ``lattice``
+by default, or an OMPL planner; the facade of ``facade``), ``seed`` (path -> time-parametrised
+``InitialGuess``), ``plan_and_seed`` / ``seed_guess`` (both; ``plan_and_seed`` is the seeding
+strategy ``trackopt.solve`` hands to the solvers).
 
-OMPL is imported only when a plan is made, so ``import trackopt.planners`` stays cheap.
+Modules: ``base`` (path, error, validity, cost, shortcut), ``lattice`` and ``ompl_planner`` (the
+backends, importing only ``base``), ``turn_drive_turn`` (the OMPL polyline motion model),
+``facade`` (``plan``), ``seed``. OMPL is imported only when an OMPL plan is made, so
+``import trackopt.planners`` stays cheap.
 """
 
-from .ompl_planner import PLANNERS, SPACES, GeometricPath, PlanningError, plan
+from .base import GeometricPath, PlanningError
+from .facade import PLANNERS, SPACES, plan
 from .seed import plan_and_seed, seed, seed_guess
 
 __all__ = ["GeometricPath", "PLANNERS", "PlanningError", "SPACES", "plan", "plan_and_seed", "seed",

@@ -10,14 +10,14 @@ A deterministic global search of the same cost model the OMPL planners use (DESI
   bearing is >= ``clearance`` at every sub-step of half a cell and it misses every obstacle;
 * edge cost: the cost per metre of the OMPL objective (energy per planar metre at the bearing,
   plus ``time_weight`` / speed; or 1 / speed for minimum time), trapezoid rule on those sub-steps,
-  i.e. the ``fine_cost`` that ``_simplify`` uses for OMPL paths;
+  i.e. the ``fine_cost`` the OMPL backend's shortcut uses;
 * turning: a node is a cell and the heading of the move that reached it (16 per cell); changing
   heading by dtheta costs an arc of the planning radius, R |dtheta| times the new edge's cost
   per metre (the turn cost of ``TurnDriveTurn``). Without it every mix of legs at +-psi_c costs
   the same on a slope too steep to climb straight, and the path zigzagged cell by cell up a
   25-degree plane; with it the switchback has two long legs;
 * Dijkstra (``scipy.sparse.csgraph``), then the cost-aware shortcut of the vertex sequence (the
-  cheapest valid subsequence, as ``ompl_planner._simplify``, costed without the turn term: it
+  cheapest valid subsequence, ``base.shortcut``, costed without the turn term: it
   removes the lattice's staircase), then bounded Chaikin corner cutting (``SMOOTHING_PASSES``,
   ``_smooth``) so the seed's curvature is finite.
 
@@ -39,6 +39,8 @@ import math
 
 import numpy as np
 
+from .base import CostModel, PlanningError, Validity, shortcut
+
 #: Lattice moves (column step, row step): 8 neighbours and 8 knight moves.
 MOVES = ((1, 0), (1, 1), (0, 1), (-1, 1), (-1, 0), (-1, -1), (0, -1), (1, -1),
          (2, 1), (1, 2), (-1, 2), (-2, 1), (-2, -1), (-1, -2), (1, -2), (2, -1))
@@ -50,16 +52,15 @@ CONNECT_RADIUS = 2.5
 MAX_CELLS = 10000
 #: Chaikin corner-cutting passes applied to the shortcut polyline.
 SMOOTHING_PASSES = 3
-#: The shortcut looks this many vertices ahead (the lattice path has tens of vertices).
-SHORTCUT_REACH = 60
 
 
 class _EdgeCost:
-    """Cost and validity of straight motions (vectorised over motions)."""
+    """Cost and validity of straight motions (vectorised over motions): the base's ``Validity``
+    and ``CostModel`` at every sub-step of half a cell, trapezoid rule."""
 
     def __init__(self, tmap, obstacles, clearance, objective, speed, time_weight):
-        self.tmap, self.obstacles, self.clearance = tmap, list(obstacles), float(clearance)
-        self.objective, self.speed, self.time_weight = objective, float(speed), float(time_weight)
+        self.valid = Validity(tmap, obstacles, clearance)
+        self.cost = CostModel(tmap, objective, speed, time_weight)
         self.step = 0.5 * min(tmap.x[1] - tmap.x[0], tmap.y[1] - tmap.y[0])
 
     def __call__(self, x1, y1, x2, y2):
@@ -74,15 +75,8 @@ class _EdgeCost:
         X = x1[..., None] + f * (x2 - x1)[..., None]
         Y = y1[..., None] + f * (y2 - y1)[..., None]
         B = np.broadcast_to(bearing[..., None], X.shape)
-        ok = np.min(self.tmap.values_at("straight", X, Y, B), axis=-1) >= self.clearance
-        for ox, oy, r in self.obstacles:
-            ok &= np.min((X - ox) ** 2 + (Y - oy) ** 2, axis=-1) >= r * r
-        if self.objective == "time":
-            per_metre = np.full(X.shape, 1.0 / self.speed)
-        else:
-            per_metre = (np.maximum(self.tmap.values_at("cost", X, Y, B), 1e-6)
-                         + self.time_weight / self.speed)
-        cost = np.trapezoid(per_metre, f, axis=-1) * length
+        ok = np.all(self.valid.ok_many(X, Y, B), axis=-1)
+        cost = np.trapezoid(self.cost.per_metre_many(X, Y, B), f, axis=-1) * length
         return np.where(ok, cost, np.inf)
 
 
@@ -98,8 +92,6 @@ def lattice_plan(tmap, win, obstacles, start, goal, *, objective="energy", speed
     """
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
-
-    from .ompl_planner import PlanningError
 
     edge = _EdgeCost(tmap, obstacles, clearance, objective, speed, time_weight)
     xs, ys = np.asarray(tmap.x, float), np.asarray(tmap.y, float)
@@ -195,27 +187,21 @@ def lattice_plan(tmap, win, obstacles, start, goal, *, objective="energy", speed
 
 
 def _shortcut(edge, px, py):
-    """Cheapest subsequence of the vertices (DAG shortest path, each link a valid straight
+    """Cheapest subsequence of the vertices (``base.shortcut``, each link a valid straight
     motion), as (x, y, cost); None if the vertices do not chain (the consecutive links are the
     lattice's own edges, but a batch of longer links is sampled more finely, which could in
     principle flag one of them; the lattice path is then kept as it is)."""
-    P = px.size
-    best = np.full(P, np.inf)
-    prev = np.full(P, -1)
-    best[0] = 0.0
-    for i in range(P - 1):
-        js = np.arange(i + 1, min(P, i + 1 + SHORTCUT_REACH))
-        c = best[i] + edge(px[i], py[i], px[js], py[js])
-        better = c < best[js] * (1.0 - 1e-12)        # (inf stays inf: no nan)
-        best[js[better]] = c[better]
-        prev[js[better]] = i
-    if not np.isfinite(best[-1]):
+    links = {}
+
+    def link_cost(i, js):
+        links[i] = c = edge(px[i], py[i], px[js], py[js])
+        return c
+
+    keep = shortcut(px.size, link_cost)
+    if keep is None:
         return None
-    keep = [P - 1]
-    while keep[-1] != 0:
-        keep.append(int(prev[keep[-1]]))
-    keep = keep[::-1]
-    return px[keep], py[keep], float(best[-1])
+    cost = sum(float(links[i][j - i - 1]) for i, j in zip(keep[:-1], keep[1:]))
+    return px[keep], py[keep], cost
 
 
 def _smooth(qx, qy, step):

@@ -66,7 +66,7 @@ def seed_guess(problem, **plan_options):
 
 def plan_and_seed(problem, **plan_options):
     """``(GeometricPath, InitialGuess)`` for ``problem``."""
-    from .ompl_planner import plan
+    from .facade import plan
 
     path = plan(problem, **plan_options)
     return path, seed(problem, path)
