@@ -74,7 +74,7 @@ def run_case(spec: dict, warm: dict | None = None, base_dir: str | None = None) 
     """
     t0 = time.perf_counter()
     try:
-        from .. import solve
+        from ..pipeline import solve
         from ..io.problem_file import problem_from_dict
         from ..solvers.guess import InitialGuess
 
