@@ -2,7 +2,6 @@
 Janosi-Hanamoto by trackopt.presets.baladi_to_janosi_hanamoto): turning radius against the
 steering ratio of the Table 3 windows, and a test-107-like transient run."""
 
-import math
 
 import numpy as np
 import pytest

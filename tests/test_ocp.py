@@ -281,7 +281,6 @@ def _geodesic_curvature_of_ocp_path(terrain, kappa, dem_inputs=False):
     """Integrate the OCP's own kinematics (the point function, RK4, V = 1 m/s) at constant
     steering kappa on ``terrain`` and return the geodesic curvature of the 3-D curve it traces,
     by finite differences (rad/m)."""
-    import casadi as ca
 
     from trackopt.solvers.collocation import LENGTH_SCALE, _point_function, _terrain_inputs
 

@@ -239,7 +239,8 @@ def test_straight_line_start_fails_or_costs_more_than_the_seed(seeded_routes, na
     """The same route from the default guess (a Hermite curve start -> goal over the ridge),
     with the same mesh refinement, each attempt capped at 300 IPOPT iterations (the seeded
     attempts take 90-510): either it does not reach an optimum, or its optimum is no cheaper than
-    the seeded one (0.1 % slack for two optima of the same valley). Which of the two happens is printed with -s and reported in the issue note."""
+    the seeded one (0.1 % slack for two optima of the same valley). Which of the two happens is
+    printed with -s."""
     from trackopt.pipeline import solve
     from trackopt.solvers import default_guess
 

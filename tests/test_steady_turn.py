@@ -11,7 +11,6 @@ import trackopt
 from trackopt.models.steady_turn import (difference_to_steering_ratio, kinematic_radius,
                                          steady_turn, steering_ratio_to_difference,
                                          understeer_parameter, yaw_velocity_gain)
-from trackopt.terrain import Plane
 
 TANG, SAND = trackopt.vehicles["tang2017"], trackopt.soils["tang_sand"]
 V55 = 55 / 3.6

@@ -1,7 +1,6 @@
 """Track-terrain model (seed 003 eqs. 1-12): closed forms, quadrature convergence, regularisation,
 symmetry and smoothness at straight running, zero slip and standstill."""
 
-import math
 
 import casadi as ca
 import numpy as np

@@ -165,7 +165,8 @@ class Soil(_Params):
     rolling_fs: float = _f("speed term f_s of the rolling-resistance coefficient (seed 000 eq. 5)",
                            "s/m", 0.0, None, default=0.0)
     mu_max: float | None = _f("lateral-resistance coefficient at R = B/2 (seed 000 eq. 19); None: "
-                              "the soil's lateral capacity tan(phi) + 2 A c / G for the vehicle", "-", 0.0, None, lo_open=True, default=None,
+                              "the soil's lateral capacity tan(phi) + 2 A c / G for the vehicle", "-", 0.0, None,
+                              lo_open=True, default=None,
                               optional=True)
     a_e: float = _f("empirical coefficient a of seed 000 eq. 19 (0.85 or 0.925)", "-", 0.0, 1.0,
                     lo_open=True, hi_open=True, default=0.85)

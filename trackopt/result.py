@@ -11,7 +11,8 @@ last iterate in ``trajectory`` for diagnosis; it is never None.
 Trajectory arrays (all equal length, SI units, time-ordered over the node and the collocation
 points of every interval): t, x, y, yaw, speed, curvature, accel, heading (on the slope, from the
 uphill fall line), slope, F_left/right, Fmax_left/right, W_left/right, power_left/right, slip_left/
-right, sprocket_speed_left/right (rad/s), cumulative_energy, the model's margins (traction_margin_left/right, side_slide_margin,
+right, sprocket_speed_left/right (rad/s), cumulative_energy, the model's margins
+(traction_margin_left/right, side_slide_margin,
 rollover_margin_left/right, pivot_margin) and ``limit_<name>``: the margin to each enforced limit
 of the problem (``trackopt.limits.LIMIT_TEXT``), per weight; < 0 means violated.
 
@@ -34,7 +35,8 @@ import numpy as np
 TRAJECTORY_NAMES = (
     "t", "x", "y", "yaw", "speed", "curvature", "accel", "heading", "slope", "F_left", "F_right",
     "Fmax_left", "Fmax_right", "W_left", "W_right", "power_left", "power_right", "slip_left",
-    "slip_right", "sprocket_speed_left", "sprocket_speed_right", "cumulative_energy", "traction_margin_left", "traction_margin_right",
+    "slip_right", "sprocket_speed_left", "sprocket_speed_right", "cumulative_energy",
+    "traction_margin_left", "traction_margin_right",
     "side_slide_margin", "rollover_margin_left", "rollover_margin_right", "pivot_margin")
 
 

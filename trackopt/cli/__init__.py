@@ -1,7 +1,8 @@
 """Command-line interface: ``trackopt <command> ...``.
 
 Each command lives in its own module in this package exposing ``register(subparsers)`` (found
-automatically: adding a module adds a command); ``args.run(args)`` returns the exit code. Exit codes: 0 success, 1 infeasible/failed, 2 bad input.
+automatically: adding a module adds a command); ``args.run(args)`` returns the exit code.
+Exit codes: 0 success, 1 infeasible/failed, 2 bad input.
 Bad input (``ValueError``, ``KeyError`` from presets, ``FileNotFoundError``) becomes one line on
 stderr and exit code 2, never a traceback.
 """

@@ -22,7 +22,8 @@ Regularisation (all widths in ``trackopt.constants``):
   mu G cos(alpha) l / 4 * pos(1 - r^2), r = q / (mu cos(alpha)), with pos a smooth positive part
   1e-2 wide, so Mr -> 0 smoothly (the vehicle crabs, DESIGN §4) and equals eq. 24 to
   eps^2 / (4 (1 - r^2)) inside the patch (2.5e-5 at r = 0, 1.3e-4 at r = 0.9). The width is a
-  trade: every turn on a side slope passes |r| = 1, and at 1e-3 the Hessian there reached ~3e3. The offset s0 = (l/2) sgn(kappa) clip(r) stays in the patch [-l/2, l/2] (clip smooth
+  trade: every turn on a side slope passes |r| = 1, and at 1e-3 the Hessian there reached ~3e3.
+  The offset s0 = (l/2) sgn(kappa) clip(r) stays in the patch [-l/2, l/2] (clip smooth
   over 1e-3); when crabbing straight across a side slope it goes from -l/2 to +l/2 over |kappa| ~ eps_k.
   The reported ``turning_moment`` is sgn(kappa)^2 Mr (smooth, 0 when driving straight, Mr for
   |kappa| >> eps_k); the forces use the couple sgn(kappa) Mr / B.

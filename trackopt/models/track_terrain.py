@@ -42,8 +42,9 @@ straight driving, zero slip and standstill):
 
 Quadrature: Gauss-Legendre on panels: an entry panel at each end of the patch as wide as the
 shear boundary layer (where the exponential of eq. 1 rises, ~K r omega_s / |V| long: 40 mm for
-Baladi's clay with K = 0.5 mm, so a uniform rule would miss it), then splits at the pivot line x0 = -v_t/omega (where Vy changes sign and
-the lateral stress flips over a width ~|Vx|/omega) and at the zero-slip line
+Baladi's clay with K = 0.5 mm, so a uniform rule would miss it), then splits at the pivot line
+x0 = -v_t/omega (where Vy changes sign and the lateral stress flips over a width ~|Vx|/omega) and
+at the zero-slip line
 y0 = (u_t - r omega_s)/omega (where Vx changes sign), each clipped smoothly into the patch, and
 at the kinks of the pressure distribution. ``nodes = (nx, ny)`` per panel; the default (10, 3)
 reaches 1e-4 relative against a 96 x 24 reference on Tang's and Baladi's cases

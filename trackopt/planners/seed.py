@@ -10,7 +10,6 @@ the solver calls it when the problem asks for a seed.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

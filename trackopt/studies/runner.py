@@ -96,7 +96,7 @@ def run_case(spec: dict, warm: dict | None = None, base_dir: str | None = None) 
         if row["solve_time"] is None:
             row["solve_time"] = time.perf_counter() - t0
         return dict(row=row, guess=_trajectory_payload(result))
-    except Exception as exc:  # a case that raises is recorded, never stops the study
+    except Exception as exc:  # noqa: BLE001 - a case that raises is recorded, never stops the study
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
         return dict(row=dict(status="error", energy=None, duration=None, worst_margin=None,
@@ -256,7 +256,7 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
             ch, c = owner.pop(fut.key)
             try:
                 payload = fut.result()
-            except Exception as exc:  # the worker died or the task could not run
+            except Exception as exc:  # noqa: BLE001 - the worker died or the task could not run
                 payload = dict(row=dict(status="error", energy=None, duration=None, worst_margin=None,
                                         binding_limit="", solve_time=None, iterations=None,
                                         warm_started=False,
