@@ -48,12 +48,19 @@ from __future__ import annotations
 
 import math
 from collections import namedtuple
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _sym as s
-from .models.steady_state import lateral_capacity, steady_state
+from .models.steady_state import SteadyStateResult, lateral_capacity, steady_state
 from .models.terramechanics import max_tractive_effort
+from .params import Soil, Vehicle
+from .problem import Limits, Objective, Problem
+
+#: A number, numpy array or CasADi expression (the limit terms work on each).
+Expr = Any
 
 #: Limits of the quasi-steady model, with the sentence that names each in messages.
 LIMIT_TEXT = {
@@ -95,11 +102,9 @@ MODEL_OUTPUTS = ("F_left", "F_right", "Fmax_left", "Fmax_right", "W_left", "W_ri
 LimitSet = namedtuple("LimitSet", "vehicle soil limits")
 
 
-def limit_set(vehicle, soil, limits=None) -> LimitSet:
+def limit_set(vehicle: Vehicle, soil: Soil, limits: Limits | None = None) -> LimitSet:
     """A limit set of ``vehicle`` on ``soil`` under ``limits`` (default ``Limits()``)."""
     if limits is None:
-        from .problem import Limits
-
         limits = Limits()
     return LimitSet(vehicle, soil, limits)
 
@@ -121,7 +126,7 @@ def _power(ls, p_left, p_right):
     return [("power", (pmax - p_left - p_right) / (ls.vehicle.weight * ls.limits.speed_cap(ls.vehicle)))]
 
 
-def limit_terms(ls, out: dict, slope) -> list[tuple[str, object]]:
+def limit_terms(ls: LimitSet | Problem, out: dict, slope: Expr) -> list[tuple[str, Expr]]:
     """The quasi-steady limits as a list of (name, expression >= 0), each smooth (no |.|): a
     traction limit is the pair margin*Fmax -/+ F. ``out`` is the model's output dict (numpy or
     CasADi, keys ``MODEL_OUTPUTS``); ``slope`` rad."""
@@ -137,7 +142,8 @@ def limit_terms(ls, out: dict, slope) -> list[tuple[str, object]]:
     return terms + _power(ls, out["power_left"], out["power_right"])
 
 
-def transient_limit_terms(ls, out: dict, u, v, omega, rim_left, rim_right) -> list[tuple[str, object]]:
+def transient_limit_terms(ls: Problem, out: dict, u: Expr, v: Expr, omega: Expr, rim_left: Expr,
+                          rim_right: Expr) -> list[tuple[str, Expr]]:
     """The transient limits as (name, expression >= 0), smooth, per weight unless said.
 
     ``out`` is the transient model's output dict (CasADi or numpy); u, v (m/s) body velocities,
@@ -174,12 +180,12 @@ def min_by_name(terms) -> dict[str, np.ndarray]:
     return out
 
 
-def margins(ls, out: dict, slope) -> dict[str, np.ndarray]:
+def margins(ls: LimitSet | Problem, out: dict, slope: ArrayLike) -> dict[str, np.ndarray]:
     """One numpy margin per quasi-steady limit (the smaller of each pair); < 0 means violated."""
     return min_by_name(limit_terms(ls, out, slope))
 
 
-def geometry_margins(problem, x, y) -> dict[str, np.ndarray]:
+def geometry_margins(problem: Problem, x: ArrayLike, y: ArrayLike) -> dict[str, np.ndarray]:
     """Margins of the corridor ((distance inside) / 100 m) and of the obstacles (distance from the
     centre / radius - 1), numpy; only the ones the problem has."""
     lim = problem.limits
@@ -195,7 +201,8 @@ def geometry_margins(problem, x, y) -> dict[str, np.ndarray]:
     return out
 
 
-def box_margins(ls, speed, curvature, accel) -> dict[str, np.ndarray]:
+def box_margins(ls: LimitSet | Problem, speed: ArrayLike, curvature: ArrayLike,
+                accel: ArrayLike) -> dict[str, np.ndarray]:
     """Margins of the NLP's box bounds (``BOX_TEXT``), per cap: speed (the smaller of V and
     cap - V), curvature (cap - |kappa|) and acceleration (cap - |a|)."""
     veh, lim = ls.vehicle, ls.limits
@@ -205,12 +212,14 @@ def box_margins(ls, speed, curvature, accel) -> dict[str, np.ndarray]:
             "accel": (lim.max_accel - np.abs(a)) / lim.max_accel}
 
 
-def model_outputs(res) -> dict:
+def model_outputs(res: SteadyStateResult) -> dict:
     """The outputs the limits read (``MODEL_OUTPUTS``) of a ``SteadyStateResult``."""
     return {n: getattr(res, n) for n in MODEL_OUTPUTS}
 
 
-def evaluate_states(problem, x, y, yaw, speed, curvature, accel):
+def evaluate_states(problem: Problem, x: ArrayLike, y: ArrayLike, yaw: ArrayLike, speed: ArrayLike,
+                    curvature: ArrayLike, accel: ArrayLike
+                    ) -> tuple[SteadyStateResult, np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """Model outputs (SteadyStateResult), slope, heading and limit margins (the quasi-steady
     limits and the geometry) at planar states of a Problem."""
     ter = problem.terrain
@@ -225,7 +234,7 @@ def evaluate_states(problem, x, y, yaw, speed, curvature, accel):
     return res, slope, heading, m
 
 
-def worst(margins: dict) -> tuple[str, float, int]:
+def worst(margins: dict) -> tuple[str | None, float, int]:
     """(name, value, flat index) of the smallest margin over all limits and points."""
     best = (None, math.inf, -1)
     for name, v in margins.items():
@@ -236,7 +245,9 @@ def worst(margins: dict) -> tuple[str, float, int]:
     return best
 
 
-def manoeuvre_margins(ls, slope, heading, speed, curvature=0.0, accel=0.0):
+def manoeuvre_margins(ls: LimitSet | Problem, slope: ArrayLike, heading: ArrayLike, speed: ArrayLike,
+                      curvature: ArrayLike = 0.0, accel: ArrayLike = 0.0
+                      ) -> tuple[SteadyStateResult, dict[str, np.ndarray]]:
     """(SteadyStateResult, margins dict) of steady driving at slope, heading on the slope (rad),
     speed (m/s), curvature (1/m) and acceleration (m/s^2), broadcast numpy arrays."""
     res = steady_state(ls.vehicle, ls.soil, slope=slope, heading=heading, speed=speed,
@@ -244,7 +255,8 @@ def manoeuvre_margins(ls, slope, heading, speed, curvature=0.0, accel=0.0):
     return res, margins(ls, model_outputs(res), slope)
 
 
-def straight_margin(ls, slope, heading, speed):
+def straight_margin(ls: LimitSet | Problem, slope: ArrayLike, heading: ArrayLike,
+                    speed: ArrayLike) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """(worst margin, margins dict) of straight, steady driving at headings on a slope."""
     _, m = manoeuvre_margins(ls, slope, heading, speed)
     shape = np.broadcast_shapes(np.shape(slope), np.shape(heading))
@@ -256,7 +268,9 @@ def straight_margin(ls, slope, heading, speed):
 BISECTION_STEPS = 50
 
 
-def critical_headings(ls, slopes, speed, *, grid=None, values=None, n: int = 361) -> np.ndarray:
+def critical_headings(ls: LimitSet | Problem, slopes: ArrayLike, speed: float, *,
+                      grid: np.ndarray | None = None, values: np.ndarray | None = None,
+                      n: int = 361) -> np.ndarray:
     """Critical heading psi_c per slope, rad in [0, pi): the smallest |psi| (from the uphill fall
     line) at which the vehicle can drive straight and steadily at ``speed`` within every limit
     (Rowe & Ross's impermissible-heading boundary); 0 where it can climb the fall line, nan where
@@ -291,16 +305,15 @@ def critical_headings(ls, slopes, speed, *, grid=None, values=None, n: int = 361
     return psi_c
 
 
-def critical_heading(problem_or_vehicle, soil=None, *, slope, speed=0.0, traction_margin=1.0,
-                     n=361) -> float | None:
+def critical_heading(problem_or_vehicle: Problem | LimitSet | Vehicle, soil: Soil | None = None, *,
+                     slope: float, speed: float = 0.0, traction_margin: float = 1.0,
+                     n: int = 361) -> float | None:
     """Critical heading psi_c of a climb, rad in [0, pi/2] (``critical_headings`` at one slope);
     None when no climbing heading (|psi| < pi/2) can be held. Accepts a Problem or limit set (its
     limits), or a vehicle and soil with ``traction_margin``."""
     if soil is None:
         ls = problem_or_vehicle
     else:
-        from .problem import Limits
-
         ls = limit_set(problem_or_vehicle, soil,
                        Limits(traction_margin=traction_margin, max_speed=max(speed, 1e-3) * 10))
     psi = float(critical_headings(ls, float(slope), speed, n=n)[0])
@@ -309,7 +322,8 @@ def critical_heading(problem_or_vehicle, soil=None, *, slope, speed=0.0, tractio
     return psi
 
 
-def closed_form_critical_heading(vehicle, soil, slope, traction_margin=1.0) -> float | None:
+def closed_form_critical_heading(vehicle: Vehicle, soil: Soil, slope: float,
+                                 traction_margin: float = 1.0) -> float | None:
     """Rowe & Ross's boundary without load transfer and sinkage (h = 0), rad:
     cos(psi_c) = (2 m Fmax/G - f_r cos(alpha)) / sin(alpha), Fmax at W = G cos(alpha)/2."""
     from .models.terramechanics import rolling_coefficient
@@ -330,7 +344,7 @@ def _drawn(p, objective):
     return np.maximum(p, 0) / objective.drive_efficiency - objective.regen_efficiency * np.maximum(-p, 0)
 
 
-def energy_rate(objective, p_left, p_right):
+def energy_rate(objective: Objective, p_left: ArrayLike, p_right: ArrayLike) -> np.ndarray:
     """Electrical power drawn (W) of the objective's drive model, numpy: per track
     max(P, 0) / eta_drive - eta_regen max(-P, 0), or of P_left + P_right when the sides share
     power (``Objective.power_sharing``)."""
@@ -339,7 +353,7 @@ def energy_rate(objective, p_left, p_right):
     return _drawn(p_left, objective) + _drawn(p_right, objective)
 
 
-def energy_per_metre(objective, res):
+def energy_per_metre(objective: Objective, res: SteadyStateResult) -> np.ndarray:
     """Energy drawn per metre of surface, J/m, from a SteadyStateResult at speed > 0: the
     ``energy_rate`` over the speed."""
     return energy_rate(objective, res.power_left, res.power_right) / np.maximum(res.speed, 1e-9)

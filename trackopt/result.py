@@ -28,6 +28,7 @@ import dataclasses
 import enum
 import json
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -185,7 +186,7 @@ class Result:
                    seed_note=d.get("seed_note") or "",
                    refinements=tuple(Refinement(**r) for r in d.get("refinements") or ()))
 
-    def to_json(self, path=None) -> str:
+    def to_json(self, path: str | os.PathLike | None = None) -> str:
         """JSON text; written to ``path`` when given."""
         text = json.dumps(self.to_dict(), indent=1)
         if path is not None:
@@ -194,7 +195,7 @@ class Result:
         return text
 
     @classmethod
-    def from_json(cls, text_or_path, problem=None) -> Result:
+    def from_json(cls, text_or_path: str | os.PathLike, problem=None) -> Result:
         """The Result of ``to_json`` text, or of a file holding it."""
         text = str(text_or_path)
         if not text.lstrip().startswith("{"):
@@ -202,7 +203,7 @@ class Result:
                 text = fh.read()
         return cls.from_dict(json.loads(text), problem=problem)
 
-    def to_csv(self, path) -> None:
+    def to_csv(self, path: str | os.PathLike) -> None:
         """The trajectory as CSV, one column per array, one row per point."""
         names = list(self.trajectory)
         with open(path, "w", newline="") as fh:
@@ -211,7 +212,7 @@ class Result:
             for row in zip(*(np.asarray(self.trajectory[n]) for n in names)):
                 w.writerow([f"{v:.10g}" for v in row])
 
-    def plot(self, path):
+    def plot(self, path: str | os.PathLike | None):
         """Path on the terrain with heading marks, forces against Fmax, speed and power; for a
         transient-model result also side-slip, track slips and sprocket speeds."""
         if "side_slip" in self.trajectory:

@@ -39,6 +39,7 @@ value and what is accepted: unknown keys, wrong types, out-of-range values, miss
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 from ..params import Soil, Vehicle
@@ -174,7 +175,8 @@ def _deg(v):
     return None if v is None else math.radians(v)
 
 
-def problem_from_dict(spec: dict, *, name: str = "problem", base_dir=None) -> Problem:
+def problem_from_dict(spec: dict, *, name: str = "problem",
+                      base_dir: str | os.PathLike | None = None) -> Problem:
     """Validate a problem spec (the parsed TOML) and build the ``Problem``. Raises one
     ``ValueError`` naming the offending key. Relative file names in it (``terrain.path``) are
     taken relative to ``base_dir`` (the problem file's folder; None: the current directory)."""
@@ -220,7 +222,7 @@ def problem_from_dict(spec: dict, *, name: str = "problem", base_dir=None) -> Pr
                    name=spec.get("name", name), description=spec.get("description", ""))
 
 
-def load_problem(path) -> Problem:
+def load_problem(path: str | os.PathLike) -> Problem:
     """Read and validate a TOML problem file; returns a ``trackopt.Problem``.
 
     Raises ``FileNotFoundError`` for a missing file and one ``ValueError`` (message prefixed with

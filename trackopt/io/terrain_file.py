@@ -47,7 +47,7 @@ def _window(spec, full=None):
     return b
 
 
-def terrain_from_spec(spec: dict, base_dir=None) -> Terrain:
+def terrain_from_spec(spec: dict, base_dir: str | os.PathLike | None = None) -> Terrain:
     """Build a terrain from a problem file's ``[terrain]`` table (angles in degrees, ``_deg`` keys).
 
     * ``type = "plane"``: ``slope_deg`` in [0, 90), ``uphill_deg`` (direction of steepest ascent

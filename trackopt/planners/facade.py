@@ -12,10 +12,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import time as _time
+from collections.abc import Sequence
 
 import numpy as np
 
-from ..traversability import traversability_map
+from ..params import Soil, Vehicle
+from ..problem import Problem
+from ..terrain import Terrain
+from ..traversability import TraversabilityMap, traversability_map
 from .base import GeometricPath, PlanningError
 from .lattice import lattice_plan
 from .ompl_planner import OMPL_PLANNERS, run_ompl
@@ -56,12 +60,16 @@ def _window(terrain, start, goal, turning_radius, bounds):
     return b
 
 
-def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goal=None,
-         bounds=None, obstacles=(), planner: str | None = None, time: float | None = None,
+def plan(problem: Problem | None = None, *, terrain: Terrain | None = None,
+         vehicle: Vehicle | None = None, soil: Soil | None = None,
+         start: tuple[float, float, float] | None = None, goal: tuple[float, ...] | None = None,
+         bounds: tuple[float, float, float, float] | None = None,
+         obstacles: Sequence[tuple[float, float, float]] = (), planner: str | None = None,
+         time: float | None = None,
          rng_seed: int | None = None, iterations: int | None = None, space: str = "auto",
          turning_radius: float | None = None, speed: float | None = None,
          traction_margin: float | None = None, objective: str | None = None,
-         clearance: float = 0.002, log: bool = False, tmap=None,
+         clearance: float = 0.002, log: bool = False, tmap: TraversabilityMap | None = None,
          fallback: bool = True, simplify: bool = True,
          time_weight: float | None = None) -> GeometricPath:
     """Plan a slope-aware geometric path with OMPL (see the module docstring).

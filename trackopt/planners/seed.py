@@ -11,7 +11,15 @@ the solver calls it when the problem asks for a seed.
 from __future__ import annotations
 
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+from .base import GeometricPath
+
+if TYPE_CHECKING:
+    from ..problem import Problem
+    from ..solvers.guess import InitialGuess
 
 
 def _nominal_speed(problem) -> float:
@@ -20,7 +28,7 @@ def _nominal_speed(problem) -> float:
     return min(v, cap)
 
 
-def seed(problem, path, *, speed: float | None = None):
+def seed(problem: Problem, path: GeometricPath, *, speed: float | None = None) -> InitialGuess:
     """A time-parametrised ``InitialGuess`` along ``path`` (see the module docstring)."""
     from ..solvers.guess import InitialGuess
 
@@ -57,13 +65,13 @@ def seed(problem, path, *, speed: float | None = None):
                               f"rng_seed {path.rng_seed}, {path.objective} cost {path.cost:.4g})"))
 
 
-def seed_guess(problem, **plan_options):
+def seed_guess(problem: Problem, **plan_options) -> InitialGuess:
     """Plan with OMPL (``plan(problem, **plan_options)``) and return the seeded ``InitialGuess``
     (use ``plan_and_seed`` to get the ``GeometricPath`` too)."""
     return plan_and_seed(problem, **plan_options)[1]
 
 
-def plan_and_seed(problem, **plan_options):
+def plan_and_seed(problem: Problem, **plan_options) -> tuple[GeometricPath, InitialGuess]:
     """``(GeometricPath, InitialGuess)`` for ``problem``."""
     from .facade import plan
 

@@ -3,13 +3,15 @@ against +-Fmax, speed and sprocket power profiles, and the margins to every enfo
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..problem import seed_label
 from ._fig import new_figure, save
 
 
-def plot_result(result, path=None):
+def plot_result(result, path: str | os.PathLike | None = None):
     """Draw ``result`` (a ``trackopt.Result``); saves to ``path`` when given; returns the figure."""
     tr = result.trajectory
     fig, axes = new_figure(2, 2, figsize=(11, 8))

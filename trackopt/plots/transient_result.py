@@ -4,12 +4,14 @@ sprocket speeds (with the quasi-steady warm start's when it is at hand)."""
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ._fig import new_figure, save
 
 
-def plot_transient_result(result, path=None):
+def plot_transient_result(result, path: str | os.PathLike | None = None):
     """Draw a ``trackopt.Result`` of ``TransientCollocation``; saves to ``path`` when given;
     returns the figure."""
     tr = result.trajectory

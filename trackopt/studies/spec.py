@@ -29,6 +29,7 @@ import copy
 import hashlib
 import itertools
 import json
+import os
 import random
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -236,7 +237,7 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
                  description=spec.get("description", ""), base_dir=base_dir)
 
 
-def load_study(path) -> Study:
+def load_study(path: str | os.PathLike) -> Study:
     """Read and validate a study TOML file (messages prefixed with the file name)."""
     path = Path(path)
     spec = read_toml(path, "study")
