@@ -27,7 +27,7 @@ PROBLEMS = ["gentle_climb", "side_slope_traverse", "uturn_20deg", "steep_climb_s
 
 def bench_ipopt(name, intervals, repeat):
     import trackopt
-    from trackopt.solvers import solve
+    from trackopt.pipeline import solve
 
     base = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
     rows = []
