@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from ..problem import seed_label
-from ._fig import new_figure, save
+from ._fig import heading_axis, new_figure, save, terrain_contours
 
 
 def plot_result(result, path: str | os.PathLike | None = None):
@@ -18,14 +18,7 @@ def plot_result(result, path: str | os.PathLike | None = None):
     ax = axes[0, 0]
     x, y, t = tr["x"], tr["y"], tr["t"]
     prob = result.problem
-    if prob is not None and len(x):
-        pad = 0.1 * max(np.ptp(x), np.ptp(y), 1.0)
-        gx = np.linspace(x.min() - pad, x.max() + pad, 60)
-        gy = np.linspace(y.min() - pad, y.max() + pad, 60)
-        X, Y = np.meshgrid(gx, gy)
-        Z = np.asarray(prob.terrain.elevation(X, Y), dtype=float) + 0 * X
-        cs = ax.contour(X, Y, Z, levels=12, colors="0.6", linewidths=0.7)
-        ax.clabel(cs, fontsize=7, fmt="%.0f m")
+    terrain_contours(ax, prob, x, y)
     worst = np.min(np.stack([v for k, v in tr.items() if k.startswith("limit_")]), axis=0)
     sc = ax.scatter(x, y, c=worst, s=8, cmap="viridis", vmin=0.0, vmax=max(float(worst.max()), 1e-3),
                     zorder=3)
@@ -63,11 +56,7 @@ def plot_result(result, path: str | os.PathLike | None = None):
     ax.plot(t, tr["speed"], "k-", label="speed (m/s)")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("speed (m/s)")
-    ax2 = ax.twinx()
-    ax2.plot(t, np.degrees(tr["heading"]), "C2-", lw=0.8, label="heading on slope (deg)")
-    ax2.set_ylabel("heading from uphill (deg)")
-    ax.legend(fontsize=8, loc="upper left")
-    ax2.legend(fontsize=8, loc="upper right")
+    heading_axis(ax, t, tr["heading"])
 
     ax = axes[1, 1]
     ax.plot(t, tr["power_left"] / 1e3, "C0-", label="P_left")

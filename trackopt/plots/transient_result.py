@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from ._fig import new_figure, save
+from ._fig import heading_axis, new_figure, save, terrain_contours
 
 
 def plot_transient_result(result, path: str | os.PathLike | None = None):
@@ -24,13 +24,7 @@ def plot_transient_result(result, path: str | os.PathLike | None = None):
     t, x, y = tr["t"], tr["x"], tr["y"]
 
     ax = axes[0, 0]
-    if prob is not None and len(x):
-        pad = 0.15 * max(np.ptp(x), np.ptp(y), 1.0)
-        X, Y = np.meshgrid(np.linspace(x.min() - pad, x.max() + pad, 50),
-                           np.linspace(y.min() - pad, y.max() + pad, 50))
-        Z = np.asarray(prob.terrain.elevation(X, Y), dtype=float) + 0 * X
-        cs = ax.contour(X, Y, Z, levels=10, colors="0.7", linewidths=0.7)
-        ax.clabel(cs, fontsize=7, fmt="%.0f m")
+    terrain_contours(ax, prob, x, y, pad=0.15, n=50, levels=10, color="0.7")
     beta = np.degrees(tr["side_slip"])
     lim = max(float(np.max(np.abs(beta))), 1e-3)
     sc = ax.scatter(x, y, c=beta, s=10, cmap="coolwarm", vmin=-lim, vmax=lim, zorder=3)
@@ -70,11 +64,7 @@ def plot_transient_result(result, path: str | os.PathLike | None = None):
         ax.set_ylim(max(lo - pad, -1.05 * smax), min(hi + pad, 1.05 * smax))
     ax.set_xlabel("t (s)")
     ax.set_ylabel("track slip 1 - u_t / (r omega_s) (-)")
-    ax2 = ax.twinx()
-    ax2.plot(t, np.degrees(tr["heading"]), "C2:", lw=0.9, label="heading on slope (deg)")
-    ax2.set_ylabel("heading from uphill (deg)")
-    ax.legend(fontsize=7, loc="upper left")
-    ax2.legend(fontsize=7, loc="lower right")
+    heading_axis(ax, t, tr["heading"], style="C2:", lw=0.9, fontsize=7, loc="lower right")
 
     ax = axes[1, 0]
     margin = prob.limits.traction_margin if prob is not None else 1.0
