@@ -40,14 +40,14 @@ from __future__ import annotations
 
 import math
 import os
-from pathlib import Path
 
 from ..params import Soil, Vehicle
 from ..presets import soils, vehicles
 from ..problem import (Corridor, Goal, Limits, ModelOptions, Objective, Obstacle, Pose, Problem,
                        SeedOptions, SolverOptions)
 from .terrain_file import terrain_from_spec
-from .toml import read_toml
+from .._validate import check_number
+from .toml import load_toml
 
 NUM, INT, BOOL, STR, TABLE, TABLES = "a number", "an integer", "true or false", "a string", \
     "a table", "an array of tables"
@@ -124,48 +124,41 @@ def _rename_error(exc: Exception, cls_name: str, table: str) -> ValueError:
     return ValueError(msg)
 
 
-def _vehicle(t: dict) -> Vehicle:
-    t = dict(t)
+def _from_preset(table: str, cls, presets, t: dict, required: tuple, names: str):
+    """``cls`` from a ``preset`` (with overrides) or from all ``required`` fields of table ``t``."""
     preset = t.pop("preset", None)
+    if preset is not None:
+        try:
+            base = presets[preset]
+        except KeyError as exc:
+            raise ValueError(f"{table}.preset: {exc.args[0]}") from None
+        return base.replace(**t) if t else base
+    missing = [f for f in required if f not in t]
+    if missing:
+        key = "friction_angle_deg" if missing[0] == "friction_angle" else missing[0]
+        raise ValueError(f"{table}.{key} is missing (give {table}.preset or all of {names})")
+    return cls(**t)
+
+
+def _vehicle(t: dict) -> Vehicle:
     try:
-        if preset is not None:
-            try:
-                base = vehicles[preset]
-            except KeyError as exc:
-                raise ValueError(f"vehicle.preset: {exc.args[0]}") from None
-            return base.replace(**t) if t else base
-        missing = [f for f in ("mass", "contact_length", "track_width", "tread", "cg_height",
-                               "sprocket_radius") if f not in t]
-        if missing:
-            raise ValueError(f"vehicle.{missing[0]} is missing (give vehicle.preset or all of mass, "
-                             "contact_length, track_width, tread, cg_height, sprocket_radius)")
-        return Vehicle(**t)
+        return _from_preset("vehicle", Vehicle, vehicles, dict(t),
+                            ("mass", "contact_length", "track_width", "tread", "cg_height",
+                             "sprocket_radius"),
+                            "mass, contact_length, track_width, tread, cg_height, sprocket_radius")
     except ValueError as exc:
         raise _rename_error(exc, "Vehicle", "vehicle") from None
 
 
 def _soil(t: dict) -> Soil:
     t = dict(t)
-    preset = t.pop("preset", None)
     if "friction_angle_deg" in t:
-        phi = t.pop("friction_angle_deg")
-        if not 0.0 <= phi < 90.0:
-            raise ValueError(f"soil.friction_angle_deg = {phi:g} is out of range; accepted range "
-                             "[0, 90) deg")
+        phi = check_number("soil.friction_angle_deg", t.pop("friction_angle_deg"), 0.0, 90.0,
+                           hi_open=True, unit="deg")
         t["friction_angle"] = math.radians(phi)
     try:
-        if preset is not None:
-            try:
-                base = soils[preset]
-            except KeyError as exc:
-                raise ValueError(f"soil.preset: {exc.args[0]}") from None
-            return base.replace(**t) if t else base
-        missing = [f for f in ("cohesion", "friction_angle", "shear_modulus") if f not in t]
-        if missing:
-            key = "friction_angle_deg" if missing[0] == "friction_angle" else missing[0]
-            raise ValueError(f"soil.{key} is missing (give soil.preset or all of cohesion, "
-                             "friction_angle_deg, shear_modulus)")
-        return Soil(**t)
+        return _from_preset("soil", Soil, soils, t, ("cohesion", "friction_angle", "shear_modulus"),
+                            "cohesion, friction_angle_deg, shear_modulus")
     except ValueError as exc:
         msg = str(exc).replace("Soil.friction_angle ", "soil.friction_angle (from friction_angle_deg) ")
         raise _rename_error(ValueError(msg), "Soil", "soil") from None
@@ -228,9 +221,5 @@ def load_problem(path: str | os.PathLike) -> Problem:
     Raises ``FileNotFoundError`` for a missing file and one ``ValueError`` (message prefixed with
     the file name, naming the key) for anything wrong inside it.
     """
-    path = Path(path)
-    spec = read_toml(path, "problem")
-    try:
-        return problem_from_dict(spec, name=path.stem, base_dir=path.parent)
-    except ValueError as exc:
-        raise ValueError(f"{path.name}: {exc}") from None
+    return load_toml(path, "problem",
+                     lambda spec, p: problem_from_dict(spec, name=p.stem, base_dir=p.parent))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -18,3 +19,14 @@ def read_toml(path, what: str = "file") -> dict:
         raise ValueError(f"{path.name}: not valid TOML: {exc}") from None
     except UnicodeDecodeError:
         raise ValueError(f"{path.name}: not a text (UTF-8) file") from None
+
+
+def load_toml(path, what: str, build: Callable):
+    """``build(spec, path)`` of the parsed TOML file ``path`` (a ``what`` file); a ``ValueError``
+    from the build is prefixed with the file name, as those of ``read_toml``."""
+    path = Path(path)
+    spec = read_toml(path, what)
+    try:
+        return build(spec, path)
+    except ValueError as exc:
+        raise ValueError(f"{path.name}: {exc}") from None

@@ -34,7 +34,7 @@ import random
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..io.toml import read_toml
+from ..io.toml import load_toml, read_toml
 
 _TOP = {"name", "description", "base", "problem", "grid", "list", "sample", "run"}
 _RUN = {"warm_start": bool, "continuation": str}
@@ -239,9 +239,4 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
 
 def load_study(path: str | os.PathLike) -> Study:
     """Read and validate a study TOML file (messages prefixed with the file name)."""
-    path = Path(path)
-    spec = read_toml(path, "study")
-    try:
-        return study_from_dict(spec, name=path.stem, root=path.parent)
-    except ValueError as exc:
-        raise ValueError(f"{path.name}: {exc}") from None
+    return load_toml(path, "study", lambda spec, p: study_from_dict(spec, name=p.stem, root=p.parent))
