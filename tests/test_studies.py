@@ -116,14 +116,16 @@ def test_warm_started_study_matches_cold_solves(tmp_path, reference):
 
 
 def test_a_case_that_raises_is_recorded_and_the_rest_complete(tmp_path, monkeypatch):
-    real = trackopt.solve
+    import trackopt.pipeline
+
+    real = trackopt.pipeline.solve
 
     def flaky(problem, **kw):
         if problem.soil.name == "sandy_loam" and abs(problem.terrain.slope_angle - math.radians(6)) < 1e-9:
             raise RuntimeError("simulated crash in the solver")
         return real(problem, **kw)
 
-    monkeypatch.setattr(trackopt, "solve", flaky)
+    monkeypatch.setattr(trackopt.pipeline, "solve", flaky)
     st = study_from_dict({"problem": BASE, "grid": {"soil.preset": ["sandy_loam"],
                                                     "terrain.slope_deg": [3.0, 6.0, 40.0]},
                           "run": {"warm_start": False}})
@@ -139,13 +141,15 @@ def test_an_interrupted_study_resumes_without_resolving(tmp_path, monkeypatch):
     assert len(first) == 2
     stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "cases").glob("*.json")}
     calls = []
-    real = trackopt.solve
+    import trackopt.pipeline
+
+    real = trackopt.pipeline.solve
 
     def counting(problem, **kw):
         calls.append(problem.terrain.slope_angle)
         return real(problem, **kw)
 
-    monkeypatch.setattr(trackopt, "solve", counting)
+    monkeypatch.setattr(trackopt.pipeline, "solve", counting)
     rows = run_study(st, tmp_path, serial=True, progress=False)
     assert len(rows) == 4 and all(r["status"] == "optimal" for r in rows)
     solved = sorted(round(math.degrees(a), 6) for a in calls)
