@@ -17,8 +17,8 @@ rollover_margin_left/right, pivot_margin) and ``limit_<name>``: the margin to ea
 of the problem (``trackopt.limits.LIMIT_TEXT``), per weight; < 0 means violated.
 
 This module holds data only: it is built by ``trackopt.solvers.postprocess`` and read by the plots,
-the studies and the CLI; it imports nothing of trackopt (``plot`` hands the result to
-``trackopt.plots``, the one lazy call upwards, a convenience of the public API).
+the studies and the CLI. It imports nothing of trackopt but the plots (lazily, in ``plot``), which
+sit below it: they read a Result by its attributes and import nothing above the problem.
 """
 
 from __future__ import annotations

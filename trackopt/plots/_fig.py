@@ -31,14 +31,28 @@ def terrain_contours(ax, problem, x, y, *, pad=0.1, n=60, levels=12, color="0.6"
     ax.clabel(cs, fontsize=7, fmt="%.0f m")
 
 
-def heading_axis(ax, t, heading, *, style="C2-", lw=0.8, fontsize=8, loc="upper right"):
-    """A twin axis with the heading on the slope (deg from the uphill fall line) over t, and both
-    axes' legends."""
-    import numpy as np
-
+def twin_axis(ax, t, values, *, label, ylabel, style="k:", lw=1.5, fontsize=8, loc="lower right"):
+    """A twin y axis with ``values`` over t, and both axes' legends."""
     ax2 = ax.twinx()
-    ax2.plot(t, np.degrees(heading), style, lw=lw, label="heading on slope (deg)")
-    ax2.set_ylabel("heading from uphill (deg)")
+    ax2.plot(t, values, style, lw=lw, label=label)
+    ax2.set_ylabel(ylabel)
     ax.legend(fontsize=fontsize, loc="upper left")
     ax2.legend(fontsize=fontsize, loc=loc)
     return ax2
+
+
+def heading_axis(ax, t, heading, *, style="C2-", lw=0.8, fontsize=8, loc="upper right"):
+    """``twin_axis`` of the heading on the slope (deg from the uphill fall line)."""
+    import numpy as np
+
+    return twin_axis(ax, t, np.degrees(heading), label="heading on slope (deg)",
+                     ylabel="heading from uphill (deg)", style=style, lw=lw, fontsize=fontsize, loc=loc)
+
+
+def finish(fig, axes, path):
+    """Grid on every axis; saved to ``path`` when given; returns the figure."""
+    for a in axes.ravel():
+        a.grid(True, alpha=0.3)
+    if path:
+        save(fig, path)
+    return fig

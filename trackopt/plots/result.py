@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from ..problem import seed_label
-from ._fig import heading_axis, new_figure, save, terrain_contours
+from ._fig import finish, heading_axis, new_figure, terrain_contours, twin_axis
 
 
 def plot_result(result, path: str | os.PathLike | None = None):
@@ -63,13 +63,5 @@ def plot_result(result, path: str | os.PathLike | None = None):
     ax.plot(t, tr["power_right"] / 1e3, "C3-", label="P_right")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("sprocket power (kW)")
-    ax3 = ax.twinx()
-    ax3.plot(t, tr["cumulative_energy"] / 1e6, "k:", label="cumulative energy (MJ)")
-    ax3.set_ylabel("energy (MJ)")
-    ax.legend(fontsize=8, loc="upper left")
-    ax3.legend(fontsize=8, loc="lower right")
-    for a in axes.ravel():
-        a.grid(True, alpha=0.3)
-    if path:
-        save(fig, path)
-    return fig
+    twin_axis(ax, t, tr["cumulative_energy"] / 1e6, label="cumulative energy (MJ)", ylabel="energy (MJ)")
+    return finish(fig, axes, path)

@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from ._fig import heading_axis, new_figure, save, terrain_contours
+from ._fig import finish, heading_axis, new_figure, terrain_contours, twin_axis
 
 
 def plot_transient_result(result, path: str | os.PathLike | None = None):
@@ -91,13 +91,5 @@ def plot_transient_result(result, path: str | os.PathLike | None = None):
         ax.plot(q["t"], q["sprocket_speed_right"], "C3--", lw=0.8, label="quasi-steady R")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("sprocket speed (rad/s)")
-    ax3 = ax.twinx()
-    ax3.plot(t, tr["speed"], "k:", label="CG speed (m/s)")
-    ax3.set_ylabel("speed (m/s)")
-    ax.legend(fontsize=7, loc="upper left")
-    ax3.legend(fontsize=7, loc="lower right")
-    for a in axes.ravel():
-        a.grid(True, alpha=0.3)
-    if path:
-        save(fig, path)
-    return fig
+    twin_axis(ax, t, tr["speed"], label="CG speed (m/s)", ylabel="speed (m/s)", fontsize=7)
+    return finish(fig, axes, path)
