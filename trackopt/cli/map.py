@@ -51,8 +51,8 @@ def run(args) -> int:
         bounds = (min(problem.start.x, problem.goal.x) - m, max(problem.start.x, problem.goal.x) + m,
                   min(problem.start.y, problem.goal.y) - m, max(problem.start.y, problem.goal.y) + m)
     radius = 1.0 / lim.curvature_cap(veh)
-    tmap = traversability_map(ter, veh, problem.soil, speed=speed, min_radius=radius,
-                              traction_margin=lim.traction_margin, bounds=bounds)
+    tmap = traversability_map(ter, veh, problem.soil, speed=speed, min_radius=radius, bounds=bounds,
+                              limits=lim, objective=problem.objective)
     fs, ft = tmap.fraction_straight, tmap.fraction_turn
     psi = np.degrees(tmap.critical_heading)
     print(f"map window x {tmap.x[0]:.0f}..{tmap.x[-1]:.0f} m, y {tmap.y[0]:.0f}..{tmap.y[-1]:.0f} m, "
