@@ -11,13 +11,14 @@ last iterate in ``trajectory`` for diagnosis; it is never None.
 Trajectory arrays (all equal length, SI units, time-ordered over the node and the collocation
 points of every interval): t, x, y, yaw, speed, curvature, accel, heading (on the slope, from the
 uphill fall line), slope, F_left/right, Fmax_left/right, W_left/right, power_left/right, slip_left/
-right, sprocket_speed_left/right (rad/s), cumulative_energy, the model's margins (traction_margin_left/right, side_slide_margin,
+right, sprocket_speed_left/right (rad/s), cumulative_energy, the model's margins
+(traction_margin_left/right, side_slide_margin,
 rollover_margin_left/right, pivot_margin) and ``limit_<name>``: the margin to each enforced limit
 of the problem (``trackopt.limits.LIMIT_TEXT``), per weight; < 0 means violated.
 
 This module holds data only: it is built by ``trackopt.solvers.postprocess`` and read by the plots,
-the studies and the CLI; it imports nothing of trackopt (``plot`` hands the result to
-``trackopt.plots``, the one lazy call upwards, a convenience of the public API).
+the studies and the CLI. It imports nothing of trackopt but the plots (lazily, in ``plot``), which
+sit below it: they read a Result by its attributes and import nothing above the problem.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import dataclasses
 import enum
 import json
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +36,8 @@ import numpy as np
 TRAJECTORY_NAMES = (
     "t", "x", "y", "yaw", "speed", "curvature", "accel", "heading", "slope", "F_left", "F_right",
     "Fmax_left", "Fmax_right", "W_left", "W_right", "power_left", "power_right", "slip_left",
-    "slip_right", "sprocket_speed_left", "sprocket_speed_right", "cumulative_energy", "traction_margin_left", "traction_margin_right",
+    "slip_right", "sprocket_speed_left", "sprocket_speed_right", "cumulative_energy",
+    "traction_margin_left", "traction_margin_right",
     "side_slide_margin", "rollover_margin_left", "rollover_margin_right", "pivot_margin")
 
 
@@ -183,7 +186,7 @@ class Result:
                    seed_note=d.get("seed_note") or "",
                    refinements=tuple(Refinement(**r) for r in d.get("refinements") or ()))
 
-    def to_json(self, path=None) -> str:
+    def to_json(self, path: str | os.PathLike | None = None) -> str:
         """JSON text; written to ``path`` when given."""
         text = json.dumps(self.to_dict(), indent=1)
         if path is not None:
@@ -192,7 +195,7 @@ class Result:
         return text
 
     @classmethod
-    def from_json(cls, text_or_path, problem=None) -> Result:
+    def from_json(cls, text_or_path: str | os.PathLike, problem=None) -> Result:
         """The Result of ``to_json`` text, or of a file holding it."""
         text = str(text_or_path)
         if not text.lstrip().startswith("{"):
@@ -200,7 +203,7 @@ class Result:
                 text = fh.read()
         return cls.from_dict(json.loads(text), problem=problem)
 
-    def to_csv(self, path) -> None:
+    def to_csv(self, path: str | os.PathLike) -> None:
         """The trajectory as CSV, one column per array, one row per point."""
         names = list(self.trajectory)
         with open(path, "w", newline="") as fh:
@@ -209,7 +212,7 @@ class Result:
             for row in zip(*(np.asarray(self.trajectory[n]) for n in names)):
                 w.writerow([f"{v:.10g}" for v in row])
 
-    def plot(self, path):
+    def plot(self, path: str | os.PathLike | None):
         """Path on the terrain with heading marks, forces against Fmax, speed and power; for a
         transient-model result also side-slip, track slips and sprocket speeds."""
         if "side_slip" in self.trajectory:
