@@ -68,7 +68,7 @@ def cases():
                        objective=Objective("time"),
                        limits=Limits(traction_margin=0.9, max_speed=2.0, max_power=power))
 
-    from trackopt.io.routes import load_drive_problem
+    from trackopt.io.drive_file import load_drive_problem
 
     jp, jpath = load_drive_problem(ROOT / "problems" / "jacksboro_route_drive.toml")
     jp = jp.replace(goal=Goal(jp.goal.x, jp.goal.y, None, 0.0))

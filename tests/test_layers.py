@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent / "trackopt"
 LAYERS = (
     ("trackopt.constants", "trackopt._sym", "trackopt._validate"),
     ("trackopt.models", "trackopt.params", "trackopt.presets"),
-    ("trackopt.terrain",),
+    ("trackopt.terrain", "trackopt.georef", "trackopt.paths"),
     ("trackopt.problem",),
     ("trackopt.plots",),
     ("trackopt.limits", "trackopt.result", "trackopt.io"),

@@ -2,7 +2,6 @@
 geographic), and one line naming the file for every bad one."""
 
 import json
-import math
 
 import numpy as np
 import pytest

@@ -6,7 +6,8 @@ chord-length parameter: the interpolating one (``smoothing`` = 0), or per coordi
 penalised smoothing spline with a knot at every point (``make_smoothing_spline``; its penalty on
 the second derivative chosen so that the RMS distance of the points from the spline is
 ``smoothing``, m). FITPACK's ``splprep`` smoothing places its own few knots and, measured on
-the Jacksboro route, left kinks tighter than the points' own turns at every smoothing tried. The spline is resampled at ``n`` points equally spaced in planar arc length sigma; yaw
+the Jacksboro route, left kinks tighter than the points' own turns at every smoothing tried.
+The spline is resampled at ``n`` points equally spaced in planar arc length sigma; yaw
 (planar direction, rad from +x counter-clockwise, unwrapped) and the planar curvature
 kappa_p = d yaw / d sigma (1/m, > 0 turning left) are the spline's exact derivatives there.
 ``Path.fit`` reports what the smoothing did: RMS and largest distance of the points from the

@@ -298,7 +298,7 @@ class ElevationGrid(Terrain):
     check ``contains`` (problems and planners do).
     """
 
-    #: How x, y relate to a map projection and to longitude/latitude (``trackopt.io.geotiff.Georef``)
+    #: How x, y relate to a map projection and to longitude/latitude (``trackopt.georef.Georef``)
     #: when the grid came from a georeferenced file; None otherwise.
     georef = None
 
@@ -369,7 +369,7 @@ class ElevationGrid(Terrain):
         3 arc-second grid of 344 x 403 samples, 236-1076 m, near 36.6 N 84.2 W, Tennessee).
 
         The degree spacing is converted to metres at the grid's mean latitude with pyproj's
-        geodesic on WGS84 (``trackopt.io.geotiff.Georef``; about 74.5 m east and 92.6 m north per
+        geodesic on WGS84 (``trackopt.georef.Georef``; about 74.5 m east and 92.6 m north per
         sample, equal to ``metres_per_degree`` to 1e-9), and ``georef`` places longitude/latitude
         on the grid; the file stores row 0 at the northern edge, which is flipped so that y grows
         northwards.
@@ -382,7 +382,7 @@ class ElevationGrid(Terrain):
 
     @classmethod
     def _from_degree_npz(cls, data, *, window, smoothing, name, degree=None):
-        from .io.geotiff import Georef   # pyproj's geodesic on WGS84
+        from .georef import Georef   # pyproj's geodesic on WGS84
 
         z = np.asarray(data["elevation"], dtype=float)
         south = min(float(data["ymin"]), float(data["ymax"]))     # the file's extents are cell edges
@@ -430,7 +430,7 @@ class ElevationGrid(Terrain):
             if dx is None or dy is None:
                 raise ValueError(f"terrain.path = {path!r}: no dx/dy in the file; give dx and dy (m)")
         elif ext in (".tif", ".tiff"):
-            from .io.geotiff import read_geotiff   # the geo extra: rasterio, pyproj
+            from .georef import read_geotiff   # the geo extra: rasterio (and pyproj)
 
             z, gdx, gdy, georef = read_geotiff(path)
             grid = cls(z, gdx if dx is None else dx, gdy if dy is None else dy, window=window,

@@ -29,7 +29,7 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..io.routes import load_drive_problem
+    from ..io.drive_file import load_drive_problem
     from ..solvers.drive import drive_path
 
     problem, path = load_drive_problem(args.problem, route=args.path)

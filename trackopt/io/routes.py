@@ -35,7 +35,6 @@ import csv
 import json
 import math
 import os
-from pathlib import Path as _FsPath
 
 import numpy as np
 
@@ -59,7 +58,8 @@ def _read_gpx(path, name):
         with open(path, encoding="utf-8") as fh:
             g = gpxpy.parse(fh)
     except (gpxpy.gpx.GPXException, ValueError, UnicodeDecodeError) as exc:
-        raise _bad(name, f"not a readable GPX file ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise _bad(name, f"not a readable GPX file ({why})") from None
     pts = []
     for trk in g.tracks:
         for seg in trk.segments:
@@ -289,28 +289,3 @@ def with_path_ends(spec, base_dir=None):
         g["x"] += 1e-3      # a closed route: the Problem needs a goal apart from the start
     spec["goal"] = g
     return spec
-
-
-def load_drive_problem(file, route=None):
-    """(Problem, Path) of a problem file with a [path] table (or any problem file and a route
-    file ``route``, which replaces its [path])."""
-    from .problem_file import problem_from_dict
-    from .toml import read_toml
-
-    fp = _FsPath(file)
-    spec = read_toml(fp, "problem")
-    if route is not None:
-        spec = dict(spec)
-        spec["path"] = {k: v for k, v in (spec.get("path") or {}).items()
-                        if k in ("smoothing", "step", "n", "crs")}
-        spec["path"]["file"] = os.path.abspath(os.fspath(route))
-    if "path" not in spec:
-        raise ValueError(f"{fp.name}: no [path] table; give one or a route with --path")
-    try:
-        spec = with_path_ends(spec, fp.parent)
-        problem = problem_from_dict(spec, name=fp.stem, base_dir=fp.parent)
-        path = path_from_table(spec["path"], problem.terrain, fp.parent)
-    except ValueError as exc:
-        msg = str(exc)
-        raise ValueError(msg if msg.startswith(fp.name) else f"{fp.name}: {msg}") from None
-    return problem, path

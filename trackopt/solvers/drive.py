@@ -49,9 +49,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..limits import LIMIT_TEXT, energy_rate, geometry_margins, limit_terms, worst
-from ..models.steady_state import OUTPUT_NAMES, steady_state_function
+from ..limits import LIMIT_TEXT, energy_rate, geometry_margins, worst
+from ..models.steady_state import OUTPUT_NAMES
 from ..result import Result
+from .drive_limits import Key as _Key, limit_function
 from .postprocess import evaluate_trajectory
 
 #: Speed levels per point of the first table (equally spaced in V from 0 to the cap).
@@ -74,8 +75,6 @@ MVC_STEPS = 3
 #: (0.3 % measured on the OCP's own U-turn on a 20-degree slope); the model is evaluated at the
 #: path's own curvature either way, and ``stats["curvature_over_cap"]`` reports the ratio.
 CURVATURE_TOLERANCE = 0.02
-#: b below which the model sees V = 1e-6 m/s (b floored: finite derivatives at standstill).
-B_FLOOR = 1e-12
 #: Extra texts of the path's own limits.
 PATH_LIMIT_TEXT = {
     "curvature": "the curvature cap (|kappa| <= limits.max_curvature, default 1 / tread)",
@@ -93,36 +92,6 @@ def _text(name):
 # ----------------------------------------------------------------------------------------------
 # the limits at a point, from the model
 # ----------------------------------------------------------------------------------------------
-@functools.lru_cache(maxsize=16)
-def _limit_function_cached(problem_key):
-    problem = problem_key.problem
-    syms = [ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a")]
-    slope, psi, kappa, b, a = syms
-    V = ca.sqrt(ca.fmax(b, B_FLOOR))
-    model = steady_state_function(problem.vehicle, problem.soil)
-    res = model(slope, psi, V, kappa, a)
-    out = {n: res[i] for n, i in _OUT.items()}
-    terms = limit_terms(problem, out, slope)
-    g = ca.vertcat(*[e for _, e in terms])
-    f = ca.Function("drive_limits", syms, [g, ca.jacobian(g, a)])
-    return f, tuple(n for n, _ in terms)
-
-
-@dataclass(frozen=True)
-class _Key:
-    """Hashable by identity of the problem's model-relevant parts."""
-
-    problem: object
-
-    def __hash__(self):
-        p = self.problem
-        return hash((p.vehicle, p.soil, p.limits))
-
-    def __eq__(self, other):
-        p, q = self.problem, other.problem
-        return (p.vehicle, p.soil, p.limits) == (q.vehicle, q.soil, q.limits)
-
-
 @functools.lru_cache(maxsize=16)
 def _bounds_function_cached(problem_key):
     problem = problem_key.problem
@@ -175,12 +144,6 @@ def bounds_function(problem):
     an affine term's root in one step, CasADi telling which terms are affine in a; Newton steps
     for the others), and the smallest margin of the terms without a (unclipped by the box)."""
     return _bounds_function_cached(_Key(problem))
-
-
-def limit_function(problem):
-    """(casadi.Function (slope, heading, curvature, b, a) -> (limit terms g >= 0, dg/da), names):
-    the free-path OCP's limit terms at one point of a path, with V = sqrt(b)."""
-    return _limit_function_cached(_Key(problem))
 
 
 _MAPS: dict = {}
@@ -805,7 +768,8 @@ def _solve(problem, geom, t0, t_geom):
     elif why is None:  # pragma: no cover - a path of one point
         why = ("the path has fewer than 2 points", 0, 0, "terrain")
     t_solve = time.perf_counter() - t0
-    stats.update(tables=solver.evaluations, table_rounds=solver.rounds, level_refines=solver.level_refines, solve_time=t_solve)
+    stats.update(tables=solver.evaluations, table_rounds=solver.rounds,
+                 level_refines=solver.level_refines, solve_time=t_solve)
     status = "optimal"
     if why is not None:
         status = "infeasible"

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
-from .drive import B_FLOOR
+from .drive_limits import B_FLOOR, limit_function
 
 #: Lowest speed after the first point, m/s (keeps each dt finite).
 V_FLOOR = 0.01
@@ -40,8 +40,6 @@ def _power_function(problem):
 
 def energy_profile(problem, geom, b_time, a_time, solver):
     """(b, a, stats) of the energy / weighted optimum, warm-started from (b_time, a_time)."""
-    from .drive import limit_function
-
     t0 = time.perf_counter()
     veh, lim, obj = problem.vehicle, problem.limits, problem.objective
     m = len(b_time)
