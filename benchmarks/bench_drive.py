@@ -17,7 +17,9 @@ and, second, the chord of every term between standstill and the speed cap at a =
 would give TOPP-RA without knowing the answer). Solve times are medians of ``--repeat`` runs
 after a warm-up (trackopt: geometry, tables, passes and the result's evaluation; TOPP-RA: its
 two passes only, the constraint coefficients precomputed). "fails" counts the runs where
-TOPP-RA returned no profile or NaN.
+TOPP-RA returned no profile or NaN; a fourth path, straight up a 25-degree slope that the tracks
+cannot climb, is answered by trackopt as infeasible with the place and the limit, and TOPP-RA
+(chords; there is no profile to linearise at) returns nothing.
 """
 
 from __future__ import annotations
@@ -75,7 +77,12 @@ def cases():
     from trackopt.io.routes import read_route
 
     jpts, _ = read_route(ROOT / "problems" / "jacksboro_route.gpx", terrain=jp.terrain)
+    steep = Problem(veh, sand, Plane(math.radians(25.0), math.pi / 2), Pose(0, 0, 0, 1.0),
+                    Goal(1, 0, None, 0.0), objective=Objective("time"),
+                    limits=Limits(traction_margin=0.8, max_speed=1.0))
+    climb = np.c_[np.zeros(20), np.linspace(0.0, 60.0, 20)]
     return [("plane switchback", plane_problem(None), pts, 0.0),
+            ("25-degree fall line (cannot be climbed)", steep, climb, 1.0),
             ("plane switchback, 60 kW", plane_problem(60e3), pts, 0.0),
             ("Jacksboro route", jp, jpts, 1.0)]
 
@@ -183,7 +190,13 @@ def main(argv=None) -> int:
                         fails += 1
                         answered_where_failed += 1
             else:
-                Ts = [(math.nan, "-", None), (math.nan, "-", None)]
+                # no trackopt profile to linearise at: TOPP-RA gets the chords only
+                T_tp, st, el_tp = toppra_profile(problem, geom, b_ref, a_ref, v0, chord=True)
+                Ts = [(math.nan, "-", None), (T_tp, st, None)]
+                if not math.isfinite(T_tp):
+                    fails += 1
+                    answered_where_failed += 1      # trackopt: infeasible, with where and why
+                    print(f"  trackopt: {r.message[:160]}...", flush=True)
 
             def fmt(T, st):
                 return f"{T:.5g}" if math.isfinite(T) else f"fails ({st})"
@@ -198,7 +211,7 @@ def main(argv=None) -> int:
             print(row, flush=True)
             rows.append(row)
     print(f"\nTOPP-RA failed or returned NaN on {fails} run(s); trackopt answered on "
-          f"{answered_where_failed} of them.")
+          f"{answered_where_failed} of them (an optimal profile, or infeasible with where and why).")
     if args.out:
         pathlib.Path(args.out).write_text("\n".join([head, "|" + "---|" * 10] + rows) + "\n")
     return 0
