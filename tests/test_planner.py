@@ -285,5 +285,5 @@ def test_a_failed_seeded_solve_falls_back(planner, first, second, fell_back_to, 
 
 @pytest.mark.parametrize("tw", [-1.0, float("nan")])
 def test_bad_time_weight_is_a_clear_input_error(dem, tw):
-    with pytest.raises(ValueError, match=r"time_weight = .* W is out of range; accepted \[0, inf\) W"):
+    with pytest.raises(ValueError, match=r"time_weight = .* is (out of range|not finite); accepted range \[0, inf\) W"):
         _dem_plan(dem, time_weight=tw)

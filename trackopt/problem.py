@@ -19,7 +19,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from ._validate import check_number
+from ._validate import check_bool, check_choice, check_int, check_number
 from .params import Soil, Vehicle
 from .terrain import Terrain
 
@@ -101,8 +101,7 @@ class Objective:
         _set(self, "regen_efficiency", _num("objective", "regen_efficiency", self.regen_efficiency,
                                             0.0, 1.0))
         _set(self, "time_weight", _num("objective", "time_weight", self.time_weight, 0.0))
-        if not isinstance(self.power_sharing, bool):
-            raise ValueError(f"objective.power_sharing must be true or false, got {self.power_sharing!r}")
+        check_bool("objective.power_sharing", self.power_sharing)
         if self.type == "weighted" and self.time_weight <= 0.0:
             raise ValueError("objective.time_weight must be > 0 W for type = \"weighted\"")
 
@@ -239,20 +238,13 @@ class SolverOptions:
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000),
                           ("refine", 0, 4), ("restart", 0, 3)):
-            v = getattr(self, n)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ValueError(f"solver.{n} must be an integer, got {v!r}")
-            if not lo <= v <= hi:
-                raise ValueError(f"solver.{n} = {v} is out of range; accepted range [{lo}, {hi}]")
-        if self.transcription not in TRANSCRIPTIONS:
-            raise ValueError(f"solver.transcription = {self.transcription!r} is not known (accepted: "
-                             f"{', '.join(repr(t) for t in TRANSCRIPTIONS)})")
+            check_int(f"solver.{n}", getattr(self, n), lo, hi)
+        check_choice("solver.transcription", self.transcription, TRANSCRIPTIONS)
         _set(self, "tol", _num("solver", "tol", self.tol, 0.0, 1.0, lo_open=True))
         _set(self, "time_regularisation", _num("solver", "time_regularisation",
                                                self.time_regularisation, 0.0, 1.0))
         _set(self, "smoothness", _num("solver", "smoothness", self.smoothness, 0.0, 1.0))
-        if not isinstance(self.verbose, bool):
-            raise ValueError(f"solver.verbose must be true or false, got {self.verbose!r}")
+        check_bool("solver.verbose", self.verbose)
 
 
 #: Dynamics models of the OCP (``ModelOptions.type``).
@@ -339,8 +331,7 @@ class SeedOptions:
                              f"{', '.join(SEED_PLANNERS)})")
         _set(self, "planner", self.planner.lower())
         _set(self, "time", _num("seed", "time", self.time, 0.0, 600.0, lo_open=True))
-        if isinstance(self.rng_seed, bool) or not isinstance(self.rng_seed, int) or self.rng_seed < 0:
-            raise ValueError(f"seed.rng_seed must be an integer >= 0, got {self.rng_seed!r}")
+        check_int("seed.rng_seed", self.rng_seed, 0)
 
 
 @dataclass(frozen=True)

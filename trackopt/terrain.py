@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from . import _sym as s
+from ._validate import check_number
 
 _GRAD_EPS = 1e-9
 
@@ -141,11 +142,9 @@ class Plane(Terrain):
     uphill_direction: float = math.pi / 2
 
     def __post_init__(self):
-        if not (0.0 <= float(self.slope_angle) < math.pi / 2):
-            raise ValueError(f"Plane.slope_angle = {self.slope_angle:g} rad is out of range; accepted "
-                             "range [0, pi/2) rad")
-        if not math.isfinite(self.uphill_direction):
-            raise ValueError("Plane.uphill_direction must be finite")
+        check_number("Plane.slope_angle", float(self.slope_angle), 0.0, math.pi / 2, hi_open=True,
+                     unit="rad")
+        check_number("Plane.uphill_direction", float(self.uphill_direction), unit="rad")
 
     def gradient(self, x, y):
         t = math.tan(self.slope_angle)
@@ -179,15 +178,12 @@ class Hill:
     sigma_y: float | None = None
 
     def __post_init__(self):
-        for name in ("x0", "y0", "height", "sigma_x"):
-            if not math.isfinite(float(getattr(self, name))):
-                raise ValueError(f"Hill.{name} must be finite, got {getattr(self, name)!r}")
+        for name in ("x0", "y0", "height"):
+            check_number(f"Hill.{name}", float(getattr(self, name)), unit="m")
         if self.sigma_y is None:
             object.__setattr__(self, "sigma_y", self.sigma_x)
         for name in ("sigma_x", "sigma_y"):
-            v = float(getattr(self, name))
-            if not (v > 0.0 and math.isfinite(v)):
-                raise ValueError(f"Hill.{name} = {v:g} m is out of range; accepted range (0, inf) m")
+            check_number(f"Hill.{name}", float(getattr(self, name)), 0.0, lo_open=True, unit="m")
 
 
 @dataclass(frozen=True)
@@ -313,12 +309,8 @@ class ElevationGrid(Terrain):
             raise ValueError("ElevationGrid.elevation has non-finite samples (NaN/inf: fill the voids "
                              "first)")
         for key, val in (("dx", dx), ("dy", dy)):
-            if not (math.isfinite(float(val)) and float(val) > 0.0):
-                raise ValueError(f"ElevationGrid.{key} = {val!r} m is out of range; accepted range "
-                                 "(0, inf) m")
-        if not (math.isfinite(float(smoothing)) and float(smoothing) >= 0.0):
-            raise ValueError(f"ElevationGrid.smoothing = {smoothing!r} cells is out of range; accepted "
-                             "range [0, inf) cells")
+            check_number(f"ElevationGrid.{key}", float(val), 0.0, lo_open=True, unit="m")
+        check_number("ElevationGrid.smoothing", float(smoothing), 0.0, unit="cells")
         self.dx, self.dy = float(dx), float(dy)
         self.origin = (float(origin[0]), float(origin[1]))
         self.smoothing = float(smoothing)

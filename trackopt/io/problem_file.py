@@ -197,10 +197,8 @@ def problem_from_dict(spec: dict, *, name: str = "problem",
     goal = Goal(gl["x"], gl["y"], _deg(gl.get("yaw_deg")), gl.get("speed"))
     objective = Objective(**spec.get("objective", {}))
     if "max_heading_step_deg" in lim:
-        step = lim.pop("max_heading_step_deg")
-        if not 0.0 < step <= 180.0:
-            raise ValueError(f"limits.max_heading_step_deg = {step:g} is out of range; accepted "
-                             "range (0, 180] deg")
+        step = check_number("limits.max_heading_step_deg", lim.pop("max_heading_step_deg"), 0.0, 180.0,
+                            lo_open=True, unit="deg")
         lim["max_heading_step"] = math.radians(step)
     if "corridor" in lim:
         lim["corridor"] = Corridor(**lim["corridor"])

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .._validate import check_number
 from ..params import Soil, Vehicle
 from ..problem import Problem
 from ..terrain import Terrain
@@ -145,14 +146,12 @@ def plan(problem: Problem | None = None, *, terrain: Terrain | None = None,
     objective = objective or "energy"
     if objective not in ("energy", "time"):
         raise ValueError(f"objective = {objective!r} is not known (accepted: energy, time)")
-    time_weight = 0.0 if time_weight is None else float(time_weight)
-    if not (math.isfinite(time_weight) and time_weight >= 0.0):
-        raise ValueError(f"time_weight = {time_weight!r} W is out of range; accepted [0, inf) W")
+    time_weight = check_number("time_weight", 0.0 if time_weight is None else float(time_weight), 0.0,
+                               unit="W")
     speed = 1.0 if speed is None else float(speed)
     traction_margin = None if traction_margin is None else float(traction_margin)
-    turning_radius = 2.0 * vehicle.tread if turning_radius is None else float(turning_radius)
-    if not turning_radius > 0:
-        raise ValueError(f"turning_radius = {turning_radius!r} m is out of range; accepted (0, inf)")
+    turning_radius = check_number("turning_radius", 2.0 * vehicle.tread if turning_radius is None
+                                  else float(turning_radius), 0.0, lo_open=True, unit="m")
     if iterations is None:
         iterations = max(200, int(round(time * ITERATIONS_PER_SECOND)))
     start = tuple(float(v) for v in start)

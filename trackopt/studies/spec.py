@@ -34,6 +34,7 @@ import random
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .._validate import check_int
 from ..io.toml import load_toml, read_toml
 
 _TOP = {"name", "description", "base", "problem", "grid", "list", "sample", "run"}
@@ -198,12 +199,8 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
         raise ValueError("study.list: the arrays must have equal lengths, got "
                          + ", ".join(f"{k} ({n})" for k, n in lengths.items()))
     if sample:
-        n = sample.get("n")
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 100000:
-            raise ValueError(f"study.sample.n must be an integer in [1, 100000], got {n!r}")
-        seed = sample.get("rng_seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int):
-            raise ValueError(f"study.sample.rng_seed must be an integer, got {seed!r}")
+        check_int("study.sample.n", sample.get("n"), 1, 100000)
+        check_int("study.sample.rng_seed", sample.get("rng_seed", 0))
         for k, r in sample.items():
             if k in ("n", "rng_seed"):
                 continue
