@@ -158,3 +158,26 @@ def test_no_dead_switches_are_left():
     assert not hasattr(collocation, "NODE_CHECKS") and not hasattr(collocation, "MAP_THREADS")
     assert "speed" not in inspect.signature(limits.limit_terms).parameters
     assert not hasattr(Problem, "from_dict")
+
+
+def test_limits_api_one_critical_heading_for_tables_and_solvers():
+    """The vectorised critical heading (maps) and the scalar one (solvers, guesses) are one
+    function; the box margins and the energy rate follow their definitions."""
+    from trackopt.limits import (box_margins, critical_heading, critical_headings, energy_rate,
+                                 limit_set)
+    from trackopt.problem import Objective
+
+    ls = limit_set(VEH, SAND, Limits(traction_margin=0.8))
+    slopes = np.radians([5.0, 22.0, 25.0, 60.0])
+    many = critical_headings(ls, slopes, 1.0)
+    one = [critical_heading(ls, slope=a, speed=1.0) for a in slopes]
+    assert many[0] == 0.0 and one[0] == 0.0
+    assert one[1] == many[1] and one[2] == many[2] and 0 < many[1] < many[2] < math.pi / 2
+    assert one[3] is None
+    b = box_margins(ls, [0.0, 5.0], [0.0, 0.5 / VEH.tread], [1.0, -2.0])
+    assert b["speed"].tolist() == [0.0, 0.5] and b["curvature_cap"].tolist() == [1.0, 0.5]
+    assert b["accel"].tolist() == [0.5, 0.0]
+    obj = Objective(drive_efficiency=0.8, regen_efficiency=0.5)
+    assert energy_rate(obj, 800.0, -400.0) == pytest.approx(1000.0 - 200.0)
+    shared = Objective(drive_efficiency=0.8, regen_efficiency=0.5, power_sharing=True)
+    assert energy_rate(shared, 800.0, -400.0) == pytest.approx(500.0)

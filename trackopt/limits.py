@@ -19,8 +19,9 @@ numbers near one and "-1e-3" means the same small thing for each):
   distance from the centre / radius - 1);
 * the transient model adds ``slip_left/right`` and ``curvature`` (``transient_limit_terms``);
 * the box bounds of the NLP, speed in [0, speed cap], |curvature| <= curvature cap,
-  |accel| <= max_accel (``box_margins``, per cap), and the advisory ``pivot`` margin of the model
-  (the turn centre inside the patch) are reported, not enforced as terms.
+  |accel| <= max_accel, are bounds on the NLP's variables, not terms: ``box_margins`` gives their
+  margins (per cap); the advisory pivot margin (the turn centre inside the patch) is the model's
+  own output, ``SteadyStateResult.pivot_margin``, in every quasi-steady trajectory.
 
 API:
 
