@@ -669,7 +669,7 @@ def build_transient_result(problem, raw, stats, sc, point, names):
     node values (sprocket speeds are piecewise linear there: what ``trackopt.simulate`` takes) in
     ``stats["nodes"]``."""
     nodes = raw["nodes"]
-    tr_nodes = dict(t=np.arange(raw["N"] + 1) * raw["T"] / raw["N"])
+    tr_nodes = dict(t=np.arange(raw["N"] + 1) * (raw["T"] / raw["N"]))
     for i, n in enumerate(("x", "y", "yaw", "u", "v", "omega")):
         tr_nodes[n] = nodes[i] * (sc.L if i < 2 else 1.0) * (sc.Vs if i in (3, 4) else 1.0) \
             * (sc.Ws if i == 5 else 1.0)
