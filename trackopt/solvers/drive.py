@@ -29,6 +29,11 @@ functions). The tables are then re-evaluated on a narrow band of speeds around t
 the passes repeated, so the profile's constraints are exact to second order in the band; the
 result's margins are evaluated from the model at the final profile (``Result.worst_margin``).
 
+Grid: the limits hold at the grid points with each interval's acceleration from its start (the
+collocation scheme of TOPP-RA), so a coarse grid is conservative where a limit falls with speed
+(power): on the Jacksboro route 1121 s at 100 points (34 m apart), 897.9 s at 1,000 and 898.2 s at
+10,000 (TOPP-RA on the same grids agrees to 0.007 %); the default step is 1 m.
+
 ``objective = "energy"`` or ``"weighted"``: a sparse NLP in b (CasADi + IPOPT): the same limit
 terms at every grid point, energy with the OCP's exact slacks, warm-started from the
 time-optimal profile.
