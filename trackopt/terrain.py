@@ -25,6 +25,7 @@ import casadi as ca
 import numpy as np
 
 from . import _sym as s
+from ._validate import check_number
 
 _GRAD_EPS = 1e-9
 
@@ -141,11 +142,9 @@ class Plane(Terrain):
     uphill_direction: float = math.pi / 2
 
     def __post_init__(self):
-        if not (0.0 <= float(self.slope_angle) < math.pi / 2):
-            raise ValueError(f"Plane.slope_angle = {self.slope_angle:g} rad is out of range; accepted "
-                             "range [0, pi/2) rad")
-        if not math.isfinite(self.uphill_direction):
-            raise ValueError("Plane.uphill_direction must be finite")
+        check_number("Plane.slope_angle", float(self.slope_angle), 0.0, math.pi / 2, hi_open=True,
+                     unit="rad")
+        check_number("Plane.uphill_direction", float(self.uphill_direction), unit="rad")
 
     def gradient(self, x, y):
         t = math.tan(self.slope_angle)
@@ -179,15 +178,12 @@ class Hill:
     sigma_y: float | None = None
 
     def __post_init__(self):
-        for name in ("x0", "y0", "height", "sigma_x"):
-            if not math.isfinite(float(getattr(self, name))):
-                raise ValueError(f"Hill.{name} must be finite, got {getattr(self, name)!r}")
+        for name in ("x0", "y0", "height"):
+            check_number(f"Hill.{name}", float(getattr(self, name)), unit="m")
         if self.sigma_y is None:
             object.__setattr__(self, "sigma_y", self.sigma_x)
         for name in ("sigma_x", "sigma_y"):
-            v = float(getattr(self, name))
-            if not (v > 0.0 and math.isfinite(v)):
-                raise ValueError(f"Hill.{name} = {v:g} m is out of range; accepted range (0, inf) m")
+            check_number(f"Hill.{name}", float(getattr(self, name)), 0.0, lo_open=True, unit="m")
 
 
 @dataclass(frozen=True)
@@ -298,6 +294,10 @@ class ElevationGrid(Terrain):
     check ``contains`` (problems and planners do).
     """
 
+    #: How x, y relate to a map projection and to longitude/latitude (``trackopt.georef.Georef``)
+    #: when the grid came from a georeferenced file; None otherwise.
+    georef = None
+
     def __init__(self, elevation, dx: float, dy: float, *, origin=(0.0, 0.0), window=None,
                  smoothing: float = 0.0, name: str = "dem", degree: int = None):
         z = np.asarray(elevation, dtype=float)
@@ -313,12 +313,8 @@ class ElevationGrid(Terrain):
             raise ValueError("ElevationGrid.elevation has non-finite samples (NaN/inf: fill the voids "
                              "first)")
         for key, val in (("dx", dx), ("dy", dy)):
-            if not (math.isfinite(float(val)) and float(val) > 0.0):
-                raise ValueError(f"ElevationGrid.{key} = {val!r} m is out of range; accepted range "
-                                 "(0, inf) m")
-        if not (math.isfinite(float(smoothing)) and float(smoothing) >= 0.0):
-            raise ValueError(f"ElevationGrid.smoothing = {smoothing!r} cells is out of range; accepted "
-                             "range [0, inf) cells")
+            check_number(f"ElevationGrid.{key}", float(val), 0.0, lo_open=True, unit="m")
+        check_number("ElevationGrid.smoothing", float(smoothing), 0.0, unit="cells")
         self.dx, self.dy = float(dx), float(dy)
         self.origin = (float(origin[0]), float(origin[1]))
         self.smoothing = float(smoothing)
@@ -364,9 +360,11 @@ class ElevationGrid(Terrain):
         """The Jacksboro fault DEM that ships with matplotlib (``jacksboro_fault_dem.npz``, USGS,
         3 arc-second grid of 344 x 403 samples, 236-1076 m, near 36.6 N 84.2 W, Tennessee).
 
-        The degree spacing is converted to metres at the grid's mean latitude with
-        ``metres_per_degree`` (about 74.5 m east and 92.6 m north per sample); the file stores row 0
-        at the northern edge, which is flipped so that y grows northwards.
+        The degree spacing is converted to metres at the grid's mean latitude with pyproj's
+        geodesic on WGS84 (``trackopt.georef.Georef``; about 74.5 m east and 92.6 m north per
+        sample, equal to ``metres_per_degree`` to 1e-9), and ``georef`` places longitude/latitude
+        on the grid; the file stores row 0 at the northern edge, which is flipped so that y grows
+        northwards.
         """
         from matplotlib import cbook
 
@@ -376,11 +374,18 @@ class ElevationGrid(Terrain):
 
     @classmethod
     def _from_degree_npz(cls, data, *, window, smoothing, name, degree=None):
+        from .georef import Georef   # pyproj's geodesic on WGS84
+
         z = np.asarray(data["elevation"], dtype=float)
+        south = min(float(data["ymin"]), float(data["ymax"]))     # the file's extents are cell edges
         lat = 0.5 * (float(data["ymin"]) + float(data["ymax"]))
-        mx, my = metres_per_degree(lat)
-        return cls(z[::-1], float(data["dx"]) * mx, float(data["dy"]) * my, window=window,
-                   smoothing=smoothing, name=name, degree=degree or DEFAULT_SPLINE_DEGREE)
+        cx, cy = float(data["dx"]), float(data["dy"])
+        georef, dx, dy = Georef.geographic("EPSG:4326", float(data["xmin"]) + 0.5 * cx,
+                                           south + 0.5 * cy, cx, cy, lat)
+        grid = cls(z[::-1], dx, dy, window=window, smoothing=smoothing, name=name,
+                   degree=degree or DEFAULT_SPLINE_DEGREE)
+        grid.georef = georef
+        return grid
 
     @classmethod
     def from_file(cls, path, *, dx=None, dy=None, north_up: bool = True, window=None,
@@ -417,22 +422,13 @@ class ElevationGrid(Terrain):
             if dx is None or dy is None:
                 raise ValueError(f"terrain.path = {path!r}: no dx/dy in the file; give dx and dy (m)")
         elif ext in (".tif", ".tiff"):
-            try:
-                import rasterio
-            except ModuleNotFoundError:
-                raise ValueError(f"terrain.path = {path!r}: reading GeoTIFF needs rasterio "
-                                 "(pip install rasterio)") from None
-            with rasterio.open(path) as src:
-                z = src.read(1, masked=True).filled(np.nan).astype(float)
-                tr = src.transform
-                gdx, gdy = abs(tr.a), abs(tr.e)
-                if src.crs is not None and src.crs.is_geographic:
-                    lat = src.bounds.bottom + 0.5 * (src.bounds.top - src.bounds.bottom)
-                    mx, my = metres_per_degree(lat)
-                    gdx, gdy = gdx * mx, gdy * my
-                north_up = tr.e < 0
-            dx = gdx if dx is None else dx
-            dy = gdy if dy is None else dy
+            from .georef import read_geotiff   # the geo extra: rasterio (and pyproj)
+
+            z, gdx, gdy, georef = read_geotiff(path)
+            grid = cls(z, gdx if dx is None else dx, gdy if dy is None else dy, window=window,
+                       smoothing=smoothing, name=name, degree=degree or DEFAULT_SPLINE_DEGREE)
+            grid.georef = georef
+            return grid
         else:
             raise ValueError(f"terrain.path = {path!r}: unknown DEM format {ext!r} (accepted: .npy, "
                              ".npz, .tif, .tiff)")
@@ -545,147 +541,3 @@ def _in_bounds(b, x, y):
     tol = 1e-9 * max(1.0, abs(b[1] - b[0]), abs(b[3] - b[2]))
     inside = ((xa >= b[0] - tol) & (xa <= b[1] + tol) & (ya >= b[2] - tol) & (ya <= b[3] + tol))
     return bool(inside) if inside.ndim == 0 else inside
-
-
-# ----------------------------------------------------------------------------------------------
-# Problem-file tables
-# ----------------------------------------------------------------------------------------------
-_WINDOW_KEYS = ("x_min", "x_max", "y_min", "y_max")
-_HILL_KEYS = {"x", "y", "height", "sigma", "sigma_x", "sigma_y"}
-
-
-def _number(key, val, lo=None, hi=None, *, lo_open=False, unit=""):
-    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
-        raise ValueError(f"terrain.{key} must be a finite number{f' ({unit})' if unit else ''}, "
-                         f"got {val!r}")
-    bad = (lo is not None and (val < lo or (lo_open and val == lo))) or (hi is not None and val >= hi)
-    if bad:
-        lo_t = "-inf" if lo is None else f"{lo:g}"
-        hi_t = "inf" if hi is None else f"{hi:g}"
-        raise ValueError(f"terrain.{key} = {val:g} is out of range; accepted range "
-                         f"{'(' if lo_open or lo is None else '['}{lo_t}, {hi_t}) {unit}".rstrip())
-    return float(val)
-
-
-def _reject_unknown(kind, spec, allowed):
-    extra = set(spec) - set(allowed)
-    if extra:
-        raise ValueError(f"terrain: unknown key(s) {', '.join(sorted(extra))} for type = \"{kind}\" "
-                         f"(accepted: {', '.join(sorted(allowed))})")
-
-
-def _window(spec, full=None):
-    given = {k: _number(k, spec[k], unit="m") for k in _WINDOW_KEYS if k in spec}
-    if not given:
-        return None
-    if full is None and len(given) < 4:
-        missing = [k for k in _WINDOW_KEYS if k not in given]
-        raise ValueError(f"terrain: window needs all of x_min, x_max, y_min, y_max (missing "
-                         f"{', '.join(missing)})")
-    b = tuple(given.get(k, full[i] if full else None) for i, k in enumerate(_WINDOW_KEYS))
-    for lo, hi in (("x_min", "x_max"), ("y_min", "y_max")):
-        i, j = _WINDOW_KEYS.index(lo), _WINDOW_KEYS.index(hi)
-        if not b[i] < b[j]:
-            raise ValueError(f"terrain.{lo} = {b[i]:g} must be below terrain.{hi} = {b[j]:g} (m)")
-    return b
-
-
-def terrain_from_spec(spec: dict, base_dir=None) -> Terrain:
-    """Build a terrain from a problem file's ``[terrain]`` table (angles in degrees, ``_deg`` keys).
-
-    * ``type = "plane"``: ``slope_deg`` in [0, 90), ``uphill_deg`` (direction of steepest ascent
-      from +x, default 90).
-    * ``type = "hills"``: ``hills = [{x, y, height, sigma} ...]`` (m; ``sigma_x``/``sigma_y`` for
-      elliptic hills) on an optional tilt ``slope_deg``/``uphill_deg``; optional extent ``x_min``,
-      ``x_max``, ``y_min``, ``y_max`` (m).
-    * ``type = "dem"``: ``source = "jacksboro"`` (the DEM shipped with matplotlib) or
-      ``path = "file.npz|.npy|.tif"`` (relative to ``base_dir`` when given), optional window
-      ``x_min``... (m east/north of the grid's south-west sample; a missing side keeps the full
-      extent), ``smoothing`` (cells), ``degree`` of the B-spline (3 or 5, default 5), ``dx``/``dy``
-      (m, for .npy), ``north_up`` (bool, default true).
-
-    Unknown types or keys, wrong types and out-of-range values raise ``ValueError`` naming the key.
-    """
-    if not isinstance(spec, dict):
-        raise ValueError(f"terrain must be a table, got {type(spec).__name__}")
-    spec = dict(spec)
-    kind = spec.pop("type", "plane")
-    if kind == "plane":
-        _reject_unknown(kind, spec, {"slope_deg", "uphill_deg"})
-        slope = _number("slope_deg", spec.get("slope_deg", 0.0), 0.0, 90.0, unit="deg")
-        uphill = _number("uphill_deg", spec.get("uphill_deg", 90.0), unit="deg")
-        return Plane(math.radians(slope), math.radians(uphill))
-    if kind == "hills":
-        _reject_unknown(kind, spec, {"hills", "slope_deg", "uphill_deg", *_WINDOW_KEYS})
-        slope = _number("slope_deg", spec.get("slope_deg", 0.0), 0.0, 90.0, unit="deg")
-        uphill = _number("uphill_deg", spec.get("uphill_deg", 90.0), unit="deg")
-        raw = spec.get("hills", [])
-        if not isinstance(raw, (list, tuple)):
-            raise ValueError(f"terrain.hills must be an array of tables {{x, y, height, sigma}}, "
-                             f"got {raw!r}")
-        hills = []
-        for k, h in enumerate(raw):
-            where = f"hills[{k}]"
-            if not isinstance(h, dict):
-                raise ValueError(f"terrain.{where} must be a table {{x, y, height, sigma}}, got {h!r}")
-            extra = set(h) - _HILL_KEYS
-            if extra:
-                raise ValueError(f"terrain.{where}: unknown key(s) {', '.join(sorted(extra))} "
-                                 f"(accepted: {', '.join(sorted(_HILL_KEYS))})")
-            for req in ("x", "y", "height"):
-                if req not in h:
-                    raise ValueError(f"terrain.{where}.{req} is missing (m)")
-            if "sigma" in h and ("sigma_x" in h or "sigma_y" in h):
-                raise ValueError(f"terrain.{where}: give sigma or sigma_x/sigma_y, not both")
-            sx = h.get("sigma", h.get("sigma_x"))
-            sy = h.get("sigma", h.get("sigma_y", sx))
-            if sx is None:
-                raise ValueError(f"terrain.{where}.sigma is missing (m, > 0)")
-            vals = [_number(f"{where}.{key}", h[key] if key in h else v, unit="m")
-                    for key, v in (("x", None), ("y", None), ("height", None))]
-            sxv = _number(f"{where}.sigma_x" if "sigma_x" in h else f"{where}.sigma", sx, 0.0,
-                          lo_open=True, unit="m")
-            syv = _number(f"{where}.sigma_y" if "sigma_y" in h else f"{where}.sigma", sy, 0.0,
-                          lo_open=True, unit="m")
-            hills.append(Hill(*vals, sxv, syv))
-        return Hills(tuple(hills), math.radians(slope), math.radians(uphill), _window(spec))
-    if kind == "dem":
-        _reject_unknown(kind, spec, {"source", "path", "smoothing", "dx", "dy", "north_up",
-                                     "degree", *_WINDOW_KEYS})
-        source, path = spec.get("source"), spec.get("path")
-        if (source is None) == (path is None):
-            raise ValueError("terrain: type = \"dem\" needs exactly one of source = \"jacksboro\" or "
-                             "path = \"file.npz|.npy|.tif\"")
-        smoothing = _number("smoothing", spec.get("smoothing", 0.0), 0.0, unit="cells")
-        degree = spec.get("degree", DEFAULT_SPLINE_DEGREE)
-        if degree not in SPLINE_DEGREES or isinstance(degree, bool):
-            raise ValueError(f"terrain.degree = {degree!r} is out of range; accepted: "
-                             f"{', '.join(map(str, SPLINE_DEGREES))}")
-        north_up = spec.get("north_up", True)
-        if not isinstance(north_up, bool):
-            raise ValueError(f"terrain.north_up must be true or false, got {north_up!r}")
-        spacing = {k: _number(k, spec[k], 0.0, lo_open=True, unit="m") for k in ("dx", "dy")
-                   if k in spec}
-        if source is not None:
-            if source != "jacksboro":
-                raise ValueError(f"terrain.source = {source!r} is not known (accepted: \"jacksboro\")")
-            for k in ("dx", "dy", "north_up"):
-                if k in spec:
-                    raise ValueError(f"terrain.{k} applies to path = ... only, not to source = "
-                                     f"\"jacksboro\"")
-            full = ElevationGrid.jacksboro(smoothing=0.0)
-            return ElevationGrid.jacksboro(window=_window(spec, full.bounds), smoothing=smoothing,
-                                           degree=degree)
-        if not isinstance(path, str) or not path:
-            raise ValueError(f"terrain.path must be a file name, got {path!r}")
-        import os
-
-        if base_dir is not None and not os.path.isabs(path):
-            path = os.path.join(os.fspath(base_dir), path)
-        full = ElevationGrid.from_file(path, north_up=north_up, **spacing)
-        window = _window(spec, full.bounds)
-        if window is None and smoothing == 0.0 and degree == DEFAULT_SPLINE_DEGREE:
-            return full
-        return ElevationGrid.from_file(path, north_up=north_up, window=window, smoothing=smoothing,
-                                       degree=degree, **spacing)
-    raise ValueError(f"terrain.type = {kind!r} is not known (accepted: \"plane\", \"hills\", \"dem\")")

@@ -6,7 +6,7 @@ name = "gentle_climb"            # optional; description = "..." too
 preset = "tang2017"
 [soil]                           # preset and/or Soil field names (friction_angle_deg in degrees)
 preset = "dry_sand"
-[terrain]                        # passed to trackopt.terrain_from_spec
+[terrain]                        # trackopt.io.terrain_file (a relative path: beside this file)
 type = "plane"
 slope_deg = 10.0
 [start]                          # x, y (m), yaw_deg (planar, from +x, CCW), speed (m/s, default 0)
@@ -39,14 +39,15 @@ value and what is accepted: unknown keys, wrong types, out-of-range values, miss
 from __future__ import annotations
 
 import math
-from pathlib import Path
+import os
 
 from ..params import Soil, Vehicle
 from ..presets import soils, vehicles
 from ..problem import (Corridor, Goal, Limits, ModelOptions, Objective, Obstacle, Pose, Problem,
                        SeedOptions, SolverOptions)
-from ..terrain import terrain_from_spec
-from .toml import read_toml
+from .terrain_file import terrain_from_spec
+from .._validate import check_number
+from .toml import load_toml
 
 NUM, INT, BOOL, STR, TABLE, TABLES = "a number", "an integer", "true or false", "a string", \
     "a table", "an array of tables"
@@ -54,7 +55,7 @@ INTS = "an array of integers"
 
 _TOP = {"name": STR, "description": STR, "vehicle": TABLE, "soil": TABLE, "terrain": TABLE,
         "start": TABLE, "goal": TABLE, "objective": TABLE, "limits": TABLE, "solver": TABLE,
-        "seed": TABLE, "model": TABLE}
+        "seed": TABLE, "model": TABLE, "path": TABLE}
 _REQUIRED_TOP = ("vehicle", "soil", "terrain", "start", "goal")
 
 _VEHICLE_NUM = [f for f in Vehicle.field_names() if f not in ("name", "source")]
@@ -123,48 +124,41 @@ def _rename_error(exc: Exception, cls_name: str, table: str) -> ValueError:
     return ValueError(msg)
 
 
-def _vehicle(t: dict) -> Vehicle:
-    t = dict(t)
+def _from_preset(table: str, cls, presets, t: dict, required: tuple, names: str):
+    """``cls`` from a ``preset`` (with overrides) or from all ``required`` fields of table ``t``."""
     preset = t.pop("preset", None)
+    if preset is not None:
+        try:
+            base = presets[preset]
+        except KeyError as exc:
+            raise ValueError(f"{table}.preset: {exc.args[0]}") from None
+        return base.replace(**t) if t else base
+    missing = [f for f in required if f not in t]
+    if missing:
+        key = "friction_angle_deg" if missing[0] == "friction_angle" else missing[0]
+        raise ValueError(f"{table}.{key} is missing (give {table}.preset or all of {names})")
+    return cls(**t)
+
+
+def _vehicle(t: dict) -> Vehicle:
     try:
-        if preset is not None:
-            try:
-                base = vehicles[preset]
-            except KeyError as exc:
-                raise ValueError(f"vehicle.preset: {exc.args[0]}") from None
-            return base.replace(**t) if t else base
-        missing = [f for f in ("mass", "contact_length", "track_width", "tread", "cg_height",
-                               "sprocket_radius") if f not in t]
-        if missing:
-            raise ValueError(f"vehicle.{missing[0]} is missing (give vehicle.preset or all of mass, "
-                             "contact_length, track_width, tread, cg_height, sprocket_radius)")
-        return Vehicle(**t)
+        return _from_preset("vehicle", Vehicle, vehicles, dict(t),
+                            ("mass", "contact_length", "track_width", "tread", "cg_height",
+                             "sprocket_radius"),
+                            "mass, contact_length, track_width, tread, cg_height, sprocket_radius")
     except ValueError as exc:
         raise _rename_error(exc, "Vehicle", "vehicle") from None
 
 
 def _soil(t: dict) -> Soil:
     t = dict(t)
-    preset = t.pop("preset", None)
     if "friction_angle_deg" in t:
-        phi = t.pop("friction_angle_deg")
-        if not 0.0 <= phi < 90.0:
-            raise ValueError(f"soil.friction_angle_deg = {phi:g} is out of range; accepted range "
-                             "[0, 90) deg")
+        phi = check_number("soil.friction_angle_deg", t.pop("friction_angle_deg"), 0.0, 90.0,
+                           hi_open=True, unit="deg")
         t["friction_angle"] = math.radians(phi)
     try:
-        if preset is not None:
-            try:
-                base = soils[preset]
-            except KeyError as exc:
-                raise ValueError(f"soil.preset: {exc.args[0]}") from None
-            return base.replace(**t) if t else base
-        missing = [f for f in ("cohesion", "friction_angle", "shear_modulus") if f not in t]
-        if missing:
-            key = "friction_angle_deg" if missing[0] == "friction_angle" else missing[0]
-            raise ValueError(f"soil.{key} is missing (give soil.preset or all of cohesion, "
-                             "friction_angle_deg, shear_modulus)")
-        return Soil(**t)
+        return _from_preset("soil", Soil, soils, t, ("cohesion", "friction_angle", "shear_modulus"),
+                            "cohesion, friction_angle_deg, shear_modulus")
     except ValueError as exc:
         msg = str(exc).replace("Soil.friction_angle ", "soil.friction_angle (from friction_angle_deg) ")
         raise _rename_error(ValueError(msg), "Soil", "soil") from None
@@ -174,12 +168,20 @@ def _deg(v):
     return None if v is None else math.radians(v)
 
 
-def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
+def problem_from_dict(spec: dict, *, name: str = "problem",
+                      base_dir: str | os.PathLike | None = None) -> Problem:
     """Validate a problem spec (the parsed TOML) and build the ``Problem``. Raises one
-    ``ValueError`` naming the offending key."""
+    ``ValueError`` naming the offending key. Relative file names in it (``terrain.path``,
+    ``path.file``) are taken relative to ``base_dir`` (the problem file's folder; None: the
+    current directory). A ``[path]`` table (a fixed path, read by ``trackopt.io.routes``) gives
+    the start position and heading and the goal when those are absent."""
     if not isinstance(spec, dict):
         raise ValueError(f"a problem spec must be a table (dict), got {type(spec).__name__}")
     _check_table("problem", spec, _TOP)
+    if "path" in spec:
+        from .routes import with_path_ends
+
+        spec = with_path_ends(spec, base_dir)
     for key in _REQUIRED_TOP:
         if key not in spec:
             raise ValueError(f"[{key}] is missing (required tables: {', '.join(_REQUIRED_TOP)})")
@@ -195,16 +197,14 @@ def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
 
     vehicle = _vehicle(spec["vehicle"])
     soil = _soil(spec["soil"])
-    terrain = terrain_from_spec(spec["terrain"])
+    terrain = terrain_from_spec(spec["terrain"], base_dir=base_dir)
     st, gl = spec["start"], spec["goal"]
     start = Pose(st["x"], st["y"], math.radians(st["yaw_deg"]), st.get("speed", 0.0))
     goal = Goal(gl["x"], gl["y"], _deg(gl.get("yaw_deg")), gl.get("speed"))
     objective = Objective(**spec.get("objective", {}))
     if "max_heading_step_deg" in lim:
-        step = lim.pop("max_heading_step_deg")
-        if not 0.0 < step <= 180.0:
-            raise ValueError(f"limits.max_heading_step_deg = {step:g} is out of range; accepted "
-                             "range (0, 180] deg")
+        step = check_number("limits.max_heading_step_deg", lim.pop("max_heading_step_deg"), 0.0, 180.0,
+                            lo_open=True, unit="deg")
         lim["max_heading_step"] = math.radians(step)
     if "corridor" in lim:
         lim["corridor"] = Corridor(**lim["corridor"])
@@ -219,15 +219,11 @@ def problem_from_dict(spec: dict, *, name: str = "problem") -> Problem:
                    name=spec.get("name", name), description=spec.get("description", ""))
 
 
-def load_problem(path) -> Problem:
+def load_problem(path: str | os.PathLike) -> Problem:
     """Read and validate a TOML problem file; returns a ``trackopt.Problem``.
 
     Raises ``FileNotFoundError`` for a missing file and one ``ValueError`` (message prefixed with
     the file name, naming the key) for anything wrong inside it.
     """
-    path = Path(path)
-    spec = read_toml(path, "problem")
-    try:
-        return problem_from_dict(spec, name=path.stem)
-    except ValueError as exc:
-        raise ValueError(f"{path.name}: {exc}") from None
+    return load_toml(path, "problem",
+                     lambda spec, p: problem_from_dict(spec, name=p.stem, base_dir=p.parent))

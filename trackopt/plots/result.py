@@ -3,27 +3,22 @@ against +-Fmax, speed and sprocket power profiles, and the margins to every enfo
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..problem import seed_label
-from ._fig import new_figure, save
+from ._fig import finish, heading_axis, new_figure, terrain_contours, twin_axis
 
 
-def plot_result(result, path=None):
+def plot_result(result, path: str | os.PathLike | None = None):
     """Draw ``result`` (a ``trackopt.Result``); saves to ``path`` when given; returns the figure."""
     tr = result.trajectory
     fig, axes = new_figure(2, 2, figsize=(11, 8))
     ax = axes[0, 0]
     x, y, t = tr["x"], tr["y"], tr["t"]
     prob = result.problem
-    if prob is not None and len(x):
-        pad = 0.1 * max(np.ptp(x), np.ptp(y), 1.0)
-        gx = np.linspace(x.min() - pad, x.max() + pad, 60)
-        gy = np.linspace(y.min() - pad, y.max() + pad, 60)
-        X, Y = np.meshgrid(gx, gy)
-        Z = np.asarray(prob.terrain.elevation(X, Y), dtype=float) + 0 * X
-        cs = ax.contour(X, Y, Z, levels=12, colors="0.6", linewidths=0.7)
-        ax.clabel(cs, fontsize=7, fmt="%.0f m")
+    terrain_contours(ax, prob, x, y)
     worst = np.min(np.stack([v for k, v in tr.items() if k.startswith("limit_")]), axis=0)
     sc = ax.scatter(x, y, c=worst, s=8, cmap="viridis", vmin=0.0, vmax=max(float(worst.max()), 1e-3),
                     zorder=3)
@@ -31,7 +26,7 @@ def plot_result(result, path=None):
     step = max(1, len(x) // 25)
     ax.quiver(x[::step], y[::step], np.cos(tr["yaw"][::step]), np.sin(tr["yaw"][::step]),
               angles="xy", scale=25, width=0.004, color="C3", zorder=4)
-    seed_path = result.stats.get("seed_path")
+    seed_path = result.seed_path
     if seed_path:
         ax.plot(seed_path["x"], seed_path["y"], "--", color="C1", lw=1.2, zorder=2,
                 label=seed_label(seed_path.get("planner", "")))
@@ -61,24 +56,12 @@ def plot_result(result, path=None):
     ax.plot(t, tr["speed"], "k-", label="speed (m/s)")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("speed (m/s)")
-    ax2 = ax.twinx()
-    ax2.plot(t, np.degrees(tr["heading"]), "C2-", lw=0.8, label="heading on slope (deg)")
-    ax2.set_ylabel("heading from uphill (deg)")
-    ax.legend(fontsize=8, loc="upper left")
-    ax2.legend(fontsize=8, loc="upper right")
+    heading_axis(ax, t, tr["heading"])
 
     ax = axes[1, 1]
     ax.plot(t, tr["power_left"] / 1e3, "C0-", label="P_left")
     ax.plot(t, tr["power_right"] / 1e3, "C3-", label="P_right")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("sprocket power (kW)")
-    ax3 = ax.twinx()
-    ax3.plot(t, tr["cumulative_energy"] / 1e6, "k:", label="cumulative energy (MJ)")
-    ax3.set_ylabel("energy (MJ)")
-    ax.legend(fontsize=8, loc="upper left")
-    ax3.legend(fontsize=8, loc="lower right")
-    for a in axes.ravel():
-        a.grid(True, alpha=0.3)
-    if path:
-        save(fig, path)
-    return fig
+    twin_axis(ax, t, tr["cumulative_energy"] / 1e6, label="cumulative energy (MJ)", ylabel="energy (MJ)")
+    return finish(fig, axes, path)
