@@ -1,7 +1,9 @@
 """trackopt: how a tracked (skid-steered) vehicle can move on slopes and soft soil, and the best
 way to do it.
 
-Layers: ``trackopt.models`` (force models) -> problems -> solvers -> planners -> studies -> CLI.
+Layers: ``trackopt.models`` (force models) -> terrain -> problems -> limits, results, file schemas
+-> traversability -> solvers -> planners -> ``trackopt.solve`` (``pipeline``) -> studies -> CLI
+(the README's "Layout"; ``tests/test_layers.py`` checks it).
 Conventions and units: SI everywhere, angles in radians (DESIGN §2; see README).
 """
 
