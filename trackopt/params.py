@@ -100,8 +100,8 @@ class Vehicle(_Params):
                           default=0.0)
     drag_coefficient: float = _f("aerodynamic drag coefficient C_D", "-", 0.0, None, default=0.0)
     frontal_area: float = _f("frontal area A for aerodynamic drag", "m^2", 0.0, None, default=0.0)
-    mass_coefficient: float = _f("mass coefficient delta for rotating inertia (seed 000 eq. 15-16)",
-                                 "-", 1.0, None, default=1.0)
+    mass_coefficient: float = _f("mass coefficient delta for rotating inertia (Milićević & Blagojević "
+                                 "(2023), eqs. 15-16)", "-", 1.0, None, default=1.0)
     max_power: float | None = _f("total sprocket power the drivetrain can deliver; None: unlimited",
                                  "W", 0.0, None, lo_open=True, default=None, optional=True)
     max_speed: float | None = _f("top speed; None: unlimited", "m/s", 0.0, None, lo_open=True,
@@ -157,21 +157,23 @@ class Soil(_Params):
                              optional=True)
     unit_weight: float = _f("specific weight of the soil gamma_s (bulldozing)", "N/m^3", 0.0, None,
                             default=0.0)
-    K_pc: float = _f("bulldozing capacity factor K_pc (seed 000 eq. 11)", "-", 0.0, None, default=0.0)
-    K_pgamma: float = _f("bulldozing capacity factor K_pgamma (seed 000 eq. 11)", "-", 0.0, None,
+    K_pc: float = _f("bulldozing capacity factor K_pc (Milićević & Blagojević (2023), eq. 11)", "-", 0.0,
+                     None, default=0.0)
+    K_pgamma: float = _f("bulldozing capacity factor K_pgamma (Milićević & Blagojević (2023), eq. 11)", "-", 0.0, None,
                          default=0.0)
-    rolling_f0: float = _f("rolling-resistance coefficient f_0 (seed 000 eq. 5)", "-", 0.0, 1.0,
+    rolling_f0: float = _f("rolling-resistance coefficient f_0 (Milićević & Blagojević (2023), eq. 5)", "-", 0.0, 1.0,
                            default=0.05)
-    rolling_fs: float = _f("speed term f_s of the rolling-resistance coefficient (seed 000 eq. 5)",
-                           "s/m", 0.0, None, default=0.0)
-    mu_max: float | None = _f("lateral-resistance coefficient at R = B/2 (seed 000 eq. 19); None: "
+    rolling_fs: float = _f("speed term f_s of the rolling-resistance coefficient (Milićević & Blagojević "
+                           "(2023), eq. 5)", "s/m", 0.0, None, default=0.0)
+    mu_max: float | None = _f("lateral-resistance coefficient at R = B/2 (Milićević & Blagojević (2023), "
+                              "eq. 19); None: "
                               "the soil's lateral capacity tan(phi) + 2 A c / G for the vehicle", "-", 0.0, None,
                               lo_open=True, default=None,
                               optional=True)
-    a_e: float = _f("empirical coefficient a of seed 000 eq. 19 (0.85 or 0.925)", "-", 0.0, 1.0,
+    a_e: float = _f("empirical coefficient a of Milićević & Blagojević (2023), eq. 19 (0.85 or 0.925)", "-", 0.0, 1.0,
                     lo_open=True, hi_open=True, default=0.85)
     friction_coefficient: float | None = _f(
-        "track-ground friction coefficient for Wong's general theory (seed 001 eqs. 17-24); None: "
+        "track-ground friction coefficient for Wong's general theory (Al-Milli et al. (2007), eqs. 17-24); None: "
         "tan(friction_angle)", "-", 0.0, None, lo_open=True, default=None, optional=True)
     name: str = field(default="custom", compare=False)
     source: str = field(default="", compare=False)
@@ -190,9 +192,10 @@ class Soil(_Params):
         return self.n is not None
 
     def lateral_coefficient_max(self, vehicle=None) -> float:
-        """mu_max of seed 000 eq. 19: the given one, or else the Mohr-Coulomb lateral capacity of both
-        patches per unit weight on flat ground, tan(phi) + 2 A c / G (a pivot turn slews the whole
-        patch sideways, mobilising c and sigma tan(phi) everywhere); without a vehicle, tan(phi)."""
+        """mu_max of Milićević & Blagojević (2023), eq. 19: the given one, or else the Mohr-Coulomb
+        lateral capacity of both patches per unit weight on flat ground, tan(phi) + 2 A c / G (a pivot
+        turn slews the whole patch sideways, mobilising c and sigma tan(phi) everywhere); without a
+        vehicle, tan(phi)."""
         if self.mu_max is not None:
             return self.mu_max
         mu = math.tan(self.friction_angle)

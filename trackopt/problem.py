@@ -1,4 +1,4 @@
-"""The statement of a traverse: *what* is asked (DESIGN §7), apart from *how* it is solved
+"""The statement of a traverse: *what* is asked, apart from *how* it is solved
 (``trackopt.solvers``; rockit keeps its ``Stage``/``OCP`` apart from its transcriptions the same way).
 
 A ``Problem`` is a frozen dataclass of frozen parts, all in SI units and radians:
@@ -79,7 +79,7 @@ class Objective:
     """What is minimised.
 
     * ``"energy"``: E = ∫ sum_sides [max(P, 0) / drive_efficiency - regen_efficiency max(-P, 0)] dt
-      (DESIGN §7), J, with the sprocket powers P of the quasi-steady model. When ``power_sharing``
+      J, with the sprocket powers P of the quasi-steady model. When ``power_sharing``
       is true the two sides share one electrical bus (a double-differential or an electric drive):
       the positive part is taken of P_left + P_right, so one track's braking feeds the other.
     * ``"time"``: the duration T, s (free final time).
@@ -147,7 +147,7 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class Limits:
-    """Traversability and drive limits, enforced at every collocation point (DESIGN §4, §7).
+    """Traversability and drive limits, enforced at every collocation point.
 
     traction_margin : -, (0, 1]; each track's |F| <= traction_margin * Fmax (traction and braking).
         A margin below 1 also keeps the sprocket power finite (slip -> 100 % at F = Fmax).
@@ -157,7 +157,7 @@ class Limits:
     max_accel : m/s^2, |a| along the path.
     side_slide_margin, rollover_margin : -, required margins (fractions of G cos(alpha) / G), >= 0.
     max_heading_step : rad, largest yaw change over one interval (so no turn can jump between
-        two samples across headings where it is infeasible, DESIGN §11).
+        two samples across headings where it is infeasible).
     corridor : ``Corridor`` or None; obstacles : tuple of ``Obstacle``.
     """
 
@@ -216,7 +216,7 @@ class SolverOptions:
     intervals : number of collocation intervals N (2..5000); transcription : "collocation";
     degree : collocation points per interval (1..5, Radau); max_iter : IPOPT iteration cap;
     tol : IPOPT tolerance; verbose : print IPOPT's log; time_regularisation and
-    smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module);
+    smoothness : weights of the small regularising terms (see the collocation module);
     refine : how many times a solution that the 5x re-check finds breaking a limit between the
     collocation points is re-solved on twice as many intervals, warm-started from itself (0..4;
     quasi-steady transcription); restart : how many times a solve that stops at ``max_iter`` is
@@ -253,7 +253,7 @@ MODEL_TYPES = ("quasi_steady", "transient")
 
 @dataclass(frozen=True)
 class ModelOptions:
-    """Which dynamics the OCP uses (DESIGN §4 / §5).
+    """Which dynamics the OCP uses.
 
     type : "quasi_steady" (default; ``trackopt.solvers.collocation``) or "transient" (the 3-DOF
         model with sprocket speeds as states; ``trackopt.solvers.transient_collocation``).
@@ -337,7 +337,7 @@ class SeedOptions:
 @dataclass(frozen=True)
 class Problem:
     """A traverse: vehicle on soil over a terrain from ``start`` to ``goal``, minimising
-    ``objective`` under ``limits`` (DESIGN §7). Solve it with ``trackopt.solve(problem)``."""
+    ``objective`` under ``limits``. Solve it with ``trackopt.solve(problem)``."""
 
     vehicle: Vehicle
     soil: Soil

@@ -1,7 +1,7 @@
 """Terrains: elevation z(x, y) over planar coordinates (x east, y north, metres) and what the models
 need from it: the local slope alpha, the uphill direction and the vehicle's heading on the slope.
 
-Every method accepts floats, numpy arrays and CasADi symbols (DESIGN §6). A terrain is a frozen
+Every method accepts floats, numpy arrays and CasADi symbols. A terrain is a frozen
 value object; every kind (``Plane``, ``Hills``, ``ElevationGrid``) implements ``elevation`` and ``gradient`` and
 inherit the rest from ``Terrain``.
 
@@ -37,7 +37,7 @@ def slope_from_gradient(zx, zy):
 
 
 def heading_from_gradient(zx, zy, yaw):
-    """Heading on the slope psi (rad; DESIGN §2: 0 = straight uphill, CCW positive) of planar yaw
+    """Heading on the slope psi (rad; 0 = straight uphill, CCW positive) of planar yaw
     ``yaw`` on a surface with gradient (z_x, z_y)."""
     g2 = zx * zx + zy * zy
     gn = s.sqrt(g2 + _GRAD_EPS**2)
@@ -55,7 +55,7 @@ def geodesic_yaw_rate(zx, zy, zxx, zxy, zyy, yaw):
     surface z(x, y): yaw' = V (kappa / (d psi / d yaw) - geodesic_yaw_rate), kappa the geodesic
     curvature (what the tracks steer), rad/m.
 
-    Derivation (DESIGN §2 conventions; planar tangent t = (cos yaw, sin yaw)): the surface curve
+    Derivation (planar tangent t = (cos yaw, sin yaw)): the surface curve
     r = (x, y, z) has geodesic curvature kappa_g = (r'' . (n x r')) / |r'|^3. With
     p = grad z . t (along-track gradient), m = grad z . (-sin yaw, cos yaw) (cross gradient),
     H = t' Hess(z) t, W^2 = 1 + |grad z|^2 = 1 + p^2 + m^2 and S = sqrt(1 + p^2) (``stretch``),
@@ -117,7 +117,7 @@ class Terrain:
         return s.atan2(zy, zx + _GRAD_EPS)
 
     def heading(self, x, y, yaw):
-        """Heading on the slope psi (DESIGN §2: 0 = straight uphill, CCW positive) of a vehicle whose
+        """Heading on the slope psi (0 = straight uphill, CCW positive) of a vehicle whose
         planar yaw is ``yaw`` at (x, y), rad."""
         return heading_from_gradient(*self.gradient(x, y), yaw)
 

@@ -1,4 +1,4 @@
-"""Traversability of a terrain for a vehicle and soil (DESIGN §4 limits, §6 terrain, §8 planning).
+"""Traversability of a terrain for a vehicle and soil: where each heading can be held, and at what cost.
 
 Two layers:
 

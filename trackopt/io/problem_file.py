@@ -1,4 +1,4 @@
-"""Problem files: TOML in SI units, angles in degrees under ``_deg`` keys (issue 4 schema).
+"""Problem files: TOML in SI units, angles in degrees under ``_deg`` keys.
 
 ```toml
 name = "gentle_climb"            # optional; description = "..." too

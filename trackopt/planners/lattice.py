@@ -1,6 +1,6 @@
 """Anisotropic lattice search over a traversability map (``plan(..., planner="lattice")``).
 
-A deterministic global search of the same cost model the OMPL planners use (DESIGN §8):
+A deterministic global search of the same cost model the OMPL planners use:
 
 * nodes: the cells of the ``TraversabilityMap`` inside the planning window (a DEM's own samples;
   every k-th of them beyond ``MAX_CELLS``), plus the start and the goal, each joined to the

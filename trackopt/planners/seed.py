@@ -1,4 +1,4 @@
-"""From a geometric path to an initial guess for the OCP (DESIGN §8).
+"""From a geometric path to an initial guess for the OCP.
 
 ``seed(problem, path)`` time-parametrises a ``GeometricPath``: arc length on the surface
 (``Terrain.stretch``), curvature dyaw/ds, a speed profile that cruises at the nominal guess speed

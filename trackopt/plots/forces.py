@@ -1,4 +1,4 @@
-"""Track forces against heading / radius / speed with the Fmax band (as seed 000 Fig. 9)."""
+"""Track forces against heading / radius / speed with the Fmax band (as Milićević & Blagojević (2023), Fig. 9)."""
 
 from __future__ import annotations
 

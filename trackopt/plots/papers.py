@@ -47,7 +47,7 @@ def plot_family(x, curves, *, xlabel, ylabel, title="", path=None, logx=False, h
 def plot_pairs_vs_radius(radii, pairs, *, fmax=None, title="", path=None, note=None):
     """Outer (solid) and inner (dashed) track thrusts (kN) against turning radius, one colour
     per case; ``pairs`` maps a label to (F_outer, F_inner) in N; ``fmax`` an optional (value in N,
-    label) drawn as +-Fmax. As seed 001 Fig. 7."""
+    label) drawn as +-Fmax. As Al-Milli et al. (2007), Fig. 7."""
     fig, ax = new_figure(figsize=(8, 5))
     ax = ax[0, 0]
     r = np.asarray(radii, dtype=float)

@@ -1,4 +1,4 @@
-"""Terrain figures: a hillshade of the elevation with the traversability map over it (DESIGN §6)."""
+"""Terrain figures: a hillshade of the elevation with the traversability map over it."""
 
 from __future__ import annotations
 

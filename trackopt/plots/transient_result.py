@@ -1,4 +1,4 @@
-"""A solved transient traverse on one page (issue 7): the path with the body axis and the side-slip
+"""A solved transient traverse on one page: the path with the body axis and the side-slip
 angle shown, both tracks' slips against the slip bound, the thrusts against +-Fmax, and the
 sprocket speeds (with the quasi-steady warm start's when it is at hand)."""
 

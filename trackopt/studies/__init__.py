@@ -1,4 +1,4 @@
-"""Studies at scale (DESIGN §9): a base problem plus a grid, list or random sample over any of its
+"""Studies at scale: a base problem plus a grid, list or random sample over any of its
 keys, solved case by case on every core or on a Dask cluster, with resumable results and reports.
 
 ``load_study(path)`` -> ``Study``; ``Study.cases()`` expands it; ``run_study(study, out_dir)`` solves
