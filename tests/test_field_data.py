@@ -3,6 +3,7 @@ normalised as in AGIL and mapped to Janosi-Hanamoto by trackopt.presets.baladi_t
 turning radius against the steering ratio of the Table 3 windows, and a test-107-like transient
 run."""
 
+import math
 
 import numpy as np
 import pytest
