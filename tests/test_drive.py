@@ -216,3 +216,15 @@ def test_the_free_path_optimum_driven_back_takes_the_same_time():
     ocp, drive = cross_check()
     assert ocp.status == "optimal" and drive.status == "optimal", drive.message
     assert drive.duration == pytest.approx(ocp.duration, rel=0.01)
+
+
+@pytest.mark.parametrize("objective", ["energy", "weighted"])
+def test_energy_and_weighted_profiles_to_rest(objective):
+    """An end speed of 0 is a constant of the NLP (not a variable at the infinite derivative of
+    sqrt(b) at b = 0), and the last interval's energy is taken at its left end."""
+    r = drive_path(_problem(v1=0.0, max_accel=0.5), [[0, 0], [30, 0]], objective=objective,
+                   time_weight=5e3, n=61)
+    assert r.status == "optimal", r.message
+    assert r.trajectory["speed"][-1] == 0.0
+    assert np.isfinite(r.energy) and r.energy > 0
+    assert r.worst_margin > -1e-6

@@ -3,8 +3,9 @@
 Variables b_1 .. b_{m-1} at the path's grid points (b_0 is the start speed squared), the path
 acceleration a_i = (b_{i+1} - b_i) / (2 (s_{i+1} - s_i)) (the last point keeps the last
 interval's); at every point the free-path OCP's limit terms (``drive.limit_function``: the
-model through ``steady_state_function``) and |a| <= max_accel; b_{m-1} fixed when the problem
-gives an end speed. Time dt_i = 2 ds_i / (V_i + V_{i+1}) (exact at constant a); energy with the
+model through ``steady_state_function``) and |a| <= max_accel; b_{m-1} a constant when the
+problem gives an end speed (a point slower than V_FLOOR at either end gives its interval's energy
+the other end's value). Time dt_i = 2 ds_i / (V_i + V_{i+1}) (exact at constant a); energy with the
 OCP's exact slacks S >= P, S >= 0 (``trackopt.problem.Objective``: sum_sides max(P, 0) /
 drive_efficiency - regen_efficiency max(-P, 0), or of P_left + P_right with ``power_sharing``) as
 energy per metre at both ends of every interval, each with that interval's acceleration,
@@ -48,8 +49,14 @@ def energy_profile(problem, geom, b_time, a_time, solver):
     A = lim.max_accel
     ds = np.diff(geom.s[:m])
     L = float(np.sum(ds))
-    x = ca.MX.sym("beta", m - 1)                         # b / bcap at points 1..m-1
-    b = ca.vertcat(float(b_time[0]), bcap * x)
+    # a fixed end speed is a constant, as the start speed b_0 is (a variable with lbx = ubx
+    # would put sqrt(b) at b = 0, whose derivative is infinite, into the NLP's derivatives)
+    b_end = None
+    if problem.goal.speed is not None and m == len(geom.s):
+        b_end = float(problem.goal.speed) ** 2
+    nx = m - 1 if b_end is None else m - 2
+    x = ca.MX.sym("beta", nx)                            # b / bcap at the free points
+    b = ca.vertcat(float(b_time[0]), bcap * x, *([] if b_end is None else [b_end]))
     a_int = (b[1:] - b[:-1]) / (2.0 * ca.DM(ds))
     a = ca.vertcat(a_int, a_int[-1])
     V = ca.sqrt(b)
@@ -82,10 +89,12 @@ def energy_profile(problem, geom, b_time, a_time, solver):
         Ss.append(S)
     v_floor = V_FLOOR / Vs
     e_left = rates[0] / ca.fmax(V[:-1] / Vs, v_floor)
-    e_right = rates[1] / (V[1:] / Vs)
+    e_right = rates[1] / ca.fmax(V[1:] / Vs, v_floor)
     w_left = np.full(m - 1, 0.5)
     if b_time[0] < V_FLOOR ** 2:        # from rest: the first interval by its right end
         w_left[0] = 0.0
+    if b_end is not None and b_end < V_FLOOR ** 2:   # to rest: the last by its left end
+        w_left[-1] = 1.0
     E_s = ca.sum1((ca.DM(w_left) * e_left + ca.DM(1.0 - w_left) * e_right) * ca.DM(ds)) / L
     T = ca.sum1(dt)
     T_min = float(np.sum(2.0 * ds / np.maximum(np.sqrt(b_time[1:]) + np.sqrt(b_time[:-1]), 1e-12)))
@@ -100,11 +109,9 @@ def energy_profile(problem, geom, b_time, a_time, solver):
     nsl = sum(e.numel() for e in slack_g)
     lbg = np.concatenate([np.zeros(ng), -np.ones(m), np.zeros(nsl)])
     ubg = np.concatenate([np.full(ng, np.inf), np.ones(m), np.full(nsl, np.inf)])
-    lbx = np.concatenate([np.full(m - 1, (V_FLOOR / Vs) ** 2), np.zeros(S.numel())])
-    ubx = np.concatenate([np.ones(m - 1), np.full(S.numel(), np.inf)])
-    if problem.goal.speed is not None and m == len(geom.s):
-        lbx[m - 2] = ubx[m - 2] = problem.goal.speed ** 2 / bcap
-    x0 = np.clip(np.asarray(b_time[1:], float) / bcap, lbx[:m - 1], ubx[:m - 1])
+    lbx = np.concatenate([np.full(nx, (V_FLOOR / Vs) ** 2), np.zeros(S.numel())])
+    ubx = np.concatenate([np.ones(nx), np.full(S.numel(), np.inf)])
+    x0 = np.clip(np.asarray(b_time[1:1 + nx], float) / bcap, lbx[:nx], ubx[:nx])
     s0 = []
     for pp in (pl, pr):
         p0 = np.asarray(ca.Function("p0", [x], [pp])(x0))
@@ -120,8 +127,8 @@ def energy_profile(problem, geom, b_time, a_time, solver):
     build = time.perf_counter() - t_build
     sol = S_(x0=w0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     st = S_.stats()
-    xb = np.asarray(sol["x"]).ravel()[:m - 1]
-    bb = np.concatenate([[b_time[0]], bcap * xb])
+    xb = np.asarray(sol["x"]).ravel()[:nx]
+    bb = np.concatenate([[b_time[0]], bcap * xb, [] if b_end is None else [b_end]])
     aa = (bb[1:] - bb[:-1]) / (2.0 * ds)
     aa = np.append(aa, aa[-1])
     stats = dict(nlp_status=str(st.get("return_status")), nlp_iterations=int(st.get("iter_count", -1)),
