@@ -228,3 +228,14 @@ def test_energy_and_weighted_profiles_to_rest(objective):
     assert r.trajectory["speed"][-1] == 0.0
     assert np.isfinite(r.energy) and r.energy > 0
     assert r.worst_margin > -1e-6
+
+
+@pytest.mark.parametrize("pts", [[[0, 0], [10, 0], [0, 0]], [[0, 0], [5, 0], [4.5, 0], [10, 0]]])
+def test_a_path_that_doubles_back_breaks_the_curvature_cap(pts):
+    """At a cusp the spline's curvature at the grid points is 0 (the path stays on a line) while
+    its direction turns by pi between two of them: the discrete turn names the stretch."""
+    assert Path.from_points(pts, n=101).fit["max_turn"] > 1.0
+    r = drive_path(_problem(), pts, n=101)
+    assert r.status == "infeasible"
+    assert "curvature cap" in r.message and "doubles back" in r.message
+    assert r.stats["infeasible"]["limit"] == "curvature"

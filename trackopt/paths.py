@@ -114,6 +114,14 @@ class Path:
         """Planar length, m."""
         return float(self.sigma[-1])
 
+    @property
+    def turn(self) -> np.ndarray:
+        """Discrete turn rate at each point, 1/m: the larger |yaw_{i+1} - yaw_i| / (sigma_{i+1} -
+        sigma_i) of its two intervals. Between grid points it sees what the spline's curvature at
+        the points misses: a cusp (the path doubles back, yaw jumps by about pi where
+        |dP/du| = 0, and the curvature evaluated at the points is 0 along a line) or a kink."""
+        return _turn(self.sigma, self.yaw)
+
     def __len__(self):
         return len(self.sigma)
 
@@ -153,10 +161,14 @@ class Path:
         # how far the points are from the spline (at their own parameter)
         dev = np.hypot(*(spline(u, 0) - p).T)
         i = int(np.argmax(np.abs(curv)))
+        turn = _turn(sigma, yaw)
         fit = dict(n_points=int(len(p)), smoothing=float(smoothing),
                    rms_deviation=float(np.sqrt(np.mean(dev ** 2))), max_deviation=float(dev.max()),
                    max_curvature=float(abs(curv[i])), at_sigma=float(sigma[i]),
-                   min_radius=float(1.0 / max(abs(curv[i]), 1e-12)), penalty=lam)
+                   min_radius=float(1.0 / max(abs(curv[i]), 1e-12)), penalty=lam,
+                   max_turn=float(turn.max()),
+                   # the spline's |dP/du| at the grid over its mean (0 at a cusp)
+                   min_speed_ratio=float(sp.min() / max(float(np.mean(sp)), 1e-300)))
         return cls(sigma, x, y, yaw, curv, fit, source)
 
     def describe(self) -> str:
@@ -179,6 +191,14 @@ class Path:
         kappa = dpsi * (self.curvature / stretch + geo)
         s = np.concatenate([[0.0], np.cumsum(0.5 * (stretch[1:] + stretch[:-1]) * np.diff(self.sigma))])
         return PathGeometry(path=self, s=s, slope=slope, heading=psi, stretch=stretch, curvature=kappa)
+
+
+def _turn(sigma, yaw):
+    """Per point, the larger |d yaw| / d sigma of its two intervals (``Path.turn``), 1/m."""
+    # the wrapped difference: a cusp's jump of pi is not unwrapped reliably
+    dy = np.abs(np.angle(np.exp(1j * np.diff(np.asarray(yaw, float)))))
+    r = dy / np.maximum(np.diff(np.asarray(sigma, float)), 1e-300)
+    return np.maximum(np.append(r, r[-1]), np.insert(r, 0, r[0]))
 
 
 @functools.lru_cache(maxsize=1)

@@ -718,8 +718,9 @@ def _solve(problem, geom, t0, t_geom):
     # the path's own limits: curvature cap, terrain extent, corridor, obstacles
     bad = {}
     kc = lim.curvature_cap(veh)
-    bad["curvature"] = np.abs(geom.curvature) > kc * (1 + CURVATURE_TOLERANCE)
-    stats["curvature_over_cap"] = float(np.max(np.abs(geom.curvature)) / kc)
+    kap = _steered_curvature(geom, kc)
+    bad["curvature"] = kap > kc * (1 + CURVATURE_TOLERANCE)
+    stats["curvature_over_cap"] = float(np.max(kap) / kc)
     inside = problem.terrain.contains(geom.x, geom.y)
     bad["terrain"] = ~np.broadcast_to(np.asarray(inside, bool), (n,))
     for name, m in geometry_margins(problem, geom.x, geom.y).items():
@@ -747,9 +748,13 @@ def _solve(problem, geom, t0, t_geom):
         if name in bad:
             extra = ""
             if name == "curvature":
-                kap = float(np.max(np.abs(geom.curvature[i0:i1 + 1])))
-                extra = (f" (R = {1 / kap:.3g} m; the cap allows R >= {1 / kc:.3g} m: smooth the "
+                k = float(np.max(kap[i0:i1 + 1]))
+                extra = (f" (R = {1 / k:.3g} m; the cap allows R >= {1 / kc:.3g} m: smooth the "
                          f"route more, path.smoothing)")
+                dyaw = np.abs(np.angle(np.exp(1j * np.diff(geom.yaw[max(i0 - 1, 0):i1 + 2]))))
+                if dyaw.size and dyaw.max() > 0.5 * math.pi:
+                    extra += (f"; the path doubles back there (a cusp: its direction turns by "
+                              f"{math.degrees(float(dyaw.max())):.0f} deg between two grid points)")
             msg = f"the path breaks {_text(name)} {where}{extra}: {geo}"
         else:
             msg = f"{_text(name)} fails at any speed {where}: {geo}"
@@ -794,6 +799,18 @@ def _solve(problem, geom, t0, t_geom):
                    f"{problem.objective.type} profile (the time-optimal one was found)", 0, 0, None)
         stats["solve_time"] = time.perf_counter() - t0
     return _result(problem, geom, b[:m], a[:m], speed_limit, status, why, stats)
+
+
+def _steered_curvature(geom, kc):
+    """|kappa| at each point for the curvature cap: the model's geodesic curvature, or where the
+    path's discrete turn (``Path.turn``, per surface metre) exceeds the cap and twice the
+    curvature at its points (a cusp or a kink between grid points, which the spline's curvature
+    at the points does not see: 0 along a path that doubles back on a line), that turn."""
+    k = np.abs(np.asarray(geom.curvature, float))
+    kp = np.abs(np.asarray(geom.path.curvature, float))
+    turn = geom.path.turn / np.asarray(geom.stretch, float)
+    kink = (turn > kc * (1 + CURVATURE_TOLERANCE)) & (turn > 2.0 * kp)
+    return np.where(kink, np.maximum(turn, k), k)
 
 
 def _failing_limit(solver, problem, bad, levels, i0, i1):
