@@ -2,6 +2,7 @@
 the limits of the free-path OCP at every point, infeasible stretches named, the energy NLP, the
 problem-file [path] table and the ``trackopt drive`` command."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -239,3 +240,15 @@ def test_a_path_that_doubles_back_breaks_the_curvature_cap(pts):
     assert r.status == "infeasible"
     assert "curvature cap" in r.message and "doubles back" in r.message
     assert r.stats["infeasible"]["limit"] == "curvature"
+
+
+def test_an_energy_solve_ipopt_does_not_finish_keeps_the_time_optimal_profile():
+    p = _problem(10.0, max_speed=3.0)
+    p = p.replace(solver=dataclasses.replace(p.solver, max_iter=1))
+    pts = _arc(30.0, math.pi / 2)
+    rt = drive_path(p, pts, objective="time", n=150)
+    re = drive_path(p, pts, objective="energy", n=150)
+    assert re.status == "failed"
+    assert "the result is the time-optimal profile" in re.message
+    np.testing.assert_array_equal(re.trajectory["speed"], rt.trajectory["speed"])
+    assert re.duration == rt.duration and re.worst_margin > -1e-6

@@ -791,12 +791,17 @@ def _solve(problem, geom, t0, t_geom):
     if problem.objective.type in ("energy", "weighted") and status == "optimal":
         from .drive_nlp import energy_profile
 
-        b, a, nlp_stats = energy_profile(problem, geom, b, a, solver)
+        b_nlp, a_nlp, nlp_stats = energy_profile(problem, geom, b, a, solver)
         stats.update(nlp_stats)
-        if nlp_stats.get("nlp_status") not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+        if nlp_stats.get("nlp_status") in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
+            b, a = b_nlp, a_nlp
+        else:
+            # IPOPT's last iterate need not satisfy anything: keep the time-optimal profile
             status = "failed"
-            why = (f"IPOPT stopped with {nlp_stats.get('nlp_status')} on the "
-                   f"{problem.objective.type} profile (the time-optimal one was found)", 0, 0, None)
+            why = (f"IPOPT stopped with {nlp_stats.get('nlp_status')} after "
+                   f"{nlp_stats.get('nlp_iterations')} iterations on the "
+                   f"{problem.objective.type} profile, warm-started from the time-optimal one; "
+                   "the result is the time-optimal profile", 0, 0, None)
         stats["solve_time"] = time.perf_counter() - t0
     return _result(problem, geom, b[:m], a[:m], speed_limit, status, why, stats)
 
@@ -931,12 +936,17 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
     energy, duration = float(cum[-1]), float(t[-1])
     stats = dict(stats, return_status=status, iterations=0, intervals=m - 1)
     margins = {k[6:]: v for k, v in traj.items() if k.startswith("limit_")}
-    if why is None:
+    drove = ""
+    if status != "infeasible" and margins:
         name, val, i = worst(margins)
-        msg = (f"driven in {duration:.4g} s; worst margin {val:.3g} ({_text(name)}) at s = "
-               f"{traj['s'][i]:.4g} m, (x, y) = ({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m")
+        drove = (f"driven in {duration:.4g} s; worst margin {val:.3g} ({_text(name)}) at s = "
+                 f"{traj['s'][i]:.4g} m, (x, y) = ({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m")
         stats["worst"] = dict(limit=name, margin=float(val), s=float(traj["s"][i]),
                               x=float(traj["x"][i]), y=float(traj["y"][i]))
+    if why is None:
+        msg = drove
+    elif status == "failed":
+        msg = why[0] + (f"; {drove}" if drove else "")
     else:
         msg, i0, i1, name = why
         s_all = geom.s
@@ -946,7 +956,7 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
                                    profile_to_s=float(traj["s"][-1]))
         if status == "infeasible":
             energy = duration = math.nan
-    binding = stats.get("worst", {}).get("limit") if why is None else why[3]
+    binding = stats.get("worst", {}).get("limit") if why is None or why[3] is None else why[3]
     return DriveResult(status=status, message=msg, energy=energy, duration=duration,
                        trajectory=traj, stats=stats, problem=problem, geometry=geom,
                        binding_limit=binding)
