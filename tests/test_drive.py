@@ -252,3 +252,21 @@ def test_an_energy_solve_ipopt_does_not_finish_keeps_the_time_optimal_profile():
     assert "the result is the time-optimal profile" in re.message
     np.testing.assert_array_equal(re.trajectory["speed"], rt.trajectory["speed"])
     assert re.duration == rt.duration and re.worst_margin > -1e-6
+
+
+def test_a_profile_that_breaks_a_limit_is_failed_not_optimal(monkeypatch):
+    """Bounds that overstate the acceleration (as Newton steps falling short would): the model's
+    margins at the final profile break traction, and the result says so instead of "optimal"."""
+    from trackopt.solvers import drive
+
+    real = drive._Solver.bounds
+
+    def loose(self, idx, b):
+        a_min, a_max, phi = real(self, idx, b)
+        return a_min, a_max + 0.3, phi
+
+    monkeypatch.setattr(drive._Solver, "bounds", loose)
+    r = drive_path(_problem(15.0, traction_margin=0.8), [[0, 0], [0, 20]], n=101)
+    assert r.status == "failed"
+    assert "profile breaks traction" in r.message and "at s = " in r.message
+    assert r.worst_margin < -drive.MARGIN_TOL

@@ -18,8 +18,9 @@ limit is monotone in a (a enters the model only through the inertial resistance,
 affine in a; the power limit is monotone and not affine, because the slip grows with the
 thrust) or independent of it (side slide, roll-over). Each bound is the root in a of its limit:
 Newton from a = 0 with CasADi's exact derivative, exact in one step for an affine limit, and
-repeated where a limit is not yet met to 1e-9 (the power limit, whose tangent always lands on
-its infeasible side, converges from there). The bounds are tabulated on ``LEVELS`` speed levels
+NEWTON_STEPS more steps, a fixed number with no tolerance test, for a limit that is not affine
+(the power limit, whose tangent always lands on its infeasible side, converges from there). The
+bounds are tabulated on ``LEVELS`` speed levels
 per point and interpolated linearly in b; the highest admissible b (the speed-limit curve) is
 the root of the feasibility (a_max - a_min and the a-free limits) between levels, refined by
 secant steps. Then the backward pass computes the controllable sets [L_i, U_i] (speeds from
@@ -27,7 +28,8 @@ which the end can be reached) and the forward pass drives the fastest admissible
 them, as TOPP-RA does with its linear programs (here 1-D root finds on piecewise-linear
 functions). The tables are then re-evaluated on a narrow band of speeds around that profile and
 the passes repeated, so the profile's constraints are exact to second order in the band; the
-result's margins are evaluated from the model at the final profile (``Result.worst_margin``).
+result's margins are evaluated from the model at the final profile (``Result.worst_margin``),
+and a profile whose worst margin is below -MARGIN_TOL is "failed", naming the limit and place.
 
 Grid: the limits hold at the grid points with each interval's acceleration from its start (the
 collocation scheme of TOPP-RA), so a coarse grid is conservative where a limit falls with speed
@@ -66,8 +68,11 @@ LEVELS = 9
 BAND = 0.02
 #: Tolerance of a limit at a root, per weight.
 ROOT_TOL = 1e-9
-#: Newton steps at most per bound.
+#: Newton steps per bound that is not affine in a (a fixed number, no tolerance test).
 NEWTON_STEPS = 3
+#: Most negative margin (per weight) of the final profile that is still "optimal"; below it the
+#: result is "failed", naming the limit and the place.
+MARGIN_TOL = 1e-6
 #: Refinements of the table around the profile at most, and the speed change (per speed cap) of
 #: the profile below which they stop.
 ROUNDS, PROFILE_TOL = 8, 1e-6
@@ -943,6 +948,13 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
                  f"{traj['s'][i]:.4g} m, (x, y) = ({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m")
         stats["worst"] = dict(limit=name, margin=float(val), s=float(traj["s"][i]),
                               x=float(traj["x"][i]), y=float(traj["y"][i]))
+        if why is None and val < -MARGIN_TOL:
+            # the margins are the model's at the final profile: one that breaks a limit (the
+            # bounds' fixed Newton steps or IPOPT's tolerance fell short) is no optimum
+            status = "failed"
+            why = (f"the {problem.objective.type} profile breaks {_text(name)} by {-val:.3g} "
+                   f"(per weight; accepted {MARGIN_TOL:g}) at s = {traj['s'][i]:.4g} m, (x, y) = "
+                   f"({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m", i, i, name)
     if why is None:
         msg = drove
     elif status == "failed":
