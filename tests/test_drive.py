@@ -86,7 +86,7 @@ def test_a_tight_turn_on_a_side_slope_fails_at_any_speed_and_names_the_stretch()
     pts = _arc(5.0, math.radians(120), lead=10.0)
     r = drive_path(p, pts, n=400)
     assert r.status == "infeasible"
-    assert "at any speed between s = " in r.message
+    assert "at every speed searched between s = " in r.message
     assert "R = 5" in r.message and "25-degree" in r.message
     st = r.stats.get("stretch") or r.stats["infeasible"]
     assert st["limit"].startswith("traction")
@@ -270,3 +270,18 @@ def test_a_profile_that_breaks_a_limit_is_failed_not_optimal(monkeypatch):
     assert r.status == "failed"
     assert "profile breaks traction" in r.message and "at s = " in r.message
     assert r.worst_margin < -drive.MARGIN_TOL
+
+
+def test_a_window_of_speeds_between_two_levels_is_found_before_claiming_infeasible():
+    """On the contour of a 35-degree slope, a turn of R = 0.83 m uphill holds only between about
+    1.0 and 2.3 m/s (the centrifugal force against the slope's pull); the speed levels of a
+    20 m/s cap (0, 2.5, 5, ... m/s) all miss it, the search between them does not."""
+    R = 1 / 1.2
+    th = np.linspace(-math.radians(5), math.radians(5), 30)
+    p = Problem(VEH, SAND, Plane(math.radians(35), -math.pi / 2), Pose(0, 0, 0, 1.2),
+                Goal(1, 0, None, None), objective=Objective("time"),
+                limits=Limits(max_speed=20.0, max_curvature=2.0))
+    r = drive_path(p, np.c_[R * np.sin(th), R * (1 - np.cos(th))], n=30)
+    assert r.status == "optimal", r.message
+    v = r.trajectory["speed"]
+    assert v.min() > 0.9 and v.max() < 2.4

@@ -41,8 +41,10 @@ terms at every grid point, energy with the OCP's exact slacks, warm-started from
 time-optimal profile.
 
 Infeasible paths: the first stretch where no speed satisfies the limits is found point by
-point; the answer names it (s from-to, x, y), the limit that fails at every speed, the geometry
-there, and the profile up to it.
+point (where no speed level fits, the feasibility margin is first maximised between the levels by
+golden-section search, which finds a window of speeds that excludes V = 0 but is not a proof for
+a margin with several maxima between two levels); the answer names it (s from-to, x, y), the
+limit that fails at every speed searched, the geometry there, and the profile up to it.
 """
 
 from __future__ import annotations
@@ -78,6 +80,9 @@ MARGIN_TOL = 1e-6
 ROUNDS, PROFILE_TOL = 8, 1e-6
 #: Halvings of the speed levels at most when a profile ends early.
 LEVEL_REFINES = 2
+#: Golden-section steps maximising the feasibility margin between two levels where no level of
+#: a point is feasible (the interval shrinks to 0.618^GOLDEN_STEPS of the levels' spacing).
+GOLDEN_STEPS = 14
 #: Secant steps refining the speed-limit curve between levels.
 MVC_STEPS = 3
 #: Relative excess of the curvature cap accepted on a path: a spline through the points of a path
@@ -344,6 +349,38 @@ class _Solver:
         bb = np.tile(V * V, len(idx))
         phi = self.tabulate(ii, bb).reshape(len(idx), LEVELS)
         return V * V, phi
+
+    def search_between_levels(self, idx):
+        """Speeds b (sorted, distinct to 1e-3 of the cap) at which some of points ``idx`` are
+        feasible: the feasibility margin maximised by golden-section search (``GOLDEN_STEPS``)
+        between each pair of the first table's levels. The margin need not be unimodal there, so
+        an empty answer is a search that found nothing, not a proof."""
+        V = self.levels_v
+        k = len(V) - 1
+        ii = np.repeat(idx, k)
+        lo, hi = np.tile(V[:-1], len(idx)), np.tile(V[1:], len(idx))
+        r = 0.5 * (math.sqrt(5.0) - 1.0)
+        c, d = hi - r * (hi - lo), lo + r * (hi - lo)
+        fc, fd = self.bounds(ii, c * c)[2], self.bounds(ii, d * d)[2]
+        best_v = np.where(fc >= fd, c, d)
+        best_f = np.maximum(fc, fd)
+        for _ in range(GOLDEN_STEPS):
+            left = fc >= fd                       # the maximum lies in [lo, d]
+            hi = np.where(left, d, hi)
+            lo = np.where(left, lo, c)
+            c_new, d_new = hi - r * (hi - lo), lo + r * (hi - lo)
+            x = np.where(left, c_new, d_new)
+            fx = self.bounds(ii, x * x)[2]
+            # left: the old c becomes d, the new point c; right: the old d becomes c, the new d
+            c, d, fc, fd = (np.where(left, c_new, d), np.where(left, c, d_new),
+                            np.where(left, fx, fd), np.where(left, fc, fx))
+            better = fx > best_f
+            best_v, best_f = np.where(better, x, best_v), np.maximum(best_f, fx)
+        v = best_v[best_f >= 0]
+        if not v.size:
+            return v
+        q = np.unique(np.round(v / (1e-3 * V[-1])))
+        return (q * 1e-3 * V[-1]) ** 2
 
     def finer_levels(self):
         """Tabulate every point at the midpoints of its speed levels (halving their spacing)."""
@@ -734,6 +771,18 @@ def _solve(problem, geom, t0, t_geom):
     levels, phi = solver.first_table(idx)
     b_lo, b_hi = solver.speed_window(idx, levels, phi)
     none_ok = ~np.isfinite(b_hi)
+    if none_ok.any():
+        # no level fits there: search between the levels before saying no speed does (a window
+        # of admissible speeds that excludes V = 0 can lie between two levels)
+        extra = solver.search_between_levels(np.nonzero(none_ok)[0])
+        if extra.size:
+            phi = np.hstack([phi, solver.tabulate(np.repeat(idx, extra.size),
+                                                  np.tile(extra, n)).reshape(n, extra.size)])
+            levels = np.concatenate([levels, extra])
+            order = np.argsort(levels)
+            levels, phi = levels[order], phi[:, order]
+            b_lo, b_hi = solver.speed_window(idx, levels, phi)
+            none_ok = ~np.isfinite(b_hi)
     geo_bad = np.zeros(n, bool)
     for m in bad.values():
         geo_bad |= m
@@ -762,7 +811,9 @@ def _solve(problem, geom, t0, t_geom):
                               f"{math.degrees(float(dyaw.max())):.0f} deg between two grid points)")
             msg = f"the path breaks {_text(name)} {where}{extra}: {geo}"
         else:
-            msg = f"{_text(name)} fails at any speed {where}: {geo}"
+            msg = (f"{_text(name)} fails at every speed searched {where} (0 to "
+                   f"{math.sqrt(solver.bcap):.3g} m/s: {LEVELS} levels and the feasibility "
+                   f"margin's maximum between each pair, golden-section search): {geo}")
         why = (msg, i0, i1, name)
         hi = i0 - 1
         b_end_part = None
