@@ -285,3 +285,13 @@ def test_a_window_of_speeds_between_two_levels_is_found_before_claiming_infeasib
     assert r.status == "optimal", r.message
     v = r.trajectory["speed"]
     assert v.min() > 0.9 and v.max() < 2.4
+
+
+@pytest.mark.parametrize("sharing", [False, True])
+def test_the_slack_energy_rate_at_exact_slacks_is_the_energy_rate(sharing):
+    from trackopt.limits import energy_rate, slack_energy_rate
+
+    obj = Objective("energy", 0.8, 0.5, sharing)
+    pl, pr = np.array([3e3, -2e3, 1e3, -4e3]), np.array([-1e3, 5e3, 2e3, -1e3])
+    s = np.maximum(pl + pr, 0) if sharing else np.maximum(pl, 0) + np.maximum(pr, 0)
+    np.testing.assert_allclose(slack_energy_rate(obj, s, pl + pr), energy_rate(obj, pl, pr))

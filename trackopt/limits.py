@@ -354,6 +354,15 @@ def energy_rate(objective: Objective, p_left: ArrayLike, p_right: ArrayLike) -> 
     return _drawn(p_left, objective) + _drawn(p_right, objective)
 
 
+def slack_energy_rate(objective: Objective, slack_sum, power_sum):
+    """Electrical power drawn (W) with exact slacks, numbers or CasADi symbols: with S >= P,
+    S >= 0 per track (or one S >= P_left + P_right when the sides share power) at an optimum
+    S = max(P, 0), so ``energy_rate`` is (1 / eta_drive - eta_regen) sum S + eta_regen sum P.
+    ``slack_sum`` is the sum of the slacks, ``power_sum`` P_left + P_right."""
+    coef = 1.0 / objective.drive_efficiency - objective.regen_efficiency
+    return coef * slack_sum + objective.regen_efficiency * power_sum
+
+
 def energy_per_metre(objective: Objective, res: SteadyStateResult) -> np.ndarray:
     """Energy drawn per metre of surface, J/m, from a SteadyStateResult at speed > 0: the
     ``energy_rate`` over the speed."""

@@ -22,6 +22,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from ..limits import slack_energy_rate
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
 from .drive_limits import B_FLOOR, limit_function
 
@@ -73,19 +74,17 @@ def energy_profile(problem, geom, b_time, a_time, solver):
     pl = pf(*left, b[:-1].T, a_int.T) / (G * Vs)            # per G * speed cap
     pr = pf(*right, b[1:].T, a_int.T) / (G * Vs)
     slack_g, rates = [], []
-    coef = 1.0 / obj.drive_efficiency - obj.regen_efficiency
     Ss = []
     for pp in (pl, pr):
+        tot = pp[0, :] + pp[1, :]
         if obj.power_sharing:
             S = ca.MX.sym("S", 1, m - 1)
-            tot = pp[0, :] + pp[1, :]
             slack_g.append(ca.vec(S - tot))
-            rates.append((coef * S + obj.regen_efficiency * tot).T)
+            rates.append(slack_energy_rate(obj, S, tot).T)
         else:
             S = ca.MX.sym("S", 2, m - 1)
             slack_g.append(ca.vec(S - pp))
-            rates.append((coef * (S[0, :] + S[1, :]) + obj.regen_efficiency *
-                          (pp[0, :] + pp[1, :])).T)
+            rates.append(slack_energy_rate(obj, S[0, :] + S[1, :], tot).T)
         Ss.append(S)
     v_floor = V_FLOOR / Vs
     e_left = rates[0] / ca.fmax(V[:-1] / Vs, v_floor)
