@@ -49,7 +49,7 @@ import casadi as ca
 import numpy as np
 
 from .._sym import smooth_pos
-from ..limits import limit_terms
+from ..limits import limit_terms, slack_energy_rate
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
 from ..models.terramechanics import sprocket_rim_speed
 from ..result import Refinement
@@ -346,16 +346,15 @@ def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
     if obj.type not in ("energy", "weighted"):
         return None, sym(0)
     Bw = ca.DM(np.kron(np.ones(N), B[1:]))
-    coef = 1.0 / obj.drive_efficiency - obj.regen_efficiency
+    ptot = p_c[0, :] + p_c[1, :]
     if obj.power_sharing:
         S = nlp.variable(1, N * d, 0.0, np.inf)
-        ptot = p_c[0, :] + p_c[1, :]
         nlp.subject_to(S - ptot, 0.0, np.inf)
-        rate = coef * S + obj.regen_efficiency * ptot
+        rate = slack_energy_rate(obj, S, ptot)
     else:
         S = nlp.variable(2, N * d, 0.0, np.inf)
         nlp.subject_to(S - p_c, 0.0, np.inf)
-        rate = coef * (S[0, :] + S[1, :]) + obj.regen_efficiency * (p_c[0, :] + p_c[1, :])
+        rate = slack_energy_rate(obj, S[0, :] + S[1, :], ptot)
     return S, h * ca.mtimes(rate, Bw) * rate_scale
 
 
