@@ -295,3 +295,18 @@ def test_the_slack_energy_rate_at_exact_slacks_is_the_energy_rate(sharing):
     pl, pr = np.array([3e3, -2e3, 1e3, -4e3]), np.array([-1e3, 5e3, 2e3, -1e3])
     s = np.maximum(pl + pr, 0) if sharing else np.maximum(pl, 0) + np.maximum(pr, 0)
     np.testing.assert_allclose(slack_energy_rate(obj, s, pl + pr), energy_rate(obj, pl, pr))
+
+
+def test_one_model_function_and_one_speed_floor_serve_the_passes_and_the_nlp():
+    from trackopt.models.steady_state import OUTPUT_NAMES, steady_state
+    from trackopt.solvers import drive, drive_limits, drive_nlp
+
+    p = _problem(10.0)
+    out = np.asarray(drive_limits.model_function(p)(0.17, 0.6, 0.05, 2.25, 0.3)).ravel()
+    ref = steady_state(VEH, SAND, slope=0.17, heading=0.6, speed=1.5, curvature=0.05, accel=0.3)
+    for name in ("power_left", "power_right"):
+        assert out[OUTPUT_NAMES.index(name)] == pytest.approx(float(getattr(ref, name)), rel=1e-9)
+    pw = np.asarray(drive_nlp._power_function(p)(0.17, 0.6, 0.05, 2.25, 0.3)).ravel()
+    np.testing.assert_allclose(pw, [out[OUTPUT_NAMES.index("power_left")],
+                                    out[OUTPUT_NAMES.index("power_right")]], rtol=1e-12)
+    assert drive_nlp.V_FLOOR is drive_limits.V_FLOOR is drive.V_FLOOR

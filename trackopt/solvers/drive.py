@@ -61,7 +61,7 @@ import numpy as np
 from ..limits import LIMIT_TEXT, energy_rate, geometry_margins, worst
 from ..models.steady_state import OUTPUT_NAMES
 from ..result import Result
-from .drive_limits import Key as _Key, limit_function
+from .drive_limits import V_FLOOR, Key as _Key, limit_function
 from .postprocess import evaluate_trajectory
 
 #: Speed levels per point of the first table (equally spaced in V from 0 to the cap).
@@ -1025,15 +1025,11 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
                        binding_limit=binding)
 
 
-#: Speed below which a point's energy per metre is not used (the interval's other end is), m/s.
-ENERGY_SPEED_FLOOR = 0.01
-
-
 def path_energy(problem, traj, geom, a):
     """Cumulative energy (J) along a profile: the objective's drive-model rate (``energy_rate``)
     per metre, rate / V, at both ends of every interval, each evaluated with that interval's
     own acceleration a_i, averaged and times the interval's length (a point's sampled power
-    would miss a hard acceleration off a slow point; a point slower than ENERGY_SPEED_FLOOR
+    would miss a hard acceleration off a slow point; a point slower than V_FLOOR
     gives its interval the other end's value). ``traj`` holds the model at (b_i, a_i)."""
     m = len(traj["speed"])
     if m < 2:
@@ -1043,7 +1039,7 @@ def path_energy(problem, traj, geom, a):
                                traj["yaw"][1:], v[1:], traj["curvature"][1:], np.asarray(a)[:-1])
     r_left = energy_rate(problem.objective, traj["power_left"][:-1], traj["power_right"][:-1])
     r_right = energy_rate(problem.objective, ends["power_left"], ends["power_right"])
-    floor = ENERGY_SPEED_FLOOR
+    floor = V_FLOOR
     with np.errstate(divide="ignore", invalid="ignore"):
         e_left = np.where(v[:-1] >= floor, r_left / np.maximum(v[:-1], floor), np.nan)
         e_right = np.where(v[1:] >= floor, r_right / np.maximum(v[1:], floor), np.nan)

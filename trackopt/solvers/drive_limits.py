@@ -14,7 +14,27 @@ from ..models.steady_state import OUTPUT_NAMES, steady_state_function
 
 #: b below which the model sees V = 1e-6 m/s (b floored: finite derivatives at standstill).
 B_FLOOR = 1e-12
+#: Lowest speed, m/s, of a point after the first in the energy NLP (keeps each dt finite), and
+#: below which a point's energy per metre is not used (its interval's other end is).
+V_FLOOR = 0.01
 _OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+
+
+@functools.lru_cache(maxsize=16)
+def _model_function_cached(problem_key):
+    problem = problem_key.problem
+    syms = [ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a")]
+    slope, psi, kappa, b, a = syms
+    res = steady_state_function(problem.vehicle, problem.soil)(slope, psi,
+                                                               ca.sqrt(ca.fmax(b, B_FLOOR)), kappa, a)
+    return ca.Function("drive_model", syms, [ca.vertcat(*res)],
+                       ["slope", "heading", "curvature", "b", "a"], ["outputs"])
+
+
+def model_function(problem):
+    """casadi.Function (slope, heading, curvature, b, a) -> the quasi-steady model's outputs
+    (``OUTPUT_NAMES``, one column) at V = sqrt(max(b, B_FLOOR)): the one model evaluation of a fixed path."""
+    return _model_function_cached(Key(problem))
 
 
 @functools.lru_cache(maxsize=16)
@@ -22,9 +42,7 @@ def _limit_function_cached(problem_key):
     problem = problem_key.problem
     syms = [ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a")]
     slope, psi, kappa, b, a = syms
-    V = ca.sqrt(ca.fmax(b, B_FLOOR))
-    model = steady_state_function(problem.vehicle, problem.soil)
-    res = model(slope, psi, V, kappa, a)
+    res = model_function(problem)(*syms)
     out = {n: res[i] for n, i in _OUT.items()}
     terms = limit_terms(problem, out, slope)
     g = ca.vertcat(*[e for _, e in terms])

@@ -23,19 +23,16 @@ import casadi as ca
 import numpy as np
 
 from ..limits import slack_energy_rate
-from ..models.steady_state import OUTPUT_NAMES, steady_state_function
-from .drive_limits import B_FLOOR, limit_function
+from ..models.steady_state import OUTPUT_NAMES
+from .drive_limits import V_FLOOR, limit_function, model_function
 
-#: Lowest speed after the first point, m/s (keeps each dt finite).
-V_FLOOR = 0.01
 _OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
 
 def _power_function(problem):
+    """(slope, heading, curvature, b, a) -> [P_left, P_right] of ``drive_limits.model_function``."""
     syms = [ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a")]
-    slope, psi, kappa, b, a = syms
-    res = steady_state_function(problem.vehicle, problem.soil)(slope, psi, ca.sqrt(ca.fmax(b, B_FLOOR)),
-                                                               kappa, a)
+    res = model_function(problem)(*syms)
     return ca.Function("drive_power", syms, [ca.vertcat(res[_OUT["power_left"]],
                                                         res[_OUT["power_right"]])])
 
