@@ -310,3 +310,18 @@ def test_one_model_function_and_one_speed_floor_serve_the_passes_and_the_nlp():
     np.testing.assert_allclose(pw, [out[OUTPUT_NAMES.index("power_left")],
                                     out[OUTPUT_NAMES.index("power_right")]], rtol=1e-12)
     assert drive_nlp.V_FLOOR is drive_limits.V_FLOOR is drive.V_FLOOR
+
+
+def test_the_named_limits_come_from_the_same_roots_as_the_bounds():
+    """``terms_function`` (what the messages use) and ``bounds_function`` (what the passes use)
+    agree: the tightest upper and lower roots are the bounds."""
+    from trackopt.solvers.drive import bounds_function, terms_function
+
+    p = _problem(12.0, max_power=60e3, max_speed=3.0)
+    for b in (0.0, 1.0, 4.0, 9.0):
+        lo, hi, stat = np.asarray(bounds_function(p)(0.2, 0.7, 0.03, b)).ravel()
+        root, kind, g0 = (np.asarray(v).ravel() for v in terms_function(p)(0.2, 0.7, 0.03, b))
+        A = p.limits.max_accel
+        assert hi == pytest.approx(min([A] + list(root[kind < 0])), abs=1e-12)
+        assert lo == pytest.approx(max([-A] + list(root[kind > 0])), abs=1e-12)
+        assert stat == pytest.approx(min(g0[kind == 0]), abs=1e-12)

@@ -68,8 +68,6 @@ from .postprocess import evaluate_trajectory
 LEVELS = 9
 #: Relative half-width of the band of the second table around the first profile (in V).
 BAND = 0.02
-#: Tolerance of a limit at a root, per weight.
-ROOT_TOL = 1e-9
 #: Newton steps per bound that is not affine in a (a fixed number, no tolerance test).
 NEWTON_STEPS = 3
 #: Most negative margin (per weight) of the final profile that is still "optimal"; below it the
@@ -108,7 +106,7 @@ def _text(name):
 # the limits at a point, from the model
 # ----------------------------------------------------------------------------------------------
 @functools.lru_cache(maxsize=16)
-def _bounds_function_cached(problem_key):
+def _bounds_functions_cached(problem_key):
     problem = problem_key.problem
     f, _ = limit_function(problem)
     slope, psi, kappa, b, a = (ca.SX.sym(n) for n in ("slope", "heading", "curvature", "b", "a"))
@@ -119,38 +117,50 @@ def _bounds_function_cached(problem_key):
     def newton_step(r, gk, dk):
         return r - gk / ca.if_else(ca.fabs(dk) > 1e-12, dk, 1e-12)
 
-    # the terms without a, the affine ones (one step from a = 0 is their root) and the others
+    def sign(d):
+        return ca.if_else(d < -1e-12, -1.0, ca.if_else(d > 1e-12, 1.0, 0.0))
+
+    # per term: its root in a, its kind (-1 an upper bound on a, +1 a lower one, 0 no a in it,
+    # or no slope in a there) and its value at a = 0; the terms without a, the affine ones (one
+    # step from a = 0 is their root) and the others
+    n_terms = g.shape[0]
+    roots, kinds, g0 = [ca.SX(0.0)] * n_terms, [ca.SX(0.0)] * n_terms, [None] * n_terms
     stat, a_hi, a_lo, curved = ca.inf, A, -A, []
-    for j in range(g.shape[0]):
+    for j in range(n_terms):
         gj = g[j]
+        g0[j] = ca.substitute(gj, a, 0.0)
         if not ca.depends_on(gj, a):             # side slide, roll-over: no acceleration in it
             stat = ca.fmin(stat, gj)
             continue
         dj = ca.jacobian(gj, a)
         if ca.depends_on(dj, a):                 # not affine in a (the power limit): below
-            curved.append((gj, dj))
+            curved.append((j, gj, dj))
             continue
         d0 = ca.substitute(dj, a, 0.0)
-        r = ca.fmin(ca.fmax(newton_step(0.0, ca.substitute(gj, a, 0.0), d0), -big), big)
+        r = ca.fmin(ca.fmax(newton_step(0.0, g0[j], d0), -big), big)
+        roots[j], kinds[j] = r, sign(d0)
         a_hi = ca.if_else(d0 < 0, ca.fmin(a_hi, r), a_hi)
         a_lo = ca.if_else(d0 > 0, ca.fmax(a_lo, r), a_lo)
     # Newton for the others, each iterate kept inside the affine bounds and the box [a_lo, a_hi]
     # (beyond them its root does not matter, and the model leaves its range: slip -> 1 past
     # Fmax): from the tangent at a = 0 a concave decreasing limit is approached from the right
     hi_aff, lo_aff = a_hi, a_lo
-    for gj, dj in curved:
-        r = ca.fmin(ca.fmax(newton_step(0.0, ca.substitute(gj, a, 0.0), ca.substitute(dj, a, 0.0)),
-                            lo_aff), hi_aff)
+    for j, gj, dj in curved:
+        r = ca.fmin(ca.fmax(newton_step(0.0, g0[j], ca.substitute(dj, a, 0.0)), lo_aff), hi_aff)
         d_r = ca.substitute(dj, a, r)
         for _ in range(NEWTON_STEPS):
             gk, d_r = ca.substitute(gj, a, r), ca.substitute(dj, a, r)
             r = ca.fmin(ca.fmax(newton_step(r, gk, d_r), lo_aff), hi_aff)
+        roots[j], kinds[j] = r, sign(d_r)
         a_hi = ca.if_else(d_r < 0, ca.fmin(a_hi, r), a_hi)
         a_lo = ca.if_else(d_r > 0, ca.fmax(a_lo, r), a_lo)
     # common subexpressions eliminated: the Newton steps' values and derivatives share the model
-    return ca.Function("drive_bounds", [slope, psi, kappa, b],
-                       [ca.vertcat(a_lo, a_hi, stat)], ["slope", "heading", "curvature", "b"],
-                       ["bounds"], {"cse": True})
+    ins, names = [slope, psi, kappa, b], ["slope", "heading", "curvature", "b"]
+    fb = ca.Function("drive_bounds", ins, [ca.vertcat(a_lo, a_hi, stat)], names, ["bounds"],
+                     {"cse": True})
+    ft = ca.Function("drive_terms", ins, [ca.vertcat(*roots), ca.vertcat(*kinds), ca.vertcat(*g0)],
+                     names, ["root", "kind", "g0"], {"cse": True})
+    return fb, ft
 
 
 def bounds_function(problem):
@@ -158,7 +168,15 @@ def bounds_function(problem):
     acceleration interval every limit term leaves at one point and speed b = V^2 (module doc:
     an affine term's root in one step, CasADi telling which terms are affine in a; Newton steps
     for the others), and the smallest margin of the terms without a (unclipped by the box)."""
-    return _bounds_function_cached(_Key(problem))
+    return _bounds_functions_cached(_Key(problem))[0]
+
+
+def terms_function(problem):
+    """casadi.Function (slope, heading, curvature, b) -> (root, kind, g0), one row per limit term
+    (``limit_function``'s names): the same roots in a as ``bounds_function`` (a root that is not
+    affine in a is kept inside the affine terms' bounds), kind -1 for an upper bound on a, +1 a
+    lower one, 0 a term without a, and the term's value at a = 0."""
+    return _bounds_functions_cached(_Key(problem))[1]
 
 
 _MAPS: dict = {}
@@ -175,92 +193,33 @@ def _mapped(f, n):
     return fm[1]
 
 
-class _Evaluator:
-    """Vectorised evaluation of the limit terms at points (slope, heading, curvature) repeated
-    over levels."""
-
-    def __init__(self, problem, geom_slope, geom_heading, geom_curv):
-        self.f, self.names = limit_function(problem)
-        self.slope, self.psi, self.kappa = geom_slope, geom_heading, geom_curv
-        self._maps = {}
-
-    def __call__(self, idx, b, a):
-        n = len(idx)
-        if n == 0:
-            m = len(self.names)
-            return np.zeros((m, 0)), np.zeros((m, 0))
-        fm = self._maps.get(n)
-        if fm is None:
-            fm = self._maps[n] = self.f.map(n)
-        g, d = fm(self.slope[idx][None, :], self.psi[idx][None, :], self.kappa[idx][None, :],
-                  np.asarray(b, float)[None, :], np.asarray(a, float)[None, :])
-        return np.asarray(g), np.asarray(d)
-
-
-def _accel_bounds(ev, idx, b, amax_box):
-    """For points ``idx`` at speeds b (arrays): (a_min, a_max, static margin, per-name alone-
-    feasibility dict). a bounds are clipped to the box; a_min > a_max means no acceleration fits."""
-    n = len(idx)
-    g, d = ev(idx, b, np.zeros(n))
-    m = g.shape[0]
-    up = d < -1e-12          # g decreases with a: an upper bound on a
-    lo = d > 1e-12           # a lower bound
-    static = ~(up | lo)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        root = np.where(static, np.nan, -g / np.where(static, 1.0, d))
-    root = np.clip(root, -10 * amax_box, 10 * amax_box)
-    # Newton where a bound is not affine: evaluate each bounding term at its own root
-    for _ in range(NEWTON_STEPS):
-        cand = np.where(static, 0.0, root)
-        bad_any = np.zeros(n, bool)
-        # evaluate all terms at the tightest upper and lower root (the ones that matter)
-        a_hi = np.min(np.where(up, cand, np.inf), axis=0)
-        a_lo = np.max(np.where(lo, cand, -np.inf), axis=0)
-        for a_eval, mask in ((a_hi, up), (a_lo, lo)):
-            fin = np.isfinite(a_eval)
-            if not fin.any():
-                continue
-            sel = np.nonzero(fin)[0]
-            g2, d2 = ev(idx[sel], b[sel], a_eval[sel])
-            # terms of that kind whose value at a_eval is off zero by more than the tolerance and
-            # whose root equals a_eval (the binding one) get a Newton step from there
-            bind = mask[:, sel] & (np.abs(cand[:, sel] - a_eval[sel][None, :]) <= 1e-12 +
-                                   1e-9 * np.abs(a_eval[sel][None, :]))
-            off = bind & (np.abs(g2) > ROOT_TOL) & (np.abs(d2) > 1e-12)
-            if off.any():
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    step = np.where(off, -g2 / np.where(off, d2, 1.0), 0.0)
-                sub = root[:, sel]
-                sub[off] = np.clip(a_eval[sel][None, :].repeat(m, 0)[off] + step[off],
-                                   -10 * amax_box, 10 * amax_box)
-                root[:, sel] = sub
-                bad_any[sel] |= off.any(axis=0)
-        if not bad_any.any():
-            break
-    a_max = np.minimum(np.min(np.where(up, root, np.inf), axis=0), amax_box)
-    a_min = np.maximum(np.max(np.where(lo, root, -np.inf), axis=0), -amax_box)
-    gs = np.where(static, g, np.inf)
-    stat = np.min(gs, axis=0)
-    return a_min, a_max, stat, (g, root, up, lo, static)
-
-
 def _feasibility(a_min, a_max, stat, amax_box):
     """A margin >= 0 where some acceleration satisfies every limit (per cap / per weight)."""
     return np.minimum(stat, (a_max - a_min) / amax_box)
 
 
-def _alone(names, g, root, up, lo, static, amax_box):
+def _terms(solver, idx, b):
+    """(root, kind, g0) arrays (terms x points) of ``terms_function`` at points idx, speeds b."""
+    n = len(idx)
+    g = solver.geom
+    out = _mapped(solver.ft, n)(g.slope[idx][None, :], g.heading[idx][None, :],
+                                g.curvature[idx][None, :], np.asarray(b, float)[None, :])
+    return tuple(np.asarray(o) for o in out)
+
+
+def _alone(names, root, kind, g0, amax_box):
     """Per limit name: True where that limit alone leaves some acceleration (per column)."""
     out = {}
+    up, lo, static = kind < 0, kind > 0, kind == 0
     for name in dict.fromkeys(names):
         rows = [k for k, n in enumerate(names) if n == name]
-        hi = np.full(g.shape[1], amax_box)
-        lw = np.full(g.shape[1], -amax_box)
-        ok = np.ones(g.shape[1], bool)
+        hi = np.full(root.shape[1], amax_box)
+        lw = np.full(root.shape[1], -amax_box)
+        ok = np.ones(root.shape[1], bool)
         for k in rows:
             hi = np.where(up[k], np.minimum(hi, root[k]), hi)
             lw = np.where(lo[k], np.maximum(lw, root[k]), lw)
-            ok &= ~static[k] | (g[k] >= 0)
+            ok &= ~static[k] | (g0[k] >= 0)
         out[name] = ok & (lw <= hi)
     return out
 
@@ -313,9 +272,8 @@ class _Solver:
         lim, veh = problem.limits, problem.vehicle
         self.A = lim.max_accel
         self.bcap = lim.speed_cap(veh) ** 2
-        self.ev = _Evaluator(problem, geom.slope, geom.heading, geom.curvature)
-        self.fb = bounds_function(problem)
-        self._maps = {}
+        self.names = limit_function(problem)[1]
+        self.fb, self.ft = bounds_function(problem), terms_function(problem)
         self.n = len(geom.s)
         self.ds = np.diff(geom.s).tolist()
         self.table = _Table(self.n)
@@ -568,12 +526,10 @@ class _Solver:
 
     def binding(self, i, b, upper=True):
         """(name, a bound) of the limit that bounds the acceleration at point i and speed b."""
-        idx = np.array([i])
-        a_min, a_max, _, (_g, root, up, lo, _static) = _accel_bounds(self.ev, idx, np.array([b]),
-                                                                   self.A)
-        mask = up[:, 0] if upper else lo[:, 0]
+        root, kind, _ = _terms(self, np.array([i]), np.array([b]))
+        mask = kind[:, 0] < 0 if upper else kind[:, 0] > 0
         if not mask.any():
-            return "accel", float(a_max[0] if upper else a_min[0])
+            return "accel", self.A if upper else -self.A
         r = np.where(mask, root[:, 0], np.inf if upper else -np.inf)
         k = int(np.argmin(r) if upper else np.argmax(r))
         bound = float(r[k])
@@ -581,7 +537,7 @@ class _Solver:
             return "accel", self.A
         if not upper and bound < -self.A:
             return "accel", -self.A
-        return self.ev.names[k], bound
+        return self.names[k], bound
 
 
 def _time_profile(solver, b_lo, b_hi, b_start, b_end, hi):
@@ -883,8 +839,7 @@ def _failing_limit(solver, problem, bad, levels, i0, i1):
     idx = np.arange(i0, i1 + 1)
     ii = np.repeat(idx, len(levels))
     bb = np.tile(levels, len(idx))
-    _, _, _, (g, root, up, lo, static) = _accel_bounds(solver.ev, ii, bb, solver.A)
-    alone = _alone(solver.ev.names, g, root, up, lo, static, solver.A)
+    alone = _alone(solver.names, *_terms(solver, ii, bb), solver.A)
     # a limit that alone fails at every level of some point
     counts = {}
     for name, ok in alone.items():
