@@ -325,3 +325,13 @@ def test_the_named_limits_come_from_the_same_roots_as_the_bounds():
         assert hi == pytest.approx(min([A] + list(root[kind < 0])), abs=1e-12)
         assert lo == pytest.approx(max([-A] + list(root[kind > 0])), abs=1e-12)
         assert stat == pytest.approx(min(g0[kind == 0]), abs=1e-12)
+
+
+def test_smoothing_needs_five_points_and_near_duplicates_are_dropped():
+    with pytest.raises(ValueError, match="path.smoothing = 1 m needs at least 5"):
+        Path.from_points([[0, 0], [10, 0], [20, 5]], smoothing=1.0)
+    # a point 0.1 mm from its neighbour on a 10 m spaced route (a GPS fix repeated with jitter)
+    pts = [[0, 0], [10, 0], [10, 1e-4], [20, 5], [30, 5]]
+    p = Path.from_points(pts)
+    assert p.fit["n_points"] == 4
+    assert p.fit["max_curvature"] < 0.1 and p.fit["max_turn"] < 0.1      # 1.47 1/m kept

@@ -37,6 +37,10 @@ import numpy as np
 from .terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                       stretch_from_gradient)
 
+#: Points closer to the previous kept point than this fraction of the median spacing are dropped.
+DUPLICATE_FRACTION = 1e-3
+#: Fewest points the smoothing spline accepts (scipy's make_smoothing_spline).
+MIN_SMOOTHING_POINTS = 5
 #: Bisection steps at most for the smoothing spline's penalty.
 SMOOTHING_STEPS = 40
 #: Default resampling: one point per metre of planar length, within these bounds.
@@ -51,7 +55,10 @@ def _fit(u, p, smoothing):
     from scipy.interpolate import make_interp_spline, make_smoothing_spline
 
     k = min(3, len(p) - 1)
-    if smoothing == 0.0 or len(p) < 5:
+    if smoothing > 0.0 and len(p) < MIN_SMOOTHING_POINTS:
+        raise ValueError(f"path.smoothing = {smoothing:g} m needs at least {MIN_SMOOTHING_POINTS} "
+                         f"distinct points, got {len(p)}; accepted: smoothing 0 for fewer")
+    if smoothing == 0.0:
         spl = make_interp_spline(u, p, k=k)
         return (lambda s, der: spl(s, der) if der <= k else np.zeros((len(s), 2))), None
 
@@ -86,8 +93,20 @@ def _points_array(points, where="path.points"):
     if not np.all(np.isfinite(p)):
         i = int(np.nonzero(~np.all(np.isfinite(p), axis=1))[0][0])
         raise ValueError(f"{where}[{i}] = {p[i].tolist()} is not finite")
-    # drop repeated points (a GPS track standing still): the chord parameter must increase
-    keep = np.concatenate([[True], np.hypot(*np.diff(p, axis=0).T) > 1e-9])
+    # drop repeated points (a GPS track standing still): the chord parameter must increase, and
+    # a step far below the others (here 1e-3 of the median) makes the interpolating spline ring
+    step = np.hypot(*np.diff(p, axis=0).T)
+    tol = max(1e-9, DUPLICATE_FRACTION * float(np.median(step))) if step.size else 1e-9
+    keep = np.ones(len(p), bool)
+    last = p[0]
+    for i in range(1, len(p)):
+        keep[i] = math.hypot(*(p[i] - last)) > tol
+        if keep[i]:
+            last = p[i]
+    if len(p) > 1 and not keep[-1]:          # keep the last point itself, drop its neighbour
+        j = int(np.nonzero(keep)[0][-1])
+        if j > 0:
+            keep[j], keep[-1] = False, True
     p = p[keep]
     if len(p) < 2:
         raise ValueError(f"{where} needs at least 2 distinct points, got {len(p)}")
