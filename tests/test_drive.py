@@ -335,3 +335,14 @@ def test_smoothing_needs_five_points_and_near_duplicates_are_dropped():
     p = Path.from_points(pts)
     assert p.fit["n_points"] == 4
     assert p.fit["max_curvature"] < 0.1 and p.fit["max_turn"] < 0.1      # 1.47 1/m kept
+
+
+def test_drive_path_passes_crs_to_a_route_file(tmp_path):
+    f = tmp_path / "r.csv"
+    f.write_text("x,y\n0,0\n10,0\n")
+    r = drive_path(_problem(), f, crs="local", n=21)
+    assert r.status == "optimal" and r.geometry.length == pytest.approx(10.0)
+    with pytest.raises(ValueError, match="path.crs = 'nope'"):
+        drive_path(_problem(), f, crs="nope", n=21)
+    with pytest.raises(ValueError, match="route file only"):
+        drive_path(_problem(), [[0, 0], [10, 0]], crs="local")

@@ -59,7 +59,6 @@ import casadi as ca
 import numpy as np
 
 from ..limits import LIMIT_TEXT, energy_rate, geometry_margins, worst
-from ..models.steady_state import OUTPUT_NAMES
 from ..result import Result
 from .drive_limits import V_FLOOR, Key as _Key, limit_function
 from .postprocess import evaluate_trajectory
@@ -95,7 +94,6 @@ PATH_LIMIT_TEXT = {
     "accel": "the acceleration cap (|a| <= limits.max_accel)",
     "controllable": "the braking and driving limits along the path",
 }
-_OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
 
 
 def _text(name):
@@ -626,7 +624,7 @@ def _as_path(path, **kw):
     if isinstance(path, (str, bytes)) or hasattr(path, "__fspath__"):
         from ..io.routes import read_route
 
-        pts, label = read_route(path, **{k: v for k, v in kw.items() if k == "terrain"})
+        pts, label = read_route(path, terrain=kw.get("terrain"), crs=kw.get("crs"))
         return Path.from_points(pts, smoothing=kw.get("smoothing") or 0.0, n=kw.get("n"),
                                 step=kw.get("step"), source=label)
     return Path.from_points(path, smoothing=kw.get("smoothing") or 0.0, n=kw.get("n"),
@@ -634,7 +632,7 @@ def _as_path(path, **kw):
 
 
 def drive_path(problem_or_parts, path, objective=None, *, n=None, step=None, smoothing=None,
-               start_speed=None, end_speed=None, time_weight=None):
+               crs=None, start_speed=None, end_speed=None, time_weight=None):
     """The fastest (``objective="time"``), cheapest (``"energy"``) or best weighted
     (``"weighted"``, E + time_weight T) speed profile along a fixed path; a ``DriveResult``.
 
@@ -647,6 +645,8 @@ def drive_path(problem_or_parts, path, objective=None, *, n=None, step=None, smo
     objective : "time" | "energy" | "weighted" | None (the problem's).
     n, step, smoothing : resampling and spline smoothing (``Path.from_points``) when ``path`` is
         points or a file.
+    crs : the coordinates of a route file (``trackopt.io.routes.CRS_KINDS``; None: as the file
+        says or implies).
     """
     from ..problem import Objective
     from ..paths import Path
@@ -654,7 +654,9 @@ def drive_path(problem_or_parts, path, objective=None, *, n=None, step=None, smo
     t0 = time.perf_counter()
     terrain = problem_or_parts.terrain if hasattr(problem_or_parts, "terrain") else \
         (problem_or_parts or {}).get("terrain") if isinstance(problem_or_parts, dict) else None
-    pth = _as_path(path, n=n, step=step, smoothing=smoothing, terrain=terrain)
+    if crs is not None and not (isinstance(path, (str, bytes)) or hasattr(path, "__fspath__")):
+        raise ValueError(f"drive_path: crs = {crs!r} applies to a route file only, not to points")
+    pth = _as_path(path, n=n, step=step, smoothing=smoothing, terrain=terrain, crs=crs)
     if not isinstance(pth, Path):  # pragma: no cover
         raise ValueError("drive_path: path must be a Path, points or a route file")
     problem = _as_problem(problem_or_parts, (pth.x[0], pth.y[0], pth.yaw[0]),
@@ -689,20 +691,6 @@ def _stretch_text(problem, geom, i0, i1):
     geo = (f"{turn} on a {slope:.3g}-degree {side}slope (heading {psi:.0f} deg from the fall line)"
            if slope > 0.5 else f"{turn} on level ground")
     return where, geo
-
-
-def _runs(mask):
-    """(start, end) index pairs of the True runs of a boolean array."""
-    out, start = [], None
-    for i, m in enumerate(mask):
-        if m and start is None:
-            start = i
-        if not m and start is not None:
-            out.append((start, i - 1))
-            start = None
-    if start is not None:
-        out.append((start, len(mask) - 1))
-    return out
 
 
 def _solve(problem, geom, t0, t_geom):
