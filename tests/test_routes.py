@@ -181,3 +181,19 @@ def test_every_bad_geotiff_is_one_line_naming_the_file(tmp_path, capsys, kind, m
     assert main(["drive", str(tmp_path / "p.toml")]) == 2
     err = capsys.readouterr().err.strip()
     assert "bad.tif" in err and len(err.splitlines()) == 1
+
+
+def test_a_geotiff_whose_columns_run_west_is_flipped(tmp_path, utm_tif):
+    """The same ramp stored east to west (a negative x cell size) is the same terrain."""
+    z = _ramp()[:, ::-1]
+    with rasterio.open(tmp_path / "west.tif", "w", driver="GTiff", height=z.shape[0],
+                       width=z.shape[1], count=1, dtype="float32", crs="EPSG:32616",
+                       transform=Affine.translation(700150.0, 4060120.0) @ Affine.scale(-10.0, -10.0)
+                       ) as dst:
+        dst.write(z.astype("float32"), 1)
+    g, ref = ElevationGrid.from_file(tmp_path / "west.tif"), ElevationGrid.from_file(utm_tif)
+    assert g.bounds == ref.bounds
+    for x, y in ((0.0, 0.0), (70.0, 55.0), (130.0, 100.0)):
+        assert g.elevation(x, y) == pytest.approx(ref.elevation(x, y))
+    assert g.gradient(70.0, 55.0)[0] == pytest.approx(0.1)
+    assert g.georef.from_crs(700035.0, 4060025.0)[0] == pytest.approx(30.0)

@@ -101,13 +101,15 @@ def read_geotiff(path):
         k = int(np.isnan(z).sum())
         raise ValueError(f"{name}: {k} of {z.size} elevation samples are nodata; fill the voids "
                          "first (gdal_fillnodata)")
-    north_up = tr.e < 0
-    if north_up:
+    if tr.e < 0:            # north-up: row 0 of the file is the north edge
         z = z[::-1]
+    if tr.a < 0:            # columns running east to west
+        z = z[:, ::-1]
     ce, cn = abs(tr.a), abs(tr.e)
-    # the south-west sample's centre in CRS coordinates
-    e0 = bounds.left + 0.5 * ce
-    n0 = bounds.bottom + 0.5 * cn
+    # the south-west sample's centre in CRS coordinates (the bounds' edges as the transform's
+    # signs give them: left > right when the columns run west)
+    e0 = min(bounds.left, bounds.right) + 0.5 * ce
+    n0 = min(bounds.bottom, bounds.top) + 0.5 * cn
     if crs.is_geographic:
         lat_mid = 0.5 * (bounds.bottom + bounds.top)
         geo, dx, dy = Georef.geographic(crs.to_wkt(), e0, n0, ce, cn, lat_mid)
