@@ -747,12 +747,14 @@ def _solve(problem, geom, t0, t_geom):
             extra = ""
             if name == "curvature":
                 k = float(np.max(kap[i0:i1 + 1]))
-                extra = (f" (R = {1 / k:.3g} m; the cap allows R >= {1 / kc:.3g} m: smooth the "
-                         f"route more, path.smoothing)")
                 dyaw = np.abs(np.angle(np.exp(1j * np.diff(geom.yaw[max(i0 - 1, 0):i1 + 2]))))
                 if dyaw.size and dyaw.max() > 0.5 * math.pi:
-                    extra += (f"; the path doubles back there (a cusp: its direction turns by "
-                              f"{math.degrees(float(dyaw.max())):.0f} deg between two grid points)")
+                    extra = (f" (the path doubles back there, a cusp: its direction turns by "
+                             f"{math.degrees(float(dyaw.max())):.0f} deg between two grid points; "
+                             "the vehicle drives forwards only: split the route there)")
+                else:
+                    extra = (f" (R = {1 / k:.3g} m; the cap allows R >= {1 / kc:.3g} m: smooth "
+                             f"the route more, path.smoothing)")
             msg = f"the path breaks {_text(name)} {where}{extra}: {geo}"
         else:
             msg = (f"{_text(name)} fails at every speed searched {where} (0 to "
