@@ -33,7 +33,9 @@ import casadi as ca
 import numpy as np
 
 import trackopt
-import trackopt.solvers.transient_collocation as tc
+import trackopt.solvers.transient as tc
+from trackopt.solvers.collocation import LENGTH_SCALE
+from trackopt.solvers.transient import TransientCollocation
 from trackopt.models.transient import OUTPUT_NAMES, transient_outputs_function
 from trackopt.solvers.guess import default_guess
 
@@ -52,7 +54,7 @@ def _problem(intervals, nodes=None):
 
 def _solve(p, **kw):
     t0 = time.perf_counter()
-    r = tc.TransientCollocation(**kw).solve(p, default_guess(p))
+    r = TransientCollocation(**kw).solve(p, default_guess(p))
     return r, time.perf_counter() - t0
 
 
@@ -112,7 +114,7 @@ def bench_quadrature(quick):
         zs, ws = ca.SX.sym("z", 8), ca.SX.sym("w", 2)
         jf = ca.Function("jf", [zs, ws], [ca.jacobian(ca.vertcat(*point(zs, ws)),
                                                       ca.vertcat(zs, ws))])
-        Z = np.vstack([X[:2] / tc.LENGTH_SCALE, X[2:3], X[3:5] / p.limits.speed_cap(p.vehicle),
+        Z = np.vstack([X[:2] / LENGTH_SCALE, X[2:3], X[3:5] / p.limits.speed_cap(p.vehicle),
                        X[5:6] / (p.limits.speed_cap(p.vehicle) * p.limits.curvature_cap(p.vehicle)),
                        X[6:8] * p.vehicle.sprocket_radius / p.limits.speed_cap(p.vehicle)])
         tj = _timeit(jf.map(n), Z, np.zeros((2, n))) / n
@@ -146,11 +148,7 @@ def bench_jacobian():
                                          g0.accel)
     res = {}
     for custom in (False, True):
-        tc.CUSTOM_JACOBIAN = custom
-        try:
-            nlp, *_ = tc.transcribe(p, states, 50, 3)
-        finally:
-            tc.CUSTOM_JACOBIAN = True
+        nlp, *_ = TransientCollocation(custom_jacobian=custom).transcribe(p, states, 50, 3)
         w, _, _, x0, g, _, _ = nlp.arrays()
         jg = ca.Function("jg", [w], [ca.jacobian(g, w)])
         res[custom] = (_timeit(jg, x0), jg(x0))
@@ -163,21 +161,11 @@ def bench_jacobian():
 
 def _variant(name, N):
     """Run one configuration of table 3; returns the printed fields."""
-    old = (tc.CUSTOM_JACOBIAN, tc.MAP_MODE, tc.MAP_THREADS)
-    kw = {}
-    if name == "default map AD":
-        tc.CUSTOM_JACOBIAN = False
-    elif name == "2 map threads":
-        tc.MAP_MODE, tc.MAP_THREADS = "thread", 2
-    elif name == "exact Hessian":
-        kw = dict(ipopt=(("hessian_approximation", "exact"),))
-    elif name == "QS on N/2":
-        kw = dict(warm_intervals=N // 2)
-    try:
-        r, wall = _solve(_problem(N), **kw)
-    finally:
-        tc.CUSTOM_JACOBIAN, tc.MAP_MODE, tc.MAP_THREADS = old
-    return r, wall
+    kw = {"default map AD": dict(custom_jacobian=False),
+          "2 map threads": dict(map_mode="thread", map_threads=2),
+          "exact Hessian": dict(hessian="exact"),
+          "QS on N/2": dict(warm_intervals=N // 2)}.get(name, {})
+    return _solve(_problem(N), **kw)
 
 
 def bench_uturn(intervals, quick):

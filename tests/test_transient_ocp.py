@@ -73,20 +73,16 @@ def test_mapped_point_jacobian_is_casadis_own():
     equals CasADi's AD of the plain map, entry by entry (same sparsity, 1e-12 relative)."""
     import casadi as ca
 
-    import trackopt.solvers.transient_collocation as tc
     from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient import states_from_quasi_steady
 
     p = _uturn_problem(speed=1.5, intervals=4)
     g0 = default_guess(p)
-    states = tc.states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
-                                         g0.accel)
+    states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
+                                      g0.accel)
     jac = {}
     for custom in (True, False):
-        old, tc.CUSTOM_JACOBIAN = tc.CUSTOM_JACOBIAN, custom
-        try:
-            nlp, *_ = tc.transcribe(p, states, 4, 3)
-        finally:
-            tc.CUSTOM_JACOBIAN = old
+        nlp, *_ = TransientCollocation(custom_jacobian=custom).transcribe(p, states, 4, 3)
         w, _, _, x0, g, _, _ = nlp.arrays()
         x0 = x0 + 1e-2 * np.random.default_rng(0).standard_normal(x0.shape)
         jac[custom] = ca.Function("jg", [w], [ca.jacobian(g, w)])(x0)
@@ -100,21 +96,19 @@ def test_mapped_point_jacobian_is_casadis_own():
 def test_objective_scaling_makes_the_warm_start_objective_one(J0, expected):
     import casadi as ca
 
-    from trackopt.solvers.transient_collocation import objective_scaling
+    from trackopt.solvers.transient import objective_scaling
 
     w = ca.MX.sym("w", 2)
     assert objective_scaling(J0 * (w[0] + w[1]), w, np.array([0.5, 0.5])) == pytest.approx(expected)
 
 
 @pytest.mark.slow
-def test_stalled_lbfgs_restarts_with_the_exact_hessian(monkeypatch):
-    """When L-BFGS has not converged after LBFGS_ITERATIONS, the solve restarts with the exact
+def test_stalled_lbfgs_restarts_with_the_exact_hessian():
+    """When L-BFGS has not converged after ``lbfgs_iterations``, the solve restarts with the exact
     Hessian and says so (forced here with a cap of 3 iterations on a small problem)."""
-    import trackopt.solvers.transient_collocation as tc
-
-    monkeypatch.setattr(tc, "LBFGS_ITERATIONS", 3)
     p = _gentle_problem().with_options(intervals=6)
-    r = tc.TransientCollocation(warm_start=False).solve(p)
+    r = TransientCollocation(warm_start=False, hessian="limited-memory",
+                             lbfgs_iterations=3).solve(p)
     assert r.status == "optimal", r.message
     assert r.stats["hessian"].startswith("limited-memory (3 iterations") and \
         r.stats["hessian"].endswith("then exact")
@@ -130,8 +124,8 @@ def _equilibria(soil, slope_deg, yaw, radii, speed=1.0):
     result, Newton residuals)."""
     from trackopt.models.transient import OUTPUT_NAMES
     from trackopt.solvers.feasibility import evaluate_states
-    from trackopt.solvers.transient_collocation import (_outputs, states_from_quasi_steady,
-                                                        steady_states)
+    from trackopt.solvers.transient import states_from_quasi_steady, steady_states
+    from trackopt.solvers.transient.model import outputs as _outputs
 
     p = Problem(trackopt.vehicles["tang2017"], trackopt.soils[soil],
                 Plane(math.radians(slope_deg)), Pose(0.0, 0.0, yaw, speed), Goal(40.0, 0.0),
@@ -227,18 +221,18 @@ def test_gentle_manoeuvre_transient_approaches_quasi_steady(gentle):
     slip 1 deg."""
     assert gentle.status == "optimal", gentle.message
     qs = gentle.stats["quasi_steady"]
-    assert qs.status == "optimal", qs.message
-    tq, tt = qs.trajectory, gentle.trajectory
+    assert qs["status"] == "optimal", qs["message"]
+    tq, tt = qs["trajectory"], gentle.trajectory
     ys = np.linspace(1.0, 29.0, 60)
     dx = np.abs(np.interp(ys, tt["y"], tt["x"]) - np.interp(ys, tq["y"], tq["x"]))
     assert dx.max() < 0.1, dx.max()
-    assert abs(gentle.energy / qs.energy - 1.0) < 0.01, (gentle.energy, qs.energy)
+    assert abs(gentle.energy / qs["energy"] - 1.0) < 0.01, (gentle.energy, qs["energy"])
     p = gentle.problem
     dz = p.terrain.elevation(p.goal.x, p.goal.y) - p.terrain.elevation(p.start.x, p.start.y)
     grade = p.vehicle.weight * float(dz)
-    assert abs((gentle.energy - grade) / (qs.energy - grade) - 1.0) < 0.15, \
-        (gentle.energy - grade, qs.energy - grade)
-    assert abs(gentle.duration / qs.duration - 1.0) < 0.03, (gentle.duration, qs.duration)
+    assert abs((gentle.energy - grade) / (qs["energy"] - grade) - 1.0) < 0.15, \
+        (gentle.energy - grade, qs["energy"] - grade)
+    assert abs(gentle.duration / qs["duration"] - 1.0) < 0.03, (gentle.duration, qs["duration"])
     assert np.degrees(np.abs(tt["side_slip"]).max()) < 1.0
 
 

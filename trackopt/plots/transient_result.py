@@ -41,9 +41,10 @@ def plot_transient_result(result, path=None):
     vdir = yaw + tr["side_slip"][::step]
     ax.quiver(x[::step], y[::step], np.cos(vdir), np.sin(vdir), angles="xy", scale=22,
               width=0.003, color="C1", zorder=4, label="velocity")
-    qs = result.stats.get("quasi_steady")
-    if qs is not None and getattr(qs, "status", "") == "optimal":
-        ax.plot(qs.trajectory["x"], qs.trajectory["y"], "--", color="0.4", lw=1,
+    qs = result.stats.get("quasi_steady")   # plain data: status, trajectory, ...
+    qs_tr = qs.get("trajectory") if isinstance(qs, dict) and qs.get("status") == "optimal" else None
+    if qs_tr is not None:
+        ax.plot(qs_tr["x"], qs_tr["y"], "--", color="0.4", lw=1,
                 label="quasi-steady warm start")
     if prob is not None:
         ax.plot([prob.start.x], [prob.start.y], "go", ms=8, label="start")
@@ -93,10 +94,10 @@ def plot_transient_result(result, path=None):
     ax = axes[1, 1]
     ax.plot(t, tr["omega_sL"], "C0-", label="omega_sL")
     ax.plot(t, tr["omega_sR"], "C3-", label="omega_sR")
-    if qs is not None and getattr(qs, "status", "") == "optimal":
-        from ..solvers.transient_collocation import states_from_quasi_steady
+    if qs_tr is not None:
+        from ..solvers.transient import states_from_quasi_steady
 
-        q = qs.trajectory
+        q = qs_tr
         st = states_from_quasi_steady(prob, q["t"], q["x"], q["y"], q["yaw"], q["speed"],
                                       q["curvature"], q["accel"])
         ax.plot(st["t"], st["omega_sL"], "C0--", lw=0.8, label="quasi-steady L")

@@ -1,0 +1,360 @@
+"""Radau direct collocation of the traverse OCP with the transient 3-DOF dynamics.
+
+``TransientCollocation(intervals=..., degree=...)`` is the transcription ``trackopt.solve`` picks
+for a problem whose ``[model]`` table says ``type = "transient"``; the problem is the same
+``Problem`` as for the quasi-steady OCP, only the dynamics and the limits change (``model``).
+Its fields are the tuning of the transcription (Hessian, derivatives, warm start, the
+steady-turn check), each with its measured default.
+
+Radau collocation of degree d with the tables, the NLP builder and the position scale of the
+quasi-steady transcription (``trackopt.solvers.collocation``). Every limit holds at every
+collocation point and at each interval's start node; the yaw change per interval is bounded by
+``limits.max_heading_step``; the result is re-checked on a 5x finer grid (``result``). Free
+final time T; the controls (rim accelerations) constant over each interval.
+
+The start is a steady state: (x, y, yaw), u = start.speed and omega = 0; v and the sprocket
+speeds free but the accelerations u', v', omega' zero there (the sprocket speeds and the crab
+angle that hold the start come out of the NLP). At the goal, (x, y) and, when given, yaw and
+u = goal.speed.
+
+Objectives as in the quasi-steady OCP: energy of the sprocket powers P = thrust * r omega_s with
+the exact slacks S >= P, S >= 0 at every collocation point, integrated with the Radau
+quadrature; time; weighted. The same small ``time_regularisation`` and ``smoothness`` (on the rim
+accelerations) terms.
+
+Before the NLP, the quasi-steady optimum (``warm_start``) is checked for steady turns the
+transient model cannot hold (``steady_check``): such a problem is answered "infeasible" in
+seconds, with what that check proves.
+
+Where the two models differ (measured with ``steady_states``, see tests/test_transient_ocp.py):
+on Tang's sand the steering couples agree within 4 % (flat) and 8 % (fall line of 10 deg) for
+radii of 30-500 m; across a slope the transient model needs a thrust couple to drive straight
+(the lateral shear grows towards the rear of the patch and turns the nose downhill: 0.044 G at
+1 m/s across 5 degrees), which the quasi-steady model lacks; on heavy clay its steering couple
+saturates at small yaw rates (0.4 G at R = 300 m, 1.1 G at 30 m, against 0.04 G and 0.26 G on
+Tang's sand) and on dry sand it is 2-4x the quasi-steady one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, add_energy_slacks,
+                           add_obstacle_steps, radau_tables, run_ipopt)
+from .mapped import mapped_point
+from .model import model_nodes, point_function, scales
+from .result import build_transient_result, evaluate_transient
+from .steady_check import check_steady_turns
+from .warm_start import quasi_steady_warm_start, states_from_quasi_steady
+
+#: IPOPT return statuses after which an L-BFGS solve is restarted with the exact Hessian.
+FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
+                     "Error_In_Step_Computation")
+#: Range of IPOPT's objective scaling factor (``objective_scaling``).
+OBJ_SCALING_RANGE = (1e-2, 1e4)
+HESSIANS = ("limited-memory", "exact")
+MAP_MODES = ("serial", "thread")
+
+
+def _sample(states, tq):
+    """Linear interpolation of the guess states at physical times tq."""
+    t = states["t"]
+    return {k: np.interp(tq, t, np.asarray(v, float) + 0.0 * t) for k, v in states.items() if k != "t"}
+
+
+def objective_scaling(J, w, w0) -> float:
+    """IPOPT ``obj_scaling_factor`` that makes the objective about one at the warm start.
+
+    The energy objective per G * 100 m is ~1e-3 to 1e-1 (85 kJ of a 20 t vehicle: 0.004), tiny
+    beside constraint residuals of order one: L-BFGS then needed > 1000 iterations on the
+    lane changes (measured: the flat lane change at 20 intervals converges in 63 iterations
+    with the factor, none in 1000 without; the same optimum as the exact Hessian to 3e-4). A
+    uniform factor keeps the documented relative weights of the regularising terms."""
+    J0 = abs(float(ca.Function("J0", [w], [J])(w0)))
+    lo, hi = OBJ_SCALING_RANGE
+    return float(min(max(1.0 / max(J0, 1e-12), lo), hi))
+
+
+@dataclass(frozen=True)
+class TransientCollocation:
+    """Radau direct collocation of the transient OCP (module docstring).
+
+    ``intervals`` and ``degree`` default to the problem's solver options; ``ipopt`` adds or
+    overrides IPOPT options; ``warm_start`` solves the quasi-steady OCP first (on
+    ``warm_intervals`` intervals, default the same N) and starts from it; ``expand`` builds the
+    NLP as one SX graph (4x faster Jacobians but 1.5 GB and 23 s of build at 20 intervals: off;
+    the MX graph maps the one SX point Function over the points).
+
+    Tuning (measured defaults):
+
+    * ``hessian``: IPOPT's Hessian, "limited-memory" (L-BFGS) or "exact". Measured on the U-turn
+      at 20 intervals: the same 52-54 iterations as the exact Hessian, whose evaluation took 60 %
+      of the solve time.
+    * ``lbfgs_iterations``: L-BFGS iterations after which a solve that has not converged
+      (``FALLBACK_STATUSES``) restarts from the warm start with the exact Hessian for the rest of
+      the iteration cap. Measured: the U-turn converges in 48-57 L-BFGS iterations, the
+      fall-line lane change in 73; the flat lane change (brake-steer optimum) and the firm-clay
+      turn never do (> 1000), and converge with the exact Hessian in 70 and 215 iterations.
+    * ``custom_jacobian``: the mapped point function carries its own SX Jacobian
+      (``mapped.mapped_point``, 3.3x faster constraint Jacobians); False: CasADi's default AD.
+    * ``map_mode``, ``map_threads``: CasADi map parallelisation of the point function.
+    * ``steady_warm_start``: energy and weighted objectives start from the transient model's
+      quasi-equilibrium along the quasi-steady optimum (measured, L-BFGS iterations at 20
+      intervals: flat lane change 48 instead of 105, fall-line lane change 69 instead of 130);
+      never for minimum time, whose optimum is far from equilibrium (the U-turn took 79 / 61
+      iterations at 50 / 100 intervals with it, 44 / 54 without).
+    * ``steady_check``: answer "infeasible" before the NLP when the quasi-steady optimum has turns
+      the transient model cannot hold (``steady_check``).
+    """
+
+    intervals: int | None = None
+    degree: int | None = None
+    ipopt: tuple = ()
+    warm_start: bool = True
+    warm_intervals: int | None = None
+    expand: bool = False
+    hessian: str = "limited-memory"
+    lbfgs_iterations: int = 250
+    custom_jacobian: bool = True
+    map_mode: str = "serial"
+    map_threads: int = 1
+    steady_warm_start: bool = True
+    steady_check: bool = True
+
+    def __post_init__(self):
+        for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5),
+                             ("lbfgs_iterations", 1, 100000), ("map_threads", 1, 64)):
+            v = getattr(self, name)
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi):
+                raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
+                                 f"[{lo}, {hi}]")
+        for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
+                     "steady_check"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"TransientCollocation.{name} must be True or False, got "
+                                 f"{getattr(self, name)!r}")
+        for name, accepted in (("hessian", HESSIANS), ("map_mode", MAP_MODES)):
+            if getattr(self, name) not in accepted:
+                raise ValueError(f"TransientCollocation.{name} = {getattr(self, name)!r}; "
+                                 f"accepted: {', '.join(accepted)}")
+
+    # --------------------------------------------------------------------------------------
+    def solve(self, problem, guess=None):
+        """Transcribe and solve; returns a ``trackopt.Result`` (``Result.stats['warm_start']``
+        holds the quasi-steady solve's statistics, ``stats['quasi_steady']`` its status,
+        message, energy, duration and trajectory)."""
+        from ..guess import default_guess
+
+        if problem.model.type != "transient":
+            problem = problem.replace(model=dataclasses.replace(problem.model, type="transient"))
+        if guess is None:
+            guess = default_guess(problem)
+        N = self.intervals or problem.solver.intervals
+        d = self.degree or problem.solver.degree
+        qs, check = None, None
+        if self.warm_start:
+            states, note, qs = quasi_steady_warm_start(problem, guess, N, d, self.warm_intervals,
+                                                       self.steady_warm_start)
+            if self.steady_check and qs.status == "optimal":
+                check = check_steady_turns(problem, qs)
+        else:
+            states = states_from_quasi_steady(problem, guess.t, guess.x, guess.y, guess.yaw,
+                                              guess.speed, guess.curvature, guess.accel)
+            note = guess.note
+        if check is not None and check.message is not None:
+            result = self._steady_infeasible(problem, check, note, N, d)
+        else:
+            result = self._solve(problem, states, note, N, d)
+        if check is not None:
+            result.stats["steady_check"] = check.stats
+        if qs is not None:
+            result.stats["warm_start"] = dict(status=qs.status, energy=qs.energy,
+                                              duration=qs.duration,
+                                              iterations=qs.stats.get("iterations"),
+                                              solve_time=qs.stats.get("solve_time"),
+                                              build_time=qs.stats.get("build_time"))
+            # plain data (JSON): what the transient plot draws beside the transient optimum
+            result.stats["quasi_steady"] = dict(status=qs.status, message=qs.message,
+                                                energy=qs.energy, duration=qs.duration,
+                                                trajectory=qs.trajectory)
+        return result
+
+    # --------------------------------------------------------------------------------------
+    def _steady_infeasible(self, problem, check, note, N, d):
+        """The "infeasible" Result of the steady-turn check: the trajectory is the transient
+        model's steady turns along the quasi-steady optimum (its margins show the broken limit)."""
+        from ...result import Result
+        from .model import STATES
+
+        sc = scales(problem)
+        point, names = point_function(problem)
+        st = check.states
+        X = np.vstack([np.asarray(st[k], float) for k in STATES])
+        Z = np.vstack([X[0] / sc.L, X[1] / sc.L, X[2], X[3] / sc.Vs, X[4] / sc.Vs, X[5] / sc.Ws,
+                       sc.r * X[6] / sc.Vs, sc.r * X[7] / sc.Vs])
+        tr = evaluate_transient(problem, sc, point, names, st["t"], Z, np.zeros((2, Z.shape[1])))
+        stats = dict(return_status="not solved (steady-turn check)", success=False, iterations=0,
+                     solve_time=0.0, build_time=0.0, intervals=N, degree=d, initial_guess=note,
+                     model="transient", quadrature=tuple(model_nodes(problem)))
+        return Result(status="infeasible", message=check.message, energy=math.nan,
+                      duration=math.nan, trajectory=tr, stats=stats, problem=problem)
+
+    # --------------------------------------------------------------------------------------
+    def transcribe(self, problem, states, N, d, sym=ca.MX):
+        """Build the NLP from a guess ``states`` (dict of arrays over t, SI): returns (nlp
+        builder, symbolic parts, scales, point function, limit names)."""
+        lim, obj = problem.limits, problem.objective
+        sc = scales(problem)
+        tau, C, D, B, _ = radau_tables(d)
+        point, names = point_function(problem)
+        T0 = max(float(states["t"][-1]), 1e-3)
+        st, gl = problem.start, problem.goal
+        c = lim.corridor
+        xlo, xhi = ((c.x_min, c.x_max) if c is not None else (-np.inf, np.inf))
+        ylo, yhi = ((c.y_min, c.y_max) if c is not None else (-np.inf, np.inf))
+        zlb = np.array([xlo / sc.L, ylo / sc.L, -np.inf, 0.0, -1.0, -np.inf, -1.0, -1.0])[:, None]
+        zub = np.array([xhi / sc.L, yhi / sc.L, np.inf, 1.0, 1.0, np.inf, 2.0, 2.0])[:, None]
+
+        nlp = _NLP(sym)
+        lbn, ubn = np.repeat(zlb, N + 1, 1), np.repeat(zub, N + 1, 1)
+        for i, val in ((0, st.x / sc.L), (1, st.y / sc.L), (2, st.yaw), (3, st.speed / sc.Vs),
+                       (5, 0.0)):
+            lbn[i, 0] = ubn[i, 0] = val
+        lbn[0, N] = ubn[0, N] = gl.x / sc.L
+        lbn[1, N] = ubn[1, N] = gl.y / sc.L
+        if gl.speed is not None:
+            lbn[3, N] = ubn[3, N] = gl.speed / sc.Vs
+        yaw_g = np.unwrap(states["yaw"])
+        if gl.yaw is not None:
+            yend = float(yaw_g[-1]) - float(yaw_g[0]) + st.yaw
+            lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
+        Xn = nlp.variable(8, N + 1, lbn, ubn)
+        Xc = nlp.variable(8, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
+        U = nlp.variable(2, N, -1.0, 1.0)
+        tT = nlp.variable(1, 1, 0.02, 50.0)
+        T = T0 * tT
+        h = T / N
+
+        Uc = ca.kron(U, ca.DM.ones(1, d))
+        fmap = mapped_point(point, N * d + N, custom_jacobian=self.custom_jacobian,
+                            mode=self.map_mode, threads=self.map_threads)
+        dz_all, g_all, p_all = fmap(ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U))
+        dz_c = dz_all[:, :N * d]
+        add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
+        nlp.subject_to(g_all, 0.0, np.inf)
+        # a steady start: zero body accelerations at t = 0 (the start node is column N*d of the map)
+        nlp.subject_to(dz_all[3:6, N * d])
+        nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -lim.max_heading_step, lim.max_heading_step)
+        allx = ca.horzcat(Xn, Xc)
+        for o in lim.obstacles:
+            dx = allx[0, :] - o.x / sc.L
+            dy = allx[1, :] - o.y / sc.L
+            nlp.subject_to((dx * dx + dy * dy) / (o.radius / sc.L) ** 2,
+                           (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
+        add_obstacle_steps(nlp, lim, Xn, N, sc.L)
+        S, energy_s = add_energy_slacks(nlp, obj, p_all[:, :N * d], B, N, d, h, sc.Vs / sc.L, sym)
+        dU = U[:, 1:] - U[:, :-1]
+        smooth = problem.solver.smoothness * ca.sumsqr(dU)
+        energy_scale = sc.G * sc.L
+        if obj.type == "energy":
+            J = energy_s + problem.solver.time_regularisation * tT + smooth
+        elif obj.type == "time":
+            J = tT + smooth
+        else:
+            J = energy_s + obj.time_weight * T / energy_scale + smooth
+
+        # initial values from the guess states
+        tn = np.arange(N + 1) / N * T0
+        tc = (np.arange(N)[:, None] + tau[None, 1:]).ravel() / N * T0
+        shift = 2 * math.pi * round((float(yaw_g[0]) - st.yaw) / (2 * math.pi))
+        guess = dict(states, yaw=yaw_g - shift)
+
+        def zs(tq):
+            g = _sample(guess, tq)
+            return np.vstack([g["x"] / sc.L, g["y"] / sc.L, g["yaw"], np.clip(g["u"] / sc.Vs, 0, 1),
+                              g["v"] / sc.Vs, g["omega"] / sc.Ws, sc.r * g["omega_sL"] / sc.Vs,
+                              sc.r * g["omega_sR"] / sc.Vs])
+
+        Z0n, Z0c = zs(tn), zs(tc)
+        rim_n = Z0n[6:8] * sc.Vs
+        U0 = np.clip(np.diff(rim_n, axis=1) / (T0 / N) / sc.ac, -1.0, 1.0)
+        nlp.set_initial(Xn, Z0n)
+        nlp.set_initial(Xc, Z0c)
+        nlp.set_initial(U, U0)
+        nlp.set_initial(tT, 1.0)
+        if S is not None:
+            pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
+            s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
+            nlp.set_initial(S, s0)
+        parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J)
+        return nlp, parts, sc, point, names
+
+    # --------------------------------------------------------------------------------------
+    def _solve(self, problem, states, note, N, d):
+        ipopt_extra = dict(self.ipopt)
+        t_build = time.perf_counter()
+        nlp, parts, sc, point, names = self.transcribe(problem, states, N, d)
+        arrays = nlp.arrays()
+        w, g = arrays[0], arrays[4]
+        keys = {k.split(".")[-1] for k in ipopt_extra}
+        hess = str(ipopt_extra.get("hessian_approximation",
+                                   ipopt_extra.get("ipopt.hessian_approximation", self.hessian)))
+        base = {"expand": self.expand, "ipopt.hessian_approximation": self.hessian}
+        if "obj_scaling_factor" not in keys:
+            base["ipopt.obj_scaling_factor"] = objective_scaling(parts["J"], w, arrays[3])
+        cap = int(ipopt_extra.get("max_iter", ipopt_extra.get("ipopt.max_iter",
+                                                              problem.solver.max_iter)))
+        fallback = self.hessian == "limited-memory" and "hessian_approximation" not in keys \
+            and cap > self.lbfgs_iterations
+        first = ipopt_extra
+        if fallback:
+            first = {k: v for k, v in ipopt_extra.items() if k not in ("max_iter", "ipopt.max_iter")}
+            first["max_iter"] = self.lbfgs_iterations
+        wopt, stats, build_time, solve_time = run_ipopt(
+            "transient_traverse", arrays, parts["J"], problem, first, t_build, base)
+        iterations = int(stats.get("iter_count", -1))
+        hessian = hess
+        timing = {k: float(v) for k, v in stats.items() if k.startswith("t_wall_")}
+        if fallback and str(stats.get("return_status")) in FALLBACK_STATUSES:
+            # L-BFGS stalled: the exact Hessian, from the same warm start
+            first_status = str(stats.get("return_status"))
+            t1 = time.perf_counter()
+            rest = {k: v for k, v in ipopt_extra.items()
+                    if k not in ("max_iter", "ipopt.max_iter", "hessian_approximation",
+                                 "ipopt.hessian_approximation")}
+            rest["max_iter"] = max(cap - iterations, 1)
+            wopt, stats, b2, s2 = run_ipopt(
+                "transient_traverse_exact", arrays, parts["J"], problem, rest, t1,
+                dict(base, **{"ipopt.hessian_approximation": "exact"}))
+            solve_time += b2 + s2
+            iterations += int(stats.get("iter_count", -1))
+            hessian = (f"limited-memory ({self.lbfgs_iterations} iterations, {first_status}), "
+                       f"then exact")
+            for k, v in stats.items():
+                if k.startswith("t_wall_"):
+                    timing[k] = timing.get(k, 0.0) + float(v)
+        ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"]])
+        Xn_v, Xc_v, U_v, T_v, J_v = (np.array(a) for a in ev(wopt))
+        solver_stats = dict(
+            return_status=str(stats.get("return_status", "unknown")),
+            success=bool(stats.get("success", False)),
+            iterations=iterations, hessian=hessian,
+            obj_scaling=float(base.get("ipopt.obj_scaling_factor", ipopt_extra.get(
+                "obj_scaling_factor", ipopt_extra.get("ipopt.obj_scaling_factor", 1.0)))),
+            build_time=build_time, solve_time=solve_time, intervals=N, degree=d,
+            variables=int(w.shape[0]), constraints=int(g.shape[0]), initial_guess=note,
+            model="transient", quadrature=tuple(model_nodes(problem)),
+            objective=float(J_v.ravel()[0]), timing=timing,
+        )
+        return build_transient_result(problem, dict(N=N, degree=d, T=float(T_v.ravel()[0]),
+                                                    nodes=Xn_v, colloc=Xc_v, controls=U_v),
+                                      solver_stats, sc, point, names)
+
+
+__all__ = ["TransientCollocation", "objective_scaling", "FALLBACK_STATUSES"]
