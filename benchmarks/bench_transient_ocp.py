@@ -1,10 +1,18 @@
-"""Speed of the transient OCP (issue 7), measured in one run.
+"""Speed of the transient OCP, measured in one run.
 
-    python benchmarks/bench_transient_ocp.py [--intervals 50 100] [--quick]
+    python benchmarks/bench_transient_ocp.py                 # table 0: the shipped problems
+    python benchmarks/bench_transient_ocp.py --tables 0123 [--intervals 50 100] [--quick]
+    python benchmarks/bench_transient_ocp.py --baseline PATH --timeout 300
 
-Prints three tables (the machine is shared: compare the ratios, each against a baseline measured
-in the same run):
+Prints (the machine is shared: compare the ratios, each against a baseline measured in the same
+run):
 
+0. every shipped transient problem (problems/transient_*.toml, at the intervals of the file),
+   solved by ``trackopt.solve`` in a subprocess of this tree and of the baseline tree
+   (``--baseline``, default /work/wt-baseline; each capped at ``--timeout`` s, printed '>300 s'):
+   intervals, iterations, Hessian kind, time per iteration, total time (quasi-steady warm start,
+   steady-turn check, build, IPOPT, result), status, energy or duration, and the ratio of the
+   total time to the baseline's;
 1. quadrature accuracy vs speed: for Gauss nodes per panel (along, across), the largest error of
    the body accelerations (u', v', omega') and of the thrusts over the states of the U-turn's
    optimum against a (24, 6) reference (relative to their largest value), the SX size of the
@@ -40,6 +48,23 @@ from trackopt.models.transient import OUTPUT_NAMES, transient_outputs_function
 from trackopt.solvers.guess import default_guess
 
 ROOT = Path(__file__).resolve().parents[1]
+BASELINE = "/work/wt-baseline"
+#: Solves one problem file with the trackopt on PYTHONPATH and prints one JSON line (runs under
+#: the baseline tree as well: only the public API and plain stats keys).
+RUNNER = r"""
+import json, math, sys, time
+import trackopt
+p = trackopt.load_problem(sys.argv[1])
+t0 = time.perf_counter()
+r = trackopt.solve(p)
+wall = time.perf_counter() - t0
+s = r.stats
+print(json.dumps(dict(status=r.status, energy=r.energy, duration=r.duration, wall=wall,
+                      iterations=s.get("iterations", 0), hessian=str(s.get("hessian", "-")),
+                      solve_time=s.get("solve_time", 0.0), intervals=s.get("intervals"),
+                      qs_time=(s.get("warm_start") or {}).get("solve_time"),
+                      message=r.message[:160])))
+"""
 NODE_LIST = [(2, 1), (3, 1), (2, 2), (3, 2), (4, 2), (6, 2), (10, 3)]
 REFERENCE = (24, 6)
 
@@ -84,6 +109,74 @@ def _resimulate(r, nodes):
         return float("nan"), float("nan")
     return (math.hypot(sim.x[-1] - nd["x"][-1], sim.y[-1] - nd["y"][-1]),
             abs(math.degrees(sim.yaw[-1] - nd["yaw"][-1])))
+
+
+def _run_one(path, pythonpath, timeout):
+    """(dict of the RUNNER's fields, or None when the run timed out or crashed; wall s)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(pythonpath), MPLBACKEND="Agg")
+    t0 = time.perf_counter()
+    try:
+        cp = subprocess.run([sys.executable, "-c", RUNNER, str(path)], env=env, timeout=timeout,
+                            capture_output=True, text=True)
+    except subprocess.TimeoutExpired:
+        return None, time.perf_counter() - t0
+    lines = [ln for ln in cp.stdout.splitlines() if ln.startswith("{")]
+    if cp.returncode != 0 or not lines:
+        tail = (cp.stderr.strip().splitlines() or ["?"])[-1]
+        return {"status": f"error: {tail[:60]}"}, time.perf_counter() - t0
+    return json.loads(lines[-1]), time.perf_counter() - t0
+
+
+def _hessian_kind(h):
+    h = str(h)
+    if "then exact" in h:
+        return "L-BFGS+exact"
+    return {"limited-memory": "L-BFGS", "exact": "exact"}.get(h, h[:12])
+
+
+def bench_problems(baseline, timeout, only=None):
+    files = sorted((ROOT / "problems").glob("transient_*.toml"))
+    if only:
+        files = [f for f in files if any(o in f.stem for o in only)]
+    print(f"\n0. the shipped transient problems, trackopt.solve (this tree vs baseline {baseline}, "
+          f"each capped at {timeout:.0f} s)")
+    print(f"{'problem':>26} {'N':>4} {'iters':>5} {'Hessian':>13} {'s/iter':>7} {'total s':>8} "
+          f"{'status':>10} {'E kJ':>8} {'T s':>7} | {'base s':>8} {'base it':>7} {'base':>10} "
+          f"{'ratio':>6}")
+    for f in files:
+        new, wall_new = _run_one(f, ROOT, timeout)
+        old, wall_old = _run_one(f, baseline, timeout)
+
+        def cells(r, wall):
+            if r is None:
+                return f">{timeout:.0f} s", "-", "timeout"
+            if "wall" not in r:
+                return f"{wall:.1f}", "-", r["status"]
+            return f"{r['wall']:.1f}", str(r["iterations"]), r["status"]
+
+        nt, _, _ = cells(new, wall_new)
+        ot, oit, ost = cells(old, wall_old)
+        if new is not None and "wall" in new:
+            it = int(new["iterations"])
+            per = new["solve_time"] / it if it > 0 else float("nan")
+            ratio = (f"{new['wall'] / old['wall']:.3f}" if old is not None and "wall" in old
+                     else f"<{new['wall'] / timeout:.3f}" if old is None else "-")
+            print(f"{f.stem:>26} {new['intervals']:4d} {it:5d} {_hessian_kind(new['hessian']):>13} "
+                  f"{per:7.3f} {nt:>8} {new['status']:>10} {new['energy'] / 1e3:8.1f} "
+                  f"{new['duration']:7.3f} | {ot:>8} {oit:>7} {ost:>10} {ratio:>6}", flush=True)
+            if new["status"] != "optimal":
+                print(f"{'':>26} {new['message']}")
+        else:
+            print(f"{f.stem:>26} {'-':>4} {'-':>5} {'-':>13} {'-':>7} {nt:>8} "
+                  f"{(new or {}).get('status', 'timeout'):>10} | {ot:>8} {oit:>7} {ost:>10}",
+                  flush=True)
+    print("total = the whole trackopt.solve in a fresh process (warm start, check, build, IPOPT, "
+          "result); ratio = total / the baseline's total ('<x': the baseline hit the cap)")
 
 
 def bench_quadrature(quick):
@@ -199,8 +292,13 @@ def main(argv=None):
     ap.add_argument("--intervals", type=int, nargs="+", default=[50, 100])
     ap.add_argument("--quick", action="store_true",
                     help="solve only for OCP_NODES, (3, 1) and (10, 3); only the default variant")
-    ap.add_argument("--tables", default="123", help="which tables to print, e.g. 13")
+    ap.add_argument("--tables", default="0", help="which tables to print, e.g. 013")
+    ap.add_argument("--baseline", default=BASELINE, help="the baseline tree (its PYTHONPATH)")
+    ap.add_argument("--timeout", type=float, default=300.0, help="cap of each solve in table 0, s")
+    ap.add_argument("--only", nargs="+", help="table 0: only the files whose name contains one")
     args = ap.parse_args(argv)
+    if "0" in args.tables:
+        bench_problems(args.baseline, args.timeout, args.only)
     if "1" in args.tables:
         bench_quadrature(args.quick)
     if "2" in args.tables:

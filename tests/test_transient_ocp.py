@@ -295,3 +295,125 @@ def test_transient_plot_refuses_a_quasi_steady_result():
     r = Result("failed", "x", math.nan, math.nan, {"t": np.zeros(2)})
     with pytest.raises(ValueError, match="transient result"):
         plot_transient_result(r)
+
+
+# ------------------------------------------------------------------------------------------
+# the exact Hessian from per-point second derivatives
+# ------------------------------------------------------------------------------------------
+def test_lagrangian_hessian_is_casadis_own():
+    """The Lagrangian Hessian built from the per-point second derivatives (hessian.py) equals
+    CasADi's Hessian of the whole MX graph, entry by entry, at a perturbed warm start with random
+    multipliers (same sparsity, 1e-10 relative)."""
+    import casadi as ca
+
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient import states_from_quasi_steady
+    from trackopt.solvers.transient.hessian import lagrangian_hessian
+
+    p = _gentle_problem().with_options(intervals=3)
+    p = p.replace(objective=Objective("weighted", time_weight=1.0))
+    g0 = default_guess(p)
+    states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
+                                      g0.accel)
+    nlp, parts, _, point, _ = TransientCollocation().transcribe(p, states, 3, 2)
+    w, _, _, x0, g, _, _ = nlp.arrays()
+    hl = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["P"], parts["Zin"], parts["Win"],
+                            point)
+    rng = np.random.default_rng(1)
+    x = x0 + 1e-2 * rng.standard_normal(x0.shape)
+    lam = rng.standard_normal(g.shape[0])
+    lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", g.shape[0])
+    H, _ = ca.hessian(lf * parts["J"] + ca.dot(lg, g), w)
+    ref = ca.Function("h", [w, lf, lg], [ca.triu(H)])(x, 0.7, lam)
+    mine = hl(x, ca.DM.zeros(0, 1), 0.7, lam)
+    a, b = np.array(ca.densify(mine)), np.array(ca.densify(ref))
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * np.abs(b).max())
+
+
+def test_transcription_fields_are_validated():
+    with pytest.raises(ValueError, match="TransientCollocation.hessian = 'newton'"):
+        TransientCollocation(hessian="newton")
+    with pytest.raises(ValueError, match="TransientCollocation.lbfgs_iterations"):
+        TransientCollocation(lbfgs_iterations=0)
+    with pytest.raises(ValueError, match="TransientCollocation.steady_check must be True or False"):
+        TransientCollocation(steady_check=1)
+
+
+# ------------------------------------------------------------------------------------------
+# infeasible fast: steady turns along the quasi-steady optimum
+# ------------------------------------------------------------------------------------------
+def _turn(soil, radius, n=9, speed=2.0):
+    """A quasi-steady-like Result of a steady right turn of ``radius`` m at ``speed`` from the
+    fall line of the 15-degree turn-onto-the-contour problem, on ``soil``."""
+    from trackopt.result import Result
+
+    p = trackopt.load_problem(PROBLEMS / "transient_turn_soft.toml")
+    p = p.replace(soil=trackopt.soils[soil])
+    t = np.linspace(0.0, 0.5 * math.pi * radius / speed, n)
+    ang = speed * t / radius
+    yaw = math.pi / 2 - ang
+    tr = dict(t=t, x=radius * (1 - np.cos(ang)), y=radius * np.sin(ang), yaw=yaw,
+              speed=speed + 0 * t, curvature=-1.0 / radius + 0 * t, accel=0 * t,
+              heading=yaw - math.pi / 2, slope=math.radians(15.0) + 0 * t)
+    return p, Result("optimal", "", 0.0, float(t[-1]), tr)
+
+
+def test_steady_check_names_the_turn_dry_sand_cannot_hold():
+    """On dry sand the transient model's steady turns of 10 m radius on the 15-degree slope need
+    more than 0.9 Fmax at 2 m/s and at a crawl (the soft-sand file's answer): the check says which
+    limit, where, and what it proves."""
+    from trackopt.solvers.transient import check_steady_turns
+
+    p, qs = _turn("dry_sand", 10.0)
+    c = check_steady_turns(p, qs)
+    assert c.message is not None
+    assert LIMIT_TEXT[c.stats["limit"]] in c.message
+    assert c.stats["limit"].startswith("traction")
+    assert c.stats["margin"] < -1e-3 and c.stats["margin_crawl"] < -1e-3
+    assert "t = " in c.message and "Proven for steady turns along that path" in c.message
+
+
+def test_steady_check_passes_turns_the_soil_can_hold():
+    """The same turn at 30 m radius on Tang's sand is held (measured 0.72 Fmax at most along the
+    shipped Tang's-sand optimum): no claim, the NLP is solved."""
+    from trackopt.solvers.transient import check_steady_turns
+
+    p, qs = _turn("tang_sand", 30.0)
+    c = check_steady_turns(p, qs)
+    assert c.message is None, c.message
+    assert c.stats["unholdable"] == 0 and c.stats["converged"] == c.stats["points"]
+
+
+@pytest.mark.slow
+def test_soft_sand_turn_is_infeasible_before_the_transient_nlp():
+    """The shipped soft-sand turn: answered "infeasible" by the steady-turn check (no transient
+    NLP iteration), naming the traction of a track and the time on the quasi-steady optimum."""
+    r = trackopt.solve(trackopt.load_problem(PROBLEMS / "transient_turn_soft.toml"))
+    assert r.status == "infeasible", r.message
+    assert r.stats["iterations"] == 0 and r.stats["return_status"].endswith("steady-turn check)")
+    assert "traction of the" in r.message and "t = " in r.message
+    assert r.stats["steady_check"]["unholdable"] > 0
+
+
+# ------------------------------------------------------------------------------------------
+# the JSON of a transient result
+# ------------------------------------------------------------------------------------------
+def test_cli_writes_the_json_of_a_transient_result(tmp_path, capsys):
+    """`trackopt solve <transient file> --json` writes the result (it failed on the quasi-steady
+    Result nested in the stats); the warm start's data is in it as plain values. (At 6 intervals
+    the U-turn's heading steps cannot turn it: a quick, non-optimal transient result.)"""
+    import json
+
+    from trackopt.cli import main
+
+    text = (PROBLEMS / "transient_uturn_20deg.toml").read_text().replace(
+        "intervals = 100", "intervals = 6")
+    src = tmp_path / "uturn6.toml"
+    src.write_text(text)
+    out = tmp_path / "r.json"
+    code = main(["solve", str(src), "--json", str(out)])
+    assert code in (0, 1)
+    data = json.loads(out.read_text())
+    assert data["status"] in ("optimal", "failed", "infeasible")
+    qs = data["stats"]["quasi_steady"]   # at 6 intervals the quasi-steady warm start fails
+    assert qs["status"] in ("optimal", "failed", "infeasible") and qs["trajectory"]["t"]

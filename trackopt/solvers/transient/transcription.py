@@ -47,6 +47,7 @@ import numpy as np
 
 from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, add_energy_slacks,
                            add_obstacle_steps, radau_tables, run_ipopt)
+from .hessian import lagrangian_hessian
 from .mapped import mapped_point
 from .model import model_nodes, point_function, scales
 from .result import build_transient_result, evaluate_transient
@@ -58,7 +59,7 @@ FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
                      "Error_In_Step_Computation")
 #: Range of IPOPT's objective scaling factor (``objective_scaling``).
 OBJ_SCALING_RANGE = (1e-2, 1e4)
-HESSIANS = ("limited-memory", "exact")
+HESSIANS = ("auto", "limited-memory", "exact")
 MAP_MODES = ("serial", "thread")
 
 
@@ -93,9 +94,13 @@ class TransientCollocation:
 
     Tuning (measured defaults):
 
-    * ``hessian``: IPOPT's Hessian, "limited-memory" (L-BFGS) or "exact". Measured on the U-turn
-      at 20 intervals: the same 52-54 iterations as the exact Hessian, whose evaluation took 60 %
-      of the solve time.
+    * ``hessian``: IPOPT's Hessian, "limited-memory" (L-BFGS), "exact" or "auto": the measured
+      choice per problem class, L-BFGS for minimum time, exact for energy and weighted
+      objectives. Minimum time (the U-turn): L-BFGS converges in 48-57 iterations, as many as
+      the exact Hessian, at a quarter of its cost per iteration. Energy: L-BFGS stalls where the
+      optimum brake-steers or turns at the curvature cap (heavy clay: > 1000 iterations; the
+      baseline's 250 L-BFGS iterations before its exact restart were lost), the exact Hessian
+      converges (heavy-clay turn: 208 iterations at 30 intervals, 372 at 60).
     * ``lbfgs_iterations``: L-BFGS iterations after which a solve that has not converged
       (``FALLBACK_STATUSES``) restarts from the warm start with the exact Hessian for the rest of
       the iteration cap. Measured: the U-turn converges in 48-57 L-BFGS iterations, the
@@ -109,6 +114,8 @@ class TransientCollocation:
       intervals: flat lane change 48 instead of 105, fall-line lane change 69 instead of 130);
       never for minimum time, whose optimum is far from equilibrium (the U-turn took 79 / 61
       iterations at 50 / 100 intervals with it, 44 / 54 without).
+    * ``custom_hessian``: the exact Hessian from per-point second derivatives contracted with the
+      multipliers (``hessian.lagrangian_hessian``) instead of CasADi's AD of the MX graph.
     * ``steady_check``: answer "infeasible" before the NLP when the quasi-steady optimum has turns
       the transient model cannot hold (``steady_check``).
     """
@@ -119,13 +126,14 @@ class TransientCollocation:
     warm_start: bool = True
     warm_intervals: int | None = None
     expand: bool = False
-    hessian: str = "limited-memory"
+    hessian: str = "auto"
     lbfgs_iterations: int = 250
     custom_jacobian: bool = True
     map_mode: str = "serial"
     map_threads: int = 1
     steady_warm_start: bool = True
     steady_check: bool = True
+    custom_hessian: bool = True
 
     def __post_init__(self):
         for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5),
@@ -135,7 +143,7 @@ class TransientCollocation:
                 raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
                                  f"[{lo}, {hi}]")
         for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
-                     "steady_check"):
+                     "steady_check", "custom_hessian"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"TransientCollocation.{name} must be True or False, got "
                                  f"{getattr(self, name)!r}")
@@ -184,6 +192,12 @@ class TransientCollocation:
                                                 energy=qs.energy, duration=qs.duration,
                                                 trajectory=qs.trajectory)
         return result
+
+    def hessian_for(self, problem) -> str:
+        """IPOPT's Hessian for this problem ("auto": by objective, see the class docstring)."""
+        if self.hessian != "auto":
+            return self.hessian
+        return "limited-memory" if problem.objective.type == "time" else "exact"
 
     # --------------------------------------------------------------------------------------
     def _steady_infeasible(self, problem, check, note, N, d):
@@ -244,7 +258,13 @@ class TransientCollocation:
         Uc = ca.kron(U, ca.DM.ones(1, d))
         fmap = mapped_point(point, N * d + N, custom_jacobian=self.custom_jacobian,
                             mode=self.map_mode, threads=self.map_threads)
-        dz_all, g_all, p_all = fmap(ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U))
+        Zin, Win = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
+        # the NLP is written over a placeholder P of the mapped point outputs (the outer graph
+        # that the exact Hessian differentiates on its own, ``hessian``), then P = F(Zin, Win)
+        ny = point.size1_out(0) + point.size1_out(1) + point.size1_out(2)
+        P = ca.MX.sym("P", ny, N * d + N)
+        n_dz, n_g = point.size1_out(0), point.size1_out(1)
+        dz_all, g_all, p_all = P[:n_dz, :], P[n_dz:n_dz + n_g, :], P[n_dz + n_g:, :]
         dz_c = dz_all[:, :N * d]
         add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
         nlp.subject_to(g_all, 0.0, np.inf)
@@ -292,7 +312,12 @@ class TransientCollocation:
             pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
             s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
             nlp.set_initial(S, s0)
-        parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J)
+        Fw = ca.vertcat(*fmap(Zin, Win))
+        g_p = ca.vertcat(*nlp.g)
+        real = ca.substitute([J, *nlp.g], [P], [Fw])
+        nlp.g = list(real[1:])
+        parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, J=real[0], J_p=J, g_p=g_p, P=P, Zin=Zin,
+                     Win=Win)
         return nlp, parts, sc, point, names
 
     # --------------------------------------------------------------------------------------
@@ -303,21 +328,36 @@ class TransientCollocation:
         arrays = nlp.arrays()
         w, g = arrays[0], arrays[4]
         keys = {k.split(".")[-1] for k in ipopt_extra}
+        kind = self.hessian_for(problem)
         hess = str(ipopt_extra.get("hessian_approximation",
-                                   ipopt_extra.get("ipopt.hessian_approximation", self.hessian)))
-        base = {"expand": self.expand, "ipopt.hessian_approximation": self.hessian}
+                                   ipopt_extra.get("ipopt.hessian_approximation", kind)))
+        base = {"expand": self.expand, "ipopt.hessian_approximation": kind}
         if "obj_scaling_factor" not in keys:
             base["ipopt.obj_scaling_factor"] = objective_scaling(parts["J"], w, arrays[3])
         cap = int(ipopt_extra.get("max_iter", ipopt_extra.get("ipopt.max_iter",
                                                               problem.solver.max_iter)))
-        fallback = self.hessian == "limited-memory" and "hessian_approximation" not in keys \
+        fallback = kind == "limited-memory" and "hessian_approximation" not in keys \
             and cap > self.lbfgs_iterations
         first = ipopt_extra
         if fallback:
             first = {k: v for k, v in ipopt_extra.items() if k not in ("max_iter", "ipopt.max_iter")}
             first["max_iter"] = self.lbfgs_iterations
+        exact = dict(base, **{"ipopt.hessian_approximation": "exact"})
+        if self.custom_hessian and not self.expand:
+            hess_lag = None
+
+            def exact_options():
+                nonlocal hess_lag
+                if hess_lag is None:
+                    hess_lag = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["P"],
+                                                  parts["Zin"], parts["Win"], point)
+                return dict(exact, hess_lag=hess_lag)
+        else:
+            def exact_options():
+                return exact
         wopt, stats, build_time, solve_time = run_ipopt(
-            "transient_traverse", arrays, parts["J"], problem, first, t_build, base)
+            "transient_traverse", arrays, parts["J"], problem, first, t_build,
+            exact_options() if hess == "exact" else base)
         iterations = int(stats.get("iter_count", -1))
         hessian = hess
         timing = {k: float(v) for k, v in stats.items() if k.startswith("t_wall_")}
@@ -331,7 +371,7 @@ class TransientCollocation:
             rest["max_iter"] = max(cap - iterations, 1)
             wopt, stats, b2, s2 = run_ipopt(
                 "transient_traverse_exact", arrays, parts["J"], problem, rest, t1,
-                dict(base, **{"ipopt.hessian_approximation": "exact"}))
+                exact_options())
             solve_time += b2 + s2
             iterations += int(stats.get("iter_count", -1))
             hessian = (f"limited-memory ({self.lbfgs_iterations} iterations, {first_status}), "
