@@ -221,18 +221,18 @@ def test_gentle_manoeuvre_transient_approaches_quasi_steady(gentle):
     slip 1 deg."""
     assert gentle.status == "optimal", gentle.message
     qs = gentle.stats["quasi_steady"]
-    assert qs["status"] == "optimal", qs["message"]
-    tq, tt = qs["trajectory"], gentle.trajectory
+    assert qs.status == "optimal", qs.message
+    tq, tt = qs.trajectory, gentle.trajectory
     ys = np.linspace(1.0, 29.0, 60)
     dx = np.abs(np.interp(ys, tt["y"], tt["x"]) - np.interp(ys, tq["y"], tq["x"]))
     assert dx.max() < 0.1, dx.max()
-    assert abs(gentle.energy / qs["energy"] - 1.0) < 0.01, (gentle.energy, qs["energy"])
+    assert abs(gentle.energy / qs.energy - 1.0) < 0.01, (gentle.energy, qs.energy)
     p = gentle.problem
     dz = p.terrain.elevation(p.goal.x, p.goal.y) - p.terrain.elevation(p.start.x, p.start.y)
     grade = p.vehicle.weight * float(dz)
-    assert abs((gentle.energy - grade) / (qs["energy"] - grade) - 1.0) < 0.15, \
-        (gentle.energy - grade, qs["energy"] - grade)
-    assert abs(gentle.duration / qs["duration"] - 1.0) < 0.03, (gentle.duration, qs["duration"])
+    assert abs((gentle.energy - grade) / (qs.energy - grade) - 1.0) < 0.15, \
+        (gentle.energy - grade, qs.energy - grade)
+    assert abs(gentle.duration / qs.duration - 1.0) < 0.03, (gentle.duration, qs.duration)
     assert np.degrees(np.abs(tt["side_slip"]).max()) < 1.0
 
 

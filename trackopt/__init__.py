@@ -22,7 +22,7 @@ __version__ = "0.1.0"
 _LAZY = {
     # terrain (DESIGN §6)
     "Plane": "trackopt.terrain", "Terrain": "trackopt.terrain",
-    "terrain_from_spec": "trackopt.terrain", "ElevationGrid": "trackopt.terrain",
+    "terrain_from_spec": "trackopt.io.terrain_file", "ElevationGrid": "trackopt.terrain",
     "Hills": "trackopt.terrain", "Hill": "trackopt.terrain",
     "traversability_map": "trackopt.traversability", "heading_table": "trackopt.traversability",
     # OMPL seeds (DESIGN §8)
@@ -34,13 +34,13 @@ _LAZY = {
     "ModelOptions": "trackopt.problem",
     "InitialGuess": "trackopt.solvers.guess", "Collocation": "trackopt.solvers.collocation",
     "TransientCollocation": "trackopt.solvers.transient_collocation",
-    "critical_heading": "trackopt.solvers.feasibility",
+    "critical_heading": "trackopt.limits",
     "SimulationResult": "trackopt.simulation",
     "Uniform": "trackopt.models.pressure", "Trapezoid": "trackopt.models.pressure",
     "DualTrapezoid": "trackopt.models.pressure",
     # optimal control (DESIGN §7)
     "Problem": "trackopt.problem", "load_problem": "trackopt.io.problem_file",
-    "solve": "trackopt.solvers", "Result": "trackopt.result",
+    "solve": "trackopt.pipeline", "Result": "trackopt.result",
     # Wong's general theory for the lateral coefficient (seed 001 §III)
     "WongLateral": "trackopt.models.wong",
 }

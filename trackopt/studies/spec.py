@@ -29,11 +29,12 @@ import copy
 import hashlib
 import itertools
 import json
+import os
 import random
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..io.toml import read_toml
+from ..io.toml import load_toml, read_toml
 
 _TOP = {"name", "description", "base", "problem", "grid", "list", "sample", "run"}
 _RUN = {"warm_start": bool, "continuation": str}
@@ -91,6 +92,9 @@ class Study:
     warm_start: bool = True
     continuation: str | None = None
     description: str = ""
+    #: folder that relative file names of the problem (``terrain.path``) are relative to: the base
+    #: problem file's, else the study file's (None: the current directory)
+    base_dir: str | None = None
 
     @property
     def varied(self) -> list[str]:
@@ -141,7 +145,7 @@ class Study:
             raise ValueError("the study has no cases")
         for c in cases:
             try:
-                problem_from_dict(c.spec)
+                problem_from_dict(c.spec, base_dir=self.base_dir)
             except ValueError as exc:
                 shown = ", ".join(f"{k} = {v!r}" for k, v in c.values.items())
                 raise ValueError(f"case {c.index} ({shown}): {exc}") from None
@@ -165,12 +169,14 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
     if "base" not in spec and "problem" not in spec:
         raise ValueError("study: give the base problem as base = \"file.toml\" or an inline [problem]")
     base: dict = {}
+    base_dir = None if root is None else str(root)
     if "base" in spec:
         if not isinstance(spec["base"], str):
             raise ValueError(f"study.base must be a path string, got {spec['base']!r}")
         path = Path(spec["base"])
         if not path.is_absolute() and root is not None:
             path = root / path
+        base_dir = str(path.parent)
         try:
             base = read_toml(path, "study.base: problem")
         except ValueError as exc:
@@ -228,14 +234,9 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
         _set_path(copy.deepcopy(base), key, None, "study")   # shape check of the path
     return Study(name=spec.get("name", name), base=base, grid=grid, zipped=zipped, sample=sample,
                  warm_start=run.get("warm_start", True), continuation=cont,
-                 description=spec.get("description", ""))
+                 description=spec.get("description", ""), base_dir=base_dir)
 
 
-def load_study(path) -> Study:
+def load_study(path: str | os.PathLike) -> Study:
     """Read and validate a study TOML file (messages prefixed with the file name)."""
-    path = Path(path)
-    spec = read_toml(path, "study")
-    try:
-        return study_from_dict(spec, name=path.stem, root=path.parent)
-    except ValueError as exc:
-        raise ValueError(f"{path.name}: {exc}") from None
+    return load_toml(path, "study", lambda spec, p: study_from_dict(spec, name=p.stem, root=p.parent))

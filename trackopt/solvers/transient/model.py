@@ -9,7 +9,8 @@ bounded by ``limits.max_accel``. The right-hand side is the one of ``trackopt.mo
 quadrature of the shear stress over each patch with ``model.quadrature`` nodes per panel,
 default ``OCP_NODES``).
 
-Traversability from the contact-patch forces (named margins, per vehicle weight unless said):
+Traversability from the contact-patch forces (``trackopt.limits.transient_limit_terms``; named
+margins, per vehicle weight unless said):
 
 * ``traction_left/right``: |thrust| <= traction_margin * Fmax(W) of each track, thrust the
   longitudinal shear force of the patch, Fmax = (A c + W tan(phi))(1 - K/l (1 - exp(-l/K)))
@@ -29,10 +30,10 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from ...models.terramechanics import max_tractive_effort
+from ...limits import TRANSIENT_LIMIT_TEXT as LIMIT_TEXT
+from ...limits import transient_limit_terms as limit_terms
 from ...models.transient import OUTPUT_NAMES, pose_rates, transient_outputs_function
 from ..collocation import LENGTH_SCALE
-from ..feasibility import LIMIT_TEXT as _QS_LIMIT_TEXT
 
 #: Gauss-Legendre nodes per patch panel (along, across the track) used by the OCP unless the
 #: problem's ``model.quadrature`` says otherwise: chosen by the accuracy/speed trade-off measured
@@ -43,16 +44,6 @@ from ..feasibility import LIMIT_TEXT as _QS_LIMIT_TEXT
 #: are less accurate (v' within 7 % of its largest value against (24, 6) on the U-turn, 24 % on
 #: heavy clay, where (10, 3) reaches 2 %): set ``model.quadrature`` for soils with a small K.
 OCP_NODES = (4, 2)
-
-#: Limits of the transient OCP, with the sentence that names each in messages.
-LIMIT_TEXT = {
-    **_QS_LIMIT_TEXT,
-    "traction_left": "traction of the left track (|thrust_left| <= margin * Fmax_left)",
-    "traction_right": "traction of the right track (|thrust_right| <= margin * Fmax_right)",
-    "slip_left": "slip of the left track (|1 - u_t / (r omega_s)| <= model.max_slip)",
-    "slip_right": "slip of the right track (|1 - u_t / (r omega_s)| <= model.max_slip)",
-    "curvature": "path curvature (|omega| <= max_curvature * speed)",
-}
 
 #: Index of each model output in ``OUTPUT_NAMES``.
 O = {n: i for i, n in enumerate(OUTPUT_NAMES)}
@@ -96,31 +87,6 @@ def physical(sc: Scales, z):
     """Physical 8-state (sprocket speeds in rad/s) from the scaled one (CasADi or numpy rows)."""
     return [sc.L * z[0], sc.L * z[1], z[2], sc.Vs * z[3], sc.Vs * z[4], sc.Ws * z[5],
             sc.Vs * z[6] / sc.r, sc.Vs * z[7] / sc.r]
-
-
-def limit_terms(problem, out, u, v, omega, rim_left, rim_right):
-    """The transient limits as (name, expression >= 0), smooth, per weight (module docstring).
-    ``out`` is the model's output dict (CasADi or numpy)."""
-    veh, lim, soil = problem.vehicle, problem.limits, problem.soil
-    G, Vs, m = veh.weight, lim.speed_cap(veh), lim.traction_margin
-    B, L, b = veh.tread, veh.contact_length, veh.track_width
-    kc = lim.curvature_cap(veh)
-    smax = problem.model.max_slip
-    terms = []
-    for side, rim, ut in (("left", rim_left, u - 0.5 * B * omega),
-                          ("right", rim_right, u + 0.5 * B * omega)):
-        W = out[f"W_{side}"]
-        fmax = max_tractive_effort(soil, W, L, b)
-        F = out[f"thrust_{side}"]
-        terms += [(f"traction_{side}", (m * fmax - F) / G), (f"traction_{side}", (m * fmax + F) / G)]
-        terms.append((f"slip_{side}", (smax**2 * rim * rim - (rim - ut) ** 2) / Vs**2))
-    for side in ("left", "right"):
-        terms.append((f"rollover_{side}", out[f"W_{side}"] / G - lim.rollover_margin))
-    terms.append(("curvature", (kc * kc * (u * u + v * v) - omega * omega) / (kc * Vs) ** 2))
-    pmax = lim.power_cap(veh)
-    if pmax is not None:
-        terms.append(("power", (pmax - out["power_left"] - out["power_right"]) / (G * Vs)))
-    return terms
 
 
 def point_function(problem):

@@ -1,17 +1,16 @@
-"""Result assembly of the transient OCP: the trajectory over the start node and every collocation
-point, energy by the Radau quadrature, the re-check on a 5x finer grid (the state polynomials
-between the points) and the status with the named binding or violated limit."""
+"""The transient OCP's trajectory arrays (``evaluate_transient``) and its Result, assembled by the
+shared post-processor (``trackopt.solvers.postprocess``: energy by the Radau quadrature, the
+re-check on a 5x finer grid, the status with the named binding or violated limit)."""
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
 from ...models.terramechanics import max_tractive_effort
 from ...models.transient import OUTPUT_NAMES
-from ..collocation import collocation_times, cumulative_energy, lagrange_matrix, radau_tables
-from ..feasibility import geometry_margins, worst
+from ...limits import geometry_margins
+from ..postprocess import Wording, collocation_result
 from .model import LIMIT_TEXT, STATES, outputs
 
 #: Limits re-checked on the 5x finer grid (the soil's and the geometry's; the curvature bound is a
@@ -19,10 +18,6 @@ from .model import LIMIT_TEXT, STATES, outputs
 #: may overshoot it in between by a fraction of a per cent).
 FINE_CHECKED = ("traction_left", "traction_right", "slip_left", "slip_right", "rollover_left",
                 "rollover_right", "power", "corridor", "obstacle")
-#: Re-check tolerance on the 5x finer grid (margins per weight), as the quasi-steady Result.
-FINE_TOLERANCE = 1e-3
-#: Margin below which a limit counts as binding in the message.
-BINDING = 1e-4
 
 
 def _margins(problem, point, names, Z, W):
@@ -64,92 +59,27 @@ def evaluate_transient(problem, sc, point, names, t, Z, W) -> dict:
     return tr
 
 
-def _where(tr, i) -> str:
-    return (f"t = {tr['t'][i]:.3g} s, (x, y) = ({tr['x'][i]:.4g}, {tr['y'][i]:.4g}) m, heading "
-            f"{math.degrees(tr['heading'][i]):.1f} deg on a {math.degrees(tr['slope'][i]):.1f}-degree "
-            f"slope, speed {tr['speed'][i]:.3g} m/s")
+#: How the transient result's messages differ from the quasi-steady one's.
+WORDING = Wording(LIMIT_TEXT, model=" with the transient model",
+                  bounds="heading step, speed or sprocket acceleration bounds",
+                  refine_hint="use more intervals", with_speed=True, fine_checked=FINE_CHECKED)
 
 
 def build_transient_result(problem, raw, stats, sc, point, names):
-    """A ``trackopt.Result`` of the transient OCP: the trajectory over the start node and every
-    collocation point (``evaluate_transient``), energy by the Radau quadrature, status and the
-    named binding/violated limit, re-checked on a 5x finer grid."""
-    from ...result import Result, energy_rate
-
-    N, d, T = raw["N"], raw["degree"], raw["T"]
-    tau, _, _, Bq, A = radau_tables(d)
-    h = T / N
-    nodes, colloc, U = raw["nodes"], raw["colloc"], raw["controls"]
-    t = collocation_times(N, d, T, tau)
-    Z = np.hstack([nodes[:, :1], colloc])
-    Wc = np.hstack([U[:, :1], np.repeat(U, d, axis=1)])
-    tr = evaluate_transient(problem, sc, point, names, t, Z, Wc)
-    rate = energy_rate(problem, tr["power_left"], tr["power_right"])
-    tr["cumulative_energy"], e = cumulative_energy(rate, N, d, h, A, Bq)
-    # the node values (sprocket speeds are piecewise linear there: what trackopt.simulate takes)
-    tr_nodes = dict(t=np.arange(N + 1) * h)
+    """A ``trackopt.Result`` of the transient OCP (``postprocess.collocation_result``): the
+    trajectory over the start node and every collocation point (``evaluate_transient``); the
+    node values (sprocket speeds are piecewise linear there: what ``trackopt.simulate`` takes) in
+    ``stats["nodes"]``."""
+    nodes = raw["nodes"]
+    tr_nodes = dict(t=np.arange(raw["N"] + 1) * raw["T"] / raw["N"])
     for i, n in enumerate(("x", "y", "yaw", "u", "v", "omega")):
         tr_nodes[n] = nodes[i] * (sc.L if i < 2 else 1.0) * (sc.Vs if i in (3, 4) else 1.0) \
             * (sc.Ws if i == 5 else 1.0)
     tr_nodes["omega_sL"] = sc.Vs * nodes[6] / sc.r
     tr_nodes["omega_sR"] = sc.Vs * nodes[7] / sc.r
-
-    # re-check on the 5x finer grid
-    m = 5 * d + 1
-    te = np.linspace(0.0, 1.0, m)
-    Lm = lagrange_matrix(tau, te)
-    fz = np.hstack([np.hstack([nodes[:, k:k + 1], colloc[:, k * d:(k + 1) * d]]) @ Lm.T
-                    for k in range(N)])
-    fw = np.repeat(U, m, axis=1)
-    ft = ((np.arange(N)[:, None] + te[None, :]) * h).ravel()
-    ftr = evaluate_transient(problem, sc, point, names, ft, fz, fw)
-    frate = energy_rate(problem, ftr["power_left"], ftr["power_right"]).reshape(N, m)
-    fine_energy = float(np.sum(np.trapezoid(frate, dx=h / (m - 1), axis=1)))
-    fine = dict(t=ft, x=ftr["x"], y=ftr["y"], heading=ftr["heading"], slope=ftr["slope"],
-                energy=fine_energy, **{k: v for k, v in ftr.items() if k.startswith("limit_")})
-    stats = dict(stats, energy_fine_grid=fine_energy, nodes=tr_nodes)
-
-    margins = {k[6:]: v for k, v in tr.items() if k.startswith("limit_")}
-    fmargins = {k[6:]: v for k, v in ftr.items() if k.startswith("limit_") and k[6:] in FINE_CHECKED}
-    name, val, idx = worst(margins)
-    fname, fval, fidx = worst(fmargins)
-    st = stats["return_status"]
-    if st in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
-        if fval < -FINE_TOLERANCE:
-            status = "failed"
-            msg = (f"the solution breaks the limit of {LIMIT_TEXT[fname]} by {-fval:.3g} (per weight) "
-                   f"between the collocation points (re-check on a 5x finer grid) at "
-                   f"{_where(ftr, fidx)}; use more intervals")
-        else:
-            status = "optimal"
-            bound = [(n, float(np.mean(v <= BINDING))) for n, v in margins.items()
-                     if np.any(v <= BINDING)]
-            if bound:
-                bound.sort(key=lambda kv: -kv[1])
-                n0, frac = bound[0]
-                first = int(np.argmax(margins[n0] <= BINDING))
-                others = "".join(f"; also {LIMIT_TEXT[n]} ({100 * f:.0f} %)" for n, f in bound[1:3])
-                msg = (f"binding limit: {LIMIT_TEXT[n0]} on {100 * frac:.0f} % of the points, first "
-                       f"at {_where(tr, first)}{others}")
-            else:
-                msg = (f"no limit binds; the closest is {LIMIT_TEXT[name]} with margin {val:.3g} at "
-                       f"{_where(tr, idx)}")
-    elif st == "Infeasible_Problem_Detected":
-        status = "infeasible"
-        if val < 0:
-            msg = (f"no feasible trajectory found with the transient model; at the last iterate the "
-                   f"limit of {LIMIT_TEXT[name]} is broken by {-val:.3g} (per weight) at "
-                   f"{_where(tr, idx)}")
-        else:
-            msg = ("no feasible trajectory found with the transient model: the start, goal and "
-                   "dynamics cannot be joined within the limits (heading step, speed or sprocket "
-                   "acceleration bounds)")
-    else:
-        status = "failed"
-        msg = (f"IPOPT stopped with {st} after {stats.get('iterations')} iterations; worst limit at "
-               f"the last iterate: {LIMIT_TEXT[name]}, margin {val:.3g} at {_where(tr, idx)}")
-    return Result(status=status, message=msg, energy=float(e), duration=float(T), trajectory=tr,
-                  stats=stats, fine=fine, problem=problem)
+    return collocation_result(problem, raw, dict(stats, nodes=tr_nodes),
+                              lambda t, Z, W: evaluate_transient(problem, sc, point, names, t, Z, W),
+                              WORDING)
 
 
-__all__ = ["evaluate_transient", "build_transient_result", "FINE_CHECKED", "FINE_TOLERANCE"]
+__all__ = ["evaluate_transient", "build_transient_result", "FINE_CHECKED", "WORDING"]

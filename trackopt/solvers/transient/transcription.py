@@ -46,7 +46,8 @@ import casadi as ca
 import numpy as np
 
 from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, add_energy_slacks,
-                           add_obstacle_steps, radau_tables, run_ipopt)
+                           add_obstacle_steps, run_ipopt)
+from ..radau import radau_tables
 from .hessian import lagrangian_hessian
 from .mapped import mapped_point
 from .model import model_nodes, point_function, scales
@@ -155,8 +156,7 @@ class TransientCollocation:
     # --------------------------------------------------------------------------------------
     def solve(self, problem, guess=None):
         """Transcribe and solve; returns a ``trackopt.Result`` (``Result.stats['warm_start']``
-        holds the quasi-steady solve's statistics, ``stats['quasi_steady']`` its status,
-        message, energy, duration and trajectory)."""
+        holds the quasi-steady solve's statistics, ``stats['quasi_steady']`` its Result)."""
         from ..guess import default_guess
 
         if problem.model.type != "transient":
@@ -187,10 +187,7 @@ class TransientCollocation:
                                               iterations=qs.stats.get("iterations"),
                                               solve_time=qs.stats.get("solve_time"),
                                               build_time=qs.stats.get("build_time"))
-            # plain data (JSON): what the transient plot draws beside the transient optimum
-            result.stats["quasi_steady"] = dict(status=qs.status, message=qs.message,
-                                                energy=qs.energy, duration=qs.duration,
-                                                trajectory=qs.trajectory)
+            result.stats["quasi_steady"] = qs   # drawn beside the transient optimum
         return result
 
     def hessian_for(self, problem) -> str:

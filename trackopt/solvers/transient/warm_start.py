@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ...constants import GRAVITY
+from ...limits import evaluate_states
 from .model import O, STATES, outputs
 
 #: Damped Newton of ``steady_states``: iterations, residual tolerance (per g), largest step per
@@ -31,8 +32,6 @@ def states_from_quasi_steady(problem, t, x, y, yaw, speed, curvature, accel):
     """The 8 transient states (dict of arrays, SI; sprocket speeds in rad/s) of a quasi-steady
     trajectory: u = V, v = 0, omega = V kappa (kappa per surface metre), sprocket speeds from the
     quasi-steady slips, V_side / (1 - i_side) / r."""
-    from ..feasibility import evaluate_states
-
     res, _, _, _ = evaluate_states(problem, x, y, yaw, speed, curvature, accel)
     V = np.maximum(np.asarray(speed, float), 0.0)
     kap = np.asarray(curvature, float) + 0.0 * V
