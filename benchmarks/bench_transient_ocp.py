@@ -54,6 +54,7 @@ BASELINE = "/work/wt-baseline"
 RUNNER = r"""
 import json, math, sys, time
 import trackopt
+print("trackopt from", trackopt.__file__, file=sys.stderr)
 p = trackopt.load_problem(sys.argv[1])
 t0 = time.perf_counter()
 r = trackopt.solve(p)
@@ -118,11 +119,15 @@ def _run_one(path, pythonpath, timeout):
     import subprocess
     import sys
 
+    import tempfile
+
     env = dict(os.environ, PYTHONPATH=str(pythonpath), MPLBACKEND="Agg")
     t0 = time.perf_counter()
     try:
-        cp = subprocess.run([sys.executable, "-c", RUNNER, str(path)], env=env, timeout=timeout,
-                            capture_output=True, text=True)
+        # run outside any tree: "python -c" puts the working directory first on sys.path
+        with tempfile.TemporaryDirectory() as cwd:
+            cp = subprocess.run([sys.executable, "-c", RUNNER, str(path)], env=env, cwd=cwd,
+                                timeout=timeout, capture_output=True, text=True)
     except subprocess.TimeoutExpired:
         return None, time.perf_counter() - t0
     lines = [ln for ln in cp.stdout.splitlines() if ln.startswith("{")]
