@@ -393,6 +393,7 @@ def test_soft_sand_turn_is_infeasible_before_the_transient_nlp():
     assert r.stats["iterations"] == 0 and r.stats["return_status"].endswith("steady-turn check)")
     assert "traction of the" in r.message and "t = " in r.message
     assert r.stats["steady_check"]["unholdable"] > 0
+    assert r.binding_limit in ("traction_left", "traction_right")
 
 
 # ------------------------------------------------------------------------------------------

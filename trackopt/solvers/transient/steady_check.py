@@ -5,9 +5,12 @@ At every point of the quasi-steady optimum (pose, speed V, curvature kappa, acce
 transient model's quasi-equilibrium (``steady_states``: the side velocity and the two sprocket
 speeds for which u' = a, v' = 0, omega' = 0 at u = V, omega = V kappa) is found twice: at the
 point's own speed and acceleration, and at a crawl (``CRAWL`` V, no acceleration), where the
-load transfer of the turn and the speed-dependent resistances have all but gone. A point is
-*unholdable* when both quasi-equilibria converge (residual below 1e-6 g) and break the same limit
-(traction, slip or roll-over of ``limit_terms``) by more than ``TOLERANCE`` per weight.
+load transfer of the turn and the speed-dependent resistances have all but gone, and at a crawl on
+a turn ``WIDER`` times the radius. A point is *unholdable* when all three quasi-equilibria converge
+(residual below 1e-6 g) and break the same limit (traction or roll-over of ``limit_terms``) by more
+than ``TOLERANCE`` per weight. The slip limit is not checked: the quasi-steady optimum of the
+20-degree U-turn turns at the curvature cap, where the transient model's steady turns break the
+slip limit while the transient NLP finds an optimum (it turns there without being steady).
 
 What that proves: the turn of that radius, at that place and heading, cannot be driven as a
 steady turn by the transient model within its limits, neither at the quasi-steady optimum's
@@ -30,11 +33,12 @@ from .warm_start import CONVERGED, states_from_quasi_steady, steady_states
 
 #: Speed of the second steady turn at each point, as a fraction of the point's speed.
 CRAWL = 0.25
+#: Radius factor of the third steady turn (at a crawl): a turn that much wider cannot be held either.
+WIDER = 2.0
 #: Violation (per weight) beyond which a limit counts as broken (the re-check tolerance).
 TOLERANCE = 1e-3
 #: Limits a steady turn is checked against (curvature and power are the path's and the speed's).
-CHECKED = ("traction_left", "traction_right", "slip_left", "slip_right", "rollover_left",
-           "rollover_right")
+CHECKED = ("traction_left", "traction_right", "rollover_left", "rollover_right")
 
 
 @dataclass(frozen=True)
@@ -46,11 +50,11 @@ class SteadyCheck:
     stats: dict = field(default_factory=dict)
 
 
-def _steady(problem, tr, speed, accel):
-    """Quasi-equilibria at the samples of ``tr`` with the given speed and acceleration:
-    (states, margins per limit, outputs, converged mask)."""
+def _steady(problem, tr, speed, accel, wider=1.0):
+    """Quasi-equilibria at the samples of ``tr`` with the given speed and acceleration (on turns
+    ``wider`` times the radius): (states, margins per limit, outputs, converged mask)."""
     st = states_from_quasi_steady(problem, tr["t"], tr["x"], tr["y"], tr["yaw"], speed,
-                                  tr["curvature"], accel)
+                                  np.asarray(tr["curvature"], float) / wider, accel)
     st, nrm = steady_states(problem, st, accel)
     X = np.vstack([np.asarray(st[k], float) for k in STATES])
     n = X.shape[1]
@@ -80,9 +84,10 @@ def check_steady_turns(problem, qs) -> SteadyCheck:
     a = np.asarray(tr["accel"], float)
     st, m_own, out, ok_own = _steady(problem, tr, V, a)
     _, m_crawl, out_c, ok_crawl = _steady(problem, tr, CRAWL * V, 0.0 * a)
-    ok = ok_own & ok_crawl
+    _, m_wide, out_w, ok_wide = _steady(problem, tr, CRAWL * V, 0.0 * a, WIDER)
+    ok = ok_own & ok_crawl & ok_wide
     broken = {n: ok & (m_own[n] < -TOLERANCE) & (m_crawl[n] < -TOLERANCE)
-              for n in CHECKED if n in m_own}
+              & (m_wide[n] < -TOLERANCE) for n in CHECKED if n in m_own}
     bad = np.zeros(V.shape, bool)
     for b in broken.values():
         bad |= b
@@ -102,21 +107,24 @@ def check_steady_turns(problem, qs) -> SteadyCheck:
              f"{math.degrees(tr['slope'][i]):.1f}-degree slope")
     if name.startswith("traction"):
         side = name.split("_")[1]
-        need = (f"|thrust_{side}| = {_ratio(problem, out, side, i):.3f} Fmax at {V[i]:.3g} m/s "
-                f"and {_ratio(problem, out_c, side, i):.3f} Fmax at {CRAWL * V[i]:.2g} m/s "
-                f"(limit {problem.limits.traction_margin:g} Fmax)")
+        need = (f"|thrust_{side}| = {_ratio(problem, out, side, i):.3f} Fmax at {V[i]:.3g} m/s, "
+                f"{_ratio(problem, out_c, side, i):.3f} Fmax at {CRAWL * V[i]:.2g} m/s and "
+                f"{_ratio(problem, out_w, side, i):.3f} Fmax on a {WIDER:g}x wider turn at "
+                f"{CRAWL * V[i]:.2g} m/s (limit {problem.limits.traction_margin:g} Fmax)")
     else:
-        need = (f"margin {m_own[name][i]:.3g} at {V[i]:.3g} m/s and {m_crawl[name][i]:.3g} at "
-                f"{CRAWL * V[i]:.2g} m/s (per weight)")
+        need = (f"margin {m_own[name][i]:.3g} at {V[i]:.3g} m/s, {m_crawl[name][i]:.3g} at "
+                f"{CRAWL * V[i]:.2g} m/s and {m_wide[name][i]:.3g} on a {WIDER:g}x wider turn "
+                f"(per weight)")
     msg = (f"the transient model cannot hold the turns of the quasi-steady optimum: at {where}, "
            f"its steady {radius} breaks the limit of {LIMIT_TEXT[name]}: {need}; "
            f"{int(bad.sum())} of {V.size} points (t = {t_bad.min():.3g}-{t_bad.max():.3g} s) "
-           f"cannot be held as steady turns at their speed nor at {100 * CRAWL:.0f} % of it. "
-           f"Proven for steady turns along that path; a path with wider turns was not searched "
+           f"cannot be held as steady turns at their speed, nor at {100 * CRAWL:.0f} % of it, nor "
+           f"{WIDER:g}x wider. "
+           f"Proven for steady turns along that path; a path with turns wider still was not searched "
            f"(TransientCollocation(steady_check=False) solves the transient NLP)")
     stats.update(limit=name, t=float(tr["t"][i]), margin=float(m_own[name][i]),
-                 margin_crawl=float(m_crawl[name][i]))
+                 margin_crawl=float(m_crawl[name][i]), margin_wider=float(m_wide[name][i]))
     return SteadyCheck(msg, st, stats)
 
 
-__all__ = ["check_steady_turns", "SteadyCheck", "CRAWL", "TOLERANCE"]
+__all__ = ["check_steady_turns", "SteadyCheck", "CRAWL", "WIDER", "TOLERANCE"]

@@ -214,7 +214,8 @@ class TransientCollocation:
                      solve_time=0.0, build_time=0.0, intervals=N, degree=d, initial_guess=note,
                      model="transient", quadrature=tuple(model_nodes(problem)))
         return Result(status="infeasible", message=check.message, energy=math.nan,
-                      duration=math.nan, trajectory=tr, stats=stats, problem=problem)
+                      duration=math.nan, trajectory=tr, stats=stats, problem=problem,
+                      binding_limit=check.stats.get("limit"))
 
     # --------------------------------------------------------------------------------------
     def transcribe(self, problem, states, N, d, sym=ca.MX):
