@@ -359,17 +359,17 @@ def _turn(soil, radius, n=9, speed=2.0):
 
 
 def test_steady_check_names_the_turn_dry_sand_cannot_hold():
-    """On dry sand the transient model's steady turns of 10 m radius on the 15-degree slope need
-    more than 0.9 Fmax at 2 m/s and at a crawl (the soft-sand file's answer): the check says which
-    limit, where, and what it proves."""
+    """On dry sand the transient model's steady turns of 8 m radius on the 15-degree slope need
+    more than 0.9 Fmax where they head across the slope, at 1 m/s, at a crawl and on a 16 m turn
+    (the soft-sand file's answer): the check says which limit, where, and what it proves."""
     from trackopt.solvers.transient import check_steady_turns
 
-    p, qs = _turn("dry_sand", 10.0)
+    p, qs = _turn("dry_sand", 8.0, n=9, speed=1.0)
     c = check_steady_turns(p, qs)
     assert c.message is not None
     assert LIMIT_TEXT[c.stats["limit"]] in c.message
     assert c.stats["limit"].startswith("traction")
-    assert c.stats["margin"] < -1e-3 and c.stats["margin_crawl"] < -1e-3
+    assert max(c.stats["margin"], c.stats["margin_crawl"], c.stats["margin_wider"]) < -1e-3
     assert "t = " in c.message and "Proven for steady turns along that path" in c.message
 
 
