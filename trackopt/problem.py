@@ -1,4 +1,4 @@
-"""The statement of a traverse: *what* is asked (DESIGN §7), apart from *how* it is solved
+"""The statement of a traverse: *what* is asked, apart from *how* it is solved
 (``trackopt.solvers``; rockit keeps its ``Stage``/``OCP`` apart from its transcriptions the same way).
 
 A ``Problem`` is a frozen dataclass of frozen parts, all in SI units and radians:
@@ -19,7 +19,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from ._validate import check_number
+from ._validate import check_bool, check_choice, check_int, check_number
 from .params import Soil, Vehicle
 from .terrain import Terrain
 
@@ -79,7 +79,7 @@ class Objective:
     """What is minimised.
 
     * ``"energy"``: E = ∫ sum_sides [max(P, 0) / drive_efficiency - regen_efficiency max(-P, 0)] dt
-      (DESIGN §7), J, with the sprocket powers P of the quasi-steady model. When ``power_sharing``
+      J, with the sprocket powers P of the quasi-steady model. When ``power_sharing``
       is true the two sides share one electrical bus (a double-differential or an electric drive):
       the positive part is taken of P_left + P_right, so one track's braking feeds the other.
     * ``"time"``: the duration T, s (free final time).
@@ -101,8 +101,7 @@ class Objective:
         _set(self, "regen_efficiency", _num("objective", "regen_efficiency", self.regen_efficiency,
                                             0.0, 1.0))
         _set(self, "time_weight", _num("objective", "time_weight", self.time_weight, 0.0))
-        if not isinstance(self.power_sharing, bool):
-            raise ValueError(f"objective.power_sharing must be true or false, got {self.power_sharing!r}")
+        check_bool("objective.power_sharing", self.power_sharing)
         if self.type == "weighted" and self.time_weight <= 0.0:
             raise ValueError("objective.time_weight must be > 0 W for type = \"weighted\"")
 
@@ -148,7 +147,7 @@ class Obstacle:
 
 @dataclass(frozen=True)
 class Limits:
-    """Traversability and drive limits, enforced at every collocation point (DESIGN §4, §7).
+    """Traversability and drive limits, enforced at every collocation point.
 
     traction_margin : -, (0, 1]; each track's |F| <= traction_margin * Fmax (traction and braking).
         A margin below 1 also keeps the sprocket power finite (slip -> 100 % at F = Fmax).
@@ -158,7 +157,7 @@ class Limits:
     max_accel : m/s^2, |a| along the path.
     side_slide_margin, rollover_margin : -, required margins (fractions of G cos(alpha) / G), >= 0.
     max_heading_step : rad, largest yaw change over one interval (so no turn can jump between
-        two samples across headings where it is infeasible, DESIGN §11).
+        two samples across headings where it is infeasible).
     corridor : ``Corridor`` or None; obstacles : tuple of ``Obstacle``.
     """
 
@@ -217,7 +216,7 @@ class SolverOptions:
     intervals : number of collocation intervals N (2..5000); transcription : "collocation";
     degree : collocation points per interval (1..5, Radau); max_iter : IPOPT iteration cap;
     tol : IPOPT tolerance; verbose : print IPOPT's log; time_regularisation and
-    smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module);
+    smoothness : weights of the small regularising terms (see the collocation module);
     refine : how many times a solution that the 5x re-check finds breaking a limit between the
     collocation points is re-solved on twice as many intervals, warm-started from itself (0..4;
     quasi-steady transcription); restart : how many times a solve that stops at ``max_iter`` is
@@ -239,20 +238,13 @@ class SolverOptions:
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000),
                           ("refine", 0, 4), ("restart", 0, 3)):
-            v = getattr(self, n)
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ValueError(f"solver.{n} must be an integer, got {v!r}")
-            if not lo <= v <= hi:
-                raise ValueError(f"solver.{n} = {v} is out of range; accepted range [{lo}, {hi}]")
-        if self.transcription not in TRANSCRIPTIONS:
-            raise ValueError(f"solver.transcription = {self.transcription!r} is not known (accepted: "
-                             f"{', '.join(repr(t) for t in TRANSCRIPTIONS)})")
+            check_int(f"solver.{n}", getattr(self, n), lo, hi)
+        check_choice("solver.transcription", self.transcription, TRANSCRIPTIONS)
         _set(self, "tol", _num("solver", "tol", self.tol, 0.0, 1.0, lo_open=True))
         _set(self, "time_regularisation", _num("solver", "time_regularisation",
                                                self.time_regularisation, 0.0, 1.0))
         _set(self, "smoothness", _num("solver", "smoothness", self.smoothness, 0.0, 1.0))
-        if not isinstance(self.verbose, bool):
-            raise ValueError(f"solver.verbose must be true or false, got {self.verbose!r}")
+        check_bool("solver.verbose", self.verbose)
 
 
 #: Dynamics models of the OCP (``ModelOptions.type``).
@@ -261,7 +253,7 @@ MODEL_TYPES = ("quasi_steady", "transient")
 
 @dataclass(frozen=True)
 class ModelOptions:
-    """Which dynamics the OCP uses (DESIGN §4 / §5).
+    """Which dynamics the OCP uses.
 
     type : "quasi_steady" (default; ``trackopt.solvers.collocation``) or "transient" (the 3-DOF
         model with sprocket speeds as states; ``trackopt.solvers.transient_collocation``).
@@ -339,14 +331,13 @@ class SeedOptions:
                              f"{', '.join(SEED_PLANNERS)})")
         _set(self, "planner", self.planner.lower())
         _set(self, "time", _num("seed", "time", self.time, 0.0, 600.0, lo_open=True))
-        if isinstance(self.rng_seed, bool) or not isinstance(self.rng_seed, int) or self.rng_seed < 0:
-            raise ValueError(f"seed.rng_seed must be an integer >= 0, got {self.rng_seed!r}")
+        check_int("seed.rng_seed", self.rng_seed, 0)
 
 
 @dataclass(frozen=True)
 class Problem:
     """A traverse: vehicle on soil over a terrain from ``start`` to ``goal``, minimising
-    ``objective`` under ``limits`` (DESIGN §7). Solve it with ``trackopt.solve(problem)``."""
+    ``objective`` under ``limits``. Solve it with ``trackopt.solve(problem)``."""
 
     vehicle: Vehicle
     soil: Soil
