@@ -297,7 +297,7 @@ def _geodesic_curvature_of_ocp_path(terrain, kappa, dem_inputs=False):
     def rhs(z):
         Z = np.array([[z[0]], [z[1]], [z[2]], [1.0]])
         extra = _terrain_inputs(terrain, Z, numeric=True)
-        return np.array(point(Z, np.array([[kappa / kc], [0.0]]), *extra)[0]).ravel()[:3]
+        return np.array(point(Z, np.array([[kappa / kc], [0.0]]), np.zeros((2, 1)), *extra)[0]).ravel()[:3]
 
     z, h, pts = np.array([0.6, 0.4, 0.7]), 0.04, []
     for _ in range(750):             # 30 s at 1 m/s

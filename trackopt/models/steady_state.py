@@ -102,11 +102,18 @@ def lateral_capacity(vehicle, soil, slope):
 
 
 def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, accel=0.0, *,
-                             lateral=None, air_density=AIR_DENSITY):
+                             lateral=None, air_density=AIR_DENSITY, thrust_slip=None):
     """The quasi-steady model as expressions; returns a dict keyed by ``OUTPUT_NAMES``.
 
     Works on floats, broadcast numpy arrays and CasADi symbols (SX/MX). Units as in ``OUTPUTS``.
     ``lateral`` is a lateral model with ``mu(speed, curvature_abs)`` (default: seed 000 eq. 19).
+
+    ``thrust_slip`` (optional pair (left, right), -): the slip at which each track's thrust law
+    develops its force, taken as given instead of solved for (``terramechanics.slip_for_thrust``).
+    An optimiser makes them unknowns and imposes the law itself as an equality: the dict then also
+    holds ``thrust_residual_left/right`` = (F(i) - F) / G (``terramechanics.thrust``), which is zero
+    exactly when the given slips are the model's. The Newton steps of the inverse are then not in
+    the graph at all, and its derivatives are those of the closed-form law.
     """
     if lateral is None:
         lateral = EmpiricalLateral.for_(vehicle, soil)
@@ -155,24 +162,30 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     speed_left = speed * (1.0 - 0.5 * curvature * B)
     speed_right = speed * (1.0 + 0.5 * curvature * B)
 
-    def drive(F, W, v):
+    def drive(F, W, v, i_thrust):
         # slip relative to the track's own motion: odd in F, times the (smoothed) sign of the track
         # speed, so a track running backwards (R < B/2) brakes with a forward force and standstill
         # gives slip 0; the sign is applied outside the steep inverse so that it does not distort it
-        slip = s.smooth_sign(v, SPEED_EPS) * tm.slip_for_thrust(soil, F, W, l, b)
+        if i_thrust is None:
+            i_thrust = tm.slip_for_thrust(soil, F, W, l, b)
+        slip = s.smooth_sign(v, SPEED_EPS) * i_thrust
         rim = tm.sprocket_rim_speed(v, slip)
         omega = rim / vehicle.sprocket_radius
         return slip, omega, F * vehicle.sprocket_radius, F * rim
 
-    slip_left, om_left, T_left, P_left = drive(F_left, W_left, speed_left)
-    slip_right, om_right, T_right, P_right = drive(F_right, W_right, speed_right)
+    i_left, i_right = (None, None) if thrust_slip is None else thrust_slip
+    slip_left, om_left, T_left, P_left = drive(F_left, W_left, speed_left, i_left)
+    slip_right, om_right, T_right, P_right = drive(F_right, W_right, speed_right, i_right)
 
     mu_lat_c = lateral_capacity(vehicle, soil, slope) * ca_
     # margins use |.| smoothed over 1e-6 (of G): C-infinity where a force or q crosses zero
     q_abs = s.smooth_abs(q, MARGIN_EPS)
     F_abs_left = s.smooth_abs(F_left, MARGIN_EPS * G)
     F_abs_right = s.smooth_abs(F_right, MARGIN_EPS * G)
-    return dict(
+    implicit = {} if thrust_slip is None else dict(
+        thrust_residual_left=(tm.thrust(soil, i_left, W_left, l, b) - F_left) / G,
+        thrust_residual_right=(tm.thrust(soil, i_right, W_right, l, b) - F_right) / G)
+    return dict(**implicit,
         F_left=F_left, F_right=F_right, W_left=W_left, W_right=W_right,
         Fmax_left=Fmax_left, Fmax_right=Fmax_right, R_left=R_left, R_right=R_right,
         shared_resistance=shared, turning_moment=k_sgn * k_sgn * Mr, offset=s0, mu=mu, lateral_demand=q,
@@ -187,18 +200,32 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     )
 
 
+#: Extra inputs and outputs of the model with implicit slip (``steady_state_function(...,
+#: implicit_slip=True)``): the thrust-law slip of each track in, the law's residual per G out.
+IMPLICIT_INPUTS = (("thrust_slip_left", "-"), ("thrust_slip_right", "-"))
+IMPLICIT_OUTPUTS = ("thrust_residual_left", "thrust_residual_right")
+
+
 @functools.lru_cache(maxsize=64)
-def steady_state_function(vehicle, soil, lateral=None, air_density=AIR_DENSITY) -> ca.Function:
+def steady_state_function(vehicle, soil, lateral=None, air_density=AIR_DENSITY,
+                          implicit_slip=False) -> ca.Function:
     """The model compiled once into a ``casadi.Function`` of SX symbols.
 
     Inputs ``(slope, heading, speed, curvature, accel)``, outputs ``OUTPUT_NAMES`` (all scalars);
     use ``.map(N)`` to evaluate N points at once inside an optimiser. Cached per
-    (vehicle, soil, lateral).
+    (vehicle, soil, lateral, air_density, implicit_slip).
+
+    With ``implicit_slip`` the inputs end with ``IMPLICIT_INPUTS`` (each track's thrust-law slip,
+    see ``steady_state_expressions(thrust_slip=...)``) and the outputs with ``IMPLICIT_OUTPUTS``
+    (the thrust law's residuals, which the caller must drive to zero).
     """
     syms = [ca.SX.sym(n) for n, _ in INPUTS]
-    out = steady_state_expressions(vehicle, soil, *syms, lateral=lateral, air_density=air_density)
-    return ca.Function("steady_state", syms, [out[n] for n in OUTPUT_NAMES],
-                       [n for n, _ in INPUTS], list(OUTPUT_NAMES))
+    extra = [ca.SX.sym(n) for n, _ in IMPLICIT_INPUTS] if implicit_slip else []
+    out = steady_state_expressions(vehicle, soil, *syms, lateral=lateral, air_density=air_density,
+                                   thrust_slip=tuple(extra) if extra else None)
+    names = list(OUTPUT_NAMES) + (list(IMPLICIT_OUTPUTS) if implicit_slip else [])
+    return ca.Function("steady_state", syms + extra, [out[n] for n in names],
+                       [n for n, _ in INPUTS] + [n for n, _ in IMPLICIT_INPUTS][:len(extra)], names)
 
 
 @dataclass(frozen=True)

@@ -49,8 +49,8 @@ import casadi as ca
 import numpy as np
 
 from .._sym import smooth_pos
-from ..models.steady_state import OUTPUT_NAMES, steady_state_function
-from ..models.terramechanics import sprocket_rim_speed
+from ..models.steady_state import IMPLICIT_OUTPUTS, steady_state_function
+from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprocket_rim_speed
 from .feasibility import limit_terms
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
@@ -68,7 +68,18 @@ NODE_CHECKS = True
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
 SLIP_CAP = 0.9
-_OUT = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+#: Slip of each track as NLP variables with the thrust law as an equality (``_point_function``).
+IMPLICIT_SLIP = True
+#: Bounds of the slip variables: |i| <= 1 holds wherever |F| <= Fmax (the law is monotone and
+#: Fmax is its value at i = 1), so the bound cuts off nothing a feasible point needs.
+SLIP_BOUND = 1.0
+#: Symbol type of the NLP: SX (the mapped point function is inlined, one expanded graph whose
+#: derivatives CasADi builds by coloring) or MX (a call of the mapped SX function).
+NLP_SYM = ca.SX
+#: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
+STAGEWISE_TIME = True
+#: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
+SLIP_TRACTION_BOUNDS = True
 
 
 def radau_tables(degree: int):
@@ -219,21 +230,41 @@ def _external_terrain(terrain) -> bool:
     return getattr(terrain, "gradient_function", None) is not None
 
 
-def _point_function(problem):
-    """SX Function of one point: (state scaled [4], control scaled [2]) -> (scaled state
-    derivative per second [4], limit terms >= 0 [m], sprocket powers per G * speed cap [2]).
+def needs_slip(problem) -> bool:
+    """True when the NLP needs the sprocket powers (hence the slips): an energy objective or a
+    power cap. A minimum-time problem without a power cap never evaluates a slip."""
+    lim, veh = problem.limits, problem.vehicle
+    return problem.objective.type in ("energy", "weighted") or lim.power_cap(veh) is not None
 
-    On a DEM (``_external_terrain``) the function takes two more inputs, the terrain gradient
-    (z_x, z_y) at the point, which ``transcribe`` evaluates with ONE mapped call of the B-spline
-    over all points: inside this SX function each point's spline would be a call node, and the
-    Hessian of the Lagrangian multiplied them to 26-52 calls per point (measured: Hessian 8x and
-    constraint Jacobian 11x dearer than on a plane, at the same size)."""
+
+def _point_function(problem, implicit_slip=True, traction_rows=True):
+    """SX Function of one point: (state scaled [4], control scaled [2], thrust-law slips [2])
+    -> (scaled state derivative per second [4], limit terms >= 0 [m], sprocket powers per
+    G * speed cap [2], thrust-law residuals per G [2]).
+
+    With ``implicit_slip`` (the default) each track's slip is an input that the NLP carries as
+    a variable, and the thrust law of the model (``terramechanics.thrust``) is an equality
+    ``r = 0`` the NLP imposes (``steady_state_function(..., implicit_slip=True)``); without it
+    the model solves for the slips itself (Newton steps of the inverse law inside the graph,
+    which the exact Hessian differentiates through), the slip input is absent and ``r`` is
+    empty. ``traction_rows`` False leaves the traction limits out of ``g`` (``transcribe``
+    enforces them as bounds on the slip variables instead, see ``traction_slip``). Measured on
+    the 26-degree switchback (80 intervals, exact Hessian, expanded): the
+    implicit form costs a third of the time per iteration (see ``benchmarks/bench_engine.py``).
+
+    On a DEM (``_external_terrain``) the function takes more inputs, the terrain gradient and
+    second derivatives at the point (``TERRAIN_INPUTS``), which ``transcribe`` evaluates with ONE
+    mapped call of the B-spline over all points: inside this SX function each point's spline
+    would be a call node, and the Hessian of the Lagrangian multiplied them to 26-52 calls per
+    point (measured: Hessian 8x and constraint Jacobian 11x dearer than on a plane, at the same
+    size)."""
     veh, ter, lim = problem.vehicle, problem.terrain, problem.limits
     G = veh.weight
     Vs = lim.speed_cap(veh)
     kc, ac = lim.curvature_cap(veh), lim.max_accel
     z = ca.SX.sym("z", 4)
     u = ca.SX.sym("u", 2)
+    sig = ca.SX.sym("i", 2) if implicit_slip else ca.SX(0, 1)
     x, y, yaw, V = LENGTH_SCALE * z[0], LENGTH_SCALE * z[1], z[2], Vs * z[3]
     kappa, a = kc * u[0], ac * u[1]
     extra = []
@@ -247,10 +278,12 @@ def _point_function(problem):
                            stretch_from_gradient(zx, zy, yaw))
     dpsi = ca.jacobian(psi, yaw)
     geo = geodesic_yaw_rate(zx, zy, zxx, zxy, zyy, yaw)
-    model = steady_state_function(veh, problem.soil)
-    res = model(slope, psi, V, kappa, a)
-    out = {n: res[i] for n, i in _OUT.items()}
+    model = steady_state_function(veh, problem.soil, implicit_slip=implicit_slip)
+    res = model(slope, psi, V, kappa, a, *([sig[0], sig[1]] if implicit_slip else []))
+    out = dict(zip(model.name_out(), res))
     terms = limit_terms(problem, out, slope, V)
+    if not traction_rows:
+        terms = [(n, e) for n, e in terms if not n.startswith("traction_")]
     dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
                     V * (kappa / dpsi - geo), a / Vs)
     g = ca.vertcat(*[e for _, e in terms])
@@ -264,9 +297,40 @@ def _point_function(problem):
         slip_c = slip - smooth_pos(slip - SLIP_CAP, 1e-2)
         pw.append(out[f"F_{side}"] * sprocket_rim_speed(out[f"speed_{side}"], slip_c))
     p = ca.vertcat(*pw) / (G * Vs)
-    f = ca.Function("point", [z, u, *extra], [dz, g, p],
-                    ["z", "u"] + (list(TERRAIN_INPUTS) if extra else []), ["dz", "g", "p"])
+    r = ca.vertcat(*[out[n] for n in IMPLICIT_OUTPUTS]) if implicit_slip else ca.SX(0, 1)
+    f = ca.Function("point", [z, u, sig, *extra], [dz, g, p, r],
+                    ["z", "u", "i"] + (list(TERRAIN_INPUTS) if extra else []), ["dz", "g", "p", "r"])
     return f, [n for n, _ in terms]
+
+
+def traction_slip(problem) -> float:
+    """The thrust-law slip at which a track develops ``traction_margin`` times its maximum
+    tractive effort, -. The law F(i) = capacity * shape(i l / K) (``terramechanics.thrust``) is
+    monotone in i with Fmax = F(1), so |F| <= margin * Fmax holds exactly when |i| <= this slip,
+    whatever the load (the capacity cancels): with slips as NLP variables the two traction rows
+    of a track become one bound on its slip variable. Computed with the model's own inverse."""
+    veh, soil = problem.vehicle, problem.soil
+    W = 0.5 * veh.weight
+    Fmax = max_tractive_effort(soil, W, veh.contact_length, veh.track_width)
+    i = slip_for_thrust(soil, problem.limits.traction_margin * Fmax, W, veh.contact_length,
+                        veh.track_width)
+    return float(min(i, 1.0))
+
+
+def _thrust_slips(problem, Z, U):
+    """Numbers: the thrust-law slip of each track (2 x n) at scaled states ``Z`` (4 x n) and
+    controls ``U`` (2 x n), from the model's own inverse (``terramechanics.slip_for_thrust``):
+    the initial values of the slip variables."""
+    from .feasibility import evaluate_states
+
+    veh = problem.vehicle
+    Vs = problem.limits.speed_cap(veh)
+    kc, ac = problem.limits.curvature_cap(veh), problem.limits.max_accel
+    res, *_ = evaluate_states(problem, LENGTH_SCALE * Z[0], LENGTH_SCALE * Z[1], Z[2],
+                              np.maximum(Vs * Z[3], 0.0), kc * U[0], ac * U[1])
+    return np.vstack([slip_for_thrust(problem.soil, getattr(res, f"F_{side}"),
+                                      getattr(res, f"W_{side}"), veh.contact_length,
+                                      veh.track_width) for side in ("left", "right")])
 
 
 def _terrain_inputs(terrain, Z, numeric=False):
@@ -330,7 +394,8 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
     nlpsol/IPOPT options) and ``ipopt_extra`` (keys without the ``ipopt.`` prefix allowed) are
     added. An evaluation error inside IPOPT keeps the initial point for diagnosis and puts the
     error in ``return_status``. Returns (optimal w, IPOPT stats, build time, solve time); the
-    build time counts from ``t_build``.
+    build time counts from ``t_build``; ``stats["solve_cpu"]`` is the solve's CPU time (s, this
+    process), steadier than the wall time on a shared machine.
     """
     w, lbx, ubx, x0, g, lbg, ubg = arrays
     opts = {"print_time": False,
@@ -342,7 +407,7 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
                  for k, v in ipopt_extra.items()})
     solver = ca.nlpsol(name, "ipopt", {"x": w, "f": objective, "g": g}, opts)
     build_time = time.perf_counter() - t_build
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         wopt = np.array(sol["x"]).ravel()
@@ -351,6 +416,7 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
         wopt = x0
         stats = dict(solver.stats())
         stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
+    stats["solve_cpu"] = time.process_time() - c0
     return wopt, stats, build_time, time.perf_counter() - t0
 
 
@@ -375,12 +441,14 @@ def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d):
     """Radau collocation of the dynamics: at each of the d points of every interval the state
     polynomial's derivative (``C``) equals h times the state derivative ``dz_c`` there, and each
     interval ends (``D``) on the next node. ``Xn`` nodes (n x N+1), ``Xc`` and ``dz_c`` the
-    collocation points (n x N*d, interval-major)."""
+    collocation points (n x N*d, interval-major); ``h`` the step, one for all intervals or a row
+    of N (one per interval)."""
+    hr = ca.repmat(h, Xn.shape[0], 1) if h.shape[1] == N > 1 else h
     for r in range(1, d + 1):
         lhs = C[0, r] * Xn[:, :N]
         for j in range(1, d + 1):
             lhs = lhs + C[j, r] * Xc[:, j - 1::d]
-        nlp.subject_to(lhs - h * dz_c[:, r - 1::d])
+        nlp.subject_to(lhs - hr * dz_c[:, r - 1::d])
     end = D[0] * Xn[:, :N]
     for j in range(1, d + 1):
         end = end + D[j] * Xc[:, j - 1::d]
@@ -402,8 +470,8 @@ def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
     """The energy objective with exact slacks (DESIGN §7): S >= P, S >= 0 at every collocation
     point (per side, or of P_left + P_right when the sides share power), integrated over each
     interval with the collocation quadrature weights B. ``p_c`` are the scaled sprocket powers at
-    the N*d collocation points, ``rate_scale`` turns h * sum(rate) into E / (G L).
-    Returns (slack variable or None, scaled energy expression)."""
+    the N*d collocation points, ``rate_scale`` turns h * sum(rate) into E / (G L); ``h`` one step
+    or a row of N. Returns (slack variable or None, scaled energy expression)."""
     if obj.type not in ("energy", "weighted"):
         return None, sym(0)
     Bw = ca.DM(np.kron(np.ones(N), B[1:]))
@@ -417,6 +485,8 @@ def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
         S = nlp.variable(2, N * d, 0.0, np.inf)
         nlp.subject_to(S - p_c, 0.0, np.inf)
         rate = coef * (S[0, :] + S[1, :]) + obj.regen_efficiency * (p_c[0, :] + p_c[1, :])
+    if h.shape[1] == N > 1:
+        return S, ca.mtimes(rate, ca.vec(ca.kron(h, ca.DM(B[1:]).T))) * rate_scale
     return S, h * ca.mtimes(rate, Bw) * rate_scale
 
 
@@ -440,7 +510,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     Vs = lim.speed_cap(veh)
     kc, ac = lim.curvature_cap(veh), lim.max_accel
     tau, C, D, B, _ = radau_tables(d)
-    point, _ = _point_function(problem)
+    implicit = IMPLICIT_SLIP and needs_slip(problem)
+    power_at_nodes = implicit and NODE_CHECKS and lim.power_cap(veh) is not None
     T0 = max(guess.duration, 1e-3)
     st, gl = problem.start, problem.goal
     xlo, xhi, ylo, yhi = position_box(problem)
@@ -462,27 +533,59 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     Xn = nlp.variable(4, N + 1, lbn, ubn)
     Xc = nlp.variable(4, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
     U = nlp.variable(2, N, -1.0, 1.0)
-    tT = nlp.variable(1, 1, 0.02, 50.0)
+    if STAGEWISE_TIME:
+        # the duration as one variable per interval, all equal: each interval's equations then
+        # involve only its own time, so the KKT matrix stays banded (one shared T couples every
+        # collocation equation and the Hessian gets a dense row and column)
+        tTk = nlp.variable(1, N, 0.02, 50.0)
+        nlp.subject_to(tTk[1:] - tTk[:-1])
+        tT = tTk[0]
+        h = T0 * tTk / N
+    else:
+        tTk = tT = nlp.variable(1, 1, 0.02, 50.0)
+        h = T0 * tT / N
     T = T0 * tT
-    h = T / N
 
     Uc = ca.kron(U, ca.DM.ones(1, d))          # each interval's control at its d points
+    # thrust-law slips: variables where a power is needed (every collocation point; the start
+    # nodes too when a power cap is in force), zeros elsewhere (no output there depends on them).
+    # Where they are variables, the traction limits are bounds on them (``traction_slip``),
+    # except in a solve that keeps a margin on every limit (refinement), which keeps the rows
+    bounds = implicit and SLIP_TRACTION_BOUNDS and margin == 0.0
+    ib = traction_slip(problem) if bounds else SLIP_BOUND
+    groups = []      # (states, controls, slips, control-interval map, slip variable or None)
+    point_c, _ = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
+    Ic = nlp.variable(2, N * d, -ib, ib) if implicit else ca.DM.zeros(0, N * d)
+    groups.append((point_c, Xc, Uc, Ic))
     if NODE_CHECKS:      # also each interval's start node with that interval's control
-        Zall, Uall = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
-    else:
-        Zall, Uall = Xc, Uc
-    npts = Zall.shape[1]
-    fmap = point.map(npts, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else point.map(npts)
-    dz_all, g_all, p_all = fmap(Zall, Uall, *_terrain_inputs(problem.terrain, Zall))
-    dz_c = dz_all[:, :N * d]
+        if power_at_nodes:
+            point_n = point_c
+            In = nlp.variable(2, N, -ib, ib)
+        else:
+            point_n, _ = _point_function(problem, implicit_slip=implicit, traction_rows=True)
+            In = ca.DM.zeros(2 if implicit else 0, N)
+        groups.append((point_n, Xn[:, :N], U, In))
+    outs = []
+    for fn, Zg, Ug, Ig in groups:
+        n = Zg.shape[1]
+        fmap = fn.map(n, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else fn.map(n)
+        outs.append(fmap(Zg, Ug, Ig, *_terrain_inputs(problem.terrain, Zg)))
+    dz_c, g_c, p_c, r_c = outs[0]
     add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
-    if margin > 0.0:
-        lb = np.full(g_all.shape, float(margin))
-        if NODE_CHECKS:
-            lb[:, N * d] = 0.0      # the start node: the given state may sit on a limit
-        nlp.subject_to(g_all, lb.ravel(order="F"), np.inf)
-    else:
-        nlp.subject_to(g_all, 0.0, np.inf)
+    if implicit:         # the thrust law at every point that carries slip variables
+        nlp.subject_to(r_c)
+        if power_at_nodes:
+            nlp.subject_to(outs[1][3])
+    # every limit at every point (``margin`` kept at all but the start node)
+    nlp.subject_to(g_c, float(margin), np.inf)
+    if NODE_CHECKS:
+        g_n = outs[1][1]
+        if margin > 0.0:
+            lb = np.full(g_n.shape, float(margin))
+            lb[:, 0] = 0.0      # the start node: the given state may sit on a limit
+            nlp.subject_to(g_n, lb.ravel(order="F"), np.inf)
+        else:
+            nlp.subject_to(g_n, 0.0, np.inf)
     step = lim.max_heading_step
     nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
@@ -492,7 +595,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
         nlp.subject_to((dx * dx + dy * dy) / (o.radius / LENGTH_SCALE) ** 2,
                        (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
     add_obstacle_steps(nlp, lim, Xn, N, LENGTH_SCALE)
-    S, energy_s = add_energy_slacks(nlp, obj, p_all[:, :N * d], B, N, d, h, Vs / LENGTH_SCALE, sym)
+    S, energy_s = add_energy_slacks(nlp, obj, p_c, B, N, d, h, Vs / LENGTH_SCALE, sym)
     dU = U[:, 1:] - U[:, :-1]
     smooth = problem.solver.smoothness * ca.sumsqr(dU)
     energy_scale = veh.weight * LENGTH_SCALE
@@ -518,9 +621,16 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     nlp.set_initial(Xn, Z0n)
     nlp.set_initial(Xc, Z0c)
     nlp.set_initial(U, U0)
-    nlp.set_initial(tT, 1.0)
+    nlp.set_initial(tTk, np.ones(tTk.shape[1]))
+    U0c = np.repeat(U0, d, axis=1)
+    I0c = np.zeros((0, N * d))
+    if implicit:
+        I0c = np.clip(_thrust_slips(problem, Z0c, U0c), -ib, ib)
+        nlp.set_initial(Ic, I0c)
+        if power_at_nodes:
+            nlp.set_initial(In, np.clip(_thrust_slips(problem, Z0n[:, :N], U0), -ib, ib))
     if S is not None:
-        pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1),
+        pv = np.array(point_c.map(N * d)(Z0c, U0c, I0c,
                                        *_terrain_inputs(problem.terrain, Z0c, numeric=True))[2])
         s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
         nlp.set_initial(S, s0)
@@ -533,7 +643,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
     from ..result import build_result
 
     t_build = time.perf_counter()
-    nlp, parts, sc = transcribe(problem, guess, N, d, margin=margin)
+    nlp, parts, sc = transcribe(problem, guess, N, d, sym=NLP_SYM, margin=margin)
     arrays = nlp.arrays()
     w, g = arrays[0], arrays[4]
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
@@ -553,7 +663,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
         return_status=str(stats.get("return_status", "unknown")),
         success=bool(stats.get("success", False)),
         iterations=int(stats.get("iter_count", -1)),
-        build_time=build_time, solve_time=solve_time,
+        build_time=build_time, solve_time=solve_time, solve_cpu=float(stats.get("solve_cpu", 0.0)),
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note,
     )
