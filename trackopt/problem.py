@@ -30,6 +30,8 @@ TRANSCRIPTIONS = ("collocation",)
 DEFAULT_MAX_SPEED = 10.0
 #: Default |acceleration| bound, m/s^2 (a box for the NLP; traction usually binds first).
 DEFAULT_MAX_ACCEL = 2.0
+#: Default weight of the quasi-steady control-rate regularisation (``SolverOptions``).
+RATE_REGULARISATION = 1e-8
 
 
 def _num(owner, name, value, lo=None, hi=None, *, lo_open=False, hi_open=False, optional=False):
@@ -229,12 +231,15 @@ class SolverOptions:
     intervals : number of collocation intervals N (2..5000); transcription : "collocation";
     degree : collocation points per interval (1..5, Radau); max_iter : IPOPT iteration cap;
     tol : IPOPT tolerance; verbose : print IPOPT's log; time_regularisation and
-    smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module);
+    smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module;
+    ``smoothness`` is the transient transcription's); rate_regularisation : weight of the
+    quasi-steady transcription's control-rate term (``trackopt.solvers.collocation``);
     refine : how many times a solution that the 5x re-check finds breaking a limit between the
     collocation points is re-solved on twice as many intervals, warm-started from itself (0..4;
     quasi-steady transcription); restart : how many times a solve that stops at ``max_iter`` is
     restarted from its last iterate on the same grid (0..3; quasi-steady transcription; see
-    ``Collocation.solve``).
+    ``Collocation.solve``); starts : how many initial guesses a quasi-steady solve tries, keeping
+    the best optimum (1..16; ``trackopt.solvers.multistart``).
     """
 
     intervals: int = 100
@@ -245,12 +250,14 @@ class SolverOptions:
     verbose: bool = False
     time_regularisation: float = 1e-4
     smoothness: float = 1e-5
+    rate_regularisation: float = RATE_REGULARISATION
     refine: int = 2
     restart: int = 1
+    starts: int = 1
 
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000),
-                          ("refine", 0, 4), ("restart", 0, 3)):
+                          ("refine", 0, 4), ("restart", 0, 3), ("starts", 1, 16)):
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int):
                 raise ValueError(f"solver.{n} must be an integer, got {v!r}")
@@ -263,6 +270,8 @@ class SolverOptions:
         _set(self, "time_regularisation", _num("solver", "time_regularisation",
                                                self.time_regularisation, 0.0, 1.0))
         _set(self, "smoothness", _num("solver", "smoothness", self.smoothness, 0.0, 1.0))
+        _set(self, "rate_regularisation", _num("solver", "rate_regularisation",
+                                               self.rate_regularisation, 0.0, 1.0))
         if not isinstance(self.verbose, bool):
             raise ValueError(f"solver.verbose must be true or false, got {self.verbose!r}")
 

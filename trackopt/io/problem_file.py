@@ -24,7 +24,8 @@ traction_margin = 1.0            # side_slide_margin, rollover_margin, max_headi
                                  # corridor = {x_min, x_max, y_min, y_max},
                                  # obstacles = [{x, y, radius}, ...]
 [solver]                         # intervals, transcription, degree, max_iter, tol, verbose,
-intervals = 100                  # time_regularisation, smoothness, refine, restart
+intervals = 100                  # time_regularisation, smoothness, rate_regularisation,
+                                 # refine, restart, starts
 [seed]                           # optional seed: planner = "lattice" (default) or an OMPL
                                  # planner ("rrtstar", ...), time (s), rng_seed
 [model]                          # optional: type = "quasi_steady" (default) | "transient";
@@ -72,7 +73,8 @@ _SCHEMA = {
                "max_heading_step_deg": NUM, "corridor": TABLE, "obstacles": TABLES},
     "solver": {"intervals": INT, "transcription": STR, "degree": INT, "max_iter": INT, "tol": NUM,
                "verbose": BOOL, "time_regularisation": NUM, "smoothness": NUM, "refine": INT,
-               "restart": INT},
+               "restart": INT, "rate_regularisation": NUM,
+               "starts": INT},
     "seed": {"planner": STR, "time": NUM, "rng_seed": INT},
     "model": {"type": STR, "pressure": STR, "quadrature": INTS, "load_iterations": INT,
               "max_slip": NUM},

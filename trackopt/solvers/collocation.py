@@ -36,7 +36,8 @@ Regularisation (documented, small): ``time_regularisation`` * T / T_guess is add
 objective (a climb at constant heading costs the same at any speed, so the optimum is not unique
 and IPOPT wanders; this picks the fastest of the equal-energy profiles and is worth about
 time_regularisation * G * 100 m / T_guess watts, e.g. 20 W for a 20 t vehicle and T = 100 s),
-and ``smoothness`` * sum of squared control steps (per cap) to every objective.
+and the control-rate regularisation ``rate_regularisation`` (see ``rate_regularisation``: the
+curvature's rate and the speed's second derivative over normalised time) to every objective.
 """
 
 from __future__ import annotations
@@ -490,6 +491,32 @@ def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
     return S, h * ca.mtimes(rate, Bw) * rate_scale
 
 
+def rate_regularisation(weight, U, h, N, accel_cap, speed_cap):
+    """The control-rate regularisation of the objective (dimensionless, like the scaled energy):
+
+        w * [ int_0^1 |d u_kappa / ds|^2 ds + int_0^1 |d^2 (V / V_cap) / ds^2|^2 ds ],
+
+    s = t / T the normalised time, u_kappa the curvature per cap, written with differences of the
+    piecewise-constant controls between consecutive intervals (``U`` scaled controls 2 x N, ``h``
+    the step, one or a row of N): N * sum (u_kappa,k+1 - u_kappa,k)^2 and, with the speed step of
+    each interval dV_k = a_k h_k / V_cap, N^3 * sum (dV_k+1 - dV_k)^2.
+
+    Why: where the energy objective is flat (a descent braked by both tracks costs nothing, since
+    braking power is free), the optimum's accelerations alternated sign on consecutive intervals
+    (the 26-degree switchback: 13-17 alternations at 80 intervals, speeds jumping 0 <-> 1 m/s).
+    The speed term picks the smooth profile among those; it is written on the speed, not on the
+    acceleration per cap, because a penalty on a itself is cheaper the slower the vehicle drives
+    (a ~ 1/T^2 along a given path) and stretched the switchback's duration 2.5-5 fold. Both terms
+    are grid-independent integrals for a smooth profile and grow like N^2 for a chattering one.
+    Cost, measured (``benchmarks/bench_engine.py``; weight 1e-8): the chatter-free switchback at
+    80 intervals needs 0.9 % more energy than the chattering one (15.99 against 15.84 MJ)."""
+    if weight == 0.0:
+        return 0.0
+    dU = U[:, 1:] - U[:, :-1]
+    dV = U[1, :] * accel_cap * h / speed_cap
+    return weight * N * ca.sumsqr(dU[0, :]) + weight * N ** 3 * ca.sumsqr(dV[1:] - dV[:-1])
+
+
 def position_box(problem):
     """(x_min, x_max, y_min, y_max) in m for every point of the path: the corridor, intersected
     with the terrain's extent (a DEM's B-spline extrapolates its edge cells outside it, so a
@@ -596,8 +623,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
                        (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
     add_obstacle_steps(nlp, lim, Xn, N, LENGTH_SCALE)
     S, energy_s = add_energy_slacks(nlp, obj, p_c, B, N, d, h, Vs / LENGTH_SCALE, sym)
-    dU = U[:, 1:] - U[:, :-1]
-    smooth = problem.solver.smoothness * ca.sumsqr(dU)
+    smooth = rate_regularisation(problem.solver.rate_regularisation, U, h, N, ac, Vs)
     energy_scale = veh.weight * LENGTH_SCALE
     if obj.type == "energy":
         J = energy_s + problem.solver.time_regularisation * tT + smooth
