@@ -82,6 +82,11 @@ def solve(problem, guess=None, transcription=None):
     why = hopeless(problem)
     if why is not None:
         return hopeless_result(problem, why)
+    if (guess is None and problem.solver.starts > 1 and problem.model.type == "quasi_steady"
+            and problem.seed is None and not _seeded_by_default(problem)):
+        from .multistart import multistart
+
+        return multistart(problem, problem.solver.starts, transcription)
     if guess is not None or not (problem.seed is not None or _seeded_by_default(problem)):
         return transcription.solve(problem, guess if guess is not None else default_guess(problem))
     # the seeded starts in turn, then the default guess: a seed that leads IPOPT astray (or a

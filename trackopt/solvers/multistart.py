@@ -1,0 +1,119 @@
+"""Multi-start of the quasi-steady OCP: solve from ``k`` different initial guesses and keep the best.
+
+A traverse problem can have distinct local optima (a switchback with two legs or three, a path on
+either side of an obstacle, a turn through one side of the slope or the other); IPOPT returns the
+one nearest its start. ``multistart(problem, k)`` solves from the first ``k`` of ``start_guesses``
+and returns the optimal result of least objective (energy, duration or the weighted sum, as the
+problem asks), with every attempt recorded in ``stats["starts"]`` (label, status, objective value,
+energy, duration, iterations, solve time) and the winner's index in ``stats["best_start"]``.
+
+The guesses, in order (each one different in a way that can change which optimum IPOPT finds):
+
+1. the default guess (``default_guess``: the Hermite curve, or a switchback on a climb too steep);
+2. the same path driven at half speed, 3. at the speed cap (the time grid over the path moves);
+4. the other kind of default path (a switchback where the default is a Hermite curve, with one
+   more leg where it is a switchback), when it can be made;
+5. onwards: the default path bent sideways by half a sine of amplitude +-10, +-20 % of the
+   start-goal distance (the other homotopy classes: around an obstacle on the other side).
+
+Starts run one after the other in this process (the CasADi objects of a problem do not cross
+process boundaries cheaply, and the machine it was measured on has two cores that a study
+already uses). ``SolverOptions.starts`` (problem files: ``[solver] starts = k``) makes
+``trackopt.solve`` call this for ``k > 1``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .guess import InitialGuess, default_guess, switchback_guess
+
+#: Sideways amplitudes of the bent starts, as fractions of the start-goal distance.
+BEND_AMPLITUDES = (0.1, -0.1, 0.2, -0.2, 0.3, -0.3)
+
+
+def _rescaled(g: InitialGuess, factor: float, cap: float, label: str) -> InitialGuess:
+    """The same path at ``factor`` times the speed (capped), re-timed."""
+    v = np.clip(g.speed * factor, 1e-3, cap)
+    ds = np.hypot(np.diff(g.x), np.diff(g.y))
+    vm = 0.5 * (v[1:] + v[:-1])
+    t = np.concatenate([[0.0], np.cumsum(ds / np.maximum(vm, 1e-3))])
+    keep = np.concatenate([[True], np.diff(t) > 0])
+    return InitialGuess(t=t[keep], x=g.x[keep], y=g.y[keep], yaw=g.yaw[keep], speed=v[keep],
+                        curvature=g.curvature[keep], accel=np.zeros(int(keep.sum())),
+                        note=f"{g.note}, {label}")
+
+
+def _bent(problem, g: InitialGuess, amplitude: float) -> InitialGuess:
+    """The path displaced sideways (normal to start->goal) by amplitude * dist * sin(pi s)."""
+    from .guess import _from_path
+
+    st, gl = problem.start, problem.goal
+    dx, dy = gl.x - st.x, gl.y - st.y
+    dist = math.hypot(dx, dy)
+    nx, ny = -dy / dist, dx / dist
+    s = np.linspace(0.0, 1.0, len(g.x))
+    off = amplitude * dist * np.sin(math.pi * s)
+    return _from_path(problem, g.x + off * nx, g.y + off * ny,
+                      f"{g.note}, bent sideways by {100 * amplitude:+.0f} % of the distance")
+
+
+def start_guesses(problem, k: int) -> list[InitialGuess]:
+    """The first ``k`` initial guesses of the list in the module docstring (fewer when some
+    cannot be made)."""
+    from .feasibility import critical_heading
+
+    base = default_guess(problem)
+    cap = problem.limits.speed_cap(problem.vehicle)
+    out = [base, _rescaled(base, 0.5, cap, "at half speed"),
+           _rescaled(base, 1e9, cap, "at the speed cap")]
+    try:           # the other kind of path
+        psi_c = critical_heading(problem, slope=float(np.median(problem.terrain.slope(base.x, base.y)
+                                                                 + 0.0 * base.x)),
+                                 speed=float(base.speed[0]))
+        legs = 3 if base.note.startswith("switchback: 2") else 2
+        if psi_c:
+            out.append(switchback_guess(problem, min(psi_c + math.radians(3.0),
+                                                     math.radians(89.0)), legs=legs))
+    except ValueError:
+        pass
+    for a in BEND_AMPLITUDES:
+        if len(out) >= k:
+            break
+        out.append(_bent(problem, base, a))
+    return out[:k]
+
+
+def _objective_value(problem, r) -> float:
+    obj = problem.objective
+    if obj.type == "time":
+        return r.duration
+    if obj.type == "weighted":
+        return r.energy + obj.time_weight * r.duration
+    return r.energy
+
+
+def multistart(problem, k: int, transcription=None):
+    """Solve from ``k`` starts (``start_guesses``); returns the best optimal ``Result`` (or, when
+    none is optimal, the first start's), with ``stats["starts"]`` and ``stats["best_start"]``."""
+    from .collocation import Collocation
+
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise ValueError(f"multistart: k = {k!r}; accepted: an integer >= 1")
+    tr = transcription or Collocation()
+    records, results = [], []
+    for g in start_guesses(problem, k):
+        r = tr.solve(problem, g)
+        results.append(r)
+        records.append(dict(start=g.note, status=r.status, objective=_objective_value(problem, r),
+                            energy=r.energy, duration=r.duration,
+                            iterations=r.stats.get("iterations"),
+                            solve_time=r.stats.get("solve_time")))
+    ok = [i for i, r in enumerate(results) if r.status == "optimal"]
+    best = min(ok, key=lambda i: records[i]["objective"]) if ok else 0
+    r = results[best]
+    r.stats["starts"] = records
+    r.stats["best_start"] = best
+    return r
