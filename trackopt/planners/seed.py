@@ -10,7 +10,6 @@ the solver calls it when the problem asks for a seed.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
@@ -66,7 +65,7 @@ def seed_guess(problem, **plan_options):
 
 def plan_and_seed(problem, **plan_options):
     """``(GeometricPath, InitialGuess)`` for ``problem``."""
-    from .ompl_planner import plan
+    from .facade import plan
 
     path = plan(problem, **plan_options)
     return path, seed(problem, path)

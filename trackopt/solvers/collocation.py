@@ -50,21 +50,19 @@ import casadi as ca
 import numpy as np
 
 from .._sym import smooth_pos
+from ..limits import evaluate_states, limit_terms
 from ..models.steady_state import IMPLICIT_OUTPUTS, steady_state_function
 from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprocket_rim_speed
-from .feasibility import limit_terms
+from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
+from .postprocess import collocation_result, evaluate_trajectory
+from .radau import radau_tables
 
 #: Length scale of positions in the NLP, m (DESIGN §11: positions in hundreds of metres).
 LENGTH_SCALE = 100.0
 
-#: Parallel evaluation of the mapped model (CasADi map "thread" over this many threads; 1: serial).
-MAP_MODE, MAP_THREADS = "thread", 1
 VMIN = 0.0
-#: Enforce the limits at every interval's start node with that interval's control too (besides
-#: the d collocation points); off, the 5x re-check still covers those points.
-NODE_CHECKS = True
 #: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
@@ -81,48 +79,6 @@ NLP_SYM = ca.SX
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
 SLIP_TRACTION_BOUNDS = True
-
-
-def radau_tables(degree: int):
-    """Radau collocation: points tau (with 0 first), derivative matrix C[j, r] = dL_j/dtau(tau_r),
-    continuity D[j] = L_j(1), quadrature B[j] = int_0^1 L_j, and the cumulative quadrature
-    A[r, j] = int_0^{tau_r} l_j over the d Radau points (for the cumulative energy)."""
-    tau = np.array([0.0] + list(ca.collocation_points(degree, "radau")))
-    d = degree
-    C = np.zeros((d + 1, d + 1))
-    D = np.zeros(d + 1)
-    B = np.zeros(d + 1)
-    for j in range(d + 1):
-        p = np.poly1d([1.0])
-        for r in range(d + 1):
-            if r != j:
-                p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
-        D[j] = p(1.0)
-        dp = np.polyder(p)
-        for r in range(d + 1):
-            C[j, r] = dp(tau[r])
-        B[j] = np.polyint(p)(1.0)
-    A = np.zeros((d, d))
-    pts = tau[1:]
-    for j in range(d):
-        p = np.poly1d([1.0])
-        for r in range(d):
-            if r != j:
-                p *= np.poly1d([1.0, -pts[r]]) / (pts[j] - pts[r])
-        P = np.polyint(p)
-        for r in range(d):
-            A[r, j] = P(pts[r]) - P(0.0)
-    return tau, C, D, B, A
-
-
-def lagrange_matrix(tau_nodes, tau_eval):
-    """M[e, j] = L_j(tau_eval[e]) for the Lagrange basis on tau_nodes."""
-    M = np.ones((len(tau_eval), len(tau_nodes)))
-    for j, tj in enumerate(tau_nodes):
-        for r, tr in enumerate(tau_nodes):
-            if r != j:
-                M[:, j] *= (np.asarray(tau_eval) - tr) / (tj - tr)
-    return M
 
 
 @dataclass(frozen=True)
@@ -155,7 +111,7 @@ class Collocation:
         that solution (``problem.solver.refine`` times at most), keeping ``REFINE_MARGIN`` on
         every limit at the points (a Jacksboro benchmark pair broke side slide between points by
         0.0038 G at 60 intervals and still by 0.0011 G at 240: where a limit binds along a
-        stretch the overshoot between points shrinks slowly with h); ``stats["refinements"]`` lists
+        stretch the overshoot between points shrinks slowly with h); ````Result.refinements`` lists
         each attempt (intervals, status, iterations, solve time, worst fine-grid margin) and the
         solve time covers all of them.
         """
@@ -187,8 +143,8 @@ class Collocation:
                             margin=REFINE_MARGIN)
         if history:
             history.append(_attempt(result, N))
-            result.stats["refinements"] = history
-            result.stats["solve_time"] = sum(h["solve_time"] for h in history)
+            result.stats["solve_time"] = sum(h.solve_time for h in history)
+            result = result.replace(refinements=tuple(history))
         return result
 
 
@@ -196,9 +152,9 @@ def _attempt(result, N, then=None):
     """One solve of ``stats["refinements"]``; ``then``: "restarted" (from its last iterate, on
     the same grid) or "refined" (on twice the intervals), None for the final one."""
     fw = result.stats.get("fine_grid_worst") or {}
-    return dict(intervals=N, status=result.status, iterations=result.stats.get("iterations"),
-                solve_time=float(result.stats.get("solve_time", 0.0)),
-                fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"), then=then)
+    return Refinement(intervals=N, status=str(result.status), iterations=result.stats.get("iterations"),
+                      solve_time=float(result.stats.get("solve_time", 0.0)),
+                      fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"), then=then)
 
 
 def _guess_from_result(result):
@@ -282,7 +238,7 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
     model = steady_state_function(veh, problem.soil, implicit_slip=implicit_slip)
     res = model(slope, psi, V, kappa, a, *([sig[0], sig[1]] if implicit_slip else []))
     out = dict(zip(model.name_out(), res))
-    terms = limit_terms(problem, out, slope, V)
+    terms = limit_terms(problem, out, slope)
     if not traction_rows:
         terms = [(n, e) for n, e in terms if not n.startswith("traction_")]
     dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
@@ -322,8 +278,6 @@ def _thrust_slips(problem, Z, U):
     """Numbers: the thrust-law slip of each track (2 x n) at scaled states ``Z`` (4 x n) and
     controls ``U`` (2 x n), from the model's own inverse (``terramechanics.slip_for_thrust``):
     the initial values of the slip variables."""
-    from .feasibility import evaluate_states
-
     veh = problem.vehicle
     Vs = problem.limits.speed_cap(veh)
     kc, ac = problem.limits.curvature_cap(veh), problem.limits.max_accel
@@ -419,23 +373,6 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
         stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
     stats["solve_cpu"] = time.process_time() - c0
     return wopt, stats, build_time, time.perf_counter() - t0
-
-
-def collocation_times(N, d, T, tau):
-    """Times of the start node and of the d Radau points of each of N intervals over [0, T]."""
-    return np.concatenate([[0.0], ((np.arange(N)[:, None] + tau[None, 1:]) * (T / N)).ravel()])
-
-
-def cumulative_energy(rate, N, d, h, A, B):
-    """Energy (J) integrated by the collocation quadrature from the energy rate at the start node
-    and the N*d collocation points: (cumulative energy at those points, total)."""
-    rc = rate[1:].reshape(N, d)
-    cum = np.zeros(N * d + 1)
-    e = 0.0
-    for k in range(N):
-        cum[1 + k * d: 1 + (k + 1) * d] = e + h * A @ rc[k]
-        e += h * float(B[1:] @ rc[k])
-    return cum, float(e)
 
 
 def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d):
@@ -538,7 +475,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     kc, ac = lim.curvature_cap(veh), lim.max_accel
     tau, C, D, B, _ = radau_tables(d)
     implicit = IMPLICIT_SLIP and needs_slip(problem)
-    power_at_nodes = implicit and NODE_CHECKS and lim.power_cap(veh) is not None
+    power_at_nodes = implicit and lim.power_cap(veh) is not None
     T0 = max(guess.duration, 1e-3)
     st, gl = problem.start, problem.goal
     xlo, xhi, ylo, yhi = position_box(problem)
@@ -584,19 +521,18 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     point_c, _ = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
     Ic = nlp.variable(2, N * d, -ib, ib) if implicit else ca.DM.zeros(0, N * d)
     groups.append((point_c, Xc, Uc, Ic))
-    if NODE_CHECKS:      # also each interval's start node with that interval's control
-        if power_at_nodes:
-            point_n = point_c
-            In = nlp.variable(2, N, -ib, ib)
-        else:
-            point_n, _ = _point_function(problem, implicit_slip=implicit, traction_rows=True)
-            In = ca.DM.zeros(2 if implicit else 0, N)
-        groups.append((point_n, Xn[:, :N], U, In))
+    # and at each interval's start node with that interval's control
+    if power_at_nodes:
+        point_n = point_c
+        In = nlp.variable(2, N, -ib, ib)
+    else:
+        point_n, _ = _point_function(problem, implicit_slip=implicit, traction_rows=True)
+        In = ca.DM.zeros(2 if implicit else 0, N)
+    groups.append((point_n, Xn[:, :N], U, In))
     outs = []
     for fn, Zg, Ug, Ig in groups:
         n = Zg.shape[1]
-        fmap = fn.map(n, MAP_MODE, MAP_THREADS) if MAP_THREADS > 1 else fn.map(n)
-        outs.append(fmap(Zg, Ug, Ig, *_terrain_inputs(problem.terrain, Zg)))
+        outs.append(fn.map(n)(Zg, Ug, Ig, *_terrain_inputs(problem.terrain, Zg)))
     dz_c, g_c, p_c, r_c = outs[0]
     add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
     if implicit:         # the thrust law at every point that carries slip variables
@@ -605,14 +541,13 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
             nlp.subject_to(outs[1][3])
     # every limit at every point (``margin`` kept at all but the start node)
     nlp.subject_to(g_c, float(margin), np.inf)
-    if NODE_CHECKS:
-        g_n = outs[1][1]
-        if margin > 0.0:
-            lb = np.full(g_n.shape, float(margin))
-            lb[:, 0] = 0.0      # the start node: the given state may sit on a limit
-            nlp.subject_to(g_n, lb.ravel(order="F"), np.inf)
-        else:
-            nlp.subject_to(g_n, 0.0, np.inf)
+    g_n = outs[1][1]
+    if margin > 0.0:
+        lb = np.full(g_n.shape, float(margin))
+        lb[:, 0] = 0.0      # the start node: the given state may sit on a limit
+        nlp.subject_to(g_n, lb.ravel(order="F"), np.inf)
+    else:
+        nlp.subject_to(g_n, 0.0, np.inf)
     step = lim.max_heading_step
     nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
@@ -666,8 +601,6 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
 
 
 def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
-    from ..result import build_result
-
     t_build = time.perf_counter()
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=NLP_SYM, margin=margin)
     arrays = nlp.arrays()
@@ -693,4 +626,5 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note,
     )
-    return build_result(problem, raw, solver_stats)
+    return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
+        problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))

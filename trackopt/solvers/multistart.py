@@ -63,7 +63,7 @@ def _bent(problem, g: InitialGuess, amplitude: float) -> InitialGuess:
 def start_guesses(problem, k: int) -> list[InitialGuess]:
     """The first ``k`` initial guesses of the list in the module docstring (fewer when some
     cannot be made)."""
-    from .feasibility import critical_heading
+    from ..limits import critical_heading
 
     base = default_guess(problem)
     cap = problem.limits.speed_cap(problem.vehicle)

@@ -1,0 +1,172 @@
+"""Speed, iterations and energy of the quasi-steady OCP engine against the engine of an earlier
+commit (the baseline), measured in the same run, case by case (not a test: no timing assertions).
+
+    python benchmarks/bench_engine.py                          # plane problems + interval sweeps
+    python benchmarks/bench_engine.py --dem                    # also the shipped Jacksboro routes
+    python benchmarks/bench_engine.py --baseline /path/to/checkout --out table.txt
+    python benchmarks/bench_engine.py --only steep_climb_switchback:100 uturn_20deg
+
+Every case runs in a fresh subprocess, first with this checkout's package and then with the
+baseline's on ``PYTHONPATH`` (default: a ``git worktree`` of commit ``BASELINE_COMMIT``, created
+under the system temporary directory when missing). Columns: IPOPT iterations (summed over
+restarts and mesh refinements), wall time per iteration of the solve (ms), build and solve wall
+times (s, from ``Result.stats``; a seeded problem's solve time is that of its final attempt), the energy (MJ) and, per case, the ratio
+baseline / new of the solve time and the relative energy difference. A case that does not finish
+within ``--timeout`` seconds is reported as "timeout".
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The engine as it stood before the implicit-slip transcription.
+BASELINE_COMMIT = "f4805a4"
+#: Problems solved at 50/100/200/400 intervals besides their shipped intervals.
+SWEEP = ("steep_climb_switchback", "uturn_20deg", "side_slope_traverse")
+SWEEP_INTERVALS = (50, 100, 200, 400)
+
+_WORKER = r"""
+import json, sys, time
+import trackopt
+name, n = sys.argv[1], int(sys.argv[2])
+p = trackopt.load_problem(name)
+if n > 0:
+    p = p.with_options(intervals=n)
+c0, t0 = time.process_time(), time.perf_counter()
+r = trackopt.solve(p)
+cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+s = r.stats
+hist = s.get("refinements") or []
+it = sum(h.get("iterations") or 0 for h in hist) if hist else s.get("iterations", 0)
+build = s.get("build_time", 0.0)
+print("RESULT " + json.dumps(dict(status=r.status, iterations=int(it or 0), build=float(build),
+      solve=float(s.get("solve_time", 0.0)), cpu=float(cpu), wall=float(wall),
+      energy=float(r.energy), duration=float(r.duration), intervals=int(s.get("intervals", 0)),
+      attempts=len(hist) or 1)))
+"""
+
+
+def plane_problems():
+    """Shipped quasi-steady problems on analytic terrain (names, sorted)."""
+    import trackopt
+
+    out = []
+    for f in sorted((ROOT / "problems").glob("*.toml")):
+        try:
+            p = trackopt.load_problem(f)
+        except Exception:      # noqa: BLE001 - a study file or a DEM problem without its data
+            continue
+        if p.model.type == "quasi_steady" and type(p.terrain).__name__ != "ElevationGrid":
+            out.append(f.stem)
+    return out
+
+
+def dem_problems():
+    return sorted(f.stem for f in (ROOT / "problems").glob("jacksboro_*.toml"))
+
+
+def ensure_baseline(path: str | None) -> Path:
+    """The baseline checkout: ``path``, or a git worktree of ``BASELINE_COMMIT``."""
+    if path:
+        return Path(path)
+    wt = Path(tempfile.gettempdir()) / f"trackopt-baseline-{BASELINE_COMMIT}"
+    if not (wt / "trackopt").is_dir():
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(wt),
+                        BASELINE_COMMIT], check=True, capture_output=True)
+    return wt
+
+
+def run_case(pkg_root: Path, name: str, n: int, timeout: float) -> dict:
+    """Solve one case in a subprocess with ``pkg_root`` first on PYTHONPATH."""
+    env = dict(os.environ, PYTHONPATH=str(pkg_root), MPLBACKEND="Agg")
+    prob = ROOT / "problems" / f"{name}.toml"
+    try:
+        cp = subprocess.run([sys.executable, "-c", _WORKER, str(prob), str(n)], env=env,
+                            capture_output=True, text=True, timeout=timeout, cwd=str(pkg_root))
+    except subprocess.TimeoutExpired:
+        return dict(status="timeout")
+    for line in cp.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    return dict(status="error: " + (cp.stderr.strip().splitlines() or ["?"])[-1][:80])
+
+
+def _fmt(r: dict) -> str:
+    if "iterations" not in r:
+        return f"{r['status'][:10]:>10} {'':>5} {'':>7} {'':>6} {'':>7} {'':>9}"
+    it = r["iterations"]
+    ms = 1000.0 * r["solve"] / it if it else float("nan")
+    e = r["energy"] / 1e6 if r["energy"] == r["energy"] else float("nan")
+    return (f"{r['status'][:10]:>10} {it:>5d} {ms:>7.1f} {r['build']:>6.2f} {r['solve']:>7.2f} "
+            f"{e:>9.4f}")
+
+
+HEADER = (f"{'case':<28} {'N':>4} | {'status':>10} {'iter':>5} {'ms/it':>7} {'build':>6} "
+          f"{'solve':>7} {'E [MJ]':>9} | {'status':>10} {'iter':>5} {'ms/it':>7} {'build':>6} "
+          f"{'solve':>7} {'E [MJ]':>9} | {'speed-up':>8} {'dE %':>7}")
+
+
+def row(name, n, new, base) -> str:
+    ratio, de = "", ""
+    if "solve" in new and "solve" in base and new["solve"] > 0:
+        ratio = f"{base['solve'] / new['solve']:.1f}x"
+    elif "solve" in new and base.get("status") == "timeout":
+        ratio = "> timeout"
+    if "energy" in new and "energy" in base and base["energy"] and base["energy"] == base["energy"]:
+        de = f"{100.0 * (new['energy'] - base['energy']) / abs(base['energy']):+.2f}"
+    return f"{name:<28} {n if n else '-':>4} | {_fmt(new)} | {_fmt(base)} | {ratio:>8} {de:>7}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--baseline", help="checkout of the baseline engine (default: a git worktree "
+                    f"of {BASELINE_COMMIT})")
+    ap.add_argument("--no-baseline", action="store_true", help="measure this checkout only")
+    ap.add_argument("--dem", action="store_true", help="also the shipped Jacksboro routes (minutes)")
+    ap.add_argument("--only", nargs="*", help="cases as name or name:intervals")
+    ap.add_argument("--timeout", type=float, default=300.0, help="per solve, s (default 300)")
+    ap.add_argument("--out", help="also write the table to this file")
+    a = ap.parse_args(argv)
+
+    cases = []
+    if a.only:
+        for c in a.only:
+            name, _, n = c.partition(":")
+            cases.append((name, int(n) if n else 0))
+    else:
+        cases += [(name, 0) for name in plane_problems()]
+        cases += [(name, n) for name in SWEEP for n in SWEEP_INTERVALS]
+        if a.dem:
+            cases += [(name, 0) for name in dem_problems()]
+    base_root = None if a.no_baseline else ensure_baseline(a.baseline)
+    lines = [f"# bench_engine {time.strftime('%Y-%m-%d %H:%M')}  new: {ROOT}  baseline: "
+             f"{base_root or '-'}  (N '-': the problem's own intervals)", HEADER]
+    print("\n".join(lines), flush=True)
+    speedups = []
+    for name, n in cases:
+        new = run_case(ROOT, name, n, a.timeout)
+        base = run_case(base_root, name, n, a.timeout) if base_root else {"status": "-"}
+        line = row(name, n, new, base)
+        lines.append(line)
+        print(line, flush=True)
+        if "solve" in new and "solve" in base and new["solve"] > 0:
+            speedups.append(base["solve"] / new["solve"])
+    if speedups:
+        lines.append(f"# median speed-up (baseline solve / new solve) over {len(speedups)} cases: "
+                     f"{statistics.median(speedups):.1f}x")
+        print(lines[-1])
+    if a.out:
+        Path(a.out).write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
