@@ -10,8 +10,9 @@ Every case runs in a fresh subprocess, first with this checkout's package and th
 baseline's on ``PYTHONPATH`` (default: a ``git worktree`` of commit ``BASELINE_COMMIT``, created
 under the system temporary directory when missing). Columns: IPOPT iterations (summed over
 restarts and mesh refinements), wall time per iteration of the solve (ms), build and solve wall
-times (s, from ``Result.stats``; a seeded problem's solve time is that of its final attempt), the energy (MJ) and, per case, the ratio
-baseline / new of the solve time and the relative energy difference. A case that does not finish
+times (s, from ``Result.stats``; a seeded problem's solve time is that of its final attempt), the
+energy (MJ) and, per case, the ratio baseline / new of the solve time and the relative energy
+difference. A case that does not finish
 within ``--timeout`` seconds is reported as "timeout".
 """
 

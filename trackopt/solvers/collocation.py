@@ -428,15 +428,19 @@ def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
     return S, h * ca.mtimes(rate, Bw) * rate_scale
 
 
-def rate_regularisation(weight, U, h, N, accel_cap, speed_cap):
+def rate_regularisation(weight, U, Vn, N):
     """The control-rate regularisation of the objective (dimensionless, like the scaled energy):
 
         w * [ int_0^1 |d u_kappa / ds|^2 ds + int_0^1 |d^2 (V / V_cap) / ds^2|^2 ds ],
 
     s = t / T the normalised time, u_kappa the curvature per cap, written with differences of the
-    piecewise-constant controls between consecutive intervals (``U`` scaled controls 2 x N, ``h``
-    the step, one or a row of N): N * sum (u_kappa,k+1 - u_kappa,k)^2 and, with the speed step of
-    each interval dV_k = a_k h_k / V_cap, N^3 * sum (dV_k+1 - dV_k)^2.
+    piecewise-constant controls between consecutive intervals (``U`` scaled controls 2 x N):
+    N * sum (u_kappa,k+1 - u_kappa,k)^2, and with second differences of the node speeds per cap
+    ``Vn`` (1 x N+1): N^3 * sum (V_k+2 - 2 V_k+1 + V_k)^2. The speed change over an interval is
+    a_k h_k exactly (V' = a, a constant over the interval), so this is the change of the
+    intervals' speed steps, written on the node speeds so that the term is a convex quadratic of
+    the variables (on a h it was bilinear, and tripled the iterations of the side-slope
+    traverse).
 
     Why: where the energy objective is flat (a descent braked by both tracks costs nothing, since
     braking power is free), the optimum's accelerations alternated sign on consecutive intervals
@@ -449,9 +453,9 @@ def rate_regularisation(weight, U, h, N, accel_cap, speed_cap):
     80 intervals needs 0.9 % more energy than the chattering one (15.99 against 15.84 MJ)."""
     if weight == 0.0:
         return 0.0
-    dU = U[:, 1:] - U[:, :-1]
-    dV = U[1, :] * accel_cap * h / speed_cap
-    return weight * N * ca.sumsqr(dU[0, :]) + weight * N ** 3 * ca.sumsqr(dV[1:] - dV[:-1])
+    dk = U[0, 1:] - U[0, :-1]
+    d2v = Vn[2:] - 2 * Vn[1:-1] + Vn[:-2]
+    return weight * N * ca.sumsqr(dk) + weight * N ** 3 * ca.sumsqr(d2v)
 
 
 def position_box(problem):
@@ -558,7 +562,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
                        (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
     add_obstacle_steps(nlp, lim, Xn, N, LENGTH_SCALE)
     S, energy_s = add_energy_slacks(nlp, obj, p_c, B, N, d, h, Vs / LENGTH_SCALE, sym)
-    smooth = rate_regularisation(problem.solver.rate_regularisation, U, h, N, ac, Vs)
+    smooth = rate_regularisation(problem.solver.rate_regularisation, U, Xn[3, :], N)
     energy_scale = veh.weight * LENGTH_SCALE
     if obj.type == "energy":
         J = energy_s + problem.solver.time_regularisation * tT + smooth

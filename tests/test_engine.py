@@ -1,0 +1,121 @@
+"""The quasi-steady engine's formulation: implicit slip (the thrust law as an equality) equals the
+model's inverse, the traction limit as a slip bound is the traction limit, drivable controls
+(no acceleration chattering), grid consistency and the multi-start."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import trackopt
+from trackopt.models import terramechanics as tm
+from trackopt.models.steady_state import (IMPLICIT_OUTPUTS, OUTPUT_NAMES, steady_state_function)
+from trackopt.problem import Goal, Limits, Pose, Problem, SolverOptions
+from trackopt.solvers import solve
+from trackopt.solvers.collocation import traction_slip
+from trackopt.solvers.multistart import multistart, start_guesses
+
+ROOT = Path(__file__).resolve().parents[1]
+TANG = trackopt.vehicles["tang2017"]
+SOILS = [trackopt.soils["dry_sand"], trackopt.soils["clay"]]
+
+
+def longest_alternation(a, tol):
+    """Longest run of consecutive intervals whose control ``a`` alternates sign (|a| > tol)."""
+    s = np.sign(np.where(np.abs(a) > tol, a, 0.0))
+    best = run = 0
+    for k in range(1, len(s)):
+        run = run + 1 if s[k] * s[k - 1] < 0 else 0
+        best = max(best, run)
+    return best
+
+
+def test_longest_alternation_counts_sign_changes_on_consecutive_intervals():
+    assert longest_alternation([0.1, -0.1, 0.1, -0.1, 0.1], 0.01) == 4
+    assert longest_alternation([0.1, 0.1, -0.1, -0.1], 0.01) == 1
+    assert longest_alternation([0.005, -0.005, 0.005], 0.01) == 0
+
+
+@pytest.mark.parametrize("soil", SOILS, ids=lambda s: s.name)
+def test_implicit_slip_model_equals_the_model_with_the_inverse(soil):
+    """With each track's slip from the model's own inverse, the implicit model's thrust residuals
+    vanish and every output equals the explicit model's (speed, turn, slope, braking and driving)."""
+    f = steady_state_function(TANG, soil)
+    fi = steady_state_function(TANG, soil, implicit_slip=True)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = [rng.uniform(0, 0.4), rng.uniform(-math.pi, math.pi), rng.uniform(0.05, 2.0),
+             rng.uniform(-0.3, 0.3), rng.uniform(-0.5, 0.5)]
+        out = dict(zip(OUTPUT_NAMES, (float(v) for v in f(*x))))
+        i = [float(tm.slip_for_thrust(soil, out[f"F_{s}"], out[f"W_{s}"], TANG.contact_length,
+                                      TANG.track_width)) for s in ("left", "right")]
+        if max(abs(v) for v in i) > 0.95:
+            continue
+        outi = dict(zip(fi.name_out(), (float(v) for v in fi(*x, *i))))
+        for r in IMPLICIT_OUTPUTS:
+            assert abs(outi[r]) < 1e-10
+        for n in OUTPUT_NAMES:
+            assert outi[n] == pytest.approx(out[n], rel=1e-9, abs=1e-9), n
+
+
+@pytest.mark.parametrize("margin", [0.5, 0.8, 0.9, 1.0])
+@pytest.mark.parametrize("soil", SOILS, ids=lambda s: s.name)
+def test_traction_slip_bound_is_the_traction_limit_at_any_load(soil, margin):
+    """|i| <= traction_slip  <=>  |F| <= margin * Fmax, whatever the normal load."""
+    p = Problem(TANG, soil, trackopt.Plane(0.2), Pose(0, 0, 0), Goal(10, 0),
+                limits=Limits(traction_margin=margin))
+    i = traction_slip(p)
+    for W in (1e3, 0.3 * TANG.weight, TANG.weight):
+        F = tm.thrust(soil, i, W, TANG.contact_length, TANG.track_width)
+        Fmax = tm.max_tractive_effort(soil, W, TANG.contact_length, TANG.track_width)
+        assert float(F) == pytest.approx(margin * float(Fmax), rel=1e-9)
+
+
+@pytest.mark.slow
+def test_switchback_accelerations_do_not_chatter():
+    """The 26-degree-class switchback (shipped, 25 deg, braked descent in the turn): accelerations
+    may not alternate sign on consecutive intervals over more than 3 intervals (before the
+    control-rate regularisation: 13-17 at 80 intervals, +-0.16 m/s^2, speed 0 <-> 1 m/s)."""
+    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_switchback.toml")
+    r = solve(p)
+    assert r.status == "optimal", r.message
+    d = r.stats["degree"]
+    a = np.asarray(r.trajectory["accel"])[1::d]          # one value per interval
+    assert longest_alternation(a, 0.02 * p.limits.max_accel) <= 3
+
+
+def _straight_problem(intervals, starts=1):
+    return Problem(TANG, trackopt.soils["dry_sand"], trackopt.Plane(math.radians(10.0)),
+                   Pose(0.0, 0.0, math.pi / 2, 1.0), Goal(0.0, 60.0, speed=1.0),
+                   limits=Limits(max_speed=2.0, traction_margin=0.9),
+                   solver=SolverOptions(intervals=intervals, starts=starts))
+
+
+def test_energy_is_grid_consistent_on_a_climb():
+    """Energy at 25 intervals within 1 % of 100 intervals (a plane climb)."""
+    e = [solve(_straight_problem(n)).energy for n in (25, 100)]
+    assert e[0] == pytest.approx(e[1], rel=0.01)
+
+
+def test_multistart_returns_the_best_and_records_every_start():
+    p = _straight_problem(20, starts=3)
+    r = solve(p)
+    assert r.status == "optimal"
+    starts = r.stats["starts"]
+    assert len(starts) == 3 and len({s["start"] for s in starts}) == 3
+    best = min(s["objective"] for s in starts if s["status"] == "optimal")
+    assert starts[r.stats["best_start"]]["objective"] == best == pytest.approx(r.energy)
+
+
+def test_multistart_guesses_differ_and_k_is_validated():
+    p = _straight_problem(20)
+    gs = start_guesses(p, 5)
+    assert len(gs) == 5
+    assert len({round(g.duration, 6) for g in gs[:3]}) == 3
+    with pytest.raises(ValueError, match="k = 0"):
+        multistart(p, 0)
+    with pytest.raises(ValueError, match=r"solver.starts = 0 is out of range"):
+        SolverOptions(starts=0)
