@@ -72,8 +72,9 @@ IMPLICIT_SLIP = True
 #: Bounds of the slip variables: |i| <= 1 holds wherever |F| <= Fmax (the law is monotone and
 #: Fmax is its value at i = 1), so the bound cuts off nothing a feasible point needs.
 SLIP_BOUND = 1.0
-#: Symbol type of the NLP: SX (the mapped point function is inlined, one expanded graph whose
-#: derivatives CasADi builds by coloring) or MX (a call of the mapped SX function).
+#: Symbol type of the NLP on analytic terrain: SX (the mapped point function is inlined, one
+#: expanded graph whose derivatives CasADi builds by coloring) or MX (a call of the mapped SX
+#: function). DEM problems always use MX (see ``_solve``).
 NLP_SYM = ca.SX
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
@@ -606,7 +607,10 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
 
 def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
     t_build = time.perf_counter()
-    nlp, parts, sc = transcribe(problem, guess, N, d, sym=NLP_SYM, margin=margin)
+    # on a DEM the B-spline is a call node that an SX graph would copy (with its derivatives)
+    # into every point: there the NLP stays MX, the mapped point function one call
+    sym = ca.MX if _external_terrain(problem.terrain) else NLP_SYM
+    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin)
     arrays = nlp.arrays()
     w, g = arrays[0], arrays[4]
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
