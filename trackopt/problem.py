@@ -32,7 +32,7 @@ DEFAULT_MAX_SPEED = 10.0
 #: Default |acceleration| bound, m/s^2 (a box for the NLP; traction usually binds first).
 DEFAULT_MAX_ACCEL = 2.0
 #: Default weight of the quasi-steady control-rate regularisation (``SolverOptions``).
-RATE_REGULARISATION = 1e-8
+RATE_REGULARISATION = 1e-9
 
 
 def _num(owner, name, value, lo=None, hi=None, *, lo_open=False, hi_open=False, optional=False):

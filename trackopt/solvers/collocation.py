@@ -450,8 +450,10 @@ def rate_regularisation(weight, U, Vn, N):
     acceleration per cap, because a penalty on a itself is cheaper the slower the vehicle drives
     (a ~ 1/T^2 along a given path) and stretched the switchback's duration 2.5-5 fold. Both terms
     are grid-independent integrals for a smooth profile and grow like N^2 for a chattering one.
-    Cost, measured (``benchmarks/bench_engine.py``; weight 1e-8): the chatter-free switchback at
-    80 intervals needs 0.9 % more energy than the chattering one (15.99 against 15.84 MJ)."""
+    Cost, measured at 80 intervals: the chatter-free switchback needs 0.6 % more energy than the
+    chattering one at the default weight 1e-9 (15.94 against 15.84 MJ; 0.9 % at 1e-8). At 1e-8 a
+    Jacksboro route of the dem_route example (benchmark pair 5) stopped at 600 iterations; at 1e-9
+    and at 0 it converged in 41 and 40."""
     if weight == 0.0:
         return 0.0
     dk = U[0, 1:] - U[0, :-1]
