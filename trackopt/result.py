@@ -17,8 +17,8 @@ rollover_margin_left/right, pivot_margin) and ``limit_<name>``: the margin to ea
 of the problem (``trackopt.limits.LIMIT_TEXT``), per weight; < 0 means violated.
 
 This module holds data only: it is built by ``trackopt.solvers.postprocess`` and read by the plots,
-the studies and the CLI; it imports nothing of trackopt (``plot`` hands the result to
-``trackopt.plots``, the one lazy call upwards, a convenience of the public API).
+the studies and the CLI. It imports nothing of trackopt but the plots (lazily, in ``plot``), which
+sit below it: they read a Result by its attributes and import nothing above the problem.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ import dataclasses
 import enum
 import json
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -185,7 +186,7 @@ class Result:
                    seed_note=d.get("seed_note") or "",
                    refinements=tuple(Refinement(**r) for r in d.get("refinements") or ()))
 
-    def to_json(self, path=None) -> str:
+    def to_json(self, path: str | os.PathLike | None = None) -> str:
         """JSON text; written to ``path`` when given."""
         text = json.dumps(self.to_dict(), indent=1)
         if path is not None:
@@ -194,7 +195,7 @@ class Result:
         return text
 
     @classmethod
-    def from_json(cls, text_or_path, problem=None) -> Result:
+    def from_json(cls, text_or_path: str | os.PathLike, problem=None) -> Result:
         """The Result of ``to_json`` text, or of a file holding it."""
         text = str(text_or_path)
         if not text.lstrip().startswith("{"):
@@ -202,7 +203,7 @@ class Result:
                 text = fh.read()
         return cls.from_dict(json.loads(text), problem=problem)
 
-    def to_csv(self, path) -> None:
+    def to_csv(self, path: str | os.PathLike) -> None:
         """The trajectory as CSV, one column per array, one row per point."""
         names = list(self.trajectory)
         with open(path, "w", newline="") as fh:
@@ -211,7 +212,7 @@ class Result:
             for row in zip(*(np.asarray(self.trajectory[n]) for n in names)):
                 w.writerow([f"{v:.10g}" for v in row])
 
-    def plot(self, path):
+    def plot(self, path: str | os.PathLike | None):
         """Path on the terrain with heading marks, forces against Fmax, speed and power; for a
         transient-model result also side-slip, track slips and sprocket speeds."""
         if "side_slip" in self.trajectory:

@@ -12,10 +12,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import time as _time
+from collections.abc import Sequence
 
 import numpy as np
 
-from ..traversability import traversability_map
+from .._validate import check_number
+from ..params import Soil, Vehicle
+from ..problem import Problem
+from ..terrain import Terrain
+from ..traversability import TraversabilityMap, traversability_map
 from .base import GeometricPath, PlanningError
 from .lattice import lattice_plan
 from .ompl_planner import OMPL_PLANNERS, run_ompl
@@ -56,12 +61,16 @@ def _window(terrain, start, goal, turning_radius, bounds):
     return b
 
 
-def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goal=None,
-         bounds=None, obstacles=(), planner: str | None = None, time: float | None = None,
+def plan(problem: Problem | None = None, *, terrain: Terrain | None = None,
+         vehicle: Vehicle | None = None, soil: Soil | None = None,
+         start: tuple[float, float, float] | None = None, goal: tuple[float, ...] | None = None,
+         bounds: tuple[float, float, float, float] | None = None,
+         obstacles: Sequence[tuple[float, float, float]] = (), planner: str | None = None,
+         time: float | None = None,
          rng_seed: int | None = None, iterations: int | None = None, space: str = "auto",
          turning_radius: float | None = None, speed: float | None = None,
          traction_margin: float | None = None, objective: str | None = None,
-         clearance: float = 0.002, log: bool = False, tmap=None,
+         clearance: float = 0.002, log: bool = False, tmap: TraversabilityMap | None = None,
          fallback: bool = True, simplify: bool = True,
          time_weight: float | None = None) -> GeometricPath:
     """Plan a slope-aware geometric path with OMPL (see the module docstring).
@@ -137,14 +146,12 @@ def plan(problem=None, *, terrain=None, vehicle=None, soil=None, start=None, goa
     objective = objective or "energy"
     if objective not in ("energy", "time"):
         raise ValueError(f"objective = {objective!r} is not known (accepted: energy, time)")
-    time_weight = 0.0 if time_weight is None else float(time_weight)
-    if not (math.isfinite(time_weight) and time_weight >= 0.0):
-        raise ValueError(f"time_weight = {time_weight!r} W is out of range; accepted [0, inf) W")
+    time_weight = check_number("time_weight", 0.0 if time_weight is None else float(time_weight), 0.0,
+                               unit="W")
     speed = 1.0 if speed is None else float(speed)
     traction_margin = None if traction_margin is None else float(traction_margin)
-    turning_radius = 2.0 * vehicle.tread if turning_radius is None else float(turning_radius)
-    if not turning_radius > 0:
-        raise ValueError(f"turning_radius = {turning_radius!r} m is out of range; accepted (0, inf)")
+    turning_radius = check_number("turning_radius", 2.0 * vehicle.tread if turning_radius is None
+                                  else float(turning_radius), 0.0, lo_open=True, unit="m")
     if iterations is None:
         iterations = max(200, int(round(time * ITERATIONS_PER_SECOND)))
     start = tuple(float(v) for v in start)
