@@ -6,7 +6,13 @@ the binding limit, the seed, the mesh refinements and the solver statistics; ``t
 see the plain word); ``message`` is one sentence naming the binding (optimal) or violated
 (otherwise) limit and where, and ``binding_limit`` that limit's name (a key of
 ``trackopt.limits.LIMIT_TEXT``; None when none binds). A failed or infeasible result keeps the
-last iterate in ``trajectory`` for diagnosis; it is never None.
+last iterate (or, refused before solving, the initial guess) in ``trajectory`` for diagnosis; it
+is never None. ``trajectory_kind`` says which ("solution", "last iterate", "initial guess"); in
+anything but a solution the energy is NaN and the values no physical state can have (slips
+beyond +-100 % and what follows from them) are NaN: None in JSON, empty cells in CSV, "-" in the
+summary, gaps in the plots. ``fine_grid_margin`` is the worst margin of the re-check on the 5x
+finer grid: an optimal result with a negative one (above the tolerance) is "optimal within
+tolerance" (``within_tolerance``), said in its message with the number.
 
 Trajectory arrays (all equal length, SI units, time-ordered over the node and the collocation
 points of every interval): t, x, y, yaw, speed, curvature, accel, heading (on the slope, from the
@@ -42,9 +48,11 @@ TRAJECTORY_NAMES = (
 
 
 class Status(enum.StrEnum):
-    """How a solve ended: "optimal" (converged, every limit re-checked), "infeasible" (proven:
-    refused before solving, or IPOPT's infeasibility), "failed" (anything else; the message says
-    what was tried)."""
+    """How a solve ended: "optimal" (converged, every limit re-checked on the finer grid, within
+    its tolerance), "infeasible" (proven before solving: a start or goal state that breaks a
+    limit, a climb no heading can hold; the message names the limit and the place), "failed"
+    (anything else, IPOPT's local infeasibility included; the message says what was tried, the
+    likely culprits and what to try)."""
 
     OPTIMAL = "optimal"
     INFEASIBLE = "infeasible"
@@ -95,6 +103,14 @@ def _clean(v):
     return v
 
 
+def _fmt(v, spec: str) -> str:
+    """``v`` formatted, or "-" when it is not a finite number."""
+    try:
+        return format(v, spec) if math.isfinite(v) else "-"
+    except (TypeError, ValueError):
+        return "-"
+
+
 def _nan(v):
     return math.nan if v is None else float(v)
 
@@ -120,6 +136,8 @@ class Result:
     seed_path: dict | None = field(default=None, repr=False)
     seed_note: str = ""
     refinements: tuple = ()
+    trajectory_kind: str = "solution"
+    fine_grid_margin: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "status", Status(self.status))
@@ -131,9 +149,16 @@ class Result:
         return self.status == Status.OPTIMAL
 
     @property
+    def within_tolerance(self) -> bool:
+        """Optimal, with the finer grid's re-check breaking a limit by less than its tolerance."""
+        return self.ok and self.fine_grid_margin is not None and self.fine_grid_margin < 0
+
+    @property
     def worst_margin(self) -> float:
         """Smallest margin to any enforced limit over the trajectory (per weight)."""
-        vals = [np.min(v) for k, v in self.trajectory.items() if k.startswith("limit_") and len(v)]
+        vals = [np.min(v) for k, v in self.trajectory.items()
+                if k.startswith("limit_") and len(v) and np.isfinite(v).any()]
+        vals = [v for v in vals if math.isfinite(v)]
         return float(min(vals)) if vals else math.nan
 
     def replace(self, **changes) -> Result:
@@ -143,10 +168,14 @@ class Result:
     def summary(self) -> str:
         """A few lines for the terminal."""
         st = self.stats
-        lines = [f"status: {self.status}: {self.message}"]
-        if self.status != Status.INFEASIBLE or st.get("iterations", 0) > 0:
-            lines.append(f"energy: {self.energy / 1e6:.4g} MJ   duration: {self.duration:.4g} s   "
-                         f"worst margin: {self.worst_margin:.3g}")
+        label = "optimal within tolerance" if self.within_tolerance else str(self.status)
+        lines = [f"status: {label}: {self.message}"]
+        if self.trajectory_kind == "solution":
+            lines.append(f"energy: {_fmt(self.energy / 1e6, '.4g')} MJ   duration: "
+                         f"{_fmt(self.duration, '.4g')} s   worst margin: {_fmt(self.worst_margin, '.3g')}")
+        elif self.status != Status.INFEASIBLE or st.get("iterations", 0) > 0:
+            lines.append(f"last iterate (not a solution): duration {_fmt(self.duration, '.4g')} s, "
+                         f"worst margin {_fmt(self.worst_margin, '.3g')}; no energy reported")
         lines.append(f"solver: {st.get('return_status', '-')}, {st.get('iterations', 0)} iterations, "
                      f"{st.get('solve_time', 0.0):.3g} s solve + {st.get('build_time', 0.0):.3g} s build, "
                      f"{st.get('intervals', 0)} intervals; guess: {st.get('initial_guess', '-')}")
@@ -170,6 +199,8 @@ class Result:
                            duration=self.duration, worst_margin=self.worst_margin,
                            binding_limit=self.binding_limit, seed_path=self.seed_path,
                            seed_note=self.seed_note, refinements=self.refinements,
+                           trajectory_kind=self.trajectory_kind,
+                           fine_grid_margin=self.fine_grid_margin,
                            trajectory=self.trajectory, stats=self.stats, fine=self.fine))
 
     @classmethod
@@ -184,7 +215,9 @@ class Result:
                    stats=dict(d.get("stats") or {}), fine=arrays(d.get("fine")), problem=problem,
                    binding_limit=d.get("binding_limit"), seed_path=d.get("seed_path"),
                    seed_note=d.get("seed_note") or "",
-                   refinements=tuple(Refinement(**r) for r in d.get("refinements") or ()))
+                   refinements=tuple(Refinement(**r) for r in d.get("refinements") or ()),
+                   trajectory_kind=d.get("trajectory_kind") or "solution",
+                   fine_grid_margin=d.get("fine_grid_margin"))
 
     def to_json(self, path: str | os.PathLike | None = None) -> str:
         """JSON text; written to ``path`` when given."""
@@ -204,13 +237,14 @@ class Result:
         return cls.from_dict(json.loads(text), problem=problem)
 
     def to_csv(self, path: str | os.PathLike) -> None:
-        """The trajectory as CSV, one column per array, one row per point."""
+        """The trajectory as CSV, one column per array, one row per point (an omitted value,
+        NaN, as an empty cell)."""
         names = list(self.trajectory)
         with open(path, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(names)
             for row in zip(*(np.asarray(self.trajectory[n]) for n in names)):
-                w.writerow([f"{v:.10g}" for v in row])
+                w.writerow([f"{v:.10g}" if math.isfinite(v) else "" for v in row])
 
     def plot(self, path: str | os.PathLike | None):
         """Path on the terrain with heading marks, forces against Fmax, speed and power; for a

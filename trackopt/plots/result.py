@@ -20,7 +20,7 @@ def plot_result(result, path: str | os.PathLike | None = None):
     prob = result.problem
     terrain_contours(ax, prob, x, y)
     worst = np.min(np.stack([v for k, v in tr.items() if k.startswith("limit_")]), axis=0)
-    sc = ax.scatter(x, y, c=worst, s=8, cmap="viridis", vmin=0.0, vmax=max(float(worst.max()), 1e-3),
+    sc = ax.scatter(x, y, c=worst, s=8, cmap="viridis", vmin=0.0, vmax=max(float(np.nanmax(worst)), 1e-3),
                     zorder=3)
     fig.colorbar(sc, ax=ax, label="worst margin (per weight)")
     step = max(1, len(x) // 25)
@@ -39,7 +39,11 @@ def plot_result(result, path: str | os.PathLike | None = None):
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"{getattr(prob, 'name', '')}: {result.status}")
+    kind = getattr(result, "trajectory_kind", "solution")
+    what = str(result.status) if kind == "solution" else f"{result.status}, {kind} (not a solution)"
+    if getattr(result, "within_tolerance", False):
+        what = f"optimal within tolerance ({result.fine_grid_margin:.2g})"
+    ax.set_title(f"{getattr(prob, 'name', '')}: {what}")
     ax.legend(fontsize=8, loc="best")
 
     ax = axes[0, 1]

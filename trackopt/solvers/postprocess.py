@@ -13,8 +13,16 @@ transcriptions (quasi-steady ``Collocation`` and ``TransientCollocation``).
   quadrature of ``trackopt.limits.energy_rate``; the answer is re-checked on a 5x finer grid (the
   state polynomial of each interval at 5 d + 1 points) against ``FINE_TOLERANCE``;
 * status: "optimal" when IPOPT converged and the fine grid holds, naming the binding limit
-  (margin <= ``BINDING``) or the closest one; "failed" when the fine grid breaks a limit or IPOPT
-  stopped otherwise; "infeasible" on IPOPT's infeasibility proof.
+  (margin <= ``BINDING``) or the closest one; "optimal within tolerance" (status "optimal",
+  ``Result.fine_grid_margin`` < 0, said in the message with the number) when the fine grid breaks
+  a limit by less than ``FINE_TOLERANCE``; "failed" when it breaks one by more, or IPOPT stopped
+  otherwise. IPOPT's "Infeasible_Problem_Detected" is no proof (its restoration phase converged
+  to a local minimum of the constraint violation), so it is "failed" too: the message says what
+  was tried, the likely culprits at the last iterate (``suspects``) and what to try. Only the
+  pre-checks (``hopeless_result``) answer "infeasible";
+* a result that is not optimal carries its last iterate (``Result.trajectory_kind`` = "last
+  iterate"), with the values no physical state can have omitted (``plausible``): no energy, and
+  no slip, power, sprocket speed or cumulative energy where the slip is beyond +-100 %.
 
 ``hopeless_result(problem, message, guess)``: the Result of a problem refused before solving.
 ``evaluate_trajectory(problem, t, x, y, yaw, speed, curvature, accel)``: the quasi-steady
@@ -86,7 +94,7 @@ def _limits_of(tr, names=None) -> dict:
                                                                            k[6:] in names)}
 
 
-def _status(stats, margins, tr, fine_margins, ftr, wording):
+def _status(problem, stats, margins, tr, fine_margins, ftr, wording):
     """(status, message, binding limit name or None)."""
     text, where = wording.limit_text, wording.where
     name, val, idx = worst(margins)
@@ -98,27 +106,126 @@ def _status(stats, margins, tr, fine_margins, ftr, wording):
                 f"the solution breaks the limit of {text[fname]} by {-fval:.3g} (per weight) "
                 f"between the collocation points (re-check on a 5x finer grid) at "
                 f"{where(ftr, fidx)}; {wording.refine_hint}"), fname
+        tol = ""
+        if fval < 0:
+            tol = (f"; optimal within tolerance: the re-check on a 5x finer grid breaks "
+                   f"{text[fname]} by {-fval:.2g} (per weight; accepted up to {FINE_TOLERANCE:g}) "
+                   f"at {where(ftr, fidx)}")
         bound = [(n, float(np.mean(v <= BINDING))) for n, v in margins.items() if np.any(v <= BINDING)]
         if not bound:
             return Status.OPTIMAL, (f"no limit binds; the closest is {text[name]} with margin "
-                                    f"{val:.3g} at {where(tr, idx)}"), None
+                                    f"{val:.3g} at {where(tr, idx)}{tol}"), None
         bound.sort(key=lambda kv: -kv[1])
         n0, frac = bound[0]
         first = int(np.argmax(margins[n0] <= BINDING))
         others = "".join(f"; also {text[n]} ({100 * f:.0f} %)" for n, f in bound[1:3])
         return Status.OPTIMAL, (f"binding limit: {text[n0]} on {100 * frac:.0f} % of the points, "
-                                f"first at {where(tr, first)}{others}"), n0
+                                f"first at {where(tr, first)}{others}{tol}"), n0
+    what = (f"IPOPT stopped with {st} after {stats.get('iterations')} iterations on "
+            f"{stats.get('intervals')} intervals from {stats.get('initial_guess') or 'the guess'}")
     if st == "Infeasible_Problem_Detected":
-        if val < 0:
-            return Status.INFEASIBLE, (
-                f"no feasible trajectory found{wording.model}; at the last iterate the limit of "
-                f"{text[name]} is broken by {-val:.3g} (per weight) at {where(tr, idx)}"), name
-        return Status.INFEASIBLE, (
-            f"no feasible trajectory found{wording.model}: the start, goal and dynamics cannot be "
-            f"joined within the limits ({wording.bounds})"), None
-    return Status.FAILED, (f"IPOPT stopped with {st} after {stats.get('iterations')} iterations; "
-                           f"worst limit at the last iterate: {text[name]}, margin {val:.3g} at "
-                           f"{where(tr, idx)}"), name
+        what += (" (its restoration phase found no feasible point near the last iterate: a local "
+                 "answer, not a proof that none exists)")
+    sus = suspects(problem, tr, margins, text)
+    if val < 0:
+        last = (f"worst limit at the last iterate: {text[name]}, broken by {_num(-val)} (per "
+                f"weight) at {where(tr, idx)}")
+    else:
+        last = (f"the limits hold at the last iterate (closest: {text[name]}, margin {_num(val)}), "
+                f"its dynamics or goal do not")
+    return Status.FAILED, (
+        f"{what}; {last}" + (f"; likely culprits: {'; '.join(sus)}" if sus else "")
+        + f"; try: {TRY_HINT}"), name
+
+
+#: What to try after a failed solve (the end of its message).
+TRY_HINT = ("relax the limits named, start from a planned seed ([seed] planner = \"lattice\" or "
+            "\"rrtstar\"), or change solver.intervals / solver.max_iter")
+
+#: Fraction of the points at a cap above which the cap is named as a culprit.
+SATURATED = 0.25
+
+
+def _num(v) -> str:
+    """A margin or size for a message: 3 significant digits; "unbounded" when not finite."""
+    return f"{v:.3g}" if math.isfinite(v) else "unbounded"
+
+
+def suspects(problem, tr, margins, text) -> list[str]:
+    """Sentences naming the limits a failed solve most likely ran into: the caps the last iterate
+    sits on (curvature, speed, acceleration on at least ``SATURATED`` of its points), every limit
+    it breaks, and a turn the curvature cap makes longer than the straight distance several times
+    over (|change of heading on the slope| / curvature cap, a lower bound of the path length)."""
+    lim, veh = problem.limits, problem.vehicle
+    out = []
+    kc = lim.curvature_cap(veh)
+    st, gl = problem.start, problem.goal
+    if gl.yaw is not None:
+        ter = problem.terrain
+        dpsi = float(ter.heading(gl.x, gl.y, gl.yaw)) - float(ter.heading(st.x, st.y, st.yaw))
+        dpsi = abs((dpsi + math.pi) % (2 * math.pi) - math.pi)
+        need, dist = dpsi / kc, math.hypot(gl.x - st.x, gl.y - st.y)
+        if need > 3 * max(dist, 1.0):
+            out.append(f"the curvature cap ({kc:.3g} 1/m, a {1 / kc:.3g} m radius): turning the "
+                       f"{math.degrees(dpsi):.0f} deg from the start to the goal heading takes at "
+                       f"least {need:.3g} m of path, {need / lim.speed_cap(veh):.3g} s at the speed "
+                       f"cap, for a goal {dist:.3g} m away")
+    caps = (("curvature", "the curvature cap", kc, "1/m"),
+            ("speed", "the speed cap", lim.speed_cap(veh), "m/s"),
+            ("accel", "the acceleration cap", lim.max_accel, "m/s^2"))
+    for key, label, cap, unit in caps:
+        v = tr.get(key)
+        if v is None or cap is None or not np.size(v) or (key == "curvature" and out):
+            continue
+        frac = float(np.mean(np.abs(np.asarray(v, float)) >= 0.99 * cap))
+        if frac >= SATURATED:
+            out.append(f"{label} ({cap:.3g} {unit}), reached on {100 * frac:.0f} % of the points")
+    for n, v in sorted(margins.items(), key=lambda kv: float(np.min(kv[1]))):
+        if np.size(v) and float(np.min(v)) < 0:
+            out.append(f"{text.get(n, n)} (broken by {_num(-float(np.min(v)))} on "
+                       f"{100 * float(np.mean(v < 0)):.0f} % of the points)")
+    return out[:4]
+
+
+#: Slip ratios beyond this size are no physical state (the model clips 1 - i at 1e-6, so the
+#: last iterate of a solve that broke traction can hold slips of 1e6); the quantities computed
+#: from them are omitted with them.
+SLIP_LIMIT = 1.0
+_FROM_SLIP = ("slip_{s}", "power_{s}", "sprocket_speed_{s}")
+
+
+def plausible(tr: dict) -> tuple[dict, dict]:
+    """(trajectory, what was omitted): a last iterate with the values no physical state can have
+    set to NaN (None in JSON, empty in CSV, gaps in plots): slips beyond +-``SLIP_LIMIT`` and the
+    power and sprocket speed of those points, any non-finite value, and the cumulative energy
+    from the first point whose power is omitted on."""
+    tr = {k: np.array(v, float, copy=True) for k, v in tr.items()}
+    omitted = {}
+    for side in ("left", "right"):
+        slip = tr.get(f"slip_{side}")
+        if slip is None:
+            continue
+        bad = ~(np.abs(slip) <= SLIP_LIMIT)
+        if bad.any():
+            for pat in _FROM_SLIP:
+                n = pat.format(s=side)
+                if n in tr:
+                    tr[n][bad] = math.nan
+                    omitted[n] = int(bad.sum())
+    for n, v in tr.items():
+        bad = ~np.isfinite(v)
+        if n != "cumulative_energy" and bad.any() and n not in omitted:
+            omitted[n] = int(bad.sum())
+    if "cumulative_energy" in tr:
+        lost = np.zeros(len(tr["cumulative_energy"]), bool)
+        for side in ("left", "right"):
+            if f"power_{side}" in tr:
+                lost |= ~np.isfinite(tr[f"power_{side}"])
+        lost = np.maximum.accumulate(lost) if lost.size else lost
+        if lost.any():
+            tr["cumulative_energy"][lost] = math.nan
+            omitted["cumulative_energy"] = int(lost.sum())
+    return tr, omitted
 
 
 def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wording = QUASI_STEADY
@@ -151,11 +258,22 @@ def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wordi
     fname, fval, _ = worst(fmargins)
     stats = dict(stats, energy_fine_grid=fine_energy,
                  fine_grid_worst={"limit": fname, "margin": float(fval)})
-    status, msg, binding = _status(stats, _limits_of(tr), tr, fmargins, ftr, wording)
+    status, msg, binding = _status(problem, stats, _limits_of(tr), tr, fmargins, ftr, wording)
+    kind = "solution"
     if status == Status.FAILED and stats.get("return_status") in CONVERGED:
         stats["fine_grid_failed"] = True
+    if status != Status.OPTIMAL:
+        # the last iterate, for diagnosis: no energy (the objective of a point that breaks the
+        # limits is no answer), and nothing no physical state can have
+        kind = "last iterate"
+        tr, omitted = plausible(tr)
+        if omitted:
+            stats["omitted"] = omitted
+        stats["energy_last_iterate"] = float(energy) if abs(energy) < 1e15 else None
+        energy = math.nan
     return Result(status=status, message=msg, energy=float(energy), duration=float(T),
-                  trajectory=tr, stats=stats, fine=fine, problem=problem, binding_limit=binding)
+                  trajectory=tr, stats=stats, fine=fine, problem=problem, binding_limit=binding,
+                  trajectory_kind=kind, fine_grid_margin=float(fval) if math.isfinite(fval) else None)
 
 
 def hopeless_result(problem, message: str, guess=None) -> Result:
@@ -171,5 +289,8 @@ def hopeless_result(problem, message: str, guess=None) -> Result:
         [[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(guess.t))])
     stats = dict(return_status="not solved (pre-check)", iterations=0, solve_time=0.0,
                  build_time=0.0, intervals=0, initial_guess=guess.note)
+    traj, omitted = plausible(traj)
+    if omitted:
+        stats["omitted"] = omitted
     return Result(status=Status.INFEASIBLE, message=message, energy=math.nan, duration=math.nan,
-                  trajectory=traj, stats=stats, problem=problem)
+                  trajectory=traj, stats=stats, problem=problem, trajectory_kind="initial guess")
