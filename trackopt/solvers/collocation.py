@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .. import progress
 from .._sym import smooth_pos
 from ..limits import limit_terms
 from ..models.steady_state import OUTPUT_NAMES, steady_state_function
@@ -117,6 +118,7 @@ class Collocation:
             # in 35 iterations where no start had converged before
             history.append(_attempt(result, N, then="restarted"))
             restarts += 1
+            progress.current().stage("restart", f"from the last iterate, {N} intervals")
             result = _solve(problem, _guess_from_result(result), N, d,
                             {**WARM_OPTIONS, **dict(self.ipopt)}, margin=REFINE_MARGIN)
             result.stats["restarted"] = restarts
@@ -126,6 +128,8 @@ class Collocation:
             history.append(_attempt(result, N, then="refined"))
             refined += 1
             N *= 2
+            progress.current().stage("refinement", f"{N} intervals (the 5x finer re-check broke "
+                                                   f"a limit)")
             warm = _guess_from_result(result)
             result = _solve(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
                             margin=REFINE_MARGIN)
@@ -296,8 +300,12 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
     opts.update(base_options or {})
     opts.update({(k if k.startswith("ipopt.") or k in ("print_time", "expand") else f"ipopt.{k}"): v
                  for k, v in ipopt_extra.items()})
+    report = progress.ipopt_options(w.shape[0], lbg, ubg, problem.solver.max_iter)  # {} when silent
+    opts.update(report)
     solver = ca.nlpsol(name, "ipopt", {"x": w, "f": objective, "g": g}, opts)
     build_time = time.perf_counter() - t_build
+    progress.current().stage("solve", f"IPOPT on {w.shape[0]} variables, {g.shape[0]} constraints "
+                                      f"(built in {build_time:.2g} s)")
     t0 = time.perf_counter()
     try:
         sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
@@ -307,6 +315,8 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
         wopt = x0
         stats = dict(solver.stats())
         stats["return_status"] = f"error: {str(exc).splitlines()[-1][:200]}"
+    progress.current().close_bar(f"{stats.get('return_status')} after {stats.get('iter_count')} "
+                                 f"iterations")
     return wopt, stats, build_time, time.perf_counter() - t0
 
 
