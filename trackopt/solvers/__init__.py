@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from .. import progress
 from ..problem import Problem, seed_label
 from ..result import Result
 from ..terrain import ElevationGrid
@@ -47,6 +48,7 @@ def _transcription_for(problem):
 
 def _seed(seeder, problem, planner):
     """(guess or None, why not, seed path as a plain dict or None)."""
+    progress.current().stage("seed planning", f"the {seed_label(planner)}")
     try:
         path, guess = seeder(problem, planner=planner)
     except Exception as exc:  # noqa: BLE001 - a failed seed falls back, and says why
