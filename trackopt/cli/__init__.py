@@ -52,8 +52,12 @@ def main(argv=None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    from ..progress import for_terminal, reporting
+
     try:
-        return int(args.run(args) or 0)
+        # progress of long jobs on stderr when it is a terminal (--quiet: none)
+        with reporting(for_terminal(quiet=getattr(args, "quiet", False))):
+            return int(args.run(args) or 0)
     except (ValueError, KeyError, FileNotFoundError, IsADirectoryError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         print(f"trackopt {args.command}: error: {msg}", file=sys.stderr)
