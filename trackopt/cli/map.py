@@ -22,6 +22,7 @@ def register(sub):
                    "planner's, half the speed cap up to 3 m/s)")
     p.add_argument("--path", action="store_true", help="also plan the seed path (the problem's [seed] planner, default "
                    "the lattice search) and draw it")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(run=run)
 
 
@@ -51,6 +52,9 @@ def run(args) -> int:
         bounds = (min(problem.start.x, problem.goal.x) - m, max(problem.start.x, problem.goal.x) + m,
                   min(problem.start.y, problem.goal.y) - m, max(problem.start.y, problem.goal.y) + m)
     radius = 1.0 / lim.curvature_cap(veh)
+    from ..progress import current
+
+    current().stage("traversability map", f"{problem.name} at {speed:g} m/s")
     tmap = traversability_map(ter, veh, problem.soil, speed=speed, min_radius=radius, bounds=bounds,
                               limits=lim, objective=problem.objective)
     fs, ft = tmap.fraction_straight, tmap.fraction_turn
@@ -79,6 +83,7 @@ def run(args) -> int:
             from ..planners import plan
             from ..problem import seed_label
 
+            current().stage("seed planning", "the path to draw")
             gp = plan(problem, tmap=None)
             paths.append((gp.x, gp.y, seed_label(gp.planner)))
         plot_traversability(tmap, args.plot, title=f"{problem.name}: traversability",

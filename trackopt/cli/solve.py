@@ -26,6 +26,7 @@ def register(sub):
     p.add_argument("--csv", metavar="OUT", help="write the trajectory as CSV")
     p.add_argument("--plot", metavar="OUT.png", help="draw path, forces, speed and power")
     p.add_argument("--intervals", type=int, help="override solver.intervals")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(run=run)
 
 

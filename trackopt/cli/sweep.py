@@ -15,6 +15,7 @@ def register(sub):
     p.add_argument("--serial", action="store_true", help="solve in this process, no Dask")
     p.add_argument("--max-cases", type=int, help="stop after this many new solves (resume later)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(run=run)
 
 
@@ -28,7 +29,7 @@ def run(args) -> int:
         raise ValueError(f"--max-cases = {args.max_cases} must be >= 0")
     study = load_study(args.study)
     rows = run_study(study, args.out, scheduler=args.scheduler, workers=args.workers,
-                     serial=args.serial, progress=not args.no_progress, max_cases=args.max_cases)
+                     serial=args.serial, progress=not (args.no_progress or args.quiet), max_cases=args.max_cases)
     total = len(study.cases())
     print(f"{study.name}: {summarise(rows, study.varied)}")
     if len(rows) < total:
