@@ -33,6 +33,7 @@ class Reporter:
         self.enabled = bool(enabled)
         self.t0 = time.perf_counter()
         self._bar = None
+        self._last = None
 
     def elapsed(self) -> float:
         return time.perf_counter() - self.t0
@@ -51,6 +52,7 @@ class Reporter:
         """IPOPT's iteration ``it`` with its objective and constraint violation."""
         if not self.enabled:
             return
+        self._last = (objective, violation)
         if self._bar is None:
             from tqdm import tqdm
 
@@ -61,13 +63,18 @@ class Reporter:
         self._bar.update(max(0, it - self._bar.n))
 
     def close_bar(self, summary: str = "") -> None:
-        """End the iteration bar (with a closing line when ``summary`` is given)."""
+        """End the iteration bar (with a closing line, the last objective and constraint
+        violation, when ``summary`` is given)."""
         if self._bar is not None:
             self._bar.close()
             self._bar = None
             if summary and self.enabled:
+                if self._last is not None:
+                    summary += (f", objective {self._last[0]:.6g}, constraint violation "
+                                f"{self._last[1]:.2g}")
                 self.stream.write(f"[{self.elapsed():7.1f} s]   {summary}\n")
                 self.stream.flush()
+        self._last = None
 
 
 _SILENT = Reporter(enabled=False)
