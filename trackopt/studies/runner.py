@@ -6,8 +6,11 @@ the machine by default, or an existing scheduler) or serially in this process.
   returns a plain row plus the trajectory arrays.
 * Warm starts: the cases are arranged in chains along one numeric varied key (``run.continuation``,
   default the last numeric grid key); the client submits the next case of a chain when the previous
-  one finishes, starting it from that solution (and, if that fails, again from the default guess).
-  Chains are split so there are at least two per worker.
+  one finishes, starting it from the last optimal solution of the chain (and, if that fails, again
+  from the default guess). Chains are split only until there is one per worker (each split adds a
+  cold start). When the chains are done, a case that failed next to an optimal neighbour it was
+  not started from is solved again from that neighbour (``_retries``), and kept if that is optimal;
+  otherwise its message says the retry failed too.
 * Every finished case is written at once to ``OUT/cases/<case_id>.json``; a case whose file exists
   is not solved again, so an interrupted study resumes where it stopped.
 * A case that is infeasible, fails, raises, or whose worker dies is recorded as a row with its
@@ -32,7 +35,7 @@ from .spec import Case, Study
 
 #: Columns of the results table after the varied keys.
 COLUMNS = ("case_id", "status", "energy", "duration", "worst_margin", "binding_limit",
-           "solve_time", "iterations", "warm_started", "message")
+           "solve_time", "iterations", "warm_started", "message", "note")
 _GUESS_FIELDS = ("t", "x", "y", "yaw", "speed", "curvature", "accel")
 
 
@@ -93,6 +96,7 @@ def run_case(spec: dict, warm: dict | None = None, base_dir: str | None = None) 
             result = solve(problem)
         row = _result_row(result)
         row["warm_started"] = warm_used
+        row["warm_tried"] = warm is not None
         if row["solve_time"] is None:
             row["solve_time"] = time.perf_counter() - t0
         return dict(row=row, guess=_trajectory_payload(result))
@@ -105,8 +109,9 @@ def run_case(spec: dict, warm: dict | None = None, base_dir: str | None = None) 
                              message=f"{type(exc).__name__}: {exc}{where}"), guess=None)
 
 
-def _chains(study: Study, cases: list[Case], n_workers: int) -> list[list[Case]]:
-    """Arrange cases into chains of neighbours along the continuation key."""
+def _groups(study: Study, cases: list[Case]) -> list[list[Case]]:
+    """The cases in chains of neighbours along the continuation key (one per value of the other
+    keys, sorted by it; single cases without warm starts or a numeric key)."""
     key = study.continuation
     if key is None:
         numeric = [k for k in study.grid if all(isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -118,8 +123,13 @@ def _chains(study: Study, cases: list[Case], n_workers: int) -> list[list[Case]]
     for c in cases:
         other = tuple((k, json.dumps(v, sort_keys=True)) for k, v in c.values.items() if k != key)
         groups.setdefault(other, []).append(c)
-    chains = [sorted(g, key=lambda c: c.values[key]) for g in groups.values()]
-    target = max(2 * n_workers, 1)
+    return [sorted(g, key=lambda c: c.values[key]) for g in groups.values()]
+
+
+def _chains(study: Study, cases: list[Case], n_workers: int) -> list[list[Case]]:
+    """The chains of ``_groups``, the longest split in halves until there is one per worker."""
+    chains = _groups(study, cases)
+    target = max(n_workers, 1)
     while len(chains) < target and any(len(ch) > 1 for ch in chains):
         longest = max(range(len(chains)), key=lambda i: len(chains[i]))
         ch = chains.pop(longest)
@@ -155,6 +165,41 @@ class _Store:
         os.replace(tmp, self.path(case))   # atomic: an interrupted write leaves no half file
 
 
+def _retries(study: Study, cases: list[Case], done: dict) -> list[tuple[Case, Case]]:
+    """(case, neighbour) pairs: a case that ended "failed" or "error" next to an optimal case of
+    its chain (``_groups``) that it was not started from: the next one up (solved after it), else
+    the one before when the case had no warm start."""
+    if not study.warm_start:
+        return []
+    out = []
+    for ch in _groups(study, cases):
+        for i, c in enumerate(ch):
+            d = done.get(c.case_id)
+            if d is None or d["row"]["status"] not in ("failed", "error") or d["row"].get("retried"):
+                continue
+            for j in (i + 1, i - 1):
+                nb = done.get(ch[j].case_id) if 0 <= j < len(ch) else None
+                if nb is None or not nb.get("guess") or (j < i and d["row"].get("warm_tried")):
+                    continue
+                out.append((c, ch[j]))
+                break
+    return out
+
+
+def _merge_retry(first: dict, retry: dict, neighbour: Case) -> dict:
+    """The payload kept after a retry: the retry's when optimal, else the first with a note."""
+    shown = ", ".join(f"{k} = {v!r}" for k, v in neighbour.values.items())
+    if retry["row"]["status"] == "optimal":
+        retry["row"]["message"] = (f"{retry['row']['message']} (solved again from the solution "
+                                   f"of its neighbour {shown} after: {first['row']['message'][:160]})")
+        retry["row"]["retried"] = True
+        return retry
+    first = dict(first)
+    first["row"] = dict(first["row"], retried=True, message=f"{first['row']['message']}; solved again from the "
+                        f"solution of its neighbour {shown}: {retry['row']['status']} too")
+    return first
+
+
 def _progress(total: int, initial: int, enabled: bool):
     if not enabled:
         return None
@@ -183,11 +228,17 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
     bar = _progress(len(cases), len(cases) - len(todo), progress)
     budget = len(todo) if max_cases is None else max(0, int(max_cases))
 
-    def finish(case, payload):
+    def finish(case, payload, count=True):
         store.save(case, payload)
         done[case.case_id] = dict(row=payload["row"], guess=payload.get("guess"), values=case.values)
-        if bar is not None:
+        if bar is not None and count:
             bar.update(1)
+
+    def retries():
+        """The second pass (module doc), once every case has a first answer."""
+        if any(done[c.case_id] is None for c in cases):
+            return []
+        return _retries(study, cases, done)
 
     if serial or not todo:
         n_workers = 1
@@ -203,9 +254,13 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
                 payload = run_case(c.spec, warm if study.warm_start else None, study.base_dir)
                 budget -= 1
                 finish(c, payload)
-                warm = payload.get("guess")
+                warm = payload.get("guess") or warm
+        for c, nb in retries():
+            first = dict(row=done[c.case_id]["row"], guess=done[c.case_id].get("guess"))
+            finish(c, _merge_retry(first, run_case(c.spec, done[nb.case_id]["guess"],
+                                                   study.base_dir), nb), count=False)
     else:
-        _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit)
+        _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit, retries)
     if bar is not None:
         bar.close()
     rows = _table_rows(study, cases, done)
@@ -213,7 +268,7 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
     return rows
 
 
-def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit):
+def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit, retries):
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -238,7 +293,7 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
             while pos[id(ch)] < len(ch):
                 c = ch[pos[id(ch)]]
                 if done[c.case_id] is not None:
-                    warm = done[c.case_id].get("guess")
+                    warm = done[c.case_id].get("guess") or warm
                     pos[id(ch)] += 1
                     continue
                 if submitted >= budget:
@@ -250,6 +305,7 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
                 submitted += 1
                 return
 
+        last = {}             # the last optimal solution of each chain: the next case's start
         for ch in chains:
             submit_next(ch, None)
         for fut in futures:
@@ -264,7 +320,19 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
                                guess=None)
             finish(c, payload)
             pos[id(ch)] += 1
-            submit_next(ch, payload.get("guess"))
+            last[id(ch)] = payload.get("guess") or last.get(id(ch))
+            submit_next(ch, last[id(ch)])
+        second = retries()
+        futs = {client.submit(run_case, c.spec, done[nb.case_id]["guess"], study.base_dir,
+                              key=f"retry-{c.case_id}", pure=False): (c, nb) for c, nb in second}
+        for fut in as_completed(list(futs)):
+            c, nb = futs[fut]
+            first = dict(row=done[c.case_id]["row"], guess=done[c.case_id].get("guess"))
+            try:
+                payload = _merge_retry(first, fut.result(), nb)
+            except Exception:  # noqa: BLE001 - a lost retry leaves the first answer
+                continue
+            finish(c, payload, count=False)
     finally:
         client.close()
         if cluster is not None:
@@ -280,6 +348,7 @@ def _table_rows(study: Study, cases: list[Case], done: dict) -> list[dict]:
         row = {k: c.values.get(k) for k in study.varied}
         row.update(case_id=c.case_id)
         row.update(d["row"])
+        row["note"] = c.note
         rows.append({k: row.get(k) for k in list(study.varied) + list(COLUMNS)})
     return rows
 

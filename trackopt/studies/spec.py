@@ -15,11 +15,16 @@ rng_seed = 1
 "limits.traction_margin" = [0.6, 1.0]
 [run]
 warm_start = true                       # start each case from its solved neighbour
+start_heading = "holdable"              # or "fixed" (default): see below
 ```
 
 A varied key is a dotted path into the problem spec (``table.key``); every case is checked with
 ``problem_from_dict`` before anything runs, so a bad value is reported with its case, not as a
-failed solve. A case is identified by a hash of its full spec: the same case in another study, or
+failed solve. ``run.start_heading = "holdable"``: a case whose start state breaks a limit at the
+base's start heading (a steeper slope, a weaker soil) starts instead at the nearest heading on the
+slope that can be held there, ``HOLD_INSET`` inside the range that can (``Case.note`` says so);
+where none can, the start is left as it is and the case is answered "infeasible" before solving.
+A case is identified by a hash of its full spec: the same case in another study, or
 in the same study run again, has the same id (that is what lets an interrupted study resume).
 """
 
@@ -29,16 +34,23 @@ import copy
 import hashlib
 import itertools
 import json
+import math
 import os
 import random
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .._validate import check_int
 from ..io.toml import load_toml, read_toml
 
 _TOP = {"name", "description", "base", "problem", "grid", "list", "sample", "run"}
-_RUN = {"warm_start": bool, "continuation": str}
+_RUN = {"warm_start": bool, "continuation": str, "start_heading": str}
+_START_HEADINGS = ("fixed", "holdable")
+#: How far inside the range of holdable headings a moved start heading is put (rad), so the
+#: start does not sit on the limit (at most half the range's width).
+HOLD_INSET = math.radians(2.0)
 
 
 @dataclass(frozen=True)
@@ -49,6 +61,7 @@ class Case:
     index: int
     values: dict
     spec: dict = field(repr=False)
+    note: str = ""
 
 
 def case_hash(spec: dict) -> str:
@@ -92,6 +105,7 @@ class Study:
     sample: dict = field(default_factory=dict)
     warm_start: bool = True
     continuation: str | None = None
+    start_heading: str = "fixed"
     description: str = ""
     #: folder that relative file names of the problem (``terrain.path``) are relative to: the base
     #: problem file's, else the study file's (None: the current directory)
@@ -133,7 +147,10 @@ class Study:
             spec = copy.deepcopy(self.base)
             for k, v in values.items():
                 _set_path(spec, k, v, "study")
-            out.append(Case(case_id=case_hash(spec), index=i, values=values, spec=spec))
+            note = ""
+            if self.start_heading == "holdable":
+                spec, note = _holdable_start(spec, self.base_dir)
+            out.append(Case(case_id=case_hash(spec), index=i, values=values, spec=spec, note=note))
         return out
 
     def validate_cases(self) -> list[Case]:
@@ -151,6 +168,60 @@ class Study:
                 shown = ", ".join(f"{k} = {v!r}" for k, v in c.values.items())
                 raise ValueError(f"case {c.index} ({shown}): {exc}") from None
         return cases
+
+
+def _holdable_start(spec: dict, base_dir) -> tuple[dict, str]:
+    """(spec, note): the spec with its start yaw moved to the nearest heading on the slope that
+    can be held straight at the start speed, when the given one cannot (module doc)."""
+    from ..io.problem_file import problem_from_dict
+    from ..limits import straight_margin
+    from ..solvers.feasibility import check_state
+    from ..solvers.guess import _leg_yaw
+
+    try:
+        problem = problem_from_dict(spec, base_dir=base_dir)
+    except ValueError:
+        return spec, ""                       # validate_cases reports it
+    st, ter = problem.start, problem.terrain
+    if check_state(problem, "start", st.x, st.y, st.yaw, st.speed) is None:
+        return spec, ""
+    slope = float(ter.slope(st.x, st.y))
+    psi = np.linspace(-math.pi, math.pi, 1441)
+    ok = straight_margin(problem, slope, psi, st.speed)[0] >= 0
+    if slope < 1e-6 or not ok.any():
+        return spec, ""                       # nothing can be held: the pre-check says so
+    psi0 = float(ter.heading(st.x, st.y, st.yaw))
+    best = None
+    for lo, hi in _runs(psi, ok):
+        inset = min(HOLD_INSET, 0.5 * (hi - lo))
+        cand = min(max(_wrap_near(psi0, lo, hi), lo + inset), hi - inset)
+        dist = abs(math.remainder(cand - psi0, 2 * math.pi))
+        if best is None or dist < best[0]:
+            best = (dist, cand)
+    yaw = _leg_yaw(ter, st.x, st.y, best[1])
+    out = copy.deepcopy(spec)
+    out["start"] = {k: v for k, v in out["start"].items() if k not in ("yaw", "yaw_deg")}
+    out["start"]["yaw_deg"] = round(math.degrees(yaw), 3)
+    return out, (f"start heading {math.degrees(best[1]):.1f} deg on the slope (the base's "
+                 f"{math.degrees(psi0):.1f} deg cannot be held here)")
+
+
+def _runs(psi, ok):
+    """(lo, hi) of each run of True in ``ok`` over the grid ``psi``."""
+    runs, start = [], None
+    for i, flag in enumerate(ok):
+        if flag and start is None:
+            start = i
+        if (not flag or i == len(ok) - 1) and start is not None:
+            runs.append((float(psi[start]), float(psi[i if flag else i - 1])))
+            start = None
+    return runs
+
+
+def _wrap_near(a, lo, hi):
+    """``a`` shifted by a multiple of 2 pi to lie nearest the middle of [lo, hi]."""
+    mid = 0.5 * (lo + hi)
+    return mid + math.remainder(a - mid, 2 * math.pi)
 
 
 def _check_values(where: str, key: str, values) -> list:
@@ -222,6 +293,9 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
             raise ValueError(f"study.run: unknown key {k!r} (accepted: {', '.join(sorted(_RUN))})")
         if not isinstance(v, _RUN[k]):
             raise ValueError(f"study.run.{k} must be {_RUN[k].__name__}, got {v!r}")
+    if run.get("start_heading", "fixed") not in _START_HEADINGS:
+        raise ValueError(f"study.run.start_heading = {run['start_heading']!r}; accepted: "
+                         f"{', '.join(map(repr, _START_HEADINGS))}")
     cont = run.get("continuation")
     varied = list(grid) + list(zipped)
     if cont is not None and cont not in varied:
@@ -231,6 +305,7 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
         _set_path(copy.deepcopy(base), key, None, "study")   # shape check of the path
     return Study(name=spec.get("name", name), base=base, grid=grid, zipped=zipped, sample=sample,
                  warm_start=run.get("warm_start", True), continuation=cont,
+                 start_heading=run.get("start_heading", "fixed"),
                  description=spec.get("description", ""), base_dir=base_dir)
 
 
