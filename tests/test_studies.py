@@ -200,3 +200,120 @@ intervals = 12
     assert "infeasible" in text and png.stat().st_size > 10_000
     assert main(["sweep", str(tmp_path / "nope.toml"), "--out", str(out)]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+# -- the study made meaningful: holdable start headings, warm starts, panels that fit ----------
+
+def _switchback_study(**run):
+    base = dict(BASE, start={"x": 0.0, "y": 0.0, "yaw_deg": 152.0, "speed": 1.0},
+                goal={"x": 0.0, "y": 60.0}, limits={"traction_margin": 0.8, "max_speed": 1.0})
+    return study_from_dict({"problem": base, "grid": {"soil.preset": ["dry_sand", "clay"],
+                                                      "terrain.slope_deg": [20.0, 30.0]},
+                            "run": run})
+
+
+def test_holdable_start_heading_moves_only_the_starts_that_cannot_be_held():
+    from trackopt.io.problem_file import problem_from_dict
+    from trackopt.solvers.feasibility import check_state
+
+    fixed = {(c.values["soil.preset"], c.values["terrain.slope_deg"]): c
+             for c in _switchback_study().cases()}
+    held = {(c.values["soil.preset"], c.values["terrain.slope_deg"]): c
+            for c in _switchback_study(start_heading="holdable").cases()}
+    # dry sand at 20 deg holds the base's heading: unchanged, same case id
+    assert held["dry_sand", 20.0].case_id == fixed["dry_sand", 20.0].case_id
+    assert held["dry_sand", 20.0].note == ""
+    # dry sand at 30 and clay at 20 cannot: moved to a heading that can, and noted
+    for key in (("dry_sand", 30.0), ("clay", 20.0)):
+        c = held[key]
+        assert "cannot be held" in c.note and c.case_id != fixed[key].case_id
+        p = problem_from_dict(c.spec)
+        st = p.start
+        assert check_state(p, "start", st.x, st.y, st.yaw, st.speed) is None
+        assert check_state(problem_from_dict(fixed[key].spec), "start", st.x, st.y,
+                           math.radians(152.0), st.speed) is not None
+    # clay at 30 deg holds no heading at all: left as it is (answered infeasible, proven)
+    assert held["clay", 30.0].note == "" and held["clay", 30.0].case_id == fixed["clay", 30.0].case_id
+    with pytest.raises(ValueError, match="start_heading"):
+        _switchback_study(start_heading="free")
+
+
+def test_chains_split_only_to_one_per_worker_and_failed_cases_are_retried_from_a_neighbour():
+    from trackopt.studies.runner import _chains, _merge_retry, _retries
+
+    st = small_study(warm_start=True)
+    cases = st.cases()
+    assert len(_chains(st, cases, 2)) == 2            # two soils, two workers: no extra cold start
+    assert len(_chains(st, cases, 3)) == 3
+    dry = sorted((c for c in cases if c.values["soil.preset"] == "dry_sand"),
+                 key=lambda c: c.values["terrain.slope_deg"])
+
+    def row(status, warm_tried=False):
+        return dict(row=dict(status=status, message=status, warm_tried=warm_tried),
+                    guess={"t": [0.0]} if status == "optimal" else None)
+
+    done = {c.case_id: row("optimal") for c in cases}
+    done[dry[0].case_id] = row("failed")                      # the first: cold, then failed
+    done[dry[2].case_id] = row("failed", warm_tried=True)     # warm from 6 deg, still failed
+    done[dry[3].case_id] = row("infeasible")                  # proven: never retried
+    pairs = {c.case_id: nb.case_id for c, nb in _retries(st, cases, done)}
+    assert pairs == {dry[0].case_id: dry[1].case_id}
+    # 9 deg: its upper neighbour (40 deg) has no solution, its lower one was tried
+    kept = _merge_retry(done[dry[0].case_id], row("failed"), dry[1])
+    assert kept["row"]["status"] == "failed" and "failed too" in kept["row"]["message"]
+    assert kept["row"]["retried"]
+    won = _merge_retry(done[dry[0].case_id], row("optimal"), dry[1])
+    assert won["row"]["status"] == "optimal" and "solved again" in won["row"]["message"]
+    done[dry[0].case_id] = kept
+    assert _retries(st, cases, done) == []                    # once only
+
+
+def _rows(objectives=("energy",)):
+    rows = []
+    for obj in objectives:
+        for soil in ("dry_sand", "clay"):
+            for s, status in ((10.0, "optimal"), (20.0, "optimal"), (30.0, "infeasible")):
+                r = {"soil.preset": soil, "terrain.slope_deg": s, "status": status,
+                     "energy": 1e6 * s if status == "optimal" else None,
+                     "duration": 100.0 if status == "optimal" else None}
+                if len(objectives) > 1:
+                    r["objective.type"] = obj
+                rows.append(r)
+    return rows
+
+
+def test_report_panels_fit_the_objective(tmp_path):
+    from trackopt.studies.report import plot_study, study_title
+
+    varied = ["soil.preset", "terrain.slope_deg"]
+    fig = plot_study(_rows(), varied, objective="energy")
+    assert len(fig.axes) == 2                                  # no time-vs-energy panel
+    ax = fig.axes[0]
+    assert ax.get_ylabel() == "energy (kJ)" and not ax.lines[0].get_xydata().size == 0
+    labels = ax.get_legend_handles_labels()[1]
+    assert "infeasible (proven before solving)" in labels      # the marks are explained
+    assert not [ln for ln in ax.lines if ln.get_linestyle() == "-" and len(ln.get_xdata()) == 2
+                and ln.get_xdata()[0] == ln.get_xdata()[1]]    # no vertical lines
+    assert len(plot_study(_rows(("energy", "time")), varied + ["objective.type"]).axes) == 3
+    fig = plot_study(_rows(), varied, objective="time")
+    assert fig.axes[0].get_ylabel() == "duration (s)"
+    # the title: the study's name and description, not the folder
+    (tmp_path / "study.json").write_text(json.dumps({"name": "switchback_soils",
+                                                     "description": "energy vs slope",
+                                                     "objective": "energy"}))
+    assert study_title(tmp_path) == ("switchback_soils: energy vs slope", "energy")
+    assert study_title(tmp_path / "nope")[0] == "nope"
+
+
+def test_the_shipped_study_starts_every_case_it_can_at_a_holdable_heading():
+    from pathlib import Path
+
+    from trackopt.io.problem_file import problem_from_dict
+    from trackopt.solvers.feasibility import hopeless
+
+    st = load_study(Path(__file__).resolve().parents[1] / "problems" / "study_switchback_soils.toml")
+    assert st.description and st.start_heading == "holdable" and st.warm_start
+    refused = {(c.values["soil.preset"], c.values["terrain.slope_deg"])
+               for c in st.validate_cases() if hopeless(problem_from_dict(c.spec, base_dir=st.base_dir))}
+    # clay holds no climbing heading at 20 deg and no heading at all at 25 and 30: proven
+    assert refused == {("clay", 20.0), ("clay", 25.0), ("clay", 30.0)}

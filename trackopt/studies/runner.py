@@ -354,7 +354,12 @@ def _table_rows(study: Study, cases: list[Case], done: dict) -> list[dict]:
 
 
 def write_table(out: Path, study: Study, rows: list[dict]) -> Path:
-    """Write ``results.csv`` (and ``results.parquet`` when pyarrow is installed)."""
+    """Write ``results.csv`` (and ``results.parquet`` when pyarrow is installed), and
+    ``study.json``: the study's name, description, objective type and varied keys (what
+    ``trackopt report`` titles and draws by)."""
+    meta = dict(name=study.name, description=study.description, varied=list(study.varied),
+                objective=(study.base.get("objective") or {}).get("type", "energy"))
+    (out / "study.json").write_text(json.dumps(meta, indent=1) + "\n")
     cols = list(study.varied) + list(COLUMNS)
     path = out / "results.csv"
     with open(path, "w", newline="") as fh:
