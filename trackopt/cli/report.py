@@ -12,7 +12,7 @@ def register(sub):
 
 def run(args) -> int:
     from ..studies import read_results
-    from ..studies.report import plot_study, summarise
+    from ..studies.report import plot_study, study_title, summarise
     from ..studies.runner import COLUMNS
 
     rows = read_results(args.dir)
@@ -25,6 +25,7 @@ def run(args) -> int:
         d = "" if r.get("duration") is None else f"{r['duration']:8.1f}"
         print("  ".join(f"{str(r.get(k)):>18}" for k in varied) + f"  {r['status']:>10} {e:>10} {d:>8}")
     if args.plot:
-        plot_study(rows, varied, path=args.plot, title=str(args.dir))
+        title, objective = study_title(args.dir)
+        plot_study(rows, varied, path=args.plot, title=title, objective=objective)
         print(f"plot written to {args.plot}")
     return 0
