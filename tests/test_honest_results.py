@@ -38,7 +38,7 @@ def test_a_failed_solve_is_failed_names_curvature_and_says_what_to_try(uturn_tig
     r = trackopt.solve(uturn_tight_curvature)
     assert r.status == "failed"
     assert "curvature cap" in r.message and "1e-06" in r.message
-    assert "try:" in r.message and "12 intervals" in r.message
+    assert "try:" in r.message and "12 intervals (start: " in r.message
     assert r.trajectory_kind == "last iterate" and math.isnan(r.energy)
     assert "last iterate (not a solution)" in r.summary()
     _no_nonfinite_text(r.summary())

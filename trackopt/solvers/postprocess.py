@@ -51,7 +51,8 @@ CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 @dataclass(frozen=True)
 class Wording:
     """What differs between the transcriptions' messages: the limit sentences, the model named
-    in "no feasible trajectory found...", the bounds an infeasible problem may hit, the advice
+    in messages, ``bounds`` (no longer worded: IPOPT's infeasibility is reported "failed" with
+    the culprits of ``suspects``; kept so the transcriptions' wordings still build), the advice
     when the fine grid breaks a limit, whether a place names its speed, and the limits the fine
     grid checks (None: all)."""
 
@@ -122,7 +123,7 @@ def _status(problem, stats, margins, tr, fine_margins, ftr, wording):
         return Status.OPTIMAL, (f"binding limit: {text[n0]} on {100 * frac:.0f} % of the points, "
                                 f"first at {where(tr, first)}{others}{tol}"), n0
     what = (f"IPOPT stopped with {st} after {stats.get('iterations')} iterations on "
-            f"{stats.get('intervals')} intervals from {stats.get('initial_guess') or 'the guess'}")
+            f"{stats.get('intervals')} intervals (start: {stats.get('initial_guess') or 'the guess'})")
     if st == "Infeasible_Problem_Detected":
         what += (" (its restoration phase found no feasible point near the last iterate: a local "
                  "answer, not a proof that none exists)")
