@@ -73,7 +73,7 @@ def test_optimal_within_tolerance_says_so_with_the_number():
     fine[name][3] = -0.00018
     status, msg, _ = _status(p, stats, lims, r.trajectory, fine, r.trajectory, QUASI_STEADY)
     assert status == Status.OPTIMAL
-    assert "optimal within tolerance" in msg and "0.00018" in msg
+    assert "within tolerance" in msg and "0.00018" in msg
     # the typed field survives the JSON round trip and labels the summary
     tol = r.replace(message=msg, fine_grid_margin=-0.00018)
     back = Result.from_json(tol.to_json())

@@ -109,7 +109,7 @@ def _status(problem, stats, margins, tr, fine_margins, ftr, wording):
                 f"{where(ftr, fidx)}; {wording.refine_hint}"), fname
         tol = ""
         if fval < 0:
-            tol = (f"; optimal within tolerance: the re-check on a 5x finer grid breaks "
+            tol = (f"; within tolerance: the re-check on a 5x finer grid breaks "
                    f"{text[fname]} by {-fval:.2g} (per weight; accepted up to {FINE_TOLERANCE:g}) "
                    f"at {where(ftr, fidx)}")
         bound = [(n, float(np.mean(v <= BINDING))) for n, v in margins.items() if np.any(v <= BINDING)]
