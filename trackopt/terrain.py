@@ -272,6 +272,15 @@ SPLINE_DEGREES = (3, 5)
 DEFAULT_SPLINE_DEGREE = 5
 
 
+def _scalar_spacing(data, key, path) -> float:
+    """The grid spacing ``key`` of an .npz DEM as a float; one line if it is not a single number."""
+    value = np.asarray(data[key])
+    if value.size != 1 or not np.issubdtype(value.dtype, np.number):
+        raise ValueError(f"terrain.path = {path!r}: '{key}' in the .npz must be one number (m), got "
+                         f"an array of shape {value.shape}")
+    return float(value.reshape(()))
+
+
 class ElevationGrid(Terrain):
     """A digital elevation model on a regular grid with a smooth interpolant usable inside CasADi.
 
@@ -404,7 +413,17 @@ class ElevationGrid(Terrain):
             if dx is None or dy is None:
                 raise ValueError(f"terrain.path = {path!r}: a .npy DEM needs dx and dy (m)")
         elif ext == ".npz":
-            with np.load(path, allow_pickle=False) as data:
+            import zipfile
+
+            try:
+                archive = np.load(path, allow_pickle=False)
+            except (ValueError, OSError, EOFError, zipfile.BadZipFile):
+                raise ValueError(f"terrain.path = {path!r}: not a NumPy .npz archive (an empty or "
+                                 "text file, or another format with an .npz name)") from None
+            if not hasattr(archive, "files"):   # a plain .npy array saved under an .npz name
+                raise ValueError(f"terrain.path = {path!r}: a .npy array, not an .npz archive; "
+                                 "name it .npy and give dx and dy (m)")
+            with archive as data:
                 if "elevation" not in data.files:
                     raise ValueError(f"terrain.path = {path!r}: the .npz has no 'elevation' array "
                                      f"(arrays: {', '.join(data.files)})")
@@ -412,8 +431,8 @@ class ElevationGrid(Terrain):
                     return cls._from_degree_npz(data, window=window, smoothing=smoothing, name=name,
                                                 degree=degree)
                 z = data["elevation"]
-                dx = float(data["dx"]) if dx is None and "dx" in data.files else dx
-                dy = float(data["dy"]) if dy is None and "dy" in data.files else dy
+                dx = _scalar_spacing(data, "dx", path) if dx is None and "dx" in data.files else dx
+                dy = _scalar_spacing(data, "dy", path) if dy is None and "dy" in data.files else dy
             if dx is None or dy is None:
                 raise ValueError(f"terrain.path = {path!r}: no dx/dy in the file; give dx and dy (m)")
         elif ext in (".tif", ".tiff"):

@@ -231,3 +231,5 @@ def load_problem(path) -> Problem:
         return problem_from_dict(spec, name=path.stem)
     except ValueError as exc:
         raise ValueError(f"{path.name}: {exc}") from None
+    except FileNotFoundError as exc:  # a file the problem names (terrain.path)
+        raise FileNotFoundError(f"{path.name}: {exc}") from None
