@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 #: Commands listed first, in this order; any other command module follows alphabetically.
@@ -45,17 +46,53 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _prepare_outputs(args) -> None:
+    """Check the output arguments every command shares before any work is done (``--plot`` gets
+    ``.png`` when it has no extension; a missing folder is bad input now, not after a solve)."""
+    from ._output import output_path, plot_path
+
+    if getattr(args, "plot", None):
+        args.plot = plot_path(args.plot)
+    for flag in ("json", "csv"):
+        if getattr(args, flag, None):
+            setattr(args, flag, output_path(getattr(args, flag), f"--{flag}"))
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe (``trackopt turn | head -3``): point stdout at /dev/null so that the
+    interpreter's final flush does not print a second error."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # pragma: no cover - stdout without a file descriptor
+        pass
+
+
 def main(argv=None) -> int:
+    from ._output import messages_to_stderr
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
     try:
-        return int(args.run(args) or 0)
+        _prepare_outputs(args)
+        with messages_to_stderr(getattr(args, "json", None) == "-"):
+            code = int(args.run(args) or 0)
+            sys.stdout.flush()
+        return code
+    except BrokenPipeError:
+        # the reader went away (a pager or `head` closed the pipe): nothing more to say to it
+        _quiet_stdout()
+        return 0
     except (ValueError, KeyError, FileNotFoundError, IsADirectoryError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         print(f"trackopt {args.command}: error: {msg}", file=sys.stderr)
+        return 2
+    except RecursionError:
+        print(f"trackopt {args.command}: error: the input is nested too deeply (arrays or tables "
+              "inside each other past Python's recursion limit)", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # pragma: no cover
         print("interrupted", file=sys.stderr)

@@ -14,10 +14,10 @@ def register(sub):
 def run(args) -> int:
     import math
 
-    from ..io.problem_file import load_problem
+    from ._problem import load_problem_file
     from ..solvers.feasibility import hopeless
 
-    problem = load_problem(args.problem)
+    problem = load_problem_file(args.problem)
     st, gl = problem.start, problem.goal
     print(f"{args.problem}: valid problem {problem.name!r}: {problem.vehicle.name} on "
           f"{problem.soil.name}, start ({st.x:g}, {st.y:g}) m -> goal ({gl.x:g}, {gl.y:g}) m, "

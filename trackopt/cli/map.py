@@ -26,10 +26,10 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..io.problem_file import load_problem
+    from ._problem import load_problem_file
     from ..traversability import traversability_map
 
-    problem = load_problem(args.problem)
+    problem = load_problem_file(args.problem)
     ter, veh, lim = problem.terrain, problem.vehicle, problem.limits
     speed = args.speed
     if speed is None:

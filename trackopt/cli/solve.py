@@ -22,19 +22,22 @@ def register(sub):
                                    "collocation and IPOPT; print status, energy, duration, the worst "
                                    "margin and the solve time.")
     p.add_argument("problem", nargs="?", help="problem file (default: the shipped gentle climb)")
-    p.add_argument("--json", metavar="OUT", help="write the result as JSON ('-' for stdout)")
+    p.add_argument("--json", metavar="OUT", help="write the result as JSON ('-': to stdout, the "
+                   "summary then goes to stderr)")
     p.add_argument("--csv", metavar="OUT", help="write the trajectory as CSV")
-    p.add_argument("--plot", metavar="OUT.png", help="draw path, forces, speed and power")
+    p.add_argument("--plot", metavar="OUT.png", help="draw path, forces, speed and power (.png added "
+                   "when the name has no extension)")
     p.add_argument("--intervals", type=int, help="override solver.intervals")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    from ..io.problem_file import load_problem
     from ..solvers import solve
+    from ._output import write_text
+    from ._problem import load_problem_file
 
     path = args.problem or str(default_problem_path())
-    problem = load_problem(path)
+    problem = load_problem_file(path)
     if args.intervals is not None:
         if not 2 <= args.intervals <= 5000:
             raise ValueError(f"--intervals = {args.intervals} is out of range; accepted range [2, 5000]")
@@ -53,12 +56,8 @@ def run(args) -> int:
     if result.stats.get("seed_note"):
         print(f"seed: {result.stats['seed_note']}")
     if args.json:
-        text = result.to_json()
-        if args.json == "-":
-            print(text)
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text + "\n")
+        write_text(args.json, result.to_json())
+        if args.json != "-":
             print(f"result written to {args.json}")
     if args.csv:
         result.to_csv(args.csv)

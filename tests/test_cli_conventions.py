@@ -1,0 +1,191 @@
+"""Command-line conventions shared by every command: ``--json -`` writes only JSON to stdout,
+``--plot`` names without an extension get ``.png`` (and the command says so), output folders are
+checked before the work, odd input files (a folder, a byte-order mark, a study file, a text file
+named .npz, a missing DEM, nesting past the parser's limit) give one line and exit 2, and a
+closed pipe (``trackopt turn | head -3``) ends the command quietly."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trackopt.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+GOOD = """
+[vehicle]
+preset = "tang2017"
+[soil]
+preset = "dry_sand"
+[terrain]
+type = "plane"
+slope_deg = 10.0
+[start]
+x = 0.0
+y = 0.0
+yaw_deg = 90.0
+speed = 1.0
+[goal]
+x = 0.0
+y = 40.0
+speed = 1.0
+[objective]
+type = "energy"
+[limits]
+traction_margin = 0.9
+max_speed = 2.0
+[solver]
+intervals = 20
+"""
+
+
+def _file(tmp_path, text, name="p.toml"):
+    f = tmp_path / name
+    f.write_text(text)
+    return str(f)
+
+
+def _dem_problem(tmp_path, dem_name):
+    head, rest = GOOD.split("[terrain]")
+    rest = rest[rest.index("[start]"):]
+    return _file(tmp_path, f'{head}[terrain]\ntype = "dem"\npath = "{tmp_path / dem_name}"\n{rest}')
+
+
+def _one_line_error(capsys, code, *words):
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert len(err.splitlines()) == 1, err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, err
+    return err
+
+
+# --json - ---------------------------------------------------------------------------------------
+
+def test_solve_json_to_stdout_is_only_json(tmp_path, capsys):
+    code = main(["solve", _file(tmp_path, GOOD), "--json", "-"])
+    cap = capsys.readouterr()
+    assert code == 0
+    data = json.loads(cap.out)                      # nothing but the JSON document on stdout
+    assert data["status"] == "optimal"
+    assert "status: optimal" in cap.err and "energy:" in cap.err
+
+
+@pytest.mark.parametrize("argv", [["forces", "--steps", "3"], ["presets"],
+                                  ["turn", "--speed", "5"]], ids=["forces", "presets", "turn"])
+def test_every_json_dash_is_only_json(capsys, argv):
+    main(argv + ["--json", "-"])
+    json.loads(capsys.readouterr().out)
+
+
+# --plot names and output folders -----------------------------------------------------------------
+
+def test_plot_without_extension_writes_png_and_says_so(tmp_path, capsys):
+    target = tmp_path / "figs"
+    assert main(["forces", "--steps", "3", "--plot", str(target)]) == 0
+    assert (tmp_path / "figs.png").is_file()
+    assert f"plot written to {target}.png" in capsys.readouterr().out
+
+
+def test_plot_given_a_folder_writes_folder_png_and_says_so(tmp_path, capsys):
+    folder = tmp_path / "out"
+    folder.mkdir()
+    assert main(["forces", "--steps", "3", "--plot", str(folder)]) == 0
+    assert (tmp_path / "out.png").is_file()
+    assert f"plot written to {folder}.png" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("flag,name,words", [
+    ("--plot", "r.txt", ["unknown image format", ".png"]),
+    ("--plot", "missing/r.png", ["does not exist"]),
+    ("--json", "missing/r.json", ["--json", "does not exist"]),
+    ("--csv", "missing/r.csv", ["--csv", "does not exist"]),
+])
+def test_bad_output_path_is_refused_before_solving(tmp_path, capsys, flag, name, words):
+    code = main(["solve", _file(tmp_path, GOOD), flag, str(tmp_path / name)])
+    _one_line_error(capsys, code, *words)
+
+
+# odd input files ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("command", ["solve", "check"])
+def test_folder_as_problem_file(tmp_path, capsys, command):
+    _one_line_error(capsys, main([command, str(tmp_path)]), "is a folder")
+
+
+def test_utf8_byte_order_mark_is_accepted(tmp_path, capsys):
+    f = tmp_path / "bom.toml"
+    f.write_bytes(b"\xef\xbb\xbf" + GOOD.encode())
+    assert main(["check", str(f)]) == 0
+    assert "valid problem" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", ["solve", "check"])
+def test_study_file_given_to_a_problem_command_points_to_sweep(tmp_path, capsys, command):
+    _file(tmp_path, GOOD, "base.toml")
+    study = _file(tmp_path, 'name = "s"\nbase = "base.toml"\n[grid]\n"terrain.slope_deg" = [5.0]\n',
+                  "study.toml")
+    _one_line_error(capsys, main([command, study]), "study file", "trackopt sweep")
+
+
+def test_shipped_study_given_to_solve_points_to_sweep(capsys):
+    code = main(["solve", str(ROOT / "problems" / "study_switchback_soils.toml")])
+    _one_line_error(capsys, code, "study file", "trackopt sweep")
+
+
+@pytest.mark.parametrize("kind", ["text", "empty", "npy", "dx-array"])
+def test_bad_npz_dem_gives_one_line(tmp_path, capsys, kind):
+    dem = tmp_path / "grid.npz"
+    if kind == "text":
+        dem.write_text("elevation = 1 2 3\n")
+    elif kind == "empty":
+        dem.write_bytes(b"")
+    elif kind == "npy":
+        with open(dem, "wb") as fh:
+            np.save(fh, np.zeros((5, 5)))
+    else:
+        np.savez(dem, elevation=np.zeros((5, 5)), dx=np.array([1.0, 2.0]), dy=1.0)
+        dem = Path(str(dem))
+    words = {"text": ["not a NumPy .npz archive"], "empty": ["not a NumPy .npz archive"],
+             "npy": ["a .npy array"], "dx-array": ["'dx'", "one number"]}[kind]
+    code = main(["check", _dem_problem(tmp_path, "grid.npz")])
+    _one_line_error(capsys, code, "p.toml: terrain.path", *words)
+
+
+def test_missing_dem_names_the_problem_file(tmp_path, capsys):
+    code = main(["check", _dem_problem(tmp_path, "nowhere.npz")])
+    err = _one_line_error(capsys, code, "no such file")
+    assert err.startswith("trackopt check: error: p.toml: terrain.path")
+
+
+@pytest.mark.parametrize("text", ["x = " + "[" * 3000 + "]" * 3000,
+                                  "x = " + "{a = " * 3000 + "1" + "}" * 3000],
+                         ids=["arrays", "inline-tables"])
+def test_deep_nesting_gives_one_line(tmp_path, capsys, text):
+    code = main(["check", _file(tmp_path, text + "\n")])
+    _one_line_error(capsys, code, "nested too deeply")
+
+
+# a closed pipe --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("argv", [["turn"], ["presets"]])
+def test_closed_pipe_ends_quietly(argv):
+    """As ``trackopt turn | head -3`` once the reader has gone: no traceback, exit 0."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""),
+               MPLBACKEND="Agg")
+    try:
+        proc = subprocess.run([sys.executable, "-m", "trackopt", *argv], stdout=write_end,
+                              stderr=subprocess.PIPE, env=env, timeout=120)
+    finally:
+        os.close(write_end)
+    assert proc.returncode == 0
+    assert proc.stderr.decode().strip() == ""
