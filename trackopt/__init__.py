@@ -40,6 +40,9 @@ _LAZY = {
     "DualTrapezoid": "trackopt.models.pressure",
     # optimal control (DESIGN §7)
     "Problem": "trackopt.problem", "load_problem": "trackopt.io.problem_file",
+    "Pose": "trackopt.problem", "Goal": "trackopt.problem", "Limits": "trackopt.problem",
+    "Objective": "trackopt.problem", "SolverOptions": "trackopt.problem",
+    "SeedOptions": "trackopt.problem", "Corridor": "trackopt.problem", "Obstacle": "trackopt.problem",
     "solve": "trackopt.solvers", "Result": "trackopt.result",
     # Wong's general theory for the lateral coefficient (seed 001 §III)
     "WongLateral": "trackopt.models.wong",

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -49,8 +50,11 @@ def _validate(obj) -> None:
             if m["optional"]:
                 continue
             raise ValueError(f"{cls}.{f.name} is required (a number in {_range_text(m)} {m['unit']})")
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
+        # numbers.Real: Python and numpy scalars alike (np.float32, np.int64); bools are not numbers
+        if isinstance(v, bool) or type(v).__name__ == "bool_" or not isinstance(v, numbers.Real):
             raise ValueError(f"{cls}.{f.name} must be a number, got {v!r} ({type(v).__name__})")
+        if not isinstance(v, (int, float)):
+            object.__setattr__(obj, f.name, float(v))   # a numpy scalar is kept as a plain float
         v = float(v)
         if not math.isfinite(v):
             raise ValueError(f"{cls}.{f.name} = {v!r} is not finite; accepted range {_range_text(m)} {m['unit']}")

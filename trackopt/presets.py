@@ -202,3 +202,26 @@ soils = PresetRegistry("soil", {
         source=f"{_WONG} for snow (U.S.): n = 1.6, k_c = 4.37, k_phi = 196.72, c = 1.03 kPa, "
                "phi = 19.7 deg; " + _K_ASSUMED.format(K=4.0) + "; " + _F0_TRACK),
 })
+
+
+def as_vehicle(value, where: str = "vehicle") -> Vehicle:
+    """A ``Vehicle`` given as itself or as the name of a preset (``"kar"``); anything else, or an
+    unknown name, raises one ``ValueError`` naming ``where`` and the known presets."""
+    return _resolve(value, Vehicle, vehicles, where)
+
+
+def as_soil(value, where: str = "soil") -> Soil:
+    """A ``Soil`` given as itself or as the name of a preset (``"dry_sand"``); see ``as_vehicle``."""
+    return _resolve(value, Soil, soils, where)
+
+
+def _resolve(value, cls, registry, where):
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, str):
+        try:
+            return registry[value]
+        except KeyError as exc:
+            raise ValueError(f"{where}: {exc.args[0]}") from None
+    raise ValueError(f"{where} must be a {cls.__name__} or the name of a preset "
+                     f"({', '.join(sorted(registry))}), got {type(value).__name__}")

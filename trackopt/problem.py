@@ -17,9 +17,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .params import Soil, Vehicle
+from .presets import as_soil, as_vehicle
 from .terrain import Terrain
 
 #: Objective types.
@@ -38,7 +42,8 @@ def _num(owner, name, value, lo=None, hi=None, *, lo_open=False, hi_open=False, 
         if optional:
             return None
         raise ValueError(f"{owner}.{name} is required")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    # numbers.Real: Python and numpy scalars alike (np.float32, np.int64); bools are not numbers
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise ValueError(f"{owner}.{name} must be a number, got {value!r} ({type(value).__name__})")
     v = float(value)
     rng = f"{'(' if lo_open or lo is None else '['}{'-inf' if lo is None else f'{lo:g}'}, " \
@@ -374,6 +379,8 @@ class Problem:
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
+        _set(self, "vehicle", as_vehicle(self.vehicle, "Problem.vehicle"))
+        _set(self, "soil", as_soil(self.soil, "Problem.soil"))
         for n, cls in (("vehicle", Vehicle), ("soil", Soil), ("terrain", Terrain), ("start", Pose),
                        ("goal", Goal), ("objective", Objective), ("limits", Limits),
                        ("solver", SolverOptions), ("model", ModelOptions)):
@@ -403,11 +410,26 @@ class Problem:
 
     def replace(self, **changes) -> "Problem":
         """A copy with some parts changed, e.g. ``p.replace(objective=Objective("time"))``."""
+        _check_keywords("Problem.replace", changes, self)
         return dataclasses.replace(self, **changes)
 
     def with_options(self, **solver_changes) -> "Problem":
         """A copy with some solver options changed, e.g. ``p.with_options(intervals=50)``."""
+        _check_keywords("Problem.with_options", solver_changes, self.solver)
         return self.replace(solver=dataclasses.replace(self.solver, **solver_changes))
+
+
+def _check_keywords(what, changes, obj):
+    """A misspelt keyword of ``replace``/``with_options`` is one ``ValueError`` naming the valid
+    ones (and the closest), instead of dataclasses' ``TypeError``."""
+    import difflib
+
+    valid = [f.name for f in dataclasses.fields(obj) if f.init]
+    for key in changes:
+        if key not in valid:
+            close = difflib.get_close_matches(key, valid, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ValueError(f"{what}: unknown option {key!r}{hint} (valid: {', '.join(valid)})")
 
     @classmethod
     def from_dict(cls, spec: dict, *, name: str = "problem") -> "Problem":

@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .models.track_terrain import DEFAULT_NODES
+from .presets import as_soil, as_vehicle
 from .models.transient import (OUTPUT_NAMES, STATE_NAMES, transient_function,
                                transient_outputs_function)
 from .terrain import Plane
@@ -130,6 +131,7 @@ def simulate(vehicle, soil, terrain=None, inputs=None, t=None, *, x0=None, press
     Returns a ``SimulationResult``.
     """
     terrain = Plane() if terrain is None else terrain
+    vehicle, soil = as_vehicle(vehicle), as_soil(soil)
     if t is None or inputs is None:
         raise ValueError("simulate needs inputs (sprocket speeds, rad/s) and sample times t (s)")
     t = np.asarray(t, dtype=float).ravel()

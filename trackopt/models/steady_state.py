@@ -48,6 +48,7 @@ import numpy as np
 from .. import _sym as s
 from ..constants import (AIR_DENSITY, CURVATURE_EPS, GRAVITY, LOAD_EPS, MARGIN_EPS, PIVOT_EPS,
                          SPEED_EPS)
+from ..presets import as_soil, as_vehicle
 from . import terramechanics as tm
 from .lateral import EmpiricalLateral
 
@@ -193,8 +194,9 @@ def steady_state_function(vehicle, soil, lateral=None, air_density=AIR_DENSITY) 
 
     Inputs ``(slope, heading, speed, curvature, accel)``, outputs ``OUTPUT_NAMES`` (all scalars);
     use ``.map(N)`` to evaluate N points at once inside an optimiser. Cached per
-    (vehicle, soil, lateral).
+    (vehicle, soil, lateral); vehicle and soil may be preset names.
     """
+    vehicle, soil = as_vehicle(vehicle), as_soil(soil)
     syms = [ca.SX.sym(n) for n, _ in INPUTS]
     out = steady_state_expressions(vehicle, soil, *syms, lateral=lateral, air_density=air_density)
     return ca.Function("steady_state", syms, [out[n] for n in OUTPUT_NAMES],
@@ -293,8 +295,9 @@ def steady_state(vehicle, soil, *, slope, heading, speed, curvature, accel=0.0, 
     >>> bool(np.isclose(r.F_left, r.F_right))
     True
     """
-    arrays = np.broadcast_arrays(*(np.asarray(v, dtype=float)
-                                   for v in (slope, heading, speed, curvature, accel)))
+    vehicle, soil = as_vehicle(vehicle), as_soil(soil)
+    arrays = np.broadcast_arrays(*(_numeric(n, v, u) for (n, u), v in
+                                   zip(INPUTS, (slope, heading, speed, curvature, accel))))
     sl, hd, sp, cu, ac = (np.array(a) for a in arrays)
     _check_inputs(sl, sp)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
@@ -302,6 +305,16 @@ def steady_state(vehicle, soil, *, slope, heading, speed, curvature, accel=0.0, 
                                        air_density=air_density)
     out = {k: np.broadcast_to(np.asarray(v, dtype=float), sl.shape).copy() for k, v in out.items()}
     return SteadyStateResult(slope=sl, heading=hd, speed=sp, curvature=cu, accel=ac, **out)
+
+
+def _numeric(name, value, unit):
+    """``value`` as a float array; strings (``["0", "90"]``: degrees or radians?), bools and
+    objects are refused with one ``ValueError`` rather than converted."""
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf":
+        raise ValueError(f"{name} must be a number or an array of numbers ({unit}), got "
+                         f"{value!r}")
+    return arr.astype(float)
 
 
 def _check_inputs(slope, speed):

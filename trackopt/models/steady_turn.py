@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from ..constants import GRAVITY
+from ..presets import as_soil, as_vehicle
 from .pressure import Trapezoid, pressure_from_spec
 from .track_terrain import DEFAULT_NODES, Regularisation
 from .transient import OUTPUT_NAMES, vehicle_forces
@@ -236,6 +237,7 @@ def steady_turn(vehicle, soil, *, speed, steering_ratio=None, speed_difference_r
     ('ok', 102)
     """
     t_start = time.perf_counter()
+    vehicle, soil = as_vehicle(vehicle), as_soil(soil)
     speed = _check_number("speed", speed, 0.0, None, lo_open=True, unit="m/s")
     if (steering_ratio is None) == (speed_difference_ratio is None):
         raise ValueError("give exactly one of steering_ratio (omega_sR/omega_sL, > 0) and "
