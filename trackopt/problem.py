@@ -17,11 +17,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import numbers
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from ._validate import check_number
 from .params import Soil, Vehicle
 from .presets import as_soil, as_vehicle
 from .terrain import Terrain
@@ -38,22 +36,8 @@ DEFAULT_MAX_ACCEL = 2.0
 
 def _num(owner, name, value, lo=None, hi=None, *, lo_open=False, hi_open=False, optional=False):
     """Check one number of a problem part; returns it as float (or None when optional)."""
-    if value is None:
-        if optional:
-            return None
-        raise ValueError(f"{owner}.{name} is required")
-    # numbers.Real: Python and numpy scalars alike (np.float32, np.int64); bools are not numbers
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{owner}.{name} must be a number, got {value!r} ({type(value).__name__})")
-    v = float(value)
-    rng = f"{'(' if lo_open or lo is None else '['}{'-inf' if lo is None else f'{lo:g}'}, " \
-          f"{'inf' if hi is None else f'{hi:g}'}{')' if hi_open or hi is None else ']'}"
-    if not math.isfinite(v):
-        raise ValueError(f"{owner}.{name} = {v!r} is not finite; accepted range {rng}")
-    if (lo is not None and (v < lo or (lo_open and v == lo))) or \
-            (hi is not None and (v > hi or (hi_open and v == hi))):
-        raise ValueError(f"{owner}.{name} = {v:g} is out of range; accepted range {rng}")
-    return v
+    return check_number(f"{owner}.{name}", value, lo, hi, lo_open=lo_open, hi_open=hi_open,
+                        optional=optional)
 
 
 def _set(obj, name, value):
@@ -430,10 +414,3 @@ def _check_keywords(what, changes, obj):
             close = difflib.get_close_matches(key, valid, n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
             raise ValueError(f"{what}: unknown option {key!r}{hint} (valid: {', '.join(valid)})")
-
-    @classmethod
-    def from_dict(cls, spec: dict, *, name: str = "problem") -> "Problem":
-        """Build from a plain dict with the problem-file schema (degrees under ``_deg`` keys)."""
-        from .io.problem_file import problem_from_dict
-
-        return problem_from_dict(spec, name=name)
