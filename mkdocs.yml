@@ -49,7 +49,7 @@ nav:
       - Overview: api/index.md
       - Models: api/models.md
       - Terrain and traversability: api/terrain.md
-      - Problems and results: api/problems.md
+      - Problems, limits and results: api/problems.md
       - Solvers: api/solvers.md
       - Planners: api/planners.md
       - Studies: api/studies.md
