@@ -189,3 +189,17 @@ def test_closed_pipe_ends_quietly(argv):
         os.close(write_end)
     assert proc.returncode == 0
     assert proc.stderr.decode().strip() == ""
+
+
+# the JSON of a transient result --------------------------------------------------------------------
+
+def test_transient_result_json_is_valid(tmp_path, capsys):
+    """A transient solve (stopped after 5 iterations, so quick) writes plain JSON: its stats once
+    held a nested Result (the quasi-steady warm start) that ``json`` could not encode."""
+    text = (ROOT / "problems" / "transient_turn_firm.toml").read_text()
+    text = text.replace("[solver]", "[solver]\nmax_iter = 5", 1)
+    code = main(["solve", _file(tmp_path, text, "transient.toml"), "--intervals", "6", "--json", "-"])
+    cap = capsys.readouterr()
+    assert code == 1 and "status: failed" in cap.err
+    data = json.loads(cap.out)
+    assert data["status"] == "failed" and len(data["trajectory"]["t"]) > 6
