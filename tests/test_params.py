@@ -45,7 +45,7 @@ def test_bad_soil_field_is_named(name, value):
 
 
 def test_range_error_states_the_range():
-    with pytest.raises(ValueError, match=r"accepted range \(0, inf\) kg"):
+    with pytest.raises(ValueError, match=r"accepted range \[0\.1, 1e\+07\] kg"):
         Vehicle(**{**VEH, "mass": -3.0})
 
 

@@ -86,7 +86,7 @@ class Vehicle(_Params):
     199928
     """
 
-    mass: float = _f("total mass", "kg", 0.0, None, lo_open=True)
+    mass: float = _f("total mass (from a 100 g robot to 10,000 t)", "kg", 0.1, 1e7)
     contact_length: float = _f("track-ground contact length l (Tang's L)", "m", 0.0, None, lo_open=True)
     track_width: float = _f("width b of one track's contact patch", "m", 0.0, None, lo_open=True)
     tread: float = _f("tread B: lateral distance between the track centre lines", "m", 0.0, None, lo_open=True)
@@ -104,7 +104,8 @@ class Vehicle(_Params):
                                  "-", 1.0, None, default=1.0)
     max_power: float | None = _f("total sprocket power the drivetrain can deliver; None: unlimited",
                                  "W", 0.0, None, lo_open=True, default=None, optional=True)
-    max_speed: float | None = _f("top speed; None: unlimited", "m/s", 0.0, None, lo_open=True,
+    max_speed: float | None = _f("top speed; None: unlimited (at least 0.01 m/s, ten times the "
+                                 "models' 1 mm/s standstill smoothing)", "m/s", 0.01, None,
                                  default=None, optional=True)
     name: str = field(default="custom", compare=False)
     source: str = field(default="", compare=False)

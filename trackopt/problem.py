@@ -33,6 +33,28 @@ DEFAULT_MAX_SPEED = 10.0
 #: Default |acceleration| bound, m/s^2 (a box for the NLP; traction usually binds first).
 DEFAULT_MAX_ACCEL = 2.0
 
+# Accepted ranges: where trackopt gives a meaningful answer in reasonable time (measured on the
+# shipped gentle climb, 2 cores; the bad-input suite in tests/bad_inputs holds a file per bound).
+#: Largest |x|, |y| of a start, goal or obstacle, m (10,000 km; beyond it numpy overflows in the
+#: NLP's scaling long before a route could mean anything).
+MAX_COORDINATE = 1e7
+#: Largest |yaw| of a start or goal pose, rad (two full turns either way: 720 deg).
+MAX_YAW = 4.0 * math.pi
+#: Smallest start-goal distance, m: the NLP measures positions in hundreds of metres with IPOPT's
+#: tolerance 1e-7, so a goal 1e-5 m away is below what it resolves (it failed after 40 s); 1 mm
+#: still solved, 1 cm keeps two orders of magnitude in hand.
+MIN_GOAL_DISTANCE = 0.01
+#: Smallest speed cap, m/s: ten times the width over which the models smooth a track's direction
+#: of motion (1 mm/s); at 1e-9 m/s IPOPT failed, at 1e-4 m/s the energy was already 0.7 % off.
+MIN_SPEED_CAP = 0.01
+#: Most collocation intervals: 1000 solved the gentle climb in 22 s, 2000 in 101 s.
+MAX_INTERVALS = 2000
+#: Most circular obstacles: each adds a constraint at every collocation point (100 obstacles at
+#: 100 intervals took 96 s).
+MAX_OBSTACLES = 100
+#: Longest planning time of an OMPL seed, s (RRT* uses all of it on an open plane).
+MAX_SEED_TIME = 60.0
+
 
 def _num(owner, name, value, lo=None, hi=None, *, lo_open=False, hi_open=False, optional=False):
     """Check one number of a problem part; returns it as float (or None when optional)."""
@@ -54,8 +76,9 @@ class Pose:
     speed: float = 0.0
 
     def __post_init__(self):
-        for n in ("x", "y", "yaw"):
-            _set(self, n, _num("start", n, getattr(self, n)))
+        for n in ("x", "y"):
+            _set(self, n, _num("start", n, getattr(self, n), -MAX_COORDINATE, MAX_COORDINATE))
+        _set(self, "yaw", _num("start", "yaw", self.yaw, -MAX_YAW, MAX_YAW))
         _set(self, "speed", _num("start", "speed", self.speed, 0.0))
 
 
@@ -69,9 +92,9 @@ class Goal:
     speed: float | None = None
 
     def __post_init__(self):
-        _set(self, "x", _num("goal", "x", self.x))
-        _set(self, "y", _num("goal", "y", self.y))
-        _set(self, "yaw", _num("goal", "yaw", self.yaw, optional=True))
+        _set(self, "x", _num("goal", "x", self.x, -MAX_COORDINATE, MAX_COORDINATE))
+        _set(self, "y", _num("goal", "y", self.y, -MAX_COORDINATE, MAX_COORDINATE))
+        _set(self, "yaw", _num("goal", "yaw", self.yaw, -MAX_YAW, MAX_YAW, optional=True))
         _set(self, "speed", _num("goal", "speed", self.speed, 0.0, optional=True))
 
 
@@ -139,8 +162,8 @@ class Obstacle:
     radius: float
 
     def __post_init__(self):
-        _set(self, "x", _num("limits.obstacles", "x", self.x))
-        _set(self, "y", _num("limits.obstacles", "y", self.y))
+        _set(self, "x", _num("limits.obstacles", "x", self.x, -MAX_COORDINATE, MAX_COORDINATE))
+        _set(self, "y", _num("limits.obstacles", "y", self.y, -MAX_COORDINATE, MAX_COORDINATE))
         _set(self, "radius", _num("limits.obstacles", "radius", self.radius, 0.0, lo_open=True))
 
     def contains(self, x, y) -> bool:
@@ -177,7 +200,7 @@ class Limits:
     def __post_init__(self):
         _set(self, "traction_margin", _num("limits", "traction_margin", self.traction_margin, 0.0, 1.0,
                                            lo_open=True))
-        _set(self, "max_speed", _num("limits", "max_speed", self.max_speed, 0.0, lo_open=True,
+        _set(self, "max_speed", _num("limits", "max_speed", self.max_speed, MIN_SPEED_CAP,
                                      optional=True))
         _set(self, "max_power", _num("limits", "max_power", self.max_power, 0.0, lo_open=True,
                                      optional=True))
@@ -194,6 +217,10 @@ class Limits:
         obs = tuple(self.obstacles)
         if not all(isinstance(o, Obstacle) for o in obs):
             raise ValueError("limits.obstacles must be Obstacle objects")
+        if len(obs) > MAX_OBSTACLES:
+            raise ValueError(f"limits.obstacles: {len(obs)} obstacles is out of range; accepted: at "
+                             f"most {MAX_OBSTACLES} (each adds a constraint at every collocation "
+                             "point)")
         _set(self, "obstacles", obs)
 
     def speed_cap(self, vehicle: Vehicle) -> float:
@@ -215,7 +242,7 @@ class Limits:
 class SolverOptions:
     """How the transcription is set up (see ``trackopt.solvers.collocation``).
 
-    intervals : number of collocation intervals N (2..5000); transcription : "collocation";
+    intervals : number of collocation intervals N (2..``MAX_INTERVALS``); transcription : "collocation";
     degree : collocation points per interval (1..5, Radau); max_iter : IPOPT iteration cap;
     tol : IPOPT tolerance; verbose : print IPOPT's log; time_regularisation and
     smoothness : weights of the small regularising terms (DESIGN §11; see the collocation module);
@@ -238,7 +265,7 @@ class SolverOptions:
     restart: int = 1
 
     def __post_init__(self):
-        for n, lo, hi in (("intervals", 2, 5000), ("degree", 1, 5), ("max_iter", 1, 100000),
+        for n, lo, hi in (("intervals", 2, MAX_INTERVALS), ("degree", 1, 5), ("max_iter", 1, 100000),
                           ("refine", 0, 4), ("restart", 0, 3)):
             v = getattr(self, n)
             if isinstance(v, bool) or not isinstance(v, int):
@@ -339,7 +366,7 @@ class SeedOptions:
             raise ValueError(f"seed.planner = {self.planner!r} is not known (accepted: "
                              f"{', '.join(SEED_PLANNERS)})")
         _set(self, "planner", self.planner.lower())
-        _set(self, "time", _num("seed", "time", self.time, 0.0, 600.0, lo_open=True))
+        _set(self, "time", _num("seed", "time", self.time, 0.0, MAX_SEED_TIME, lo_open=True))
         if isinstance(self.rng_seed, bool) or not isinstance(self.rng_seed, int) or self.rng_seed < 0:
             raise ValueError(f"seed.rng_seed must be an integer >= 0, got {self.rng_seed!r}")
 
@@ -373,8 +400,10 @@ class Problem:
                                  f"{type(getattr(self, n)).__name__}")
         if self.seed is not None and not isinstance(self.seed, SeedOptions):
             raise ValueError("Problem.seed must be a SeedOptions or None")
-        if math.hypot(self.goal.x - self.start.x, self.goal.y - self.start.y) < 1e-6:
-            raise ValueError("goal: (x, y) coincides with the start; give a goal at least 1e-6 m away")
+        gap = math.hypot(self.goal.x - self.start.x, self.goal.y - self.start.y)
+        if gap < MIN_GOAL_DISTANCE:
+            raise ValueError(f"goal: (x, y) coincides with the start or lies {gap:.3g} m from it; "
+                             f"accepted: at least {MIN_GOAL_DISTANCE:g} m away")
         if self.start.speed > self.limits.speed_cap(self.vehicle):
             raise ValueError(f"start.speed = {self.start.speed:g} m/s exceeds the speed limit "
                              f"{self.limits.speed_cap(self.vehicle):g} m/s")

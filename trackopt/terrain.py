@@ -266,6 +266,10 @@ def metres_per_degree(latitude_deg: float) -> tuple[float, float]:
     return math.radians(1.0) * n * math.cos(phi), math.radians(1.0) * m
 
 
+#: Largest |elevation| of a DEM sample, m (Earth's relief spans -11 km to +9 km; 1e300 made the
+#: slopes NaN).
+MAX_ELEVATION = 1e5
+
 #: Accepted degrees of the DEM's interpolating B-spline (odd: the knots sit at the samples).
 SPLINE_DEGREES = (3, 5)
 #: The default degree (see ``ElevationGrid``).
@@ -321,6 +325,10 @@ class ElevationGrid(Terrain):
         if not np.all(np.isfinite(z)):
             raise ValueError("ElevationGrid.elevation has non-finite samples (NaN/inf: fill the voids "
                              "first)")
+        if np.max(np.abs(z)) > MAX_ELEVATION:
+            raise ValueError(f"ElevationGrid.elevation = {float(z.flat[np.argmax(np.abs(z))]):g} m is "
+                             f"out of range; accepted range [-{MAX_ELEVATION:g}, {MAX_ELEVATION:g}] m "
+                             "(elevations in metres)")
         for key, val in (("dx", dx), ("dy", dy)):
             if not (math.isfinite(float(val)) and float(val) > 0.0):
                 raise ValueError(f"ElevationGrid.{key} = {val!r} m is out of range; accepted range "

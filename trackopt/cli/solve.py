@@ -39,8 +39,11 @@ def run(args) -> int:
     path = args.problem or str(default_problem_path())
     problem = load_problem_file(path)
     if args.intervals is not None:
-        if not 2 <= args.intervals <= 5000:
-            raise ValueError(f"--intervals = {args.intervals} is out of range; accepted range [2, 5000]")
+        from ..problem import MAX_INTERVALS
+
+        if not 2 <= args.intervals <= MAX_INTERVALS:
+            raise ValueError(f"--intervals = {args.intervals} is out of range; accepted range "
+                             f"[2, {MAX_INTERVALS}]")
         problem = problem.with_options(intervals=args.intervals)
     result = solve(problem)
     print(f"trackopt solve: {problem.name}" + (f" ({problem.description})" if problem.description else ""))

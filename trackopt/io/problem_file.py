@@ -42,6 +42,7 @@ import math
 import os
 from pathlib import Path
 
+from .._validate import check_number
 from ..params import Soil, Vehicle
 from ..presets import soils, vehicles
 from ..problem import (Corridor, Goal, Limits, ModelOptions, Objective, Obstacle, Pose, Problem,
@@ -200,6 +201,9 @@ def problem_from_dict(spec: dict, *, name: str = "problem",
     soil = _soil(spec["soil"])
     terrain = terrain_from_spec(spec["terrain"], base_dir=base_dir)
     st, gl = spec["start"], spec["goal"]
+    for where, table in (("start", st), ("goal", gl)):
+        if table.get("yaw_deg") is not None:   # checked in the file's unit, degrees
+            check_number(f"{where}.yaw_deg", table["yaw_deg"], -720.0, 720.0, unit="deg")
     start = Pose(st["x"], st["y"], math.radians(st["yaw_deg"]), st.get("speed", 0.0))
     goal = Goal(gl["x"], gl["y"], _deg(gl.get("yaw_deg")), gl.get("speed"))
     objective = Objective(**spec.get("objective", {}))
