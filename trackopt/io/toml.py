@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Callable
 from pathlib import Path
 
 
@@ -26,3 +27,16 @@ def read_toml(path, what: str = "file") -> dict:
     except RecursionError:
         raise ValueError(f"{path.name}: nested too deeply (arrays or tables inside each other "
                          "past the parser's recursion limit)") from None
+
+
+def load_toml(path, what: str, build: Callable):
+    """``build(spec, path)`` of the parsed TOML file ``path`` (a ``what`` file); a ``ValueError``
+    from the build is prefixed with the file name, as those of ``read_toml``."""
+    path = Path(path)
+    spec = read_toml(path, what)
+    try:
+        return build(spec, path)
+    except ValueError as exc:
+        raise ValueError(f"{path.name}: {exc}") from None
+    except FileNotFoundError as exc:  # a file the spec names (terrain.path)
+        raise FileNotFoundError(f"{path.name}: {exc}") from None
