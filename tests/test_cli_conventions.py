@@ -203,3 +203,8 @@ def test_transient_result_json_is_valid(tmp_path, capsys):
     assert code == 1 and "status: failed" in cap.err
     data = json.loads(cap.out)
     assert data["status"] == "failed" and len(data["trajectory"]["t"]) > 6
+
+
+def test_problem_file_given_to_sweep_points_to_solve(tmp_path, capsys):
+    code = main(["sweep", _file(tmp_path, GOOD), "--out", str(tmp_path / "out"), "--serial"])
+    _one_line_error(capsys, code, "this is a problem file", "trackopt solve")

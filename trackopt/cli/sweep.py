@@ -26,7 +26,11 @@ def run(args) -> int:
         raise ValueError(f"--workers = {args.workers} is out of range; accepted range [1, 512]")
     if args.max_cases is not None and args.max_cases < 0:
         raise ValueError(f"--max-cases = {args.max_cases} must be >= 0")
-    study = load_study(args.study)
+    try:
+        study = load_study(args.study)
+    except ValueError:
+        _problem_file_hint(args.study)
+        raise
     rows = run_study(study, args.out, scheduler=args.scheduler, workers=args.workers,
                      serial=args.serial, progress=not args.no_progress, max_cases=args.max_cases)
     total = len(study.cases())
@@ -35,3 +39,20 @@ def run(args) -> int:
         print(f"{total - len(rows)} cases not yet solved: run the same command again to resume")
     print(f"results: {args.out}/results.csv")
     return 0
+
+
+def _problem_file_hint(path) -> None:
+    """A problem file handed to ``sweep`` says to run it with ``trackopt solve`` (or to write a
+    study with it as ``base``) instead of listing its tables as unknown keys."""
+    from pathlib import Path
+
+    from ..io.toml import read_toml
+
+    try:
+        keys = set(read_toml(path, "study"))
+    except (ValueError, OSError):
+        return
+    if {"vehicle", "start", "goal"} <= keys or {"terrain", "start"} <= keys:
+        raise ValueError(f"{Path(path).name}: this is a problem file, not a study file: solve it "
+                         f"with 'trackopt solve {path}', or vary it with a study whose base = "
+                         f"\"{Path(path).name}\"") from None
