@@ -175,7 +175,7 @@ def test_deep_nesting_gives_one_line(tmp_path, capsys, text):
 
 # a closed pipe --------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("argv", [["turn"], ["presets"]])
+@pytest.mark.parametrize("argv", [["turn"], ["presets"], ["--help"]])
 def test_closed_pipe_ends_quietly(argv):
     """As ``trackopt turn | head -3`` once the reader has gone: no traceback, exit 0."""
     read_end, write_end = os.pipe()

@@ -70,12 +70,22 @@ def _quiet_stdout() -> None:
 
 
 def main(argv=None) -> int:
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # the reader went away (a pager or `head` closed the pipe): nothing more to say to it
+        _quiet_stdout()
+        return 0
+
+
+def _main(argv=None) -> int:
     from ._output import messages_to_stderr
 
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
+        sys.stdout.flush()
         return 2
     try:
         _prepare_outputs(args)
@@ -84,9 +94,7 @@ def main(argv=None) -> int:
             sys.stdout.flush()
         return code
     except BrokenPipeError:
-        # the reader went away (a pager or `head` closed the pipe): nothing more to say to it
-        _quiet_stdout()
-        return 0
+        raise
     except (ValueError, KeyError, FileNotFoundError, IsADirectoryError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         print(f"trackopt {args.command}: error: {msg}", file=sys.stderr)
