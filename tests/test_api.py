@@ -87,6 +87,8 @@ def test_numpy_scalars_are_numbers():
     assert lim.traction_margin == pytest.approx(0.8) and lim.max_speed == 2.0
     veh = dataclasses.replace(trackopt.vehicles["kar"], mass=np.float32(18000.0))
     assert type(veh.mass) is float and veh.mass == 18000.0
+    opts = trackopt.SolverOptions(intervals=np.int64(30), max_iter=np.int32(200))
+    assert type(opts.intervals) is int and opts.intervals == 30 and type(opts.max_iter) is int
     r = trackopt.steady_state("kar", "dry_sand", slope=np.float32(0.1), heading=np.int64(0),
                               speed=np.float32(2.0), curvature=np.float64(0.0))
     assert np.isfinite(r.F_left)
