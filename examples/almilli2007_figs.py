@@ -1,4 +1,4 @@
-"""Seed 001 (Al-Milli, Althoefer & Seneviratne 2007) Figs. 6-7: the lateral coefficient mu_t from
+"""Al-Milli et al. (2007) Figs. 6-7: the lateral coefficient mu_t from
 Wong's general theory against turning radius at 0.0447-6.25 m/s, and the outer/inner thrusts
 (eqs. 9-10 with that mu_t) with the maximum tractive effort Fmax, for the Kar vehicle (Table 1,
 preset ``kar``) on dry sand (Table 3, preset ``dry_sand``: c = 1.04 kPa, phi = 28 deg,
@@ -6,10 +6,11 @@ K = 2.5 cm, track-ground friction mu = 0.4, mu_r = 0.0765).
 
 mu_t comes from ``trackopt.WongLateral`` (shear mu sigma (1 - exp(-j/K)) as eqs. 17-24 print it,
 moments about O1/O2 as eq. 29 prints it). The paper's comparison curve "KAR [2]" is Crosheck's
-empirical formula, whose constants E1-E3 the paper does not give; we draw seed 000's empirical
-law (eq. 19, mu_max = tan(phi), a = 0.85) instead, and say so in the legend. Curves stop where
-the theory has no steady solution (the turn centre would leave the patch): the paper reports
-that its solver failed to converge there too ("at high vehicle velocities").
+empirical formula, whose constants E1-E3 the paper does not give; we draw the empirical
+law of Milićević & Blagojević (2023) (eq. 19, mu_max = tan(phi), a = 0.85) instead, and say so
+in the legend. Curves stop where the theory has no steady solution (the turn centre would leave
+the patch): the paper reports that its solver failed to converge there too ("at high vehicle
+velocities").
 
 Run:  python examples/almilli2007_figs.py --out DIR   (add --quick for a coarse grid)
 """
@@ -53,10 +54,10 @@ def main(argv=None):
         mu = wong.mu(v, 1.0 / radii)
         mu_curves[f"V = {v:g} m/s (general theory)"] = np.where(radii >= r_min[v], mu, np.nan)
     emp = lateral_resistance_coefficient(sand.lateral_coefficient_max(kar), sand.a_e, kar.tread, 1.0 / radii)
-    mu_curves["seed 000 eq. 19 (empirical; Kar's Crosheck fit not given)"] = emp
+    mu_curves["Milićević & Blagojević (2023), eq. 19 (empirical; Kar's Crosheck fit not given)"] = emp
     path6 = os.path.join(args.out, "almilli2007_fig6_mu_t.png")
     plot_family(radii, mu_curves, xlabel="turning radius R (m)", ylabel="mu_t", logx=True,
-                title="seed 001 Fig. 6: lateral coefficient of resistance vs turning radius\n"
+                title="Al-Milli et al. (2007), Fig. 6: lateral coefficient of resistance vs turning radius\n"
                       "kar on dry_sand (K = 2.5 cm, c = 1.04 kPa, phi = 28 deg, mu = 0.4); "
                       "Wong's general theory",
                 styles={list(mu_curves)[-1]: dict(color="k", ls="--")}, path=path6)
@@ -73,12 +74,12 @@ def main(argv=None):
     fmax = float(straight.Fmax_left)
     path7 = os.path.join(args.out, "almilli2007_fig7_thrusts.png")
     plot_pairs_vs_radius(radii, pairs, fmax=(fmax, f"+-Fmax = {fmax / 1e3:.1f} kN (straight)"),
-                         title="seed 001 Fig. 7: outer (F_o) and inner (F_i) thrusts vs turning radius\n"
+                         title="Al-Milli et al. (2007), Fig. 7: outer (F_o) and inner (F_i) thrusts vs turning radius\n"
                                "kar on dry_sand, eqs. 9-10 with mu_t from the general theory",
                          path=path7)
 
     # ---- numbers beside the paper ----
-    print("seed 001 Figs. 6-7: kar on dry_sand, mu_t from Wong's general theory "
+    print("Al-Milli et al. 2007, Figs. 6-7: kar on dry_sand, mu_t from Wong's general theory "
           f"(shear={wong.shear}, moment={wong.moment})")
     print(f"Fmax per track, straight: paper ~{FMAX_PAPER / 1e3:.1f} kN | trackopt {fmax / 1e3:.2f} kN | "
           f"holds: {'yes' if abs(fmax - FMAX_PAPER) < 0.05e3 else 'NO'} (within 0.05 kN)")

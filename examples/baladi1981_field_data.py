@@ -1,4 +1,4 @@
-"""Seed 004 (Baladi & Rohani 1981): the armored personnel carrier on New Ground clay.
+"""Baladi & Rohani (1981): the armored personnel carrier on New Ground clay.
 
 Left: turning radius against steering ratio, the Table 3 windows (measured; the garbled steering
 ratios drawn with their admissible range), the transient model's prediction at each window's
@@ -71,7 +71,7 @@ def main(argv=None):
     a.set_xlabel("steering ratio e (outer / inner track speed)")
     a.set_ylabel("turning radius (ft)")
     a.set_ylim(0, 220)
-    a.set_title("seed 004 Fig. 7 / Table 3")
+    a.set_title("Baladi & Rohani 1981, Fig. 7 / Table 3")
     a.grid(True, alpha=0.3)
     a.legend(fontsize=8)
 

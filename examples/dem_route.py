@@ -1,4 +1,4 @@
-"""A route on real terrain (issue 5): the Jacksboro DEM, the lattice and OMPL seeds, and the
+"""A route on real terrain: the Jacksboro DEM, the lattice and OMPL seeds, and the
 optimal traverse from each start, built in code.
 
     python examples/dem_route.py --out figs           # benchmark pair 19: three starts (~5 min)

@@ -1,15 +1,15 @@
-"""Seed 000 (Milicevic & Blagojevic 2023) Figs. 7-10: track forces over a 360-degree turn on
+"""Milićević & Blagojević (2023) Figs. 7-10: track forces over a 360-degree turn on
 0-30 degree slopes, at 20 degrees against Fmax and flat ground, and against turning radius.
 
-Seed 000 gives no vehicle table. We use the ``tang2017`` preset (seed 003 Table 1: a 20 t
-high-speed tracked vehicle, the class seed 000 is about) on ``dry_sand`` (seed 001 Table 3:
-firm ground - no sinkage - with a motion-resistance coefficient 0.0765), turning left at
-V = 2 m/s on R = 10 m, well below the free turning radius R0 (~88 m here), as seed 000 §6 says
-("the turning radius is constant and smaller than the free turning radius R0"). Lateral
-resistance: seed 000 eq. 19 (mu_max = tan(phi), a = 0.85).
+Milićević & Blagojević (2023) give no vehicle table. We use the ``tang2017`` preset (Tang et al.
+2017, Table 1: a 20 t high-speed tracked vehicle, the class the paper is about) on ``dry_sand``
+(Al-Milli et al. 2007, Table 3: firm ground - no sinkage - with a motion-resistance coefficient
+0.0765), turning left at V = 2 m/s on R = 10 m, well below the free turning radius R0 (~88 m
+here), as the paper's §6 says ("the turning radius is constant and smaller than the free turning radius R0"). Lateral
+resistance: Milićević & Blagojević (2023), eq. 19 (mu_max = tan(phi), a = 0.85).
 
-Headings: psi from the uphill fall line, counter-clockwise (DESIGN §2); the vehicle starts its
-left turn climbing straight up (psi = 0), as in seed 000 Fig. 5.
+Headings: psi from the uphill fall line, counter-clockwise (docs/conventions.md); the vehicle starts its
+left turn climbing straight up (psi = 0), as in Milićević & Blagojević (2023), Fig. 5.
 
 Run:  python examples/milicevic2023_figs.py --out DIR   (add --quick for a coarse grid)
 """
@@ -88,16 +88,16 @@ def main(argv=None):
     Fi, Fo = res.inner_outer("F")
     fmi, fmo = res.inner_outer("Fmax")
     case = (f"{VEHICLE} on {SOIL}, V = {SPEED:g} m/s, R = {RADIUS:g} m (left turn), "
-            "mu from seed 000 eq. 19")
+            "mu from Milićević & Blagojević (2023), eq. 19")
 
     files = []
     for name, F, which in (("fig7_inner_track.png", Fi, "Inner"), ("fig8_outer_track.png", Fo, "Outer")):
         path = os.path.join(args.out, f"milicevic2023_{name}")
         plot_family(psi_deg, {f"alpha = {a} deg": F[k] / 1e3 for k, a in enumerate(SLOPES_DEG)},
                     xlabel="heading psi from uphill (deg)", ylabel=f"{which.lower()} track force (kN)",
-                    title=f"seed 000 Fig. {7 if which == 'Inner' else 8}: {which} track force "
+                    title=f"Milićević & Blagojević (2023), Fig. {7 if which == 'Inner' else 8}: {which} track force "
                           f"during a 360-degree turn on a slope\n{case}",
-                    shade=(100, 250, "seed 000: both tracks brake at 30 deg"), path=path)
+                    shade=(100, 250, "Milićević & Blagojević 2023: both tracks brake at 30 deg"), path=path)
         files.append(path)
 
     # Fig. 9: 20 degrees vs Fmax and flat ground
@@ -107,7 +107,8 @@ def main(argv=None):
                                  curvature=1.0 / RADIUS)
     path = os.path.join(args.out, "milicevic2023_fig9_20deg_vs_fmax.png")
     plot_forces(psi_deg, sub, sweep="heading", flat=flat, path=path,
-                title=f"seed 000 Fig. 9: forces at alpha = 20 deg vs Fmax and flat ground\n{case}")
+                title=f"Milićević & Blagojević (2023), Fig. 9: forces at alpha = 20 deg vs Fmax and "
+                      f"flat ground\n{case}")
     files.append(path)
 
     # Fig. 10: flat ground, forces vs radius; inner track brakes below R0
@@ -116,7 +117,8 @@ def main(argv=None):
     rad = trackopt.steady_state(vehicle, soil, slope=0.0, heading=0.0, speed=SPEED,
                                 curvature=1.0 / radii)
     fig = plot_forces(radii, rad, sweep="radius",
-                      title=f"seed 000 Fig. 10: track forces vs turning radius, flat firm ground\n"
+                      title=f"Milićević & Blagojević (2023), Fig. 10: track forces vs turning radius, "
+                            f"flat firm ground\n"
                             f"{VEHICLE} on {SOIL}, V = {SPEED:g} m/s; free turning radius R0 = {R0:.1f} m")
     fig.axes[0].axvline(R0, color="k", ls=":", lw=1.2, label=f"R0 = {R0:.1f} m")
     fig.axes[0].legend(fontsize=8)
@@ -124,7 +126,7 @@ def main(argv=None):
     fig.savefig(path, dpi=120)
     files.append(path)
 
-    # ---- the paper's descriptions (seed 000 §6) vs ours ----
+    # ---- the paper's descriptions (Milićević & Blagojević 2023, §6) vs ours ----
     rows = []
     k30 = SLOPES_DEG.index(30)
     both = ranges_deg(psi_deg, (Fi[k30] < 0) & (Fo[k30] < 0))
@@ -167,8 +169,9 @@ def main(argv=None):
                  f"{Fo_R[-1] / 1e3:.1f} kN at {radii[-1]:.0f} m -> {Fo_R[0] / 1e3:.1f} kN at "
                  f"{radii[0]:.0f} m", ok, "monotone for R > 6 m"))
 
-    print(f"seed 000 Figs. 7-10 with {case}")
-    print(f"{'claim (seed 000 §6)':62s} | {'paper':22s} | {'trackopt':34s} | holds ({'tolerance'})")
+    print(f"Milićević & Blagojević 2023, Figs. 7-10 with {case}")
+    print(f"{'claim (Milićević & Blagojević 2023, §6)':62s} | {'paper':22s} | {'trackopt':34s} | "
+          f"holds ({'tolerance'})")
     for claim, paper, ours, ok, tol in rows:
         print(f"{claim:62s} | {paper:22s} | {ours:34s} | {'yes' if ok else 'NO'} ({tol})")
     for f in files:

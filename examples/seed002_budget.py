@@ -1,4 +1,4 @@
-"""Seed 002 (scale-model ATV skid-steer study, IJERT NCARMS 2016) §III.A: the tractive-effort
+"""The scale-model ATV study (IJERT, 2016), §III.A: the tractive-effort
 budget of the 4 kg model (preset ``scale_atv``): rolling resistance on sand (C_r = 0.2), a 10 deg
 grade, and accelerating to the 0.2 m/s top speed in 1 s; total 15.46 N, traction coefficient
 about 0.39-0.4.
@@ -21,10 +21,10 @@ import trackopt
 from trackopt.constants import GRAVITY
 from trackopt.plots.papers import plot_budget
 
-#: seed 002 §III.A as printed: kgf, except the total force (N) and the coefficient (-)
+#: IJERT (2016), §III.A as printed: kgf, except the total force (N) and the coefficient (-)
 PAPER = dict(rolling=0.8, grade=0.6944, acceleration=0.0815, total_kgf=1.5759, total_N=15.4595,
              coefficient=0.39)
-ROLLING_COEFFICIENT = 0.2          # C_r for sand (seed 002: "0.2 (sand)")
+ROLLING_COEFFICIENT = 0.2          # C_r for sand (IJERT 2016: "0.2 (sand)")
 SLOPE_DEG = 10.0                    # maximum incline
 ACCEL_TIME = 1.0                    # s, desired acceleration time T_a
 
@@ -51,7 +51,7 @@ def main(argv=None):
         ("traction coefficient total / W", "-", b["coefficient"], PAPER["coefficient"], 0.01,
          "paper: 0.39~0.4"),
     ]
-    print(f"seed 002 §III.A tractive-effort budget: scale_atv (m = {atv.mass:g} kg, "
+    print(f"IJERT 2016, §III.A tractive-effort budget: scale_atv (m = {atv.mass:g} kg, "
           f"W = {atv.weight:.2f} N), C_r = {ROLLING_COEFFICIENT}, slope {SLOPE_DEG:g} deg, "
           f"V_max = {atv.max_speed:g} m/s in T_a = {ACCEL_TIME:g} s")
     print(f"{'term':32s} {'unit':4s} {'trackopt':>10s} {'paper':>10s} {'diff':>10s}  holds (tolerance)")
@@ -67,7 +67,7 @@ def main(argv=None):
                  b["total"] / GRAVITY],
                 [PAPER["rolling"], PAPER["grade"], PAPER["acceleration"], PAPER["total_kgf"]],
                 unit="kgf", path=path,
-                title="seed 002 §III.A: tractive-effort budget of the 4 kg scale ATV\n"
+                title="IJERT (2016), §III.A: tractive-effort budget of the 4 kg scale ATV\n"
                       f"(sand C_r = 0.2, 10 deg grade, 0.2 m/s in 1 s); coefficient "
                       f"{b['coefficient']:.3f} (paper 0.39-0.4)")
     print("wrote", path)

@@ -1,4 +1,4 @@
-"""Seed 003 (Tang et al. 2017) §5: under-steer parameter (eq. 27) and yaw-velocity gain against
+"""Tang et al. (2017) §5: under-steer parameter (eq. 27) and yaw-velocity gain against
 speed for the Table 1 vehicle on the Table 2 sand, beside the paper's values.
 
 Draws Fig. 10 (dual-trapezoid pressure, k = -0.4 ... 0.2 1/m) and Fig. 13 (CG position l_x =
@@ -69,7 +69,7 @@ def main(argv=None):
     c.bar(x + 0.2, [r[2] for r in rows], 0.4, label="trackopt transient model")
     c.set_xticks(x, labels, rotation=30, ha="right", fontsize=8)
     c.set_ylabel("under-steer parameter at 55 km/h (deg/g)")
-    c.set_title("seed 003 eq. 27")
+    c.set_title("Tang et al. 2017, eq. 27")
     c.grid(True, axis="y", alpha=0.3)
     c.legend(fontsize=8)
     save(fig, args.out)

@@ -4,7 +4,7 @@ way to do it.
 Layers: ``trackopt.models`` (force models) -> terrain -> problems -> limits, results, file schemas
 -> traversability -> solvers -> planners -> ``trackopt.solve`` (``pipeline``) -> studies -> CLI
 (the README's "Layout"; ``tests/test_layers.py`` checks it).
-Conventions and units: SI everywhere, angles in radians (DESIGN §2; see README).
+Conventions and units: SI everywhere, angles in radians (docs/conventions.md; see README).
 """
 
 from .constants import GRAVITY
@@ -22,14 +22,14 @@ __version__ = "0.1.0"
 
 #: Names exported lazily (their modules import heavier parts: solvers, planners, dask).
 _LAZY = {
-    # terrain (DESIGN §6)
+    # terrain (docs/physics.md)
     "Plane": "trackopt.terrain", "Terrain": "trackopt.terrain",
     "terrain_from_spec": "trackopt.io.terrain_file", "ElevationGrid": "trackopt.terrain",
     "Hills": "trackopt.terrain", "Hill": "trackopt.terrain",
     "traversability_map": "trackopt.traversability", "heading_table": "trackopt.traversability",
-    # OMPL seeds (DESIGN §8)
+    # OMPL seeds (docs/optimal-control.md)
     "plan": "trackopt.planners", "seed": "trackopt.planners", "GeometricPath": "trackopt.planners",
-    # transient model (DESIGN §5)
+    # transient model (docs/physics.md)
     "simulate": "trackopt.simulation", "steady_turn": "trackopt.models.steady_turn",
     "understeer_parameter": "trackopt.models.steady_turn",
     "yaw_velocity_gain": "trackopt.models.steady_turn", "TurnResult": "trackopt.models.steady_turn",
@@ -40,13 +40,13 @@ _LAZY = {
     "SimulationResult": "trackopt.simulation",
     "Uniform": "trackopt.models.pressure", "Trapezoid": "trackopt.models.pressure",
     "DualTrapezoid": "trackopt.models.pressure",
-    # optimal control (DESIGN §7)
+    # optimal control (docs/optimal-control.md)
     "Problem": "trackopt.problem", "load_problem": "trackopt.io.problem_file",
     "Pose": "trackopt.problem", "Goal": "trackopt.problem", "Limits": "trackopt.problem",
     "Objective": "trackopt.problem", "SolverOptions": "trackopt.problem",
     "SeedOptions": "trackopt.problem", "Corridor": "trackopt.problem", "Obstacle": "trackopt.problem",
     "solve": "trackopt.pipeline", "Result": "trackopt.result",
-    # Wong's general theory for the lateral coefficient (seed 001 §III)
+    # Wong's general theory for the lateral coefficient (Al-Milli et al. 2007, §III)
     "WongLateral": "trackopt.models.wong",
 }
 

@@ -1,7 +1,7 @@
 """Physical constants and numerical tolerances used across trackopt (one place, as TOPP-RA does)."""
 
-#: Gravitational acceleration, m/s^2. The source papers all use 9.81 (seed 002's budget is
-#: 4 kg * 9.81 = 39.24 N), so we do too, to reproduce their printed numbers.
+#: Gravitational acceleration, m/s^2. The source papers all use 9.81 (the budget of IJERT (2016)
+#: is 4 kg * 9.81 = 39.24 N), so we do too, to reproduce their printed numbers.
 GRAVITY = 9.81
 
 #: Density of air at sea level, 15 degC, kg/m^3.

@@ -49,10 +49,10 @@ class PresetRegistry(Mapping):
 
 def baladi_to_janosi_hanamoto(A: float, M: float, N: float, G: float, pressure: float,
                               displacement_range: float = 0.025):
-    """Map Baladi & Rohani's static soil model (seed 004 eqs. 1 and 3) to Mohr-Coulomb +
+    """Map the static soil model of Baladi & Rohani (1981, eqs. 1 and 3) to Mohr-Coulomb +
     Janosi-Hanamoto parameters (c, phi, K), all in SI units.
 
-    Seed 004 eq. 1: tau_max(sigma) = A - M exp(-N sigma) (a curved failure envelope);
+    Baladi & Rohani (1981), eq. 1: tau_max(sigma) = A - M exp(-N sigma) (a curved failure envelope);
     eq. 3: tau = G d tau_max / (tau_max + G d) (hyperbolic in the shear displacement d, with
     initial stiffness G).
 
@@ -97,17 +97,17 @@ vehicles = PresetRegistry("vehicle", {
     "kar": Vehicle(
         mass=178e3 / GRAVITY, cg_height=1.270, tread=2.3495, contact_length=3.4544,
         track_width=0.4445, sprocket_radius=0.254, name="kar",
-        source="seed 001 (Al-Milli et al. 2007) Table 1, from Kar (1987): W = 178 kN, h = 1.270 m, "
+        source="Al-Milli et al. (2007) Table 1, from Kar (1987): W = 178 kN, h = 1.270 m, "
                "B = 2.3495 m, l = 3.4544 m, b = 0.4445 m, r = 0.254 m"),
     "chiang": Vehicle(
         mass=25500.0, cg_height=1.3, tread=2.54, contact_length=3.8, track_width=0.45,
         sprocket_radius=0.32, name="chiang",
-        source="seed 001 Table 2, from Chiang (1999), the vehicle of Ehlert et al.'s field tests: "
+        source="Al-Milli et al. (2007), Table 2, from Chiang (1999), the vehicle of Ehlert et al.'s field tests: "
                "m = 25500 kg, h = 1.3 m, B = 2.54 m, l = 3.8 m, b = 0.45 m, r = 0.32 m"),
     "tang2017": Vehicle(
         mass=20380.0, contact_length=4.51, tread=2.84, track_width=0.38, cg_height=1.11,
         sprocket_radius=0.26, cg_offset=0.0, name="tang2017",
-        source="seed 003 (Tang et al. 2017) Table 1: m = 20380 kg, L = 4.51 m, B = 2.84 m, "
+        source="Tang et al. (2017) Table 1: m = 20380 kg, L = 4.51 m, B = 2.84 m, "
                "b = 0.38 m, h = 1.11 m, r = 0.26 m. Table 1 also lists l_x = 0.358 m (positive "
                "rearward in Tang's eq. 13: cg_offset = -0.358); Section 5 takes l_x = 0 as its "
                "baseline (and studies 0.2 m), so the preset uses cg_offset = 0"),
@@ -115,13 +115,13 @@ vehicles = PresetRegistry("vehicle", {
         mass=_APC_W_LB * LB, contact_length=_APC_L, track_width=_APC_B_TRACK, tread=90 * INCH,
         cg_height=35.7 * INCH, yaw_inertia=92000 * LBF * INCH, cg_offset=0.0,
         sprocket_radius=0.24, name="apc",
-        source="seed 004 (Baladi & Rohani 1981) Table 1, armored personnel carrier: W = 18900 lb, "
+        source="Baladi & Rohani (1981) Table 1, armored personnel carrier: W = 18900 lb, "
                "L = 105 in, b = 15 in, B = 90 in, H = 35.7 in, I = 92000 lb in s^2, C = 0. "
                "The sprocket radius is not in the table: 0.24 m assumed (M113-class APC)"),
     "scale_atv": Vehicle(
         mass=4.0, contact_length=0.3, track_width=0.015, tread=0.27, cg_height=0.05,
         sprocket_radius=0.035, max_speed=0.2, name="scale_atv",
-        source="seed 002 (IJERT NCARMS 2016) Table 1: total load 39.24 N (4 kg), track length "
+        source="IJERT (2016) Table 1: total load 39.24 N (4 kg), track length "
                "0.3 m, track width 0.015 m, centre distance 2C = 0.27 m (the tread), sprocket "
                "radius 0.035 m; top speed 0.2 m/s from its design calculation. The CG height is "
                "not given: 0.05 m assumed"),
@@ -144,24 +144,24 @@ soils = PresetRegistry("soil", {
     "dry_sand": Soil(
         cohesion=1040.0, friction_angle=math.radians(28.0), shear_modulus=0.025,
         rolling_f0=0.0765, friction_coefficient=0.4, name="dry_sand",
-        source="seed 001 Table 3 (dry sand, after Kar 1987 and Wong): c = 1040 Pa, phi = 28 deg, "
+        source="Al-Milli et al. (2007), Table 3 (dry sand, after Kar 1987 and Wong): c = 1040 Pa, phi = 28 deg, "
                "K = 0.025 m, motion-resistance coefficient mu_r = 0.0765 (Wismer & Luth; it "
                "includes compaction, so no Bekker terms), track-ground friction 0.4"),
     "dry_sandy_loam": Soil(
         cohesion=0.0, friction_angle=math.radians(25.0), shear_modulus=0.025,
         rolling_f0=0.0854, friction_coefficient=0.33, name="dry_sandy_loam",
-        source="seed 001 Table 4 (dry sandy loam, after Ehlert et al. 1992): c = 0, phi = 25 deg, "
+        source="Al-Milli et al. (2007), Table 4 (dry sandy loam, after Ehlert et al. 1992): c = 0, phi = 25 deg, "
                "K = 0.025 m (fitted by Al-Milli), mu_r = 0.0854, friction 0.33"),
     "tang_sand": Soil(
         cohesion=0.0, friction_angle=math.radians(39.0), shear_modulus=0.12, rolling_f0=0.0,
         name="tang_sand",
-        source="seed 003 Table 2 (sandy terrain of Rui et al. 2015): K = 0.12 m, c = 0, "
+        source="Tang et al. (2017), Table 2 (sandy terrain of Rui et al. 2015): K = 0.12 m, c = 0, "
                "phi = 39 deg; the paper neglects rolling resistance in its steady-turn study "
                "(its assumption 4), so rolling_f0 = 0"),
     "new_ground_clay": Soil(
         cohesion=_ng_c, friction_angle=_ng_phi, shear_modulus=_ng_K, rolling_f0=0.2,
         name="new_ground_clay",
-        source="seed 004 Table 2 (New Ground Area, soft plastic clay CH): static envelope "
+        source="Baladi & Rohani (1981), Table 2 (New Ground Area, soft plastic clay CH): static envelope "
                "A = 5.00 psi, M = 4.06 psi, N = 0.22 1/psi, G = 200 psi/in, rolling resistance "
                "0.2 (as printed). Mapped to Janosi-Hanamoto by baladi_to_janosi_hanamoto at the APC's "
                f"nominal pressure {_APC_PRESSURE / PSI:.2f} psi: c = {_ng_c:.0f} Pa, "
@@ -172,7 +172,7 @@ soils = PresetRegistry("soil", {
         cohesion=1040.0, friction_angle=math.radians(28.0), shear_modulus=0.025,
         n=1.1, k_c=0.99 * KN, k_phi=1528.43 * KN, rolling_f0=0.03, name="dry_sand_bekker",
         source=f"{_WONG} for dry sand (Land Locomotion Lab): n = 1.1, k_c = 0.99 kN/m^(n+1), "
-               f"k_phi = 1528.43 kN/m^(n+2), c = 1.04 kPa, phi = 28 deg; K = 0.025 m as seed 001; "
+               f"k_phi = 1528.43 kN/m^(n+2), c = 1.04 kPa, phi = 28 deg; K = 0.025 m as Al-Milli et al. (2007); "
                + _F0_TRACK),
     "sandy_loam": Soil(
         cohesion=1720.0, friction_angle=math.radians(29.0), shear_modulus=0.025,

@@ -1,4 +1,4 @@
-"""Time histories of the transient 3-DOF model (DESIGN §5; seed 004 test 107, Figs. 13-17).
+"""Time histories of the transient 3-DOF model (docs/physics.md; Baladi & Rohani 1981, test 107, Figs. 13-17).
 
 ``simulate(vehicle, soil, terrain, inputs, t)`` integrates the right-hand side of
 ``trackopt.models.transient.transient_function`` with a CasADi integrator (CVODES, BDF: the

@@ -13,7 +13,7 @@ from ._output import write_json
 def register(sub):
     p = sub.add_parser(
         "forces", help="quasi-steady track forces over heading / radius / speed",
-        description="Evaluate the quasi-steady slope model (DESIGN §4) and print a table of "
+        description="Evaluate the quasi-steady slope model (docs/physics.md) and print a table of "
                     "left/right track forces, loads, Fmax, slips and sprocket powers.")
     p.add_argument("--vehicle", default="kar", help="vehicle preset (trackopt presets vehicles)")
     p.add_argument("--soil", default="dry_sand", help="soil preset (trackopt presets soils)")

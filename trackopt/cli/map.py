@@ -1,5 +1,5 @@
 """``trackopt map PROBLEM.toml [--plot OUT.png]``: the terrain's extent and its traversability for
-the problem's vehicle and soil (DESIGN §4, §6)."""
+the problem's vehicle and soil (docs/physics.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``trackopt turn``: a steady turn of the transient 3-DOF model (seed 003 §3): turning radius,
+"""``trackopt turn``: a steady turn of the transient 3-DOF model (Tang et al. 2017, §3): turning radius,
 side-slip, track slips, forces, loads and sprocket powers for a steering input."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ def register(sub):
     p = sub.add_parser(
         "turn", help="steady turn of the transient model for a steering input",
         description="Solve the transient 3-DOF model (shear stress integrated over each contact "
-                    "patch, DESIGN §5) in a steady turn, by continuation from straight running, "
+                    "patch, docs/physics.md) in a steady turn, by continuation from straight running, "
                     "and print radius, side-slip, slips, forces, loads and sprocket powers.")
     p.add_argument("--vehicle", default="tang2017", help="vehicle preset (trackopt presets vehicles)")
     p.add_argument("--soil", default="tang_sand", help="soil preset (trackopt presets soils)")

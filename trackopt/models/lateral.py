@@ -1,5 +1,5 @@
 """Lateral-resistance coefficient mu of skid steering: how much lateral shear the soil mobilises
-when the tracks slew sideways during a turn (the mu of seed 000 eq. 17-19; Wong's mu_t).
+when the tracks slew sideways during a turn (the mu of Milićević & Blagojević 2023, eq. 17-19; Wong's mu_t).
 
 A lateral model is any object with ``mu(speed, curvature_abs)`` that accepts numbers, numpy arrays
 and CasADi symbols (``curvature_abs`` > 0 is the regularised |kappa|, 1/m). ``EmpiricalLateral``
@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 
 def lateral_resistance_coefficient(mu_max, a_e, tread, curvature_abs):
-    """Empirical lateral-resistance coefficient (seed 000 eq. 19, after Nikitin/Merhof), - .
+    """Empirical lateral-resistance coefficient (Milićević & Blagojević 2023, eq. 19, after Nikitin/Merhof), - .
 
     Printed in radius form mu = mu_max / (a + (1 - a)(R/B + 1/2)); multiplied through by |kappa| B
-    it becomes the curvature form used here (DESIGN §4), defined at kappa = 0 (straight: mu = 0):
+    it becomes the curvature form used here (docs/physics.md), defined at kappa = 0 (straight: mu = 0):
 
         mu = mu_max |kappa| B / (a |kappa| B + (1 - a)(1 + |kappa| B / 2)).
 
@@ -28,7 +28,7 @@ def lateral_resistance_coefficient(mu_max, a_e, tread, curvature_abs):
 
 @dataclass(frozen=True)
 class EmpiricalLateral:
-    """Seed 000 eq. 19 for a given vehicle tread and soil (mu_max, a_e); speed-independent."""
+    """Milićević & Blagojević (2023), eq. 19 for a given vehicle tread and soil (mu_max, a_e); speed-independent."""
 
     mu_max: float
     a_e: float

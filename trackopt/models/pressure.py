@@ -1,21 +1,21 @@
-"""Normal-pressure distributions along a track's contact patch (seed 003 §3.2 and §5.2-5.3).
+"""Normal-pressure distributions along a track's contact patch (Tang et al. 2017, §3.2 and §5.2-5.3).
 
 A distribution is a density ``s(x)`` over the patch x in [-L/2, L/2] (x forward from the patch
 centre, m) with mean 1, so the normal pressure under a track carrying the load W is
 
-    p(x) = W / (b L) * s(x)          (seed 003 eqs. 20-21)
+    p(x) = W / (b L) * s(x)          (Tang et al. 2017, eqs. 20-21)
 
 and the patch always carries exactly W. Tang et al. neglect the variation across the width
 (b << B), and so do we. Every ``density`` accepts floats, numpy arrays and CasADi symbols.
 
 * ``Uniform``: s = 1.
-* ``Trapezoid``: s = 1 + 2 k2 x / L (seed 003 eq. 28), front/rear factor k2 in [-1, 1]; its
+* ``Trapezoid``: s = 1 + 2 k2 x / L (Tang et al. 2017, eq. 28), front/rear factor k2 in [-1, 1]; its
   centroid is at x = k2 L / 6. With ``k2=None`` (the default of the transient model) k2 follows
   the load: the centroid sits under the CG, moved back by the pitch load transfer
-  h (a_x + g sin(alpha) cos(psi)) / (g cos(alpha)) (DESIGN §5), i.e. k2 = 6 x_p / L, clipped
+  h (a_x + g sin(alpha) cos(psi)) / (g cos(alpha)) (docs/physics.md), i.e. k2 = 6 x_p / L, clipped
   smoothly to [-1, 1] (past |k2| = 1 the pressure would turn negative at one end: the patch
   would shorten, which this model does not represent).
-* ``DualTrapezoid``: s = 1 + k (|x| - L/4) (seed 003 eq. 26; k in 1/m, the slope of the two
+* ``DualTrapezoid``: s = 1 + k (|x| - L/4) (Tang et al. 2017, eq. 26; k in 1/m, the slope of the two
   diagonal lines). Normalisation: the OCR of eq. 26 reads "k x + 1 - k L/4" for x >= 0 (mirrored
   for x < 0); that is exactly the mean-1 normalisation (the mean of |x| over the patch is L/4), so
   the load of the patch does not depend on k. k > 0 concentrates the load at the ends, k < 0 in
@@ -35,7 +35,7 @@ K2_CLIP_EPS = 1e-3
 
 @dataclass(frozen=True)
 class Uniform:
-    """Uniform pressure s(x) = 1 (seed 003 §3.2: s(x_tL) = s(x_tR) = 1)."""
+    """Uniform pressure s(x) = 1 (Tang et al. 2017, §3.2: s(x_tL) = s(x_tR) = 1)."""
 
     def density(self, x, length, centroid=0.0):
         """s(x), - ; x and length in m. ``centroid`` (m) is ignored: a uniform patch cannot move
@@ -51,7 +51,7 @@ class Uniform:
 
 @dataclass(frozen=True)
 class Trapezoid:
-    """Trapezoid s(x) = 1 + 2 k2 x / L (seed 003 eq. 28); ``k2=None``: from the centre of pressure."""
+    """Trapezoid s(x) = 1 + 2 k2 x / L (Tang et al. 2017, eq. 28); ``k2=None``: from the centre of pressure."""
 
     k2: float | None = None
 
@@ -81,7 +81,7 @@ class Trapezoid:
 
 @dataclass(frozen=True)
 class DualTrapezoid:
-    """Dual trapezoid s(x) = 1 + k (|x| - L/4), k in 1/m (seed 003 eq. 26, normalised to mean 1)."""
+    """Dual trapezoid s(x) = 1 + k (|x| - L/4), k in 1/m (Tang et al. 2017, eq. 26, normalised to mean 1)."""
 
     k: float = 0.0
 

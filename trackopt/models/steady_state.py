@@ -1,8 +1,9 @@
-"""The quasi-steady turning model of a tracked vehicle on a slope (DESIGN §4; seed 000 §4-5,
-seed 001 §II): heading, speed, curvature and acceleration -> left/right track forces, normal
-loads, Fmax, slips, sprocket speeds, torques, powers and the margin of every traversability limit.
+"""The quasi-steady turning model of a tracked vehicle on a slope (docs/physics.md; Milićević &
+Blagojević 2023, §4-5, Al-Milli et al. 2007, §II): heading, speed, curvature and acceleration ->
+left/right track forces, normal loads, Fmax, slips, sprocket speeds, torques, powers and the
+margin of every traversability limit.
 
-Conventions (DESIGN §2): slope alpha in [0, pi/2); heading psi on the slope from the uphill fall
+Conventions (docs/conventions.md): slope alpha in [0, pi/2); heading psi on the slope from the uphill fall
 line, counter-clockwise seen from above (psi = 0 climbs, psi = +pi/2 has the downhill side on the
 left); curvature kappa = 1/R > 0 for a left turn; speed V >= 0 of the CG; forces positive forward.
 
@@ -18,9 +19,9 @@ Regularisation (all widths in ``trackopt.constants``):
   within 1e-4 relative of the unregularised model for R < 1 km, mu itself within 5e-3 at R = 1 km
   and 5e-4 at R = 300 m (eps_k^2 / (2 kappa^2) plus the eq. 19 denominator).
 * Where the turn centre leaves the contact patch (|q| >= mu cos(alpha): side slope, or a turn at
-  speed), seed 000 eq. 24 would turn negative: the moment is taken as
+  speed), Milićević & Blagojević (2023), eq. 24 would turn negative: the moment is taken as
   mu G cos(alpha) l / 4 * pos(1 - r^2), r = q / (mu cos(alpha)), with pos a smooth positive part
-  1e-2 wide, so Mr -> 0 smoothly (the vehicle crabs, DESIGN §4) and equals eq. 24 to
+  1e-2 wide, so Mr -> 0 smoothly (the vehicle crabs, docs/physics.md) and equals eq. 24 to
   eps^2 / (4 (1 - r^2)) inside the patch (2.5e-5 at r = 0, 1.3e-4 at r = 0.9). The width is a
   trade: every turn on a side slope passes |r| = 1, and at 1e-3 the Hessian there reached ~3e3.
   The offset s0 = (l/2) sgn(kappa) clip(r) stays in the patch [-l/2, l/2] (clip smooth
@@ -63,12 +64,12 @@ OUTPUTS = (
     ("F_right", "N", "longitudinal ground force on the right track"),
     ("W_left", "N", "normal load on the left track"),
     ("W_right", "N", "normal load on the right track"),
-    ("Fmax_left", "N", "maximum tractive effort of the left track (seed 001 eq. 31)"),
+    ("Fmax_left", "N", "maximum tractive effort of the left track (Al-Milli et al. 2007, eq. 31)"),
     ("Fmax_right", "N", "maximum tractive effort of the right track"),
     ("R_left", "N", "the left track's own motion resistance (rolling + compaction + bulldozing)"),
     ("R_right", "N", "the right track's own motion resistance"),
     ("shared_resistance", "N", "grade + inertia + aero + longitudinal centrifugal, whole vehicle"),
-    ("turning_moment", "N m", "moment of turning resistance Mr (seed 000 eq. 24), >= 0"),
+    ("turning_moment", "N m", "moment of turning resistance Mr (Milićević & Blagojević 2023, eq. 24), >= 0"),
     ("offset", "m", "turn-centre offset s0 ahead of the CG, clipped to the patch"),
     ("mu", "-", "lateral-resistance coefficient"),
     ("lateral_demand", "-", "q = V^2 kappa / g - sin(alpha) sin(psi): lateral ground force / G"),
@@ -84,7 +85,7 @@ OUTPUTS = (
     ("power_right", "W", "sprocket power of the right track"),
     ("traction_margin_left", "-", "(Fmax - |F|) / G for the left track; < 0: it spins or slides"),
     ("traction_margin_right", "-", "(Fmax - |F|) / G for the right track"),
-    ("side_slide_margin", "-", "mu_lat cos(alpha) - |q| (seed 000 §4, DESIGN §4); < 0: slides off"),
+    ("side_slide_margin", "-", "mu_lat cos(alpha) - |q| (Milićević & Blagojević 2023, §4); < 0: slides off"),
     ("rollover_margin_left", "-", "W_left / G; < 0: the left track lifts off"),
     ("rollover_margin_right", "-", "W_right / G"),
     ("pivot_margin", "-", "mu cos(alpha) - |q|; < 0: the turn centre is outside the patch (crabbing)"),
@@ -97,7 +98,7 @@ LIMIT_NAMES = tuple(n for n in MARGIN_NAMES if n != "pivot_margin")
 
 
 def lateral_capacity(vehicle, soil, slope):
-    """Lateral capacity of the soil as a coefficient of G cos(alpha), - (DESIGN §4):
+    """Lateral capacity of the soil as a coefficient of G cos(alpha), - (docs/physics.md):
     mu_lat = tan(phi) + 2 A c / (G cos(alpha)), the Mohr-Coulomb strength of both patches."""
     return math.tan(soil.friction_angle) + 2.0 * vehicle.contact_area * soil.cohesion / (
         vehicle.weight * s.cos(slope))
@@ -108,7 +109,7 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     """The quasi-steady model as expressions; returns a dict keyed by ``OUTPUT_NAMES``.
 
     Works on floats, broadcast numpy arrays and CasADi symbols (SX/MX). Units as in ``OUTPUTS``.
-    ``lateral`` is a lateral model with ``mu(speed, curvature_abs)`` (default: seed 000 eq. 19).
+    ``lateral`` is a lateral model with ``mu(speed, curvature_abs)`` (default: Milićević & Blagojević 2023, eq. 19).
     """
     if lateral is None:
         lateral = EmpiricalLateral.for_(vehicle, soil)
@@ -116,13 +117,14 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     l, b, B, h = vehicle.contact_length, vehicle.track_width, vehicle.tread, vehicle.cg_height
     ca_, sa = s.cos(slope), s.sin(slope)
 
-    # lateral demand (DESIGN §4; seed 000 eq. 21 with cos(beta) = 1, signed)
+    # lateral demand (docs/physics.md; Milićević & Blagojević 2023, eq. 21 with cos(beta) = 1, signed)
     q = speed * speed * curvature / GRAVITY - sa * s.sin(heading)
-    # normal loads with lateral load transfer (seed 000 eqs. 25-26, first term)
+    # normal loads with lateral load transfer (Milićević & Blagojević 2023, eqs. 25-26, first term)
     W_right = 0.5 * G * ca_ + (h / B) * G * q
     W_left = 0.5 * G * ca_ - (h / B) * G * q
 
-    # lateral resistance, turn-centre offset and moment of turning resistance (seed 000 eqs. 19-24)
+    # lateral resistance, turn-centre offset and moment of turning resistance
+    # (Milićević & Blagojević 2023, eqs. 19-24)
     k_abs = s.smooth_abs(curvature, CURVATURE_EPS)
     k_sgn = s.smooth_sign(curvature, CURVATURE_EPS)
     mu = lateral.mu(speed, k_abs)
@@ -131,7 +133,7 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     Mr = 0.25 * mu_c * G * l * s.smooth_pos(1.0 - r * r, PIVOT_EPS)
     s0 = 0.5 * l * k_sgn * s.smooth_clip(r, -1.0, 1.0, PIVOT_EPS)
 
-    # each track's own resistances from its own load (seed 000 eqs. 4-12)
+    # each track's own resistances from its own load (Milićević & Blagojević 2023, eqs. 4-12)
     load_eps = LOAD_EPS * G
 
     def own(W):
@@ -142,7 +144,8 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
 
     R_left, R_right = own(W_left), own(W_right)
     # shared: grade, inertia, aero and the longitudinal centrifugal component m V^2 kappa^2 s0
-    # (seed 001 eq. 8; seed 000 eq. 25 prints G V^2 s0 / (2 g R), which drops a 1/R: not a force)
+    # (Al-Milli et al. 2007, eq. 8; Milićević & Blagojević 2023, eq. 25 prints G V^2 s0 / (2 g R),
+    # which drops a 1/R: not a force)
     shared = (tm.grade_resistance(vehicle, slope, heading) + tm.inertial_resistance(vehicle, accel)
               + tm.aerodynamic_resistance(vehicle, speed, air_density)
               + vehicle.mass * speed * speed * curvature * curvature * s0)
@@ -153,7 +156,7 @@ def steady_state_expressions(vehicle, soil, slope, heading, speed, curvature, ac
     Fmax_left = tm.max_tractive_effort(soil, W_left, l, b)
     Fmax_right = tm.max_tractive_effort(soil, W_right, l, b)
 
-    # kinematics, slips, sprocket speeds and powers (seed 001 eqs. 30, 41-42)
+    # kinematics, slips, sprocket speeds and powers (Al-Milli et al. 2007, eqs. 30, 41-42)
     speed_left = speed * (1.0 - 0.5 * curvature * B)
     speed_right = speed * (1.0 + 0.5 * curvature * B)
 
@@ -279,14 +282,17 @@ class SteadyStateResult:
 
 def steady_state(vehicle, soil, *, slope, heading, speed, curvature, accel=0.0, lateral=None,
                  air_density=AIR_DENSITY) -> SteadyStateResult:
-    """Evaluate the quasi-steady turning model on a slope (DESIGN §4), broadcasting over arrays.
+    """Evaluate the quasi-steady turning model on a slope (docs/physics.md), broadcasting over arrays.
 
     Parameters
     ----------
-    vehicle, soil : Vehicle, Soil
-    slope : rad, in [0, pi/2)          heading : rad (0 = straight uphill, CCW positive)
-    speed : m/s, >= 0                  curvature : 1/m (1/R, > 0 turning left)
-    accel : m/s^2 along the path       lateral : lateral-resistance model (default seed 000 eq. 19)
+    vehicle, soil : Vehicle, Soil, or preset names
+    slope : rad, in [0, pi/2)
+    heading : rad (0 = straight uphill, CCW positive)
+    speed : m/s, >= 0
+    curvature : 1/m (1/R, > 0 turning left)
+    accel : m/s^2 along the path
+    lateral : lateral-resistance model (default: Milićević & Blagojević 2023, eq. 19)
 
     Examples
     --------

@@ -1,12 +1,12 @@
-"""Steady turning on the transient 3-DOF model (seed 003 §5, seed 004 Table 3 / Fig. 7).
+"""Steady turning on the transient 3-DOF model (Tang et al. 2017, §5, Baladi & Rohani 1981, Table 3 / Fig. 7).
 
 ``steady_turn`` solves the model of ``trackopt.models.transient`` with u' = v' = omega' = 0 for
 the side-slip angle beta, the yaw rate omega and the mean rim speed (or the CG speed), given the
 CG speed (or the mean rim speed) and a steering input:
 
 * ``speed_difference_ratio`` Delta = (r omega_sR - r omega_sL) / u_r, u_r the mean rim speed
-  (seed 003 eqs. 14-17: Delta u / u; > 0 turns left);
-* ``steering_ratio`` e = omega_sR / omega_sL (seed 004 eq. 20 with the right track outer:
+  (Tang et al. 2017, eqs. 14-17: Delta u / u; > 0 turns left);
+* ``steering_ratio`` e = omega_sR / omega_sL (Baladi & Rohani 1981, eq. 20 with the right track outer:
   e > 1 turns left, e < 1 right; Baladi's outer/inner ratio of a right turn is 1/e here).
   Delta = 2 (e - 1)/(e + 1).
 
@@ -16,10 +16,10 @@ and the slope are ramped from 0 to their values (secant predictor, adaptive step
 side-slip jumps by more than ``max_step_sideslip`` is refused (branch jumping), and a final
 |beta| above ``max_sideslip`` (default 45 deg) is reported as ``status="failed"`` with the last
 iterate, never as a solution: without continuation Newton lands on spin-out roots at
--50..-90 deg (DESIGN §11).
+-50..-90 deg (docs/optimal-control.md).
 
-Under-steer parameter (seed 003 eq. 27): ``kappa = (Delta - B/R) / (V^2/(R g))``, radians per g
-converted to deg/g. Yaw-velocity gain (seed 003 Figs. 10-14): omega / Delta, 1/s.
+Under-steer parameter (Tang et al. 2017, eq. 27): ``kappa = (Delta - B/R) / (V^2/(R g))``, radians per g
+converted to deg/g. Yaw-velocity gain (Tang et al. 2017, Figs. 10-14): omega / Delta, 1/s.
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def difference_to_steering_ratio(delta):
 
 
 def kinematic_radius(tread, steering_ratio):
-    """No-slip turning radius (B/2)(e + 1)/(e - 1), m (seed 004 §III; seed 003 eq. 25 as
+    """No-slip turning radius (B/2)(e + 1)/(e - 1), m (Baladi & Rohani 1981, §III; Tang et al. 2017, eq. 25 as
     R = B u / Delta u); signed like e - 1 (> 0 left)."""
     return 0.5 * tread * (steering_ratio + 1.0) / (steering_ratio - 1.0)
 
@@ -198,7 +198,7 @@ class TurnResult:
 
     @property
     def yaw_velocity_gain(self) -> float:
-        """omega / Delta, 1/s (seed 003 Figs. 10-14)."""
+        """omega / Delta, 1/s (Tang et al. 2017, Figs. 10-14)."""
         return self.yaw_rate / self.speed_difference_ratio if self.speed_difference_ratio else math.nan
 
     def to_dict(self) -> dict:
@@ -219,10 +219,10 @@ def steady_turn(vehicle, soil, *, speed, steering_ratio=None, speed_difference_r
     ----------
     vehicle, soil : Vehicle, Soil
     speed : m/s, > 0; the CG ground speed (``speed_reference="cg"``) or the mean rim speed u_r
-        (``"sprocket"``, as seed 003 eqs. 15-17 set the sprockets from u and Delta u).
+        (``"sprocket"``, as Tang et al. 2017, eqs. 15-17 set the sprockets from u and Delta u).
     steering_ratio : e = omega_sR / omega_sL in (0, inf) (> 1 left), or
     speed_difference_ratio : Delta in (-2, 2) (> 0 left); exactly one of the two.
-    slope, heading : rad (DESIGN §2); the turn is the quasi-equilibrium at a frozen heading.
+    slope, heading : rad (docs/conventions.md); the turn is the quasi-equilibrium at a frozen heading.
     pressure : a distribution or spec (``"uniform"``, ``"trapezoid"``, ``"dual:K"``); default
         ``Trapezoid()`` with k2 from the load transfer.
 
@@ -326,7 +326,7 @@ def speed_or_v(z, speed, flag):
 
 
 def understeer_parameter(vehicle, soil, *, speed, speed_difference_ratio=0.05, **kwargs):
-    """Under-steer parameter of a steady turn, deg/g (seed 003 eq. 27):
+    """Under-steer parameter of a steady turn, deg/g (Tang et al. 2017, eq. 27):
 
     kappa = (Delta - B/R) / (V^2 / (R g)) * 180/pi,
 
@@ -349,7 +349,7 @@ def understeer_from_turn(turn, tread):
 
 def yaw_velocity_gain(vehicle, soil, *, speeds, speed_difference_ratio=0.05, **kwargs):
     """Yaw-velocity gain omega / Delta (1/s) of steady turns at each speed (m/s) of ``speeds``
-    (seed 003 Figs. 10-14); nan where the turn fails. Returns a numpy array."""
+    (Tang et al. 2017, Figs. 10-14); nan where the turn fails. Returns a numpy array."""
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     out = np.full(speeds.shape, np.nan)
     for k, V in enumerate(speeds):
@@ -364,7 +364,7 @@ _MPH, _FT, _HP = 0.44704, 0.3048, 745.69987
 
 
 def seed004_windows() -> list[dict]:
-    """The steady-state windows of seed 004 Table 3 (``trackopt/data/seed004_table3.csv``, with its
+    """The steady-state windows of Baladi & Rohani (1981), Table 3 (``trackopt/data/seed004_table3.csv``, with its
     provenance comments), in SI: ``test``, ``steering_ratio`` (outer/inner), its
     ``steering_ratio_low/high`` range and ``steering_ratio_uncertain`` flag, ``speed`` (m/s),
     ``radius`` (m), ``lateral_acceleration`` (g), ``power`` (W or nan)."""

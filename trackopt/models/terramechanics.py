@@ -1,4 +1,4 @@
-"""Terramechanics primitives, one function per published relation (DESIGN §3).
+"""Terramechanics primitives, one function per published relation (docs/physics.md).
 
 Every function accepts floats, numpy arrays (broadcast) and CasADi symbols alike (see
 ``trackopt._sym``). Units are SI: forces in N, lengths in m, pressures in Pa, angles in rad.
@@ -35,12 +35,12 @@ def _positive_load(normal_load, load_eps):
 
 
 def ground_pressure(normal_load, contact_length, track_width):
-    """Mean ground pressure p = W / (b l), Pa (seed 000 eq. 7). W in N, l and b in m."""
+    """Mean ground pressure p = W / (b l), Pa (Milićević & Blagojević 2023, eq. 7). W in N, l and b in m."""
     return normal_load / (contact_length * track_width)
 
 
 def sinkage(soil, normal_load, contact_length, track_width, load_eps=1.0):
-    """Static sinkage z0 = (p / (k_c/b + k_phi))**(1/n), m (Bekker; seed 000 eqs. 6-7).
+    """Static sinkage z0 = (p / (k_c/b + k_phi))**(1/n), m (Bekker; Milićević & Blagojević 2023, eqs. 6-7).
 
     p = W/(b l) is the mean pressure under one track (W in N, l, b in m). Zero on firm ground
     (``soil.n is None``). W enters through a smooth positive part of width ``load_eps`` N.
@@ -52,11 +52,11 @@ def sinkage(soil, normal_load, contact_length, track_width, load_eps=1.0):
 
 
 def compaction_resistance(soil, normal_load, contact_length, track_width, load_eps=1.0):
-    """Compaction (motion) resistance of one track, N (seed 000 eqs. 8-10).
+    """Compaction (motion) resistance of one track, N (Milićević & Blagojević 2023, eqs. 8-10).
 
     Rc = (W/l)**((n+1)/n) / ((n+1) b**(1/n) (k_c/b + k_phi)**(1/n)).
 
-    Correction: seed 000 eq. 10 prints the exponent of (G/l) as 1/n; integrating its own eq. 9
+    Correction: Milićević & Blagojević (2023), eq. 10 prints the exponent of (G/l) as 1/n; integrating its own eq. 9
     (work = b l / ((n+1) k) (W/(b l))**((n+1)/n), divided by the length l) gives (n+1)/n, which
     is also Bekker's and Wong's form. Zero on firm ground.
     """
@@ -70,7 +70,7 @@ def compaction_resistance(soil, normal_load, contact_length, track_width, load_e
 
 
 def bulldozing_resistance(soil, normal_load, contact_length, track_width, load_eps=1.0):
-    """Bulldozing resistance of one track, N (seed 000 eq. 11, after Bekker/Wong).
+    """Bulldozing resistance of one track, N (Milićević & Blagojević 2023, eq. 11, after Bekker/Wong).
 
     Rb = b (c z0 K_pc + 0.5 z0**2 gamma_s K_pgamma), with z0 the static sinkage.
     """
@@ -80,44 +80,45 @@ def bulldozing_resistance(soil, normal_load, contact_length, track_width, load_e
 
 
 def rolling_coefficient(soil, speed):
-    """Rolling-resistance coefficient f_r = f_0 + f_s V, - (seed 000 eq. 5). V in m/s."""
+    """Rolling-resistance coefficient f_r = f_0 + f_s V, - (Milićević & Blagojević 2023, eq. 5). V in m/s."""
     return soil.rolling_f0 + soil.rolling_fs * speed
 
 
 def rolling_resistance(soil, normal_load, speed):
-    """Rolling resistance R_r = f_r W of one track, N (seed 000 eq. 4)."""
+    """Rolling resistance R_r = f_r W of one track, N (Milićević & Blagojević 2023, eq. 4)."""
     return rolling_coefficient(soil, speed) * normal_load
 
 
 def aerodynamic_resistance(vehicle, speed, air_density=1.225):
-    """Aerodynamic drag of the whole vehicle 0.5 rho C_D A V**2, N (seed 000 eq. 13)."""
+    """Aerodynamic drag of the whole vehicle 0.5 rho C_D A V**2, N (Milićević & Blagojević 2023, eq. 13)."""
     return 0.5 * air_density * vehicle.drag_coefficient * vehicle.frontal_area * speed * speed
 
 
 def grade_resistance(vehicle, slope, heading):
-    """Grade resistance of the whole vehicle m g sin(alpha) cos(psi), N (seed 000 eq. 14 with the
-    heading factor of its §4; DESIGN §2). psi = 0 climbs the fall line."""
+    """Grade resistance of the whole vehicle m g sin(alpha) cos(psi), N (Milićević & Blagojević 2023, eq. 14 with the
+    heading factor of its §4; docs/conventions.md). psi = 0 climbs the fall line."""
     return vehicle.mass * GRAVITY * s.sin(slope) * s.cos(heading)
 
 
 def inertial_resistance(vehicle, accel):
-    """Inertial resistance delta m a, N (seed 000 eq. 15); a in m/s^2 along the path."""
+    """Inertial resistance delta m a, N (Milićević & Blagojević 2023, eq. 15); a in m/s^2 along the path."""
     return vehicle.mass_coefficient * vehicle.mass * accel
 
 
 def mass_coefficient(transmission_ratio):
-    """Empirical mass coefficient of tracked vehicles delta = 1.2 + 0.0025 i_tr**2 (seed 000 eq. 16)."""
+    """Empirical mass coefficient of tracked vehicles delta = 1.2 + 0.0025 i_tr**2
+    (Milićević & Blagojević 2023, eq. 16)."""
     return 1.2 + 0.0025 * transmission_ratio**2
 
 
 def shear_strength(soil, normal_stress):
-    """Mohr-Coulomb maximum shear stress tau_max = c + sigma tan(phi), Pa (seed 000 eq. 1)."""
+    """Mohr-Coulomb maximum shear stress tau_max = c + sigma tan(phi), Pa (Milićević & Blagojević 2023, eq. 1)."""
     return soil.cohesion + normal_stress * math.tan(soil.friction_angle)
 
 
 def shear_stress(soil, normal_stress, displacement):
     """Janosi-Hanamoto shear stress tau = (c + sigma tan(phi)) (1 - exp(-j/K)), Pa
-    (seed 000 eq. 2). sigma in Pa, shear displacement j >= 0 in m."""
+    (Milićević & Blagojević 2023, eq. 2). sigma in Pa, shear displacement j >= 0 in m."""
     return shear_strength(soil, normal_stress) * -s.expm1(-displacement / soil.shear_modulus)
 
 
@@ -134,12 +135,12 @@ def _thrust_shape_ratio(x):
 
 
 def tractive_capacity(soil, normal_load, contact_length, track_width):
-    """Asymptotic shear capacity of one track A c + W tan(phi), N (seed 001 eq. 30 at i -> inf)."""
+    """Asymptotic shear capacity of one track A c + W tan(phi), N (Al-Milli et al. 2007, eq. 30 at i -> inf)."""
     return contact_length * track_width * soil.cohesion + normal_load * math.tan(soil.friction_angle)
 
 
 def thrust(soil, slip, normal_load, contact_length, track_width):
-    """Thrust of one track at slip i, N (seed 001 eq. 30; Wong):
+    """Thrust of one track at slip i, N (Al-Milli et al. 2007, eq. 30; Wong):
 
     F(i) = (A c + W tan(phi)) (1 - K/(i l) (1 - exp(-i l / K))).
 
@@ -153,7 +154,7 @@ def thrust(soil, slip, normal_load, contact_length, track_width):
 
 
 def max_tractive_effort(soil, normal_load, contact_length, track_width):
-    """Maximum tractive effort of one track, F at 100 % slip, N (seed 001 eq. 31; Wong):
+    """Maximum tractive effort of one track, F at 100 % slip, N (Al-Milli et al. 2007, eq. 31; Wong):
 
     Fmax = (A c + W tan(phi)) (1 - K/l (1 - exp(-l/K))).
 
@@ -193,11 +194,11 @@ def slip_for_thrust(soil, force, normal_load, contact_length, track_width):
 
 def sprocket_rim_speed(track_speed, slip):
     """Sprocket rim speed r omega of a track moving at ``track_speed`` over the ground with slip i,
-    m/s (seed 001 eqs. 41-42; DESIGN §4): r omega = V / (1 - i).
+    m/s (Al-Milli et al. 2007, eqs. 41-42; docs/physics.md): r omega = V / (1 - i).
 
     The same formula holds for driving (0 <= i < 1, r omega > V) and braking (i < 0, r omega < V):
     the shear displacement under the track is j = i x with i = 1 - V/(r omega) whatever the sign
-    (seed 003 eq. 7, t = x / (r omega)), which is what the mirrored thrust law F(i) = -F(-i) is
+    (Tang et al. 2017, eq. 7, t = x / (r omega)), which is what the mirrored thrust law F(i) = -F(-i) is
     written in. A locked track (r omega = 0) is the limit i -> -inf, where the braking force tends
     to the full shear capacity; braking reaches Fmax at i = -1, with the sprocket at V/2.
     (An earlier version used Wong's skid, r omega = V (1 + i), for braking: that does not match this
@@ -209,11 +210,11 @@ def sprocket_rim_speed(track_speed, slip):
 
 
 def tractive_effort_budget(mass, rolling_coefficient, slope, top_speed, accel_time):
-    """Tractive-effort budget of seed 002 §III.A (eqs. 3-5), all in N:
+    """Tractive-effort budget of IJERT (2016), §III.A (eqs. 3-5), all in N:
 
     RR = m g C_r (rolling), GR = m g sin(theta) (grade), FA = m V_max / T_a (acceleration to top
     speed in T_a seconds); total = RR + GR + FA; traction coefficient = total / (m g).
-    Seed 002 writes the terms in kilogram-force (RR = 0.8 kg, GR = 0.6944 kg, FA = 0.0815 kg for its
+    IJERT (2016) writes the terms in kilogram-force (RR = 0.8 kg, GR = 0.6944 kg, FA = 0.0815 kg for its
     4 kg model); divide by g to compare. Its grade term uses sin(10 deg) rounded to 0.1736.
     """
     weight = mass * GRAVITY

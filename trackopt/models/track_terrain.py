@@ -1,5 +1,5 @@
 """Track-terrain model: the ground forces on one track from the Janosi-Hanamoto shear stress
-integrated over its contact patch (seed 003 §2, eqs. 1-12; DESIGN §5).
+integrated over its contact patch (Tang et al. 2017, §2, eqs. 1-12; docs/physics.md).
 
 Track frame: origin at the patch centre, x_t forward, y_t left. The track moves with velocity
 (u_t, v_t) and yaw rate omega; its belt runs backwards under the hull at the rim speed
@@ -97,13 +97,13 @@ def _gauss(n: int):
 
 
 def slip_velocity(u_t, v_t, omega, rim_speed, x, y):
-    """Slip velocity of the belt over the ground at patch point (x, y), m/s (seed 003 eqs. 2-3):
+    """Slip velocity of the belt over the ground at patch point (x, y), m/s (Tang et al. 2017, eqs. 2-3):
     (Vx, Vy) = (u_t - y omega - r omega_s, v_t + x omega)."""
     return u_t - y * omega - rim_speed, v_t + x * omega
 
 
 def contact_time(rim_speed, x, length, eps):
-    """Time since the patch point x touched the ground, s (seed 003 eq. 4, regularised):
+    """Time since the patch point x touched the ground, s (Tang et al. 2017, eq. 4, regularised):
     (L/2 |r w| - x r w) / ((r w)^2 + eps^2) = (L/2 - x)/(r w) for r w >> eps (the belt enters at the
     front when driving forward, at the rear in reverse)."""
     den = rim_speed * rim_speed + eps * eps
@@ -111,7 +111,7 @@ def contact_time(rim_speed, x, length, eps):
 
 
 def shear_displacement(u_t, v_t, omega, rim_speed, x, y, length, eps):
-    """Shear displacement (jx, jy) at patch point (x, y), m (seed 003 eqs. 5-6, regularised):
+    """Shear displacement (jx, jy) at patch point (x, y), m (Tang et al. 2017, eqs. 5-6, regularised):
     jx = Vx t, jy = v_t t + (omega/2)(L^2/4 - x^2)/(r w)."""
     t = contact_time(rim_speed, x, length, eps)
     vx, _ = slip_velocity(u_t, v_t, omega, rim_speed, x, y)
@@ -120,7 +120,7 @@ def shear_displacement(u_t, v_t, omega, rim_speed, x, y, length, eps):
 
 
 def shear_stress_vector(soil, pressure, u_t, v_t, omega, rim_speed, x, y, length, reg):
-    """Shear stress (tau_x, tau_y) of the ground on the belt at (x, y), Pa (seed 003 eqs. 1, 7-9):
+    """Shear stress (tau_x, tau_y) of the ground on the belt at (x, y), Pa (Tang et al. 2017, eqs. 1, 7-9):
     magnitude (c + p tan(phi))(1 - exp(-j/K)), against the slip velocity."""
     jx, jy, t = shear_displacement(u_t, v_t, omega, rim_speed, x, y, length, reg.rim_speed)
     vx, vy = slip_velocity(u_t, v_t, omega, rim_speed, x, y)
@@ -140,7 +140,7 @@ def _panels(lo, hi, split, eps):
 def track_forces(soil, *, u_t, v_t, omega, rim_speed, normal_load, length, width,
                  pressure=None, centroid=0.0, nodes=DEFAULT_NODES, reg=None):
     """Ground forces on one track, by Gauss-Legendre quadrature of the shear stress over the patch
-    [-L/2, L/2] x [-b/2, b/2] (seed 003 eqs. 10-12).
+    [-L/2, L/2] x [-b/2, b/2] (Tang et al. 2017, eqs. 10-12).
 
     Parameters (SI): u_t, v_t (m/s) and omega (rad/s) the motion of the track frame; rim_speed
     r omega_s (m/s); normal_load W (N, enters through a smooth positive part 1 N wide: a lifted

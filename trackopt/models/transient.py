@@ -1,6 +1,6 @@
-"""The transient 3-DOF model of a skid-steered tracked vehicle on a slope (seed 003 §3, eqs. 13-24,
-extended with the gravity components of DESIGN §2 and lateral + longitudinal load transfer;
-seed 004 §III for the transient setting).
+"""The transient 3-DOF model of a skid-steered tracked vehicle on a slope (Tang et al. 2017, §3, eqs. 13-24,
+extended with the gravity components of docs/conventions.md and lateral + longitudinal load transfer;
+Baladi & Rohani (1981), §III for the transient setting).
 
 States ``(x, y, yaw, u, v, omega)``: planar position of the CG (m, x east / y north), planar yaw
 (rad from +x), body velocities on the ground surface (u forward, v left, m/s) and yaw rate about
@@ -11,19 +11,19 @@ their rates (rad/s^2) are the controls.
 Equations (body axes on the surface, CG origin; x_c = -cg_offset is the patch centre's position
 behind/ahead of the CG; Tang's eq. 13 uses l_x with the opposite sign, CG *behind* the centre):
 
-* track motions (seed 003 eq. 13): ``u_tL,R = u -/+ omega B/2``, ``v_tL = v_tR = v + omega x_c``;
+* track motions (Tang et al. 2017, eq. 13): ``u_tL,R = u -/+ omega B/2``, ``v_tL = v_tR = v + omega x_c``;
   rim speeds ``r omega_sL,R``;
-* track forces from ``trackopt.models.track_terrain`` (seed 003 eqs. 2-12), plus each track's
-  own motion resistance (rolling ``f_r W``, Bekker compaction and bulldozing, DESIGN §3) against
+* track forces from ``trackopt.models.track_terrain`` (Tang et al. 2017, eqs. 2-12), plus each track's
+  own motion resistance (rolling ``f_r W``, Bekker compaction and bulldozing, docs/physics.md) against
   the direction of its ground speed (sign smoothed over ``SPEED_EPS``);
-* balance (seed 003 eqs. 22-24 with gravity g_x = -g sin(alpha) cos(psi),
-  g_y = +g sin(alpha) sin(psi), DESIGN §2):
+* balance (Tang et al. 2017, eqs. 22-24 with gravity g_x = -g sin(alpha) cos(psi),
+  g_y = +g sin(alpha) sin(psi), docs/conventions.md):
   ``m (u' - v omega) = Fx_L + Fx_R + m g_x``, ``m (v' + u omega) = Fy_L + Fy_R + m g_y``,
   ``I omega' = (B/2)(Fx_R - Fx_L) + x_c (Fy_L + Fy_R) + Mz_L + Mz_R``.
   (The OCR of eqs. 23-24 prints the Coriolis signs as m(v' - u omega), m(u' + v omega); in
   body axes with y to the left and omega counter-clockwise they are the ones above.)
-* normal loads (DESIGN §4-5): the ground's lateral force m (a_y - g_y) moves
-  ``(h/B) m (a_y - g_y)`` from the left to the right track (seed 003 eqs. 18-19 plus gravity);
+* normal loads (docs/physics.md): the ground's lateral force m (a_y - g_y) moves
+  ``(h/B) m (a_y - g_y)`` from the left to the right track (Tang et al. 2017, eqs. 18-19 plus gravity);
   the longitudinal force m (a_x - g_x) moves the centre of pressure back by
   ``h (a_x - g_x) / (g cos(alpha))`` from under the CG (used by the automatic ``Trapezoid``).
   The accelerations are the kinematic ones a_x = -v omega, a_y = u omega (exact in a steady
@@ -68,7 +68,7 @@ OUTPUTS = (
     ("centroid", "m", "centre of pressure ahead of the patch centre"),
     ("resistance_left", "N", "own motion resistance of the left track (rolling, compaction, bulldozing)"),
     ("resistance_right", "N", "own motion resistance of the right track"),
-    ("slip_left", "-", "longitudinal slip 1 - u_t/(r omega_s) of the left track (seed 003 delta)"),
+    ("slip_left", "-", "longitudinal slip 1 - u_t/(r omega_s) of the left track (the delta of Tang et al. 2017)"),
     ("slip_right", "-", "longitudinal slip of the right track"),
     ("power_left", "W", "sprocket power thrust * r omega_s of the left track"),
     ("power_right", "W", "sprocket power of the right track"),

@@ -1,5 +1,5 @@
 """The lateral-resistance coefficient mu_t from Wong's general theory of skid steering
-(seed 001 §III, eqs. 11-29, after Wong, *Theory of Ground Vehicles*, 3rd ed., §7.3.3).
+(Al-Milli et al. 2007, §III, eqs. 11-29, after Wong, *Theory of Ground Vehicles*, 3rd ed., §7.3.3).
 
 A steady left turn of the CG at speed V on radius R' = 1/kappa about a turn centre O that lies a
 distance s0 ahead of the CG and R'' = sqrt(R'^2 - s0^2) to its left. A ground-contact element of
@@ -29,8 +29,8 @@ Choices, stated:
 
 * Shear law: ``shear="friction"`` (default) is eqs. 17-24 as printed, tau = mu sigma (1 -
   exp(-j/K)) with the track-ground friction coefficient ``soil.coulomb_friction`` (0.4 for
-  ``dry_sand``, seed 001 Fig. 6); ``shear="mohr_coulomb"`` uses tau = (c + sigma tan(phi))
-  (1 - exp(-j/K)), the soil's own strength (DESIGN §3).
+  ``dry_sand``, Al-Milli et al. (2007), Fig. 6); ``shear="mohr_coulomb"`` uses tau = (c + sigma tan(phi))
+  (1 - exp(-j/K)), the soil's own strength (docs/physics.md).
 * Normal pressure uniform on each track, sigma = W_side / (b l), with the lateral load transfer of
   eqs. 6-7 (h/B) W a_y / g. Motion resistance per track: the model's own (rolling + compaction +
   bulldozing, ``terramechanics``), acting along the track.
@@ -84,8 +84,8 @@ _SQRT_TINY = 1e-24
 #: Curvature at which "straight driving" (the kappa = 0 node) is solved, 1/m (R = 100 km: deep in
 #: the linear range of the shear law, where mu_t / kappa has reached its limit to < 1e-3).
 _KAPPA_STRAIGHT = 1e-5
-#: Largest |s0| / (l/2) accepted as a steady solution: the turn centre inside the patch (seed 004
-#: criterion b, DESIGN §4). Past it the solutions' mu_t from eq. 29 grows without physical bound.
+#: Largest |s0| / (l/2) accepted as a steady solution: the turn centre inside the patch (Baladi & Rohani 1981,
+#: criterion b, docs/physics.md). Past it the solutions' mu_t from eq. 29 grows without physical bound.
 _OFFSET_MAX = 1.0   # inside square roots of sums of squares (unit-free, values ~1e-3..1)
 
 
@@ -120,7 +120,7 @@ class WongTurn:
 
 
 def mu_from_moment(moment, weight, contact_length, lateral_accel_g):
-    """Lateral coefficient that makes seed 001 eq. 5 give ``moment``, - (eq. 29 solved for mu_t):
+    """Lateral coefficient that makes Al-Milli et al. (2007), eq. 5 give ``moment``, - (eq. 29 solved for mu_t):
     M = (mu W l / 4)(1 - (a_y/(mu g))^2)  =>  mu = m/2 + sqrt(m^2/4 + (a_y/g)^2), m = 4M/(W l).
     ``moment`` in N m, ``weight`` W in N, ``contact_length`` l in m, ``lateral_accel_g`` a_y/g."""
     m = 4.0 * moment / (weight * contact_length)

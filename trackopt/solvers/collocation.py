@@ -1,4 +1,4 @@
-"""Direct collocation of the traverse OCP on CasADi + IPOPT (DESIGN §7, §11).
+"""Direct collocation of the traverse OCP on CasADi + IPOPT (docs/optimal-control.md).
 
 The transcription is a strategy object (rockit style): ``Collocation(intervals=100, degree=3)``
 is handed to ``trackopt.solve(problem, transcription=...)``; the problem says what, this says how.
@@ -18,7 +18,7 @@ terrain's second derivatives).
 
 Radau collocation of degree d: the state polynomial through the node and d Radau points per
 interval; the model (``steady_state_function``, an SX ``casadi.Function`` mapped over all points
-and expanded, DESIGN §11) is evaluated at every collocation point and at every interval's start
+and expanded, docs/optimal-control.md) is evaluated at every collocation point and at every interval's start
 node with that interval's control, and every limit holds at each of them. The yaw change per
 interval is bounded (``Limits.max_heading_step``) so a turn cannot jump across infeasible
 headings between samples; ``Result`` re-checks the answer on a 5x finer grid.
@@ -26,10 +26,10 @@ headings between samples; ``Result`` re-checks the answer on a 5x finer grid.
 Scaling: positions in hundreds of metres, speed per speed cap, controls per their caps, time per
 the guess's duration, forces per vehicle weight G, powers per G * speed cap, energy per G * 100 m.
 
-Energy (DESIGN §7): sum_sides max(P, 0) / eta_drive - eta_regen max(-P, 0), exactly as
+Energy (docs/optimal-control.md): sum_sides max(P, 0) / eta_drive - eta_regen max(-P, 0), exactly as
 (1/eta_drive - eta_regen) S + eta_regen P with slacks S >= P, S >= 0 at every collocation
 point, integrated with the Radau quadrature of the dynamics (not sampled at nodes, which the
-solver exploits by speeding up between samples, DESIGN §11). With ``power_sharing`` one slack
+solver exploits by speeding up between samples, docs/optimal-control.md). With ``power_sharing`` one slack
 per point bounds P_left + P_right.
 
 Regularisation (documented, small): ``time_regularisation`` * T / T_guess is added to an energy
@@ -58,7 +58,7 @@ from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_grad
 from .postprocess import collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
-#: Length scale of positions in the NLP, m (DESIGN §11: positions in hundreds of metres).
+#: Length scale of positions in the NLP, m (docs/optimal-control.md: positions in hundreds of metres).
 LENGTH_SCALE = 100.0
 
 VMIN = 0.0
@@ -338,7 +338,7 @@ def add_obstacle_steps(nlp, lim, Xn, N, length_scale):
 
 
 def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
-    """The energy objective with exact slacks (DESIGN §7): S >= P, S >= 0 at every collocation
+    """The energy objective with exact slacks (docs/optimal-control.md): S >= P, S >= 0 at every collocation
     point (per side, or of P_left + P_right when the sides share power), integrated over each
     interval with the collocation quadrature weights B. ``p_c`` are the scaled sprocket powers at
     the N*d collocation points, ``rate_scale`` turns h * sum(rate) into E / (G L).
@@ -362,7 +362,7 @@ def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
 def position_box(problem):
     """(x_min, x_max, y_min, y_max) in m for every point of the path: the corridor, intersected
     with the terrain's extent (a DEM's B-spline extrapolates its edge cells outside it, so a
-    path may not leave it; DESIGN §7 "terrain bounds")."""
+    path may not leave it; docs/optimal-control.md "terrain bounds")."""
     c = problem.limits.corridor
     box = [c.x_min, c.x_max, c.y_min, c.y_max] if c is not None else [-np.inf, np.inf] * 2
     tb = getattr(problem.terrain, "bounds", None)

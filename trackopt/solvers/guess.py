@@ -12,7 +12,7 @@ Default guesses:
 * ``switchback_guess``: legs at the heading +-psi_leg on the slope (psi_leg a little past the
   critical heading psi_c) joined by turns that swing through the downhill side, because on a
   slope too steep to climb straight the vehicle can neither hold nor turn through the uphill
-  heading. A straight-line guess makes IPOPT declare such a problem infeasible (DESIGN §11).
+  heading. A straight-line guess makes IPOPT declare such a problem infeasible (docs/optimal-control.md).
 * ``default_guess`` picks between them.
 """
 

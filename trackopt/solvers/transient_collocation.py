@@ -1,4 +1,4 @@
-"""Direct collocation of the traverse OCP with the transient 3-DOF dynamics (DESIGN §5, §7).
+"""Direct collocation of the traverse OCP with the transient 3-DOF dynamics (docs/physics.md, docs/optimal-control.md).
 
 ``TransientCollocation(intervals=..., degree=...)`` is the transcription ``trackopt.solve`` picks
 for a problem whose ``[model]`` table says ``type = "transient"``. The problem is the same
@@ -23,7 +23,7 @@ Traversability from the contact-patch forces (named margins, per vehicle weight 
 
 * ``traction_left/right``: |thrust| <= traction_margin * Fmax(W) of each track, thrust the
   longitudinal shear force of the patch, Fmax = (A c + W tan(phi))(1 - K/l (1 - exp(-l/K)))
-  at that track's own normal load W (DESIGN §3);
+  at that track's own normal load W (docs/physics.md);
 * ``slip_left/right``: |1 - u_t/(r omega_s)| <= model.max_slip, written without the division as
   max_slip^2 (r omega_s)^2 - (r omega_s - u_t)^2 >= 0 (per speed cap squared): smooth, and a
   locked or spinning track is infeasible however small the speeds;
@@ -40,7 +40,7 @@ speed: the sprocket speeds and the crab angle v that hold it come out of the NLP
 
 Objectives as in the quasi-steady OCP: energy of the sprocket powers P = thrust * r omega_s with
 the exact slacks S >= P, S >= 0 at every collocation point, integrated with the Radau quadrature
-of the dynamics (never sampled at nodes only, DESIGN §11); time; weighted. The same small
+of the dynamics (never sampled at nodes only, docs/optimal-control.md); time; weighted. The same small
 ``time_regularisation`` and ``smoothness`` (on the rim accelerations) terms.
 
 Warm start (``warm_start=True``): the quasi-steady OCP of the same problem is solved first (from
