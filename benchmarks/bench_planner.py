@@ -1,4 +1,4 @@
-"""Seeded vs straight-line starts on generated Jacksboro routes (issue 5).
+"""Seeded vs straight-line starts on generated Jacksboro routes.
 
 For ``--pairs`` start/goal pairs drawn (numpy seed 0) from gentle cells (< 15 deg) of a 4 km x 4 km
 window of the Jacksboro DEM, 1.5-3 km apart, each solved once per start in ``--starts`` with the

@@ -3,7 +3,7 @@
     python benchmarks/bench_sweep.py [--workers 2] [--cases 16] [--intervals 40]
 
 Prints a table: cases, wall time, cases per minute, speed-up against serial, and the peak resident
-memory of each worker process. Goal (issue 6): >= 1.7x on 2 cores.
+memory of each worker process. Goal: >= 1.7x on 2 cores.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Speed and accuracy of the transient 3-DOF model (issue 3), measured in one run.
+"""Speed and accuracy of the transient 3-DOF model, measured in one run.
 
     python benchmarks/bench_transient.py [--repeat 5]
 

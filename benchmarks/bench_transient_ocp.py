@@ -1,4 +1,4 @@
-"""Speed of the transient OCP (issue 7), measured in one run.
+"""Speed of the transient OCP, measured in one run.
 
     python benchmarks/bench_transient_ocp.py [--intervals 50 100] [--quick]
 

@@ -55,14 +55,14 @@ def test_milicevic_prints_the_30_degree_braking_range(ran):
     line = next(ln for ln in out.splitlines() if ln.startswith("alpha = 30 deg: both tracks brake"))
     ours = line.split("|")[2]
     a, b = (float(t) for t in ours.strip().strip("[]").split(","))
-    assert abs(a - 100) <= 15 and abs(b - 250) <= 15       # seed 000 §6: about [100, 250] deg
+    assert abs(a - 100) <= 15 and abs(b - 250) <= 15       # Milićević & Blagojević (2023), §6: about [100, 250] deg
 
 
 def test_almilli_prints_fmax_like_the_paper(ran):
     out = ran("almilli2007_figs.py")[0].stdout
     line = next(ln for ln in out.splitlines() if ln.startswith("Fmax per track"))
     value = float(line.split("trackopt")[1].split("kN")[0])
-    assert value == pytest.approx(48.6, abs=0.05)            # seed 001 Fig. 7: ~48.6 kN
+    assert value == pytest.approx(48.6, abs=0.05)            # Al-Milli et al. (2007), Fig. 7: ~48.6 kN
 
 
 def test_seed002_prints_the_total_force(ran):

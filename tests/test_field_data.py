@@ -1,4 +1,4 @@
-"""Seed 004 (Baladi & Rohani 1981): the APC (Table 1) on New Ground clay (Table 2, mapped to
+"""Baladi & Rohani (1981): the APC (Table 1) on New Ground clay (Table 2, mapped to
 Janosi-Hanamoto by trackopt.presets.baladi_to_janosi_hanamoto): turning radius against the
 steering ratio of the Table 3 windows, and a test-107-like transient run."""
 
@@ -46,7 +46,7 @@ def test_predicted_radius_is_closer_to_the_measured_one_than_the_kinematic_radiu
 
 
 def test_radius_falls_as_the_steering_ratio_rises():
-    """Seed 004 Fig. 7: the model's radius falls monotonically with e over the table's range at
+    """Baladi & Rohani (1981), Fig. 7: the model's radius falls monotonically with e over the table's range at
     5 m/s (the speed of the sharpest window, 111). At 7 m/s it stops falling past e = 1.45, where
     the lateral acceleration (0.53 g) nears the clay's lateral capacity tan(phi) + 2 A c / G =
     0.65: the steady branch bends towards spin-out."""

@@ -1,4 +1,4 @@
-"""The lattice planner (``plan(..., planner="lattice")``, issue 5): a global search of the OMPL
+"""The lattice planner (``plan(..., planner="lattice")``): a global search of the OMPL
 planners' cost model; valid, deterministic, cheaper than RRT*'s seed, clear errors."""
 
 import math

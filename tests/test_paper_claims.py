@@ -1,11 +1,11 @@
-"""The qualitative claims of seed 000 §6 (Milicevic & Blagojevic 2023, Figs. 7-10) against
+"""The qualitative claims of Milićević & Blagojević (2023), §6 (Figs. 7-10) against
 ``trackopt.steady_state``.
 
-Vehicle: seed 000 gives no vehicle table; we use ``tang2017`` (seed 003 Table 1, a 20 t
-high-speed tracked vehicle, the class seed 000 models) on ``dry_sand`` (seed 001 Table 3, firm
-ground with motion-resistance coefficient 0.0765), left turn at V = 2 m/s on R = 10 m, far below
-the free turning radius (R0 = 87 m), as seed 000 §6 prescribes (R < R0, firm ground, constant
-speed). Lateral resistance: seed 000 eq. 19 (mu_max = tan(phi), a = 0.85).
+Vehicle: the paper gives no vehicle table; we use ``tang2017`` (Tang et al. 2017, Table 1, a 20 t
+high-speed tracked vehicle, the class the paper models) on ``dry_sand`` (Al-Milli et al. 2007,
+Table 3, firm ground with motion-resistance coefficient 0.0765), left turn at V = 2 m/s on R = 10 m, far below
+the free turning radius (R0 = 87 m), as the paper's §6 prescribes (R < R0, firm ground, constant
+speed). Lateral resistance: Milićević & Blagojević (2023), eq. 19 (mu_max = tan(phi), a = 0.85).
 
 Honest limits: the braking window at 30 deg is [100, 257] deg (paper: "100 to 250"; tolerance
 15 deg on each end). The inner track is positive on a wider window than the paper's [-70, 70]
@@ -14,10 +14,10 @@ inner track brakes at every heading on gentle slopes depends on speed and radius
 (alpha <= 10 deg, V = 2 m/s, R = 10 m) but not at 4 m/s, where the inner track pushes on part of
 the climb at 10 deg. "The sharpest rate of change ... in the range 100 to 250 deg" holds for the
 inner track; the outer track changes fastest near psi = 45 deg at 30 deg, where the lateral
-weight component pushes the turn centre out of the contact patch (the vehicle crabs; DESIGN §4),
-which seed 000's eq. 24 does not model, so that half of the claim is not tested. On flat ground
+weight component pushes the turn centre out of the contact patch (the vehicle crabs; docs/physics.md),
+which the paper's eq. 24 does not model, so that half of the claim is not tested. On flat ground
 the inner track brakes for every R in [3 m, R0) at 1-2 m/s; at 4 m/s it pushes again below
-R = 5 m, where the longitudinal centrifugal component m V^2 s0 / R^2 (seed 001 eq. 8) outgrows
+R = 5 m, where the longitudinal centrifugal component m V^2 s0 / R^2 (Al-Milli et al. 2007, eq. 8) outgrows
 the steering couple, so the flat-ground test runs at 1 and 2 m/s.
 """
 
@@ -74,9 +74,9 @@ def test_on_gentle_slopes_the_inner_track_brakes_at_every_heading(alpha):
 
 
 def test_at_20_degrees_a_track_can_slip_and_turning_gets_harder_with_slope():
-    """Seed 000 §6: at 20 deg slippage is possible; with an increase in the slope angle turning becomes
-    impossible. (It says nothing of 10 deg: there our worst margin is marginal, about -0.01 to +0.01
-    depending on mu_max.)"""
+    """Milićević & Blagojević (2023), §6: at 20 deg slippage is possible; with an increase in the
+    slope angle turning becomes impossible. (It says nothing of 10 deg: there our worst margin is
+    marginal, about -0.01 to +0.01 depending on mu_max.)"""
     r20, _, _ = turn(20)
     assert np.any(np.minimum(r20.traction_margin_left, r20.traction_margin_right) < 0)
     worst = [np.minimum(r.traction_margin_left, r.traction_margin_right).min()

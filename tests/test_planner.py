@@ -1,4 +1,4 @@
-"""OMPL seeds (issue 5): reproducible, slope-aware, clear input errors, and InitialGuess output."""
+"""OMPL seeds: reproducible, slope-aware, clear input errors, and InitialGuess output."""
 
 import math
 import os

@@ -1,4 +1,4 @@
-"""Normal-pressure distributions (seed 003 eqs. 20-21, 26, 28): normalisation, centroids, limits."""
+"""Normal-pressure distributions (Tang et al. 2017, eqs. 20-21, 26, 28): normalisation, centroids, limits."""
 
 import casadi as ca
 import numpy as np

@@ -1,4 +1,4 @@
-"""The quasi-steady slope model (DESIGN §4): papers' relations, symmetries and smoothness."""
+"""The quasi-steady slope model (docs/physics.md): papers' relations, symmetries and smoothness."""
 
 import itertools
 import math
@@ -58,7 +58,7 @@ def test_straight_driving_on_flat_ground_splits_the_resistance_equally(v, s):
 
 
 def wong_thrusts(veh, soil, V, R, mu_t):
-    """Seed 001 eqs. 4-10 written out (flat ground, constant mu_t): outer and inner thrusts."""
+    """Al-Milli et al. (2007), eqs. 4-10 written out (flat ground, constant mu_t): outer and inner thrusts."""
     W, l, B, h = veh.weight, veh.contact_length, veh.tread, veh.cg_height
     ay = V**2 / R
     s0 = l * ay / (2 * mu_t * G)                                     # eq. 4
@@ -80,7 +80,7 @@ def test_flat_thrusts_equal_wongs_equations(V, R):
 
 
 def eq24(veh, soil, alpha, psi, V, R):
-    """Seed 000 eqs. 19, 22, 24 in their printed radius form (with the sin/cos of eq. 20 as in
+    """Milićević & Blagojević (2023), eqs. 19, 22, 24 in their printed radius form (with the sin/cos of eq. 20 as in
     eqs. 21-26): mu, s0 and Mr for a left turn of radius R > 0."""
     mu = soil.lateral_coefficient_max(veh) / (soil.a_e + (1 - soil.a_e) * (R / veh.tread + 0.5))
     q = V**2 / (G * R) - math.sin(alpha) * math.sin(psi)
@@ -116,8 +116,8 @@ def test_straight_across_a_side_slope_crabs_with_no_turning_moment():
 @pytest.mark.parametrize("v,s", [("kar", "dry_sand"), ("tang2017", "sandy_loam"),
                                  ("apc", "dry_sandy_loam")])
 def test_inner_track_brakes_below_the_free_turning_radius(v, s):
-    """Seed 000 §6 / Fig. 10: on flat ground the inner track's force falls with R and is negative for
-    R < R0 (the free turning radius, where it is zero)."""
+    """Milićević & Blagojević (2023), §6 / Fig. 10: on flat ground the inner track's force falls
+    with R and is negative for R < R0 (the free turning radius, where it is zero)."""
     # from R = B: below that the longitudinal centrifugal term (m V^2 kappa^2 s0, ~ kappa^3 / mu)
     # grows fast enough to make the inner force pass through a minimum (still braking)
     # (on new_ground_clay the APC's rolling resistance, 0.2, exceeds its turning resistance at every

@@ -1,4 +1,4 @@
-"""Steady turning on the transient model: seed 003's under-steer parameter (eq. 27, Table 1
+"""Steady turning on the transient model: Tang et al.'s (2017) under-steer parameter (eq. 27, Table 1
 vehicle on Table 2 sand), its trends with the pressure distribution and the CG position,
 symmetry, heading independence, straight running and failure reporting."""
 
@@ -18,7 +18,7 @@ V55 = 55 / 3.6
 
 @pytest.fixture(scope="module")
 def kappa():
-    """Under-steer parameter (deg/g) at 55 km/h, Delta u/u = 0.05 (seed 003 §5.2-5.3)."""
+    """Under-steer parameter (deg/g) at 55 km/h, Delta u/u = 0.05 (Tang et al. 2017, §5.2-5.3)."""
     cache = {}
 
     def k(pressure="uniform", cg_offset=0.0):
@@ -44,12 +44,12 @@ def test_tang_cg_0_2_m_rearward_understeer_7_5_within_5_percent(kappa):
     assert kappa("uniform", -0.2) == pytest.approx(7.5, rel=0.05)
 
 
-#: seed 003 §5.2: 4.1, 5.57, 9.23, 11.38 deg/g for k = -0.4, -0.2, 0, 0.2
+#: Tang et al. (2017), §5.2: 4.1, 5.57, 9.23, 11.38 deg/g for k = -0.4, -0.2, 0, 0.2
 PAPER_DUAL = {-0.4: 4.1, -0.2: 5.57, 0.0: 9.23, 0.2: 11.38}
 
 
 def test_understeer_rises_with_the_dual_trapezoid_factor(kappa):
-    """The trend of seed 003 §5.2 is reproduced; the spread is not: ours 7.24 / 8.18 / 9.11 /
+    """The trend of Tang et al. (2017), §5.2 is reproduced; the spread is not: ours 7.24 / 8.18 / 9.11 /
     10.04 deg/g against the paper's 4.1 / 5.57 / 9.23 / 11.38 (k in 1/m with eq. 26 normalised to
     mean 1; no reading of eq. 26 we tried, nor |k| up to 4/L, reaches 4.1, see the report)."""
     ks = sorted(PAPER_DUAL)
@@ -73,7 +73,7 @@ def test_understeer_parameter_matches_the_turn_it_comes_from():
 
 
 def test_yaw_velocity_gain_saturates_with_speed_for_an_understeering_vehicle():
-    """Seed 003 Fig. 10 (k = 0): the gain rises with speed at a decreasing rate."""
+    """Tang et al. (2017), Fig. 10 (k = 0): the gain rises with speed at a decreasing rate."""
     speeds = np.array([40, 50, 60, 70]) / 3.6
     g = yaw_velocity_gain(TANG, SAND, speeds=speeds, pressure="uniform")
     assert np.all(np.diff(g) > 0) and np.all(np.diff(g, 2) < 0)

@@ -110,7 +110,7 @@ def test_warm_started_study_matches_cold_solves(tmp_path, reference):
         assert row["status"] == ref.status
         if ref.status == "optimal":
             # a warm start may land on a slightly better point of this nearly flat optimum (the
-            # energy of a constant-heading climb hardly depends on the speed profile, DESIGN §11):
+            # energy of a constant-heading climb hardly depends on the speed profile, docs/optimal-control.md):
             # measured 2e-4 lower at most; never worse than the cold solve beyond tolerance
             assert ref.energy * (1 - 2e-3) <= row["energy"] <= ref.energy * (1 + 1e-5)
 

@@ -1,5 +1,5 @@
 """Terrains: plane geometry exact, Gaussian hills closed-form, the DEM interpolant against an
-analytic hill, the Jacksboro DEM's extent, and problem-file validation (issue 5)."""
+analytic hill, the Jacksboro DEM's extent, and problem-file validation."""
 
 import math
 

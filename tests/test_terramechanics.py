@@ -17,7 +17,7 @@ L, B_TRACK = KAR.contact_length, KAR.track_width
 
 
 def wong_fmax(c, phi, K, W, l, b):
-    """Seed 001 eq. 31 written out: Fmax = (A c + W tan phi)(1 - K/l (1 - exp(-l/K)))."""
+    """Al-Milli et al. (2007), eq. 31 written out: Fmax = (A c + W tan phi)(1 - K/l (1 - exp(-l/K)))."""
     A = b * l
     return (A * c + W * math.tan(phi)) * (1 - K / l * (1 - math.exp(-l / K)))
 
@@ -32,7 +32,7 @@ def test_fmax_is_wongs_expression(soil, W):
 
 
 def test_fmax_of_kar_on_dry_sand_is_about_48_6_kN():
-    """Seed 001 Fig. 7 draws Fmax for the Kar vehicle on dry sand: 48.6 kN per track at W/2."""
+    """Al-Milli et al. (2007), Fig. 7 draws Fmax for the Kar vehicle on dry sand: 48.6 kN per track at W/2."""
     assert trackopt.max_tractive_effort(SAND, KAR.weight / 2, L, B_TRACK) / 1e3 == pytest.approx(48.57, abs=0.01)
 
 
@@ -96,8 +96,8 @@ def test_sinkage_is_bekker():
 
 
 def test_compaction_equals_the_work_of_eq_9_per_unit_length():
-    """Correction of seed 000 eq. 10: Rc is the compaction work of eq. 8 divided by l, which gives the
-    exponent (n+1)/n. Integrate p(z) numerically from 0 to z0 and compare."""
+    """Correction of Milićević & Blagojević (2023), eq. 10: Rc is the compaction work of eq. 8
+    divided by l, which gives the exponent (n+1)/n. Integrate p(z) numerically from 0 to z0 and compare."""
     from scipy.integrate import quad
     W = 80e3
     k = BEKKER.k_c / B_TRACK + BEKKER.k_phi
@@ -165,7 +165,7 @@ def test_fmax_monotone_in_cohesion_and_friction_angle(c, dc, phi, dphi, W):
 
 
 def test_seed002_budget_to_the_printed_digits():
-    """Seed 002 §III.A: RR = 0.8 kg, GR = 0.6944 kg, FA = 0.0815 kg, total 15.46 N, coefficient 0.39-0.4.
+    """IJERT (2016), §III.A: RR = 0.8 kg, GR = 0.6944 kg, FA = 0.0815 kg, total 15.46 N, coefficient 0.39-0.4.
     The paper rounds sin(10 deg) to 0.1736; with the exact sine GR = 0.6946 kg (3e-4 relative)."""
     atv = trackopt.vehicles["scale_atv"]
     b = trackopt.tractive_effort_budget(atv.mass, 0.2, math.radians(10), 0.2, 1.0)

@@ -1,4 +1,4 @@
-"""Track-terrain model (seed 003 eqs. 1-12): closed forms, quadrature convergence, regularisation,
+"""Track-terrain model (Tang et al. 2017, eqs. 1-12): closed forms, quadrature convergence, regularisation,
 symmetry and smoothness at straight running, zero slip and standstill."""
 
 

@@ -1,4 +1,4 @@
-"""The transient 3-DOF model (seed 003 eqs. 13-24 on a slope) and the simulator: symmetry, heading
+"""The transient 3-DOF model (Tang et al. 2017, eqs. 13-24 on a slope) and the simulator: symmetry, heading
 independence on flat ground, straight running, gravity, steady state = steady_turn, and the
 comparison with the quasi-steady model."""
 
@@ -96,7 +96,7 @@ def test_standstill_is_an_equilibrium_on_flat_ground():
 @pytest.mark.parametrize("psi_deg", [0, 90, 180, -90])
 def test_gravity_components_on_a_slope(psi_deg):
     """Sliding freely (sprockets turning with the ground, no slip yet) the body accelerates with
-    gravity alone: u' = -g sin(a) cos(psi), v' = +g sin(a) sin(psi) (DESIGN §2)."""
+    gravity alone: u' = -g sin(a) cos(psi), v' = +g sin(a) sin(psi) (docs/conventions.md)."""
     alpha = math.radians(20)
     ter = Plane(alpha, math.pi / 2)            # uphill = north
     yaw = math.pi / 2 + math.radians(psi_deg)  # heading psi from uphill
@@ -173,7 +173,7 @@ def test_outputs_function_names_and_values():
 
 def test_load_transfer_from_acceleration_moves_the_centre_of_pressure_back():
     """Accelerating (rim speeds ahead of the ground speed) moves the pressure centroid rearward
-    by h a_x / g (DESIGN §5), and with load_iterations=1 a_x is the actual acceleration."""
+    by h a_x / g (docs/physics.md), and with load_iterations=1 a_x is the actual acceleration."""
     f = transient_outputs_function(TANG, SAND, FLAT, load_iterations=1)
     out = dict(zip(OUTPUT_NAMES, (float(v) for v in f([0, 0, 0, 5.0, 0, 0], [5.5 / R, 5.5 / R]))))
     assert out["a_x"] > 0.5
@@ -191,7 +191,7 @@ def test_load_transfer_from_acceleration_moves_the_centre_of_pressure_back():
 def test_quasi_steady_and_transient_agree_on_sign_and_magnitude_in_a_gentle_turn(veh, soil,
                                                                                  couple_tol):
     """Gentle turn (Delta u/u = 0.05 at 5 m/s, R = 68-84 m) on cohesionless soils: the quasi-steady
-    model (empirical mu(R) of seed 000 eq. 19) and the transient one (shear integrated over the
+    model (empirical mu(R) of Milićević & Blagojević 2023, eq. 19) and the transient one (shear integrated over the
     patch) agree on the signs of the total force and of the steering couple (F_R - F_L)/2 and on
     the outer track's force. Measured: Tang on sand within 10 % on both tracks (couple 0.92);
     Kar on dry sandy loam: the total agrees to 0.5 % (both are rolling resistance), the couple

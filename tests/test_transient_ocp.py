@@ -1,4 +1,4 @@
-"""The transient OCP (issue 7): the [model] table, the transient optimum against the quasi-steady
+"""The transient OCP: the [model] table, the transient optimum against the quasi-steady
 one on a gentle manoeuvre, re-simulation of the optimal sprocket-speed history with
 trackopt.simulate, a U-turn the soil cannot carry at the requested speed, the shipped problems
 and the plot."""

@@ -1,4 +1,4 @@
-"""Traversability tables and maps (issue 5): the table is the quasi-steady model itself, the
+"""Traversability tables and maps: the table is the quasi-steady model itself, the
 critical climbing heading agrees with a direct 1-D root of the model, maps on a plane are uniform,
 and the planner lookups interpolate the arrays."""
 

@@ -1,4 +1,4 @@
-"""Wong's general theory for the lateral coefficient mu_t (seed 001 §III, eqs. 11-29) and its
+"""Wong's general theory for the lateral coefficient mu_t (Al-Milli et al. 2007, §III, eqs. 11-29) and its
 B-spline interpolant inside the steady-state model."""
 
 import math
@@ -12,7 +12,7 @@ from trackopt.models.steady_state import INPUTS, OUTPUT_NAMES, steady_state_func
 from trackopt.models.wong import WongLateral, mu_from_moment
 
 KAR, SAND = trackopt.vehicles["kar"], trackopt.soils["dry_sand"]
-FIG6_SPEEDS = (0.0447, 2.235, 4.47, 6.25)   # m/s, seed 001 Fig. 6
+FIG6_SPEEDS = (0.0447, 2.235, 4.47, 6.25)   # m/s, Al-Milli et al. (2007), Fig. 6
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_mu_from_moment_inverts_eq5():
     assert mu_from_moment(M, W, l, ayg) == pytest.approx(mu, rel=1e-12)
 
 
-# -- seed 001 Fig. 6: speed dependence ----------------------------------------------------------
+# -- Al-Milli et al. (2007), Fig. 6: speed dependence ----------------------------------------------------------
 @pytest.mark.parametrize("radius", [3.0, 5.0, 7.0, 10.0, 15.0])
 def test_mu_t_grows_with_speed_at_small_radii(wong, radius):
     """Fig. 6: 'vehicle velocity has significant influence on the value of mu_t': at R <= 15 m
@@ -107,7 +107,7 @@ def test_mu_t_falls_with_radius_at_low_speed(wong, speed):
 
 
 def test_high_speed_tight_turns_have_no_steady_solution(wong):
-    """Seed 001: 'convergence ... is less successful ... at high vehicle velocities'; here the
+    """Al-Milli et al. (2007): 'convergence ... is less successful ... at high vehicle velocities'; here the
     boundary is where the turn centre reaches the end of the patch."""
     assert not wong.solve(6.25, 1 / 5.0).converged
     assert wong.solve(0.0447, 1 / 5.0).converged
