@@ -7,6 +7,14 @@ accepted range (0, 1]``). Imports nothing of trackopt (the bottom layer).
 from __future__ import annotations
 
 import math
+import numbers
+
+
+def _is_real(value) -> bool:
+    """A real number: Python's int and float and numpy's scalars alike (``np.float32``,
+    ``np.int64`` register as ``numbers.Real``); bools (Python's and numpy's) are not numbers."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and \
+        type(value).__name__ != "bool_"
 
 
 def range_text(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
@@ -27,7 +35,7 @@ def check_number(name: str, value, lo: float | None = None, hi: float | None = N
         if optional:
             return None
         raise ValueError(f"{name} is required (a number in {rng})")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if not _is_real(value):
         raise ValueError(f"{name} must be a number, got {value!r} ({type(value).__name__})")
     v = float(value)
     if not math.isfinite(v):
@@ -43,8 +51,9 @@ def check_int(name: str, value, lo: int | None = None, hi: int | None = None, *,
     """``value`` when it is an integer (not a bool) in [lo, hi]; else ``ValueError``."""
     if value is None and optional:
         return None
-    if isinstance(value, bool) or not isinstance(value, int):
+    if not _is_real(value) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{name} must be an integer in {range_text(lo, hi)}, got {value!r}")
+    value = int(value)
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         raise ValueError(f"{name} = {value!r} is out of range; accepted range {range_text(lo, hi)}")
     return value

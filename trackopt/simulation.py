@@ -1,4 +1,4 @@
-"""Time histories of the transient 3-DOF model (DESIGN §5; seed 004 test 107, Figs. 13-17).
+"""Time histories of the transient 3-DOF model (docs/physics.md; Baladi & Rohani 1981, test 107, Figs. 13-17).
 
 ``simulate(vehicle, soil, terrain, inputs, t)`` integrates the right-hand side of
 ``trackopt.models.transient.transient_function`` with a CasADi integrator (CVODES, BDF: the
@@ -16,6 +16,7 @@ import casadi as ca
 import numpy as np
 
 from .models.track_terrain import DEFAULT_NODES
+from .presets import as_soil, as_vehicle
 from .models.transient import (OUTPUT_NAMES, STATE_NAMES, transient_function,
                                transient_outputs_function)
 from .terrain import Plane
@@ -130,6 +131,7 @@ def simulate(vehicle, soil, terrain=None, inputs=None, t=None, *, x0=None, press
     Returns a ``SimulationResult``.
     """
     terrain = Plane() if terrain is None else terrain
+    vehicle, soil = as_vehicle(vehicle), as_soil(soil)
     if t is None or inputs is None:
         raise ValueError("simulate needs inputs (sprocket speeds, rad/s) and sample times t (s)")
     t = np.asarray(t, dtype=float).ravel()

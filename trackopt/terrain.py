@@ -262,10 +262,23 @@ def metres_per_degree(latitude_deg: float) -> tuple[float, float]:
     return math.radians(1.0) * n * math.cos(phi), math.radians(1.0) * m
 
 
+#: Largest |elevation| of a DEM sample, m (Earth's relief spans -11 km to +9 km; 1e300 made the
+#: slopes NaN).
+MAX_ELEVATION = 1e5
+
 #: Accepted degrees of the DEM's interpolating B-spline (odd: the knots sit at the samples).
 SPLINE_DEGREES = (3, 5)
 #: The default degree (see ``ElevationGrid``).
 DEFAULT_SPLINE_DEGREE = 5
+
+
+def _scalar_spacing(data, key, path) -> float:
+    """The grid spacing ``key`` of an .npz DEM as a float; one line if it is not a single number."""
+    value = np.asarray(data[key])
+    if value.size != 1 or not np.issubdtype(value.dtype, np.number):
+        raise ValueError(f"terrain.path = {path!r}: '{key}' in the .npz must be one number (m), got "
+                         f"an array of shape {value.shape}")
+    return float(value.reshape(()))
 
 
 class ElevationGrid(Terrain):
@@ -312,6 +325,10 @@ class ElevationGrid(Terrain):
         if not np.all(np.isfinite(z)):
             raise ValueError("ElevationGrid.elevation has non-finite samples (NaN/inf: fill the voids "
                              "first)")
+        if np.max(np.abs(z)) > MAX_ELEVATION:
+            raise ValueError(f"ElevationGrid.elevation = {float(z.flat[np.argmax(np.abs(z))]):g} m is "
+                             f"out of range; accepted range [-{MAX_ELEVATION:g}, {MAX_ELEVATION:g}] m "
+                             "(elevations in metres)")
         for key, val in (("dx", dx), ("dy", dy)):
             check_number(f"ElevationGrid.{key}", float(val), 0.0, lo_open=True, unit="m")
         check_number("ElevationGrid.smoothing", float(smoothing), 0.0, unit="cells")
@@ -409,7 +426,17 @@ class ElevationGrid(Terrain):
             if dx is None or dy is None:
                 raise ValueError(f"terrain.path = {path!r}: a .npy DEM needs dx and dy (m)")
         elif ext == ".npz":
-            with np.load(path, allow_pickle=False) as data:
+            import zipfile
+
+            try:
+                archive = np.load(path, allow_pickle=False)
+            except (ValueError, OSError, EOFError, zipfile.BadZipFile):
+                raise ValueError(f"terrain.path = {path!r}: not a NumPy .npz archive (an empty or "
+                                 "text file, or another format with an .npz name)") from None
+            if not hasattr(archive, "files"):   # a plain .npy array saved under an .npz name
+                raise ValueError(f"terrain.path = {path!r}: a .npy array, not an .npz archive; "
+                                 "name it .npy and give dx and dy (m)")
+            with archive as data:
                 if "elevation" not in data.files:
                     raise ValueError(f"terrain.path = {path!r}: the .npz has no 'elevation' array "
                                      f"(arrays: {', '.join(data.files)})")
@@ -417,8 +444,8 @@ class ElevationGrid(Terrain):
                     return cls._from_degree_npz(data, window=window, smoothing=smoothing, name=name,
                                                 degree=degree)
                 z = data["elevation"]
-                dx = float(data["dx"]) if dx is None and "dx" in data.files else dx
-                dy = float(data["dy"]) if dy is None and "dy" in data.files else dy
+                dx = _scalar_spacing(data, "dx", path) if dx is None and "dx" in data.files else dx
+                dy = _scalar_spacing(data, "dy", path) if dy is None and "dy" in data.files else dy
             if dx is None or dy is None:
                 raise ValueError(f"terrain.path = {path!r}: no dx/dy in the file; give dx and dy (m)")
         elif ext in (".tif", ".tiff"):

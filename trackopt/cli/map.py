@@ -1,5 +1,5 @@
 """``trackopt map PROBLEM.toml [--plot OUT.png]``: the terrain's extent and its traversability for
-the problem's vehicle and soil (DESIGN §4, §6)."""
+the problem's vehicle and soil (docs/physics.md)."""
 
 from __future__ import annotations
 
@@ -27,10 +27,10 @@ def register(sub):
 
 
 def run(args) -> int:
-    from ..io.problem_file import load_problem
+    from ._problem import load_problem_file
     from ..traversability import traversability_map
 
-    problem = load_problem(args.problem)
+    problem = load_problem_file(args.problem)
     ter, veh, lim = problem.terrain, problem.vehicle, problem.limits
     speed = args.speed
     if speed is None:
