@@ -1,7 +1,10 @@
 """Every traversability and drive limit of a traverse, defined once.
 
-The quasi-steady OCP, the transient OCP, the traversability map and the planners all ask this
-module; no other module writes a limit, a critical heading or an energy rate of its own.
+The quasi-steady OCP, the transient OCP, the fixed-path speed optimiser, the traversability map
+and the planners all ask this module; no other module writes an enforced limit, a critical heading
+or an energy rate of its own. (The quasi-steady model's own outputs ``traction_margin_*``,
+``side_slide_margin`` and ``rollover_margin_*`` are the physical margins of one manoeuvre, with no
+safety margins, for force studies; the limits enforced with the ``Limits`` margins are these.)
 
 What the limits need is a *limit set*: any object with ``vehicle``, ``soil`` and ``limits``
 attributes (a ``trackopt.Problem`` is one; ``limit_set(vehicle, soil, limits)`` makes one without
@@ -12,7 +15,7 @@ numbers near one and "-1e-3" means the same small thing for each):
 
 * ``traction_left/right``: |F| <= traction_margin * Fmax of each track (written as the smooth pair
   margin*Fmax -/+ F);
-* ``side_slide``: |lateral demand| <= mu_lat cos(alpha) - side_slide_margin (per G cos(alpha));
+* ``side_slide``: |lateral demand| <= mu_lat cos(alpha) - side_slide_margin (per G);
 * ``rollover_left/right``: W >= rollover_margin G;
 * ``power``: P_left + P_right <= the power cap (per G * speed cap), only when a cap is set;
 * ``corridor``, ``obstacle``: the geometry (``geometry_margins``: distance inside / 100 m,
@@ -68,8 +71,8 @@ LIMIT_TEXT = {
     "traction_left": "traction of the left track (|F_left| <= margin * Fmax_left)",
     "traction_right": "traction of the right track (|F_right| <= margin * Fmax_right)",
     "side_slide": "side slide (|lateral demand| <= lateral capacity of the soil)",
-    "rollover_left": "roll-over (load on the left track >= 0)",
-    "rollover_right": "roll-over (load on the right track >= 0)",
+    "rollover_left": "roll-over (load on the left track >= rollover_margin * G)",
+    "rollover_right": "roll-over (load on the right track >= rollover_margin * G)",
     "power": "drive power (P_left + P_right <= max_power)",
     "corridor": "the corridor (limits.corridor)",
     "obstacle": "an obstacle (limits.obstacles)",
