@@ -185,6 +185,19 @@ def test_problem_file_path_table_and_cli(tmp_path, capsys):
     capsys.readouterr()
 
 
+def test_drive_json_to_stdout_is_only_json(tmp_path, capsys):
+    """``trackopt drive --json -``: stdout holds the JSON alone, the summary goes to stderr (the
+    same convention as ``solve``; the drive command used to print the JSON where its messages
+    went)."""
+    import json
+    f = tmp_path / "p.toml"
+    f.write_text(_TOML + "[path]\npoints = [[0, 0], [50, 0], [80, 20]]\n")
+    assert main(["drive", str(f), "--json", "-"]) == 0
+    cap = capsys.readouterr()
+    assert json.loads(cap.out)["status"] == "optimal"
+    assert "duration:" in cap.err
+
+
 @pytest.mark.parametrize("table, match", [
     ('[path]\nbogus = 1\npoints = [[0, 0], [1, 0]]\n', "path.bogus: unknown key"),
     ('[path]\nsmoothing = 1.0\n', "exactly one of file"),

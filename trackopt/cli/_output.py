@@ -85,3 +85,18 @@ def plot_path(path: str | None, flag: str = "--plot") -> str | None:
                          f"{', '.join('.' + k for k in sorted(formats))})")
     _check_folder(path, flag)
     return path
+
+
+def write_result_outputs(args, result, rows: str = "trajectory") -> None:
+    """The ``--json``, ``--csv`` and ``--plot`` outputs of a command that returns a ``Result``
+    (``solve``, ``drive``), each announced by one line; ``rows`` names what the CSV holds."""
+    if getattr(args, "json", None):
+        write_text(args.json, result.to_json())
+        if args.json != "-":
+            print(f"result written to {args.json}")
+    if getattr(args, "csv", None):
+        result.to_csv(args.csv)
+        print(f"{rows} written to {args.csv}")
+    if getattr(args, "plot", None):
+        result.plot(args.plot)
+        print(f"plot written to {args.plot}")

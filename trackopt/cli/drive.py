@@ -30,6 +30,7 @@ def register(sub):
 
 def run(args) -> int:
     from ..io.drive_file import load_drive_problem
+    from ._output import write_result_outputs
     from ..solvers.drive import drive_path
 
     problem, path = load_drive_problem(args.problem, route=args.path)
@@ -37,18 +38,5 @@ def run(args) -> int:
     print(f"trackopt drive: {problem.name}" + (f" ({problem.description})" if problem.description
                                                 else ""))
     print(result.summary())
-    if args.json:
-        text = result.to_json()
-        if args.json == "-":
-            print(text)
-        else:
-            with open(args.json, "w") as fh:
-                fh.write(text + "\n")
-            print(f"result written to {args.json}")
-    if args.csv:
-        result.to_csv(args.csv)
-        print(f"profile written to {args.csv}")
-    if args.plot:
-        result.plot(args.plot)
-        print(f"plot written to {args.plot}")
+    write_result_outputs(args, result, rows="profile")
     return 0 if result.status == "optimal" else 1

@@ -34,7 +34,7 @@ def register(sub):
 
 def run(args) -> int:
     from ..pipeline import solve
-    from ._output import write_text
+    from ._output import write_result_outputs
     from ._problem import load_problem_file
 
     path = args.problem or str(default_problem_path())
@@ -59,14 +59,5 @@ def run(args) -> int:
                   f"{sp.get('plan_time', 0.0):.2f} s, rng_seed {sp.get('rng_seed')}")
     if result.seed_note:
         print(f"seed: {result.seed_note}")
-    if args.json:
-        write_text(args.json, result.to_json())
-        if args.json != "-":
-            print(f"result written to {args.json}")
-    if args.csv:
-        result.to_csv(args.csv)
-        print(f"trajectory written to {args.csv}")
-    if args.plot:
-        result.plot(args.plot)
-        print(f"plot written to {args.plot}")
+    write_result_outputs(args, result)
     return 0 if result.status == "optimal" else 1
