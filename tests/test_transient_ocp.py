@@ -418,3 +418,31 @@ def test_cli_writes_the_json_of_a_transient_result(tmp_path, capsys):
     assert data["status"] in ("optimal", "failed", "infeasible")
     qs = data["stats"]["quasi_steady"]   # at 6 intervals the quasi-steady warm start fails
     assert qs["status"] in ("optimal", "failed", "infeasible") and qs["trajectory"]["t"]
+
+
+def test_transient_positions_are_bounded_by_the_terrain_extent_as_quasi_steady():
+    """The transient transcription bounds every position by the corridor and the terrain's extent
+    (collocation.position_box), as the quasi-steady one does; it used to take the corridor only,
+    so a transient path could leave a DEM where its B-spline extrapolates."""
+    import dataclasses
+
+    from trackopt.solvers.collocation import position_box
+    from trackopt.solvers.transient.model import scales
+    from trackopt.solvers.transient_collocation import states_from_quasi_steady
+    from trackopt.terrain import Hills
+
+    p = problem_from_dict(_spec(type="transient"))
+    p = dataclasses.replace(p, terrain=Hills(slope_angle=math.radians(10.0),
+                                             bounds=(-5.0, 40.0, -8.0, 8.0)))
+    t = np.linspace(0.0, 30.0, 11)
+    z = np.zeros_like(t)
+    st = states_from_quasi_steady(p, t, t, z, z, np.ones_like(t), z, z)
+    st["t"] = t
+    N, d = 4, 3
+    nlp = TransientCollocation(intervals=N).transcribe(p, st, N, d)[0]
+    lb = np.asarray(nlp.lbx[0]).reshape((8, N + 1), order="F")
+    ub = np.asarray(nlp.ubx[0]).reshape((8, N + 1), order="F")
+    L = scales(p).L
+    assert position_box(p) == (-5.0, 40.0, -8.0, 8.0)
+    assert lb[0, 1] * L == pytest.approx(-5.0) and ub[0, 1] * L == pytest.approx(40.0)
+    assert lb[1, 1] * L == pytest.approx(-8.0) and ub[1, 1] * L == pytest.approx(8.0)

@@ -438,6 +438,19 @@ def add_energy_slacks(nlp, obj, p_c, B, N, d, h, rate_scale, sym):
     return S, h * ca.mtimes(rate, Bw) * rate_scale
 
 
+def objective_expression(problem, energy_s, tT, T, energy_scale):
+    """The scaled objective of either transcription, without its smoothing term: the scaled
+    energy ``energy_s`` (plus ``time_regularisation`` times the scaled duration ``tT``) for
+    ``energy``, ``tT`` for ``time``, the energy plus ``time_weight * T`` (W times s, per
+    ``energy_scale`` J) for ``weighted``."""
+    obj = problem.objective
+    if obj.type == "energy":
+        return energy_s + problem.solver.time_regularisation * tT
+    if obj.type == "time":
+        return tT
+    return energy_s + obj.time_weight * T / energy_scale
+
+
 def rate_regularisation(weight, U, Vn, N):
     """The control-rate regularisation of the objective (dimensionless, like the scaled energy):
 
@@ -576,12 +589,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     S, energy_s = add_energy_slacks(nlp, obj, p_c, B, N, d, h, Vs / LENGTH_SCALE, sym)
     smooth = rate_regularisation(problem.solver.rate_regularisation, U, Xn[3, :], N)
     energy_scale = veh.weight * LENGTH_SCALE
-    if obj.type == "energy":
-        J = energy_s + problem.solver.time_regularisation * tT + smooth
-    elif obj.type == "time":
-        J = tT + smooth
-    else:
-        J = energy_s + obj.time_weight * T / energy_scale + smooth
+    J = objective_expression(problem, energy_s, tT, T, energy_scale) + smooth
 
     # initial guess on the grid
     tgrid = (np.arange(N)[:, None] + tau[None, 1:]).ravel() / N

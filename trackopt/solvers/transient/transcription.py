@@ -46,7 +46,7 @@ import casadi as ca
 import numpy as np
 
 from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, add_energy_slacks,
-                           add_obstacle_steps, run_ipopt)
+                           add_obstacle_steps, objective_expression, position_box, run_ipopt)
 from ..radau import radau_tables
 from .hessian import lagrangian_hessian
 from .mapped import mapped_point
@@ -227,9 +227,7 @@ class TransientCollocation:
         point, names = point_function(problem)
         T0 = max(float(states["t"][-1]), 1e-3)
         st, gl = problem.start, problem.goal
-        c = lim.corridor
-        xlo, xhi = ((c.x_min, c.x_max) if c is not None else (-np.inf, np.inf))
-        ylo, yhi = ((c.y_min, c.y_max) if c is not None else (-np.inf, np.inf))
+        xlo, xhi, ylo, yhi = position_box(problem)   # the corridor and the terrain's extent
         zlb = np.array([xlo / sc.L, ylo / sc.L, -np.inf, 0.0, -1.0, -np.inf, -1.0, -1.0])[:, None]
         zub = np.array([xhi / sc.L, yhi / sc.L, np.inf, 1.0, 1.0, np.inf, 2.0, 2.0])[:, None]
 
@@ -280,12 +278,7 @@ class TransientCollocation:
         dU = U[:, 1:] - U[:, :-1]
         smooth = problem.solver.smoothness * ca.sumsqr(dU)
         energy_scale = sc.G * sc.L
-        if obj.type == "energy":
-            J = energy_s + problem.solver.time_regularisation * tT + smooth
-        elif obj.type == "time":
-            J = tT + smooth
-        else:
-            J = energy_s + obj.time_weight * T / energy_scale + smooth
+        J = objective_expression(problem, energy_s, tT, T, energy_scale) + smooth
 
         # initial values from the guess states
         tn = np.arange(N + 1) / N * T0
