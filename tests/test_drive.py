@@ -359,3 +359,15 @@ def test_drive_path_passes_crs_to_a_route_file(tmp_path):
         drive_path(_problem(), f, crs="nope", n=21)
     with pytest.raises(ValueError, match="route file only"):
         drive_path(_problem(), [[0, 0], [10, 0]], crs="local")
+
+
+def test_a_closed_loop_route_in_a_problem_file_loads_and_drives(tmp_path):
+    """A route that ends where it starts (a loop): the problem's goal, which only carries the end
+    speed, is moved just off the start (a Problem refuses a goal on its start), and the loop is
+    driven."""
+    f = tmp_path / "loop.toml"
+    f.write_text(_TOML + "[path]\npoints = [[0, 0], [30, 0], [30, 30], [0, 30], [0, 0]]\n")
+    problem = t.load_problem(f)                        # the interpolating spline closes the loop
+    assert 0.01 <= math.hypot(problem.goal.x - problem.start.x,
+                              problem.goal.y - problem.start.y) < 0.1
+    assert main(["drive", str(f)]) in (0, 1)

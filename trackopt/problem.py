@@ -46,6 +46,16 @@ MAX_YAW = 4.0 * math.pi
 #: tolerance 1e-7, so a goal 1e-5 m away is below what it resolves (it failed after 40 s); 1 mm
 #: still solved, 1 cm keeps two orders of magnitude in hand.
 MIN_GOAL_DISTANCE = 0.01
+
+
+def goal_apart_from_start(start_xy, goal_xy) -> tuple[float, float]:
+    """The goal position of a closed route (a loop that ends where it starts, a fixed path whose
+    goal only carries its end speed): moved 2 ``MIN_GOAL_DISTANCE`` east when it lies closer than
+    ``MIN_GOAL_DISTANCE`` to the start, which a ``Problem`` refuses; otherwise unchanged, m."""
+    gx, gy = float(goal_xy[0]), float(goal_xy[1])
+    if math.hypot(gx - start_xy[0], gy - start_xy[1]) < MIN_GOAL_DISTANCE:
+        gx += 2 * MIN_GOAL_DISTANCE
+    return gx, gy
 #: Smallest speed cap, m/s: ten times the width over which the models smooth a track's direction
 #: of motion (1 mm/s); at 1e-9 m/s IPOPT failed, at 1e-4 m/s the energy was already 0.7 % off.
 MIN_SPEED_CAP = 0.01

@@ -263,6 +263,7 @@ def _points(pts):
 def with_path_ends(spec, base_dir=None):
     """A problem spec whose [start] position/heading and [goal] come from its [path] (module
     doc): what ``problem_from_dict`` calls when a spec has [path]."""
+    from ..problem import goal_apart_from_start
     from .terrain_file import terrain_from_spec
 
     _check_path_table(spec["path"])
@@ -285,7 +286,6 @@ def with_path_ends(spec, base_dir=None):
     g = dict(gl or {})
     g.setdefault("x", float(p.x[-1]))
     g.setdefault("y", float(p.y[-1]))
-    if math.hypot(g["x"] - st["x"], g["y"] - st["y"]) < 1e-6:
-        g["x"] += 1e-3      # a closed route: the Problem needs a goal apart from the start
+    g["x"], g["y"] = goal_apart_from_start((st["x"], st["y"]), (g["x"], g["y"]))   # a loop
     spec["goal"] = g
     return spec

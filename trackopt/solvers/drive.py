@@ -580,7 +580,7 @@ def _refined_passes(solver, b_lo, b_hi, b_start, b_end, hi):
 # public API
 # ----------------------------------------------------------------------------------------------
 def _as_problem(problem_or_parts, geom_start, geom_end, start_speed=None, end_speed=None):
-    from ..problem import Goal, Limits, Objective, Pose, Problem
+    from ..problem import Goal, Limits, Objective, Pose, Problem, goal_apart_from_start
 
     if isinstance(problem_or_parts, Problem):
         p = problem_or_parts
@@ -588,8 +588,8 @@ def _as_problem(problem_or_parts, geom_start, geom_end, start_speed=None, end_sp
                   p.start.speed if start_speed is None else start_speed)
         gl = Goal(geom_end[0], geom_end[1], None,
                   p.goal.speed if end_speed is None else end_speed)
-        if math.hypot(gl.x - st.x, gl.y - st.y) < 1e-6:     # a closed route: the Problem's check
-            gl = Goal(gl.x + 1e-3, gl.y, None, gl.speed)
+        gx, gy = goal_apart_from_start((st.x, st.y), (gl.x, gl.y))    # a closed route
+        gl = Goal(gx, gy, None, gl.speed)
         return p.replace(start=st, goal=gl)
     if not isinstance(problem_or_parts, dict):
         raise ValueError("drive_path: problem_or_parts must be a trackopt.Problem or a dict of its "
@@ -608,9 +608,7 @@ def _as_problem(problem_or_parts, geom_start, geom_end, start_speed=None, end_sp
     obj = parts.get("objective", Objective("time"))
     if isinstance(obj, str):
         obj = Objective(obj)
-    gx, gy = geom_end[0], geom_end[1]
-    if math.hypot(gx - geom_start[0], gy - geom_start[1]) < 1e-6:
-        gx += 1e-3
+    gx, gy = goal_apart_from_start(geom_start[:2], geom_end[:2])      # a closed route
     return Problem(parts["vehicle"], parts["soil"], parts["terrain"],
                    Pose(geom_start[0], geom_start[1], geom_start[2], v0), Goal(gx, gy, None, v1),
                    objective=obj, limits=parts.get("limits", Limits()))
