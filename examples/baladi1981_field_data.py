@@ -34,7 +34,7 @@ import numpy as np
 
 import trackopt
 from trackopt.models.lateral import SideBulldozing
-from trackopt.models.steady_turn import kinematic_radius, seed004_windows, steady_turn
+from trackopt.models.steady_turn import kinematic_radius, baladi1981_windows, steady_turn
 from trackopt.plots._fig import new_figure, save
 from trackopt.simulation import simulate
 
@@ -96,7 +96,7 @@ def main(argv=None):
     print(f"{'test':5} {'e':>5} {'mph':>6} {'R meas ft':>9} {'Coulomb':>8} {'err':>6} "
           f"{'+bulld.':>8} {'err':>6} {'R kin':>6} {'err':>6} {'e fit C/b':>11}  within 25 %?")
     errors, closer = {}, []
-    for w in seed004_windows():
+    for w in baladi1981_windows():
         r = steady_turn(veh, soil, speed=w["speed"], steering_ratio=w["steering_ratio"])
         rb = steady_turn(veh, bull, speed=w["speed"], steering_ratio=w["steering_ratio"])
         kin = kinematic_radius(veh.tread, w["steering_ratio"])
@@ -125,7 +125,7 @@ def main(argv=None):
     print("\nSteering-ratio sensitivity of the windows whose ratio is illegible (radius error, "
           "Coulomb / + bulldozing):")
     for name, es_ in E_SWEEP.items():
-        w = next(x for x in seed004_windows() if x["test"] == name)
+        w = next(x for x in baladi1981_windows() if x["test"] == name)
         cells = []
         for e in es_:
             r = steady_turn(veh, soil, speed=w["speed"], steering_ratio=e)
@@ -178,7 +178,7 @@ def main(argv=None):
           f"{sim.radius[-1] / FT:.0f} ft, lateral acceleration {sim.outputs['a_y'][-1] / 9.81:.3f} g, "
           f"power {sim.power[-1] / 745.7:.0f} hp; simulated {t[-1]:.0f} s in {sim.wall_time:.2f} s")
     falls = [steady_turn(veh, soil, speed=5.0, steering_ratio=e).radius for e in np.linspace(1.05, 1.6, 6)]
-    w107 = next(x for x in seed004_windows() if x["test"] == "107")
+    w107 = next(x for x in baladi1981_windows() if x["test"] == "107")
     e107 = (sim.radius[-1] - w107["radius"]) / w107["radius"]
     print("\nClaims:")
     print(f"  every window's radius within 25 % (Coulomb shear): {verdict(worst0 <= TARGET)} "

@@ -13,7 +13,7 @@ CASES = {
     "milicevic2023_figs.py": ["milicevic2023_fig7_inner_track.png", "milicevic2023_fig8_outer_track.png",
                               "milicevic2023_fig9_20deg_vs_fmax.png", "milicevic2023_fig10_vs_radius.png"],
     "almilli2007_figs.py": ["almilli2007_fig6_mu_t.png", "almilli2007_fig7_thrusts.png"],
-    "seed002_budget.py": ["seed002_budget.png"],
+    "ijert2016_budget.py": ["ijert2016_budget.png"],
 }
 
 
@@ -65,8 +65,8 @@ def test_almilli_prints_fmax_like_the_paper(ran):
     assert value == pytest.approx(48.6, abs=0.05)            # Al-Milli et al. (2007), Fig. 7: ~48.6 kN
 
 
-def test_seed002_prints_the_total_force(ran):
-    out = ran("seed002_budget.py")[0].stdout
+def test_ijert2016_prints_the_total_force(ran):
+    out = ran("ijert2016_budget.py")[0].stdout
     line = next(ln for ln in out.splitlines() if ln.startswith("total tractive force") and " N " in ln)
     ours, paper = (float(t) for t in line.split()[4:6])
     assert paper == 15.4595 and ours == pytest.approx(15.46, abs=0.005)

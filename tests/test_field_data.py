@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 import trackopt
-from trackopt.models.steady_turn import kinematic_radius, seed004_windows, steady_turn
+from trackopt.models.steady_turn import kinematic_radius, baladi1981_windows, steady_turn
 
 APC, CLAY = trackopt.vehicles["apc"], trackopt.soils["new_ground_clay"]
-WINDOWS = {w["test"]: w for w in seed004_windows()}
+WINDOWS = {w["test"]: w for w in baladi1981_windows()}
 G_FT = 32.174
 
 

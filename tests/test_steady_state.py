@@ -92,7 +92,7 @@ def eq24(veh, soil, alpha, psi, V, R):
 
 @pytest.mark.parametrize("alpha,psi,V,R", [(0.0, 0.0, 1.0, 5.0), (10, 0, 3.0, 8.0), (20, 5, 1.0, 3.0),
                                            (20, -10, 2.0, 4.0), (30, 180, 0.5, 2.0), (5, 40, 4.0, 20.0)])
-def test_agrees_with_seed000_eq24_inside_the_patch(alpha, psi, V, R):
+def test_agrees_with_milicevic2023_eq24_inside_the_patch(alpha, psi, V, R):
     a, p = math.radians(alpha), math.radians(psi)
     mu, s0, Mr, q = eq24(KAR, SAND, a, p, V, R)
     assert abs(q) < 0.95 * mu * math.cos(a), "case must have the turn centre inside the patch"

@@ -106,7 +106,7 @@ def test_compaction_equals_the_work_of_eq_9_per_unit_length():
     assert trackopt.compaction_resistance(BEKKER, W, L, B_TRACK) == pytest.approx(work / L, rel=1e-5)
 
 
-def test_bulldozing_is_seed000_eq11():
+def test_bulldozing_is_milicevic2023_eq11():
     soil = BEKKER.replace(K_pc=10.0, K_pgamma=5.0, unit_weight=15e3)
     W = 80e3
     z0 = trackopt.sinkage(soil, W, L, B_TRACK)
@@ -164,7 +164,7 @@ def test_fmax_monotone_in_cohesion_and_friction_angle(c, dc, phi, dphi, W):
     assert trackopt.max_tractive_effort(s.replace(friction_angle=min(phi + dphi, 1.55)), W, L, B_TRACK) > base
 
 
-def test_seed002_budget_to_the_printed_digits():
+def test_ijert2016_budget_to_the_printed_digits():
     """IJERT (2016), §III.A: RR = 0.8 kg, GR = 0.6944 kg, FA = 0.0815 kg, total 15.46 N, coefficient 0.39-0.4.
     The paper rounds sin(10 deg) to 0.1736; with the exact sine GR = 0.6946 kg (3e-4 relative)."""
     atv = trackopt.vehicles["scale_atv"]

@@ -363,15 +363,15 @@ def yaw_velocity_gain(vehicle, soil, *, speeds, speed_difference_ratio=0.05, **k
 _MPH, _FT, _HP = 0.44704, 0.3048, 745.69987
 
 
-def seed004_windows() -> list[dict]:
-    """The steady-state windows of Baladi & Rohani (1981), Table 3 (``trackopt/data/seed004_table3.csv``, with its
+def baladi1981_windows() -> list[dict]:
+    """The steady-state windows of Baladi & Rohani (1981), Table 3 (``trackopt/data/baladi1981_table3.csv``, with its
     provenance comments), in SI: ``test``, ``steering_ratio`` (outer/inner), its
     ``steering_ratio_low/high`` range and ``steering_ratio_uncertain`` flag, ``speed`` (m/s),
     ``radius`` (m), ``lateral_acceleration`` (g), ``power`` (W or nan)."""
     import csv
     from importlib import resources
 
-    text = resources.files("trackopt").joinpath("data/seed004_table3.csv").read_text()
+    text = resources.files("trackopt").joinpath("data/baladi1981_table3.csv").read_text()
     rows = csv.DictReader(line for line in text.splitlines() if line and not line.startswith("#"))
 
     def num(v):

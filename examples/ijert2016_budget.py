@@ -7,7 +7,7 @@ The paper writes the terms in kilogram-force; ``trackopt.tractive_effort_budget`
 newtons, so the table divides by g = 9.81 m/s^2 to compare. The paper rounds sin(10 deg) to
 0.1736; we use the exact sine (a 0.03 % difference in the grade term).
 
-Run:  python examples/seed002_budget.py --out DIR
+Run:  python examples/ijert2016_budget.py --out DIR
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def main(argv=None):
         all_ok &= ok
         print(f"{name:32s} {unit:4s} {ours:10.4f} {paper:10.4f} {ours - paper:10.1e}  "
               f"{'yes' if ok else 'NO'} (|diff| <= {tol:g}: {why})")
-    path = os.path.join(args.out, "seed002_budget.png")
+    path = os.path.join(args.out, "ijert2016_budget.png")
     plot_budget(["rolling RR", "grade GR", "accel. FA", "total"],
                 [b["rolling"] / GRAVITY, b["grade"] / GRAVITY, b["acceleration"] / GRAVITY,
                  b["total"] / GRAVITY],
