@@ -3,19 +3,15 @@ geographic), and one line naming the file for every bad one."""
 
 import json
 
+import gpxpy  # the test extra installs the geo formats, so these tests run in CI, never skip
 import numpy as np
 import pytest
+import rasterio
+from affine import Affine
 
-pytest.importorskip("rasterio")
-pytest.importorskip("pyproj")
-gpxpy = pytest.importorskip("gpxpy")
-
-import rasterio  # noqa: E402
-from affine import Affine  # noqa: E402
-
-from trackopt.cli import main  # noqa: E402
-from trackopt.io.routes import read_route  # noqa: E402
-from trackopt.terrain import ElevationGrid, metres_per_degree  # noqa: E402
+from trackopt.cli import main
+from trackopt.io.routes import read_route
+from trackopt.terrain import ElevationGrid, metres_per_degree
 
 
 def _tif(path, crs, west, north, cell, z, nodata=None):
