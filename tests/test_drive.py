@@ -125,7 +125,7 @@ def test_parts_dict_and_bad_arguments():
     r = drive_path(dict(vehicle=VEH, soil=SAND, terrain=Plane(0.0), limits=Limits(max_speed=1.0),
                         start_speed=1.0), [[0, 0], [10, 0]])
     assert r.status == "optimal" and r.duration == pytest.approx(10.0)
-    with pytest.raises(ValueError, match="unknown part"):
+    with pytest.raises(ValueError, match="drive_path.bogus: unknown key"):
         drive_path(dict(vehicle=VEH, soil=SAND, terrain=Plane(0.0), bogus=1), [[0, 0], [1, 0]])
     with pytest.raises(ValueError, match="path.points"):
         drive_path(_problem(), [[0, 0]])

@@ -118,3 +118,19 @@ def test_new_ground_clay_mapping_matches_baladi_envelope_at_nominal_pressure():
 def test_unknown_preset_suggests():
     with pytest.raises(KeyError, match="did you mean dry_sand"):
         trackopt.soils["dry_snad"]
+
+
+def test_one_unknown_key_check_names_the_key_and_what_is_accepted():
+    """trackopt._validate.check_keys is the one unknown-key check of every file table, study and
+    parts dict: the first unknown key as where.key, the others, and the accepted keys."""
+    from trackopt._validate import check_keys
+
+    check_keys("limits", {"max_speed": 1.0}, ("max_speed", "max_power"))
+    with pytest.raises(ValueError, match=r"^limits\.max_sped: unknown key \(accepted in \[limits\]: "
+                                         r"max_speed, max_power\)$"):
+        check_keys("limits", {"max_sped": 1.0}, ("max_speed", "max_power"))
+    with pytest.raises(ValueError, match=r"^terrain\.a: unknown key \(and b\) \(accepted in \[terrain\] "
+                                         r"for type = \"plane\": slope_deg, uphill_deg\)$"):
+        check_keys("terrain", {"a": 1, "b": 2}, {"uphill_deg", "slope_deg"}, qualifier='for type = "plane"')
+    with pytest.raises(ValueError, match=r"^drive_path\.x: unknown key \(accepted: soil\)$"):
+        check_keys("drive_path", {"x": 1}, ("soil",), table=False)

@@ -50,7 +50,7 @@ def test_list_and_sample():
 @pytest.mark.parametrize("spec,needle", [
     ({"problem": BASE, "grid": {"soil.preset": "dry_sand"}}, "non-empty array"),
     ({"problem": BASE, "grid": {"slope": [1, 2]}}, "dotted path"),
-    ({"problem": BASE, "grids": {}}, "unknown key(s) grids"),
+    ({"problem": BASE, "grids": {}}, "study.grids: unknown key"),
     ({"grid": GRID}, "base problem"),
     ({"problem": BASE, "list": {"goal.y": [1, 2], "goal.x": [1]}}, "equal lengths"),
     ({"problem": BASE, "sample": {"n": 0}}, "sample.n"),

@@ -17,6 +17,22 @@ def _is_real(value) -> bool:
         type(value).__name__ != "bool_"
 
 
+def check_keys(where: str, given, accepted, *, table: bool = True, qualifier: str = "") -> None:
+    """Refuse keys of ``given`` (a mapping or its keys) that are not in ``accepted``: one
+    ``ValueError`` naming the first unknown one as ``where.key`` (and any others), with the
+    accepted keys (in their order, or sorted when ``accepted`` is a set), e.g.
+    ``limits.max_sped: unknown key (accepted in [limits]: traction_margin, ...)``. ``table``:
+    ``where`` is a table of a file (said as ``in [where]``); ``qualifier`` narrows it
+    (``for type = "plane"``)."""
+    unknown = sorted(set(given) - set(accepted))
+    if not unknown:
+        return
+    names = sorted(accepted) if isinstance(accepted, (set, frozenset)) else list(accepted)
+    also = f" (and {', '.join(unknown[1:])})" if len(unknown) > 1 else ""
+    ctx = (f" in [{where}]" if table else "") + (f" {qualifier}" if qualifier else "")
+    raise ValueError(f"{where}.{unknown[0]}: unknown key{also} (accepted{ctx}: {', '.join(names)})")
+
+
 def range_text(lo: float | None = None, hi: float | None = None, *, lo_open: bool = False,
                hi_open: bool = False) -> str:
     """The interval as text: ``[0, 1)``, ``(0, inf)``, ``(-inf, 5]``."""

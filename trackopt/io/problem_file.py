@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 import os
 
-from .._validate import check_number
+from .._validate import check_keys, check_number
 from ..params import Soil, Vehicle
 from ..presets import soils, vehicles
 from ..problem import (Corridor, Goal, Limits, ModelOptions, Objective, Obstacle, Pose, Problem,
@@ -106,10 +106,7 @@ def _kind_ok(value, kind) -> bool:
 
 
 def _check_table(where: str, table: dict, schema: dict, required=()) -> None:
-    unknown = sorted(set(table) - set(schema))
-    if unknown:
-        raise ValueError(f"{where}.{unknown[0]}: unknown key (accepted in [{where}]: "
-                         f"{', '.join(schema)})")
+    check_keys(where, table, list(schema))
     for key in required:
         if key not in table:
             raise ValueError(f"{where}.{key} is missing (required in [{where}])")

@@ -38,6 +38,8 @@ import os
 
 import numpy as np
 
+from .._validate import check_keys
+
 CRS_KINDS = ("local", "lonlat", "dem")
 PATH_KEYS = {"file": "a string", "points": "an array of [x, y] pairs", "crs": "a string",
              "smoothing": "a number", "step": "a number", "n": "an integer"}
@@ -207,9 +209,7 @@ def to_local(pts, kind, terrain, name):
 def _check_path_table(t):
     if not isinstance(t, dict):
         raise ValueError(f"[path] must be a table, got {t!r}")
-    for k, v in t.items():
-        if k not in PATH_KEYS:
-            raise ValueError(f"path.{k}: unknown key (accepted in [path]: {', '.join(PATH_KEYS)})")
+    check_keys("path", t, PATH_KEYS)
     if ("file" in t) == ("points" in t):
         raise ValueError("[path] needs exactly one of file = \"route.gpx|.geojson|.csv\" or "
                          "points = [[x, y], ...]")

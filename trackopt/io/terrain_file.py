@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 import os
 
-from .._validate import check_bool, check_number
+from .._validate import check_bool, check_keys, check_number
 from ..terrain import (DEFAULT_SPLINE_DEGREE, SPLINE_DEGREES, ElevationGrid, Hill, Hills, Plane,
                        Terrain)
 
@@ -25,10 +25,7 @@ def _number(key, val, lo=None, hi=None, *, lo_open=False, unit=""):
 
 
 def _reject_unknown(kind, spec, allowed):
-    extra = set(spec) - set(allowed)
-    if extra:
-        raise ValueError(f"terrain: unknown key(s) {', '.join(sorted(extra))} for type = \"{kind}\" "
-                         f"(accepted: {', '.join(sorted(allowed))})")
+    check_keys("terrain", spec, set(allowed), qualifier=f'for type = "{kind}"')
 
 
 def _window(spec, full=None):
@@ -86,10 +83,7 @@ def terrain_from_spec(spec: dict, base_dir: str | os.PathLike | None = None) -> 
             where = f"hills[{k}]"
             if not isinstance(h, dict):
                 raise ValueError(f"terrain.{where} must be a table {{x, y, height, sigma}}, got {h!r}")
-            extra = set(h) - _HILL_KEYS
-            if extra:
-                raise ValueError(f"terrain.{where}: unknown key(s) {', '.join(sorted(extra))} "
-                                 f"(accepted: {', '.join(sorted(_HILL_KEYS))})")
+            check_keys(f"terrain.{where}", h, _HILL_KEYS, table=False)
             for req in ("x", "y", "height"):
                 if req not in h:
                     raise ValueError(f"terrain.{where}.{req} is missing (m)")

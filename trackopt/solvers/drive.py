@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .._validate import check_keys
 from ..limits import LIMIT_TEXT, energy_rate, geometry_margins, worst
 from ..result import Result
 from .drive_limits import V_FLOOR, Key as _Key, limit_function
@@ -595,11 +596,8 @@ def _as_problem(problem_or_parts, geom_start, geom_end, start_speed=None, end_sp
         raise ValueError("drive_path: problem_or_parts must be a trackopt.Problem or a dict of its "
                          "parts (vehicle, soil, terrain, limits, objective, start_speed, end_speed)")
     parts = dict(problem_or_parts)
-    known = {"vehicle", "soil", "terrain", "limits", "objective", "start_speed", "end_speed"}
-    extra = set(parts) - known
-    if extra:
-        raise ValueError(f"drive_path: unknown part(s) {', '.join(sorted(extra))} (accepted: "
-                         f"{', '.join(sorted(known))})")
+    check_keys("drive_path", parts, ("vehicle", "soil", "terrain", "limits", "objective",
+                                     "start_speed", "end_speed"), table=False)
     for req in ("vehicle", "soil", "terrain"):
         if req not in parts:
             raise ValueError(f"drive_path: the parts need {req}")

@@ -42,7 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validate import check_int
+from .._validate import check_int, check_keys
 from ..io.toml import load_toml, read_toml
 
 _TOP = {"name", "description", "base", "problem", "grid", "list", "sample", "run"}
@@ -234,10 +234,7 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
     """Validate a parsed study file and build the ``Study`` (``root``: folder for ``base``)."""
     if not isinstance(spec, dict):
         raise ValueError("a study must be a table")
-    unknown = set(spec) - _TOP
-    if unknown:
-        raise ValueError(f"study: unknown key(s) {', '.join(sorted(unknown))} (accepted: "
-                         f"{', '.join(sorted(_TOP))})")
+    check_keys("study", spec, set(_TOP), table=False)
     if "base" not in spec and "problem" not in spec:
         raise ValueError("study: give the base problem as base = \"file.toml\" or an inline [problem]")
     base: dict = {}
@@ -288,9 +285,8 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
     run = spec.get("run", {})
     if not isinstance(run, dict):
         raise ValueError("study.run must be a table")
+    check_keys("study.run", run, set(_RUN))
     for k, v in run.items():
-        if k not in _RUN:
-            raise ValueError(f"study.run: unknown key {k!r} (accepted: {', '.join(sorted(_RUN))})")
         if not isinstance(v, _RUN[k]):
             raise ValueError(f"study.run.{k} must be {_RUN[k].__name__}, got {v!r}")
     if run.get("start_heading", "fixed") not in _START_HEADINGS:
