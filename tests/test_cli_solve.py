@@ -9,34 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from _problems import plane_climb
 from trackopt.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
-GOOD = """
-[vehicle]
-preset = "tang2017"
-[soil]
-preset = "dry_sand"
-[terrain]
-type = "plane"
-slope_deg = 10.0
-[start]
-x = 0.0
-y = 0.0
-yaw_deg = 90.0
-speed = 1.0
-[goal]
-x = 0.0
-y = 40.0
-speed = 1.0
-[objective]
-type = "energy"
-[limits]
-traction_margin = 0.9
-max_speed = 2.0
-[solver]
-intervals = 20
-"""
+GOOD = plane_climb()
 
 ARRAYS = ("t", "x", "y", "yaw", "speed", "curvature", "accel", "heading", "slope", "F_left",
           "F_right", "Fmax_left", "Fmax_right", "W_left", "W_right", "power_left", "power_right",

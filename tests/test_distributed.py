@@ -21,35 +21,12 @@ import time
 from pathlib import Path
 
 import pytest
+from _problems import plane_climb
 
 ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow
 
-BASE = """
-name = "tiny_climb"
-[vehicle]
-preset = "tang2017"
-[soil]
-preset = "dry_sand"
-[terrain]
-type = "plane"
-slope_deg = 5.0
-[start]
-x = 0.0
-y = 0.0
-yaw_deg = 90.0
-speed = 1.0
-[goal]
-x = 0.0
-y = 40.0
-[objective]
-type = "energy"
-[limits]
-traction_margin = 0.9
-max_speed = 2.0
-[solver]
-intervals = 16
-"""
+BASE = plane_climb(slope_deg=5.0, goal_speed=None, intervals=16, name="tiny_climb")
 
 STUDY = """
 name = "distributed_tiny"

@@ -8,6 +8,7 @@ import pytest
 
 import trackopt
 from trackopt.studies import load_study, read_results, run_study, study_from_dict
+from _problems import plane_climb
 from trackopt.studies.spec import case_hash
 
 BASE = {
@@ -169,25 +170,8 @@ def test_an_interrupted_study_resumes_without_resolving(tmp_path, monkeypatch):
 def test_study_file_with_base_problem_and_cli(tmp_path, capsys):
     from trackopt.cli import main
     base = tmp_path / "base.toml"
-    base.write_text("""
-[vehicle]
-preset = "tang2017"
-[soil]
-preset = "dry_sand"
-[terrain]
-type = "plane"
-slope_deg = 5.0
-[start]
-x = 0.0
-y = 0.0
-yaw_deg = 90.0
-speed = 1.0
-[goal]
-x = 0.0
-y = 30.0
-[solver]
-intervals = 12
-""")
+    base.write_text(plane_climb(slope_deg=5.0, goal_y=30.0, goal_speed=None, objective=None,
+                                limits=False, intervals=12))
     study = tmp_path / "s.toml"
     study.write_text('base = "base.toml"\n[grid]\n"terrain.slope_deg" = [2.0, 40.0]\n')
     assert load_study(study).cases()[1].spec["terrain"]["slope_deg"] == 40.0

@@ -1,0 +1,25 @@
+"""Small problem files the tests write: one builder instead of the same TOML in every file.
+
+``plane_climb()`` is a climb of Tang's 20 t vehicle on dry sand up a plane, from (0, 0) heading
+north at 1 m/s to (0, ``goal_y``): a few seconds to solve at its default 20 intervals.
+"""
+
+
+def plane_climb(*, slope_deg: float = 10.0, goal_y: float = 40.0, goal_speed: float | None = 1.0,
+                objective: str | None = "energy", limits: bool = True, intervals: int = 20,
+                name: str | None = None) -> str:
+    """The problem file's text; ``None`` leaves a key (or the ``[objective]`` table) out,
+    ``limits=False`` the ``[limits]`` table (traction margin 0.9, speed cap 2 m/s)."""
+    lines = [""] + ([f'name = "{name}"'] if name else [])
+    lines += ["[vehicle]", 'preset = "tang2017"', "[soil]", 'preset = "dry_sand"',
+              "[terrain]", 'type = "plane"', f"slope_deg = {slope_deg!r}",
+              "[start]", "x = 0.0", "y = 0.0", "yaw_deg = 90.0", "speed = 1.0",
+              "[goal]", "x = 0.0", f"y = {goal_y!r}"]
+    if goal_speed is not None:
+        lines.append(f"speed = {goal_speed!r}")
+    if objective is not None:
+        lines += ["[objective]", f'type = "{objective}"']
+    if limits:
+        lines += ["[limits]", "traction_margin = 0.9", "max_speed = 2.0"]
+    lines += ["[solver]", f"intervals = {intervals}"]
+    return "\n".join(lines) + "\n"
