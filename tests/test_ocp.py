@@ -199,6 +199,8 @@ def test_climb_no_heading_can_hold_is_refused():
     r = solve(p)
     assert r.status == "infeasible" and r.stats["iterations"] == 0, r.message
     assert "no climbing heading" in r.message
+    # each failing limit named with the headings where it fails, and the best heading's miss
+    assert "side slide" in r.message and "traction" in r.message and "misses by" in r.message
 
 
 def test_energy_with_regeneration_is_lower_on_a_descent():

@@ -89,10 +89,26 @@ def hopeless(problem) -> str | None:
             psi = np.linspace(-math.pi / 2 + 1e-3, math.pi / 2 - 1e-3, 721)
             can = any((straight_margin(problem, ter.slope_angle, psi, v)[0] >= 0).any() for v in speeds)
             if not can:
-                m = straight_margin(problem, ter.slope_angle, psi, 0.0)[1]
-                name = min(m.items(), key=lambda kv: np.max(kv[1]))[0]
                 return (f"no climbing heading can be held on this {math.degrees(ter.slope_angle):.1f}-"
-                        f"degree slope with this soil: the limit of {LIMIT_TEXT[name]} fails at every "
-                        f"heading within 90 deg of the fall line (best margin "
-                        f"{float(np.max(m[name])):.3g}), and the goal is {rise:.1f} m (planar) uphill")
+                        f"degree slope with this soil: {_failing_limits(problem, ter.slope_angle, psi)}"
+                        f", and the goal is {rise:.1f} m (planar) uphill")
     return None
+
+
+def _failing_limits(problem, slope, psi) -> str:
+    """Which limit fails where, for straight driving at standstill at headings ``psi`` (rad from
+    the uphill fall line, ascending) on ``slope``, where every heading fails: the worst limit at
+    each heading, grouped into the heading ranges where it is the worst, and the margin of the
+    best heading (negative: how far even that heading misses)."""
+    worst, m = straight_margin(problem, slope, psi, 0.0)
+    names = list(m)
+    stack = np.stack([np.broadcast_to(m[n], np.shape(psi)) for n in names])
+    which = np.argmin(stack, axis=0)
+    absdeg = np.degrees(np.abs(psi))
+    parts = []
+    for k in dict.fromkeys(which.tolist()):      # in order of first appearance along psi
+        sel = which == k
+        parts.append(f"{LIMIT_TEXT[names[k]]} at |heading| {absdeg[sel].min():.0f}-"
+                     f"{absdeg[sel].max():.0f} deg")
+    return (f"at every heading within 90 deg of the fall line a limit fails ({'; '.join(parts)}; "
+            f"the best heading misses by {-float(np.max(worst)):.3g} of the weight)")
