@@ -47,7 +47,7 @@ def main(argv=None):
     feas = wong.feasible_grid
     k_grid = np.asarray(wong.curvatures)
     r_min = {}
-    mu_curves, mu_direct = {}, {}
+    mu_curves = {}
     for v in SPEEDS:
         i = wong.speeds.index(v)
         r_min[v] = 1.0 / k_grid[feas[i]].max()

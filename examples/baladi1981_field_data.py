@@ -109,7 +109,8 @@ def main(argv=None):
         fitb = ratio_for_radius(veh, bull, w["speed"], meas, w["steering_ratio"])
         print(f"{w['test']:5} {w['steering_ratio']:5.2f} {w['speed'] / MPH:6.2f} {meas / FT:9.1f} "
               f"{r.radius / FT:8.1f} {100 * e0:+5.0f}% {rb.radius / FT:8.1f} {100 * eb:+5.0f}% "
-              f"{kin / FT:6.1f} {100 * (kin - meas) / meas:+5.0f}% {fit0:5.3f}/{fitb:5.3f}  Coulomb {'yes' if abs(e0) <= TARGET else 'no'}, "
+              f"{kin / FT:6.1f} {100 * (kin - meas) / meas:+5.0f}% {fit0:5.3f}/{fitb:5.3f}  "
+              f"Coulomb {'yes' if abs(e0) <= TARGET else 'no'}, "
               f"bulldozing {'yes' if abs(eb) <= TARGET else 'no'}{note}"
               f"{'' if r.ok and rb.ok else ' FAILED: ' + r.message + rb.message}")
         e = w["steering_ratio"]
