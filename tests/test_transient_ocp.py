@@ -330,6 +330,26 @@ def test_lagrangian_hessian_is_casadis_own():
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * np.abs(b).max())
 
 
+def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypatch):
+    """The point function compiled to C (compiled.py) gives the SX Function's values (1e-12),
+    is cached by its source (a second start compiles nothing), and without a compiler the SX
+    Function itself is used, saying why."""
+    from trackopt.solvers.transient import compiled, point_function
+
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    point, _ = point_function(_gentle_problem())
+    off = compiled.start([point], enabled=False, why="test")
+    assert off.functions() == [point] and "test" in off.stats["kind"]
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    fc, = compiled.start([point]).functions()
+    again = compiled.start([point])
+    assert again.functions() and again.stats["kind"] == "cached"
+    z = np.array([0.1, 0.2, 0.3, 0.5, 0.01, 0.1, 0.55, 0.6])
+    for a, b in zip(fc(z, [0.1, -0.2]), point(z, [0.1, -0.2])):
+        np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-14)
+
+
 def test_transcription_fields_are_validated():
     with pytest.raises(ValueError, match="TransientCollocation.hessian = 'newton'"):
         TransientCollocation(hessian="newton")

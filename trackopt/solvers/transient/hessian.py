@@ -20,13 +20,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-
-
-def _blockdiag(mapped_out, block_sparsity, n):
-    """The outputs of a mapped block-valued Function (horizontally concatenated blocks) as one
-    block-diagonal sparse MX."""
-    sp_all = ca.diagcat(*[ca.DM(block_sparsity, 1.0)] * n).sparsity()
-    return ca.MX(sp_all, mapped_out.nz[:])
+from .mapped import blockdiag, point_jacobian
 
 
 def point_hessian(point):
@@ -40,11 +34,12 @@ def point_hessian(point):
     return ca.Function("hess_point", [z, w, mu], [H], ["z", "w", "mu"], ["hess"], {"cse": True})
 
 
-def lagrangian_hessian(w, f, g, P, Zin, Win, point):
+def lagrangian_hessian(w, f, g, P, Zin, Win, point, compiled=None):
     """The Hessian function for IPOPT (``nlpsol`` option ``hess_lag``: (x, p, lam_f, lam_g) ->
     upper triangle of d2L/dx2) of the NLP min f(w) s.t. g(w), where f and g are MX expressions
     of w and of the placeholder ``P`` [ny x n] standing for the mapped point outputs
-    F(Zin, Win) (``Zin`` [8 x n], ``Win`` [2 x n] MX expressions of w, linear)."""
+    F(Zin, Win) (``Zin`` [8 x n], ``Win`` [2 x n] MX expressions of w, linear). ``compiled``:
+    (point, ``point_jacobian``, ``point_hessian``) compiled, evaluated instead of the SX ones."""
     n = P.shape[1]
     ny = P.shape[0]
     lam_f = ca.MX.sym("lam_f")
@@ -59,18 +54,14 @@ def lagrangian_hessian(w, f, g, P, Zin, Win, point):
     # A: the (constant) selection of the points' inputs from w, point-major (10 rows per point)
     Xin = ca.vertcat(Zin, Win)
     A = ca.evalf(ca.substitute(ca.jacobian(ca.vec(Xin), w), w, ca.DM.zeros(w.shape)))
-    # one dense-pattern block dF/dx per point (all outputs w.r.t. z and w)
-    zs = ca.SX.sym("z", 8)
-    ws = ca.SX.sym("w", 2)
-    Jpt = ca.jacobian(ca.vertcat(*point(zs, ws)), ca.vertcat(zs, ws))
-    jblock = ca.Function("jblock", [zs, ws], [Jpt], {"cse": True})
-    JF = _blockdiag(jblock.map(n)(Zin, Win), jblock.sparsity_out(0), n)
-    hp = point_hessian(point)
-    H2 = _blockdiag(hp.map(n)(Zin, Win, mu), hp.sparsity_out(0), n)
+    # one block dF/dx per point (all outputs w.r.t. z and w), one d2(mu' F)/dx2 per point
+    fpt, jblock, hp = compiled or (point, point_jacobian(point), point_hessian(point))
+    JF = blockdiag(jblock.map(n)(Zin, Win), jblock.sparsity_out(0), n)
+    H2 = blockdiag(hp.map(n)(Zin, Win, mu), hp.sparsity_out(0), n)
     Jy = ca.vertcat(ca.MX.eye(nw), ca.mtimes(JF, A))
     H = ca.mtimes([Jy.T, Hyy, Jy]) + ca.mtimes([A.T, H2, A])
     # at P = F(w): the outer graph is at most bilinear in (w, P) here, but stay exact in general
-    Fw = ca.vertcat(*point.map(n)(Zin, Win))
+    Fw = ca.vertcat(*fpt.map(n)(Zin, Win))
     H = ca.substitute(ca.triu(H), P, Fw)
     sigma_p = ca.MX.sym("p", 0, 1)
     return ca.Function("nlp_hess_l", [w, sigma_p, lam_f, lam_g], [H],

@@ -3,8 +3,10 @@
 CasADi's default AD of a mapped Function sweeps the map once per colour of the whole NLP
 Jacobian (~40 for Radau degree 3: every state of every point of an interval meets in that
 interval's collocation rows), which evaluates the patch quadrature ~4x more often than the
-point's 10 inputs require. ``mapped_point`` gives the map the point's own SX Jacobian, mapped
-(block diagonal): the same derivatives, measured in ``benchmarks/bench_transient_ocp.py``.
+point's 10 inputs require. ``mapped_point`` gives the map the point's own SX Jacobian (all
+outputs w.r.t. all inputs in one sweep, the same block the exact Hessian needs), mapped (block
+diagonal) and cut into the map's blocks: the same derivatives, measured in
+``benchmarks/bench_transient_ocp.py``.
 """
 
 from __future__ import annotations
@@ -21,48 +23,58 @@ def _symbols(point):
 
 
 def point_jacobian(point):
-    """SX Function (inputs) -> every block d output / d input of ``point`` (one Jacobian of all
-    outputs w.r.t. all inputs: one sweep, shared subexpressions), with CasADi's names."""
+    """SX Function (inputs) -> the Jacobian of all outputs (stacked) w.r.t. all inputs (stacked)
+    of ``point``, one sweep with shared subexpressions (``ny x nin`` for one point)."""
     ins = _symbols(point)
     outs = point(*ins)
     outs = outs if isinstance(outs, (list, tuple)) else [outs]
     jall = ca.jacobian(ca.vertcat(*outs), ca.vertcat(*ins))
-    names, exprs = [], []
-    r0 = 0
-    for o, on in zip(outs, point.name_out()):
-        c0 = 0
-        for i, iname in zip(ins, point.name_in()):
-            names.append(f"jac_{on}_{iname}")
-            exprs.append(jall[r0:r0 + o.numel(), c0:c0 + i.numel()])
-            c0 += i.numel()
-        r0 += o.numel()
-    return ca.Function("jac_point", ins, exprs, list(point.name_in()), names, {"cse": True})
+    return ca.Function("jac_point", ins, [jall], list(point.name_in()), ["jac"], {"cse": True})
 
 
-def mapped_point(point, n, *, custom_jacobian=True, mode="serial", threads=1):
+def blockdiag(mapped_out, block_sparsity, n):
+    """The output of a mapped block-valued Function (horizontally concatenated blocks) as one
+    block-diagonal sparse MX."""
+    sp_all = ca.diagcat(*[ca.DM(block_sparsity, 1.0)] * n).sparsity()
+    return ca.MX(sp_all, mapped_out.nz[:])
+
+
+def mapped_point(point, n, *, custom_jacobian=True, mode="serial", threads=1, jacobian=None,
+                 compiled=None):
     """``point`` mapped over ``n`` points as an MX Function; with ``custom_jacobian`` its
-    Jacobian is the point's own SX Jacobian, mapped (module docstring), else CasADi's default."""
+    Jacobian is the point's own SX Jacobian, mapped (module docstring), else CasADi's default.
+    ``compiled`` / ``jacobian``: the same point function / ``point_jacobian`` compiled
+    (``compiled.start``), evaluated instead of the SX ones."""
+    f = compiled or point
     if not custom_jacobian:
-        return _par(point, n, mode, threads)
-    jp = point_jacobian(point)
-    fmap, jmap = _par(point, n, mode, threads), _par(jp, n, mode, threads)
+        return _par(f, n, mode, threads)
+    jp = jacobian or point_jacobian(point)
+    fmap, jmap = _par(f, n, mode, threads), _par(jp, n, mode, threads)
     Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), n) for i in range(point.n_in())]
     Outs = [ca.MX.sym(f"out_{point.name_out(k)}", point.size1_out(k), n)
             for k in range(point.n_out())]
-    blocks = jmap(*Ins)
-    blocks = blocks if isinstance(blocks, (list, tuple)) else [blocks]
-    jacs = []
-    for blk, sp in zip(blocks, (jp.sparsity_out(k) for k in range(jp.n_out()))):
-        sp_all = ca.diagcat(*[ca.DM(sp, 1.0)] * n).sparsity()
-        jacs.append(ca.MX(sp_all, blk.nz[:]) if sp.nnz() else ca.MX(sp_all.size1(), sp_all.size2()))
+    JB = blockdiag(jmap(*Ins), jp.sparsity_out(0), n)
+    ny, nin = jp.size1_out(0), jp.size2_out(0)
+    jacs, names = [], []
+    r0 = 0
+    for k in range(point.n_out()):
+        nk = point.size1_out(k)
+        rows = [j * ny + r0 + r for j in range(n) for r in range(nk)]
+        c0 = 0
+        for i in range(point.n_in()):
+            ni = point.size1_in(i)
+            cols = [j * nin + c0 + c for j in range(n) for c in range(ni)]
+            jacs.append(JB[rows, cols])
+            names.append(f"jac_{point.name_out(k)}_{point.name_in(i)}")
+            c0 += ni
+        r0 += nk
     name = f"{point.name()}_map{n}"
     jf = ca.Function(f"jac_{name}", Ins + Outs, jacs,
-                     list(point.name_in()) + [f"out_{m}" for m in point.name_out()],
-                     list(jp.name_out()))
+                     list(point.name_in()) + [f"out_{m}" for m in point.name_out()], names)
     res = fmap(*Ins)
     res = res if isinstance(res, (list, tuple)) else [res]
     return ca.Function(name, Ins, list(res), list(point.name_in()), list(point.name_out()),
                        {"custom_jacobian": jf, "jac_penalty": 0})
 
 
-__all__ = ["mapped_point", "point_jacobian"]
+__all__ = ["mapped_point", "point_jacobian", "blockdiag"]

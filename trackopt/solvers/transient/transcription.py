@@ -48,8 +48,9 @@ import numpy as np
 from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, add_energy_slacks,
                            add_obstacle_steps, objective_expression, position_box, run_ipopt)
 from ..radau import radau_tables
-from .hessian import lagrangian_hessian
-from .mapped import mapped_point
+from . import compiled as compiled_mod
+from .hessian import lagrangian_hessian, point_hessian
+from .mapped import mapped_point, point_jacobian
 from .model import model_nodes, point_function, scales
 from .result import build_transient_result, evaluate_transient
 from .steady_check import check_steady_turns
@@ -119,6 +120,12 @@ class TransientCollocation:
       multipliers (``hessian.lagrangian_hessian``) instead of CasADi's AD of the MX graph.
     * ``steady_check``: answer "infeasible" before the NLP when the quasi-steady optimum has turns
       the transient model cannot hold (``steady_check``).
+    * ``compile``, ``compile_points``: evaluate the point function and its derivatives as
+      compiled C (``compiled``: 3-6x faster per point, compiled while the quasi-steady warm start
+      runs, cached on disk) when the NLP has at least ``compile_points`` points (N (d + 1)): the
+      compiler's 5-20 s pay on the shipped problems (240-400 points, 50-400 iterations), not on
+      a small NLP that converges in seconds. Without a C compiler, or False, CasADi's virtual
+      machine (the same values).
     """
 
     intervals: int | None = None
@@ -135,16 +142,19 @@ class TransientCollocation:
     steady_warm_start: bool = True
     steady_check: bool = True
     custom_hessian: bool = True
+    compile: bool = True
+    compile_points: int = 200
 
     def __post_init__(self):
         for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5),
-                             ("lbfgs_iterations", 1, 100000), ("map_threads", 1, 64)):
+                             ("lbfgs_iterations", 1, 100000), ("map_threads", 1, 64),
+                             ("compile_points", 0, 10**9)):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi):
                 raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
                                  f"[{lo}, {hi}]")
         for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
-                     "steady_check", "custom_hessian"):
+                     "steady_check", "custom_hessian", "compile"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"TransientCollocation.{name} must be True or False, got "
                                  f"{getattr(self, name)!r}")
@@ -166,6 +176,8 @@ class TransientCollocation:
         N = self.intervals or problem.solver.intervals
         d = self.degree or problem.solver.degree
         qs, check = None, None
+        point, names = point_function(problem)
+        build = self._compile(problem, point, N * (d + 1))
         if self.warm_start:
             states, note, qs = quasi_steady_warm_start(problem, guess, N, d, self.warm_intervals,
                                                        self.steady_warm_start)
@@ -176,9 +188,10 @@ class TransientCollocation:
                                               guess.speed, guess.curvature, guess.accel)
             note = guess.note
         if check is not None and check.message is not None:
+            build.discard()
             result = self._steady_infeasible(problem, check, note, N, d)
         else:
-            result = self._solve(problem, states, note, N, d)
+            result = self._solve(problem, states, note, N, d, (point, names, build))
         if check is not None:
             result.stats["steady_check"] = check.stats
         if qs is not None:
@@ -186,9 +199,24 @@ class TransientCollocation:
                                               duration=qs.duration,
                                               iterations=qs.stats.get("iterations"),
                                               solve_time=qs.stats.get("solve_time"),
-                                              build_time=qs.stats.get("build_time"))
+                                              build_time=qs.stats.get("build_time"),
+                                              solve_cpu=qs.stats.get("solve_cpu"))
             result.stats["quasi_steady"] = qs   # drawn beside the transient optimum
         return result
+
+    def _compile(self, problem, point, points):
+        """Start compiling the point function, its Jacobian and (for the exact Hessian) its
+        Hessian (``compiled.start``; the SX Functions when ``compile`` is off or not useful)."""
+        kind = str(dict(self.ipopt).get("hessian_approximation", dict(self.ipopt).get(
+            "ipopt.hessian_approximation", self.hessian_for(problem))))
+        enabled = self.compile and not self.expand and points >= self.compile_points
+        funcs = [point, point_jacobian(point)]
+        if enabled and kind == "exact" and self.custom_hessian:
+            funcs.append(point_hessian(point))
+        why = None if enabled else ("compile=False" if not self.compile else
+                                    "expand=True" if self.expand else
+                                    f"{points} points < compile_points = {self.compile_points}")
+        return compiled_mod.start(funcs, enabled=enabled, why=why)
 
     def hessian_for(self, problem) -> str:
         """IPOPT's Hessian for this problem ("auto": by objective, see the class docstring)."""
@@ -218,13 +246,17 @@ class TransientCollocation:
                       binding_limit=check.stats.get("limit"))
 
     # --------------------------------------------------------------------------------------
-    def transcribe(self, problem, states, N, d, sym=ca.MX):
+    def transcribe(self, problem, states, N, d, sym=ca.MX, point=None, functions=None):
         """Build the NLP from a guess ``states`` (dict of arrays over t, SI): returns (nlp
-        builder, symbolic parts, scales, point function, limit names)."""
+        builder, symbolic parts, scales, point function, limit names). ``point``: (point
+        function, limit names) when already built; ``functions``: the point function and its
+        Jacobian as evaluated (``compiled``), default the SX ones."""
         lim, obj = problem.limits, problem.objective
         sc = scales(problem)
         tau, C, D, B, _ = radau_tables(d)
-        point, names = point_function(problem)
+        point, names = point or point_function(problem)
+        fpt, jpt = (functions or [point, None])[:2]
+        jpt = jpt if self.custom_jacobian else None
         T0 = max(float(states["t"][-1]), 1e-3)
         st, gl = problem.start, problem.goal
         xlo, xhi, ylo, yhi = position_box(problem)   # the corridor and the terrain's extent
@@ -253,7 +285,8 @@ class TransientCollocation:
 
         Uc = ca.kron(U, ca.DM.ones(1, d))
         fmap = mapped_point(point, N * d + N, custom_jacobian=self.custom_jacobian,
-                            mode=self.map_mode, threads=self.map_threads)
+                            mode=self.map_mode, threads=self.map_threads, jacobian=jpt,
+                            compiled=fpt)
         Zin, Win = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
         # the NLP is written over a placeholder P of the mapped point outputs (the outer graph
         # that the exact Hessian differentiates on its own, ``hessian``), then P = F(Zin, Win)
@@ -300,7 +333,7 @@ class TransientCollocation:
         nlp.set_initial(U, U0)
         nlp.set_initial(tT, 1.0)
         if S is not None:
-            pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
+            pv = np.array(fpt.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
             s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
             nlp.set_initial(S, s0)
         Fw = ca.vertcat(*fmap(Zin, Win))
@@ -312,10 +345,16 @@ class TransientCollocation:
         return nlp, parts, sc, point, names
 
     # --------------------------------------------------------------------------------------
-    def _solve(self, problem, states, note, N, d):
+    def _solve(self, problem, states, note, N, d, built=None):
         ipopt_extra = dict(self.ipopt)
+        if built is None:
+            point, names = point_function(problem)
+            built = (point, names, self._compile(problem, point, N * (d + 1)))
+        point, names, build = built
         t_build = time.perf_counter()
-        nlp, parts, sc, point, names = self.transcribe(problem, states, N, d)
+        functions = build.functions()
+        nlp, parts, sc, point, names = self.transcribe(problem, states, N, d, point=(point, names),
+                                                       functions=functions)
         arrays = nlp.arrays()
         w, g = arrays[0], arrays[4]
         keys = {k.split(".")[-1] for k in ipopt_extra}
@@ -340,8 +379,9 @@ class TransientCollocation:
             def exact_options():
                 nonlocal hess_lag
                 if hess_lag is None:
+                    comp = functions if len(functions) == 3 else None
                     hess_lag = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["P"],
-                                                  parts["Zin"], parts["Win"], point)
+                                                  parts["Zin"], parts["Win"], point, comp)
                 return dict(exact, hess_lag=hess_lag)
         else:
             def exact_options():
@@ -350,6 +390,7 @@ class TransientCollocation:
             "transient_traverse", arrays, parts["J"], problem, first, t_build,
             exact_options() if hess == "exact" else base)
         iterations = int(stats.get("iter_count", -1))
+        solve_cpu = float(stats.get("solve_cpu", 0.0))
         hessian = hess
         timing = {k: float(v) for k, v in stats.items() if k.startswith("t_wall_")}
         if fallback and str(stats.get("return_status")) in FALLBACK_STATUSES:
@@ -364,6 +405,7 @@ class TransientCollocation:
                 "transient_traverse_exact", arrays, parts["J"], problem, rest, t1,
                 exact_options())
             solve_time += b2 + s2
+            solve_cpu += float(stats.get("solve_cpu", 0.0))
             iterations += int(stats.get("iter_count", -1))
             hessian = (f"limited-memory ({self.lbfgs_iterations} iterations, {first_status}), "
                        f"then exact")
@@ -378,10 +420,11 @@ class TransientCollocation:
             iterations=iterations, hessian=hessian,
             obj_scaling=float(base.get("ipopt.obj_scaling_factor", ipopt_extra.get(
                 "obj_scaling_factor", ipopt_extra.get("ipopt.obj_scaling_factor", 1.0)))),
-            build_time=build_time, solve_time=solve_time, intervals=N, degree=d,
+            build_time=build_time, solve_time=solve_time, solve_cpu=solve_cpu, intervals=N,
+            degree=d,
             variables=int(w.shape[0]), constraints=int(g.shape[0]), initial_guess=note,
             model="transient", quadrature=tuple(model_nodes(problem)),
-            objective=float(J_v.ravel()[0]), timing=timing,
+            objective=float(J_v.ravel()[0]), timing=timing, compiled=build.stats,
         )
         return build_transient_result(problem, dict(N=N, degree=d, T=float(T_v.ravel()[0]),
                                                     nodes=Xn_v, colloc=Xc_v, controls=U_v),

@@ -1,0 +1,144 @@
+"""The transient point function and its derivatives compiled to machine code, cached on disk.
+
+CasADi evaluates an SX Function in its virtual machine, one instruction at a time; the same
+Function generated as C and compiled (``gcc -O1``) runs 3-6x faster (measured on the U-turn's
+point function at (4, 2) nodes per panel: the Jacobian 94 -> 15-25 us per point, the Lagrangian
+Hessian of a point 325 -> 60 us). Compiling costs seconds (the Hessian, 120 000 instructions:
+~10-20 s at -O1), so:
+
+* the compiler runs in a separate process (``start``), started before the quasi-steady warm start
+  so that the two overlap;
+* the shared library is cached under ``cache_dir()`` (``$TRACKOPT_CACHE``, default
+  ``~/.cache/trackopt/compiled``) by the SHA-256 of its C source: the same vehicle, soil, terrain
+  and quadrature reuse it without compiling (delete the directory to clear it);
+* without a C compiler (``$CC``, else ``cc`` or ``gcc`` on the PATH), or when it fails, the SX
+  Functions themselves are used (the same values, in the virtual machine): the result never
+  depends on whether the compiler was there, only the time.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+
+#: Compiler flags: -O1 is 1.5-5x faster than -O0 at run time; -O2 compiles longer for little more.
+FLAGS = ("-O1", "-fPIC", "-shared")
+#: Environment variable naming the cache directory.
+CACHE_ENV = "TRACKOPT_CACHE"
+
+
+def cache_dir() -> Path:
+    """The directory of the compiled libraries (``$TRACKOPT_CACHE`` or ~/.cache/trackopt/compiled)."""
+    env = os.environ.get(CACHE_ENV)
+    return Path(env) if env else Path.home() / ".cache" / "trackopt" / "compiled"
+
+
+def compiler() -> str | None:
+    """The C compiler found (``$CC``, ``cc``, ``gcc``), or None."""
+    for c in (os.environ.get("CC"), "cc", "gcc"):
+        if c and shutil.which(c):
+            return shutil.which(c)
+    return None
+
+
+def c_source(functions) -> str:
+    """The C source of the SX ``functions`` (one file, CasADi's code generator)."""
+    cg = ca.CodeGenerator("trackopt_point", {"with_header": False, "verbose": False})
+    for f in functions:
+        cg.add(f)
+    with tempfile.TemporaryDirectory() as tmp:
+        cg.generate(tmp + os.sep)
+        return (Path(tmp) / "trackopt_point.c").read_text()
+
+
+class Compiled:
+    """SX Functions being compiled into one shared library (``start``); ``functions()`` waits
+    for the compiler and returns the compiled Functions (the SX ones when compiling failed or
+    was not possible); ``stats`` says which, and the time."""
+
+    def __init__(self, functions, library: Path | None, process, source: Path | None, t0,
+                 why: str = "no C compiler"):
+        self._sx = list(functions)
+        self._why = why
+        self._library, self._process, self._source, self._t0 = library, process, source, t0
+        self._out = None
+        self.stats: dict = {}
+
+    def discard(self):
+        """Stop a compiler still running (its result is not needed) and remove its files."""
+        if self._process is not None and self._out is None:
+            if self._process.poll() is None:
+                self._process.kill()
+            self._process.communicate()
+            Path(self._process.args[-1]).unlink(missing_ok=True)
+            if self._source is not None:
+                self._source.unlink(missing_ok=True)
+            self._process = None
+            self._library = None
+        self.stats = dict(kind="not needed")
+
+    def functions(self) -> list:
+        if self._out is not None:
+            return self._out
+        t_wait = time.perf_counter()
+        how = f"virtual machine ({self._why})" if self._library is None else "cached"
+        if self._process is not None:
+            err = self._process.communicate()[1]
+            tmp = Path(self._process.args[-1])
+            if self._process.returncode == 0 and tmp.exists():
+                os.replace(tmp, self._library)
+                how = "compiled"
+            else:
+                how = f"virtual machine (the compiler failed: {err.decode(errors='replace')[-200:]})"
+            if self._source is not None:
+                self._source.unlink(missing_ok=True)
+        out = self._sx
+        if how in ("compiled", "cached"):
+            try:
+                out = [ca.external(f.name(), str(self._library)) for f in self._sx]
+            except RuntimeError as exc:   # a corrupt cache entry: the virtual machine
+                how = f"virtual machine (loading failed: {str(exc).splitlines()[-1][:120]})"
+                out = self._sx
+        self._out = out
+        self.stats = dict(kind=how, wait=time.perf_counter() - t_wait,
+                          since_start=time.perf_counter() - self._t0,
+                          library=str(self._library) if self._library else None)
+        return out
+
+
+def start(functions, enabled: bool = True, why: str | None = None) -> Compiled:
+    """Start compiling the SX ``functions`` into one cached shared library (module docstring);
+    returns at once (the compiler runs in its own process). Not ``enabled``: the SX Functions
+    (``why`` says why, in ``stats``)."""
+    t0 = time.perf_counter()
+    cc = compiler() if enabled else None
+    if cc is None:
+        return Compiled(functions, None, None, None, t0,
+                        why or ("no C compiler" if enabled else "not enabled"))
+    src = c_source(functions)
+    key = hashlib.sha256((src + " ".join(FLAGS)).encode()).hexdigest()[:24]
+    d = cache_dir()
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return Compiled(functions, None, None, None, t0)
+    lib = d / f"point_{key}.so"
+    if lib.exists():
+        return Compiled(functions, lib, None, None, t0)
+    fd, cpath = tempfile.mkstemp(suffix=".c", dir=d)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(src)
+    tmp_lib = Path(cpath).with_suffix(".so.tmp")
+    proc = subprocess.Popen([cc, *FLAGS, cpath, "-lm", "-o", str(tmp_lib)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    return Compiled(functions, lib, proc, Path(cpath), t0)
+
+
+__all__ = ["start", "Compiled", "cache_dir", "compiler", "c_source", "FLAGS", "CACHE_ENV"]
