@@ -404,16 +404,33 @@ def test_steady_check_passes_turns_the_soil_can_hold():
     assert c.stats["unholdable"] == 0 and c.stats["converged"] == c.stats["points"]
 
 
-@pytest.mark.slow
 def test_soft_sand_turn_is_infeasible_before_the_transient_nlp():
-    """The shipped soft-sand turn: answered "infeasible" by the steady-turn check (no transient
-    NLP iteration), naming the traction of a track and the time on the quasi-steady optimum."""
+    """The shipped soft-sand turn: answered "infeasible" by the turn envelope before the
+    quasi-steady warm start (no NLP at all), naming the traction of a track, the yaw band, the
+    radius and the room the turn needs, and what is proven."""
     r = trackopt.solve(trackopt.load_problem(PROBLEMS / "transient_turn_soft.toml"))
     assert r.status == "infeasible", r.message
     assert r.stats["iterations"] == 0 and r.stats["return_status"].endswith("steady-turn check)")
-    assert "traction of the" in r.message and "t = " in r.message
-    assert r.stats["steady_check"]["unholdable"] > 0
-    assert r.binding_limit in ("traction_left", "traction_right")
+    assert "warm_start" not in r.stats
+    env = r.stats["turn_envelope"]
+    assert env["limit"] in ("traction_left", "traction_right") and r.binding_limit == env["limit"]
+    assert env["margin"] < -1e-3
+    # the room needed: more than the goal's 10 m north, by far
+    assert env["D_min"][1] > 2 * 10.0
+    assert "traction of the" in r.message and "yaw " in r.message
+    assert "Proven for paths turning the shorter way with steady turns" in r.message
+
+
+@pytest.mark.parametrize("name", ["transient_turn_to_contour", "transient_turn_firm"])
+def test_turn_envelope_claims_nothing_where_the_turn_is_driven(name):
+    """The same turn on Tang's sand and on heavy clay (both solved optimal): the turn envelope
+    proves nothing; a half turn (the U-turn) is not checked."""
+    from trackopt.solvers.transient.turn_envelope import check_turn_envelope
+
+    c = check_turn_envelope(trackopt.load_problem(PROBLEMS / f"{name}.toml"))
+    assert c is not None and c.message is None
+    assert check_turn_envelope(trackopt.load_problem(PROBLEMS / "transient_uturn_20deg.toml")) \
+        is None
 
 
 # ------------------------------------------------------------------------------------------

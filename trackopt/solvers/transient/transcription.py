@@ -22,9 +22,11 @@ the exact slacks S >= P, S >= 0 at every collocation point, integrated with the 
 quadrature; time; weighted. The same small ``time_regularisation`` and ``smoothness`` (on the rim
 accelerations) terms.
 
-Before the NLP, the quasi-steady optimum (``warm_start``) is checked for steady turns the
-transient model cannot hold (``steady_check``): such a problem is answered "infeasible" in
-seconds, with what that check proves.
+Before anything else, a turn on a plane is checked against the tightest steady turns the
+transient model can hold at each heading (``turn_envelope``: no quasi-steady solve needed);
+then the quasi-steady optimum (``warm_start``) is checked for steady turns the transient model
+cannot hold (``steady_check``): such a problem is answered "infeasible" in seconds, with what
+the check proves.
 
 Where the two models differ (measured with ``steady_states``, see tests/test_transient_ocp.py):
 on Tang's sand the steering couples agree within 4 % (flat) and 8 % (fall line of 10 deg) for
@@ -54,6 +56,7 @@ from .mapped import mapped_point, point_jacobian
 from .model import model_nodes, point_function, scales
 from .result import build_transient_result, evaluate_transient
 from .steady_check import check_steady_turns
+from .turn_envelope import check_turn_envelope
 from .warm_start import quasi_steady_warm_start, states_from_quasi_steady
 
 #: IPOPT return statuses after which an L-BFGS solve is restarted with the exact Hessian.
@@ -118,8 +121,9 @@ class TransientCollocation:
       iterations at 50 / 100 intervals with it, 44 / 54 without).
     * ``custom_hessian``: the exact Hessian from per-point second derivatives contracted with the
       multipliers (``hessian.lagrangian_hessian``) instead of CasADi's AD of the MX graph.
-    * ``steady_check``: answer "infeasible" before the NLP when the quasi-steady optimum has turns
-      the transient model cannot hold (``steady_check``).
+    * ``steady_check``: answer "infeasible" before the NLP when the goal cannot be reached with
+      the steady turns the transient model holds (``turn_envelope``, before the warm start) or
+      the quasi-steady optimum has turns it cannot hold (``steady_check``).
     * ``compile``, ``compile_points``: evaluate the point function and its derivatives as
       compiled C (``compiled``: 3-6x faster per point, compiled while the quasi-steady warm start
       runs, cached on disk) when the NLP has at least ``compile_points`` points (N (d + 1)): the
@@ -177,6 +181,11 @@ class TransientCollocation:
         d = self.degree or problem.solver.degree
         qs, check = None, None
         point, names = point_function(problem)
+        envelope = check_turn_envelope(problem) if self.steady_check else None
+        if envelope is not None and envelope.message is not None:
+            result = self._steady_infeasible(problem, envelope, guess.note, N, d, point, names)
+            result.stats["turn_envelope"] = envelope.stats
+            return result
         build = self._compile(problem, point, N * (d + 1))
         if self.warm_start:
             states, note, qs = quasi_steady_warm_start(problem, guess, N, d, self.warm_intervals,
@@ -189,11 +198,13 @@ class TransientCollocation:
             note = guess.note
         if check is not None and check.message is not None:
             build.discard()
-            result = self._steady_infeasible(problem, check, note, N, d)
+            result = self._steady_infeasible(problem, check, note, N, d, point, names)
         else:
             result = self._solve(problem, states, note, N, d, (point, names, build))
         if check is not None:
             result.stats["steady_check"] = check.stats
+        if envelope is not None:
+            result.stats["turn_envelope"] = envelope.stats
         if qs is not None:
             result.stats["warm_start"] = dict(status=qs.status, energy=qs.energy,
                                               duration=qs.duration,
@@ -225,14 +236,15 @@ class TransientCollocation:
         return "limited-memory" if problem.objective.type == "time" else "exact"
 
     # --------------------------------------------------------------------------------------
-    def _steady_infeasible(self, problem, check, note, N, d):
-        """The "infeasible" Result of the steady-turn check: the trajectory is the transient
-        model's steady turns along the quasi-steady optimum (its margins show the broken limit)."""
+    def _steady_infeasible(self, problem, check, note, N, d, point, names):
+        """The "infeasible" Result of a steady-turn check (``steady_check``, ``turn_envelope``):
+        the trajectory is the transient model's steady turns it checked (along the quasi-steady
+        optimum, or the tightest turns the turn envelope allows; their margins show the broken
+        limit)."""
         from ...result import Result
         from .model import STATES
 
         sc = scales(problem)
-        point, names = point_function(problem)
         st = check.states
         X = np.vstack([np.asarray(st[k], float) for k in STATES])
         Z = np.vstack([X[0] / sc.L, X[1] / sc.L, X[2], X[3] / sc.Vs, X[4] / sc.Vs, X[5] / sc.Ws,
