@@ -93,9 +93,9 @@ class TransientCollocation:
 
     ``intervals`` and ``degree`` default to the problem's solver options; ``ipopt`` adds or
     overrides IPOPT options; ``warm_start`` solves the quasi-steady OCP first (on
-    ``warm_intervals`` intervals, default the same N) and starts from it; ``expand`` builds the
-    NLP as one SX graph (4x faster Jacobians but 1.5 GB and 23 s of build at 20 intervals: off;
-    the MX graph maps the one SX point Function over the points).
+    ``warm_intervals`` intervals, default ``warm_intervals_for``) and starts from it; ``expand``
+    builds the NLP as one SX graph (4x faster Jacobians but 1.5 GB and 23 s of build at 20
+    intervals: off; the MX graph maps the one SX point Function over the points).
 
     Tuning (measured defaults):
 
@@ -188,7 +188,8 @@ class TransientCollocation:
             return result
         build = self._compile(problem, point, N * (d + 1))
         if self.warm_start:
-            states, note, qs = quasi_steady_warm_start(problem, guess, N, d, self.warm_intervals,
+            states, note, qs = quasi_steady_warm_start(problem, guess, N, d,
+                                                       self.warm_intervals_for(problem, N),
                                                        self.steady_warm_start)
             if self.steady_check and qs.status == "optimal":
                 check = check_steady_turns(problem, qs)
@@ -228,6 +229,18 @@ class TransientCollocation:
                                     "expand=True" if self.expand else
                                     f"{points} points < compile_points = {self.compile_points}")
         return compiled_mod.start(funcs, enabled=enabled, why=why)
+
+    def warm_intervals_for(self, problem, N) -> int:
+        """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
+        energy and weighted objectives and N / 2 (at least 10) for minimum time. Measured on the
+        U-turn at 100 intervals: the quasi-steady solve takes 413 iterations at N and 184 at
+        N / 2 (5.1 -> 1.2 s CPU) and the transient L-BFGS solve 50 and 55 iterations from them
+        (157 from N / 4); the minimum-time transient optimum is not the quasi-steady one, the
+        coarser start costs it nothing. The energy turns' quasi-steady solves take ~90
+        iterations at N (under 1 s): no gain to be had there."""
+        if self.warm_intervals is not None:
+            return self.warm_intervals
+        return max(N // 2, 10) if problem.objective.type == "time" else N
 
     def hessian_for(self, problem) -> str:
         """IPOPT's Hessian for this problem ("auto": by objective, see the class docstring)."""
