@@ -2,17 +2,18 @@
 
     python benchmarks/bench_transient_ocp.py                 # table 0: the shipped problems
     python benchmarks/bench_transient_ocp.py --tables 0123 [--intervals 50 100] [--quick]
-    python benchmarks/bench_transient_ocp.py --baseline PATH --timeout 300
+    python benchmarks/bench_transient_ocp.py --baseline PATH [PATH ...] --timeout 300
 
 Prints (the machine is shared: compare the ratios, each against a baseline measured in the same
 run):
 
 0. every shipped transient problem (problems/transient_*.toml, at the intervals of the file),
-   solved by ``trackopt.solve`` in a subprocess of this tree and of the baseline tree
-   (``--baseline``, default /work/wt-baseline; each capped at ``--timeout`` s, printed '>300 s'):
-   intervals, iterations, Hessian kind, time per iteration, total time (quasi-steady warm start,
-   steady-turn check, build, IPOPT, result), status, energy or duration, and the ratio of the
-   total time to the baseline's;
+   solved by ``trackopt.solve`` in a subprocess of this tree (twice: with an empty and with the
+   filled cache of compiled point functions) and of each baseline tree (``--baseline``, default
+   main at the start of the round and f4805a4; each capped at ``--timeout`` s): intervals,
+   iterations, Hessian kind, time per iteration, wall and CPU time of the whole solve (the
+   compiler's CPU included), status, energy or duration, and the wall/CPU ratios to each
+   baseline;
 1. quadrature accuracy vs speed: for Gauss nodes per panel (along, across), the largest error of
    the body accelerations (u', v', omega') and of the thrusts over the states of the U-turn's
    optimum against a (24, 6) reference (relative to their largest value), the SX size of the
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import time
 from pathlib import Path
 
@@ -48,21 +50,27 @@ from trackopt.models.transient import OUTPUT_NAMES, transient_outputs_function
 from trackopt.solvers.guess import default_guess
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINE = "/work/wt-baseline"
+#: Baseline trees of table 0: main at the start of this round, and the engine before the engine
+#: issues (f4805a4).
+BASELINES = ["/work/wt-start", "/work/wt-baseline"]
 #: Solves one problem file with the trackopt on PYTHONPATH and prints one JSON line (runs under
 #: the baseline tree as well: only the public API and plain stats keys).
 RUNNER = r"""
-import json, math, sys, time
+import json, math, resource, sys, time
 import trackopt
 print("trackopt from", trackopt.__file__, file=sys.stderr)
 p = trackopt.load_problem(sys.argv[1])
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 r = trackopt.solve(p)
-wall = time.perf_counter() - t0
+wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+ch = resource.getrusage(resource.RUSAGE_CHILDREN)
 s = r.stats
-print(json.dumps(dict(status=r.status, energy=r.energy, duration=r.duration, wall=wall,
+print(json.dumps(dict(status=str(r.status), energy=r.energy, duration=r.duration, wall=wall,
+                      cpu=cpu, child_cpu=ch.ru_utime + ch.ru_stime,
                       iterations=s.get("iterations", 0), hessian=str(s.get("hessian", "-")),
-                      solve_time=s.get("solve_time", 0.0), intervals=s.get("intervals"),
+                      solve_time=s.get("solve_time", 0.0), solve_cpu=s.get("solve_cpu"),
+                      intervals=s.get("intervals"),
+                      compiled=(s.get("compiled") or {}).get("kind", "-"),
                       qs_time=(s.get("warm_start") or {}).get("solve_time"),
                       message=r.message[:160])))
 """
@@ -112,8 +120,9 @@ def _resimulate(r, nodes):
             abs(math.degrees(sim.yaw[-1] - nd["yaw"][-1])))
 
 
-def _run_one(path, pythonpath, timeout):
-    """(dict of the RUNNER's fields, or None when the run timed out or crashed; wall s)."""
+def _run_one(path, pythonpath, timeout, cache=None):
+    """(dict of the RUNNER's fields, or None when the run timed out or crashed; wall s).
+    ``cache``: the compiled-library cache directory of the run (TRACKOPT_CACHE)."""
     import json
     import os
     import subprocess
@@ -122,6 +131,8 @@ def _run_one(path, pythonpath, timeout):
     import tempfile
 
     env = dict(os.environ, PYTHONPATH=str(pythonpath), MPLBACKEND="Agg")
+    if cache is not None:
+        env["TRACKOPT_CACHE"] = str(cache)
     t0 = time.perf_counter()
     try:
         # run outside any tree: "python -c" puts the working directory first on sys.path
@@ -141,47 +152,68 @@ def _hessian_kind(h):
     h = str(h)
     if "then exact" in h:
         return "L-BFGS+exact"
-    return {"limited-memory": "L-BFGS", "exact": "exact"}.get(h, h[:12])
+    return {"limited-memory": "L-BFGS", "exact": "exact", "None": "-"}.get(h, h[:12])
 
 
-def bench_problems(baseline, timeout, only=None):
+def _num(v, fmt):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def bench_problems(baselines, timeout, only=None):
+    """Table 0 (module docstring): this tree with an empty compiled-library cache (cold: pays
+    the compiler) and again with the cache it filled (warm), then each baseline tree."""
+    import tempfile
+
     files = sorted((ROOT / "problems").glob("transient_*.toml"))
     if only:
         files = [f for f in files if any(o in f.stem for o in only)]
-    print(f"\n0. the shipped transient problems, trackopt.solve (this tree vs baseline {baseline}, "
-          f"each capped at {timeout:.0f} s)")
-    print(f"{'problem':>26} {'N':>4} {'iters':>5} {'Hessian':>13} {'s/iter':>7} {'total s':>8} "
-          f"{'status':>10} {'E kJ':>8} {'T s':>7} | {'base s':>8} {'base it':>7} {'base':>10} "
-          f"{'ratio':>6}")
-    for f in files:
-        new, wall_new = _run_one(f, ROOT, timeout)
-        old, wall_old = _run_one(f, baseline, timeout)
-
-        def cells(r, wall):
-            if r is None:
-                return f">{timeout:.0f} s", "-", "timeout"
-            if "wall" not in r:
-                return f"{wall:.1f}", "-", r["status"]
-            return f"{r['wall']:.1f}", str(r["iterations"]), r["status"]
-
-        nt, _, _ = cells(new, wall_new)
-        ot, oit, ost = cells(old, wall_old)
-        if new is not None and "wall" in new:
-            it = int(new["iterations"])
-            per = new["solve_time"] / it if it > 0 else float("nan")
-            ratio = (f"{new['wall'] / old['wall']:.3f}" if old is not None and "wall" in old
-                     else f"<{new['wall'] / timeout:.3f}" if old is None else "-")
-            print(f"{f.stem:>26} {new['intervals']:4d} {it:5d} {_hessian_kind(new['hessian']):>13} "
-                  f"{per:7.3f} {nt:>8} {new['status']:>10} {new['energy'] / 1e3:8.1f} "
-                  f"{new['duration']:7.3f} | {ot:>8} {oit:>7} {ost:>10} {ratio:>6}", flush=True)
-            if new["status"] != "optimal":
-                print(f"{'':>26} {new['message']}")
-        else:
-            print(f"{f.stem:>26} {'-':>4} {'-':>5} {'-':>13} {'-':>7} {nt:>8} "
-                  f"{(new or {}).get('status', 'timeout'):>10} | {ot:>8} {oit:>7} {ost:>10}",
-                  flush=True)
-    print("total = the whole trackopt.solve in a fresh process (warm start, check, build, IPOPT, "
-          "result); ratio = total / the baseline's total ('<x': the baseline hit the cap)")
+    names = {str(b): Path(b).name for b in baselines}
+    print(f"\n0. the shipped transient problems, trackopt.solve in a fresh process (this tree with "
+          f"a cold and a warm compiled-library cache vs {', '.join(map(str, baselines))}; each "
+          f"capped at {timeout:.0f} s)")
+    head = (f"{'problem':>26} {'tree':>11} {'N':>4} {'iters':>5} {'Hessian':>12} {'s/iter':>7} "
+            f"{'wall s':>7} {'CPU s':>6} {'cc CPU':>6} {'status':>10} {'E kJ':>7} {'T s':>7} "
+            + " ".join(f"{'x ' + names[str(b)][:9]:>11}" for b in baselines))
+    print(head)
+    with tempfile.TemporaryDirectory() as cache:
+        for f in files:
+            runs = [("cold", *_run_one(f, ROOT, timeout, cache)),
+                    ("warm", *_run_one(f, ROOT, timeout, cache))]
+            runs += [(names[str(b)], *_run_one(f, b, timeout, cache)) for b in baselines]
+            base = {tag: r for tag, r, _ in runs[2:]}
+            for tag, r, wall in runs:
+                if r is None or "wall" not in r:
+                    st = "timeout" if r is None else r["status"]
+                    wl = f">{timeout:.0f}" if r is None else f"{wall:.1f}"
+                    print(f"{f.stem:>26} {tag:>11} {'-':>4} {'-':>5} {'-':>12} {'-':>7} {wl:>7} "
+                          f"{'-':>6} {'-':>6} {st[:10]:>10}", flush=True)
+                    continue
+                it = int(r["iterations"] or 0)
+                per = r["solve_time"] / it if it > 0 else None
+                cpu = r["cpu"] + r["child_cpu"]
+                ratios = []
+                if tag in ("cold", "warm"):
+                    for b in baselines:
+                        o = base[names[str(b)]]
+                        if o is None:
+                            ratios.append(f"<{r['wall'] / timeout:.2f}")
+                        elif "wall" not in o:
+                            ratios.append("-")
+                        else:
+                            ratios.append(f"{r['wall'] / o['wall']:.2f}/"
+                                          f"{cpu / (o['cpu'] + o['child_cpu']):.2f}")
+                hk = _hessian_kind(r["hessian"])
+                print(f"{f.stem:>26} {tag:>11} {r['intervals'] or 0:4d} {it:5d} {hk:>12} "
+                      f"{_num(per, '.3f'):>7} {r['wall']:7.1f} {cpu:6.1f} {r['child_cpu']:6.1f} "
+                      f"{r['status'][:10]:>10} {_num(r['energy'] / 1e3, '7.1f'):>7} "
+                      f"{_num(r['duration'], '7.3f'):>7} " + " ".join(f"{x:>11}" for x in ratios),
+                      flush=True)
+                if r["status"] != "optimal" and tag == "warm":
+                    print(f"{'':>26} {r['message']}")
+    print("wall = the whole trackopt.solve in a fresh process (turn envelope, warm start, checks, "
+          "compile wait, build, IPOPT, result); CPU = its process CPU + its children's (the C "
+          "compiler: 'cc CPU'); x tree = wall/CPU ratio to that tree's run ('<x': it hit the cap); "
+          "cold = empty compiled-library cache, warm = the cache the cold run filled")
 
 
 def bench_quadrature(quick):
@@ -298,7 +330,8 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true",
                     help="solve only for OCP_NODES, (3, 1) and (10, 3); only the default variant")
     ap.add_argument("--tables", default="0", help="which tables to print, e.g. 013")
-    ap.add_argument("--baseline", default=BASELINE, help="the baseline tree (its PYTHONPATH)")
+    ap.add_argument("--baseline", nargs="+", default=BASELINES,
+                    help="the baseline trees (their PYTHONPATH), each run in table 0")
     ap.add_argument("--timeout", type=float, default=300.0, help="cap of each solve in table 0, s")
     ap.add_argument("--only", nargs="+", help="table 0: only the files whose name contains one")
     args = ap.parse_args(argv)
