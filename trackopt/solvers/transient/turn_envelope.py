@@ -34,10 +34,13 @@ from .steady_check import CHECKED, TOLERANCE, SteadyCheck, _steady
 
 #: Crawl speed of the steady turns, m/s.
 CRAWL_SPEED = 0.25
-#: Heading step, rad (3 degrees).
-STEP = math.radians(3.0)
-#: Radii: from the curvature cap to FAR times the start-goal distance, RADII of them (geometric).
-FAR, RADII = 20.0, 14
+#: Heading step, rad (5 degrees; between two headings the smaller of their bounds is taken).
+STEP = math.radians(5.0)
+#: Radii: from the curvature cap to FAR times the start-goal distance, RADII of them (geometric:
+#: a factor ~1.7 apart on the shipped turns). Measured on the soft-sand turn: 5 deg and 10 radii
+#: prove it (51 m of northing needed) in 0.6 s CPU, 3 deg and 14 radii (60 m) in 1.0 s; the
+#: feasible turns pay 0.45-0.5 s instead of 0.75-0.9 s.
+FAR, RADII = 20.0, 10
 
 
 def _course(p_dot):
