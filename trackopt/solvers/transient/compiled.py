@@ -141,4 +141,35 @@ def start(functions, enabled: bool = True, why: str | None = None) -> Compiled:
     return Compiled(functions, lib, proc, Path(cpath), t0)
 
 
-__all__ = ["start", "Compiled", "cache_dir", "compiler", "c_source", "FLAGS", "CACHE_ENV"]
+class Group:
+    """Several ``Compiled`` libraries compiled side by side (one compiler process each: on two
+    cores the Jacobian's library does not wait behind the Hessian's); ``functions()`` is their
+    functions in order."""
+
+    def __init__(self, parts):
+        self.parts = list(parts)
+        self.stats: dict = {}
+
+    def functions(self) -> list:
+        out = [f for part in self.parts for f in part.functions()]
+        kinds = [part.stats.get("kind") for part in self.parts]
+        self.stats = dict(kind=kinds[0] if len(set(kinds)) == 1 else ", ".join(kinds),
+                          wait=sum(part.stats.get("wait", 0.0) for part in self.parts),
+                          since_start=max(part.stats.get("since_start", 0.0)
+                                          for part in self.parts),
+                          libraries=[part.stats.get("library") for part in self.parts])
+        return out
+
+    def discard(self):
+        for part in self.parts:
+            part.discard()
+        self.stats = dict(kind="not needed")
+
+
+def start_group(groups, enabled: bool = True, why: str | None = None) -> Group:
+    """``start`` for each list of SX Functions in ``groups``, each its own library."""
+    return Group([start(g, enabled, why) for g in groups if g])
+
+
+__all__ = ["start", "start_group", "Compiled", "Group", "cache_dir", "compiler", "c_source",
+           "FLAGS", "CACHE_ENV"]
