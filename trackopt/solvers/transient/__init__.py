@@ -19,6 +19,6 @@ from . import compiled
 from .transcription import TransientCollocation, objective_scaling
 from .warm_start import states_from_quasi_steady, steady_states
 
-__all__ = ["TransientCollocation", "OCP_NODES", "LIMIT_TEXT", "point_function", "limit_terms",
+__all__ = ["compiled", "TransientCollocation", "OCP_NODES", "LIMIT_TEXT", "point_function", "limit_terms",
            "states_from_quasi_steady", "steady_states", "check_steady_turns",
            "evaluate_transient", "build_transient_result", "model_nodes", "objective_scaling"]

@@ -5,7 +5,8 @@ On a plane the transient model's steady turns depend on the heading, the radius 
 (not on the place). At a crawl (``CRAWL_SPEED``) their forces do not depend on the speed (the shear
 displacement is a ratio of velocities) and the load transfer and speed-dependent resistances have
 all but gone: a steady turn broken there is broken at every speed. For headings from the start
-yaw to the goal yaw, turning the shorter way (every ``STEP`` rad), and radii from the curvature cap
+yaw to the goal yaw, turning the shorter way (every ``STEP`` rad; not for a half turn, whose
+directions of travel span 180 degrees), and radii from the curvature cap
 out to ``FAR`` times the start-goal distance, the quasi-equilibria of ``steady_states`` give
 ``R_lb(psi)``: the widest radius at which a steady turn at heading psi breaks a limit of
 ``CHECKED`` (traction, roll-over) by more than ``TOLERANCE`` per weight (converged to 1e-6 g;
@@ -15,11 +16,12 @@ A path that turns the shorter way from the start yaw to the goal yaw, with stead
 at least ``D_min = int R_lb(psi) (dx/dpsi, dy/dpsi) |dpsi|`` (the plane velocity of the turn at
 ``R_lb`` per unit yaw rate: side slip and the projection onto the plane included); whatever
 else it does (wider turns, straights) adds displacement in the directions of travel of those
-headings (of the converged turns wider than ``R_lb`` and of straight driving), a wedge. When the goal minus ``D_min`` lies outside that wedge, no such
-path reaches it: the problem is answered "infeasible" naming the limit, the heading band and the
-room needed, before any NLP. Not covered (said in the message): paths that turn the long way
-round, turn back and forth, or turn faster than the transient model can hold steadily (a
-deceleration lends the thrust of the vehicle's kinetic energy for a while).
+headings (of the converged turns wider than ``R_lb`` and of straight driving), a wedge. When the
+goal minus ``D_min`` lies outside that wedge, no such path reaches it: the problem is answered
+"infeasible" naming the limit, the heading band and the room needed, before any NLP. Not
+covered (said in the message): paths that turn the long way round, turn back and forth, or turn
+faster than the transient model can hold steadily (a deceleration lends the thrust of the
+vehicle's kinetic energy for a while).
 """
 
 from __future__ import annotations
@@ -86,7 +88,6 @@ def check_turn_envelope(problem) -> SteadyCheck | None:
     X = np.vstack([np.asarray(states[k], float) for k in STATES])
     xd, yd, yawd, _, _ = pose_rates(problem.terrain, X[0], X[1], X[2], X[3], X[4], X[5])
     xd, yd, yawd = (np.asarray(a, float) + 0.0 * X[0] for a in (xd, yd, yawd))
-    okm = ok.reshape(K + 1, RADII + 1)
     # R_lb per heading: the widest broken radius (index into radii), -1 where none
     j_lb = np.where(broken.any(axis=1), RADII - 1 - np.argmax(broken[:, ::-1], axis=1), -1)
     stats = dict(headings=K + 1, radii=RADII, crawl=CRAWL_SPEED, tolerance=TOLERANCE,
