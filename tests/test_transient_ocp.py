@@ -419,6 +419,9 @@ def test_soft_sand_turn_is_infeasible_before_the_transient_nlp():
     assert env["D_min"][1] > 2 * 10.0
     assert "traction of the" in r.message and "yaw " in r.message
     assert "Proven for paths turning the shorter way with steady turns" in r.message
+    # its trajectory: converged steady turns only, margins of the model's own size
+    margins = [np.min(v) for k, v in r.trajectory.items() if k.startswith("limit_")]
+    assert margins and all(np.isfinite(margins)) and min(margins) > -0.5
 
 
 @pytest.mark.parametrize("name", ["transient_turn_to_contour", "transient_turn_firm"])

@@ -151,11 +151,15 @@ def check_turn_envelope(problem) -> SteadyCheck | None:
            f"the transient NLP)")
     stats.update(limit=name, margin=float(worst[i_star]), radius=float(radii[j_lb[k_star]]),
                  yaw_band_deg=deg)
-    # the trajectory of the Result: the minimal turn, at R_lb where proven
+    # the trajectory of the Result: the minimal turn, the steady turn at R_lb where one is proven
+    # broken, else straight driving; only converged quasi-equilibria (their margins are the
+    # transient model's own)
     P = np.array(path)
-    sel = np.array([min(k, K) * (RADII + 1) + max(int(j_lb[min(k, K)]), 0) for k in range(K + 1)])
-    tr_states = {k: np.asarray(states[k], float)[sel] for k in STATES}
-    tr_states.update(t=np.array(t_path), x=P[:, 0], y=P[:, 1])
+    sel = np.array([k * (RADII + 1) + (int(j_lb[k]) if j_lb[k] >= 0 else RADII)
+                    for k in range(K + 1)])
+    keep = ok[sel]
+    tr_states = {k: np.asarray(states[k], float)[sel][keep] for k in STATES}
+    tr_states.update(t=np.array(t_path)[keep], x=P[keep, 0], y=P[keep, 1])
     return SteadyCheck(msg, tr_states, stats)
 
 
