@@ -8,7 +8,8 @@ point's own speed and acceleration, and at a crawl (``CRAWL`` V, no acceleration
 load transfer of the turn and the speed-dependent resistances have all but gone, and at a crawl on
 a turn ``WIDER`` times the radius. A point is *unholdable* when all three quasi-equilibria converge
 (residual below 1e-6 g) and break the same limit (traction or roll-over of ``limit_terms``) by more
-than ``TOLERANCE`` per weight. The slip limit is not checked: the quasi-steady optimum of the
+than ``TOLERANCE`` per weight (the crawl and the wider turn are solved only at the points whose own
+steady turn breaks a limit). The slip limit is not checked: the quasi-steady optimum of the
 20-degree U-turn turns at the curvature cap, where the transient model's steady turns break the
 slip limit while the transient NLP finds an optimum (it turns there without being steady).
 
@@ -69,6 +70,25 @@ def _steady(problem, tr, speed, accel, wider=1.0):
     return st, margins, out, nrm < CONVERGED
 
 
+def _subset(problem, tr, mask, speed, accel, wider, like_margins, like_out):
+    """``_steady`` at the samples in ``mask`` only, scattered into full-length arrays (margins
+    +inf, outputs NaN and not converged elsewhere)."""
+    n = mask.size
+    margins = {k: np.full(n, np.inf) for k in like_margins}
+    out = {k: np.full(n, np.nan) for k in like_out}
+    ok = np.zeros(n, bool)
+    idx = np.flatnonzero(mask)
+    if idx.size:
+        sub = {k: np.asarray(tr[k], float)[idx] for k in ("t", "x", "y", "yaw", "curvature")}
+        _, m, o, c = _steady(problem, sub, speed[idx], accel[idx], wider)
+        for k in margins:
+            margins[k][idx] = m[k]
+        for k in out:
+            out[k][idx] = o[k]
+        ok[idx] = c
+    return margins, out, ok
+
+
 def _ratio(problem, out, side, i):
     veh = problem.vehicle
     fmax = float(max_tractive_effort(problem.soil, max(float(out[f"W_{side}"][i]), 0.0),
@@ -83,15 +103,19 @@ def check_steady_turns(problem, qs) -> SteadyCheck:
     V = np.asarray(tr["speed"], float)
     a = np.asarray(tr["accel"], float)
     st, m_own, out, ok_own = _steady(problem, tr, V, a)
-    _, m_crawl, out_c, ok_crawl = _steady(problem, tr, CRAWL * V, 0.0 * a)
-    _, m_wide, out_w, ok_wide = _steady(problem, tr, CRAWL * V, 0.0 * a, WIDER)
+    # the crawl and the wider turn only where the own-speed turn breaks a limit (elsewhere the
+    # point is holdable whatever they say): on a feasible problem that is no point at all
+    cand = ok_own & np.any([m_own[n] < -TOLERANCE for n in CHECKED if n in m_own], axis=0)
+    m_crawl, out_c, ok_crawl = _subset(problem, tr, cand, CRAWL * V, 0.0 * a, 1.0, m_own, out)
+    m_wide, out_w, ok_wide = _subset(problem, tr, cand, CRAWL * V, 0.0 * a, WIDER, m_own, out)
     ok = ok_own & ok_crawl & ok_wide
     broken = {n: ok & (m_own[n] < -TOLERANCE) & (m_crawl[n] < -TOLERANCE)
               & (m_wide[n] < -TOLERANCE) for n in CHECKED if n in m_own}
     bad = np.zeros(V.shape, bool)
     for b in broken.values():
         bad |= b
-    stats = dict(points=int(V.size), converged=int(ok.sum()), unholdable=int(bad.sum()),
+    converged = ok_own & (~cand | (ok_crawl & ok_wide))
+    stats = dict(points=int(V.size), converged=int(converged.sum()), unholdable=int(bad.sum()),
                  crawl=CRAWL, tolerance=TOLERANCE, quadrature=tuple(model_nodes(problem)))
     if not bad.any():
         return SteadyCheck(None, st, stats)
