@@ -345,6 +345,11 @@ def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypat
     fc, = compiled.start([point]).functions()
     again = compiled.start([point])
     assert again.functions() and again.stats["kind"] == "cached"
+    # a cache directory that cannot be written: the virtual machine, saying why
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "file"))
+    (tmp_path / "file").write_text("")
+    ro = compiled.start([point])
+    assert ro.functions() == [point] and ro.stats["kind"].startswith("virtual machine")
     z = np.array([0.1, 0.2, 0.3, 0.5, 0.01, 0.1, 0.55, 0.6])
     for a, b in zip(fc(z, [0.1, -0.2]), point(z, [0.1, -0.2])):
         np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-14)

@@ -132,12 +132,15 @@ def start(functions, enabled: bool = True, why: str | None = None) -> Compiled:
     lib = d / f"point_{key}.so"
     if lib.exists():
         return Compiled(functions, lib, None, None, t0)
-    fd, cpath = tempfile.mkstemp(suffix=".c", dir=d)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(src)
-    tmp_lib = Path(cpath).with_suffix(".so.tmp")
-    proc = subprocess.Popen([cc, *FLAGS, cpath, "-lm", "-o", str(tmp_lib)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        fd, cpath = tempfile.mkstemp(suffix=".c", dir=d)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(src)
+        tmp_lib = Path(cpath).with_suffix(".so.tmp")
+        proc = subprocess.Popen([cc, *FLAGS, cpath, "-lm", "-o", str(tmp_lib)],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    except OSError as exc:   # a read-only cache, a compiler that does not start
+        return Compiled(functions, None, None, None, t0, f"compiler not started: {exc}")
     return Compiled(functions, lib, proc, Path(cpath), t0)
 
 
