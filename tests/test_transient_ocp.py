@@ -330,6 +330,31 @@ def test_lagrangian_hessian_is_casadis_own():
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * np.abs(b).max())
 
 
+def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypatch):
+    """The point function compiled to C (compiled.py) gives the SX Function's values (1e-12),
+    is cached by its source (a second start compiles nothing), and without a compiler the SX
+    Function itself is used, saying why."""
+    from trackopt.solvers.transient import compiled, point_function
+
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    point, _ = point_function(_gentle_problem())
+    off = compiled.start([point], enabled=False, why="test")
+    assert off.functions() == [point] and "test" in off.stats["kind"]
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    fc, = compiled.start([point]).functions()
+    again = compiled.start([point])
+    assert again.functions() and again.stats["kind"] == "cached"
+    # a cache directory that cannot be written: the virtual machine, saying why
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "file"))
+    (tmp_path / "file").write_text("")
+    ro = compiled.start([point])
+    assert ro.functions() == [point] and ro.stats["kind"].startswith("virtual machine")
+    z = np.array([0.1, 0.2, 0.3, 0.5, 0.01, 0.1, 0.55, 0.6])
+    for a, b in zip(fc(z, [0.1, -0.2]), point(z, [0.1, -0.2])):
+        np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-14)
+
+
 def test_transcription_fields_are_validated():
     with pytest.raises(ValueError, match="TransientCollocation.hessian = 'newton'"):
         TransientCollocation(hessian="newton")
@@ -384,16 +409,36 @@ def test_steady_check_passes_turns_the_soil_can_hold():
     assert c.stats["unholdable"] == 0 and c.stats["converged"] == c.stats["points"]
 
 
-@pytest.mark.slow
 def test_soft_sand_turn_is_infeasible_before_the_transient_nlp():
-    """The shipped soft-sand turn: answered "infeasible" by the steady-turn check (no transient
-    NLP iteration), naming the traction of a track and the time on the quasi-steady optimum."""
+    """The shipped soft-sand turn: answered "infeasible" by the turn envelope before the
+    quasi-steady warm start (no NLP at all), naming the traction of a track, the yaw band, the
+    radius and the room the turn needs, and what is proven."""
     r = trackopt.solve(trackopt.load_problem(PROBLEMS / "transient_turn_soft.toml"))
     assert r.status == "infeasible", r.message
     assert r.stats["iterations"] == 0 and r.stats["return_status"].endswith("steady-turn check)")
-    assert "traction of the" in r.message and "t = " in r.message
-    assert r.stats["steady_check"]["unholdable"] > 0
-    assert r.binding_limit in ("traction_left", "traction_right")
+    assert "warm_start" not in r.stats
+    env = r.stats["turn_envelope"]
+    assert env["limit"] in ("traction_left", "traction_right") and r.binding_limit == env["limit"]
+    assert env["margin"] < -1e-3
+    # the room needed: more than the goal's 10 m north, by far
+    assert env["D_min"][1] > 2 * 10.0
+    assert "traction of the" in r.message and "yaw " in r.message
+    assert "Proven for paths turning the shorter way with steady turns" in r.message
+    # its trajectory: converged steady turns only, margins of the model's own size
+    margins = [np.min(v) for k, v in r.trajectory.items() if k.startswith("limit_")]
+    assert margins and all(np.isfinite(margins)) and min(margins) > -0.5
+
+
+@pytest.mark.parametrize("name", ["transient_turn_to_contour", "transient_turn_firm"])
+def test_turn_envelope_claims_nothing_where_the_turn_is_driven(name):
+    """The same turn on Tang's sand and on heavy clay (both solved optimal): the turn envelope
+    proves nothing; a half turn (the U-turn) is not checked."""
+    from trackopt.solvers.transient.turn_envelope import check_turn_envelope
+
+    c = check_turn_envelope(trackopt.load_problem(PROBLEMS / f"{name}.toml"))
+    assert c is not None and c.message is None
+    assert check_turn_envelope(trackopt.load_problem(PROBLEMS / "transient_uturn_20deg.toml")) \
+        is None
 
 
 # ------------------------------------------------------------------------------------------

@@ -22,9 +22,11 @@ the exact slacks S >= P, S >= 0 at every collocation point, integrated with the 
 quadrature; time; weighted. The same small ``time_regularisation`` and ``smoothness`` (on the rim
 accelerations) terms.
 
-Before the NLP, the quasi-steady optimum (``warm_start``) is checked for steady turns the
-transient model cannot hold (``steady_check``): such a problem is answered "infeasible" in
-seconds, with what that check proves.
+Before anything else, a turn on a plane is checked against the tightest steady turns the
+transient model can hold at each heading (``turn_envelope``: no quasi-steady solve needed);
+then the quasi-steady optimum (``warm_start``) is checked for steady turns the transient model
+cannot hold (``steady_check``): such a problem is answered "infeasible" in seconds, with what
+the check proves.
 
 Where the two models differ (measured with ``steady_states``, see tests/test_transient_ocp.py):
 on Tang's sand the steering couples agree within 4 % (flat) and 8 % (fall line of 10 deg) for
@@ -48,11 +50,13 @@ import numpy as np
 from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, add_energy_slacks,
                            add_obstacle_steps, objective_expression, position_box, run_ipopt)
 from ..radau import radau_tables
-from .hessian import lagrangian_hessian
-from .mapped import mapped_point
+from . import compiled as compiled_mod
+from .hessian import lagrangian_hessian, point_hessian
+from .mapped import mapped_point, point_jacobian
 from .model import model_nodes, point_function, scales
 from .result import build_transient_result, evaluate_transient
 from .steady_check import check_steady_turns
+from .turn_envelope import check_turn_envelope
 from .warm_start import quasi_steady_warm_start, states_from_quasi_steady
 
 #: IPOPT return statuses after which an L-BFGS solve is restarted with the exact Hessian.
@@ -89,19 +93,20 @@ class TransientCollocation:
 
     ``intervals`` and ``degree`` default to the problem's solver options; ``ipopt`` adds or
     overrides IPOPT options; ``warm_start`` solves the quasi-steady OCP first (on
-    ``warm_intervals`` intervals, default the same N) and starts from it; ``expand`` builds the
-    NLP as one SX graph (4x faster Jacobians but 1.5 GB and 23 s of build at 20 intervals: off;
-    the MX graph maps the one SX point Function over the points).
+    ``warm_intervals`` intervals, default ``warm_intervals_for``) and starts from it; ``expand``
+    builds the NLP as one SX graph (4x faster Jacobians but 1.5 GB and 23 s of build at 20
+    intervals: off; the MX graph maps the one SX point Function over the points).
 
     Tuning (measured defaults):
 
     * ``hessian``: IPOPT's Hessian, "limited-memory" (L-BFGS), "exact" or "auto": the measured
       choice per problem class, L-BFGS for minimum time, exact for energy and weighted
-      objectives. Minimum time (the U-turn): L-BFGS converges in 48-57 iterations, as many as
-      the exact Hessian, at a quarter of its cost per iteration. Energy: L-BFGS stalls where the
-      optimum brake-steers or turns at the curvature cap (heavy clay: > 1000 iterations; the
-      baseline's 250 L-BFGS iterations before its exact restart were lost), the exact Hessian
-      converges (heavy-clay turn: 208 iterations at 30 intervals, 372 at 60).
+      objectives. Minimum time (the U-turn at 100 intervals): L-BFGS converges in 50-57
+      iterations, the exact Hessian (compiled) in 109, 8 s of IPOPT CPU against L-BFGS's 3-5 s.
+      Energy: L-BFGS stalls where the optimum brake-steers or turns at the curvature cap (heavy
+      clay: > 1000 iterations; the baseline's 250 L-BFGS iterations before its exact restart
+      were lost), the exact Hessian converges (heavy-clay turn at 60 intervals: 344-430
+      iterations, 20 s of IPOPT CPU compiled; Tang's-sand turn: 221, 11 s).
     * ``lbfgs_iterations``: L-BFGS iterations after which a solve that has not converged
       (``FALLBACK_STATUSES``) restarts from the warm start with the exact Hessian for the rest of
       the iteration cap. Measured: the U-turn converges in 48-57 L-BFGS iterations, the
@@ -117,8 +122,15 @@ class TransientCollocation:
       iterations at 50 / 100 intervals with it, 44 / 54 without).
     * ``custom_hessian``: the exact Hessian from per-point second derivatives contracted with the
       multipliers (``hessian.lagrangian_hessian``) instead of CasADi's AD of the MX graph.
-    * ``steady_check``: answer "infeasible" before the NLP when the quasi-steady optimum has turns
-      the transient model cannot hold (``steady_check``).
+    * ``steady_check``: answer "infeasible" before the NLP when the goal cannot be reached with
+      the steady turns the transient model holds (``turn_envelope``, before the warm start) or
+      the quasi-steady optimum has turns it cannot hold (``steady_check``).
+    * ``compile``, ``compile_points``: evaluate the point function and its derivatives as
+      compiled C (``compiled``: 3-6x faster per point, compiled while the quasi-steady warm start
+      runs, cached on disk) when the NLP has at least ``compile_points`` points (N (d + 1)): the
+      compiler's 5-20 s pay on the shipped problems (240-400 points, 50-400 iterations), not on
+      a small NLP that converges in seconds. Without a C compiler, or False, CasADi's virtual
+      machine (the same values).
     """
 
     intervals: int | None = None
@@ -135,16 +147,19 @@ class TransientCollocation:
     steady_warm_start: bool = True
     steady_check: bool = True
     custom_hessian: bool = True
+    compile: bool = True
+    compile_points: int = 200
 
     def __post_init__(self):
         for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5),
-                             ("lbfgs_iterations", 1, 100000), ("map_threads", 1, 64)):
+                             ("lbfgs_iterations", 1, 100000), ("map_threads", 1, 64),
+                             ("compile_points", 0, 10**9)):
             v = getattr(self, name)
             if v is not None and (isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi):
                 raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
                                  f"[{lo}, {hi}]")
         for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
-                     "steady_check", "custom_hessian"):
+                     "steady_check", "custom_hessian", "compile"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"TransientCollocation.{name} must be True or False, got "
                                  f"{getattr(self, name)!r}")
@@ -166,8 +181,16 @@ class TransientCollocation:
         N = self.intervals or problem.solver.intervals
         d = self.degree or problem.solver.degree
         qs, check = None, None
+        point, names = point_function(problem)
+        envelope = check_turn_envelope(problem) if self.steady_check else None
+        if envelope is not None and envelope.message is not None:
+            result = self._steady_infeasible(problem, envelope, guess.note, N, d, point, names)
+            result.stats["turn_envelope"] = envelope.stats
+            return result
+        build = self._compile(problem, point, N * (d + 1))
         if self.warm_start:
-            states, note, qs = quasi_steady_warm_start(problem, guess, N, d, self.warm_intervals,
+            states, note, qs = quasi_steady_warm_start(problem, guess, N, d,
+                                                       self.warm_intervals_for(problem, N),
                                                        self.steady_warm_start)
             if self.steady_check and qs.status == "optimal":
                 check = check_steady_turns(problem, qs)
@@ -176,19 +199,49 @@ class TransientCollocation:
                                               guess.speed, guess.curvature, guess.accel)
             note = guess.note
         if check is not None and check.message is not None:
-            result = self._steady_infeasible(problem, check, note, N, d)
+            build.discard()
+            result = self._steady_infeasible(problem, check, note, N, d, point, names)
         else:
-            result = self._solve(problem, states, note, N, d)
+            result = self._solve(problem, states, note, N, d, (point, names, build))
         if check is not None:
             result.stats["steady_check"] = check.stats
+        if envelope is not None:
+            result.stats["turn_envelope"] = envelope.stats
         if qs is not None:
             result.stats["warm_start"] = dict(status=qs.status, energy=qs.energy,
                                               duration=qs.duration,
                                               iterations=qs.stats.get("iterations"),
                                               solve_time=qs.stats.get("solve_time"),
-                                              build_time=qs.stats.get("build_time"))
+                                              build_time=qs.stats.get("build_time"),
+                                              solve_cpu=qs.stats.get("solve_cpu"))
             result.stats["quasi_steady"] = qs   # drawn beside the transient optimum
         return result
+
+    def _compile(self, problem, point, points):
+        """Start compiling the point function, its Jacobian and (for the exact Hessian) its
+        Hessian (``compiled.start``; the SX Functions when ``compile`` is off or not useful)."""
+        kind = str(dict(self.ipopt).get("hessian_approximation", dict(self.ipopt).get(
+            "ipopt.hessian_approximation", self.hessian_for(problem))))
+        enabled = self.compile and not self.expand and points >= self.compile_points
+        groups = [[point, point_jacobian(point)]]
+        if enabled and kind == "exact" and self.custom_hessian:
+            groups.append([point_hessian(point)])   # its own library, compiled side by side
+        why = None if enabled else ("compile=False" if not self.compile else
+                                    "expand=True" if self.expand else
+                                    f"{points} points < compile_points = {self.compile_points}")
+        return compiled_mod.start_group(groups, enabled=enabled, why=why)
+
+    def warm_intervals_for(self, problem, N) -> int:
+        """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
+        energy and weighted objectives and N / 2 (at least 10) for minimum time. Measured on the
+        U-turn at 100 intervals: the quasi-steady solve takes 413 iterations at N and 184 at
+        N / 2 (5.1 -> 1.2 s CPU) and the transient L-BFGS solve 50 and 55 iterations from them
+        (157 from N / 4); the minimum-time transient optimum is not the quasi-steady one, the
+        coarser start costs it nothing. The energy turns' quasi-steady solves take ~90
+        iterations at N (under 1 s): no gain to be had there."""
+        if self.warm_intervals is not None:
+            return self.warm_intervals
+        return max(N // 2, 10) if problem.objective.type == "time" else N
 
     def hessian_for(self, problem) -> str:
         """IPOPT's Hessian for this problem ("auto": by objective, see the class docstring)."""
@@ -197,14 +250,15 @@ class TransientCollocation:
         return "limited-memory" if problem.objective.type == "time" else "exact"
 
     # --------------------------------------------------------------------------------------
-    def _steady_infeasible(self, problem, check, note, N, d):
-        """The "infeasible" Result of the steady-turn check: the trajectory is the transient
-        model's steady turns along the quasi-steady optimum (its margins show the broken limit)."""
+    def _steady_infeasible(self, problem, check, note, N, d, point, names):
+        """The "infeasible" Result of a steady-turn check (``steady_check``, ``turn_envelope``):
+        the trajectory is the transient model's steady turns it checked (along the quasi-steady
+        optimum, or the tightest turns the turn envelope allows; their margins show the broken
+        limit)."""
         from ...result import Result
         from .model import STATES
 
         sc = scales(problem)
-        point, names = point_function(problem)
         st = check.states
         X = np.vstack([np.asarray(st[k], float) for k in STATES])
         Z = np.vstack([X[0] / sc.L, X[1] / sc.L, X[2], X[3] / sc.Vs, X[4] / sc.Vs, X[5] / sc.Ws,
@@ -218,13 +272,17 @@ class TransientCollocation:
                       binding_limit=check.stats.get("limit"))
 
     # --------------------------------------------------------------------------------------
-    def transcribe(self, problem, states, N, d, sym=ca.MX):
+    def transcribe(self, problem, states, N, d, sym=ca.MX, point=None, functions=None):
         """Build the NLP from a guess ``states`` (dict of arrays over t, SI): returns (nlp
-        builder, symbolic parts, scales, point function, limit names)."""
+        builder, symbolic parts, scales, point function, limit names). ``point``: (point
+        function, limit names) when already built; ``functions``: the point function and its
+        Jacobian as evaluated (``compiled``), default the SX ones."""
         lim, obj = problem.limits, problem.objective
         sc = scales(problem)
         tau, C, D, B, _ = radau_tables(d)
-        point, names = point_function(problem)
+        point, names = point or point_function(problem)
+        fpt, jpt = (functions or [point, None])[:2]
+        jpt = jpt if self.custom_jacobian else None
         T0 = max(float(states["t"][-1]), 1e-3)
         st, gl = problem.start, problem.goal
         xlo, xhi, ylo, yhi = position_box(problem)   # the corridor and the terrain's extent
@@ -253,7 +311,8 @@ class TransientCollocation:
 
         Uc = ca.kron(U, ca.DM.ones(1, d))
         fmap = mapped_point(point, N * d + N, custom_jacobian=self.custom_jacobian,
-                            mode=self.map_mode, threads=self.map_threads)
+                            mode=self.map_mode, threads=self.map_threads, jacobian=jpt,
+                            compiled=fpt)
         Zin, Win = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
         # the NLP is written over a placeholder P of the mapped point outputs (the outer graph
         # that the exact Hessian differentiates on its own, ``hessian``), then P = F(Zin, Win)
@@ -300,7 +359,7 @@ class TransientCollocation:
         nlp.set_initial(U, U0)
         nlp.set_initial(tT, 1.0)
         if S is not None:
-            pv = np.array(point.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
+            pv = np.array(fpt.map(N * d)(Z0c, np.repeat(U0, d, axis=1))[2])
             s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
             nlp.set_initial(S, s0)
         Fw = ca.vertcat(*fmap(Zin, Win))
@@ -312,10 +371,16 @@ class TransientCollocation:
         return nlp, parts, sc, point, names
 
     # --------------------------------------------------------------------------------------
-    def _solve(self, problem, states, note, N, d):
+    def _solve(self, problem, states, note, N, d, built=None):
         ipopt_extra = dict(self.ipopt)
+        if built is None:
+            point, names = point_function(problem)
+            built = (point, names, self._compile(problem, point, N * (d + 1)))
+        point, names, build = built
         t_build = time.perf_counter()
-        nlp, parts, sc, point, names = self.transcribe(problem, states, N, d)
+        functions = build.functions()
+        nlp, parts, sc, point, names = self.transcribe(problem, states, N, d, point=(point, names),
+                                                       functions=functions)
         arrays = nlp.arrays()
         w, g = arrays[0], arrays[4]
         keys = {k.split(".")[-1] for k in ipopt_extra}
@@ -340,8 +405,9 @@ class TransientCollocation:
             def exact_options():
                 nonlocal hess_lag
                 if hess_lag is None:
+                    comp = functions if len(functions) == 3 else None
                     hess_lag = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["P"],
-                                                  parts["Zin"], parts["Win"], point)
+                                                  parts["Zin"], parts["Win"], point, comp)
                 return dict(exact, hess_lag=hess_lag)
         else:
             def exact_options():
@@ -350,6 +416,7 @@ class TransientCollocation:
             "transient_traverse", arrays, parts["J"], problem, first, t_build,
             exact_options() if hess == "exact" else base)
         iterations = int(stats.get("iter_count", -1))
+        solve_cpu = float(stats.get("solve_cpu", 0.0))
         hessian = hess
         timing = {k: float(v) for k, v in stats.items() if k.startswith("t_wall_")}
         if fallback and str(stats.get("return_status")) in FALLBACK_STATUSES:
@@ -364,6 +431,7 @@ class TransientCollocation:
                 "transient_traverse_exact", arrays, parts["J"], problem, rest, t1,
                 exact_options())
             solve_time += b2 + s2
+            solve_cpu += float(stats.get("solve_cpu", 0.0))
             iterations += int(stats.get("iter_count", -1))
             hessian = (f"limited-memory ({self.lbfgs_iterations} iterations, {first_status}), "
                        f"then exact")
@@ -378,10 +446,11 @@ class TransientCollocation:
             iterations=iterations, hessian=hessian,
             obj_scaling=float(base.get("ipopt.obj_scaling_factor", ipopt_extra.get(
                 "obj_scaling_factor", ipopt_extra.get("ipopt.obj_scaling_factor", 1.0)))),
-            build_time=build_time, solve_time=solve_time, intervals=N, degree=d,
+            build_time=build_time, solve_time=solve_time, solve_cpu=solve_cpu, intervals=N,
+            degree=d,
             variables=int(w.shape[0]), constraints=int(g.shape[0]), initial_guess=note,
             model="transient", quadrature=tuple(model_nodes(problem)),
-            objective=float(J_v.ravel()[0]), timing=timing,
+            objective=float(J_v.ravel()[0]), timing=timing, compiled=build.stats,
         )
         return build_transient_result(problem, dict(N=N, degree=d, T=float(T_v.ravel()[0]),
                                                     nodes=Xn_v, colloc=Xc_v, controls=U_v),
