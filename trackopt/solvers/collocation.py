@@ -57,6 +57,7 @@ from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprock
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
+from .pointwise import lagrangian_hessian, mapped_with_jacobian
 from .postprocess import collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
@@ -76,11 +77,16 @@ SLIP_BOUND = 1.0
 #: Symbol type of the NLP on analytic terrain: SX (the mapped point function is inlined, one
 #: expanded graph whose derivatives CasADi builds by coloring) or MX (a call of the mapped SX
 #: function). DEM problems always use MX (see ``_solve``).
-NLP_SYM = ca.SX
+NLP_SYM = ca.MX
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
 SLIP_TRACTION_BOUNDS = True
+#: On analytic terrain with an MX NLP: the exact Hessian from per-point SX Hessians
+#: (``pointwise.lagrangian_hessian``) instead of CasADi's Hessian of the whole graph.
+POINTWISE_HESSIAN = True
+#: The mapped point functions carry their own (mapped SX) Jacobian (``_mapped``).
+CUSTOM_JACOBIAN = True
 
 
 @dataclass(frozen=True)
@@ -263,6 +269,53 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
     f = ca.Function("point", [z, u, sig, *extra], [dz, g, p, r],
                     ["z", "u", "i"] + (list(TERRAIN_INPUTS) if extra else []), ["dz", "g", "p", "r"])
     return f, [n for n, _ in terms]
+
+
+def _stage_function(point, objective, ns):
+    """SX Function of one collocation point with every nonlinearity of the NLP there:
+    (z, u, i, t, s, *terrain) -> (t dz [4], g [m], r [2 or 0], s - p [ns], t rate [1 if ns]),
+    ``point`` the physical point function (``_point_function``), t the interval's scaled duration
+    (the step is h = T0 t / N), s the energy slacks (2 per side, 1 when the sides share power, 0
+    without an energy objective) and rate = ``slack_energy_rate`` of the slacks and powers. The
+    collocation equations and the energy quadrature are then linear in its outputs, which the
+    pointwise Hessian needs (``pointwise.lagrangian_hessian``)."""
+    ins = [ca.SX.sym(point.name_in(k), point.sparsity_in(k)) for k in range(point.n_in())]
+    t = ca.SX.sym("t")
+    sl = ca.SX.sym("s", ns)
+    dz, g, p, r = point.call(ins)
+    outs, names = [t * dz, g, r], ["hdz", "g", "r"]
+    if ns:
+        ptot = p[0] + p[1]
+        outs += [sl - (ptot if ns == 1 else p), t * slack_energy_rate(objective, ca.sum1(sl), ptot)]
+        names += ["sp", "hrate"]
+    return ca.Function("stage", ins[:3] + [t, sl] + ins[3:], outs,
+                       list(point.name_in())[:3] + ["t", "s"] + list(point.name_in())[3:], names)
+
+
+def _node_function(point, with_slip):
+    """SX Function of one interval's start node: (z, u, [i,] *terrain) -> (g, [r]): the limits,
+    and the thrust law where the node carries slip variables (``with_slip``, a power cap);
+    without them the slips are zero (no limit at the node reads them then)."""
+    ins = [ca.SX.sym(point.name_in(k), point.sparsity_in(k)) for k in range(point.n_in())]
+    call = list(ins)
+    if not with_slip:
+        call[2] = ca.DM.zeros(point.sparsity_in(2).shape)
+    _, g, _, r = point.call(call)
+    keep = ins if with_slip else ins[:2] + ins[3:]
+    names = [n for k, n in enumerate(point.name_in()) if with_slip or k != 2]
+    return ca.Function("node", keep, [g, r] if with_slip else [g], names,
+                       ["g", "r"] if with_slip else ["g"])
+
+
+def _outputs(res):
+    """A Function call's outputs as a list (one output comes back bare)."""
+    return list(res) if isinstance(res, (list, tuple)) else [res]
+
+
+def _mapped(fn, n):
+    """``fn`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
+    Jacobian, mapped (``pointwise.mapped_with_jacobian``), when ``CUSTOM_JACOBIAN``."""
+    return mapped_with_jacobian(fn, n) if CUSTOM_JACOBIAN else fn.map(n)
 
 
 def traction_slip(problem) -> float:
@@ -495,10 +548,12 @@ def position_box(problem):
     return tuple(float(v) for v in box)
 
 
-def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
+def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales).
     ``margin`` (per weight, >= 0) is kept on every limit at every point but the start node
-    (mesh-refinement solves use it, see ``Collocation.solve``)."""
+    (mesh-refinement solves use it, see ``Collocation.solve``). ``pointwise`` (MX, analytic
+    terrain): the outer graph is written on placeholders of the point outputs, kept in
+    ``parts`` ("J_p", "g_p", "maps") for ``pointwise.lagrangian_hessian``."""
     veh, lim, obj = problem.vehicle, problem.limits, problem.objective
     Vs = lim.speed_cap(veh)
     kc, ac = lim.curvature_cap(veh), lim.max_accel
@@ -540,37 +595,53 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     T = T0 * tT
 
     Uc = ca.kron(U, ca.DM.ones(1, d))          # each interval's control at its d points
+    tc = ca.kron(tTk, ca.DM.ones(1, d)) if STAGEWISE_TIME else ca.repmat(tT, 1, N * d)
     # thrust-law slips: variables where a power is needed (every collocation point; the start
-    # nodes too when a power cap is in force), zeros elsewhere (no output there depends on them).
-    # Where they are variables, the traction limits are bounds on them (``traction_slip``),
-    # except in a solve that keeps a margin on every limit (refinement), which keeps the rows
+    # nodes too when a power cap is in force); the node function has no slip input elsewhere
+    # (no limit there depends on them). Where they are variables, the traction limits are
+    # bounds on them (``traction_slip``), except in a solve that keeps a margin on every limit
+    # (refinement), which keeps the rows
     bounds = implicit and SLIP_TRACTION_BOUNDS and margin == 0.0
     ib = traction_slip(problem) if bounds else SLIP_BOUND
-    groups = []      # (states, controls, slips, control-interval map, slip variable or None)
     point_c, _ = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
+    ns = 0 if obj.type not in ("energy", "weighted") else (1 if obj.power_sharing else 2)
+    stage_c = _stage_function(point_c, obj, ns)
     Ic = nlp.variable(2, N * d, -ib, ib) if implicit else ca.DM.zeros(0, N * d)
-    groups.append((point_c, Xc, Uc, Ic))
-    # and at each interval's start node with that interval's control
+    S = nlp.variable(ns, N * d, 0.0, np.inf) if ns else None
     if power_at_nodes:
-        point_n = point_c
+        node = _node_function(point_c, with_slip=True)
         In = nlp.variable(2, N, -ib, ib)
+        node_in = [Xn[:, :N], U, In]
     else:
-        point_n, _ = _point_function(problem, implicit_slip=implicit, traction_rows=True)
-        In = ca.DM.zeros(2 if implicit else 0, N)
-    groups.append((point_n, Xn[:, :N], U, In))
-    outs = []
-    for fn, Zg, Ug, Ig in groups:
-        n = Zg.shape[1]
-        outs.append(fn.map(n)(Zg, Ug, Ig, *_terrain_inputs(problem.terrain, Zg)))
-    dz_c, g_c, p_c, r_c = outs[0]
-    add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
+        node = _node_function(_point_function(problem, implicit_slip=implicit,
+                                              traction_rows=True)[0], with_slip=False)
+        In = None
+        node_in = [Xn[:, :N], U]
+    stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
+    maps = []           # (point function, stacked inputs, placeholder) of a pointwise Hessian
+    if pointwise:
+        # placeholders for the mapped point outputs: the outer graph is linear in them
+        # (``pointwise.lagrangian_hessian``); replaced by the maps below
+        outs = []
+        for fn, ins in ((stage_c, stage_in), (node, node_in)):
+            n = ins[0].shape[1]
+            P = ca.MX.sym(f"P_{fn.name()}", sum(fn.size1_out(k) for k in range(fn.n_out())), n)
+            maps.append((fn, ca.vertcat(*ins), P))
+            outs.append(ca.vertsplit(P, np.cumsum([0] + [fn.size1_out(k)
+                                                         for k in range(fn.n_out())]).tolist()))
+    else:
+        outs = [_outputs(fn.map(ins[0].shape[1])(*ins, *_terrain_inputs(problem.terrain, ins[0])))
+                for fn, ins in ((stage_c, stage_in), (node, node_in))]
+    hdz_c, g_c, r_c = outs[0][:3]
+    # the dynamics: h dz = (T0 / N) (tT dz), the point function gives tT dz
+    add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d)
     if implicit:         # the thrust law at every point that carries slip variables
         nlp.subject_to(r_c)
         if power_at_nodes:
-            nlp.subject_to(outs[1][3])
+            nlp.subject_to(outs[1][1])
     # every limit at every point (``margin`` kept at all but the start node)
     nlp.subject_to(g_c, float(margin), np.inf)
-    g_n = outs[1][1]
+    g_n = outs[1][0]
     if margin > 0.0:
         lb = np.full(g_n.shape, float(margin))
         lb[:, 0] = 0.0      # the start node: the given state may sit on a limit
@@ -586,10 +657,26 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
         nlp.subject_to((dx * dx + dy * dy) / (o.radius / LENGTH_SCALE) ** 2,
                        (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
     add_obstacle_steps(nlp, lim, Xn, N, LENGTH_SCALE)
-    S, energy_s = add_energy_slacks(nlp, obj, p_c, B, N, d, h, Vs / LENGTH_SCALE, sym)
+    if ns:
+        # the slacks S >= P (per side, or of P_left + P_right when the sides share power), and
+        # the energy by the collocation quadrature of tT * rate (``_stage_function``)
+        nlp.subject_to(outs[0][3], 0.0, np.inf)
+        Bw = ca.DM(np.kron(np.ones(N), B[1:]))
+        energy_s = (T0 / N) * ca.mtimes(outs[0][4], Bw) * (Vs / LENGTH_SCALE)
+    else:
+        energy_s = sym(0)
     smooth = rate_regularisation(problem.solver.rate_regularisation, U, Xn[3, :], N)
     energy_scale = veh.weight * LENGTH_SCALE
     J = objective_expression(problem, energy_s, tT, T, energy_scale) + smooth
+    if pointwise:
+        real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1])(*ca.vertsplit(Xin, np.cumsum(
+            [0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
+            for fn, Xin, _ in maps]
+        J_p, g_p = J, ca.vertcat(*nlp.g)
+        P_all = [P for _, _, P in maps]
+        sub = ca.substitute([J, energy_s, *nlp.g], P_all, real)
+        J, energy_s = sub[0], sub[1]
+        nlp.g = list(sub[2:])
 
     # initial guess on the grid
     tgrid = (np.arange(N)[:, None] + tau[None, 1:]).ravel() / N
@@ -620,6 +707,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
         s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
         nlp.set_initial(S, s0)
     parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J)
+    if pointwise:
+        parts.update(J_p=J_p, g_p=g_p, maps=maps)
     scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
     return nlp, parts, scales
 
@@ -628,12 +717,17 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
     t_build = time.perf_counter()
     # on a DEM the B-spline is a call node that an SX graph would copy (with its derivatives)
     # into every point: there the NLP stays MX, the mapped point function one call
-    sym = ca.MX if _external_terrain(problem.terrain) else NLP_SYM
-    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin)
+    dem = _external_terrain(problem.terrain)
+    sym = ca.MX if dem else NLP_SYM
+    pointwise = sym is ca.MX and not dem and POINTWISE_HESSIAN
+    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
     arrays = nlp.arrays()
     w, g = arrays[0], arrays[4]
+    base = {}
+    if pointwise:
+        base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
-                                                    ipopt_extra, t_build)
+                                                    ipopt_extra, t_build, base)
     ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"],
                                  parts["energy_s"]])
     Xn_v, Xc_v, U_v, T_v, J_v, E_v = (np.array(a) for a in ev(wopt))

@@ -1,0 +1,128 @@
+"""The exact Hessian of an NLP's Lagrangian whose every nonlinearity sits in point functions.
+
+The quasi-steady traverse NLP is an outer graph Phi(w, P_1, ..., P_m) (collocation equations,
+slack rows, quadrature, regularisation: linear in the point outputs P_k, at most quadratic in
+w) over the outputs P_k = F_k(A_k w) of a few point functions F_k, each mapped over its points,
+A_k the constant selection of each point's inputs from the NLP variables w. Then, with the
+multipliers (lam_f, lam_g) and mu_k = dPhi/dP_k (constant in w, since Phi is linear in P_k),
+
+    d2L/dw2 = d2Phi/dw2 + sum_k A_k' blockdiag_i( d2(mu_k,i' F_k)/dx2 (x_i) ) A_k,
+
+so each point function is differentiated twice once, as one small SX Function of one point
+(common subexpressions shared), mapped over its points: the build does not differentiate the
+whole expanded graph and the evaluation is one mapped call per point function. Exact (the same
+Hessian CasADi builds), checked in tests/test_engine.py.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+def point_hessian(point):
+    """SX Function (x, mu) -> d2(mu' F(x)) / dx2 of one point, x all inputs of ``point`` stacked
+    (column vectors), F all its outputs stacked."""
+    ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
+    x = ca.vertcat(*[ca.vec(v) for v in ins])
+    F = ca.vertcat(*[ca.vec(o) for o in point.call(ins)])
+    mu = ca.SX.sym("mu", F.shape[0])
+    H, _ = ca.hessian(ca.dot(mu, F), x)
+    return ca.Function(f"hess_{point.name()}", [x, mu], [H], ["x", "mu"], ["hess"], {"cse": True})
+
+
+def mapped_with_jacobian(point, n):
+    """``point`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own
+    SX Jacobian (all outputs w.r.t. all inputs, one sweep, common subexpressions shared),
+    mapped and laid out block-diagonally: CasADi's default Jacobian of a map sweeps the whole
+    map forward once per colour of the NLP's Jacobian."""
+    ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
+    outs = point.call(ins)
+    jall = ca.jacobian(ca.vertcat(*[ca.vec(o) for o in outs]), ca.vertcat(*[ca.vec(i) for i in ins]))
+    exprs, names, r0 = [], [], 0
+    for o, on in zip(outs, point.name_out()):
+        c0 = 0
+        for i, iname in zip(ins, point.name_in()):
+            names.append(f"jac_{on}_{iname}")
+            exprs.append(jall[r0:r0 + o.numel(), c0:c0 + i.numel()])
+            c0 += i.numel()
+        r0 += o.numel()
+    jp = ca.Function(f"jac_{point.name()}", ins, exprs, list(point.name_in()), names,
+                     {"cse": True})
+    fmap, jmap = point.map(n), jp.map(n)
+    Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), n) for i in range(point.n_in())]
+    Outs = [ca.MX.sym(f"out_{point.name_out(k)}", point.size1_out(k), n)
+            for k in range(point.n_out())]
+    jacs = []
+    for k, blk in enumerate(jmap.call(Ins)):
+        sp = jp.sparsity_out(k)
+        sp_all = ca.diagcat(*[sp] * n)
+        jacs.append(ca.MX(sp_all, ca.vec(blk.nz[:])) if sp.nnz() else ca.MX(sp_all.size1(),
+                                                                            sp_all.size2()))
+    jf = ca.Function(f"jac_{point.name()}_map{n}", Ins + Outs, jacs,
+                     list(point.name_in()) + [f"out_{m}" for m in point.name_out()], names)
+    return ca.Function(f"{point.name()}_map{n}", Ins, fmap.call(Ins), list(point.name_in()),
+                       list(point.name_out()), {"custom_jacobian": jf, "jac_penalty": 0})
+
+
+def _selection(Xin, w):
+    """(rows, cols) of the constant 0/1 selection A with vec(Xin) = A w (each point input one
+    variable of w); raises if Xin is not such a selection."""
+    A = ca.evalf(ca.substitute(ca.jacobian(ca.vec(Xin), w), w, ca.DM.zeros(w.shape)))
+    A = ca.DM(A)
+    sp = A.sparsity()
+    rows, cols = np.array(sp.get_triplet()[0]), np.array(sp.get_triplet()[1])
+    if len(rows) != Xin.numel() or not np.allclose(np.array(A.nonzeros()), 1.0) or \
+            len(set(rows.tolist())) != len(rows):
+        raise ValueError("point inputs must each be one NLP variable")
+    sel = np.empty(Xin.numel(), dtype=int)
+    sel[rows] = cols
+    return sel
+
+
+def lagrangian_hessian(w, f, g, maps):
+    """``nlpsol``'s ``hess_lag`` Function (x, p, lam_f, lam_g) -> upper triangle of d2L/dx2 for
+    min f s.t. g, where f and g are MX expressions of w and of placeholders P_k; ``maps`` is a
+    list of (point Function, Xin, P): Xin the stacked inputs of the point at every column (MX,
+    each entry one variable of w), P the placeholder (outputs stacked x points) that f and g
+    use in place of the point's outputs there."""
+    nw = w.shape[0]
+    lam_f = ca.MX.sym("lam_f")
+    lam_g = ca.MX.sym("lam_g", g.shape[0])
+    vP = ca.vertcat(*[ca.vec(P) for _, _, P in maps])
+    phi = lam_f * f + ca.dot(lam_g, g)
+    grad_P = ca.gradient(phi, vP)
+    if ca.jacobian(grad_P, ca.vertcat(w, vP)).nnz():
+        raise ValueError("the outer graph must be linear in the point outputs")
+    Hww = ca.triu(ca.hessian(phi, w)[0])     # the outer graph's own (quadratic) part
+    # the pointwise part sum_k A_k' blockdiag(H_k,i) A_k, assembled on nonzero indices: entry
+    # (r, c) of block i lands on (sel_i[r], sel_i[c]) of the NLP's Hessian
+    rows, cols, vals = [], [], []
+    off = 0
+    for point, Xin, P in maps:
+        ny, n = P.shape
+        mu = ca.reshape(grad_P[off:off + ny * n], ny, n)
+        off += ny * n
+        hp = point_hessian(point)
+        sel = _selection(Xin, w).reshape(n, hp.size1_in(0))      # point-major, like vec(Xin)
+        br, bc = (np.array(v, dtype=int) for v in hp.sparsity_out(0).get_triplet())
+        Hmap = hp.map(n)(Xin, mu)          # the blocks side by side: nonzeros block by block
+        r, c = sel[:, br].ravel(), sel[:, bc].ravel()
+        keep = np.flatnonzero(r <= c)
+        rows.append(r[keep])
+        cols.append(c[keep])
+        vals.append(Hmap.nz[keep.tolist()])
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    sp = ca.Sparsity.triplet(nw, nw, rows.tolist(), cols.tolist())
+    # entries on one nonzero (a variable shared by several points) add up: a 0/1 matrix
+    keys = cols * nw + rows                               # column-major, the nonzero order
+    uniq, where = np.unique(keys, return_inverse=True)
+    assert len(uniq) == sp.nnz()
+    M = ca.DM(ca.Sparsity.triplet(sp.nnz(), len(keys), where.tolist(), list(range(len(keys)))), 1.0)
+    H = Hww + ca.MX(sp, ca.mtimes(M, ca.vertcat(*vals)))
+    sigma_p = ca.MX.sym("p", 0, 1)
+    return ca.Function("nlp_hess_l", [w, sigma_p, lam_f, lam_g], [H],
+                       ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+
+
+__all__ = ["lagrangian_hessian", "mapped_with_jacobian", "point_hessian"]
