@@ -87,6 +87,10 @@ SLIP_TRACTION_BOUNDS = True
 POINTWISE_HESSIAN = True
 #: The mapped point functions carry their own (mapped SX) Jacobian (``_mapped``).
 CUSTOM_JACOBIAN = True
+#: The control-rate regularisation's weight is relative to the objective at the initial guess
+#: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
+#: large one.
+REGULARISATION_RELATIVE = True
 
 
 @dataclass(frozen=True)
@@ -394,6 +398,10 @@ class _NLP:
         self.lbg.append(np.broadcast_to(lb, n))
         self.ubg.append(np.broadcast_to(ub, n))
 
+    def w(self):
+        """All variables, stacked (the order of ``arrays``)."""
+        return ca.vertcat(*self.x)
+
     def arrays(self):
         return (ca.vertcat(*self.x), np.concatenate(self.lbx), np.concatenate(self.ubx),
                 np.concatenate(self.x0), ca.vertcat(*self.g), np.concatenate(self.lbg),
@@ -528,7 +536,15 @@ def rate_regularisation(weight, U, Vn, N):
     Cost, measured at 80 intervals: the chatter-free switchback needs 0.6 % more energy than the
     chattering one at the default weight 1e-9 (15.94 against 15.84 MJ; 0.9 % at 1e-8). At 1e-8 a
     Jacksboro route of the dem_route example (benchmark pair 5) stopped at 600 iterations; at 1e-9
-    and at 0 it converged in 41 and 40."""
+    and at 0 it converged in 41 and 40.
+
+    ``transcribe`` passes ``weight`` = ``solver.rate_regularisation`` times |objective at the
+    initial guess| (``REGULARISATION_RELATIVE``): the objective is energy per G * 100 m, so an
+    absolute weight is a hundred times dearer, relative to the energy, on a 50 kJ U-turn than on
+    a 16 MJ climb. Measured on the 20-degree U-turn (60 intervals): with the absolute weight its
+    bang-bang optimum (49.5 kJ, the energy of the f4805a4 engine) paid 45 kJ of regularisation, and
+    the solve settled at 60 kJ; with the relative weight at 51.4 kJ (the switchback, whose guess
+    objective is 0.5, keeps at most 3 alternations)."""
     if weight == 0.0:
         return 0.0
     dk = U[0, 1:] - U[0, :-1]
@@ -665,9 +681,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         energy_s = (T0 / N) * ca.mtimes(outs[0][4], Bw) * (Vs / LENGTH_SCALE)
     else:
         energy_s = sym(0)
-    smooth = rate_regularisation(problem.solver.rate_regularisation, U, Xn[3, :], N)
     energy_scale = veh.weight * LENGTH_SCALE
-    J = objective_expression(problem, energy_s, tT, T, energy_scale) + smooth
+    J = objective_expression(problem, energy_s, tT, T, energy_scale)
     if pointwise:
         real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1])(*ca.vertsplit(Xin, np.cumsum(
             [0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
@@ -706,7 +721,14 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
                                        *_terrain_inputs(problem.terrain, Z0c, numeric=True))[2])
         s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
         nlp.set_initial(S, s0)
-    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J)
+    # the control-rate regularisation, relative to the objective at the initial guess
+    J0 = float(ca.Function("J0", [nlp.w()], [J])(np.concatenate(nlp.x0)))
+    scale = abs(J0) if REGULARISATION_RELATIVE and math.isfinite(J0) and J0 != 0.0 else 1.0
+    smooth = rate_regularisation(problem.solver.rate_regularisation * scale, U, Xn[3, :], N)
+    J = J + smooth
+    if pointwise:
+        J_p = J_p + smooth
+    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, regularisation_scale=scale)
     if pointwise:
         parts.update(J_p=J_p, g_p=g_p, maps=maps)
     scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
