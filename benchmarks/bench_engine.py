@@ -49,8 +49,10 @@ s = r.stats
 hist = s.get("refinements") or []
 it = sum(h.get("iterations") or 0 for h in hist) if hist else s.get("iterations", 0)
 build = s.get("build_time", 0.0)
+solve_cpu = sum(h.get("solve_cpu") or 0.0 for h in hist) if hist else s.get("solve_cpu")
 print("RESULT " + json.dumps(dict(status=r.status, iterations=int(it or 0), build=float(build),
       solve=float(s.get("solve_time", 0.0)), cpu=float(cpu), wall=float(wall),
+      solve_cpu=None if solve_cpu is None else float(solve_cpu),
       energy=float(r.energy), duration=float(r.duration), intervals=int(s.get("intervals", 0)),
       attempts=len(hist) or 1)))
 """
@@ -103,34 +105,53 @@ def run_case(pkg_root: Path, name: str, n: int, timeout: float) -> dict:
 
 def _fmt(r: dict) -> str:
     if "iterations" not in r:
-        return f"{r['status'][:10]:>10} {'':>5} {'':>7} {'':>6} {'':>7} {'':>9}"
+        return f"{r['status'][:10]:>10} {'':>5} {'':>7} {'':>6} {'':>7} {'':>7} {'':>9}"
     it = r["iterations"]
-    ms = 1000.0 * r["solve"] / it if it else float("nan")
+    # CPU of the solve where the engine reports it (else the whole process's CPU, marked *)
+    cpu = r.get("solve_cpu")
+    mark = " "
+    if cpu is None:
+        cpu, mark = r["cpu"], "*"
+    ms = 1000.0 * cpu / it if it else float("nan")
     e = r["energy"] / 1e6 if r["energy"] == r["energy"] else float("nan")
     return (f"{r['status'][:10]:>10} {it:>5d} {ms:>7.1f} {r['build']:>6.2f} {r['solve']:>7.2f} "
-            f"{e:>9.4f}")
+            f"{cpu:>6.2f}{mark} {e:>9.4f}")
 
 
-HEADER = (f"{'case':<28} {'N':>4} | {'status':>10} {'iter':>5} {'ms/it':>7} {'build':>6} "
-          f"{'solve':>7} {'E [MJ]':>9} | {'status':>10} {'iter':>5} {'ms/it':>7} {'build':>6} "
-          f"{'solve':>7} {'E [MJ]':>9} | {'speed-up':>8} {'dE %':>7}")
+HEADER = (f"{'case':<24} {'N':>4} {'engine':>8} | {'status':>10} {'iter':>5} {'ms/it':>7} "
+          f"{'build':>6} {'solve':>7} {'cpu':>7} {'E [MJ]':>9} | {'cpu x':>6} {'wall x':>6} "
+          f"{'dE %':>7}")
 
 
-def row(name, n, new, base) -> str:
-    ratio, de = "", ""
-    if "solve" in new and "solve" in base and new["solve"] > 0:
-        ratio = f"{base['solve'] / new['solve']:.1f}x"
-    elif "solve" in new and base.get("status") == "timeout":
-        ratio = "> timeout"
-    if "energy" in new and "energy" in base and base["energy"] and base["energy"] == base["energy"]:
-        de = f"{100.0 * (new['energy'] - base['energy']) / abs(base['energy']):+.2f}"
-    return f"{name:<28} {n if n else '-':>4} | {_fmt(new)} | {_fmt(base)} | {ratio:>8} {de:>7}"
+def _ratio(a, b, key):
+    va = a.get("solve_cpu") if key == "cpu" else a.get("solve")
+    vb = b.get("solve_cpu") if key == "cpu" else b.get("solve")
+    if key == "cpu" and vb is None and "cpu" in b:
+        vb = b["cpu"]
+    if va and vb:
+        return f"{vb / va:.1f}x"
+    if va and b.get("status") == "timeout":
+        return "> t/o"
+    return ""
+
+
+def row(name, n, label, res, new) -> str:
+    """One engine's line of a case; the ratios are that engine's time / the new engine's."""
+    cx = wx = de = ""
+    if res is not new:
+        cx, wx = _ratio(new, res, "cpu"), _ratio(new, res, "wall")
+        if "energy" in new and "energy" in res and res["energy"] == res["energy"] and res["energy"]:
+            de = f"{100.0 * (new['energy'] - res['energy']) / abs(res['energy']):+.2f}"
+    return (f"{name:<24} {n if n else '-':>4} {label:>8} | {_fmt(res)} | {cx:>6} {wx:>6} "
+            f"{de:>7}")
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--baseline", help="checkout of the baseline engine (default: a git worktree "
                     f"of {BASELINE_COMMIT})")
+    ap.add_argument("--start", help="a second reference checkout (e.g. the start of a round of "
+                    "work), measured in the same run")
     ap.add_argument("--no-baseline", action="store_true", help="measure this checkout only")
     ap.add_argument("--dem", action="store_true", help="also the shipped Jacksboro routes (minutes)")
     ap.add_argument("--only", nargs="*", help="cases as name or name:intervals")
@@ -149,22 +170,31 @@ def main(argv=None):
         if a.dem:
             cases += [(name, 0) for name in dem_problems()]
     base_root = None if a.no_baseline else ensure_baseline(a.baseline)
-    lines = [f"# bench_engine {time.strftime('%Y-%m-%d %H:%M')}  new: {ROOT}  baseline: "
-             f"{base_root or '-'}  (N '-': the problem's own intervals)", HEADER]
+    refs = [("base", base_root)] if base_root else []
+    if a.start:
+        refs.append(("start", Path(a.start)))
+    lines = [f"# bench_engine {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}  new: {ROOT}  "
+             + "  ".join(f"{k}: {v}" for k, v in refs)
+             + f"  load average {os.getloadavg()[0]:.2f}  (N '-': the problem's own intervals; "
+               "ratios: reference time / new time)", HEADER]
     print("\n".join(lines), flush=True)
-    speedups = []
+    ratios = {k: [] for k, _ in refs}
     for name, n in cases:
         new = run_case(ROOT, name, n, a.timeout)
-        base = run_case(base_root, name, n, a.timeout) if base_root else {"status": "-"}
-        line = row(name, n, new, base)
-        lines.append(line)
-        print(line, flush=True)
-        if "solve" in new and "solve" in base and new["solve"] > 0:
-            speedups.append(base["solve"] / new["solve"])
-    if speedups:
-        lines.append(f"# median speed-up (baseline solve / new solve) over {len(speedups)} cases: "
-                     f"{statistics.median(speedups):.1f}x")
-        print(lines[-1])
+        lines.append(row(name, n, "new", new, new))
+        print(lines[-1], flush=True)
+        for label, root in refs:
+            res = run_case(root, name, n, a.timeout)
+            lines.append(row(name, n, label, res, new))
+            print(lines[-1], flush=True)
+            if "solve" in new and "solve" in res and new["solve"] > 0:
+                ratios[label].append(res["solve"] / new["solve"])
+    for label, rs in ratios.items():
+        if rs:
+            lines.append(f"# median wall speed-up ({label} solve / new solve) over {len(rs)} cases: "
+                         f"{statistics.median(rs):.1f}x")
+            print(lines[-1])
+    lines.append(f"# load average at the end {os.getloadavg()[0]:.2f}")
     if a.out:
         Path(a.out).write_text("\n".join(lines) + "\n")
 
