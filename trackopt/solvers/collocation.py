@@ -104,8 +104,9 @@ class Collocation:
     def solve(self, problem, guess):
         """Transcribe and solve; returns a ``trackopt.Result``.
 
-        Restart: a solve that stops at ``max_iter`` is restarted from its last iterate on the
-        same grid (``problem.solver.restart`` times at most) with the warm settings below.
+        Restart: a solve that stops at ``max_iter`` is restarted on the same NLP from its last
+        iterate, variables and multipliers (IPOPT's warm start, ``RESTART_OPTIONS``),
+        ``problem.solver.restart`` times at most.
 
         Mesh refinement: when IPOPT converges but the re-check on the 5x finer grid finds a limit
         broken between the collocation points (terrain that changes faster than the grid, e.g.
@@ -127,13 +128,16 @@ class Collocation:
             # IPOPT can cycle at a fixed barrier parameter near the optimum when a limit binds
             # along a stretch (Jacksboro benchmark pair 9: 600 iterations at mu = 2e-6, the
             # objective steady to 1e-4, the constraint violation swinging between 1e-9 and 4e-2);
-            # a fresh IPOPT from the last iterate, with the refinement's settings, converged there
-            # in 35 iterations where no start had converged before
+            # a fresh IPOPT from the last iterate converges. The same NLP (same guess, hence the
+            # same scaling) from the last iterate's variables AND multipliers (``RESTART_OPTIONS``):
+            # measured on the U-turn (60 intervals), the restart took 51 iterations where a
+            # restart from the re-sampled trajectory with a margin on every limit took 550
             history.append(_attempt(result, N, then="restarted"))
             restarts += 1
             progress.current().stage("restart", f"from the last iterate, {N} intervals")
-            result = _solve(problem, _guess_from_result(result), N, d,
-                            {**WARM_OPTIONS, **dict(self.ipopt)}, margin=REFINE_MARGIN)
+            last = result.stats
+            result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **dict(self.ipopt)},
+                            x0=last.get("w"), lam_x0=last.get("lam_x"), lam_g0=last.get("lam_g"))
             result.stats["restarted"] = restarts
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
@@ -150,6 +154,8 @@ class Collocation:
             history.append(_attempt(result, N))
             result.stats["solve_time"] = sum(h.solve_time for h in history)
             result = result.replace(refinements=tuple(history))
+        for k in _WARM_KEYS:          # the warm-start arrays stay out of the Result
+            result.stats.pop(k, None)
         return result
 
 
@@ -177,6 +183,16 @@ def _guess_from_result(result):
 #: fine-grid tolerance at 67.9 MJ but crept to the 1000-iteration cap without reaching tol = 1e-7.
 WARM_OPTIONS = {"mu_init": 1e-4, "acceptable_tol": 1e-5, "acceptable_iter": 5,
                 "acceptable_constr_viol_tol": 1e-6}
+
+#: IPOPT options of a restart on the same NLP from the last iterate's variables and multipliers:
+#: IPOPT's warm start (the given multipliers, the point pushed at most 1e-6 inside its bounds)
+#: at the barrier parameter of ``WARM_OPTIONS``.
+RESTART_OPTIONS = {**WARM_OPTIONS, "warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
+                   "warm_start_bound_frac": 1e-6, "warm_start_slack_bound_push": 1e-6,
+                   "warm_start_slack_bound_frac": 1e-6, "warm_start_mult_bound_push": 1e-6}
+
+#: Keys of ``_solve``'s stats that carry the solution's arrays to a warm re-solve.
+_WARM_KEYS = ("w", "lam_x", "lam_g")
 
 #: Margin (per weight) every limit keeps at the points in a mesh-refinement solve: the re-check
 #: tolerance, so an overshoot between points up to twice the tolerance still passes.
@@ -347,7 +363,8 @@ class _NLP:
                 np.concatenate(self.ubg))
 
 
-def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_options=None):
+def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_options=None,
+              lam_x0=None, lam_g0=None):
     """Create IPOPT for an NLP given as ``_NLP.arrays()`` and solve it from its initial values.
 
     ``problem.solver`` gives verbosity, iteration cap and tolerance; ``base_options`` (plain
@@ -355,7 +372,8 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
     added. An evaluation error inside IPOPT keeps the initial point for diagnosis and puts the
     error in ``return_status``. Returns (optimal w, IPOPT stats, build time, solve time); the
     build time counts from ``t_build``; ``stats["solve_cpu"]`` is the solve's CPU time (s, this
-    process), steadier than the wall time on a shared machine.
+    process), steadier than the wall time on a shared machine. ``lam_x0``, ``lam_g0``: initial
+    multipliers (a warm start); the final ones are returned in ``stats["lam_x"]``, ``["lam_g"]``.
     """
     w, lbx, ubx, x0, g, lbg, ubg = arrays
     opts = {"print_time": False,
@@ -373,9 +391,11 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
                                       f"(built in {build_time:.2g} s)")
     t0, c0 = time.perf_counter(), time.process_time()
     try:
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        lam = {k: v for k, v in (("lam_x0", lam_x0), ("lam_g0", lam_g0)) if v is not None}
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **lam)
         wopt = np.array(sol["x"]).ravel()
-        stats = dict(solver.stats())
+        stats = dict(solver.stats(), lam_x=np.array(sol["lam_x"]).ravel(),
+                     lam_g=np.array(sol["lam_g"]).ravel())
     except RuntimeError as exc:   # an evaluation error: keep the initial point for diagnosis
         wopt = x0
         stats = dict(solver.stats())
@@ -624,16 +644,19 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     return nlp, parts, scales
 
 
-def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
+def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=None, x0=None):
     t_build = time.perf_counter()
     # on a DEM the B-spline is a call node that an SX graph would copy (with its derivatives)
     # into every point: there the NLP stays MX, the mapped point function one call
     sym = ca.MX if _external_terrain(problem.terrain) else NLP_SYM
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin)
     arrays = nlp.arrays()
+    if x0 is not None:
+        arrays = (*arrays[:3], np.asarray(x0, float), *arrays[4:])
     w, g = arrays[0], arrays[4]
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
-                                                    ipopt_extra, t_build)
+                                                    ipopt_extra, t_build, lam_x0=lam_x0,
+                                                    lam_g0=lam_g0)
     ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"],
                                  parts["energy_s"]])
     Xn_v, Xc_v, U_v, T_v, J_v, E_v = (np.array(a) for a in ev(wopt))
@@ -651,7 +674,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
         iterations=int(stats.get("iter_count", -1)),
         build_time=build_time, solve_time=solve_time, solve_cpu=float(stats.get("solve_cpu", 0.0)),
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
-        initial_guess=guess.note,
+        initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
     )
     return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
         problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))
