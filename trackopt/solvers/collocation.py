@@ -91,6 +91,14 @@ CUSTOM_JACOBIAN = True
 #: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
 #: large one.
 REGULARISATION_RELATIVE = True
+#: IPOPT's objective scaled to about one at the initial guess (``obj_scaling_factor`` = 1 / |J0|
+#: within ``OBJECTIVE_SCALING_RANGE``; an ``ipopt`` option of the caller wins). The energy per
+#: G * 100 m is 4e-3 on the 20-degree U-turn: IPOPT's barrier parameter starts at 0.1 and its
+#: gradient-based scaling only ever scales an objective down, so the barrier dominated the
+#: objective for the first 400 iterations (the scaled objective rose from 0.013 to 6.2 at
+#: mu = 0.1, the Hessian regularised by up to 5e4). The transient transcription does the same.
+OBJECTIVE_SCALING = True
+OBJECTIVE_SCALING_RANGE = (1e-2, 1e4)
 
 
 @dataclass(frozen=True)
@@ -741,14 +749,16 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
                                        *_terrain_inputs(problem.terrain, Z0c, numeric=True))[2])
         s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
         nlp.set_initial(S, s0)
-    # the control-rate regularisation, relative to the objective at the initial guess
-    J0 = float(ca.Function("J0", [nlp.w()], [J])(np.concatenate(nlp.x0)))
-    scale = abs(J0) if REGULARISATION_RELATIVE and math.isfinite(J0) and J0 != 0.0 else 1.0
+    # the objective at the initial guess: the scale of the control-rate regularisation's weight
+    # and of IPOPT's objective (``OBJECTIVE_SCALING``)
+    J0 = abs(float(ca.Function("J0", [nlp.w()], [J])(np.concatenate(nlp.x0))))
+    J0 = J0 if math.isfinite(J0) and J0 > 0.0 else 1.0
+    scale = J0 if REGULARISATION_RELATIVE else 1.0
     smooth = rate_regularisation(problem.solver.rate_regularisation * scale, U, Xn[3, :], N)
     J = J + smooth
     if pointwise:
         J_p = J_p + smooth
-    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, regularisation_scale=scale)
+    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0)
     if pointwise:
         parts.update(J_p=J_p, g_p=g_p, maps=maps)
     scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
@@ -768,6 +778,10 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         arrays = (*arrays[:3], np.asarray(x0, float), *arrays[4:])
     w, g = arrays[0], arrays[4]
     base = {}
+    keys = {k.split(".")[-1] for k in ipopt_extra}
+    if OBJECTIVE_SCALING and "obj_scaling_factor" not in keys:
+        lo, hi = OBJECTIVE_SCALING_RANGE
+        base["ipopt.obj_scaling_factor"] = float(min(max(1.0 / parts["objective_scale"], lo), hi))
     if pointwise:
         base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
