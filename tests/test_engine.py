@@ -119,3 +119,27 @@ def test_multistart_guesses_differ_and_k_is_validated():
         multistart(p, 0)
     with pytest.raises(ValueError, match=r"solver.starts = 0 is out of range"):
         SolverOptions(starts=0)
+
+
+@pytest.mark.parametrize("name", ["steep_climb_switchback", "plane_obstacles"])
+def test_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp(name):
+    """The Lagrangian Hessian assembled from per-point SX Hessians equals CasADi's own Hessian of
+    the whole NLP (energy slacks, slips, per-interval durations, obstacles) at a random point
+    and random multipliers."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.pointwise import lagrangian_hessian
+
+    p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    w, _, _, x0, g, _, _ = nlp.arrays()
+    H = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
+    lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", g.shape[0])
+    ref = ca.Function("ref", [w, lf, lg], [ca.triu(ca.hessian(lf * parts["J"] + ca.dot(lg, g), w)[0])])
+    rng = np.random.default_rng(1)
+    x = x0 + 0.01 * rng.standard_normal(x0.shape)
+    lam = rng.standard_normal(g.shape[0])
+    a, b = (np.array(ca.densify(v)) for v in (H(x, [], 0.7, lam), ref(x, 0.7, lam)))
+    assert np.abs(a - b).max() <= 1e-10 * max(1.0, np.abs(b).max())

@@ -17,9 +17,12 @@ planar turning of a path that does not steer on curved ground (zero on a plane; 
 terrain's second derivatives).
 
 Radau collocation of degree d: the state polynomial through the node and d Radau points per
-interval; the model (``steady_state_function``, an SX ``casadi.Function`` mapped over all points
-and expanded, docs/optimal-control.md) is evaluated at every collocation point and at every interval's start
-node with that interval's control, and every limit holds at each of them. The yaw change per
+interval; the model (``steady_state_function``, an SX ``casadi.Function``, docs/optimal-control.md)
+is evaluated at every collocation point and at every interval's start node with that interval's
+control, and every limit holds at each of them. Every nonlinearity of the NLP sits in two SX
+point functions (``_stage_function``, ``_node_function``) mapped over their points; on analytic
+terrain the NLP is MX over those maps, with their own mapped Jacobians and the exact Lagrangian
+Hessian assembled from per-point Hessians (``pointwise``). The yaw change per
 interval is bounded (``Limits.max_heading_step``) so a turn cannot jump across infeasible
 headings between samples; ``Result`` re-checks the answer on a 5x finer grid.
 
@@ -74,9 +77,11 @@ IMPLICIT_SLIP = True
 #: Bounds of the slip variables: |i| <= 1 holds wherever |F| <= Fmax (the law is monotone and
 #: Fmax is its value at i = 1), so the bound cuts off nothing a feasible point needs.
 SLIP_BOUND = 1.0
-#: Symbol type of the NLP on analytic terrain: SX (the mapped point function is inlined, one
-#: expanded graph whose derivatives CasADi builds by coloring) or MX (a call of the mapped SX
-#: function). DEM problems always use MX (see ``_solve``).
+#: Symbol type of the NLP on analytic terrain: SX (the mapped point functions inlined, one
+#: expanded graph whose derivatives CasADi builds by coloring) or MX (calls of the mapped SX
+#: functions, with ``POINTWISE_HESSIAN``). DEM problems always use MX (see ``_solve``).
+#: Measured on the switchback (80 intervals): the same time per iteration (14 against 12-14 ms of
+#: CPU), the build 1.4 s (SX) against 0.08 s (MX).
 NLP_SYM = ca.MX
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
