@@ -46,14 +46,18 @@ c0, t0 = time.process_time(), time.perf_counter()
 r = trackopt.solve(p)
 cpu, wall = time.process_time() - c0, time.perf_counter() - t0
 s = r.stats
-hist = s.get("refinements") or []
+# the attempts (restarts, refinements): on the Result (this engine) or in its stats (f4805a4)
+hist = [h if isinstance(h, dict) else h.__dict__
+        for h in (getattr(r, "refinements", None) or s.get("refinements") or [])]
 it = sum(h.get("iterations") or 0 for h in hist) if hist else s.get("iterations", 0)
 build = s.get("build_time", 0.0)
-solve_cpu = sum(h.get("solve_cpu") or 0.0 for h in hist) if hist else s.get("solve_cpu")
+# the solve's CPU is recorded for the final attempt only: with several, the process's CPU
+solve_cpu = None if hist else s.get("solve_cpu")
 print("RESULT " + json.dumps(dict(status=r.status, iterations=int(it or 0), build=float(build),
       solve=float(s.get("solve_time", 0.0)), cpu=float(cpu), wall=float(wall),
       solve_cpu=None if solve_cpu is None else float(solve_cpu),
       energy=float(r.energy), duration=float(r.duration), intervals=int(s.get("intervals", 0)),
+      restarted=int(s.get("restarted") or 0),
       attempts=len(hist) or 1)))
 """
 
