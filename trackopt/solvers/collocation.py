@@ -17,9 +17,12 @@ planar turning of a path that does not steer on curved ground (zero on a plane; 
 terrain's second derivatives).
 
 Radau collocation of degree d: the state polynomial through the node and d Radau points per
-interval; the model (``steady_state_function``, an SX ``casadi.Function`` mapped over all points
-and expanded, docs/optimal-control.md) is evaluated at every collocation point and at every interval's start
-node with that interval's control, and every limit holds at each of them. The yaw change per
+interval; the model (``steady_state_function``, an SX ``casadi.Function``, docs/optimal-control.md)
+is evaluated at every collocation point and at every interval's start node with that interval's
+control, and every limit holds at each of them. Every nonlinearity of the NLP sits in two SX
+point functions (``_stage_function``, ``_node_function``) mapped over their points; on analytic
+terrain the NLP is MX over those maps, with their own mapped Jacobians and the exact Lagrangian
+Hessian assembled from per-point Hessians (``pointwise``). The yaw change per
 interval is bounded (``Limits.max_heading_step``) so a turn cannot jump across infeasible
 headings between samples; ``Result`` re-checks the answer on a 5x finer grid.
 
@@ -57,6 +60,7 @@ from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprock
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
+from .pointwise import lagrangian_hessian, mapped_with_jacobian
 from .postprocess import collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
@@ -73,14 +77,33 @@ IMPLICIT_SLIP = True
 #: Bounds of the slip variables: |i| <= 1 holds wherever |F| <= Fmax (the law is monotone and
 #: Fmax is its value at i = 1), so the bound cuts off nothing a feasible point needs.
 SLIP_BOUND = 1.0
-#: Symbol type of the NLP on analytic terrain: SX (the mapped point function is inlined, one
-#: expanded graph whose derivatives CasADi builds by coloring) or MX (a call of the mapped SX
-#: function). DEM problems always use MX (see ``_solve``).
-NLP_SYM = ca.SX
+#: Symbol type of the NLP on analytic terrain: SX (the mapped point functions inlined, one
+#: expanded graph whose derivatives CasADi builds by coloring) or MX (calls of the mapped SX
+#: functions, with ``POINTWISE_HESSIAN``). DEM problems always use MX (see ``_solve``).
+#: Measured on the switchback (80 intervals): the same time per iteration (14 against 12-14 ms of
+#: CPU), the build 1.4 s (SX) against 0.08 s (MX).
+NLP_SYM = ca.MX
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
 SLIP_TRACTION_BOUNDS = True
+#: On analytic terrain with an MX NLP: the exact Hessian from per-point SX Hessians
+#: (``pointwise.lagrangian_hessian``) instead of CasADi's Hessian of the whole graph.
+POINTWISE_HESSIAN = True
+#: The mapped point functions carry their own (mapped SX) Jacobian (``_mapped``).
+CUSTOM_JACOBIAN = True
+#: The control-rate regularisation's weight is relative to the objective at the initial guess
+#: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
+#: large one.
+REGULARISATION_RELATIVE = True
+#: IPOPT's objective scaled to about one at the initial guess (``obj_scaling_factor`` = 1 / |J0|
+#: within ``OBJECTIVE_SCALING_RANGE``; an ``ipopt`` option of the caller wins). The energy per
+#: G * 100 m is 4e-3 on the 20-degree U-turn: IPOPT's barrier parameter starts at 0.1 and its
+#: gradient-based scaling only ever scales an objective down, so the barrier dominated the
+#: objective for the first 400 iterations (the scaled objective rose from 0.013 to 6.2 at
+#: mu = 0.1, the Hessian regularised by up to 5e4). The transient transcription does the same.
+OBJECTIVE_SCALING = True
+OBJECTIVE_SCALING_RANGE = (1e-2, 1e4)
 
 
 @dataclass(frozen=True)
@@ -104,8 +127,9 @@ class Collocation:
     def solve(self, problem, guess):
         """Transcribe and solve; returns a ``trackopt.Result``.
 
-        Restart: a solve that stops at ``max_iter`` is restarted from its last iterate on the
-        same grid (``problem.solver.restart`` times at most) with the warm settings below.
+        Restart: a solve that stops at ``max_iter`` is restarted on the same NLP from its last
+        iterate, variables and multipliers (IPOPT's warm start, ``RESTART_OPTIONS``),
+        ``problem.solver.restart`` times at most.
 
         Mesh refinement: when IPOPT converges but the re-check on the 5x finer grid finds a limit
         broken between the collocation points (terrain that changes faster than the grid, e.g.
@@ -127,13 +151,16 @@ class Collocation:
             # IPOPT can cycle at a fixed barrier parameter near the optimum when a limit binds
             # along a stretch (Jacksboro benchmark pair 9: 600 iterations at mu = 2e-6, the
             # objective steady to 1e-4, the constraint violation swinging between 1e-9 and 4e-2);
-            # a fresh IPOPT from the last iterate, with the refinement's settings, converged there
-            # in 35 iterations where no start had converged before
+            # a fresh IPOPT from the last iterate converges. The same NLP (same guess, hence the
+            # same scaling) from the last iterate's variables AND multipliers (``RESTART_OPTIONS``):
+            # measured on the U-turn (60 intervals), the restart took 51 iterations where a
+            # restart from the re-sampled trajectory with a margin on every limit took 550
             history.append(_attempt(result, N, then="restarted"))
             restarts += 1
             progress.current().stage("restart", f"from the last iterate, {N} intervals")
-            result = _solve(problem, _guess_from_result(result), N, d,
-                            {**WARM_OPTIONS, **dict(self.ipopt)}, margin=REFINE_MARGIN)
+            last = result.stats
+            result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **dict(self.ipopt)},
+                            x0=last.get("w"), lam_x0=last.get("lam_x"), lam_g0=last.get("lam_g"))
             result.stats["restarted"] = restarts
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
@@ -150,6 +177,8 @@ class Collocation:
             history.append(_attempt(result, N))
             result.stats["solve_time"] = sum(h.solve_time for h in history)
             result = result.replace(refinements=tuple(history))
+        for k in _WARM_KEYS:          # the warm-start arrays stay out of the Result
+            result.stats.pop(k, None)
         return result
 
 
@@ -177,6 +206,16 @@ def _guess_from_result(result):
 #: fine-grid tolerance at 67.9 MJ but crept to the 1000-iteration cap without reaching tol = 1e-7.
 WARM_OPTIONS = {"mu_init": 1e-4, "acceptable_tol": 1e-5, "acceptable_iter": 5,
                 "acceptable_constr_viol_tol": 1e-6}
+
+#: IPOPT options of a restart on the same NLP from the last iterate's variables and multipliers:
+#: IPOPT's warm start (the given multipliers, the point pushed at most 1e-6 inside its bounds)
+#: at the barrier parameter of ``WARM_OPTIONS``.
+RESTART_OPTIONS = {**WARM_OPTIONS, "warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
+                   "warm_start_bound_frac": 1e-6, "warm_start_slack_bound_push": 1e-6,
+                   "warm_start_slack_bound_frac": 1e-6, "warm_start_mult_bound_push": 1e-6}
+
+#: Keys of ``_solve``'s stats that carry the solution's arrays to a warm re-solve.
+_WARM_KEYS = ("w", "lam_x", "lam_g")
 
 #: Margin (per weight) every limit keeps at the points in a mesh-refinement solve: the re-check
 #: tolerance, so an overshoot between points up to twice the tolerance still passes.
@@ -265,6 +304,53 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
     return f, [n for n, _ in terms]
 
 
+def _stage_function(point, objective, ns):
+    """SX Function of one collocation point with every nonlinearity of the NLP there:
+    (z, u, i, t, s, *terrain) -> (t dz [4], g [m], r [2 or 0], s - p [ns], t rate [1 if ns]),
+    ``point`` the physical point function (``_point_function``), t the interval's scaled duration
+    (the step is h = T0 t / N), s the energy slacks (2 per side, 1 when the sides share power, 0
+    without an energy objective) and rate = ``slack_energy_rate`` of the slacks and powers. The
+    collocation equations and the energy quadrature are then linear in its outputs, which the
+    pointwise Hessian needs (``pointwise.lagrangian_hessian``)."""
+    ins = [ca.SX.sym(point.name_in(k), point.sparsity_in(k)) for k in range(point.n_in())]
+    t = ca.SX.sym("t")
+    sl = ca.SX.sym("s", ns)
+    dz, g, p, r = point.call(ins)
+    outs, names = [t * dz, g, r], ["hdz", "g", "r"]
+    if ns:
+        ptot = p[0] + p[1]
+        outs += [sl - (ptot if ns == 1 else p), t * slack_energy_rate(objective, ca.sum1(sl), ptot)]
+        names += ["sp", "hrate"]
+    return ca.Function("stage", ins[:3] + [t, sl] + ins[3:], outs,
+                       list(point.name_in())[:3] + ["t", "s"] + list(point.name_in())[3:], names)
+
+
+def _node_function(point, with_slip):
+    """SX Function of one interval's start node: (z, u, [i,] *terrain) -> (g, [r]): the limits,
+    and the thrust law where the node carries slip variables (``with_slip``, a power cap);
+    without them the slips are zero (no limit at the node reads them then)."""
+    ins = [ca.SX.sym(point.name_in(k), point.sparsity_in(k)) for k in range(point.n_in())]
+    call = list(ins)
+    if not with_slip:
+        call[2] = ca.DM.zeros(point.sparsity_in(2).shape)
+    _, g, _, r = point.call(call)
+    keep = ins if with_slip else ins[:2] + ins[3:]
+    names = [n for k, n in enumerate(point.name_in()) if with_slip or k != 2]
+    return ca.Function("node", keep, [g, r] if with_slip else [g], names,
+                       ["g", "r"] if with_slip else ["g"])
+
+
+def _outputs(res):
+    """A Function call's outputs as a list (one output comes back bare)."""
+    return list(res) if isinstance(res, (list, tuple)) else [res]
+
+
+def _mapped(fn, n):
+    """``fn`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
+    Jacobian, mapped (``pointwise.mapped_with_jacobian``), when ``CUSTOM_JACOBIAN``."""
+    return mapped_with_jacobian(fn, n) if CUSTOM_JACOBIAN else fn.map(n)
+
+
 def traction_slip(problem) -> float:
     """The thrust-law slip at which a track develops ``traction_margin`` times its maximum
     tractive effort, -. The law F(i) = capacity * shape(i l / K) (``terramechanics.thrust``) is
@@ -341,13 +427,18 @@ class _NLP:
         self.lbg.append(np.broadcast_to(lb, n))
         self.ubg.append(np.broadcast_to(ub, n))
 
+    def w(self):
+        """All variables, stacked (the order of ``arrays``)."""
+        return ca.vertcat(*self.x)
+
     def arrays(self):
         return (ca.vertcat(*self.x), np.concatenate(self.lbx), np.concatenate(self.ubx),
                 np.concatenate(self.x0), ca.vertcat(*self.g), np.concatenate(self.lbg),
                 np.concatenate(self.ubg))
 
 
-def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_options=None):
+def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_options=None,
+              lam_x0=None, lam_g0=None):
     """Create IPOPT for an NLP given as ``_NLP.arrays()`` and solve it from its initial values.
 
     ``problem.solver`` gives verbosity, iteration cap and tolerance; ``base_options`` (plain
@@ -355,7 +446,8 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
     added. An evaluation error inside IPOPT keeps the initial point for diagnosis and puts the
     error in ``return_status``. Returns (optimal w, IPOPT stats, build time, solve time); the
     build time counts from ``t_build``; ``stats["solve_cpu"]`` is the solve's CPU time (s, this
-    process), steadier than the wall time on a shared machine.
+    process), steadier than the wall time on a shared machine. ``lam_x0``, ``lam_g0``: initial
+    multipliers (a warm start); the final ones are returned in ``stats["lam_x"]``, ``["lam_g"]``.
     """
     w, lbx, ubx, x0, g, lbg, ubg = arrays
     opts = {"print_time": False,
@@ -373,9 +465,11 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
                                       f"(built in {build_time:.2g} s)")
     t0, c0 = time.perf_counter(), time.process_time()
     try:
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        lam = {k: v for k, v in (("lam_x0", lam_x0), ("lam_g0", lam_g0)) if v is not None}
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **lam)
         wopt = np.array(sol["x"]).ravel()
-        stats = dict(solver.stats())
+        stats = dict(solver.stats(), lam_x=np.array(sol["lam_x"]).ravel(),
+                     lam_g=np.array(sol["lam_g"]).ravel())
     except RuntimeError as exc:   # an evaluation error: keep the initial point for diagnosis
         wopt = x0
         stats = dict(solver.stats())
@@ -475,7 +569,15 @@ def rate_regularisation(weight, U, Vn, N):
     Cost, measured at 80 intervals: the chatter-free switchback needs 0.6 % more energy than the
     chattering one at the default weight 1e-9 (15.94 against 15.84 MJ; 0.9 % at 1e-8). At 1e-8 a
     Jacksboro route of the dem_route example (benchmark pair 5) stopped at 600 iterations; at 1e-9
-    and at 0 it converged in 41 and 40."""
+    and at 0 it converged in 41 and 40.
+
+    ``transcribe`` passes ``weight`` = ``solver.rate_regularisation`` times |objective at the
+    initial guess| (``REGULARISATION_RELATIVE``): the objective is energy per G * 100 m, so an
+    absolute weight is a hundred times dearer, relative to the energy, on a 50 kJ U-turn than on
+    a 16 MJ climb. Measured on the 20-degree U-turn (60 intervals): with the absolute weight its
+    bang-bang optimum (49.5 kJ, the energy of the f4805a4 engine) paid 45 kJ of regularisation, and
+    the solve settled at 60 kJ; with the relative weight at 51.4 kJ (the switchback, whose guess
+    objective is 0.5, keeps at most 3 alternations)."""
     if weight == 0.0:
         return 0.0
     dk = U[0, 1:] - U[0, :-1]
@@ -495,10 +597,12 @@ def position_box(problem):
     return tuple(float(v) for v in box)
 
 
-def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
+def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales).
     ``margin`` (per weight, >= 0) is kept on every limit at every point but the start node
-    (mesh-refinement solves use it, see ``Collocation.solve``)."""
+    (mesh-refinement solves use it, see ``Collocation.solve``). ``pointwise`` (MX, analytic
+    terrain): the outer graph is written on placeholders of the point outputs, kept in
+    ``parts`` ("J_p", "g_p", "maps") for ``pointwise.lagrangian_hessian``."""
     veh, lim, obj = problem.vehicle, problem.limits, problem.objective
     Vs = lim.speed_cap(veh)
     kc, ac = lim.curvature_cap(veh), lim.max_accel
@@ -540,37 +644,53 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
     T = T0 * tT
 
     Uc = ca.kron(U, ca.DM.ones(1, d))          # each interval's control at its d points
+    tc = ca.kron(tTk, ca.DM.ones(1, d)) if STAGEWISE_TIME else ca.repmat(tT, 1, N * d)
     # thrust-law slips: variables where a power is needed (every collocation point; the start
-    # nodes too when a power cap is in force), zeros elsewhere (no output there depends on them).
-    # Where they are variables, the traction limits are bounds on them (``traction_slip``),
-    # except in a solve that keeps a margin on every limit (refinement), which keeps the rows
+    # nodes too when a power cap is in force); the node function has no slip input elsewhere
+    # (no limit there depends on them). Where they are variables, the traction limits are
+    # bounds on them (``traction_slip``), except in a solve that keeps a margin on every limit
+    # (refinement), which keeps the rows
     bounds = implicit and SLIP_TRACTION_BOUNDS and margin == 0.0
     ib = traction_slip(problem) if bounds else SLIP_BOUND
-    groups = []      # (states, controls, slips, control-interval map, slip variable or None)
     point_c, _ = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
+    ns = 0 if obj.type not in ("energy", "weighted") else (1 if obj.power_sharing else 2)
+    stage_c = _stage_function(point_c, obj, ns)
     Ic = nlp.variable(2, N * d, -ib, ib) if implicit else ca.DM.zeros(0, N * d)
-    groups.append((point_c, Xc, Uc, Ic))
-    # and at each interval's start node with that interval's control
+    S = nlp.variable(ns, N * d, 0.0, np.inf) if ns else None
     if power_at_nodes:
-        point_n = point_c
+        node = _node_function(point_c, with_slip=True)
         In = nlp.variable(2, N, -ib, ib)
+        node_in = [Xn[:, :N], U, In]
     else:
-        point_n, _ = _point_function(problem, implicit_slip=implicit, traction_rows=True)
-        In = ca.DM.zeros(2 if implicit else 0, N)
-    groups.append((point_n, Xn[:, :N], U, In))
-    outs = []
-    for fn, Zg, Ug, Ig in groups:
-        n = Zg.shape[1]
-        outs.append(fn.map(n)(Zg, Ug, Ig, *_terrain_inputs(problem.terrain, Zg)))
-    dz_c, g_c, p_c, r_c = outs[0]
-    add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
+        node = _node_function(_point_function(problem, implicit_slip=implicit,
+                                              traction_rows=True)[0], with_slip=False)
+        In = None
+        node_in = [Xn[:, :N], U]
+    stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
+    maps = []           # (point function, stacked inputs, placeholder) of a pointwise Hessian
+    if pointwise:
+        # placeholders for the mapped point outputs: the outer graph is linear in them
+        # (``pointwise.lagrangian_hessian``); replaced by the maps below
+        outs = []
+        for fn, ins in ((stage_c, stage_in), (node, node_in)):
+            n = ins[0].shape[1]
+            P = ca.MX.sym(f"P_{fn.name()}", sum(fn.size1_out(k) for k in range(fn.n_out())), n)
+            maps.append((fn, ca.vertcat(*ins), P))
+            outs.append(ca.vertsplit(P, np.cumsum([0] + [fn.size1_out(k)
+                                                         for k in range(fn.n_out())]).tolist()))
+    else:
+        outs = [_outputs(fn.map(ins[0].shape[1])(*ins, *_terrain_inputs(problem.terrain, ins[0])))
+                for fn, ins in ((stage_c, stage_in), (node, node_in))]
+    hdz_c, g_c, r_c = outs[0][:3]
+    # the dynamics: h dz = (T0 / N) (tT dz), the point function gives tT dz
+    add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d)
     if implicit:         # the thrust law at every point that carries slip variables
         nlp.subject_to(r_c)
         if power_at_nodes:
-            nlp.subject_to(outs[1][3])
+            nlp.subject_to(outs[1][1])
     # every limit at every point (``margin`` kept at all but the start node)
     nlp.subject_to(g_c, float(margin), np.inf)
-    g_n = outs[1][1]
+    g_n = outs[1][0]
     if margin > 0.0:
         lb = np.full(g_n.shape, float(margin))
         lb[:, 0] = 0.0      # the start node: the given state may sit on a limit
@@ -586,10 +706,25 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
         nlp.subject_to((dx * dx + dy * dy) / (o.radius / LENGTH_SCALE) ** 2,
                        (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
     add_obstacle_steps(nlp, lim, Xn, N, LENGTH_SCALE)
-    S, energy_s = add_energy_slacks(nlp, obj, p_c, B, N, d, h, Vs / LENGTH_SCALE, sym)
-    smooth = rate_regularisation(problem.solver.rate_regularisation, U, Xn[3, :], N)
+    if ns:
+        # the slacks S >= P (per side, or of P_left + P_right when the sides share power), and
+        # the energy by the collocation quadrature of tT * rate (``_stage_function``)
+        nlp.subject_to(outs[0][3], 0.0, np.inf)
+        Bw = ca.DM(np.kron(np.ones(N), B[1:]))
+        energy_s = (T0 / N) * ca.mtimes(outs[0][4], Bw) * (Vs / LENGTH_SCALE)
+    else:
+        energy_s = sym(0)
     energy_scale = veh.weight * LENGTH_SCALE
-    J = objective_expression(problem, energy_s, tT, T, energy_scale) + smooth
+    J = objective_expression(problem, energy_s, tT, T, energy_scale)
+    if pointwise:
+        real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1])(*ca.vertsplit(Xin, np.cumsum(
+            [0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
+            for fn, Xin, _ in maps]
+        J_p, g_p = J, ca.vertcat(*nlp.g)
+        P_all = [P for _, _, P in maps]
+        sub = ca.substitute([J, energy_s, *nlp.g], P_all, real)
+        J, energy_s = sub[0], sub[1]
+        nlp.g = list(sub[2:])
 
     # initial guess on the grid
     tgrid = (np.arange(N)[:, None] + tau[None, 1:]).ravel() / N
@@ -619,21 +754,44 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
                                        *_terrain_inputs(problem.terrain, Z0c, numeric=True))[2])
         s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
         nlp.set_initial(S, s0)
-    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J)
+    # the objective at the initial guess: the scale of the control-rate regularisation's weight
+    # and of IPOPT's objective (``OBJECTIVE_SCALING``)
+    J0 = abs(float(ca.Function("J0", [nlp.w()], [J])(np.concatenate(nlp.x0))))
+    J0 = J0 if math.isfinite(J0) and J0 > 0.0 else 1.0
+    scale = J0 if REGULARISATION_RELATIVE else 1.0
+    smooth = rate_regularisation(problem.solver.rate_regularisation * scale, U, Xn[3, :], N)
+    J = J + smooth
+    if pointwise:
+        J_p = J_p + smooth
+    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0)
+    if pointwise:
+        parts.update(J_p=J_p, g_p=g_p, maps=maps)
     scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
     return nlp, parts, scales
 
 
-def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
+def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=None, x0=None):
     t_build = time.perf_counter()
     # on a DEM the B-spline is a call node that an SX graph would copy (with its derivatives)
     # into every point: there the NLP stays MX, the mapped point function one call
-    sym = ca.MX if _external_terrain(problem.terrain) else NLP_SYM
-    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin)
+    dem = _external_terrain(problem.terrain)
+    sym = ca.MX if dem else NLP_SYM
+    pointwise = sym is ca.MX and not dem and POINTWISE_HESSIAN
+    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
     arrays = nlp.arrays()
+    if x0 is not None:
+        arrays = (*arrays[:3], np.asarray(x0, float), *arrays[4:])
     w, g = arrays[0], arrays[4]
+    base = {}
+    keys = {k.split(".")[-1] for k in ipopt_extra}
+    if OBJECTIVE_SCALING and "obj_scaling_factor" not in keys:
+        lo, hi = OBJECTIVE_SCALING_RANGE
+        base["ipopt.obj_scaling_factor"] = float(min(max(1.0 / parts["objective_scale"], lo), hi))
+    if pointwise:
+        base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
-                                                    ipopt_extra, t_build)
+                                                    ipopt_extra, t_build, base, lam_x0=lam_x0,
+                                                    lam_g0=lam_g0)
     ev = ca.Function("ev", [w], [parts["Xn"], parts["Xc"], parts["U"], parts["T"], parts["J"],
                                  parts["energy_s"]])
     Xn_v, Xc_v, U_v, T_v, J_v, E_v = (np.array(a) for a in ev(wopt))
@@ -651,7 +809,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
         iterations=int(stats.get("iter_count", -1)),
         build_time=build_time, solve_time=solve_time, solve_cpu=float(stats.get("solve_cpu", 0.0)),
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
-        initial_guess=guess.note,
+        initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
     )
     return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
         problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))
