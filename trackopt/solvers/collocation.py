@@ -637,10 +637,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         tTk = nlp.variable(1, N, 0.02, 50.0)
         nlp.subject_to(tTk[1:] - tTk[:-1])
         tT = tTk[0]
-        h = T0 * tTk / N
     else:
         tTk = tT = nlp.variable(1, 1, 0.02, 50.0)
-        h = T0 * tT / N
     T = T0 * tT
 
     Uc = ca.kron(U, ca.DM.ones(1, d))          # each interval's control at its d points
