@@ -264,7 +264,9 @@ class SolverOptions:
     quasi-steady transcription); restart : how many times a solve that stops at ``max_iter`` is
     restarted from its last iterate on the same grid (0..3; quasi-steady transcription; see
     ``Collocation.solve``); starts : how many initial guesses a quasi-steady solve tries, keeping
-    the best optimum (1..16; ``trackopt.solvers.multistart``).
+    the best optimum (1..16; ``trackopt.solvers.multistart``); workers : how many processes
+    those starts run in (0, the default: one per core, at most ``starts``; 1: one after the
+    other; 0..64).
     """
 
     intervals: int = 100
@@ -279,10 +281,12 @@ class SolverOptions:
     refine: int = 2
     restart: int = 1
     starts: int = 1
+    workers: int = 0
 
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, MAX_INTERVALS), ("degree", 1, 5), ("max_iter", 1, 100000),
-                          ("refine", 0, 4), ("restart", 0, 3), ("starts", 1, 16)):
+                          ("refine", 0, 4), ("restart", 0, 3), ("starts", 1, 16),
+                          ("workers", 0, 64)):
             _set(self, n, check_int(f"solver.{n}", getattr(self, n), lo, hi))
         check_choice("solver.transcription", self.transcription, TRANSCRIPTIONS)
         _set(self, "tol", _num("solver", "tol", self.tol, 0.0, 1.0, lo_open=True))

@@ -16,15 +16,23 @@ The guesses, in order (each one different in a way that can change which optimum
 5. onwards: the default path bent sideways by half a sine of amplitude +-10, +-20 % of the
    start-goal distance (the other homotopy classes: around an obstacle on the other side).
 
-Starts run one after the other in this process (the CasADi objects of a problem do not cross
-process boundaries cheaply, and the machine it was measured on has two cores that a study
-already uses). ``SolverOptions.starts`` (problem files: ``[solver] starts = k``) makes
-``trackopt.solve`` call this for ``k > 1``.
+Starts run in parallel processes, one per core the process may use (``os.sched_getaffinity``),
+at most ``k`` and at most ``SolverOptions.workers`` when that is set (problem files:
+``[solver] workers``; 1 = one after the other): the problem, the guesses and the transcription
+are plain picklable values and every worker builds its own CasADi objects. They run one after
+the other in this process instead when only one worker would be used, inside a daemonic process
+(a Dask or multiprocessing worker may not have children) or when the process pool cannot be
+started; ``stats["start_workers"]`` says how many processes ran. The results are the same either
+way (each start is an independent, deterministic solve). ``SolverOptions.starts`` (problem
+files: ``[solver] starts = k``) makes ``trackopt.solve`` call this for ``k > 1``.
 """
 
 from __future__ import annotations
 
 import math
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -95,25 +103,72 @@ def _objective_value(problem, r) -> float:
     return r.energy
 
 
-def multistart(problem, k: int, transcription=None):
+def _solve_start(transcription, problem, guess):
+    """One start (a module-level function, so that a process pool can run it)."""
+    return transcription.solve(problem, guess)
+
+
+def start_workers(problem, k: int) -> int:
+    """How many processes a ``k``-start solve uses (module docstring)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:      # pragma: no cover - not on Linux
+        cores = os.cpu_count() or 1
+    cap = getattr(problem.solver, "workers", 0) or cores
+    if multiprocessing.current_process().daemon:
+        return 1
+    return max(1, min(k, cores, cap))
+
+
+def _solve_all(problem, guesses, tr, workers):
+    """Results of every start, in order; (results, workers actually used)."""
+    if workers > 1:
+        try:
+            ctx = multiprocessing.get_context("forkserver")
+            with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+                futures = [pool.submit(_solve_start, tr, problem, g) for g in guesses]
+                return [f.result() for f in futures], workers
+        except (OSError, RuntimeError, ImportError, AttributeError, TypeError) as exc:
+            # no pool here (or something that does not pickle): one after the other
+            note = f"parallel starts unavailable ({type(exc).__name__}: {exc}); ran sequentially"
+            results, _ = _solve_all(problem, guesses, tr, 1)
+            results[0].stats["start_note"] = note
+            return results, 1
+    return [tr.solve(problem, g) for g in guesses], 1
+
+
+def multistart(problem, k: int, transcription=None, workers: int | None = None):
     """Solve from ``k`` starts (``start_guesses``); returns the best optimal ``Result`` (or, when
-    none is optimal, the first start's), with ``stats["starts"]`` and ``stats["best_start"]``."""
+    none is optimal, the first start's), with ``stats["starts"]``, ``stats["best_start"]`` and
+    ``stats["start_workers"]``. ``workers``: processes to use (None: ``start_workers``)."""
     from .collocation import Collocation
 
     if isinstance(k, bool) or not isinstance(k, int) or k < 1:
         raise ValueError(f"multistart: k = {k!r}; accepted: an integer >= 1")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ValueError(f"multistart: workers = {workers!r}; accepted: an integer >= 1")
     tr = transcription or Collocation()
-    records, results = [], []
-    for g in start_guesses(problem, k):
-        r = tr.solve(problem, g)
-        results.append(r)
-        records.append(dict(start=g.note, status=r.status, objective=_objective_value(problem, r),
-                            energy=r.energy, duration=r.duration,
-                            iterations=r.stats.get("iterations"),
-                            solve_time=r.stats.get("solve_time")))
+    guesses = start_guesses(problem, k)
+    n = start_workers(problem, len(guesses)) if workers is None else min(workers, len(guesses))
+    results, used = _solve_all(problem, guesses, tr, n)
+    records = [dict(start=g.note, status=r.status, objective=_objective_value(problem, r),
+                    energy=r.energy, duration=r.duration, iterations=_iterations(r),
+                    solve_time=r.stats.get("solve_time"), solve_cpu=r.stats.get("solve_cpu"))
+               for g, r in zip(guesses, results)]
     ok = [i for i, r in enumerate(results) if r.status == "optimal"]
     best = min(ok, key=lambda i: records[i]["objective"]) if ok else 0
     r = results[best]
     r.stats["starts"] = records
     r.stats["best_start"] = best
+    r.stats["start_workers"] = used
+    if "start_note" in results[0].stats:
+        r.stats["start_note"] = results[0].stats["start_note"]
     return r
+
+
+def _iterations(r):
+    """IPOPT iterations of a result, summed over its restarts and refinements."""
+    if r.refinements:
+        return sum(h.iterations or 0 for h in r.refinements)
+    return r.stats.get("iterations")
