@@ -57,7 +57,7 @@ from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprock
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
-from .postprocess import collocation_result, evaluate_trajectory
+from .postprocess import CONVERGED, collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
 #: Length scale of positions in the NLP, m (docs/optimal-control.md: positions in hundreds of metres).
@@ -104,6 +104,12 @@ class Collocation:
     def solve(self, problem, guess):
         """Transcribe and solve; returns a ``trackopt.Result``.
 
+        Grid sequence: above ``SEQUENCE_ABOVE`` intervals the problem is first solved on half
+        the intervals (recursively, ``grid_sequence``) and each finer grid starts from the
+        coarser solution with ``WARM_OPTIONS``; ``Result.refinements`` lists the coarse solves
+        (``then="refined"``). A coarse solve that does not converge leaves the finer grids to
+        start from the last converged one (or the given guess).
+
         Restart: a solve that stops at ``max_iter`` is restarted on the same NLP from its last
         iterate, variables and multipliers (IPOPT's warm start, ``RESTART_OPTIONS``),
         ``problem.solver.restart`` times at most.
@@ -120,25 +126,17 @@ class Collocation:
         """
         N = self.intervals or problem.solver.intervals
         d = self.degree or problem.solver.degree
-        result = _solve(problem, guess, N, d, dict(self.ipopt))
         history = []
-        restarts = 0
-        while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
-               and restarts < problem.solver.restart):
-            # IPOPT can cycle at a fixed barrier parameter near the optimum when a limit binds
-            # along a stretch (Jacksboro benchmark pair 9: 600 iterations at mu = 2e-6, the
-            # objective steady to 1e-4, the constraint violation swinging between 1e-9 and 4e-2);
-            # a fresh IPOPT from the last iterate converges. The same NLP (same guess, hence the
-            # same scaling) from the last iterate's variables AND multipliers (``RESTART_OPTIONS``):
-            # measured on the U-turn (60 intervals), the restart took 51 iterations where a
-            # restart from the re-sampled trajectory with a margin on every limit took 550
-            history.append(_attempt(result, N, then="restarted"))
-            restarts += 1
-            progress.current().stage("restart", f"from the last iterate, {N} intervals")
-            last = result.stats
-            result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **dict(self.ipopt)},
-                            x0=last.get("w"), lam_x0=last.get("lam_x"), lam_g0=last.get("lam_g"))
-            result.stats["restarted"] = restarts
+        opts = dict(self.ipopt)
+        for n in grid_sequence(N)[:-1]:     # the coarse grids of a fine solve
+            progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
+            coarse = self._restarted(problem, guess, n, d, opts, history)
+            history.append(_attempt(coarse, n, then="refined"))
+            if coarse.stats.get("return_status") not in CONVERGED:
+                break           # the finer grids from the last converged one (or the guess)
+            guess = _guess_from_result(coarse)
+            opts = {**WARM_OPTIONS, **dict(self.ipopt)}
+        result = self._restarted(problem, guess, N, d, opts, history)
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
                and 2 * N <= 5000):
@@ -157,6 +155,41 @@ class Collocation:
         for k in _WARM_KEYS:          # the warm-start arrays stay out of the Result
             result.stats.pop(k, None)
         return result
+
+
+    def _restarted(self, problem, guess, N, d, opts, history):
+        """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
+        NLP from its last iterate's variables and multipliers (``problem.solver.restart``
+        times at most), each capped attempt appended to ``history``."""
+        result = _solve(problem, guess, N, d, opts)
+        restarts = 0
+        while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
+               and restarts < problem.solver.restart):
+            # IPOPT can cycle at a fixed barrier parameter near the optimum when a limit binds
+            # along a stretch (Jacksboro benchmark pair 9: 600 iterations at mu = 2e-6, the
+            # objective steady to 1e-4, the constraint violation swinging between 1e-9 and 4e-2);
+            # a fresh IPOPT from the last iterate converges. The same NLP (same guess, hence the
+            # same scaling) from the last iterate's variables AND multipliers (``RESTART_OPTIONS``):
+            # measured on the U-turn (60 intervals), the restart took 51 iterations where a
+            # restart from the re-sampled trajectory with a margin on every limit took 550
+            history.append(_attempt(result, N, then="restarted"))
+            restarts += 1
+            progress.current().stage("restart", f"from the last iterate, {N} intervals")
+            last = result.stats
+            result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **dict(self.ipopt)},
+                            x0=last.get("w"), lam_x0=last.get("lam_x"), lam_g0=last.get("lam_g"))
+            result.stats["restarted"] = restarts
+        return result
+
+
+def grid_sequence(N: int) -> list[int]:
+    """The grids of an ``N``-interval solve: N halved (rounded up) while above
+    ``SEQUENCE_ABOVE``, coarsest first, each solved warm from the one before (``Collocation.solve``);
+    ``[N]`` for ``N <= SEQUENCE_ABOVE``."""
+    out = [int(N)]
+    while out[0] > SEQUENCE_ABOVE:
+        out.insert(0, (out[0] + 1) // 2)
+    return out
 
 
 def _attempt(result, N, then=None):
@@ -190,6 +223,11 @@ WARM_OPTIONS = {"mu_init": 1e-4, "acceptable_tol": 1e-5, "acceptable_iter": 5,
 RESTART_OPTIONS = {**WARM_OPTIONS, "warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
                    "warm_start_bound_frac": 1e-6, "warm_start_slack_bound_push": 1e-6,
                    "warm_start_slack_bound_frac": 1e-6, "warm_start_mult_bound_push": 1e-6}
+
+#: Intervals above which a solve starts on a coarser grid (``grid_sequence``): measured on the
+#: 25-degree switchback, 400 intervals from the default guess did not converge in 400 s, and
+#: 100 -> 200 -> 400, each warm from the last, converged in 655 iterations (29 s of CPU).
+SEQUENCE_ABOVE = 150
 
 #: Keys of ``_solve``'s stats that carry the solution's arrays to a warm re-solve.
 _WARM_KEYS = ("w", "lam_x", "lam_g")

@@ -1,0 +1,96 @@
+"""Convergence of the quasi-steady OCP: the same answer on any grid and from any start.
+
+Grid consistency (a curved plane traverse at 50 and 200 intervals), the multi-start (the best is
+no worse than any start, every start is recorded, parallel processes give the answers of the
+sequential run) and the warm start (IPOPT restarted from an optimum's variables and multipliers
+stops at once).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import trackopt
+from trackopt import Goal, Limits, Pose, Problem, SolverOptions
+from trackopt.solvers import solve
+from trackopt.solvers import collocation as C
+from trackopt.solvers.guess import default_guess
+from trackopt.solvers.multistart import multistart, start_workers
+
+TANG = trackopt.vehicles["tang2017"]
+
+
+def _traverse(intervals, **solver):
+    """A 15-degree dry-sand plane: start along the contour, end 40 m across and 10 m up."""
+    return Problem(TANG, trackopt.soils["dry_sand"], trackopt.Plane(math.radians(15.0)),
+                   Pose(0.0, 0.0, 0.0, 1.0), Goal(40.0, 10.0, speed=1.0),
+                   limits=Limits(max_speed=2.0, traction_margin=0.9),
+                   solver=SolverOptions(intervals=intervals, **solver))
+
+
+def test_energy_of_a_curved_traverse_is_the_same_on_a_coarse_and_a_fine_grid():
+    """20 against 80 intervals: within 0.1 % (measured 0.03 %: 1.1509 and 1.1513 MJ; the
+    quadrature of a smooth optimum converges fast, a chattering profile or another local
+    optimum would not)."""
+    coarse, fine = (solve(_traverse(n)) for n in (20, 80))
+    assert coarse.status == fine.status == "optimal"
+    assert coarse.energy == pytest.approx(fine.energy, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_energy_of_a_curved_traverse_at_50_and_200_intervals():
+    """50 against 200 intervals within 0.1 % (200 runs as the grid sequence 100 -> 200)."""
+    coarse, fine = (solve(_traverse(n)) for n in (50, 200))
+    assert coarse.status == fine.status == "optimal"
+    assert coarse.energy == pytest.approx(fine.energy, rel=1e-3)
+
+
+def test_multistart_best_is_no_worse_than_any_start_and_parallel_matches_sequential():
+    p = _traverse(12, starts=3)
+    seq = multistart(p, 3, workers=1)
+    par = multistart(p, 3, workers=2)
+    assert seq.stats["start_workers"] == 1
+    assert par.stats["start_workers"] == 2 or "start_note" in par.stats
+    for r in (seq, par):
+        starts = r.stats["starts"]
+        assert len(starts) == 3 and len({s["start"] for s in starts}) == 3
+        ok = [s["objective"] for s in starts if s["status"] == "optimal"]
+        assert ok and r.energy <= min(ok) * (1 + 1e-12)
+        assert starts[r.stats["best_start"]]["objective"] == pytest.approx(r.energy)
+    for a, b in zip(seq.stats["starts"], par.stats["starts"]):
+        assert a["start"] == b["start"] and a["status"] == b["status"]
+        assert a["iterations"] == b["iterations"]
+        assert a["objective"] == pytest.approx(b["objective"], rel=1e-9)
+    with pytest.raises(ValueError, match="workers = 0"):
+        multistart(p, 2, workers=0)
+
+
+def test_start_workers_follows_the_option_and_the_cores():
+    assert start_workers(_traverse(20, workers=1), 8) == 1
+    assert 1 <= start_workers(_traverse(20), 8) <= 8
+    assert start_workers(_traverse(20), 1) == 1
+    with pytest.raises(ValueError, match=r"solver.workers = -1 is out of range"):
+        SolverOptions(workers=-1)
+
+
+def test_a_warm_start_from_an_optimum_stops_at_once():
+    """The same NLP from the optimum's variables and multipliers with ``RESTART_OPTIONS`` but a
+    barrier parameter at the tolerance: converged in at most 5 iterations (4 measured), where a
+    cold start takes tens (about 90)."""
+    p = _traverse(30)
+    g = default_guess(p)
+    r = C._solve(p, g, 30, 3, {})
+    assert r.status == "optimal" and r.stats["iterations"] > 10
+    again = C._solve(p, g, 30, 3, {**C.RESTART_OPTIONS, "mu_init": 1e-9},
+                     x0=r.stats["w"], lam_x0=r.stats["lam_x"], lam_g0=r.stats["lam_g"])
+    assert again.status == "optimal" and again.stats["iterations"] <= 5
+    assert again.energy == pytest.approx(r.energy, rel=1e-4)
+    assert np.all(np.isfinite(again.stats["lam_g"]))
+
+
+def test_the_warm_start_arrays_stay_out_of_the_result():
+    r = solve(_traverse(20))
+    assert not {"w", "lam_x", "lam_g"} & set(r.stats)
