@@ -1,0 +1,196 @@
+"""Convergence of the quasi-steady OCP: iterations, grid consistency and multi-start, against the
+engine of an earlier checkout measured in the same run (not a test: no timing assertions).
+
+    python benchmarks/bench_convergence.py --before /path/to/checkout --out table.md
+    python benchmarks/bench_convergence.py --only uturn_20deg --sections shipped,starts
+    python benchmarks/bench_convergence.py --timeout 300 --starts 8
+
+Every case runs in a fresh subprocess with one checkout's package on ``PYTHONPATH`` (this one,
+or ``--before``'s). Sections (``--sections``):
+
+* ``shipped``: every plane problem of ``problems/`` at its shipped intervals, solved as
+  ``trackopt.solve`` does (seeded where the file says so), before and after: status, IPOPT
+  iterations summed over every attempt (grid sequence, restarts, refinements) and the attempts
+  (intervals:iterations, ``r`` restarted, ``+`` solved next on twice the intervals), CPU and
+  wall time of the whole ``trackopt.solve`` call in the worker (build included), energy.
+* ``grid``: this checkout at 50/100/200/400 intervals: energy, iterations, CPU, and the
+  deviation of each from the 400-interval energy (goal: 100 within 1 %).
+* ``starts``: ``trackopt.solvers.multistart.multistart(problem, k)`` (default k = 8, the
+  default guesses, in parallel processes) against the default solve of ``shipped``: the best
+  start's objective, the gap of the default solve to it, every start's objective.
+
+A case that does not finish within ``--timeout`` seconds is reported as "timeout". CPU time is the
+steadier figure on a shared machine; the load average is printed at the start and the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+GRID = (50, 100, 200, 400)
+
+_WORKER = r"""
+import json, sys, time
+import trackopt
+path, n, k = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+p = trackopt.load_problem(path)
+if n > 0:
+    p = p.with_options(intervals=n)
+c0, t0 = time.process_time(), time.perf_counter()
+if k > 1:
+    from trackopt.solvers.multistart import multistart
+    r = multistart(p, k)
+else:
+    r = trackopt.solve(p)
+cpu, wall = time.process_time() - c0, time.perf_counter() - t0
+s = r.stats
+hist = list(getattr(r, "refinements", ()) or ())
+att = [(h.intervals, h.iterations or 0, h.then or "") for h in hist]
+it = sum(a[1] for a in att) if att else int(s.get("iterations", 0))
+starts = [dict(objective=float(d["objective"]), status=str(d["status"]), iterations=d["iterations"],
+               cpu=d.get("solve_cpu")) for d in s.get("starts", [])]
+print("RESULT " + json.dumps(dict(status=str(r.status), iterations=int(it), attempts=att,
+      cpu=cpu, wall=wall, energy=float(r.energy), duration=float(r.duration),
+      intervals=int(s.get("intervals", 0)), starts=starts, best_start=s.get("best_start"),
+      workers=s.get("start_workers"))))
+"""
+
+
+def plane_problems():
+    """Shipped quasi-steady problems on analytic terrain (names, sorted)."""
+    sys.path.insert(0, str(ROOT))
+    import trackopt
+
+    out = []
+    for f in sorted((ROOT / "problems").glob("*.toml")):
+        try:
+            p = trackopt.load_problem(f)
+        except Exception:      # noqa: BLE001 - a study file or a DEM problem without its data
+            continue
+        if p.model.type == "quasi_steady" and type(p.terrain).__name__ != "ElevationGrid":
+            out.append(f.stem)
+    return out
+
+
+def run_case(checkout: Path, name: str, n: int, k: int, timeout: float) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(checkout), MPLBACKEND="Agg")
+    path = str(ROOT / "problems" / f"{name}.toml")
+    t0 = time.perf_counter()
+    try:
+        out = subprocess.run([sys.executable, "-c", _WORKER, path, str(n), str(k)], env=env,
+                             capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return dict(status="timeout", wall=time.perf_counter() - t0)
+    for line in out.stdout.splitlines():
+        if line.startswith("RESULT "):
+            return json.loads(line[7:])
+    return dict(status="error: " + (out.stderr.strip().splitlines() or ["?"])[-1][:100])
+
+
+def _attempts(r):
+    if not r.get("attempts"):
+        return "-"
+    return " ".join(f"{n}:{it}{'r' if then == 'restarted' else '+' if then == 'refined' else ''}"
+                    for n, it, then in r["attempts"])
+
+
+def _e(r, unit=1e6, fmt=".4f"):
+    return format(r["energy"] / unit, fmt) if r.get("status") == "optimal" else r.get("status", "-")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--before", default="/work/wt-start", help="checkout of the 'before' engine")
+    ap.add_argument("--timeout", type=float, default=300.0, help="seconds per case")
+    ap.add_argument("--only", nargs="*", help="problem names (default: every plane problem)")
+    ap.add_argument("--sections", default="shipped,grid,starts")
+    ap.add_argument("--starts", type=int, default=8)
+    ap.add_argument("--out", help="also write the tables to this file")
+    a = ap.parse_args(argv)
+    names = a.only or plane_problems()
+    sections = a.sections.split(",")
+    before = Path(a.before).resolve()
+    lines = [f"command: python benchmarks/bench_convergence.py {' '.join(argv or sys.argv[1:])}",
+             f"before: {before}; after: {ROOT}",
+             f"load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())}", ""]
+
+    def emit(s=""):
+        print(s, flush=True)
+        lines.append(s)
+
+    for s in lines[:-1]:
+        print(s, flush=True)
+    shipped = {}
+    if "shipped" in sections:
+        emit("## Shipped plane problems at their intervals: before -> after")
+        emit("")
+        emit("| problem | status b/a | iterations b -> a | attempts before | attempts after "
+             "| CPU s b -> a | wall s b -> a | energy MJ b -> a |")
+        emit("|---|---|---|---|---|---|---|---|")
+        for name in names:
+            rb = run_case(before, name, 0, 1, a.timeout)
+            ra = run_case(ROOT, name, 0, 1, a.timeout)
+            shipped[name] = ra
+            emit(f"| {name} | {rb['status']}/{ra['status']} | {rb.get('iterations', '-')} -> "
+                 f"{ra.get('iterations', '-')} | {_attempts(rb)} | {_attempts(ra)} | "
+                 f"{rb.get('cpu', float('nan')):.1f} -> {ra.get('cpu', float('nan')):.1f} | "
+                 f"{rb.get('wall', float('nan')):.1f} -> {ra.get('wall', float('nan')):.1f} | "
+                 f"{_e(rb)} -> {_e(ra)} |")
+        emit("")
+    if "grid" in sections:
+        emit("## Energy on 50/100/200/400 intervals (after); deviation from 400")
+        emit("")
+        emit("| problem | " + " | ".join(f"{n}: MJ (it., CPU s)" for n in GRID)
+             + " | 100 vs 400 |")
+        emit("|---|" + "---|" * (len(GRID) + 1))
+        for name in names:
+            rs = {n: run_case(ROOT, name, n, 1, a.timeout) for n in GRID}
+            ref = rs[400]
+            cells = []
+            for n in GRID:
+                r = rs[n]
+                cells.append(f"{_e(r)} ({r.get('iterations', '-')}, {r.get('cpu', float('nan')):.1f})"
+                             if r.get("status") == "optimal" else str(r.get("status")))
+            dev = "-"
+            if ref.get("status") == rs[100].get("status") == "optimal":
+                dev = f"{100 * (rs[100]['energy'] / ref['energy'] - 1):+.2f} %"
+            emit(f"| {name} | " + " | ".join(cells) + f" | {dev} |")
+        emit("")
+    if "starts" in sections:
+        emit(f"## Default solve against the best of {a.starts} starts (after)")
+        emit("")
+        emit("| problem | default objective | best objective (start) | gap | wall s (workers) | "
+             "objective of each start |")
+        emit("|---|---|---|---|---|---|")
+        for name in names:
+            d = shipped.get(name) or run_case(ROOT, name, 0, 1, a.timeout)
+            m = run_case(ROOT, name, 0, a.starts, a.timeout * a.starts)
+            if m.get("status") != "optimal" or not m.get("starts"):
+                emit(f"| {name} | - | {m.get('status')} | - | - | - |")
+                continue
+            time_obj = name.endswith("min_time")
+            dv = d.get("duration") if time_obj else d.get("energy")
+            best = m["starts"][m["best_start"]]["objective"]
+            gap = f"{100 * (dv / best - 1):+.2f} %" if d.get("status") == "optimal" else d["status"]
+            unit, f = (1.0, ".1f") if time_obj else (1e6, ".4f")
+            each = ", ".join(format(s["objective"] / unit, f) if s["status"] == "optimal"
+                             else s["status"] for s in m["starts"])
+            emit(f"| {name} | {format(dv / unit, f) if dv is not None else '-'} | "
+                 f"{format(best / unit, f)} ({m['best_start']}) | {gap} | "
+                 f"{m.get('wall', float('nan')):.0f} wall ({m.get('workers')}) | {each} |")
+        emit("(objectives in MJ, s for the minimum-time problem)")
+        emit("")
+    emit(f"load average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    if a.out:
+        Path(a.out).write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
