@@ -15,6 +15,9 @@ or ``--before``'s). Sections (``--sections``):
   wall time of the whole ``trackopt.solve`` call in the worker (build included), energy.
 * ``grid``: this checkout at 50/100/200/400 intervals: energy, iterations, CPU, and the
   deviation of each from the 400-interval energy (goal: 100 within 1 %).
+* ``homotopy``, ``lattice`` (not in the default ``--sections``): ideas measured and not adopted,
+  a minimum-time solve first and the energy problem warm from it; the lattice seed of
+  ``trackopt.planners`` on every problem.
 * ``starts``: ``trackopt.solvers.multistart.multistart(problem, k)`` (default k = 8, the
   default guesses, in parallel processes) against the default solve of ``shipped``: the best
   start's objective, the gap of the default solve to it, every start's objective.
@@ -44,15 +47,32 @@ p = trackopt.load_problem(path)
 if n > 0:
     p = p.with_options(intervals=n)
 c0, t0 = time.process_time(), time.perf_counter()
+first = []
 if k > 1:
     from trackopt.solvers.multistart import multistart
     r = multistart(p, k)
+elif k == -1:       # homotopy: the minimum-time problem first, the energy problem from it
+    import dataclasses
+    from trackopt.solvers.collocation import WARM_OPTIONS, Collocation, _guess_from_result
+    from trackopt.solvers.guess import default_guess
+    q = p.replace(objective=dataclasses.replace(p.objective, type="time"))
+    r0 = Collocation().solve(q, default_guess(q))
+    first = [(h.intervals, h.iterations or 0, "refined") for h in r0.refinements] or [
+        (r0.stats["intervals"], r0.stats["iterations"], "refined")]
+    r = Collocation(ipopt=tuple(WARM_OPTIONS.items())).solve(p, _guess_from_result(r0))
+elif k == -2:       # the lattice seed (trackopt.planners), whatever the problem file says
+    from trackopt import planners
+    from trackopt.solvers.collocation import Collocation
+    _, g = planners.plan_and_seed(p, planner="lattice")
+    r = Collocation().solve(p, g)
 else:
     r = trackopt.solve(p)
 cpu, wall = time.process_time() - c0, time.perf_counter() - t0
 s = r.stats
 hist = list(getattr(r, "refinements", ()) or ())
-att = [(h.intervals, h.iterations or 0, h.then or "") for h in hist]
+att = first + [(h.intervals, h.iterations or 0, h.then or "") for h in hist]
+if first and not hist:
+    att.append((s.get("intervals"), int(s.get("iterations", 0)), ""))
 it = sum(a[1] for a in att) if att else int(s.get("iterations", 0))
 starts = [dict(objective=float(d["objective"]), status=str(d["status"]), iterations=d["iterations"],
                cpu=d.get("solve_cpu")) for d in s.get("starts", [])]
@@ -186,6 +206,26 @@ def main(argv=None):
                  f"{format(best / unit, f)} ({m['best_start']}) | {gap} | "
                  f"{m.get('wall', float('nan')):.0f} wall ({m.get('workers')}) | {each} |")
         emit("(objectives in MJ, s for the minimum-time problem)")
+        emit("")
+    if "homotopy" in sections or "lattice" in sections:
+        emit("## Tried, not adopted (after): a minimum-time solve first, then the energy problem "
+             "from it; the lattice seed")
+        emit("")
+        emit("| problem | default: iterations, CPU s, energy MJ | min-time first: iterations "
+             "(attempts), CPU s, energy MJ | lattice seed: iterations, CPU s, energy MJ |")
+        emit("|---|---|---|---|")
+        for name in names:
+            d = shipped.get(name) or run_case(ROOT, name, 0, 1, a.timeout)
+            cells = [f"{d.get('iterations', '-')}, {d.get('cpu', float('nan')):.1f}, {_e(d)}"]
+            for mode, sec in ((-1, "homotopy"), (-2, "lattice")):
+                if sec not in sections or (mode == -1 and name.endswith("min_time")):
+                    cells.append("-")
+                    continue
+                r = run_case(ROOT, name, 0, mode, a.timeout)
+                att = f" ({_attempts(r)})" if mode == -1 else ""
+                cells.append(f"{r.get('iterations', '-')}{att}, {r.get('cpu', float('nan')):.1f}, "
+                             f"{_e(r)}")
+            emit(f"| {name} | " + " | ".join(cells) + " |")
         emit("")
     emit(f"load average at the end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     if a.out:
