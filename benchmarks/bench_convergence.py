@@ -104,8 +104,9 @@ def run_case(checkout: Path, name: str, n: int, k: int, timeout: float) -> dict:
     path = str(ROOT / "problems" / f"{name}.toml")
     t0 = time.perf_counter()
     try:
+        # cwd: the checkout, since ``python -c`` puts the working directory first on sys.path
         out = subprocess.run([sys.executable, "-c", _WORKER, path, str(n), str(k)], env=env,
-                             capture_output=True, text=True, timeout=timeout)
+                             capture_output=True, text=True, timeout=timeout, cwd=str(checkout))
     except subprocess.TimeoutExpired:
         return dict(status="timeout", wall=time.perf_counter() - t0)
     for line in out.stdout.splitlines():
