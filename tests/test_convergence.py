@@ -18,7 +18,7 @@ from trackopt import Goal, Limits, Pose, Problem, SolverOptions
 from trackopt.solvers import solve
 from trackopt.solvers import collocation as C
 from trackopt.solvers.guess import default_guess
-from trackopt.solvers.multistart import multistart, start_workers
+from trackopt.solvers.multistart import can_fork, multistart, start_workers
 
 TANG = trackopt.vehicles["tang2017"]
 
@@ -53,7 +53,7 @@ def test_multistart_best_is_no_worse_than_any_start_and_parallel_matches_sequent
     seq = multistart(p, 3, workers=1)
     par = multistart(p, 3, workers=2)
     assert seq.stats["start_workers"] == 1
-    assert par.stats["start_workers"] == 2 or "start_note" in par.stats
+    assert par.stats["start_workers"] == (2 if can_fork() else 1) or "start_note" in par.stats
     for r in (seq, par):
         starts = r.stats["starts"]
         assert len(starts) == 3 and len({s["start"] for s in starts}) == 3

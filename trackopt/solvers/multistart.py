@@ -21,8 +21,12 @@ at most ``k`` and at most ``SolverOptions.workers`` when that is set (problem fi
 ``[solver] workers``; 1 = one after the other): the problem, the guesses and the transcription
 are plain picklable values and every worker builds its own CasADi objects. They run one after
 the other in this process instead when only one worker would be used, inside a daemonic process
-(a Dask or multiprocessing worker may not have children) or when the process pool cannot be
-started; ``stats["start_workers"]`` says how many processes ran. The results are the same either
+(a Dask or multiprocessing worker may not have children), in a process that runs other threads
+(the workers are forked, which copies one thread only: a lock another thread holds would never
+be released in the child), where processes cannot be forked, or when the process pool cannot be
+started; ``stats["start_workers"]`` says how many processes ran. Forked workers, not spawned
+ones: a spawned worker re-imports the caller's main module, which breaks a script that calls
+``trackopt.solve`` outside an ``if __name__ == "__main__":`` guard. The results are the same either
 way (each start is an independent, deterministic solve). ``SolverOptions.starts`` (problem
 files: ``[solver] starts = k``) makes ``trackopt.solve`` call this for ``k > 1``.
 """
@@ -32,6 +36,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import threading
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -108,6 +113,13 @@ def _solve_start(transcription, problem, guess):
     return transcription.solve(problem, guess)
 
 
+def can_fork() -> bool:
+    """True when this process may fork start workers (module docstring): not daemonic, no
+    other thread running, and a platform that forks."""
+    return (not multiprocessing.current_process().daemon and threading.active_count() == 1
+            and "fork" in multiprocessing.get_all_start_methods())
+
+
 def start_workers(problem, k: int) -> int:
     """How many processes a ``k``-start solve uses (module docstring)."""
     try:
@@ -115,7 +127,7 @@ def start_workers(problem, k: int) -> int:
     except AttributeError:      # pragma: no cover - not on Linux
         cores = os.cpu_count() or 1
     cap = getattr(problem.solver, "workers", 0) or cores
-    if multiprocessing.current_process().daemon:
+    if not can_fork():
         return 1
     return max(1, min(k, cores, cap))
 
@@ -124,11 +136,11 @@ def _solve_all(problem, guesses, tr, workers):
     """Results of every start, in order; (results, workers actually used)."""
     if workers > 1:
         try:
-            ctx = multiprocessing.get_context("forkserver")
+            ctx = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
                 futures = [pool.submit(_solve_start, tr, problem, g) for g in guesses]
                 return [f.result() for f in futures], workers
-        except (OSError, RuntimeError, ImportError, AttributeError, TypeError) as exc:
+        except (OSError, RuntimeError, ValueError, ImportError, AttributeError, TypeError) as exc:
             # no pool here (or something that does not pickle): one after the other
             note = f"parallel starts unavailable ({type(exc).__name__}: {exc}); ran sequentially"
             results, _ = _solve_all(problem, guesses, tr, 1)
@@ -150,7 +162,10 @@ def multistart(problem, k: int, transcription=None, workers: int | None = None):
         raise ValueError(f"multistart: workers = {workers!r}; accepted: an integer >= 1")
     tr = transcription or Collocation()
     guesses = start_guesses(problem, k)
-    n = start_workers(problem, len(guesses)) if workers is None else min(workers, len(guesses))
+    if workers is None:
+        n = start_workers(problem, len(guesses))
+    else:
+        n = min(workers, len(guesses)) if can_fork() else 1
     results, used = _solve_all(problem, guesses, tr, n)
     records = [dict(start=g.note, status=r.status, objective=_objective_value(problem, r),
                     energy=r.energy, duration=r.duration, iterations=_iterations(r),
