@@ -11,7 +11,8 @@ or ``--before``'s). Sections (``--sections``):
 * ``shipped``: every plane problem of ``problems/`` at its shipped intervals, solved as
   ``trackopt.solve`` does (seeded where the file says so), before and after: status, IPOPT
   iterations summed over every attempt (grid sequence, restarts, refinements) and the attempts
-  (intervals:iterations, ``r`` restarted, ``+`` solved next on twice the intervals), CPU and
+  (intervals:iterations, ``t`` the minimum-time first stage, ``r`` restarted, ``+`` solved
+  next on twice the intervals or the next stage), CPU and
   wall time of the whole ``trackopt.solve`` call in the worker (build included), energy.
 * ``grid``: this checkout at 50/100/200/400 intervals: energy, iterations, CPU, and the
   deviation of each from the 400-interval energy (goal: 100 within 1 %).
@@ -59,6 +60,8 @@ elif k == -1:       # homotopy: the minimum-time problem first, the energy probl
     r0 = Collocation().solve(q, default_guess(q))
     first = [(h.intervals, h.iterations or 0, "refined") for h in r0.refinements] or [
         (r0.stats["intervals"], r0.stats["iterations"], "refined")]
+    if hasattr(p.solver, "homotopy"):
+        p = p.with_options(homotopy="none")     # the stages by hand, as in the code before it
     r = Collocation(ipopt=tuple(WARM_OPTIONS.items())).solve(p, _guess_from_result(r0))
 elif k == -2:       # the lattice seed (trackopt.planners), whatever the problem file says
     from trackopt import planners
@@ -70,6 +73,9 @@ else:
 cpu, wall = time.process_time() - c0, time.perf_counter() - t0
 s = r.stats
 hist = list(getattr(r, "refinements", ()) or ())
+hom = s.get("homotopy")
+if hom:             # the minimum-time first stage of Collocation.solve
+    first = [(hom["intervals"], hom["iterations"], "time")]
 att = first + [(h.intervals, h.iterations or 0, h.then or "") for h in hist]
 if first and not hist:
     att.append((s.get("intervals"), int(s.get("iterations", 0)), ""))
@@ -118,7 +124,7 @@ def run_case(checkout: Path, name: str, n: int, k: int, timeout: float) -> dict:
 def _attempts(r):
     if not r.get("attempts"):
         return "-"
-    return " ".join(f"{n}:{it}{'r' if then == 'restarted' else '+' if then == 'refined' else ''}"
+    return " ".join(f"{n}:{it}{'r' if then == 'restarted' else '+' if then == 'refined' else 't' if then == 'time' else ''}"
                     for n, it, then in r["attempts"])
 
 

@@ -269,7 +269,8 @@ def test_mesh_refinement_repairs_a_grid_too_coarse_for_the_limits():
     assert hist[0]["fine_grid_margin"] < -1e-3 <= hist[1]["fine_grid_margin"]
     assert refined.stats["intervals"] == 32
     assert "mesh refinement: 16 (failed" in refined.summary()
-    assert refined.stats["solve_time"] == pytest.approx(sum(h["solve_time"] for h in hist))
+    first = refined.stats.get("homotopy", {}).get("solve_time", 0.0)   # the minimum-time stage
+    assert refined.stats["solve_time"] == pytest.approx(first + sum(h["solve_time"] for h in hist))
 
 
 def test_refine_option_is_validated():
@@ -351,6 +352,7 @@ def test_a_solve_stopped_at_max_iter_is_restarted_from_its_last_iterate():
     assert hist[0]["intervals"] == hist[1]["intervals"] == 20
     assert r.stats["restarted"] == 1 and r.stats["iterations"] <= 8
     assert "then restarted" in r.summary()
-    assert r.stats["solve_time"] == pytest.approx(sum(h["solve_time"] for h in hist))
+    first = r.stats.get("homotopy", {}).get("solve_time", 0.0)        # the minimum-time stage
+    assert r.stats["solve_time"] == pytest.approx(first + sum(h["solve_time"] for h in hist))
     with pytest.raises(ValueError, match=r"solver.restart = 4 is out of range; accepted range \[0, 3\]"):
         p.with_options(restart=4)

@@ -249,6 +249,10 @@ class Limits:
         return self.max_curvature if self.max_curvature is not None else 1.0 / vehicle.tread
 
 
+#: First stages of a quasi-steady energy solve (``SolverOptions.homotopy``).
+HOMOTOPIES = ("auto", "time", "none")
+
+
 @dataclass(frozen=True)
 class SolverOptions:
     """How the transcription is set up (see ``trackopt.solvers.collocation``).
@@ -266,7 +270,9 @@ class SolverOptions:
     ``Collocation.solve``); starts : how many initial guesses a quasi-steady solve tries, keeping
     the best optimum (1..16; ``trackopt.solvers.multistart``); workers : how many processes
     those starts run in (0, the default: one per core, at most ``starts``; 1: one after the
-    other; 0..64).
+    other; 0..64); homotopy : "time" solves an energy or weighted problem first for minimum
+    time and starts it from that solution, "none" starts it from the guess, "auto" (default):
+    "time" on analytic terrain, "none" on a DEM (``Collocation.solve``).
     """
 
     intervals: int = 100
@@ -282,6 +288,7 @@ class SolverOptions:
     restart: int = 1
     starts: int = 1
     workers: int = 0
+    homotopy: str = "auto"
 
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, MAX_INTERVALS), ("degree", 1, 5), ("max_iter", 1, 100000),
@@ -289,6 +296,7 @@ class SolverOptions:
                           ("workers", 0, 64)):
             _set(self, n, check_int(f"solver.{n}", getattr(self, n), lo, hi))
         check_choice("solver.transcription", self.transcription, TRANSCRIPTIONS)
+        check_choice("solver.homotopy", self.homotopy, HOMOTOPIES)
         _set(self, "tol", _num("solver", "tol", self.tol, 0.0, 1.0, lo_open=True))
         _set(self, "time_regularisation", _num("solver", "time_regularisation",
                                                self.time_regularisation, 0.0, 1.0))

@@ -25,7 +25,7 @@ traction_margin = 1.0            # side_slide_margin, rollover_margin, max_headi
                                  # obstacles = [{x, y, radius}, ...]
 [solver]                         # intervals, transcription, degree, max_iter, tol, verbose,
 intervals = 100                  # time_regularisation, smoothness, rate_regularisation,
-                                 # refine, restart, starts, workers
+                                 # refine, restart, starts, workers, homotopy
 [seed]                           # optional seed: planner = "lattice" (default) or an OMPL
                                  # planner ("rrtstar", ...), time (s), rng_seed
 [model]                          # optional: type = "quasi_steady" (default) | "transient";
@@ -75,7 +75,7 @@ _SCHEMA = {
     "solver": {"intervals": INT, "transcription": STR, "degree": INT, "max_iter": INT, "tol": NUM,
                "verbose": BOOL, "time_regularisation": NUM, "smoothness": NUM, "refine": INT,
                "restart": INT, "rate_regularisation": NUM,
-               "starts": INT, "workers": INT},
+               "starts": INT, "workers": INT, "homotopy": STR},
     "seed": {"planner": STR, "time": NUM, "rng_seed": INT},
     "model": {"type": STR, "pressure": STR, "quadrature": INTS, "load_iterations": INT,
               "max_slip": NUM},

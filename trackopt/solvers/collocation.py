@@ -42,6 +42,7 @@ curvature's rate and the speed's second derivative over normalised time) to ever
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -128,7 +129,13 @@ class Collocation:
         d = self.degree or problem.solver.degree
         history = []
         opts = dict(self.ipopt)
-        for n in grid_sequence(N)[:-1]:     # the coarse grids of a fine solve
+        levels = grid_sequence(N)
+        homotopy = None
+        if wants_homotopy(problem):
+            guess, homotopy = self._time_first(problem, guess, levels[0], d)
+            if homotopy["converged"]:
+                opts = {**WARM_OPTIONS, **dict(self.ipopt)}
+        for n in levels[:-1]:               # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
             coarse = self._restarted(problem, guess, n, d, opts, history)
             history.append(_attempt(coarse, n, then="refined"))
@@ -152,9 +159,30 @@ class Collocation:
             history.append(_attempt(result, N))
             result.stats["solve_time"] = sum(h.solve_time for h in history)
             result = result.replace(refinements=tuple(history))
+        if homotopy is not None:
+            result.stats["homotopy"] = homotopy
+            result.stats["solve_time"] = result.stats.get("solve_time", 0.0) + homotopy["solve_time"]
         for k in _WARM_KEYS:          # the warm-start arrays stay out of the Result
             result.stats.pop(k, None)
         return result
+
+    def _time_first(self, problem, guess, N, d):
+        """The homotopy's first stage (``wants_homotopy``): the same problem for minimum time on
+        ``N`` intervals from ``guess``. Returns (the guess for the energy solve: that solution
+        when IPOPT converged, else ``guess``; a record for ``stats["homotopy"]``)."""
+        progress.current().stage("homotopy", f"minimum time first, {N} intervals")
+        tp = problem.replace(objective=dataclasses.replace(problem.objective, type="time"))
+        attempts = []
+        r = self._restarted(tp, guess, N, d, dict(self.ipopt), attempts)
+        converged = r.stats.get("return_status") in CONVERGED
+        record = dict(objective="time", intervals=N, status=str(r.status), converged=converged,
+                      duration=float(r.duration) if converged else None,
+                      iterations=sum(h.iterations or 0 for h in attempts) + r.stats["iterations"],
+                      solve_time=sum(h.solve_time for h in attempts) + r.stats["solve_time"])
+        if not converged or not all(k in r.trajectory for k in ("t", "x", "curvature", "accel")):
+            return guess, record
+        return _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
+                                         f"{guess.note or 'the guess'}"), record
 
 
     def _restarted(self, problem, guess, N, d, opts, history):
@@ -201,13 +229,32 @@ def _attempt(result, N, then=None):
                       fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"), then=then)
 
 
-def _guess_from_result(result):
+def wants_homotopy(problem) -> bool:
+    """True when an energy (or weighted) solve first solves the same problem for minimum time
+    and starts from that solution (``SolverOptions.homotopy``; "auto": on analytic terrain).
+
+    Why: the minimum-time problem is the better conditioned one (its objective is the duration,
+    where the energy objective is flat along every braked profile, braking power being free),
+    and its solution is a trajectory that already respects every limit. Measured on the plane
+    problems (``benchmarks/bench_convergence.py``, homotopy section): IPOPT iterations of both
+    stages against the energy solve from the guess: the U-turn 326 against 1051, the
+    obstacles 232 against 647 (and 0.8 % less energy), the side slope 36 against 89 (+0.08 %
+    energy), the switchback 289 against 214, the gentle climb 28 against 19; 911 against 2020
+    in all. Not measured on DEM routes, hence "none" there under "auto"."""
+    if problem.objective.type not in ("energy", "weighted"):
+        return False
+    mode = getattr(problem.solver, "homotopy", "auto")
+    return mode == "time" or (mode == "auto" and not _external_terrain(problem.terrain))
+
+
+def _guess_from_result(result, note=None):
     from .guess import InitialGuess
 
     tr = result.trajectory
     return InitialGuess(t=tr["t"], x=tr["x"], y=tr["y"], yaw=tr["yaw"], speed=tr["speed"],
                         curvature=tr["curvature"], accel=tr["accel"],
-                        note=f"refined from the {result.stats.get('intervals')}-interval solution")
+                        note=note or f"refined from the {result.stats.get('intervals')}-interval "
+                                     "solution")
 
 
 #: IPOPT options of a warm re-solve (mesh refinement, restart): start near the previous point

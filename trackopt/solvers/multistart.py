@@ -9,7 +9,9 @@ energy, duration, iterations, solve time) and the winner's index in ``stats["bes
 
 The guesses, in order (each one different in a way that can change which optimum IPOPT finds):
 
-1. the default guess (``default_guess``: the Hermite curve, or a switchback on a climb too steep);
+1. the default guess (``default_guess``: the Hermite curve, or a switchback on a climb too steep),
+   solved as the default solve is (with the minimum-time first stage when the problem has it;
+   the other starts go without it, ``_start_problems``);
 2. the same path driven at half speed, 3. at the speed cap (the time grid over the path moves);
 4. the other kind of default path (a switchback where the default is a Hermite curve, with one
    more leg where it is a switchback), when it can be made;
@@ -113,6 +115,16 @@ def _solve_start(transcription, problem, guess):
     return transcription.solve(problem, guess)
 
 
+def _start_problems(problem, n):
+    """The problem of each start: the first as given (the default solve), the others without
+    the minimum-time first stage (``SolverOptions.homotopy``), which would lead the re-timed
+    starts to the same minimum-time solution and so to the same optimum."""
+    if n <= 1 or getattr(problem.solver, "homotopy", "none") == "none":
+        return [problem] * n
+    other = problem.with_options(homotopy="none")
+    return [problem] + [other] * (n - 1)
+
+
 def can_fork() -> bool:
     """True when this process may fork start workers (module docstring): not daemonic, no
     other thread running, and a platform that forks."""
@@ -134,11 +146,12 @@ def start_workers(problem, k: int) -> int:
 
 def _solve_all(problem, guesses, tr, workers):
     """Results of every start, in order; (results, workers actually used)."""
+    problems = _start_problems(problem, len(guesses))
     if workers > 1:
         try:
             ctx = multiprocessing.get_context("fork")
             with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-                futures = [pool.submit(_solve_start, tr, problem, g) for g in guesses]
+                futures = [pool.submit(_solve_start, tr, q, g) for q, g in zip(problems, guesses)]
                 return [f.result() for f in futures], workers
         except (OSError, RuntimeError, ValueError, ImportError, AttributeError, TypeError) as exc:
             # no pool here (or something that does not pickle): one after the other
@@ -146,7 +159,7 @@ def _solve_all(problem, guesses, tr, workers):
             results, _ = _solve_all(problem, guesses, tr, 1)
             results[0].stats["start_note"] = note
             return results, 1
-    return [tr.solve(problem, g) for g in guesses], 1
+    return [tr.solve(q, g) for q, g in zip(problems, guesses)], 1
 
 
 def multistart(problem, k: int, transcription=None, workers: int | None = None):
