@@ -172,22 +172,26 @@ def main(argv=None):
                  f"{_e(rb)} -> {_e(ra)} |")
         emit("")
     if "grid" in sections:
-        emit("## Energy on 50/100/200/400 intervals (after); deviation from 400")
+        emit("## The objective on 50/100/200/400 intervals (after): energy in MJ, the duration in s "
+             "for a minimum-time problem; deviation from 400")
         emit("")
-        emit("| problem | " + " | ".join(f"{n}: MJ (it., CPU s)" for n in GRID)
+        emit("| problem | " + " | ".join(f"{n}: MJ or s (it., CPU s)" for n in GRID)
              + " | 100 vs 400 |")
         emit("|---|" + "---|" * (len(GRID) + 1))
         for name in names:
             rs = {n: run_case(ROOT, name, n, 1, a.timeout) for n in GRID}
             ref = rs[400]
+            key, unit, f = ("duration", 1.0, ".2f") if name.endswith("min_time") else ("energy", 1e6,
+                                                                                      ".4f")
             cells = []
             for n in GRID:
                 r = rs[n]
-                cells.append(f"{_e(r)} ({r.get('iterations', '-')}, {r.get('cpu', float('nan')):.1f})"
+                cells.append(f"{format(r[key] / unit, f)} ({r.get('iterations', '-')}, "
+                             f"{r.get('cpu', float('nan')):.1f})"
                              if r.get("status") == "optimal" else str(r.get("status")))
             dev = "-"
             if ref.get("status") == rs[100].get("status") == "optimal":
-                dev = f"{100 * (rs[100]['energy'] / ref['energy'] - 1):+.2f} %"
+                dev = f"{100 * (rs[100][key] / ref[key] - 1):+.2f} %"
             emit(f"| {name} | " + " | ".join(cells) + f" | {dev} |")
         emit("")
     if "starts" in sections:
