@@ -94,3 +94,20 @@ def test_a_warm_start_from_an_optimum_stops_at_once():
 def test_the_warm_start_arrays_stay_out_of_the_result():
     r = solve(_traverse(20))
     assert not {"w", "lam_x", "lam_g"} & set(r.stats)
+
+
+def test_an_energy_solve_on_a_plane_goes_through_minimum_time_first():
+    """``homotopy = "auto"`` on a plane: the minimum-time stage is recorded and its time counted
+    in the solve time; "none" starts from the guess; the answer is the same optimum (0.1 %)."""
+    hom = solve(_traverse(12))
+    first = hom.stats["homotopy"]
+    assert first["objective"] == "time" and first["converged"] and first["iterations"] > 0
+    assert 0.0 < first["solve_time"] < hom.stats["solve_time"]
+    assert "minimum-time solution" in hom.stats["initial_guess"]
+    plain = solve(_traverse(12, homotopy="none"))
+    assert "homotopy" not in plain.stats
+    assert hom.status == plain.status == "optimal"
+    assert hom.energy == pytest.approx(plain.energy, rel=1e-3)
+    assert not C.wants_homotopy(_traverse(12, homotopy="none").with_options())
+    with pytest.raises(ValueError, match=r"solver.homotopy = 'energy' is not known"):
+        SolverOptions(homotopy="energy")
