@@ -124,8 +124,8 @@ def run_case(checkout: Path, name: str, n: int, k: int, timeout: float) -> dict:
 def _attempts(r):
     if not r.get("attempts"):
         return "-"
-    return " ".join(f"{n}:{it}{'r' if then == 'restarted' else '+' if then == 'refined' else 't' if then == 'time' else ''}"
-                    for n, it, then in r["attempts"])
+    mark = {"restarted": "r", "refined": "+", "time": "t"}
+    return " ".join(f"{n}:{it}{mark.get(then, '')}" for n, it, then in r["attempts"])
 
 
 def _e(r, unit=1e6, fmt=".4f"):

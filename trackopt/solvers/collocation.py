@@ -105,6 +105,11 @@ class Collocation:
     def solve(self, problem, guess):
         """Transcribe and solve; returns a ``trackopt.Result``.
 
+        Minimum time first (``wants_homotopy``): an energy or weighted problem is first solved
+        for minimum time from ``guess`` on the first grid, and starts from that solution
+        (``WARM_OPTIONS``); ``stats["homotopy"]`` records that stage, whose time the solve time
+        includes. When it does not converge the energy problem starts from ``guess``.
+
         Grid sequence: above ``SEQUENCE_ABOVE`` intervals the problem is first solved on half
         the intervals (recursively, ``grid_sequence``) and each finer grid starts from the
         coarser solution with ``WARM_OPTIONS``; ``Result.refinements`` lists the coarse solves
@@ -183,7 +188,6 @@ class Collocation:
             return guess, record
         return _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
                                          f"{guess.note or 'the guess'}"), record
-
 
     def _restarted(self, problem, guess, N, d, opts, history):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
