@@ -2,8 +2,9 @@
 engine of an earlier checkout measured in the same run (not a test: no timing assertions).
 
     python benchmarks/bench_convergence.py --before /path/to/checkout --out table.md
-    python benchmarks/bench_convergence.py --only uturn_20deg --sections shipped,starts
-    python benchmarks/bench_convergence.py --timeout 300 --starts 8
+    python benchmarks/bench_convergence.py --before /path/to/checkout --only uturn_20deg \
+        --sections shipped,starts
+    python benchmarks/bench_convergence.py --before /path/to/checkout --sections grid --timeout 400
 
 Every case runs in a fresh subprocess with one checkout's package on ``PYTHONPATH`` (this one,
 or ``--before``'s). Sections (``--sections``):
@@ -134,7 +135,8 @@ def _e(r, unit=1e6, fmt=".4f"):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--before", default="/work/wt-start", help="checkout of the 'before' engine")
+    ap.add_argument("--before", required=True, help="a checkout of the 'before' engine (e.g. a "
+                    "git worktree of ff239d7)")
     ap.add_argument("--timeout", type=float, default=300.0, help="seconds per case")
     ap.add_argument("--only", nargs="*", help="problem names (default: every plane problem)")
     ap.add_argument("--sections", default="shipped,grid,starts")
