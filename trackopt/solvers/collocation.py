@@ -45,6 +45,7 @@ curvature's rate and the speed's second derivative over normalised time) to ever
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -61,7 +62,7 @@ from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
 from .pointwise import lagrangian_hessian, mapped_with_jacobian
-from .postprocess import collocation_result, evaluate_trajectory
+from .postprocess import CONVERGED, collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
 #: Length scale of positions in the NLP, m (docs/optimal-control.md: positions in hundreds of metres).
@@ -127,6 +128,17 @@ class Collocation:
     def solve(self, problem, guess):
         """Transcribe and solve; returns a ``trackopt.Result``.
 
+        Minimum time first (``wants_homotopy``): an energy or weighted problem is first solved
+        for minimum time from ``guess`` on the first grid, and starts from that solution
+        (``WARM_OPTIONS``); ``stats["homotopy"]`` records that stage, whose time the solve time
+        includes. When it does not converge the energy problem starts from ``guess``.
+
+        Grid sequence: above ``SEQUENCE_ABOVE`` intervals the problem is first solved on half
+        the intervals (recursively, ``grid_sequence``) and each finer grid starts from the
+        coarser solution with ``WARM_OPTIONS``; ``Result.refinements`` lists the coarse solves
+        (``then="refined"``). A coarse solve that does not converge leaves the finer grids to
+        start from the last converged one (or the given guess).
+
         Restart: a solve that stops at ``max_iter`` is restarted on the same NLP from its last
         iterate, variables and multipliers (IPOPT's warm start, ``RESTART_OPTIONS``),
         ``problem.solver.restart`` times at most.
@@ -143,8 +155,68 @@ class Collocation:
         """
         N = self.intervals or problem.solver.intervals
         d = self.degree or problem.solver.degree
-        result = _solve(problem, guess, N, d, dict(self.ipopt))
         history = []
+        opts = dict(self.ipopt)
+        levels = grid_sequence(N)
+        homotopy = None
+        if wants_homotopy(problem):
+            guess, homotopy = self._time_first(problem, guess, levels[0], d)
+            if homotopy["converged"]:
+                opts = {**WARM_OPTIONS, **dict(self.ipopt)}
+        for n in levels[:-1]:               # the coarse grids of a fine solve
+            progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
+            coarse = self._restarted(problem, guess, n, d, opts, history)
+            history.append(_attempt(coarse, n, then="refined"))
+            if coarse.stats.get("return_status") not in CONVERGED:
+                break           # the finer grids from the last converged one (or the guess)
+            guess = _guess_from_result(coarse)
+            opts = {**WARM_OPTIONS, **dict(self.ipopt)}
+        result = self._restarted(problem, guess, N, d, opts, history)
+        refined = 0
+        while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
+               and 2 * N <= 5000):
+            history.append(_attempt(result, N, then="refined"))
+            refined += 1
+            N *= 2
+            progress.current().stage("refinement", f"{N} intervals (the 5x finer re-check broke "
+                                                   f"a limit)")
+            warm = _guess_from_result(result)
+            result = _solve(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
+                            margin=REFINE_MARGIN)
+        if history:
+            history.append(_attempt(result, N))
+            result.stats["solve_time"] = sum(h.solve_time for h in history)
+            result = result.replace(refinements=tuple(history))
+        if homotopy is not None:
+            result.stats["homotopy"] = homotopy
+            result.stats["solve_time"] = result.stats.get("solve_time", 0.0) + homotopy["solve_time"]
+        for k in _WARM_KEYS:          # the warm-start arrays stay out of the Result
+            result.stats.pop(k, None)
+        return result
+
+    def _time_first(self, problem, guess, N, d):
+        """The homotopy's first stage (``wants_homotopy``): the same problem for minimum time on
+        ``N`` intervals from ``guess``. Returns (the guess for the energy solve: that solution
+        when IPOPT converged, else ``guess``; a record for ``stats["homotopy"]``)."""
+        progress.current().stage("homotopy", f"minimum time first, {N} intervals")
+        tp = problem.replace(objective=dataclasses.replace(problem.objective, type="time"))
+        attempts = []
+        r = self._restarted(tp, guess, N, d, dict(self.ipopt), attempts)
+        converged = r.stats.get("return_status") in CONVERGED
+        record = dict(objective="time", intervals=N, status=str(r.status), converged=converged,
+                      duration=float(r.duration) if converged else None,
+                      iterations=sum(h.iterations or 0 for h in attempts) + r.stats["iterations"],
+                      solve_time=sum(h.solve_time for h in attempts) + r.stats["solve_time"])
+        if not converged or not all(k in r.trajectory for k in ("t", "x", "curvature", "accel")):
+            return guess, record
+        return _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
+                                         f"{guess.note or 'the guess'}"), record
+
+    def _restarted(self, problem, guess, N, d, opts, history):
+        """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
+        NLP from its last iterate's variables and multipliers (``problem.solver.restart``
+        times at most), each capped attempt appended to ``history``."""
+        result = _solve(problem, guess, N, d, opts)
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
                and restarts < problem.solver.restart):
@@ -162,24 +234,17 @@ class Collocation:
             result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **dict(self.ipopt)},
                             x0=last.get("w"), lam_x0=last.get("lam_x"), lam_g0=last.get("lam_g"))
             result.stats["restarted"] = restarts
-        refined = 0
-        while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
-               and 2 * N <= 5000):
-            history.append(_attempt(result, N, then="refined"))
-            refined += 1
-            N *= 2
-            progress.current().stage("refinement", f"{N} intervals (the 5x finer re-check broke "
-                                                   f"a limit)")
-            warm = _guess_from_result(result)
-            result = _solve(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
-                            margin=REFINE_MARGIN)
-        if history:
-            history.append(_attempt(result, N))
-            result.stats["solve_time"] = sum(h.solve_time for h in history)
-            result = result.replace(refinements=tuple(history))
-        for k in _WARM_KEYS:          # the warm-start arrays stay out of the Result
-            result.stats.pop(k, None)
         return result
+
+
+def grid_sequence(N: int) -> list[int]:
+    """The grids of an ``N``-interval solve: N halved (rounded up) while above
+    ``SEQUENCE_ABOVE``, coarsest first, each solved warm from the one before (``Collocation.solve``);
+    ``[N]`` for ``N <= SEQUENCE_ABOVE``."""
+    out = [int(N)]
+    while out[0] > SEQUENCE_ABOVE:
+        out.insert(0, (out[0] + 1) // 2)
+    return out
 
 
 def _attempt(result, N, then=None):
@@ -191,13 +256,32 @@ def _attempt(result, N, then=None):
                       fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"), then=then)
 
 
-def _guess_from_result(result):
+def wants_homotopy(problem) -> bool:
+    """True when an energy (or weighted) solve first solves the same problem for minimum time
+    and starts from that solution (``SolverOptions.homotopy``; "auto": on analytic terrain).
+
+    Why: the minimum-time problem is the better conditioned one (its objective is the duration,
+    where the energy objective is flat along every braked profile, braking power being free),
+    and its solution is a trajectory that already respects every limit. Measured on the plane
+    problems (``benchmarks/bench_convergence.py``, homotopy section): IPOPT iterations of both
+    stages against the energy solve from the guess: the U-turn 326 against 1051, the
+    obstacles 232 against 647 (and 0.8 % less energy), the side slope 36 against 89 (+0.08 %
+    energy), the switchback 289 against 214, the gentle climb 28 against 19; 911 against 2020
+    in all. Not measured on DEM routes, hence "none" there under "auto"."""
+    if problem.objective.type not in ("energy", "weighted"):
+        return False
+    mode = getattr(problem.solver, "homotopy", "auto")
+    return mode == "time" or (mode == "auto" and not _external_terrain(problem.terrain))
+
+
+def _guess_from_result(result, note=None):
     from .guess import InitialGuess
 
     tr = result.trajectory
     return InitialGuess(t=tr["t"], x=tr["x"], y=tr["y"], yaw=tr["yaw"], speed=tr["speed"],
                         curvature=tr["curvature"], accel=tr["accel"],
-                        note=f"refined from the {result.stats.get('intervals')}-interval solution")
+                        note=note or f"refined from the {result.stats.get('intervals')}-interval "
+                                     "solution")
 
 
 #: IPOPT options of a warm re-solve (mesh refinement, restart): start near the previous point
@@ -213,6 +297,11 @@ WARM_OPTIONS = {"mu_init": 1e-4, "acceptable_tol": 1e-5, "acceptable_iter": 5,
 RESTART_OPTIONS = {**WARM_OPTIONS, "warm_start_init_point": "yes", "warm_start_bound_push": 1e-6,
                    "warm_start_bound_frac": 1e-6, "warm_start_slack_bound_push": 1e-6,
                    "warm_start_slack_bound_frac": 1e-6, "warm_start_mult_bound_push": 1e-6}
+
+#: Intervals above which a solve starts on a coarser grid (``grid_sequence``): measured on the
+#: 25-degree switchback, 400 intervals from the default guess did not converge in 400 s, and
+#: 100 -> 200 -> 400, each warm from the last, converged in 655 iterations (29 s of CPU).
+SEQUENCE_ABOVE = 150
 
 #: Keys of ``_solve``'s stats that carry the solution's arrays to a warm re-solve.
 _WARM_KEYS = ("w", "lam_x", "lam_g")
