@@ -59,15 +59,46 @@ def test_interpolant_reproduces_analytic_hill(degree):
 
 
 def test_interpolant_symbolic_and_numeric_agree():
+    """SX symbols go through the B-spline, numbers through its polynomial pieces: the same
+    values to rounding."""
     dem = _sampled_hill(4.0)
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
     f = ca.Function("f", [x, y], [dem.slope(x, y), dem.heading(x, y, 0.3)])
     s_sym, h_sym = (float(v) for v in f(101.0, 77.0))
-    assert s_sym == pytest.approx(dem.slope(101.0, 77.0), rel=1e-12)
-    assert h_sym == pytest.approx(dem.heading(101.0, 77.0, 0.3), rel=1e-12)
+    assert s_sym == pytest.approx(dem.slope(101.0, 77.0), rel=1e-10)
+    assert h_sym == pytest.approx(dem.heading(101.0, 77.0, 0.3), rel=1e-10)
     # gradient is the exact derivative of the interpolated elevation (C2 spline)
     jac = ca.Function("j", [x, y], [ca.gradient(dem.elevation(x, y), ca.vertcat(x, y))])
     assert np.allclose(jac(101.0, 77.0).full().ravel(), dem.gradient(101.0, 77.0), rtol=1e-10)
+
+
+@pytest.mark.parametrize("degree", [3, 5])
+def test_patches_are_the_b_spline(degree):
+    """The polynomial pieces (numbers, and MX symbols as the OCP uses them) give the B-spline's
+    elevation, gradient and second derivatives to 1e-9 of their range, in every cell including
+    the edges; outside the samples the edge pieces extend smoothly (the interpolant is 0)."""
+    dem = _sampled_hill(8.0, degree=degree)
+    assert dem.patches.shape == (dem.y.size - 1, dem.x.size - 1, degree + 1, degree + 1)
+    rng = np.random.default_rng(3)
+    b = dem.bounds
+    x = np.concatenate([rng.uniform(b[0], b[1], 300), np.full(20, b[1]), rng.uniform(b[0], b[1], 20)])
+    y = np.concatenate([rng.uniform(b[2], b[3], 300), rng.uniform(b[2], b[3], 20), np.full(20, b[3])])
+    n = x.size
+    ref = [np.asarray(v).ravel() for v in (dem.function.map(n)(x[None], y[None])[0],
+                                           *dem.gradient_function.map(n)(x[None], y[None]))]
+    got = dem.derivatives(x, y)
+    X, Y = ca.MX.sym("x", 1, n), ca.MX.sym("y", 1, n)
+    sym = ca.Function("d", [X, Y], list(dem.derivatives(X, Y)))(x[None], y[None])
+    for r, a, m in zip(ref, got, sym):
+        scale = np.max(np.abs(r))
+        assert np.max(np.abs(a - r)) < 1e-9 * scale
+        assert np.max(np.abs(np.asarray(m).ravel() - r)) < 1e-9 * scale
+    # the MX lookup's cell index has no derivative: d z / d x is the piece's slope
+    dz = ca.Function("g", [X, Y], [ca.jacobian(dem.derivatives(X, Y)[0], X)])(x[None], y[None])
+    assert np.allclose(np.diag(np.asarray(dz)), got[1], rtol=1e-12, atol=1e-14)
+    out = dem.derivatives(b[1] + 4.0, 0.5 * (b[2] + b[3]))
+    edge = dem.derivatives(b[1], 0.5 * (b[2] + b[3]))
+    assert out[0] == pytest.approx(edge[0] + 4.0 * edge[1], abs=0.5 * 16.0 * max(abs(edge[3]), 1e-3))
 
 
 def test_jacksboro_extent():

@@ -300,11 +300,15 @@ class ElevationGrid(Terrain):
     route never converged with a cubic (1000 iterations at 160 and at 240 intervals) and was
     optimal in 509 + 264 iterations with a quintic; the ridge crossing needed 80 + 160 intervals
     (52 s) with a cubic and 80 intervals, 128 iterations (18 s) with a quintic, at the same
-    energy to 0.05 %. One ``casadi.Function``
-    ``(x, y) -> (z, z_x, z_y)`` serves numbers, numpy arrays (mapped) and SX/MX symbols alike.
-    ``smoothing`` (in cells, default 0) applies a Gaussian filter to the samples first, for noisy
-    or coarsely quantised DEMs. Outside the hull the spline extrapolates its edge polynomials:
-    check ``contains`` (problems and planners do).
+    energy to 0.05 %. The spline is evaluated two ways, to the same values (1e-11 relative):
+    SX symbols call the interpolant (``function``, ``gradient_function``); numbers, numpy arrays
+    and MX symbols evaluate its polynomial pieces (``patches``, ``derivatives``), one per cell,
+    which the OCP differentiates as plain polynomials (the cell lookup has no derivative): the
+    Jacksboro ridge route's Lagrangian Hessian costs a third of what the interpolant's call
+    nodes cost. ``smoothing`` (in cells, default 0) applies a Gaussian filter to the samples
+    first, for noisy or coarsely quantised DEMs. Outside the samples' hull the interpolant is 0
+    and the pieces extend the edge cells' polynomials; neither is terrain: check ``contains``
+    (problems and planners do; the OCP bounds its positions to the hull).
     """
 
     #: How x, y relate to a map projection and to longitude/latitude (``trackopt.georef.Georef``)
@@ -367,8 +371,7 @@ class ElevationGrid(Terrain):
         self.x = self.origin[0] + self.dx * np.arange(i0, i1 + 1)
         self.y = self.origin[1] + self.dy * np.arange(j0, j1 + 1)
         self.bounds = (float(self.x[0]), float(self.x[-1]), float(self.y[0]), float(self.y[-1]))
-        self._fn = None
-        self._gfn = None
+        self._fn = self._gfn = self._pfn = self._patches = self._table = None
 
     # -- construction --------------------------------------------------------------------------
     @classmethod
@@ -466,7 +469,8 @@ class ElevationGrid(Terrain):
     # -- the interpolant ------------------------------------------------------------------------
     @property
     def function(self) -> ca.Function:
-        """``casadi.Function`` (x, y) -> (z, z_x, z_y): the B-spline and its exact gradient."""
+        """``casadi.Function`` (x, y) -> (z, z_x, z_y): the B-spline and its exact gradient (the
+        interpolant that defines the terrain; ``patches`` are its polynomial pieces)."""
         if self._fn is None:
             spline = ca.interpolant(f"{_safe(self.name)}_z", "bspline", [self.x, self.y],
                                     self.z.T.ravel(order="F"), {"degree": [self.degree] * 2})
@@ -480,8 +484,8 @@ class ElevationGrid(Terrain):
     @property
     def gradient_function(self) -> ca.Function:
         """``casadi.Function`` (x, y) -> (z_x, z_y, z_xx, z_xy, z_yy): the exact gradient and
-        second derivatives of the B-spline. The OCP maps it over all its points in one call
-        outside its SX point function (see ``trackopt.solvers.collocation._point_function``)."""
+        second derivatives of the B-spline, for SX symbols (numbers and MX symbols are evaluated
+        on the ``patches``, which give the same values and are cheaper to differentiate)."""
         if self._gfn is None:
             x, y = ca.SX.sym("x"), ca.SX.sym("y")
             _, zx, zy = self.function(x, y)
@@ -491,27 +495,105 @@ class ElevationGrid(Terrain):
                                     ["x", "y"], ["z_x", "z_y", "z_xx", "z_xy", "z_yy"])
         return self._gfn
 
-    def hessian(self, x, y):
-        if s.is_symbolic(x, y):
-            return tuple(self.gradient_function(x, y)[2:])
-        xa, ya = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
-        out = self.gradient_function.map(max(xa.size, 1))(xa.ravel()[None, :], ya.ravel()[None, :])
-        res = tuple(np.asarray(v, float).reshape(xa.shape) for v in out[2:])
+    # -- the spline's polynomial pieces ---------------------------------------------------------
+    @property
+    def patches(self) -> np.ndarray:
+        """The B-spline's polynomial pieces: one per cell between four samples (the spline is a
+        polynomial of ``degree`` in x and in y on each, its knots sitting at the samples), as an
+        array [cell row, cell column, b, a] of the coefficients of s^a t^b, with s, t in [-1, 1]
+        across the cell (s = 2 (x - x_i) / dx - 1, t likewise in y).
+
+        Found from the interpolant itself, exactly to rounding (about 1e-12 of the elevations):
+        the interpolating tensor-product spline is linear in the samples and separable, so its
+        values at (degree + 1)^2 Chebyshev points inside every cell are M Z L' with L, M the
+        values of the 1-D interpolants of unit vectors (``casadi.interpolant``, the same B-spline
+        along each axis) at the points' x and y; each cell's coefficients then solve the
+        Vandermonde system of those points. The points lie strictly inside the cells: the
+        interpolant is 0 outside the samples' hull (it does not extrapolate), the pieces do.
+        """
+        if self._patches is None:
+            p = self.degree
+            u = 0.5 - 0.5 * np.cos(np.pi * (2 * np.arange(p + 1) + 1) / (2 * p + 2))   # in (0, 1)
+            vinv = np.linalg.inv((2 * u - 1)[:, None] ** np.arange(p + 1)[None, :])
+
+            def cardinal(grid, step):
+                n = grid.size
+                fn = ca.interpolant("cardinal", "bspline", [grid], np.eye(n).ravel(), {"degree": [p]})
+                pts = (grid[:-1, None] + step * u[None, :]).ravel()
+                return np.asarray(fn.map(pts.size)(pts[None, :]), float).T     # (points, n)
+
+            L, M = cardinal(self.x, self.dx), cardinal(self.y, self.dy)
+            zn = (M @ self.z @ L.T).reshape(self.y.size - 1, p + 1, self.x.size - 1, p + 1)
+            self._patches = np.ascontiguousarray(np.einsum("al,ykxl,bk->yxba", vinv, zn, vinv))
+        return self._patches
+
+    @property
+    def patch_function(self) -> ca.Function:
+        """``casadi.Function`` (s, t, c) -> (z, z_x, z_y, z_xx, z_xy, z_yy): one cell's polynomial
+        (``patches``, coefficients ``c`` flattened as [b, a]) and its derivatives in x and y
+        (SI: 1 and 1/m) at the cell coordinates (s, t)."""
+        if self._pfn is None:
+            p = self.degree
+            st = ca.SX.sym("st", 2)
+            c = ca.SX.sym("c", (p + 1) ** 2)
+            ps = ca.vertcat(*[st[0] ** a for a in range(p + 1)])
+            pt = ca.vertcat(*[st[1] ** b for b in range(p + 1)])
+            z = ca.mtimes([ps.T, ca.reshape(c, p + 1, p + 1), pt])     # c[a + (p + 1) b]
+            g = ca.gradient(z, st)
+            H = ca.jacobian(g, st)
+            kx, ky = 2.0 / self.dx, 2.0 / self.dy                       # d s / d x, d t / d y
+            self._pfn = ca.Function(f"{_safe(self.name)}_patch", [st[0], st[1], c],
+                                    [z, kx * g[0], ky * g[1], kx * kx * H[0, 0], kx * ky * H[0, 1],
+                                     ky * ky * H[1, 1]], ["s", "t", "c"],
+                                    ["z", "z_x", "z_y", "z_xx", "z_xy", "z_yy"])
+        return self._pfn
+
+    def derivatives(self, x, y):
+        """(z, z_x, z_y, z_xx, z_xy, z_yy) at (x, y) (m; SI results) from the ``patches``: numbers
+        and numpy arrays (broadcast; floats for scalars), or MX symbols (row vectors or scalars,
+        the cell chosen by a parametric index whose derivative is zero, so the NLP differentiates
+        polynomials only; values as the B-spline's to rounding). Outside the hull the edge cells'
+        polynomials extend (the interpolant itself is 0 there). SX symbols: ``gradient_function``."""
+        ncy, ncx = self.patches.shape[:2]
+        m = (self.degree + 1) ** 2
+        if isinstance(x, ca.SX) or isinstance(y, ca.SX):
+            raise TypeError("ElevationGrid.derivatives takes numbers or MX symbols; SX symbols: "
+                            "gradient_function")
+        if isinstance(x, ca.MX) or isinstance(y, ca.MX):
+            x, y = ca.MX(x), ca.MX(y)
+            shape = x.shape if x.numel() >= y.numel() else y.shape
+            n = shape[0] * shape[1]
+            x, y = (ca.reshape(v, 1, n) if v.numel() == n else ca.repmat(v, 1, n) for v in (x, y))
+            if self._table is None:
+                self._table = ca.MX(ca.DM(self.patches.ravel()))
+            fx, fy = (x - self.x[0]) / self.dx, (y - self.y[0]) / self.dy
+            cx = ca.fmin(ca.fmax(ca.floor(fx), 0.0), ncx - 1.0)
+            cy = ca.fmin(ca.fmax(ca.floor(fy), 0.0), ncy - 1.0)
+            first = m * (cy * ncx + cx)
+            index = ca.repmat(first, m, 1) + ca.repmat(ca.DM(np.arange(m, dtype=float)), 1, n)
+            out = self.patch_function.map(n)(2.0 * (fx - cx) - 1.0, 2.0 * (fy - cy) - 1.0,
+                                              self._table[index])
+            return tuple(ca.reshape(v, shape[0], shape[1]) for v in out)
+        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        if xa.size == 0:
+            return tuple(np.zeros(xa.shape) for _ in range(6))
+        fx, fy = (xa.ravel() - self.x[0]) / self.dx, (ya.ravel() - self.y[0]) / self.dy
+        cx = np.clip(np.floor(fx), 0, ncx - 1).astype(int)
+        cy = np.clip(np.floor(fy), 0, ncy - 1).astype(int)
+        coef = self.patches.reshape(ncy * ncx, m)[cy * ncx + cx]
+        out = self.patch_function.map(fx.size)(2.0 * (fx - cx) - 1.0, 2.0 * (fy - cy) - 1.0, coef.T)
+        res = tuple(np.asarray(v, dtype=float).reshape(xa.shape) for v in out)
         return tuple(float(v) for v in res) if xa.ndim == 0 else res
 
+    def hessian(self, x, y):
+        if isinstance(x, ca.SX) or isinstance(y, ca.SX):
+            return tuple(self.gradient_function(x, y)[2:])
+        return tuple(self.derivatives(x, y)[3:])
+
     def _eval(self, x, y):
-        if s.is_symbolic(x, y):
+        if isinstance(x, ca.SX) or isinstance(y, ca.SX):
             return self.function(x, y)
-        xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
-        n = xa.size
-        if n == 0:
-            return tuple(np.zeros(xa.shape) for _ in range(3))
-        fn = self.function if n == 1 else self.function.map(n)
-        out = fn(xa.ravel()[None, :], ya.ravel()[None, :])
-        res = tuple(np.asarray(v, dtype=float).reshape(xa.shape) for v in out)
-        if xa.ndim == 0:
-            return tuple(float(v) for v in res)
-        return res
+        return tuple(self.derivatives(x, y)[:3])
 
     def elevation(self, x, y):
         return self._eval(x, y)[0]
