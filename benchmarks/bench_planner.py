@@ -10,9 +10,18 @@ energy where both succeed, median plan + solve time. The objective is energy plu
 ``--time-weight`` W (2 kW, as the shipped ridge route); "success" is status "optimal" (IPOPT
 converged and the 5x re-check holds, after the automatic mesh refinement). The "falling back"
 line is what ``trackopt.solve`` does on a DEM problem (the seeded solve; when that does not end
-optimal, after a lattice seed the RRT* seed, then the straight start), derived from the columns.
+optimal, after a lattice seed the RRT* seed, then the straight start), derived from the columns;
+the ``solve`` start measures it directly: ``trackopt.solve(problem)`` on the problem without a
+``[seed]`` table, i.e. what a user gets (lattice seed on a DEM, then the fallbacks).
+
+``--draw-seed`` draws other pairs (``--held-out``: seed 1, the held-out set, never used to tune
+anything); ``--time-weight 0`` makes the objective pure ``energy``, the default a user writes;
+``--shipped`` solves the shipped ``problems/jacksboro_*.toml`` routes instead of drawn pairs
+(with ``--time-weight 0`` their objective replaced by ``energy``). Rows record wall and CPU
+time (``time.process_time``) of plan + solve and the load average.
 
     python benchmarks/bench_planner.py --pairs 20 --intervals 60
+    python benchmarks/bench_planner.py --held-out --starts solve --time-weight 0
     # or in slices on separate cores, then one table (rows of the same pair are merged, so
     # starts can be run separately too):
     python benchmarks/bench_planner.py --only 0-9 --rows-out a.json &
@@ -57,22 +66,38 @@ def main(argv=None):
     ap.add_argument("--only", type=str, default=None,
                     help="pairs to run, e.g. 10-19 (the pairs are always drawn in the same order, "
                          "so slices run in separate processes give the same cases)")
+    ap.add_argument("--draw-seed", type=int, default=0,
+                    help="numpy seed of the drawn pairs (0: the benchmark pairs)")
+    ap.add_argument("--held-out", action="store_true",
+                    help="the held-out pairs: --draw-seed 1")
+    ap.add_argument("--shipped", action="store_true",
+                    help="the shipped problems/jacksboro_*.toml routes instead of drawn pairs")
     ap.add_argument("--rows-out", type=str, default=None, help="write the rows as JSON here")
     ap.add_argument("--summarise", nargs="+", default=None,
                     help="print the table of saved --rows-out files and exit")
+    ap.add_argument("--baseline", nargs="+", default=None,
+                    help="with --summarise: saved rows of the same pairs from another checkout, "
+                         "for time ratios")
     args = ap.parse_args(argv)
     if args.summarise:
         import json
 
-        merged = {}
-        for fn in args.summarise:
-            for r in json.load(open(fn)):
-                merged.setdefault(r["pair"], {}).update(r)
-        table([merged[k] for k in sorted(merged)], args)
+        def load(files):
+            merged = {}
+            for fn in files:
+                for r in json.load(open(fn)):
+                    merged.setdefault(r["pair"], {}).update(r)
+            return [merged[k] for k in sorted(merged, key=str)]
+
+        args.baseline_rows = load(args.baseline) if args.baseline else None
+        table(load(args.summarise), args)
         return
     lo, hi = 0, args.pairs - 1
     if args.only:
         lo, hi = (int(v) for v in args.only.split("-"))
+
+    import dataclasses
+    import os
 
     import trackopt as t
     from trackopt.planners import seed_guess
@@ -80,39 +105,67 @@ def main(argv=None):
     from trackopt.solvers import default_guess, solve
     from trackopt.terrain import ElevationGrid
 
-    dem = ElevationGrid.jacksboro(window=(14500.0, 18500.0, 2500.0, 6500.0))
-    rng = np.random.default_rng(0)
-    rows = []
-    for k, (p0, p1) in enumerate(make_pairs(args.pairs, rng, dem)):
-        if not lo <= k <= hi:
-            continue
-        yaw = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
-        try:
-            prob = Problem(vehicle=t.vehicles["tang2017"], soil=t.soils["sandy_loam"], terrain=dem,
-                           start=Pose(p0[0], p0[1], yaw, 1.0), goal=Goal(p1[0], p1[1]),
-                           limits=Limits(traction_margin=0.9, max_speed=3.0, max_curvature=0.02),
-                           objective=(Objective("weighted", time_weight=args.time_weight)
-                                      if args.time_weight > 0 else Objective("energy")),
-                           solver=SolverOptions(intervals=args.intervals, max_iter=args.max_iter),
-                           seed=SeedOptions("rrtstar", args.seed_time, k))
-        except ValueError as exc:
-            print(f"pair {k}: skipped ({exc})")
-            continue
-        out = {"pair": k}
-        for label in args.starts.split(","):
-            t0 = time.perf_counter()
+    if args.held_out:
+        args.draw_seed = 1
+    if args.shipped:
+        from pathlib import Path
+
+        from trackopt.io.problem_file import load_problem
+
+        here = Path(__file__).resolve().parent.parent / "problems"
+        cases = []
+        for name in ("jacksboro_ridge_energy", "jacksboro_min_time", "jacksboro_steep_face"):
+            prob = load_problem(here / f"{name}.toml")
+            if args.time_weight == 0 and prob.objective.type != "energy":
+                prob = dataclasses.replace(prob, objective=Objective(
+                    "energy", drive_efficiency=prob.objective.drive_efficiency))
+            cases.append((name, prob))
+    else:
+        dem = ElevationGrid.jacksboro(window=(14500.0, 18500.0, 2500.0, 6500.0))
+        rng = np.random.default_rng(args.draw_seed)
+        cases = []
+        for k, (p0, p1) in enumerate(make_pairs(args.pairs, rng, dem)):
+            if not lo <= k <= hi:
+                continue
+            yaw = math.atan2(p1[1] - p0[1], p1[0] - p0[0])
             try:
-                guess = (default_guess(prob) if label == "straight" else
-                         seed_guess(prob, planner=label))
-                res = solve(prob, guess=guess)
+                prob = Problem(vehicle=t.vehicles["tang2017"], soil=t.soils["sandy_loam"],
+                               terrain=dem, start=Pose(p0[0], p0[1], yaw, 1.0),
+                               goal=Goal(p1[0], p1[1]),
+                               limits=Limits(traction_margin=0.9, max_speed=3.0, max_curvature=0.02),
+                               objective=(Objective("weighted", time_weight=args.time_weight)
+                                          if args.time_weight > 0 else Objective("energy")),
+                               solver=SolverOptions(intervals=args.intervals, max_iter=args.max_iter),
+                               seed=SeedOptions("rrtstar", args.seed_time, k))
+            except ValueError as exc:
+                print(f"pair {k}: skipped ({exc})")
+                continue
+            cases.append((k, prob))
+    rows = []
+    for k, prob in cases:
+        tw = prob.objective.time_weight if prob.objective.type == "weighted" else 0.0
+        p0, p1 = (prob.start.x, prob.start.y), (prob.goal.x, prob.goal.y)
+        out = {"pair": k, "draw_seed": None if args.shipped else args.draw_seed,
+               "objective": prob.objective.type, "load": os.getloadavg()[0]}
+        for label in args.starts.split(","):
+            t0, c0 = time.perf_counter(), time.process_time()
+            try:
+                if label == "solve":            # what a user gets: trackopt.solve, no [seed]
+                    res = t.solve(dataclasses.replace(prob, seed=None) if not args.shipped
+                                  else prob)
+                else:
+                    guess = (default_guess(prob) if label == "straight" else
+                             seed_guess(prob, planner=label))
+                    res = solve(prob, guess=guess)
                 ok, energy = res.status == "optimal", res.energy
-                cost = energy + args.time_weight * res.duration
+                cost = (res.duration if prob.objective.type == "time"
+                        else energy + tw * res.duration)
                 if not ok:
                     print(f"pair {k} {label}: {res.status}: {res.message[:160]}")
             except ValueError as exc:           # e.g. no seed path found
                 ok, energy, cost = False, math.nan, math.nan
                 print(f"pair {k} {label}: {exc}")
-            out[label] = (ok, energy, time.perf_counter() - t0, cost)
+            out[label] = (ok, energy, time.perf_counter() - t0, cost, time.process_time() - c0)
         rows.append(out)
         if args.rows_out:
             import json
@@ -122,18 +175,52 @@ def main(argv=None):
         def mj(v):
             return f"{v / 1e6:7.2f}" if math.isfinite(v) else "      -"    # (no seed: no value)
 
-        print(f"pair {k:2d} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): " + " | ".join(
+        print(f"pair {k} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): " + " | ".join(
             f"{lab} {'ok ' if v[0] else 'FAIL'} E {mj(v[1])} MJ J {mj(v[3])} MJ "
-            f"{v[2]:6.1f} s" for lab, v in out.items() if lab != "pair"), flush=True)
+            f"{v[2]:6.1f} s (CPU {v[4]:5.1f} s)" for lab, v in out.items()
+            if isinstance(v, (list, tuple))), flush=True)
         table(rows, args)                  # running summary (the last one is the result)
+
+
+def _starts(rows):
+    return [lab for lab in dict.fromkeys(k for r in rows for k in r)
+            if isinstance(rows[0].get(lab, rows[-1].get(lab)), (list, tuple))]
+
+
+def times_table(rows, baseline=None):
+    """Per start: success, median and largest plan + solve wall time, median CPU time; with
+    ``baseline`` rows (the same pairs, another checkout) the ratios new / baseline, of the
+    medians and the median of the per-pair ratios."""
+    base = {r["pair"]: r for r in baseline or ()}
+    print(f"{'start':>10} {'cases':>5} {'success':>8} {'median s':>9} {'max s':>7} "
+          f"{'median CPU s':>13}" + (f" | {'baseline: success':>17} {'median s':>9} {'max s':>7} "
+                                     f"{'CPU s':>6} {'ratio med':>10} {'per-pair':>9}"
+                                     if base else ""))
+    for lab in _starts(rows):
+        have = [r for r in rows if lab in r]
+        ok = np.array([r[lab][0] for r in have], bool)
+        wall = np.array([r[lab][2] for r in have])
+        cpu = np.array([r[lab][4] if len(r[lab]) > 4 else math.nan for r in have])
+        line = (f"{lab:>10} {len(have):5d} {ok.mean() * 100:7.0f}% {np.median(wall):9.1f} "
+                f"{wall.max():7.1f} {np.median(cpu):13.1f}")
+        pb = [(r, base[r["pair"]]) for r in have if r["pair"] in base and lab in base[r["pair"]]]
+        if pb:
+            bok = np.array([b[lab][0] for _, b in pb], bool)
+            bw = np.array([b[lab][2] for _, b in pb])
+            bc = np.array([b[lab][4] if len(b[lab]) > 4 else math.nan for _, b in pb])
+            nw = np.array([r[lab][2] for r, _ in pb])
+            line += (f" | {bok.mean() * 100:16.0f}% {np.median(bw):9.1f} {bw.max():7.1f} "
+                     f"{np.median(bc):6.1f} {np.median(nw) / np.median(bw):10.2f} "
+                     f"{np.median(nw / bw):9.2f}")
+        print(line)
 
 
 def table(rows, args):
     """Print the summary table of the rows so far: each seeded start against the straight one."""
-    starts = [lab for lab in dict.fromkeys(k for r in rows for k in r) if lab != "pair"]
+    starts = _starts(rows)
     print(f"\n{len(rows)} pairs, {args.intervals} intervals, seed time {args.seed_time:g} s")
+    times_table(rows, getattr(args, "baseline_rows", None))
     if "straight" not in starts:
-        print("(no straight-line rows: nothing to compare)")
         return
     for lab in starts:
         if lab == "straight":

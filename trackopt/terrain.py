@@ -531,21 +531,15 @@ class ElevationGrid(Terrain):
     def patch_function(self) -> ca.Function:
         """``casadi.Function`` (s, t, c) -> (z, z_x, z_y, z_xx, z_xy, z_yy): one cell's polynomial
         (``patches``, coefficients ``c`` flattened as [b, a]) and its derivatives in x and y
-        (SI: 1 and 1/m) at the cell coordinates (s, t)."""
+        (SI: 1 and 1/m) at the cell coordinates (s, t), i.e. ``patch_values`` on SX."""
         if self._pfn is None:
             p = self.degree
             st = ca.SX.sym("st", 2)
             c = ca.SX.sym("c", (p + 1) ** 2)
-            ps = ca.vertcat(*[st[0] ** a for a in range(p + 1)])
-            pt = ca.vertcat(*[st[1] ** b for b in range(p + 1)])
-            z = ca.mtimes([ps.T, ca.reshape(c, p + 1, p + 1), pt])     # c[a + (p + 1) b]
-            g = ca.gradient(z, st)
-            H = ca.jacobian(g, st)
-            kx, ky = 2.0 / self.dx, 2.0 / self.dy                       # d s / d x, d t / d y
-            self._pfn = ca.Function(f"{_safe(self.name)}_patch", [st[0], st[1], c],
-                                    [z, kx * g[0], ky * g[1], kx * kx * H[0, 0], kx * ky * H[0, 1],
-                                     ky * ky * H[1, 1]], ["s", "t", "c"],
-                                    ["z", "z_x", "z_y", "z_xx", "z_xy", "z_yy"])
+            out = patch_values(lambda b, a: c[(p + 1) * b + a], p, st[0], st[1], 2.0 / self.dx,
+                               2.0 / self.dy)
+            self._pfn = ca.Function(f"{_safe(self.name)}_patch", [st[0], st[1], c], list(out),
+                                    ["s", "t", "c"], ["z", "z_x", "z_y", "z_xx", "z_xy", "z_yy"])
         return self._pfn
 
     def derivatives(self, x, y):
@@ -580,8 +574,9 @@ class ElevationGrid(Terrain):
         fx, fy = (xa.ravel() - self.x[0]) / self.dx, (ya.ravel() - self.y[0]) / self.dy
         cx = np.clip(np.floor(fx), 0, ncx - 1).astype(int)
         cy = np.clip(np.floor(fy), 0, ncy - 1).astype(int)
-        coef = self.patches.reshape(ncy * ncx, m)[cy * ncx + cx]
-        out = self.patch_function.map(fx.size)(2.0 * (fx - cx) - 1.0, 2.0 * (fy - cy) - 1.0, coef.T)
+        coef = self.patches[cy, cx]                           # (points, b, a)
+        out = patch_values(lambda b, a: coef[:, b, a], self.degree, 2.0 * (fx - cx) - 1.0,
+                           2.0 * (fy - cy) - 1.0, 2.0 / self.dx, 2.0 / self.dy)
         res = tuple(np.asarray(v, dtype=float).reshape(xa.shape) for v in out)
         return tuple(float(v) for v in res) if xa.ndim == 0 else res
 
@@ -619,6 +614,31 @@ class ElevationGrid(Terrain):
 
     def __repr__(self):
         return f"ElevationGrid({self.describe()})"
+
+
+def patch_values(coef, degree, s, t, kx, ky):
+    """(z, z_x, z_y, z_xx, z_xy, z_yy) of the polynomial sum_ab coef(b, a) s^a t^b of ``degree``
+    in each variable, at cell coordinates s, t whose derivatives in x and y are ``kx``, ``ky``
+    (1/m): Horner's scheme in s for each power of t, then in t. Numbers, numpy arrays (``coef``
+    returning arrays of the points) and CasADi symbols alike."""
+    q = []                                       # per power of t: (q_b, q_b', q_b'') in s
+    for b in range(degree + 1):
+        v = d1 = d2 = 0.0 * s
+        for a in range(degree, -1, -1):
+            d2 = d2 * s + 2.0 * d1
+            d1 = d1 * s + v
+            v = v * s + coef(b, a)
+        q.append((v, d1, d2))
+    z = zt = ztt = zs = zst = zss = 0.0 * t
+    for b in range(degree, -1, -1):
+        v, d1, d2 = q[b]
+        ztt = ztt * t + 2.0 * zt
+        zt = zt * t + z
+        z = z * t + v
+        zst = zst * t + zs
+        zs = zs * t + d1
+        zss = zss * t + d2
+    return z, kx * zs, ky * zt, kx * kx * zss, kx * ky * zst, ky * ky * ztt
 
 
 def _safe(name: str) -> str:
