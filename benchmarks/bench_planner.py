@@ -72,6 +72,9 @@ def main(argv=None):
                     help="the held-out pairs: --draw-seed 1")
     ap.add_argument("--shipped", action="store_true",
                     help="the shipped problems/jacksboro_*.toml routes instead of drawn pairs")
+    ap.add_argument("--timeout", type=float, default=None,
+                    help="s: run each case and start in a child process stopped after this long "
+                         "(recorded as a failure taking that long)")
     ap.add_argument("--rows-out", type=str, default=None, help="write the rows as JSON here")
     ap.add_argument("--summarise", nargs="+", default=None,
                     help="print the table of saved --rows-out files and exit")
@@ -114,7 +117,10 @@ def main(argv=None):
 
         here = Path(__file__).resolve().parent.parent / "problems"
         cases = []
-        for name in ("jacksboro_ridge_energy", "jacksboro_min_time", "jacksboro_steep_face"):
+        for i, name in enumerate(("jacksboro_ridge_energy", "jacksboro_min_time",
+                                  "jacksboro_steep_face")):
+            if not lo <= i <= hi:
+                continue
             prob = load_problem(here / f"{name}.toml")
             if args.time_weight == 0 and prob.objective.type != "energy":
                 prob = dataclasses.replace(prob, objective=Objective(
@@ -148,6 +154,10 @@ def main(argv=None):
         out = {"pair": k, "draw_seed": None if args.shipped else args.draw_seed,
                "objective": prob.objective.type, "load": os.getloadavg()[0]}
         for label in args.starts.split(","):
+            if args.timeout:
+                out[label] = _child(argv, k if not args.shipped else cases.index((k, prob)) + lo,
+                                    label, args.timeout)
+                continue
             t0, c0 = time.perf_counter(), time.process_time()
             try:
                 if label == "solve":            # what a user gets: trackopt.solve, no [seed]
@@ -180,6 +190,36 @@ def main(argv=None):
             f"{v[2]:6.1f} s (CPU {v[4]:5.1f} s)" for lab, v in out.items()
             if isinstance(v, (list, tuple))), flush=True)
         table(rows, args)                  # running summary (the last one is the result)
+
+
+def _child(argv, k, label, timeout):
+    """One case and start in a child process (``--timeout``): its row, or a failure taking
+    ``timeout`` s when it does not finish."""
+    import json
+    import subprocess
+    import sys
+    import tempfile
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    keep, skip = [], {"--timeout": 1, "--rows-out": 1, "--only": 1, "--starts": 1}
+    i = 0
+    while i < len(argv):
+        if argv[i] in skip:
+            i += 1 + skip[argv[i]]
+            continue
+        keep.append(argv[i])
+        i += 1
+    with tempfile.NamedTemporaryFile(suffix=".json") as fh:
+        cmd = [sys.executable, __file__, *keep, "--only", f"{k}-{k}", "--starts", label,
+               "--rows-out", fh.name]
+        t0 = time.perf_counter()
+        try:
+            subprocess.run(cmd, timeout=timeout, check=False, stdout=subprocess.DEVNULL)
+            rows = json.load(open(fh.name))
+            return rows[0][label]
+        except (subprocess.TimeoutExpired, ValueError, IndexError, KeyError):
+            print(f"case {k} {label}: no result within {timeout:g} s")
+            return (False, math.nan, time.perf_counter() - t0, math.nan, math.nan)
 
 
 def _starts(rows):

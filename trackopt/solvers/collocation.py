@@ -185,6 +185,13 @@ REFINE_MARGIN = 1e-3
 
 #: Terrain values a DEM hands the point function (gradient and second derivatives, SI).
 TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
+#: IPOPT options of a solve on a DEM (``_solve``; the transcription's ``ipopt`` overrides them).
+#: The monotone barrier stalled for hundreds of iterations at mu ~ 2e-6 on the Jacksboro
+#: routes (short steps, second-order corrections, a restoration phase); the adaptive barrier
+#: update, measured on two benchmark pairs at 60 intervals from the same lattice seeds, needed
+#: 111 against 250 and 126 against 406 iterations (5.4 against 11.5 s and 5.6 against 17.3 s of
+#: CPU) to the same optima (objectives equal to 2e-6).
+DEM_IPOPT = {"mu_strategy": "adaptive"}
 
 
 def _external_terrain(terrain) -> bool:
@@ -626,9 +633,10 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0):
 
 def _solve(problem, guess, N, d, ipopt_extra, margin=0.0):
     t_build = time.perf_counter()
-    # on a DEM the B-spline is a call node that an SX graph would copy (with its derivatives)
-    # into every point: there the NLP stays MX, the mapped point function one call
-    sym = ca.MX if _external_terrain(problem.terrain) else NLP_SYM
+    # on a DEM the spline's cell lookup is an MX parametric index (``_terrain_inputs``): there
+    # the NLP stays MX, the mapped point function one call, with the DEM's IPOPT options
+    dem = _external_terrain(problem.terrain)
+    sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin)
     arrays = nlp.arrays()
     w, g = arrays[0], arrays[4]
