@@ -75,6 +75,9 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=None,
                     help="s: run each case and start in a child process stopped after this long "
                          "(recorded as a failure taking that long)")
+    ap.add_argument("--cpu-limit", type=float, default=None,
+                    help="CPU s: as --timeout, but the child is stopped after this much CPU time "
+                         "(RLIMIT_CPU; steadier than wall time on a shared machine)")
     ap.add_argument("--rows-out", type=str, default=None, help="write the rows as JSON here")
     ap.add_argument("--summarise", nargs="+", default=None,
                     help="print the table of saved --rows-out files and exit")
@@ -154,9 +157,9 @@ def main(argv=None):
         out = {"pair": k, "draw_seed": None if args.shipped else args.draw_seed,
                "objective": prob.objective.type, "load": os.getloadavg()[0]}
         for label in args.starts.split(","):
-            if args.timeout:
+            if args.timeout or args.cpu_limit:
                 out[label] = _child(argv, k if not args.shipped else cases.index((k, prob)) + lo,
-                                    label, args.timeout)
+                                    label, args.timeout, args.cpu_limit)
                 continue
             t0, c0 = time.perf_counter(), time.process_time()
             try:
@@ -192,16 +195,17 @@ def main(argv=None):
         table(rows, args)                  # running summary (the last one is the result)
 
 
-def _child(argv, k, label, timeout):
-    """One case and start in a child process (``--timeout``): its row, or a failure taking
-    ``timeout`` s when it does not finish."""
+def _child(argv, k, label, timeout, cpu_limit=None):
+    """One case and start in a child process (``--timeout``, ``--cpu-limit``): its row, or a
+    failure taking ``timeout`` s (CPU: ``cpu_limit``) when it does not finish."""
     import json
     import subprocess
     import sys
     import tempfile
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    keep, skip = [], {"--timeout": 1, "--rows-out": 1, "--only": 1, "--starts": 1}
+    keep, skip = [], {"--timeout": 1, "--cpu-limit": 1, "--rows-out": 1, "--only": 1,
+                      "--starts": 1}
     i = 0
     while i < len(argv):
         if argv[i] in skip:
@@ -212,14 +216,22 @@ def _child(argv, k, label, timeout):
     with tempfile.NamedTemporaryFile(suffix=".json") as fh:
         cmd = [sys.executable, __file__, *keep, "--only", f"{k}-{k}", "--starts", label,
                "--rows-out", fh.name]
+        def limit():
+            import resource
+
+            resource.setrlimit(resource.RLIMIT_CPU, (int(cpu_limit), int(cpu_limit) + 5))
+
         t0 = time.perf_counter()
         try:
-            subprocess.run(cmd, timeout=timeout, check=False, stdout=subprocess.DEVNULL)
+            subprocess.run(cmd, timeout=timeout, check=False, stdout=subprocess.DEVNULL,
+                           preexec_fn=limit if cpu_limit else None)
             rows = json.load(open(fh.name))
             return rows[0][label]
         except (subprocess.TimeoutExpired, ValueError, IndexError, KeyError):
-            print(f"case {k} {label}: no result within {timeout:g} s")
-            return (False, math.nan, time.perf_counter() - t0, math.nan, math.nan)
+            print(f"case {k} {label}: no result within {timeout or math.inf:g} s "
+                  f"({cpu_limit or math.inf:g} s of CPU)")
+            return (False, math.nan, time.perf_counter() - t0, math.nan,
+                    float(cpu_limit) if cpu_limit else math.nan)
 
 
 def _starts(rows):
