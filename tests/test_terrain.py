@@ -96,6 +96,10 @@ def test_patches_are_the_b_spline(degree):
     # the MX lookup's cell index has no derivative: d z / d x is the piece's slope
     dz = ca.Function("g", [X, Y], [ca.jacobian(dem.derivatives(X, Y)[0], X)])(x[None], y[None])
     assert np.allclose(np.diag(np.asarray(dz)), got[1], rtol=1e-12, atol=1e-14)
+    import pickle                          # after MX use: the caches are not pickled
+
+    again = pickle.loads(pickle.dumps(dem))
+    assert again.derivatives(x[:5], y[:5])[2] == pytest.approx(got[2][:5], rel=1e-15)
     out = dem.derivatives(b[1] + 4.0, 0.5 * (b[2] + b[3]))
     edge = dem.derivatives(b[1], 0.5 * (b[2] + b[3]))
     assert out[0] == pytest.approx(edge[0] + 4.0 * edge[1], abs=0.5 * 16.0 * max(abs(edge[3]), 1e-3))

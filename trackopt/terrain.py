@@ -495,6 +495,12 @@ class ElevationGrid(Terrain):
                                     ["x", "y"], ["z_x", "z_y", "z_xx", "z_xy", "z_yy"])
         return self._gfn
 
+    def __getstate__(self):
+        """Pickled without the cached CasADi objects and pieces, rebuilt on demand (an MX
+        constant cannot be pickled, and the pieces hold (degree + 1)^2 numbers per sample)."""
+        return {**self.__dict__, "_fn": None, "_gfn": None, "_pfn": None, "_patches": None,
+                "_table": None}
+
     # -- the spline's polynomial pieces ---------------------------------------------------------
     @property
     def patches(self) -> np.ndarray:
