@@ -240,13 +240,15 @@ def _starts(rows):
 
 
 def times_table(rows, baseline=None):
-    """Per start: success, median and largest plan + solve wall time, median CPU time; with
-    ``baseline`` rows (the same pairs, another checkout) the ratios new / baseline, of the
-    medians and the median of the per-pair ratios."""
+    """Per start: success, median and largest plan + solve wall time, median CPU time (of the
+    cases that report one); with ``baseline`` rows (the same pairs, another checkout) the
+    ratios new / baseline: of the median wall times, the median of the per-pair wall-time
+    ratios and of the per-pair CPU-time ratios."""
     base = {r["pair"]: r for r in baseline or ()}
     print(f"{'start':>10} {'cases':>5} {'success':>8} {'median s':>9} {'max s':>7} "
-          f"{'median CPU s':>13}" + (f" | {'baseline: success':>17} {'median s':>9} {'max s':>7} "
-                                     f"{'CPU s':>6} {'ratio med':>10} {'per-pair':>9}"
+          f"{'median CPU s':>13} {'max CPU s':>10}" + (f" | {'baseline: success':>17} {'median s':>9} {'max s':>7} "
+                                     f"{'CPU s':>6} {'ratio med':>10} {'per-pair':>9} "
+                                     f"{'CPU per-pair':>13}"
                                      if base else ""))
     for lab in _starts(rows):
         have = [r for r in rows if lab in r]
@@ -254,16 +256,17 @@ def times_table(rows, baseline=None):
         wall = np.array([r[lab][2] for r in have])
         cpu = np.array([r[lab][4] if len(r[lab]) > 4 else math.nan for r in have])
         line = (f"{lab:>10} {len(have):5d} {ok.mean() * 100:7.0f}% {np.median(wall):9.1f} "
-                f"{wall.max():7.1f} {np.median(cpu):13.1f}")
+                f"{wall.max():7.1f} {np.nanmedian(cpu):13.1f} {np.nanmax(cpu):10.1f}")
         pb = [(r, base[r["pair"]]) for r in have if r["pair"] in base and lab in base[r["pair"]]]
         if pb:
             bok = np.array([b[lab][0] for _, b in pb], bool)
             bw = np.array([b[lab][2] for _, b in pb])
             bc = np.array([b[lab][4] if len(b[lab]) > 4 else math.nan for _, b in pb])
             nw = np.array([r[lab][2] for r, _ in pb])
+            nc = np.array([r[lab][4] if len(r[lab]) > 4 else math.nan for r, _ in pb])
             line += (f" | {bok.mean() * 100:16.0f}% {np.median(bw):9.1f} {bw.max():7.1f} "
-                     f"{np.median(bc):6.1f} {np.median(nw) / np.median(bw):10.2f} "
-                     f"{np.median(nw / bw):9.2f}")
+                     f"{np.nanmedian(bc):6.1f} {np.median(nw) / np.median(bw):10.2f} "
+                     f"{np.median(nw / bw):9.2f} {np.nanmedian(nc / bc):13.2f}")
         print(line)
 
 
