@@ -313,6 +313,13 @@ REFINE_MARGIN = 1e-3
 
 #: Terrain values a DEM hands the point function (gradient and second derivatives, SI).
 TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
+#: IPOPT options of a solve on a DEM (``_solve``; the transcription's ``ipopt`` overrides them).
+#: The monotone barrier stalled for hundreds of iterations at mu ~ 2e-6 on the Jacksboro
+#: routes (short steps, second-order corrections, a restoration phase); the adaptive barrier
+#: update, measured on two benchmark pairs at 60 intervals from the same lattice seeds, needed
+#: 111 against 250 and 126 against 406 iterations (5.4 against 11.5 s and 5.6 against 17.3 s of
+#: CPU) to the same optima (objectives equal to 2e-6).
+DEM_IPOPT = {"mu_strategy": "adaptive"}
 
 
 def _external_terrain(terrain) -> bool:
@@ -470,17 +477,17 @@ def _thrust_slips(problem, Z, U):
 
 def _terrain_inputs(terrain, Z, numeric=False):
     """The extra point-function inputs for the scaled states ``Z`` (4 x n): [] on analytic
-    terrain, else the ``TERRAIN_INPUTS`` (1 x n each) from one mapped B-spline call (numbers
-    when ``numeric``)."""
+    terrain, else the ``TERRAIN_INPUTS`` (1 x n each) of all n points at once from the DEM's
+    polynomial pieces (``ElevationGrid.derivatives``: a parametric lookup of each point's cell,
+    whose derivative is zero, then one mapped SX polynomial; numbers when ``numeric``). Measured
+    on the Jacksboro ridge route (80 intervals, MX NLP): the Hessian of the Lagrangian 119 ms
+    and the constraint Jacobian 26 ms per evaluation with the B-spline's call nodes mapped over
+    the points, 41 and 9 ms on the pieces, at the same values to 1e-11."""
     if not _external_terrain(terrain):
         return []
-    n = Z.shape[1]
-    fm = terrain.gradient_function.map(n)
     if numeric:
-        out = fm(LENGTH_SCALE * np.atleast_2d(np.asarray(Z[0], float)),
-                 LENGTH_SCALE * np.atleast_2d(np.asarray(Z[1], float)))
-        return [np.asarray(v, float) for v in out]
-    return list(fm(LENGTH_SCALE * Z[0, :], LENGTH_SCALE * Z[1, :]))
+        Z = np.atleast_2d(np.asarray(Z, float))
+    return list(terrain.derivatives(LENGTH_SCALE * Z[0, :], LENGTH_SCALE * Z[1, :])[1:])
 
 
 class _NLP:
@@ -859,10 +866,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
 
 def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=None, x0=None):
     t_build = time.perf_counter()
-    # on a DEM the B-spline is a call node that an SX graph would copy (with its derivatives)
-    # into every point: there the NLP stays MX, the mapped point function one call
+    # on a DEM the spline's cell lookup is an MX parametric index (``_terrain_inputs``): there
+    # the NLP stays MX, the mapped point function one call, with CasADi's own Hessian and the
+    # DEM's IPOPT options; on analytic terrain the Hessian is assembled per point
     dem = _external_terrain(problem.terrain)
-    sym = ca.MX if dem else NLP_SYM
+    sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
     pointwise = sym is ca.MX and not dem and POINTWISE_HESSIAN
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
     arrays = nlp.arrays()
