@@ -350,11 +350,11 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
     implicit form costs a third of the time per iteration (see ``benchmarks/bench_engine.py``).
 
     On a DEM (``_external_terrain``) the function takes more inputs, the terrain gradient and
-    second derivatives at the point (``TERRAIN_INPUTS``), which ``transcribe`` evaluates with ONE
-    mapped call of the B-spline over all points: inside this SX function each point's spline
-    would be a call node, and the Hessian of the Lagrangian multiplied them to 26-52 calls per
-    point (measured: Hessian 8x and constraint Jacobian 11x dearer than on a plane, at the same
-    size)."""
+    second derivatives at the point (``TERRAIN_INPUTS``), which ``transcribe`` evaluates outside
+    it, on the spline's polynomial pieces (``_terrain_inputs``: a parametric cell lookup, then
+    one polynomial per point): inside this SX function each point's spline would be a call node,
+    and the Hessian of the Lagrangian multiplied them to 26-52 calls per point (measured: Hessian
+    8x and constraint Jacobian 11x dearer than on a plane, at the same size)."""
     veh, ter, lim = problem.vehicle, problem.terrain, problem.limits
     G = veh.weight
     Vs = lim.speed_cap(veh)
