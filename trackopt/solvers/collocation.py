@@ -103,6 +103,9 @@ REGULARISATION_RELATIVE = True
 #: gradient-based scaling only ever scales an objective down, so the barrier dominated the
 #: objective for the first 400 iterations (the scaled objective rose from 0.013 to 6.2 at
 #: mu = 0.1, the Hessian regularised by up to 5e4). The transient transcription does the same.
+#: Analytic terrain only: on a DEM (with the adaptive barrier, ``DEM_IPOPT``) the scaled
+#: objective made the quick route of examples/dem_route.py (a 60-interval Jacksboro route, energy
+#: + 2 kW x T, J = 63.9 MJ) stop at 600 iterations twice, where it converges in 26 unscaled.
 OBJECTIVE_SCALING = True
 OBJECTIVE_SCALING_RANGE = (1e-2, 1e4)
 
@@ -879,7 +882,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     w, g = arrays[0], arrays[4]
     base = {}
     keys = {k.split(".")[-1] for k in ipopt_extra}
-    if OBJECTIVE_SCALING and "obj_scaling_factor" not in keys:
+    if OBJECTIVE_SCALING and not dem and "obj_scaling_factor" not in keys:
         lo, hi = OBJECTIVE_SCALING_RANGE
         base["ipopt.obj_scaling_factor"] = float(min(max(1.0 / parts["objective_scale"], lo), hi))
     if pointwise:
