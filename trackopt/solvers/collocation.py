@@ -186,8 +186,10 @@ class Collocation:
             progress.current().stage("refinement", f"{N} intervals (the 5x finer re-check broke "
                                                    f"a limit)")
             warm = _guess_from_result(result)
-            result = _solve(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
-                            margin=REFINE_MARGIN)
+            # a refined solve that stops at the cap is restarted like any other (Jacksboro
+            # benchmark pair 9: the 120-interval refinement stopped at 600 iterations)
+            result = self._restarted(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
+                                     history, margin=REFINE_MARGIN)
         if history:
             history.append(_attempt(result, N))
             result.stats["solve_time"] = sum(h.solve_time for h in history)
@@ -217,11 +219,11 @@ class Collocation:
         return _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
                                          f"{guess.note or 'the guess'}"), record
 
-    def _restarted(self, problem, guess, N, d, opts, history):
+    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
         NLP from its last iterate's variables and multipliers (``problem.solver.restart``
         times at most), each capped attempt appended to ``history``."""
-        result = _solve(problem, guess, N, d, opts)
+        result = _solve(problem, guess, N, d, opts, margin=margin)
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
                and restarts < problem.solver.restart):
@@ -237,7 +239,8 @@ class Collocation:
             progress.current().stage("restart", f"from the last iterate, {N} intervals")
             last = result.stats
             result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **dict(self.ipopt)},
-                            x0=last.get("w"), lam_x0=last.get("lam_x"), lam_g0=last.get("lam_g"))
+                            margin=margin, x0=last.get("w"), lam_x0=last.get("lam_x"),
+                            lam_g0=last.get("lam_g"))
             result.stats["restarted"] = restarts
         return result
 
