@@ -38,6 +38,8 @@ import sys
 import time
 from pathlib import Path
 
+from _cases import plane_problems
+
 ROOT = Path(__file__).resolve().parents[1]
 GRID = (50, 100, 200, 400)
 
@@ -88,22 +90,6 @@ print("RESULT " + json.dumps(dict(status=str(r.status), iterations=int(it), atte
       intervals=int(s.get("intervals", 0)), starts=starts, best_start=s.get("best_start"),
       workers=s.get("start_workers"))))
 """
-
-
-def plane_problems():
-    """Shipped quasi-steady problems on analytic terrain (names, sorted)."""
-    sys.path.insert(0, str(ROOT))
-    import trackopt
-
-    out = []
-    for f in sorted((ROOT / "problems").glob("*.toml")):
-        try:
-            p = trackopt.load_problem(f)
-        except Exception:      # noqa: BLE001 - a study file or a DEM problem without its data
-            continue
-        if p.model.type == "quasi_steady" and type(p.terrain).__name__ != "ElevationGrid":
-            out.append(f.stem)
-    return out
 
 
 def run_case(checkout: Path, name: str, n: int, k: int, timeout: float) -> dict:

@@ -28,6 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _cases import plane_problems
+
 ROOT = Path(__file__).resolve().parents[1]
 #: The engine as it stood before the implicit-slip transcription.
 BASELINE_COMMIT = "f4805a4"
@@ -60,21 +62,6 @@ print("RESULT " + json.dumps(dict(status=r.status, iterations=int(it or 0), buil
       restarted=int(s.get("restarted") or 0),
       attempts=len(hist) or 1)))
 """
-
-
-def plane_problems():
-    """Shipped quasi-steady problems on analytic terrain (names, sorted)."""
-    import trackopt
-
-    out = []
-    for f in sorted((ROOT / "problems").glob("*.toml")):
-        try:
-            p = trackopt.load_problem(f)
-        except Exception:      # noqa: BLE001 - a study file or a DEM problem without its data
-            continue
-        if p.model.type == "quasi_steady" and type(p.terrain).__name__ != "ElevationGrid":
-            out.append(f.stem)
-    return out
 
 
 def dem_problems():
