@@ -17,6 +17,7 @@ import trackopt
 from trackopt.result import Result, Status
 from trackopt.solvers import postprocess
 from trackopt.solvers.postprocess import QUASI_STEADY, _limits_of, _status, plausible
+from trackopt.studies.runner import _result_row
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,6 +43,12 @@ def test_a_failed_solve_is_failed_names_curvature_and_says_what_to_try(uturn_tig
     assert r.trajectory_kind == "last iterate" and math.isnan(r.energy)
     assert "last iterate (not a solution)" in r.summary()
     _no_nonfinite_text(r.summary())
+    # no duration either: the last iterate's is diagnosis, kept in stats and the summary, never
+    # a study table's answer (a failed case once listed 15,095 s there)
+    assert math.isnan(r.duration) and r.stats["duration_last_iterate"] > 0.0
+    assert f"duration {r.stats['duration_last_iterate']:.4g} s" in r.summary()
+    row = _result_row(r)
+    assert row["status"] == "failed" and row["energy"] is None and row["duration"] is None
 
 
 def test_ipopt_infeasibility_is_no_proof(uturn_tight_curvature):

@@ -103,7 +103,7 @@ def _clean(v):
     return v
 
 
-def _fmt(v, spec: str) -> str:
+def format_finite(v, spec: str) -> str:
     """``v`` formatted, or "-" when it is not a finite number."""
     try:
         return format(v, spec) if math.isfinite(v) else "-"
@@ -171,11 +171,13 @@ class Result:
         label = "optimal within tolerance" if self.within_tolerance else str(self.status)
         lines = [f"status: {label}: {self.message}"]
         if self.trajectory_kind == "solution":
-            lines.append(f"energy: {_fmt(self.energy / 1e6, '.4g')} MJ   duration: "
-                         f"{_fmt(self.duration, '.4g')} s   worst margin: {_fmt(self.worst_margin, '.3g')}")
+            lines.append(f"energy: {format_finite(self.energy / 1e6, '.4g')} MJ   duration: "
+                         f"{format_finite(self.duration, '.4g')} s   "
+                         f"worst margin: {format_finite(self.worst_margin, '.3g')}")
         elif self.status != Status.INFEASIBLE or st.get("iterations", 0) > 0:
-            lines.append(f"last iterate (not a solution): duration {_fmt(self.duration, '.4g')} s, "
-                         f"worst margin {_fmt(self.worst_margin, '.3g')}; no energy reported")
+            lines.append(f"last iterate (not a solution): duration "
+                         f"{format_finite(st.get('duration_last_iterate', self.duration), '.4g')} s, "
+                         f"worst margin {format_finite(self.worst_margin, '.3g')}; no energy reported")
         lines.append(f"solver: {st.get('return_status', '-')}, {st.get('iterations', 0)} iterations, "
                      f"{st.get('solve_time', 0.0):.3g} s solve + {st.get('build_time', 0.0):.3g} s build, "
                      f"{st.get('intervals', 0)} intervals; guess: {st.get('initial_guess', '-')}")

@@ -8,6 +8,7 @@ import os
 
 import numpy as np
 
+from ..result import format_finite
 from ._fig import finish, heading_axis, new_figure, terrain_contours, twin_axis
 
 
@@ -47,8 +48,9 @@ def plot_transient_result(result, path: str | os.PathLike | None = None):
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(f"{getattr(prob, 'name', '')}: {result.status}, T = {result.duration:.3g} s, "
-                 f"E = {result.energy / 1e3:.4g} kJ", fontsize=10)
+    ax.set_title(f"{getattr(prob, 'name', '')}: {result.status}, "
+                 f"T = {format_finite(result.duration, '.3g')} s, "
+                 f"E = {format_finite(result.energy / 1e3, '.4g')} kJ", fontsize=10)
     ax.legend(fontsize=7, loc="best")
 
     ax = axes[0, 1]

@@ -21,8 +21,10 @@ transcriptions (quasi-steady ``Collocation`` and ``TransientCollocation``).
   was tried, the likely culprits at the last iterate (``suspects``) and what to try. Only the
   pre-checks (``hopeless_result``) answer "infeasible";
 * a result that is not optimal carries its last iterate (``Result.trajectory_kind`` = "last
-  iterate"), with the values no physical state can have omitted (``plausible``): no energy, and
-  no slip, power, sprocket speed or cumulative energy where the slip is beyond +-100 %.
+  iterate"), with the values no physical state can have omitted (``plausible``): no energy and
+  no duration (``Result.energy``/``duration`` NaN; the last iterate's are in ``stats``
+  ``energy_last_iterate``/``duration_last_iterate``), and no slip, power, sprocket speed or
+  cumulative energy where the slip is beyond +-100 %.
 
 ``hopeless_result(problem, message, guess)``: the Result of a problem refused before solving.
 ``evaluate_trajectory(problem, t, x, y, yaw, speed, curvature, accel)``: the quasi-steady
@@ -264,14 +266,16 @@ def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wordi
     if status == Status.FAILED and stats.get("return_status") in CONVERGED:
         stats["fine_grid_failed"] = True
     if status != Status.OPTIMAL:
-        # the last iterate, for diagnosis: no energy (the objective of a point that breaks the
-        # limits is no answer), and nothing no physical state can have
+        # the last iterate, for diagnosis: no energy and no duration (the objective of a point
+        # that breaks the limits is no answer: a study table once listed a failed case's 15,095 s
+        # as if it were one), and nothing no physical state can have
         kind = "last iterate"
         tr, omitted = plausible(tr)
         if omitted:
             stats["omitted"] = omitted
         stats["energy_last_iterate"] = float(energy) if abs(energy) < 1e15 else None
-        energy = math.nan
+        stats["duration_last_iterate"] = float(T) if math.isfinite(T) else None
+        energy = T = math.nan
     return Result(status=status, message=msg, energy=float(energy), duration=float(T),
                   trajectory=tr, stats=stats, fine=fine, problem=problem, binding_limit=binding,
                   trajectory_kind=kind, fine_grid_margin=float(fval) if math.isfinite(fval) else None)
