@@ -91,6 +91,30 @@ def test_mapped_point_jacobian_is_casadis_own():
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
 
 
+@pytest.mark.parametrize("shape", ["column", "row output", "row input", "matrix output"])
+def test_mapped_point_jacobian_holds_blocks_of_any_shape(shape):
+    """mapped_point's own Jacobian equals CasADi's AD of the plain map when a point's input or
+    output is a row or a matrix (it took the blocks' row counts for their sizes: a row output
+    raised a dimension error)."""
+    import casadi as ca
+
+    from trackopt.solvers.transient.mapped import mapped_point
+
+    z, w = ca.SX.sym("z", 2), ca.SX.sym("w")
+    a = ca.vertcat(z[0] * w, ca.sin(z[1]))
+    zin = z.T if shape == "row input" else z
+    out = {"row output": a.T, "matrix output": ca.horzcat(a, z ** 2)}.get(shape, a)
+    f = ca.Function("pt", [zin, w], [out, z[0] * z[1] + w ** 2], ["z", "w"], ["a", "b"])
+    n = 3
+    Ins = [ca.MX.sym(f"i{i}", f.size1_in(i), f.size2_in(i) * n) for i in range(f.n_in())]
+    x = ca.vertcat(*[ca.vec(i) for i in Ins])
+    v = np.random.default_rng(1).uniform(0.1, 1.0, x.shape[0])
+    jac = [ca.Function("j", [x], [ca.jacobian(ca.vertcat(*[ca.vec(o) for o in m.call(Ins)]), x)])(v)
+           for m in (mapped_point(f, n), f.map(n))]
+    np.testing.assert_allclose(np.array(ca.densify(jac[0])), np.array(ca.densify(jac[1])),
+                               rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("J0, expected", [(0.004, 250.0), (1.0, 1.0), (1e-9, 1e4), (1e3, 1e-2)],
                          ids=["energy", "time", "tiny-clipped", "huge-clipped"])
 def test_objective_scaling_makes_the_warm_start_objective_one(J0, expected):

@@ -23,12 +23,12 @@ def _symbols(point):
 
 
 def point_jacobian(point):
-    """SX Function (inputs) -> the Jacobian of all outputs (stacked) w.r.t. all inputs (stacked)
-    of ``point``, one sweep with shared subexpressions (``ny x nin`` for one point)."""
+    """SX Function (inputs) -> the Jacobian of all outputs (each vectorised, stacked) w.r.t. all
+    inputs (each vectorised, stacked) of ``point``, one sweep with shared subexpressions
+    (``ny x nin`` for one point, ny and nin the outputs' and inputs' numbers of entries)."""
     ins = _symbols(point)
-    outs = point(*ins)
-    outs = outs if isinstance(outs, (list, tuple)) else [outs]
-    jall = ca.jacobian(ca.vertcat(*outs), ca.vertcat(*ins))
+    outs = point.call(ins)
+    jall = ca.jacobian(ca.vertcat(*[ca.vec(o) for o in outs]), ca.vertcat(*[ca.vec(i) for i in ins]))
     return ca.Function("jac_point", ins, [jall], list(point.name_in()), ["jac"], {"cse": True})
 
 
@@ -50,19 +50,22 @@ def mapped_point(point, n, *, custom_jacobian=True, mode="serial", threads=1, ja
         return _par(f, n, mode, threads)
     jp = jacobian or point_jacobian(point)
     fmap, jmap = _par(f, n, mode, threads), _par(jp, n, mode, threads)
-    Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), n) for i in range(point.n_in())]
-    Outs = [ca.MX.sym(f"out_{point.name_out(k)}", point.size1_out(k), n)
+    # a block of any shape: the map puts the points' blocks side by side, so entry e of point j
+    # is entry j * numel + e of the mapped block, vectorised (the order of CasADi's Jacobians)
+    Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), point.size2_in(i) * n)
+           for i in range(point.n_in())]
+    Outs = [ca.MX.sym(f"out_{point.name_out(k)}", point.size1_out(k), point.size2_out(k) * n)
             for k in range(point.n_out())]
     JB = blockdiag(jmap(*Ins), jp.sparsity_out(0), n)
     ny, nin = jp.size1_out(0), jp.size2_out(0)
     jacs, names = [], []
     r0 = 0
     for k in range(point.n_out()):
-        nk = point.size1_out(k)
+        nk = point.numel_out(k)
         rows = [j * ny + r0 + r for j in range(n) for r in range(nk)]
         c0 = 0
         for i in range(point.n_in()):
-            ni = point.size1_in(i)
+            ni = point.numel_in(i)
             cols = [j * nin + c0 + c for j in range(n) for c in range(ni)]
             jacs.append(JB[rows, cols])
             names.append(f"jac_{point.name_out(k)}_{point.name_in(i)}")
