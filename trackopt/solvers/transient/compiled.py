@@ -1,10 +1,11 @@
 """The transient point function and its derivatives compiled to machine code, cached on disk.
 
 CasADi evaluates an SX Function in its virtual machine, one instruction at a time; the same
-Function generated as C and compiled (``gcc -O1``) runs 3-6x faster (measured on the U-turn's
-point function at (4, 2) nodes per panel: the Jacobian 94 -> 15-25 us per point, the Lagrangian
+Function generated as C and compiled (``gcc -O1``, the Hessian ``-Og``: ``FLAGS``,
+``HESSIAN_FLAGS``) runs 3-6x faster (measured on the U-turn's point function at (4, 2) nodes
+per panel: the Jacobian 94 -> 15-25 us per point, the Lagrangian
 Hessian of a point 325 -> 60 us). Compiling costs seconds (the Hessian, 120 000 instructions:
-~10-20 s at -O1), so:
+~10 s of gcc CPU at -Og), so:
 
 * the compiler runs in a separate process (``start``), started before the quasi-steady warm start
   so that the two overlap;
@@ -28,8 +29,15 @@ from pathlib import Path
 
 import casadi as ca
 
-#: Compiler flags: -O1 is 1.5-5x faster than -O0 at run time; -O2 compiles longer for little more.
+#: Compiler flags of the point function and its Jacobian: -O1 runs 1.5-2x faster than -O0
+#: (the heavy-clay turn's Jacobian 27 -> 15 us per point) for 3.5-3.9 s of gcc CPU instead of
+#: 1.3 s; -Og and -Os compile 3-4x longer than -O1 here (11-17 s), -O2 2x longer for 12 % more.
 FLAGS = ("-O1", "-fPIC", "-shared")
+#: Flags of the Lagrangian Hessian's library (120 000 instructions): -Og compiles in 9.6-10 s of
+#: gcc CPU where -O1 takes 12.8-13.3 s, and runs as fast (40-51 us per point against 46-52;
+#: -O0: 3.2 s but 200-213 us; -O2: 72 s; -Os: 174 s), measured on the heavy-clay and the Tang's
+#: sand turns' point functions (gcc 12).
+HESSIAN_FLAGS = ("-Og", "-fPIC", "-shared")
 #: Environment variable naming the cache directory.
 CACHE_ENV = "TRACKOPT_CACHE"
 
@@ -113,17 +121,17 @@ class Compiled:
         return out
 
 
-def start(functions, enabled: bool = True, why: str | None = None) -> Compiled:
-    """Start compiling the SX ``functions`` into one cached shared library (module docstring);
-    returns at once (the compiler runs in its own process). Not ``enabled``: the SX Functions
-    (``why`` says why, in ``stats``)."""
+def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS) -> Compiled:
+    """Start compiling the SX ``functions`` into one cached shared library (module docstring)
+    with the compiler ``flags``; returns at once (the compiler runs in its own process). Not
+    ``enabled``: the SX Functions (``why`` says why, in ``stats``)."""
     t0 = time.perf_counter()
     cc = compiler() if enabled else None
     if cc is None:
         return Compiled(functions, None, None, None, t0,
                         why or ("no C compiler" if enabled else "not enabled"))
     src = c_source(functions)
-    key = hashlib.sha256((src + " ".join(FLAGS)).encode()).hexdigest()[:24]
+    key = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:24]
     d = cache_dir()
     try:
         d.mkdir(parents=True, exist_ok=True)
@@ -137,7 +145,7 @@ def start(functions, enabled: bool = True, why: str | None = None) -> Compiled:
         with os.fdopen(fd, "w") as fh:
             fh.write(src)
         tmp_lib = Path(cpath).with_suffix(".so.tmp")
-        proc = subprocess.Popen([cc, *FLAGS, cpath, "-lm", "-o", str(tmp_lib)],
+        proc = subprocess.Popen([cc, *flags, cpath, "-lm", "-o", str(tmp_lib)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     except OSError as exc:   # a read-only cache, a compiler that does not start
         return Compiled(functions, None, None, None, t0, f"compiler not started: {exc}")
@@ -169,10 +177,12 @@ class Group:
         self.stats = dict(kind="not needed")
 
 
-def start_group(groups, enabled: bool = True, why: str | None = None) -> Group:
-    """``start`` for each list of SX Functions in ``groups``, each its own library."""
-    return Group([start(g, enabled, why) for g in groups if g])
+def start_group(groups, enabled: bool = True, why: str | None = None, flags=None) -> Group:
+    """``start`` for each list of SX Functions in ``groups``, each its own library; ``flags``:
+    the compiler flags of each group (default ``FLAGS`` for all)."""
+    flags = flags or [FLAGS] * len(groups)
+    return Group([start(g, enabled, why, fl) for g, fl in zip(groups, flags) if g])
 
 
 __all__ = ["start", "start_group", "Compiled", "Group", "cache_dir", "compiler", "c_source",
-           "FLAGS", "CACHE_ENV"]
+           "FLAGS", "HESSIAN_FLAGS", "CACHE_ENV"]

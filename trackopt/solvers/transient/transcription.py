@@ -223,13 +223,14 @@ class TransientCollocation:
         kind = str(dict(self.ipopt).get("hessian_approximation", dict(self.ipopt).get(
             "ipopt.hessian_approximation", self.hessian_for(problem))))
         enabled = self.compile and not self.expand and points >= self.compile_points
-        groups = [[point, point_jacobian(point)]]
+        groups, flags = [[point, point_jacobian(point)]], [compiled_mod.FLAGS]
         if enabled and kind == "exact" and self.custom_hessian:
             groups.append([point_hessian(point)])   # its own library, compiled side by side
+            flags.append(compiled_mod.HESSIAN_FLAGS)
         why = None if enabled else ("compile=False" if not self.compile else
                                     "expand=True" if self.expand else
                                     f"{points} points < compile_points = {self.compile_points}")
-        return compiled_mod.start_group(groups, enabled=enabled, why=why)
+        return compiled_mod.start_group(groups, enabled=enabled, why=why, flags=flags)
 
     def warm_intervals_for(self, problem, N) -> int:
         """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
