@@ -62,6 +62,14 @@ from .warm_start import quasi_steady_warm_start, states_from_quasi_steady
 #: IPOPT return statuses after which an L-BFGS solve is restarted with the exact Hessian.
 FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
                      "Error_In_Step_Computation")
+#: MUMPS's fill-reducing ordering of the KKT matrix (IPOPT ``mumps_pivot_order``): 0 = AMD.
+#: MUMPS's automatic choice (7) costs a third more per iteration on these KKT systems (each
+#: point's nine limit rows and eight collocation rows, 3400 variables and 6900 constraints for
+#: the U-turn at 100 intervals). Measured in pairs, solve CPU: the U-turn (L-BFGS) 3.78-4.06 s
+#: in 76 iterations -> 2.14-2.21 s in 64; the Tang's-sand turn (exact) 10.6 s in 244 -> 7.5 s in
+#: 216; the heavy-clay turn (exact) 15.9 s in 327 -> 10.0 s in 241, the same optimum; AMF (2)
+#: 2.3-2.4 s and 11.3 s. (The quasi-steady warm start gains nothing: 1.2 s either way.)
+MUMPS_PIVOT_ORDER = 0
 #: Range of IPOPT's objective scaling factor (``objective_scaling``).
 OBJ_SCALING_RANGE = (1e-2, 1e4)
 HESSIANS = ("auto", "limited-memory", "exact")
@@ -388,7 +396,8 @@ class TransientCollocation:
         kind = self.hessian_for(problem)
         hess = str(ipopt_extra.get("hessian_approximation",
                                    ipopt_extra.get("ipopt.hessian_approximation", kind)))
-        base = {"expand": self.expand, "ipopt.hessian_approximation": kind}
+        base = {"expand": self.expand, "ipopt.hessian_approximation": kind,
+                "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER}
         if "obj_scaling_factor" not in keys:
             base["ipopt.obj_scaling_factor"] = objective_scaling(parts["J"], w, arrays[3])
         cap = int(ipopt_extra.get("max_iter", ipopt_extra.get("ipopt.max_iter",
@@ -458,4 +467,4 @@ class TransientCollocation:
                                       solver_stats, sc, point, names)
 
 
-__all__ = ["TransientCollocation", "objective_scaling", "FALLBACK_STATUSES"]
+__all__ = ["TransientCollocation", "objective_scaling", "FALLBACK_STATUSES", "MUMPS_PIVOT_ORDER"]
