@@ -33,6 +33,11 @@ import casadi as ca
 #: (the heavy-clay turn's Jacobian 27 -> 15 us per point) for 3.5-3.9 s of gcc CPU instead of
 #: 1.3 s; -Og and -Os compile 3-4x longer than -O1 here (11-17 s), -O2 2x longer for 12 % more.
 FLAGS = ("-O1", "-fPIC", "-shared")
+#: Flags of the point function and Jacobian when IPOPT approximates the Hessian (L-BFGS: the
+#: minimum-time class, 50-80 iterations): -O0 compiles in 1.3 s of gcc CPU against 3.5-3.9 s,
+#: within the quasi-steady warm start, and costs 12 us more per point and Jacobian (27 against
+#: 15 us): 0.3 s over the U-turn's 65 iterations at 400 points, where -O1 costs 2.4 s more gcc.
+FEW_ITERATIONS_FLAGS = ("-O0", "-fPIC", "-shared")
 #: Flags of the Lagrangian Hessian's library (120 000 instructions): -Og compiles in 9.6-10 s of
 #: gcc CPU where -O1 takes 12.8-13.3 s, and runs as fast (40-51 us per point against 46-52;
 #: -O0: 3.2 s but 200-213 us; -O2: 72 s; -Os: 174 s), measured on the heavy-clay and the Tang's
@@ -185,4 +190,4 @@ def start_group(groups, enabled: bool = True, why: str | None = None, flags=None
 
 
 __all__ = ["start", "start_group", "Compiled", "Group", "cache_dir", "compiler", "c_source",
-           "FLAGS", "HESSIAN_FLAGS", "CACHE_ENV"]
+           "FLAGS", "HESSIAN_FLAGS", "FEW_ITERATIONS_FLAGS", "CACHE_ENV"]

@@ -231,7 +231,8 @@ class TransientCollocation:
         kind = str(dict(self.ipopt).get("hessian_approximation", dict(self.ipopt).get(
             "ipopt.hessian_approximation", self.hessian_for(problem))))
         enabled = self.compile and not self.expand and points >= self.compile_points
-        groups, flags = [[point, point_jacobian(point)]], [compiled_mod.FLAGS]
+        groups = [[point, point_jacobian(point)]]
+        flags = [compiled_mod.FLAGS if kind == "exact" else compiled_mod.FEW_ITERATIONS_FLAGS]
         if enabled and kind == "exact" and self.custom_hessian:
             groups.append([point_hessian(point)])   # its own library, compiled side by side
             flags.append(compiled_mod.HESSIAN_FLAGS)
