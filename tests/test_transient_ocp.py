@@ -515,3 +515,61 @@ def test_transient_positions_are_bounded_by_the_terrain_extent_as_quasi_steady()
     assert position_box(p) == (-5.0, 40.0, -8.0, 8.0)
     assert lb[0, 1] * L == pytest.approx(-5.0) and ub[0, 1] * L == pytest.approx(40.0)
     assert lb[1, 1] * L == pytest.approx(-8.0) and ub[1, 1] * L == pytest.approx(8.0)
+
+
+@pytest.mark.parametrize("objective, hessian, flags", [
+    (Objective("time"), "limited-memory", ["FEW_ITERATIONS_FLAGS"]),
+    (Objective("energy"), "exact", ["FLAGS", "HESSIAN_FLAGS"])], ids=["time", "energy"])
+def test_compiler_flags_follow_the_hessian(objective, hessian, flags,
+                                                              monkeypatch):
+    """What is compiled, with which flags: L-BFGS (minimum time) compiles the point function and
+    its Jacobian at -O0, the exact Hessian compiles them at -O1 and the Hessian at -Og; the
+    flags are the module's constants."""
+    from trackopt.solvers.transient import compiled, transcription
+
+    import casadi as ca
+
+    seen = {}
+    x = ca.SX.sym("x")
+    monkeypatch.setattr(transcription, "point_hessian",   # its SX build is what costs here
+                        lambda point: ca.Function("hess_point", [x], [x]))
+    monkeypatch.setattr(compiled, "start_group",
+                        lambda groups, enabled=True, why=None, flags=None:
+                        seen.update(groups=[[f.name() for f in g] for g in groups], flags=flags))
+    p = _gentle_problem().replace(objective=objective)
+    tc = TransientCollocation()
+    assert tc.hessian_for(p) == hessian
+    point, _ = transcription.point_function(p)
+    tc._compile(p, point, 10_000)
+    assert seen["flags"] == [getattr(compiled, f) for f in flags]
+    assert seen["groups"][0] == ["transient_point", "jac_point"]
+    assert seen["groups"][1:] == ([["hess_point"]] if hessian == "exact" else [])
+    assert compiled.FEW_ITERATIONS_FLAGS[0] == "-O0" and compiled.HESSIAN_FLAGS[0] == "-Og"
+
+
+def test_transient_nlp_orders_mumps_by_amd_unless_told(monkeypatch):
+    """MUMPS orders the transient KKT matrix by AMD (mumps_pivot_order 0; an ``ipopt`` option
+    of the transcription overrides it like any other)."""
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient import states_from_quasi_steady, transcription
+
+    class Stop(Exception):
+        pass
+
+    seen = {}
+
+    def fake_run_ipopt(name, arrays, J, problem, first, t_build, base=None, **kw):
+        opts = dict(base or {})
+        opts.update({(k if k.startswith("ipopt.") else f"ipopt.{k}"): v for k, v in first.items()})
+        seen.update(opts)
+        raise Stop
+
+    monkeypatch.setattr(transcription, "run_ipopt", fake_run_ipopt)
+    # minimum time: L-BFGS, no exact Hessian to build
+    p = _gentle_problem().with_options(intervals=3).replace(objective=Objective("time"))
+    g0 = default_guess(p)
+    states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
+                                      g0.accel)
+    with pytest.raises(Stop):
+        TransientCollocation(compile=False)._solve(p, states, "", 3, 2)
+    assert seen["ipopt.mumps_pivot_order"] == 0
