@@ -8,12 +8,13 @@ Prints (the machine is shared: compare the ratios, each against a baseline measu
 run):
 
 0. every shipped transient problem (problems/transient_*.toml, at the intervals of the file),
-   solved by ``trackopt.solve`` in a subprocess of this tree (twice: with an empty and with the
-   filled cache of compiled point functions) and of each baseline tree (``--baseline``, default
-   main at the start of the round and f4805a4; each capped at ``--timeout`` s): intervals,
+   solved by ``trackopt.solve`` in a subprocess of this tree and of each baseline tree
+   (``--baseline``, default main at the start of the round and f4805a4; each capped at
+   ``--timeout`` s), each tree twice: with an empty cache of compiled point functions of its own
+   (cold) and with the cache that run filled (warm): intervals,
    iterations, Hessian kind, time per iteration, wall and CPU time of the whole solve (the
    compiler's CPU included), status, energy or duration, and the wall/CPU ratios to each
-   baseline;
+   baseline's run of the same kind;
 1. quadrature accuracy vs speed: for Gauss nodes per panel (along, across), the largest error of
    the body accelerations (u', v', omega') and of the thrusts over the states of the U-turn's
    optimum against a (24, 6) reference (relative to their largest value), the SX size of the
@@ -176,10 +177,15 @@ def bench_problems(baselines, timeout, only=None):
             + " ".join(f"{'x ' + names[str(b)][:9]:>11}" for b in baselines))
     print(head)
     with tempfile.TemporaryDirectory() as cache:
+        # each tree its own cache (its libraries' flags and so its keys differ), each run cold
+        # (the empty cache) then warm; cold rows are compared with cold rows, warm with warm
+        caches = {str(b): Path(cache) / f"baseline{i}" for i, b in enumerate(baselines)}
         for f in files:
-            runs = [("cold", *_run_one(f, ROOT, timeout, cache)),
-                    ("warm", *_run_one(f, ROOT, timeout, cache))]
-            runs += [(names[str(b)], *_run_one(f, b, timeout, cache)) for b in baselines]
+            runs = [("cold", *_run_one(f, ROOT, timeout, Path(cache) / "this")),
+                    ("warm", *_run_one(f, ROOT, timeout, Path(cache) / "this"))]
+            for b in baselines:
+                runs += [(f"{names[str(b)][:6]} {kind}", *_run_one(f, b, timeout, caches[str(b)]))
+                         for kind in ("cold", "warm")]
             base = {tag: r for tag, r, _ in runs[2:]}
             for tag, r, wall in runs:
                 if r is None or "wall" not in r:
@@ -194,7 +200,7 @@ def bench_problems(baselines, timeout, only=None):
                 ratios = []
                 if tag in ("cold", "warm"):
                     for b in baselines:
-                        o = base[names[str(b)]]
+                        o = base[f"{names[str(b)][:6]} {tag}"]
                         if o is None:
                             ratios.append(f"<{r['wall'] / timeout:.2f}")
                         elif "wall" not in o:
@@ -212,8 +218,9 @@ def bench_problems(baselines, timeout, only=None):
                     print(f"{'':>26} {r['message']}")
     print("wall = the whole trackopt.solve in a fresh process (turn envelope, warm start, checks, "
           "compile wait, build, IPOPT, result); CPU = its process CPU + its children's (the C "
-          "compiler: 'cc CPU'); x tree = wall/CPU ratio to that tree's run ('<x': it hit the cap); "
-          "cold = empty compiled-library cache, warm = the cache the cold run filled")
+          "compiler: 'cc CPU'); x tree = wall/CPU ratio to that tree's run of the same kind (cold to "
+          "cold, warm to warm; '<x': it hit the cap); cold = an empty compiled-library cache, warm "
+          "= the cache the cold run filled (each tree its own)")
 
 
 def bench_quadrature(quick):
