@@ -356,8 +356,8 @@ def test_lagrangian_hessian_is_casadis_own():
 
 def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypatch):
     """The point function compiled to C (compiled.py) gives the SX Function's values (1e-12),
-    is cached by its source (a second start compiles nothing), and without a compiler the SX
-    Function itself is used, saying why."""
+    is cached by its source or by a key (a second start compiles nothing; a keyed builder is
+    not even built), and without a compiler the SX Function itself is used, saying why."""
     from trackopt.solvers.transient import compiled, point_function
 
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
@@ -377,6 +377,22 @@ def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypat
     z = np.array([0.1, 0.2, 0.3, 0.5, 0.01, 0.1, 0.55, 0.6])
     for a, b in zip(fc(z, [0.1, -0.2]), point(z, [0.1, -0.2])):
         np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-14)
+    # a builder with a key: built to compile once, not at all when the key's library is cached
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "keyed"))
+    calls = []
+
+    def build():
+        calls.append(1)
+        return [point]
+
+    key, names = "test " + point.serialize(), ["transient_point"]
+    first = compiled.start(build, key=key, names=names)
+    assert first.functions() and first.stats["kind"] == "compiled" and len(calls) == 1
+    cached = compiled.start(build, key=key, names=names)
+    fk, = cached.functions()
+    assert cached.stats["kind"] == "cached" and len(calls) == 1
+    np.testing.assert_allclose(np.array(fk(z, [0.1, -0.2])[0]),
+                               np.array(point(z, [0.1, -0.2])[0]), rtol=1e-12)
 
 
 def test_transcription_fields_are_validated():
@@ -534,8 +550,9 @@ def test_compiler_flags_follow_the_hessian(objective, hessian, flags,
     monkeypatch.setattr(transcription, "point_hessian",   # its SX build is what costs here
                         lambda point: ca.Function("hess_point", [x], [x]))
     monkeypatch.setattr(compiled, "start_group",
-                        lambda groups, enabled=True, why=None, flags=None:
-                        seen.update(groups=[[f.name() for f in g] for g in groups], flags=flags))
+                        lambda groups, enabled=True, why=None, flags=None, recipes=None:
+                        seen.update(groups=[[f.name() for f in g()] for g in groups], flags=flags,
+                                    names=[names for _, names in recipes]))
     p = _gentle_problem().replace(objective=objective)
     tc = TransientCollocation()
     assert tc.hessian_for(p) == hessian
@@ -544,6 +561,7 @@ def test_compiler_flags_follow_the_hessian(objective, hessian, flags,
     assert seen["flags"] == [getattr(compiled, f) for f in flags]
     assert seen["groups"][0] == ["transient_point", "jac_point"]
     assert seen["groups"][1:] == ([["hess_point"]] if hessian == "exact" else [])
+    assert seen["names"] == seen["groups"]
     assert compiled.FEW_ITERATIONS_FLAGS[0] == "-O0" and compiled.HESSIAN_FLAGS[0] == "-Og"
 
 

@@ -77,8 +77,9 @@ class Compiled:
     was not possible); ``stats`` says which, and the time."""
 
     def __init__(self, functions, library: Path | None, process, source: Path | None, t0,
-                 why: str = "no C compiler"):
-        self._sx = list(functions)
+                 why: str = "no C compiler", names=None):
+        self._sx = functions if callable(functions) else list(functions)
+        self._names = list(names) if names is not None else [f.name() for f in self._sx]
         self._why = why
         self._library, self._process, self._source, self._t0 = library, process, source, t0
         self._out = None
@@ -97,6 +98,12 @@ class Compiled:
             self._library = None
         self.stats = dict(kind="not needed")
 
+    def _sx_functions(self) -> list:
+        """The SX Functions (built now when they were handed over as a builder)."""
+        if callable(self._sx):
+            self._sx = list(self._sx())
+        return self._sx
+
     def functions(self) -> list:
         if self._out is not None:
             return self._out
@@ -112,13 +119,14 @@ class Compiled:
                 how = f"virtual machine (the compiler failed: {err.decode(errors='replace')[-200:]})"
             if self._source is not None:
                 self._source.unlink(missing_ok=True)
-        out = self._sx
+        out = None
         if how in ("compiled", "cached"):
             try:
-                out = [ca.external(f.name(), str(self._library)) for f in self._sx]
+                out = [ca.external(n, str(self._library)) for n in self._names]
             except RuntimeError as exc:   # a corrupt cache entry: the virtual machine
                 how = f"virtual machine (loading failed: {str(exc).splitlines()[-1][:120]})"
-                out = self._sx
+        if out is None:
+            out = self._sx_functions()
         self._out = out
         self.stats = dict(kind=how, wait=time.perf_counter() - t_wait,
                           since_start=time.perf_counter() - self._t0,
@@ -126,25 +134,38 @@ class Compiled:
         return out
 
 
-def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS) -> Compiled:
+def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS, key=None,
+          names=None) -> Compiled:
     """Start compiling the SX ``functions`` into one cached shared library (module docstring)
     with the compiler ``flags``; returns at once (the compiler runs in its own process). Not
-    ``enabled``: the SX Functions (``why`` says why, in ``stats``)."""
+    ``enabled``: the SX Functions (``why`` says why, in ``stats``).
+
+    ``functions`` may be a builder (a callable returning them) with their ``names`` and a
+    ``key``: a text that determines them (the serialised point function, the code that derives
+    them from it and the CasADi version). The library is then cached by that key, and the
+    Functions are built only when it is not in the cache or cannot be loaded (the Hessian's SX
+    build and C source cost 2-3 s that a cached solve does not need)."""
     t0 = time.perf_counter()
     cc = compiler() if enabled else None
+    if callable(functions) and (key is None or names is None):
+        functions = list(functions())
     if cc is None:
         return Compiled(functions, None, None, None, t0,
-                        why or ("no C compiler" if enabled else "not enabled"))
-    src = c_source(functions)
-    key = hashlib.sha256((src + " ".join(flags)).encode()).hexdigest()[:24]
+                        why or ("no C compiler" if enabled else "not enabled"), names)
+    src = None if callable(functions) else c_source(functions)
+    key = hashlib.sha256(((src if key is None else "key " + key) + " ".join(flags))
+                         .encode()).hexdigest()[:24]
     d = cache_dir()
     try:
         d.mkdir(parents=True, exist_ok=True)
     except OSError:
-        return Compiled(functions, None, None, None, t0)
+        return Compiled(functions, None, None, None, t0, names=names)
     lib = d / f"point_{key}.so"
     if lib.exists():
-        return Compiled(functions, lib, None, None, t0)
+        return Compiled(functions, lib, None, None, t0, names=names)
+    if callable(functions):
+        functions = list(functions())
+        src = c_source(functions)
     try:
         fd, cpath = tempfile.mkstemp(suffix=".c", dir=d)
         with os.fdopen(fd, "w") as fh:
@@ -153,8 +174,8 @@ def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS) 
         proc = subprocess.Popen([cc, *flags, cpath, "-lm", "-o", str(tmp_lib)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     except OSError as exc:   # a read-only cache, a compiler that does not start
-        return Compiled(functions, None, None, None, t0, f"compiler not started: {exc}")
-    return Compiled(functions, lib, proc, Path(cpath), t0)
+        return Compiled(functions, None, None, None, t0, f"compiler not started: {exc}", names)
+    return Compiled(functions, lib, proc, Path(cpath), t0, names=names)
 
 
 class Group:
@@ -182,11 +203,15 @@ class Group:
         self.stats = dict(kind="not needed")
 
 
-def start_group(groups, enabled: bool = True, why: str | None = None, flags=None) -> Group:
+def start_group(groups, enabled: bool = True, why: str | None = None, flags=None,
+                recipes=None) -> Group:
     """``start`` for each list of SX Functions in ``groups``, each its own library; ``flags``:
-    the compiler flags of each group (default ``FLAGS`` for all)."""
+    the compiler flags of each group (default ``FLAGS`` for all); ``recipes``: for each group
+    None, or (key, names) when the group is a builder (``start``)."""
     flags = flags or [FLAGS] * len(groups)
-    return Group([start(g, enabled, why, fl) for g, fl in zip(groups, flags) if g])
+    recipes = recipes or [None] * len(groups)
+    return Group([start(g, enabled, why, fl, *(rc or (None, None)))
+                  for g, fl, rc in zip(groups, flags, recipes) if g])
 
 
 __all__ = ["start", "start_group", "Compiled", "Group", "cache_dir", "compiler", "c_source",

@@ -43,6 +43,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -51,6 +52,8 @@ from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, 
                            add_obstacle_steps, objective_expression, position_box, run_ipopt)
 from ..radau import radau_tables
 from . import compiled as compiled_mod
+from . import hessian as hessian_mod
+from . import mapped as mapped_mod
 from .hessian import lagrangian_hessian, point_hessian
 from .mapped import mapped_point, point_jacobian
 from .model import model_nodes, point_function, scales
@@ -231,15 +234,21 @@ class TransientCollocation:
         kind = str(dict(self.ipopt).get("hessian_approximation", dict(self.ipopt).get(
             "ipopt.hessian_approximation", self.hessian_for(problem))))
         enabled = self.compile and not self.expand and points >= self.compile_points
-        groups = [[point, point_jacobian(point)]]
+        # builders, keyed by the serialised point function and the code deriving them from it:
+        # a cached library needs neither their SX build nor their C source
+        base = f"casadi {ca.__version__}\n{point.serialize()}\n"
+        groups = [lambda: [point, point_jacobian(point)]]
+        recipes = [(base + Path(mapped_mod.__file__).read_text(), ["transient_point", "jac_point"])]
         flags = [compiled_mod.FLAGS if kind == "exact" else compiled_mod.FEW_ITERATIONS_FLAGS]
         if enabled and kind == "exact" and self.custom_hessian:
-            groups.append([point_hessian(point)])   # its own library, compiled side by side
+            groups.append(lambda: [point_hessian(point)])   # its own library, side by side
+            recipes.append((base + Path(hessian_mod.__file__).read_text(), ["hess_point"]))
             flags.append(compiled_mod.HESSIAN_FLAGS)
         why = None if enabled else ("compile=False" if not self.compile else
                                     "expand=True" if self.expand else
                                     f"{points} points < compile_points = {self.compile_points}")
-        return compiled_mod.start_group(groups, enabled=enabled, why=why, flags=flags)
+        return compiled_mod.start_group(groups, enabled=enabled, why=why, flags=flags,
+                                        recipes=recipes)
 
     def warm_intervals_for(self, problem, N) -> int:
         """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
