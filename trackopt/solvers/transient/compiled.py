@@ -10,8 +10,10 @@ Hessian of a point 325 -> 60 us). Compiling costs seconds (the Hessian, 120 000 
 * the compiler runs in a separate process (``start``), started before the quasi-steady warm start
   so that the two overlap;
 * the shared library is cached under ``cache_dir()`` (``$TRACKOPT_CACHE``, default
-  ``~/.cache/trackopt/compiled``) by the SHA-256 of its C source: the same vehicle, soil, terrain
-  and quadrature reuse it without compiling (delete the directory to clear it);
+  ``~/.cache/trackopt/compiled``) by the SHA-256 of its C source, or of a key that determines its
+  functions (the serialised point function and the code deriving the Jacobian or Hessian from
+  it: then a cached library needs neither their SX build nor their source): the same vehicle,
+  soil, terrain and quadrature reuse it without compiling (delete the directory to clear it);
 * without a C compiler (``$CC``, else ``cc`` or ``gcc`` on the PATH), or when it fails, the SX
   Functions themselves are used (the same values, in the virtual machine): the result never
   depends on whether the compiler was there, only the time.
