@@ -112,12 +112,12 @@ class TransientCollocation:
 
     * ``hessian``: IPOPT's Hessian, "limited-memory" (L-BFGS), "exact" or "auto": the measured
       choice per problem class, L-BFGS for minimum time, exact for energy and weighted
-      objectives. Minimum time (the U-turn at 100 intervals): L-BFGS converges in 50-57
-      iterations, the exact Hessian (compiled) in 109, 8 s of IPOPT CPU against L-BFGS's 3-5 s.
-      Energy: L-BFGS stalls where the optimum brake-steers or turns at the curvature cap (heavy
-      clay: > 1000 iterations; the baseline's 250 L-BFGS iterations before its exact restart
-      were lost), the exact Hessian converges (heavy-clay turn at 60 intervals: 344-430
-      iterations, 20 s of IPOPT CPU compiled; Tang's-sand turn: 221, 11 s).
+      objectives. Minimum time (the U-turn at 100 intervals, MUMPS by AMD): L-BFGS converges in
+      64 iterations, the exact Hessian (compiled) in 113, 7.4-8.2 s of IPOPT CPU against
+      L-BFGS's 2.1-2.8 s. Energy: L-BFGS stalls where the optimum brake-steers or turns at the
+      curvature cap (heavy clay: > 1000 iterations; the baseline's 250 L-BFGS iterations before
+      its exact restart were lost), the exact Hessian converges (heavy-clay turn at 60
+      intervals: 241 iterations, 10 s of IPOPT CPU compiled; Tang's-sand turn: 216, 7.5 s).
     * ``lbfgs_iterations``: L-BFGS iterations after which a solve that has not converged
       (``FALLBACK_STATUSES``) restarts from the warm start with the exact Hessian for the rest of
       the iteration cap. Measured: the U-turn converges in 48-57 L-BFGS iterations, the
