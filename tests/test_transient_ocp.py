@@ -91,6 +91,30 @@ def test_mapped_point_jacobian_is_casadis_own():
     np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * np.abs(b).max())
 
 
+@pytest.mark.parametrize("shape", ["column", "row output", "row input", "matrix output"])
+def test_mapped_point_jacobian_holds_blocks_of_any_shape(shape):
+    """mapped_point's own Jacobian equals CasADi's AD of the plain map when a point's input or
+    output is a row or a matrix (it took the blocks' row counts for their sizes: a row output
+    raised a dimension error)."""
+    import casadi as ca
+
+    from trackopt.solvers.transient.mapped import mapped_point
+
+    z, w = ca.SX.sym("z", 2), ca.SX.sym("w")
+    a = ca.vertcat(z[0] * w, ca.sin(z[1]))
+    zin = z.T if shape == "row input" else z
+    out = {"row output": a.T, "matrix output": ca.horzcat(a, z ** 2)}.get(shape, a)
+    f = ca.Function("pt", [zin, w], [out, z[0] * z[1] + w ** 2], ["z", "w"], ["a", "b"])
+    n = 3
+    Ins = [ca.MX.sym(f"i{i}", f.size1_in(i), f.size2_in(i) * n) for i in range(f.n_in())]
+    x = ca.vertcat(*[ca.vec(i) for i in Ins])
+    v = np.random.default_rng(1).uniform(0.1, 1.0, x.shape[0])
+    jac = [ca.Function("j", [x], [ca.jacobian(ca.vertcat(*[ca.vec(o) for o in m.call(Ins)]), x)])(v)
+           for m in (mapped_point(f, n), f.map(n))]
+    np.testing.assert_allclose(np.array(ca.densify(jac[0])), np.array(ca.densify(jac[1])),
+                               rtol=1e-12, atol=1e-12)
+
+
 @pytest.mark.parametrize("J0, expected", [(0.004, 250.0), (1.0, 1.0), (1e-9, 1e4), (1e3, 1e-2)],
                          ids=["energy", "time", "tiny-clipped", "huge-clipped"])
 def test_objective_scaling_makes_the_warm_start_objective_one(J0, expected):
@@ -332,8 +356,8 @@ def test_lagrangian_hessian_is_casadis_own():
 
 def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypatch):
     """The point function compiled to C (compiled.py) gives the SX Function's values (1e-12),
-    is cached by its source (a second start compiles nothing), and without a compiler the SX
-    Function itself is used, saying why."""
+    is cached by its source or by a key (a second start compiles nothing; a keyed builder is
+    not even built), and without a compiler the SX Function itself is used, saying why."""
     from trackopt.solvers.transient import compiled, point_function
 
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
@@ -353,6 +377,22 @@ def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypat
     z = np.array([0.1, 0.2, 0.3, 0.5, 0.01, 0.1, 0.55, 0.6])
     for a, b in zip(fc(z, [0.1, -0.2]), point(z, [0.1, -0.2])):
         np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-14)
+    # a builder with a key: built to compile once, not at all when the key's library is cached
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "keyed"))
+    calls = []
+
+    def build():
+        calls.append(1)
+        return [point]
+
+    key, names = "test " + point.serialize(), ["transient_point"]
+    first = compiled.start(build, key=key, names=names)
+    assert first.functions() and first.stats["kind"] == "compiled" and len(calls) == 1
+    cached = compiled.start(build, key=key, names=names)
+    fk, = cached.functions()
+    assert cached.stats["kind"] == "cached" and len(calls) == 1
+    np.testing.assert_allclose(np.array(fk(z, [0.1, -0.2])[0]),
+                               np.array(point(z, [0.1, -0.2])[0]), rtol=1e-12)
 
 
 def test_transcription_fields_are_validated():
@@ -491,3 +531,63 @@ def test_transient_positions_are_bounded_by_the_terrain_extent_as_quasi_steady()
     assert position_box(p) == (-5.0, 40.0, -8.0, 8.0)
     assert lb[0, 1] * L == pytest.approx(-5.0) and ub[0, 1] * L == pytest.approx(40.0)
     assert lb[1, 1] * L == pytest.approx(-8.0) and ub[1, 1] * L == pytest.approx(8.0)
+
+
+@pytest.mark.parametrize("objective, hessian, flags", [
+    (Objective("time"), "limited-memory", ["FEW_ITERATIONS_FLAGS"]),
+    (Objective("energy"), "exact", ["FLAGS", "HESSIAN_FLAGS"])], ids=["time", "energy"])
+def test_compiler_flags_follow_the_hessian(objective, hessian, flags,
+                                                              monkeypatch):
+    """What is compiled, with which flags: L-BFGS (minimum time) compiles the point function and
+    its Jacobian at -O0, the exact Hessian compiles them at -O1 and the Hessian at -Og; the
+    flags are the module's constants."""
+    from trackopt.solvers.transient import compiled, transcription
+
+    import casadi as ca
+
+    seen = {}
+    x = ca.SX.sym("x")
+    monkeypatch.setattr(transcription, "point_hessian",   # its SX build is what costs here
+                        lambda point: ca.Function("hess_point", [x], [x]))
+    monkeypatch.setattr(compiled, "start_group",
+                        lambda groups, enabled=True, why=None, flags=None, recipes=None:
+                        seen.update(groups=[[f.name() for f in g()] for g in groups], flags=flags,
+                                    names=[names for _, names in recipes]))
+    p = _gentle_problem().replace(objective=objective)
+    tc = TransientCollocation()
+    assert tc.hessian_for(p) == hessian
+    point, _ = transcription.point_function(p)
+    tc._compile(p, point, 10_000)
+    assert seen["flags"] == [getattr(compiled, f) for f in flags]
+    assert seen["groups"][0] == ["transient_point", "jac_point"]
+    assert seen["groups"][1:] == ([["hess_point"]] if hessian == "exact" else [])
+    assert seen["names"] == seen["groups"]
+    assert compiled.FEW_ITERATIONS_FLAGS[0] == "-O0" and compiled.HESSIAN_FLAGS[0] == "-Og"
+
+
+def test_transient_nlp_orders_mumps_by_amd_unless_told(monkeypatch):
+    """MUMPS orders the transient KKT matrix by AMD (mumps_pivot_order 0; an ``ipopt`` option
+    of the transcription overrides it like any other)."""
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient import states_from_quasi_steady, transcription
+
+    class Stop(Exception):
+        pass
+
+    seen = {}
+
+    def fake_run_ipopt(name, arrays, J, problem, first, t_build, base=None, **kw):
+        opts = dict(base or {})
+        opts.update({(k if k.startswith("ipopt.") else f"ipopt.{k}"): v for k, v in first.items()})
+        seen.update(opts)
+        raise Stop
+
+    monkeypatch.setattr(transcription, "run_ipopt", fake_run_ipopt)
+    # minimum time: L-BFGS, no exact Hessian to build
+    p = _gentle_problem().with_options(intervals=3).replace(objective=Objective("time"))
+    g0 = default_guess(p)
+    states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
+                                      g0.accel)
+    with pytest.raises(Stop):
+        TransientCollocation(compile=False)._solve(p, states, "", 3, 2)
+    assert seen["ipopt.mumps_pivot_order"] == 0

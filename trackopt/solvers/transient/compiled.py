@@ -1,16 +1,19 @@
 """The transient point function and its derivatives compiled to machine code, cached on disk.
 
 CasADi evaluates an SX Function in its virtual machine, one instruction at a time; the same
-Function generated as C and compiled (``gcc -O1``) runs 3-6x faster (measured on the U-turn's
-point function at (4, 2) nodes per panel: the Jacobian 94 -> 15-25 us per point, the Lagrangian
+Function generated as C and compiled (``gcc -O1``, the Hessian ``-Og``: ``FLAGS``,
+``HESSIAN_FLAGS``) runs 3-6x faster (measured on the U-turn's point function at (4, 2) nodes
+per panel: the Jacobian 94 -> 15-25 us per point, the Lagrangian
 Hessian of a point 325 -> 60 us). Compiling costs seconds (the Hessian, 120 000 instructions:
-~10-20 s at -O1), so:
+~10 s of gcc CPU at -Og), so:
 
 * the compiler runs in a separate process (``start``), started before the quasi-steady warm start
   so that the two overlap;
 * the shared library is cached under ``cache_dir()`` (``$TRACKOPT_CACHE``, default
-  ``~/.cache/trackopt/compiled``) by the SHA-256 of its C source: the same vehicle, soil, terrain
-  and quadrature reuse it without compiling (delete the directory to clear it);
+  ``~/.cache/trackopt/compiled``) by the SHA-256 of its C source, or of a key that determines its
+  functions (the serialised point function and the code deriving the Jacobian or Hessian from
+  it: then a cached library needs neither their SX build nor their source): the same vehicle,
+  soil, terrain and quadrature reuse it without compiling (delete the directory to clear it);
 * without a C compiler (``$CC``, else ``cc`` or ``gcc`` on the PATH), or when it fails, the SX
   Functions themselves are used (the same values, in the virtual machine): the result never
   depends on whether the compiler was there, only the time.
@@ -28,8 +31,20 @@ from pathlib import Path
 
 import casadi as ca
 
-#: Compiler flags: -O1 is 1.5-5x faster than -O0 at run time; -O2 compiles longer for little more.
+#: Compiler flags of the point function and its Jacobian: -O1 runs 1.5-2x faster than -O0
+#: (the heavy-clay turn's Jacobian 27 -> 15 us per point) for 3.5-3.9 s of gcc CPU instead of
+#: 1.3 s; -Og and -Os compile 3-4x longer than -O1 here (11-17 s), -O2 2x longer for 12 % more.
 FLAGS = ("-O1", "-fPIC", "-shared")
+#: Flags of the point function and Jacobian when IPOPT approximates the Hessian (L-BFGS: the
+#: minimum-time class, 50-80 iterations): -O0 compiles in 1.3 s of gcc CPU against 3.5-3.9 s,
+#: within the quasi-steady warm start, and costs 12 us more per point and Jacobian (27 against
+#: 15 us): 0.3 s over the U-turn's 65 iterations at 400 points, where -O1 costs 2.4 s more gcc.
+FEW_ITERATIONS_FLAGS = ("-O0", "-fPIC", "-shared")
+#: Flags of the Lagrangian Hessian's library (120 000 instructions): -Og compiles in 9.6-10 s of
+#: gcc CPU where -O1 takes 12.8-13.3 s, and runs as fast (40-51 us per point against 46-52;
+#: -O0: 3.2 s but 200-213 us; -O2: 72 s; -Os: 174 s), measured on the heavy-clay and the Tang's
+#: sand turns' point functions (gcc 12).
+HESSIAN_FLAGS = ("-Og", "-fPIC", "-shared")
 #: Environment variable naming the cache directory.
 CACHE_ENV = "TRACKOPT_CACHE"
 
@@ -64,8 +79,9 @@ class Compiled:
     was not possible); ``stats`` says which, and the time."""
 
     def __init__(self, functions, library: Path | None, process, source: Path | None, t0,
-                 why: str = "no C compiler"):
-        self._sx = list(functions)
+                 why: str = "no C compiler", names=None):
+        self._sx = functions if callable(functions) else list(functions)
+        self._names = list(names) if names is not None else [f.name() for f in self._sx]
         self._why = why
         self._library, self._process, self._source, self._t0 = library, process, source, t0
         self._out = None
@@ -84,6 +100,12 @@ class Compiled:
             self._library = None
         self.stats = dict(kind="not needed")
 
+    def _sx_functions(self) -> list:
+        """The SX Functions (built now when they were handed over as a builder)."""
+        if callable(self._sx):
+            self._sx = list(self._sx())
+        return self._sx
+
     def functions(self) -> list:
         if self._out is not None:
             return self._out
@@ -99,13 +121,14 @@ class Compiled:
                 how = f"virtual machine (the compiler failed: {err.decode(errors='replace')[-200:]})"
             if self._source is not None:
                 self._source.unlink(missing_ok=True)
-        out = self._sx
+        out = None
         if how in ("compiled", "cached"):
             try:
-                out = [ca.external(f.name(), str(self._library)) for f in self._sx]
+                out = [ca.external(n, str(self._library)) for n in self._names]
             except RuntimeError as exc:   # a corrupt cache entry: the virtual machine
                 how = f"virtual machine (loading failed: {str(exc).splitlines()[-1][:120]})"
-                out = self._sx
+        if out is None:
+            out = self._sx_functions()
         self._out = out
         self.stats = dict(kind=how, wait=time.perf_counter() - t_wait,
                           since_start=time.perf_counter() - self._t0,
@@ -113,35 +136,48 @@ class Compiled:
         return out
 
 
-def start(functions, enabled: bool = True, why: str | None = None) -> Compiled:
-    """Start compiling the SX ``functions`` into one cached shared library (module docstring);
-    returns at once (the compiler runs in its own process). Not ``enabled``: the SX Functions
-    (``why`` says why, in ``stats``)."""
+def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS, key=None,
+          names=None) -> Compiled:
+    """Start compiling the SX ``functions`` into one cached shared library (module docstring)
+    with the compiler ``flags``; returns at once (the compiler runs in its own process). Not
+    ``enabled``: the SX Functions (``why`` says why, in ``stats``).
+
+    ``functions`` may be a builder (a callable returning them) with their ``names`` and a
+    ``key``: a text that determines them (the serialised point function, the code that derives
+    them from it and the CasADi version). The library is then cached by that key, and the
+    Functions are built only when it is not in the cache or cannot be loaded (the Hessian's SX
+    build and C source cost 2-3 s that a cached solve does not need)."""
     t0 = time.perf_counter()
     cc = compiler() if enabled else None
+    if callable(functions) and (key is None or names is None):
+        functions = list(functions())
     if cc is None:
         return Compiled(functions, None, None, None, t0,
-                        why or ("no C compiler" if enabled else "not enabled"))
-    src = c_source(functions)
-    key = hashlib.sha256((src + " ".join(FLAGS)).encode()).hexdigest()[:24]
+                        why or ("no C compiler" if enabled else "not enabled"), names)
+    src = None if callable(functions) else c_source(functions)
+    key = hashlib.sha256(((src if key is None else "key " + key) + " ".join(flags))
+                         .encode()).hexdigest()[:24]
     d = cache_dir()
     try:
         d.mkdir(parents=True, exist_ok=True)
     except OSError:
-        return Compiled(functions, None, None, None, t0)
+        return Compiled(functions, None, None, None, t0, names=names)
     lib = d / f"point_{key}.so"
     if lib.exists():
-        return Compiled(functions, lib, None, None, t0)
+        return Compiled(functions, lib, None, None, t0, names=names)
+    if callable(functions):
+        functions = list(functions())
+        src = c_source(functions)
     try:
         fd, cpath = tempfile.mkstemp(suffix=".c", dir=d)
         with os.fdopen(fd, "w") as fh:
             fh.write(src)
         tmp_lib = Path(cpath).with_suffix(".so.tmp")
-        proc = subprocess.Popen([cc, *FLAGS, cpath, "-lm", "-o", str(tmp_lib)],
+        proc = subprocess.Popen([cc, *flags, cpath, "-lm", "-o", str(tmp_lib)],
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     except OSError as exc:   # a read-only cache, a compiler that does not start
-        return Compiled(functions, None, None, None, t0, f"compiler not started: {exc}")
-    return Compiled(functions, lib, proc, Path(cpath), t0)
+        return Compiled(functions, None, None, None, t0, f"compiler not started: {exc}", names)
+    return Compiled(functions, lib, proc, Path(cpath), t0, names=names)
 
 
 class Group:
@@ -169,10 +205,16 @@ class Group:
         self.stats = dict(kind="not needed")
 
 
-def start_group(groups, enabled: bool = True, why: str | None = None) -> Group:
-    """``start`` for each list of SX Functions in ``groups``, each its own library."""
-    return Group([start(g, enabled, why) for g in groups if g])
+def start_group(groups, enabled: bool = True, why: str | None = None, flags=None,
+                recipes=None) -> Group:
+    """``start`` for each list of SX Functions in ``groups``, each its own library; ``flags``:
+    the compiler flags of each group (default ``FLAGS`` for all); ``recipes``: for each group
+    None, or (key, names) when the group is a builder (``start``)."""
+    flags = flags or [FLAGS] * len(groups)
+    recipes = recipes or [None] * len(groups)
+    return Group([start(g, enabled, why, fl, *(rc or (None, None)))
+                  for g, fl, rc in zip(groups, flags, recipes) if g])
 
 
 __all__ = ["start", "start_group", "Compiled", "Group", "cache_dir", "compiler", "c_source",
-           "FLAGS", "CACHE_ENV"]
+           "FLAGS", "HESSIAN_FLAGS", "FEW_ITERATIONS_FLAGS", "CACHE_ENV"]

@@ -43,6 +43,7 @@ import dataclasses
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -51,6 +52,8 @@ from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, 
                            add_obstacle_steps, objective_expression, position_box, run_ipopt)
 from ..radau import radau_tables
 from . import compiled as compiled_mod
+from . import hessian as hessian_mod
+from . import mapped as mapped_mod
 from .hessian import lagrangian_hessian, point_hessian
 from .mapped import mapped_point, point_jacobian
 from .model import model_nodes, point_function, scales
@@ -62,6 +65,14 @@ from .warm_start import quasi_steady_warm_start, states_from_quasi_steady
 #: IPOPT return statuses after which an L-BFGS solve is restarted with the exact Hessian.
 FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
                      "Error_In_Step_Computation")
+#: MUMPS's fill-reducing ordering of the KKT matrix (IPOPT ``mumps_pivot_order``): 0 = AMD.
+#: MUMPS's automatic choice (7) costs a third more per iteration on these KKT systems (each
+#: point's nine limit rows and eight collocation rows, 3400 variables and 6900 constraints for
+#: the U-turn at 100 intervals). Measured in pairs, solve CPU: the U-turn (L-BFGS) 3.78-4.06 s
+#: in 76 iterations -> 2.14-2.21 s in 64; the Tang's-sand turn (exact) 10.6 s in 244 -> 7.5 s in
+#: 216; the heavy-clay turn (exact) 15.9 s in 327 -> 10.0 s in 241, the same optimum; AMF (2)
+#: 2.3-2.4 s and 11.3 s. (The quasi-steady warm start gains nothing: 1.2 s either way.)
+MUMPS_PIVOT_ORDER = 0
 #: Range of IPOPT's objective scaling factor (``objective_scaling``).
 OBJ_SCALING_RANGE = (1e-2, 1e4)
 HESSIANS = ("auto", "limited-memory", "exact")
@@ -101,12 +112,12 @@ class TransientCollocation:
 
     * ``hessian``: IPOPT's Hessian, "limited-memory" (L-BFGS), "exact" or "auto": the measured
       choice per problem class, L-BFGS for minimum time, exact for energy and weighted
-      objectives. Minimum time (the U-turn at 100 intervals): L-BFGS converges in 50-57
-      iterations, the exact Hessian (compiled) in 109, 8 s of IPOPT CPU against L-BFGS's 3-5 s.
-      Energy: L-BFGS stalls where the optimum brake-steers or turns at the curvature cap (heavy
-      clay: > 1000 iterations; the baseline's 250 L-BFGS iterations before its exact restart
-      were lost), the exact Hessian converges (heavy-clay turn at 60 intervals: 344-430
-      iterations, 20 s of IPOPT CPU compiled; Tang's-sand turn: 221, 11 s).
+      objectives. Minimum time (the U-turn at 100 intervals, MUMPS by AMD): L-BFGS converges in
+      64 iterations, the exact Hessian (compiled) in 113, 7.4-8.2 s of IPOPT CPU against
+      L-BFGS's 2.1-2.8 s. Energy: L-BFGS stalls where the optimum brake-steers or turns at the
+      curvature cap (heavy clay: > 1000 iterations; the baseline's 250 L-BFGS iterations before
+      its exact restart were lost), the exact Hessian converges (heavy-clay turn at 60
+      intervals: 241 iterations, 10 s of IPOPT CPU compiled; Tang's-sand turn: 216, 7.5 s).
     * ``lbfgs_iterations``: L-BFGS iterations after which a solve that has not converged
       (``FALLBACK_STATUSES``) restarts from the warm start with the exact Hessian for the rest of
       the iteration cap. Measured: the U-turn converges in 48-57 L-BFGS iterations, the
@@ -223,13 +234,21 @@ class TransientCollocation:
         kind = str(dict(self.ipopt).get("hessian_approximation", dict(self.ipopt).get(
             "ipopt.hessian_approximation", self.hessian_for(problem))))
         enabled = self.compile and not self.expand and points >= self.compile_points
-        groups = [[point, point_jacobian(point)]]
+        # builders, keyed by the serialised point function and the code deriving them from it:
+        # a cached library needs neither their SX build nor their C source
+        base = f"casadi {ca.__version__}\n{point.serialize()}\n"
+        groups = [lambda: [point, point_jacobian(point)]]
+        recipes = [(base + Path(mapped_mod.__file__).read_text(), ["transient_point", "jac_point"])]
+        flags = [compiled_mod.FLAGS if kind == "exact" else compiled_mod.FEW_ITERATIONS_FLAGS]
         if enabled and kind == "exact" and self.custom_hessian:
-            groups.append([point_hessian(point)])   # its own library, compiled side by side
+            groups.append(lambda: [point_hessian(point)])   # its own library, side by side
+            recipes.append((base + Path(hessian_mod.__file__).read_text(), ["hess_point"]))
+            flags.append(compiled_mod.HESSIAN_FLAGS)
         why = None if enabled else ("compile=False" if not self.compile else
                                     "expand=True" if self.expand else
                                     f"{points} points < compile_points = {self.compile_points}")
-        return compiled_mod.start_group(groups, enabled=enabled, why=why)
+        return compiled_mod.start_group(groups, enabled=enabled, why=why, flags=flags,
+                                        recipes=recipes)
 
     def warm_intervals_for(self, problem, N) -> int:
         """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
@@ -387,7 +406,8 @@ class TransientCollocation:
         kind = self.hessian_for(problem)
         hess = str(ipopt_extra.get("hessian_approximation",
                                    ipopt_extra.get("ipopt.hessian_approximation", kind)))
-        base = {"expand": self.expand, "ipopt.hessian_approximation": kind}
+        base = {"expand": self.expand, "ipopt.hessian_approximation": kind,
+                "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER}
         if "obj_scaling_factor" not in keys:
             base["ipopt.obj_scaling_factor"] = objective_scaling(parts["J"], w, arrays[3])
         cap = int(ipopt_extra.get("max_iter", ipopt_extra.get("ipopt.max_iter",
@@ -457,4 +477,4 @@ class TransientCollocation:
                                       solver_stats, sc, point, names)
 
 
-__all__ = ["TransientCollocation", "objective_scaling", "FALLBACK_STATUSES"]
+__all__ = ["TransientCollocation", "objective_scaling", "FALLBACK_STATUSES", "MUMPS_PIVOT_ORDER"]
