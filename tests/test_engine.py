@@ -121,6 +121,42 @@ def test_multistart_guesses_differ_and_k_is_validated():
         SolverOptions(starts=0)
 
 
+@pytest.mark.parametrize("name", ["steep_climb_switchback", "uturn_20deg"])
+def test_pointwise_gradient_is_casadis_gradient_of_the_objective(name):
+    """The objective and its gradient from per-point SX gradients (``objective_gradient``)
+    equal CasADi's own of the whole objective (energy quadrature, time and rate
+    regularisation) at a random point."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.pointwise import objective_gradient
+
+    p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    w, _, _, x0, _, _, _ = nlp.arrays()
+    grad = objective_gradient(w, parts["J_p"], parts["maps"])
+    ref = ca.Function("ref", [w], [parts["J"], ca.gradient(parts["J"], w)])
+    x = x0 + 0.01 * np.random.default_rng(2).standard_normal(x0.shape)
+    (fa, ga), (fb, gb) = grad(x, []), ref(x)
+    assert float(fa) == pytest.approx(float(fb), rel=1e-12)
+    ga, gb = np.array(ga).ravel(), np.array(gb).ravel()
+    assert np.abs(ga - gb).max() <= 1e-12 * max(1.0, np.abs(gb).max())
+
+
+def test_pointwise_gradient_is_none_for_minimum_time():
+    """A minimum-time objective reads no point output: CasADi's own gradient is kept."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.pointwise import objective_gradient
+
+    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_min_time.toml")
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    assert objective_gradient(nlp.arrays()[0], parts["J_p"], parts["maps"]) is None
+
+
 @pytest.mark.parametrize("name", ["steep_climb_switchback", "plane_obstacles"])
 def test_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp(name):
     """The Lagrangian Hessian assembled from per-point SX Hessians equals CasADi's own Hessian of

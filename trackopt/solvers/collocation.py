@@ -61,7 +61,7 @@ from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprock
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
-from .pointwise import lagrangian_hessian, mapped_with_jacobian
+from .pointwise import lagrangian_hessian, mapped_with_jacobian, objective_gradient
 from .postprocess import CONVERGED, collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
@@ -93,6 +93,12 @@ SLIP_TRACTION_BOUNDS = True
 POINTWISE_HESSIAN = True
 #: The mapped point functions carry their own (mapped SX) Jacobian (``_mapped``).
 CUSTOM_JACOBIAN = True
+#: With ``POINTWISE_HESSIAN``: the objective's gradient from per-point SX gradients of the outputs
+#: it reads (``pointwise.objective_gradient``) instead of CasADi's reverse sweep through the whole
+#: mapped point function. The same numbers (to the last bit on the shipped problems), so the
+#: same iterations; measured on the switchback (80 intervals, energy solve, 152 iterations):
+#: ``grad_f`` 0.25 -> 0.025 s of CPU in 308 calls (solve 2.3 -> 2.0 s).
+POINTWISE_GRADIENT = True
 #: The control-rate regularisation's weight is relative to the objective at the initial guess
 #: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
 #: large one. Analytic terrain only: on a DEM the weight stays absolute, as the route benchmark
@@ -892,6 +898,9 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         base["ipopt.obj_scaling_factor"] = float(min(max(1.0 / parts["objective_scale"], lo), hi))
     if pointwise:
         base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
+        grad_f = objective_gradient(w, parts["J_p"], parts["maps"]) if POINTWISE_GRADIENT else None
+        if grad_f is not None:
+            base["grad_f"] = grad_f
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
                                                     ipopt_extra, t_build, base, lam_x0=lam_x0,
                                                     lam_g0=lam_g0)

@@ -125,4 +125,51 @@ def lagrangian_hessian(w, f, g, maps):
                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
 
-__all__ = ["lagrangian_hessian", "mapped_with_jacobian", "point_hessian"]
+def objective_gradient(w, f, maps):
+    """``nlpsol``'s ``grad_f`` Function (x, p) -> (f, df/dx) for an objective f that is an MX
+    expression of w and affine in the placeholders P_k of ``maps`` (as in
+    ``lagrangian_hessian``): f = f(w, 0) + sum_k mu_k' P_k with mu_k = df/dP_k constant. Each
+    point function enters through the outputs the objective reads (mu_k's nonzero rows, e.g.
+    the energy rate of a collocation point) as one small SX Function of one point, (x, mu) ->
+    (mu' F(x), its gradient in one reverse sweep), mapped over its points; the gradients are
+    scattered onto w. CasADi's own ``grad_f`` differentiates the MX graph instead, a reverse
+    sweep through the whole mapped point function (every output) at each call. None when the
+    objective reads no point output (nothing to gain)."""
+    vP = ca.vertcat(*[ca.vec(P) for _, _, P in maps])
+    mu_all = ca.gradient(f, vP)
+    if ca.jacobian(mu_all, ca.vertcat(w, vP)).nnz():
+        raise ValueError("the objective must be affine in the point outputs")
+    Ps = [P for _, _, P in maps]
+    zeros = [ca.DM.zeros(P.shape) for P in Ps]
+    mu_all = ca.evalf(ca.substitute([mu_all], [w] + Ps, [ca.DM.zeros(w.shape)] + zeros)[0])
+    if not np.any(np.array(mu_all)):
+        return None
+    p = ca.MX.sym("p", 0, 1)
+    f0 = ca.substitute([f], Ps, zeros)[0]      # the objective's own (outer) part
+    value, grad = f0, ca.gradient(f0, w)
+    off = 0
+    for point, Xin, P in maps:
+        ny, n = P.shape
+        mu = np.array(mu_all[off:off + ny * n]).reshape(n, ny).T        # ny x n
+        off += ny * n
+        rows = np.flatnonzero(np.any(mu != 0.0, axis=1))
+        if rows.size == 0:
+            continue
+        ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
+        xs = ca.vertcat(*[ca.vec(v) for v in ins])
+        F = ca.vertcat(*[ca.vec(o) for o in point.call(ins)])[rows.tolist()]
+        m = ca.SX.sym("mu", rows.size)
+        val = ca.dot(m, F)
+        pg = ca.Function(f"grad_{point.name()}", [xs, m], [val, ca.gradient(val, xs)],
+                         ["x", "mu"], ["value", "grad"], {"cse": True})
+        sel = _selection(Xin, w).reshape(n, xs.shape[0])
+        v_pts, g_pts = pg.map(n)(Xin, ca.DM(mu[rows, :]))
+        # the gradient of point i, input r lands on w[sel[i, r]] (a shared variable adds up)
+        M = ca.DM(ca.Sparsity.triplet(w.shape[0], sel.size, sel.ravel().tolist(),
+                                      list(range(sel.size))), 1.0)
+        value = value + ca.sum2(v_pts)
+        grad = grad + ca.mtimes(M, ca.vec(g_pts))
+    return ca.Function("nlp_grad_f", [w, p], [value, grad], ["x", "p"], ["f", "grad_f_x"])
+
+
+__all__ = ["lagrangian_hessian", "mapped_with_jacobian", "objective_gradient", "point_hessian"]
