@@ -144,6 +144,39 @@ def test_pointwise_gradient_is_casadis_gradient_of_the_objective(name):
     assert np.abs(ga - gb).max() <= 1e-12 * max(1.0, np.abs(gb).max())
 
 
+def test_compiled_point_functions_equal_the_sx_ones(tmp_path, monkeypatch):
+    """The point functions and derivatives compiled to C (``point_derivatives``) give the SX
+    Functions' values; without a compiler they are the SX Functions themselves."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient.compiled import compiler
+
+    if compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("TRACKOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(co, "COMPILE_POINTS", 0)
+    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_switchback.toml")
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)
+    assert parts["compiled"]["kind"] == "compiled"
+    w = nlp.arrays()[0]
+    monkeypatch.setattr(co, "COMPILE", False)
+    sx, stats = co.point_derivatives(parts["maps"], parts["J_p"], w, 100)
+    assert stats["kind"].startswith("virtual machine")
+    rng = np.random.default_rng(3)
+    for cv, sv in zip(parts["derivatives"], sx):
+        for name in ("point", "jac", "hess", "grad"):
+            if sv[name] is None:
+                assert cv[name] is None
+                continue
+            args = [rng.standard_normal(sv[name].sparsity_in(i).shape)
+                    for i in range(sv[name].n_in())]
+            for a, b in zip(cv[name].call(args), sv[name].call(args)):
+                a, b = np.array(ca.densify(a)), np.array(ca.densify(b))
+                assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))
+
+
 def test_pointwise_gradient_is_none_for_minimum_time():
     """A minimum-time objective reads no point output: CasADi's own gradient is kept."""
     import casadi as ca

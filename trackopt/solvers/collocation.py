@@ -61,7 +61,8 @@ from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprock
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
-from .pointwise import lagrangian_hessian, mapped_with_jacobian, objective_gradient
+from .pointwise import (lagrangian_hessian, mapped_with_jacobian, objective_gradient,
+                        objective_rows, point_gradient, point_hessian, point_jacobian)
 from .postprocess import CONVERGED, collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
@@ -99,6 +100,11 @@ CUSTOM_JACOBIAN = True
 #: same iterations; measured on the switchback (80 intervals, energy solve, 152 iterations):
 #: ``grad_f`` 0.25 -> 0.025 s of CPU in 308 calls (solve 2.3 -> 2.0 s).
 POINTWISE_GRADIENT = True
+#: With ``POINTWISE_HESSIAN``: the point functions and their Jacobians, Hessians and objective
+#: gradients compiled to C (``point_derivatives``) when the NLP has at least ``COMPILE_POINTS``
+#: collocation points and nodes, N (d + 1).
+COMPILE = True
+COMPILE_POINTS = 200
 #: The control-rate regularisation's weight is relative to the objective at the initial guess
 #: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
 #: large one. Analytic terrain only: on a DEM the weight stays absolute, as the route benchmark
@@ -455,10 +461,46 @@ def _outputs(res):
     return list(res) if isinstance(res, (list, tuple)) else [res]
 
 
-def _mapped(fn, n):
+def _mapped(fn, n, compiled=None):
     """``fn`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
-    Jacobian, mapped (``pointwise.mapped_with_jacobian``), when ``CUSTOM_JACOBIAN``."""
-    return mapped_with_jacobian(fn, n) if CUSTOM_JACOBIAN else fn.map(n)
+    Jacobian, mapped (``pointwise.mapped_with_jacobian``), when ``CUSTOM_JACOBIAN``;
+    ``compiled``: (fn, its Jacobian) compiled (``point_derivatives``), evaluated instead."""
+    if not CUSTOM_JACOBIAN:
+        return (compiled[0] if compiled else fn).map(n)
+    return mapped_with_jacobian(fn, n, compiled)
+
+
+def point_derivatives(maps, J_p, w, points):
+    """The per-point Functions of a pointwise NLP (``transcribe``), one dict per map of
+    ``maps``: ``point`` (the point function), ``jac`` (``pointwise.point_jacobian``), ``hess``
+    (``point_hessian``), ``grad`` (``point_gradient`` of the outputs the objective ``J_p``
+    reads, None if none); compiled to C when ``COMPILE`` and the NLP has at least
+    ``COMPILE_POINTS`` points (the transient engine's ``compiled``: a cached shared library per
+    group, compiled side by side; the SX Functions without a compiler). Returns (the dicts, the
+    compiler's stats: kind "compiled", "cached" or "virtual machine (why)", wait s)."""
+    rows, _ = objective_rows(w, J_p, maps)
+    sx = [dict(point=fn, jac=point_jacobian(fn), hess=point_hessian(fn),
+               grad=point_gradient(fn, r) if r.size else None)
+          for (fn, _, _), r in zip(maps, rows)]
+    enabled = COMPILE and points >= COMPILE_POINTS
+    why = None if enabled else ("COMPILE = False" if not COMPILE else
+                                f"{points} points < COMPILE_POINTS = {COMPILE_POINTS}")
+    if not enabled:
+        return sx, dict(kind=f"virtual machine ({why})")
+    from .transient import compiled as compiled_mod      # a sibling package that imports this one
+
+    # each Hessian in its own library (the largest), the rest together: compiled side by side
+    keys = [(k, name) for k, dv in enumerate(sx) for name in ("point", "jac", "grad")
+            if dv[name] is not None]
+    groups = [[dv["hess"]] for dv in sx] + [[sx[k][name] for k, name in keys]]
+    group = compiled_mod.start_group(groups)
+    fns = group.functions()
+    out = [dict(dv) for dv in sx]
+    for k, f in enumerate(fns[:len(sx)]):
+        out[k]["hess"] = f
+    for (k, name), f in zip(keys, fns[len(sx):]):
+        out[k][name] = f
+    return out, dict(group.stats)
 
 
 def traction_slip(problem) -> float:
@@ -843,10 +885,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     energy_scale = veh.weight * LENGTH_SCALE
     J = objective_expression(problem, energy_s, tT, T, energy_scale)
     if pointwise:
-        real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1])(*ca.vertsplit(Xin, np.cumsum(
-            [0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
-            for fn, Xin, _ in maps]
         J_p, g_p = J, ca.vertcat(*nlp.g)
+        derivs, compile_stats = point_derivatives(maps, J_p, nlp.w(), N * (d + 1))
+        real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1], (dv["point"], dv["jac"]))(
+            *ca.vertsplit(Xin, np.cumsum([0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
+            for (fn, Xin, _), dv in zip(maps, derivs)]
         P_all = [P for _, _, P in maps]
         sub = ca.substitute([J, energy_s, *nlp.g], P_all, real)
         J, energy_s = sub[0], sub[1]
@@ -891,7 +934,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         J_p = J_p + smooth
     parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0)
     if pointwise:
-        parts.update(J_p=J_p, g_p=g_p, maps=maps)
+        parts.update(J_p=J_p, g_p=g_p, maps=maps, derivatives=derivs, compiled=compile_stats)
     scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
     return nlp, parts, scales
 
@@ -915,8 +958,12 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         lo, hi = OBJECTIVE_SCALING_RANGE
         base["ipopt.obj_scaling_factor"] = float(min(max(1.0 / parts["objective_scale"], lo), hi))
     if pointwise:
-        base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
-        grad_f = objective_gradient(w, parts["J_p"], parts["maps"]) if POINTWISE_GRADIENT else None
+        dv = parts["derivatives"]
+        base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"],
+                                              hessians=[v["hess"] for v in dv])
+        grad_f = (objective_gradient(w, parts["J_p"], parts["maps"],
+                                     gradients=[v["grad"] for v in dv])
+                  if POINTWISE_GRADIENT else None)
         if grad_f is not None:
             base["grad_f"] = grad_f
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
@@ -941,5 +988,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
     )
+    if parts.get("compiled"):
+        solver_stats["compiled"] = parts["compiled"]
     return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
         problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))

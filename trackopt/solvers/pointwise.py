@@ -31,11 +31,9 @@ def point_hessian(point):
     return ca.Function(f"hess_{point.name()}", [x, mu], [H], ["x", "mu"], ["hess"], {"cse": True})
 
 
-def mapped_with_jacobian(point, n):
-    """``point`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own
-    SX Jacobian (all outputs w.r.t. all inputs, one sweep, common subexpressions shared),
-    mapped and laid out block-diagonally: CasADi's default Jacobian of a map sweeps the whole
-    map forward once per colour of the NLP's Jacobian."""
+def point_jacobian(point):
+    """SX Function of one point with the same inputs as ``point`` -> the Jacobian of each output
+    w.r.t. each input (``jac_<out>_<in>``), all in one sweep, common subexpressions shared."""
     ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
     outs = point.call(ins)
     jall = ca.jacobian(ca.vertcat(*[ca.vec(o) for o in outs]), ca.vertcat(*[ca.vec(i) for i in ins]))
@@ -47,9 +45,17 @@ def mapped_with_jacobian(point, n):
             exprs.append(jall[r0:r0 + o.numel(), c0:c0 + i.numel()])
             c0 += i.numel()
         r0 += o.numel()
-    jp = ca.Function(f"jac_{point.name()}", ins, exprs, list(point.name_in()), names,
-                     {"cse": True})
-    fmap, jmap = point.map(n), jp.map(n)
+    return ca.Function(f"jac_{point.name()}", ins, exprs, list(point.name_in()), names,
+                       {"cse": True})
+
+
+def mapped_with_jacobian(point, n, compiled=None):
+    """``point`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own
+    SX Jacobian (``point_jacobian``), mapped and laid out block-diagonally: CasADi's default
+    Jacobian of a map sweeps the whole map forward once per colour of the NLP's Jacobian.
+    ``compiled``: (point, its ``point_jacobian``) as compiled Functions, evaluated instead."""
+    fpt, jp = compiled or (point, point_jacobian(point))
+    fmap, jmap = fpt.map(n), jp.map(n)
     Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), n) for i in range(point.n_in())]
     Outs = [ca.MX.sym(f"out_{point.name_out(k)}", point.size1_out(k), n)
             for k in range(point.n_out())]
@@ -60,7 +66,8 @@ def mapped_with_jacobian(point, n):
         jacs.append(ca.MX(sp_all, ca.vec(blk.nz[:])) if sp.nnz() else ca.MX(sp_all.size1(),
                                                                             sp_all.size2()))
     jf = ca.Function(f"jac_{point.name()}_map{n}", Ins + Outs, jacs,
-                     list(point.name_in()) + [f"out_{m}" for m in point.name_out()], names)
+                     list(point.name_in()) + [f"out_{m}" for m in point.name_out()],
+                     list(jp.name_out()))
     return ca.Function(f"{point.name()}_map{n}", Ins, fmap.call(Ins), list(point.name_in()),
                        list(point.name_out()), {"custom_jacobian": jf, "jac_penalty": 0})
 
@@ -80,12 +87,13 @@ def _selection(Xin, w):
     return sel
 
 
-def lagrangian_hessian(w, f, g, maps):
+def lagrangian_hessian(w, f, g, maps, hessians=None):
     """``nlpsol``'s ``hess_lag`` Function (x, p, lam_f, lam_g) -> upper triangle of d2L/dx2 for
     min f s.t. g, where f and g are MX expressions of w and of placeholders P_k; ``maps`` is a
     list of (point Function, Xin, P): Xin the stacked inputs of the point at every column (MX,
     each entry one variable of w), P the placeholder (outputs stacked x points) that f and g
-    use in place of the point's outputs there."""
+    use in place of the point's outputs there. ``hessians``: each map's ``point_hessian``
+    (compiled), evaluated instead of the SX one."""
     nw = w.shape[0]
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", g.shape[0])
@@ -99,11 +107,11 @@ def lagrangian_hessian(w, f, g, maps):
     # (r, c) of block i lands on (sel_i[r], sel_i[c]) of the NLP's Hessian
     rows, cols, vals = [], [], []
     off = 0
-    for point, Xin, P in maps:
+    for k, (point, Xin, P) in enumerate(maps):
         ny, n = P.shape
         mu = ca.reshape(grad_P[off:off + ny * n], ny, n)
         off += ny * n
-        hp = point_hessian(point)
+        hp = hessians[k] if hessians else point_hessian(point)
         sel = _selection(Xin, w).reshape(n, hp.size1_in(0))      # point-major, like vec(Xin)
         br, bc = (np.array(v, dtype=int) for v in hp.sparsity_out(0).get_triplet())
         Hmap = hp.map(n)(Xin, mu)          # the blocks side by side: nonzeros block by block
@@ -125,46 +133,68 @@ def lagrangian_hessian(w, f, g, maps):
                        ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
 
 
-def objective_gradient(w, f, maps):
-    """``nlpsol``'s ``grad_f`` Function (x, p) -> (f, df/dx) for an objective f that is an MX
-    expression of w and affine in the placeholders P_k of ``maps`` (as in
-    ``lagrangian_hessian``): f = f(w, 0) + sum_k mu_k' P_k with mu_k = df/dP_k constant. Each
-    point function enters through the outputs the objective reads (mu_k's nonzero rows, e.g.
-    the energy rate of a collocation point) as one small SX Function of one point, (x, mu) ->
-    (mu' F(x), its gradient in one reverse sweep), mapped over its points; the gradients are
-    scattered onto w. CasADi's own ``grad_f`` differentiates the MX graph instead, a reverse
-    sweep through the whole mapped point function (every output) at each call. None when the
-    objective reads no point output (nothing to gain)."""
-    vP = ca.vertcat(*[ca.vec(P) for _, _, P in maps])
+def objective_rows(w, f, maps):
+    """For an objective f (MX expression of w, affine in the placeholders P_k of ``maps``):
+    (each map's rows of its point outputs that f reads, as an int array, empty for none;
+    mu_k = df/dP_k, a constant ny x n array per map). Raises if f is not affine in the P_k."""
+    Ps = [P for _, _, P in maps]
+    vP = ca.vertcat(*[ca.vec(P) for P in Ps])
     mu_all = ca.gradient(f, vP)
     if ca.jacobian(mu_all, ca.vertcat(w, vP)).nnz():
         raise ValueError("the objective must be affine in the point outputs")
-    Ps = [P for _, _, P in maps]
     zeros = [ca.DM.zeros(P.shape) for P in Ps]
-    mu_all = ca.evalf(ca.substitute([mu_all], [w] + Ps, [ca.DM.zeros(w.shape)] + zeros)[0])
-    if not np.any(np.array(mu_all)):
+    mu_all = np.array(ca.evalf(ca.substitute([mu_all], [w] + Ps,
+                                             [ca.DM.zeros(w.shape)] + zeros)[0])).ravel()
+    rows, mus, off = [], [], 0
+    for P in Ps:
+        ny, n = P.shape
+        mu = mu_all[off:off + ny * n].reshape(n, ny).T        # vec(P) is column-major
+        off += ny * n
+        rows.append(np.flatnonzero(np.any(mu != 0.0, axis=1)))
+        mus.append(mu)
+    return rows, mus
+
+
+def point_gradient(point, rows):
+    """SX Function of one point (x, mu) -> (mu' F_rows(x), its gradient in x), x all inputs of
+    ``point`` stacked, F_rows the ``rows`` of its stacked outputs (one reverse sweep of them)."""
+    ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
+    xs = ca.vertcat(*[ca.vec(v) for v in ins])
+    F = ca.vertcat(*[ca.vec(o) for o in point.call(ins)])[[int(r) for r in rows]]
+    m = ca.SX.sym("mu", len(rows))
+    val = ca.dot(m, F)
+    return ca.Function(f"grad_{point.name()}", [xs, m], [val, ca.gradient(val, xs)],
+                       ["x", "mu"], ["value", "grad"], {"cse": True})
+
+
+def objective_gradient(w, f, maps, gradients=None):
+    """``nlpsol``'s ``grad_f`` Function (x, p) -> (f, df/dx) for an objective f that is an MX
+    expression of w and affine in the placeholders P_k of ``maps`` (as in
+    ``lagrangian_hessian``): f = f(w, 0) + sum_k mu_k' P_k with mu_k = df/dP_k constant. Each
+    point function enters through the outputs the objective reads (``objective_rows``, e.g. the
+    energy rate of a collocation point) as one small SX Function of one point
+    (``point_gradient``: the value and its gradient in one reverse sweep), mapped over its
+    points; the gradients are scattered onto w. CasADi's own ``grad_f`` differentiates the MX
+    graph instead, a reverse sweep through the whole mapped point function (every output) at
+    each call. ``gradients``: each map's ``point_gradient`` (compiled, None where the objective
+    reads none of its outputs), evaluated instead of the SX ones. None when the objective reads
+    no point output (nothing to gain)."""
+    rows, mus = objective_rows(w, f, maps)
+    if not any(r.size for r in rows):
         return None
     p = ca.MX.sym("p", 0, 1)
-    f0 = ca.substitute([f], Ps, zeros)[0]      # the objective's own (outer) part
+    f0 = ca.substitute([f], [P for _, _, P in maps],
+                       [ca.DM.zeros(P.shape) for _, _, P in maps])[0]   # the outer part
     value, grad = f0, ca.gradient(f0, w)
-    off = 0
-    for point, Xin, P in maps:
-        ny, n = P.shape
-        mu = np.array(mu_all[off:off + ny * n]).reshape(n, ny).T        # ny x n
-        off += ny * n
-        rows = np.flatnonzero(np.any(mu != 0.0, axis=1))
-        if rows.size == 0:
+    for k, ((point, Xin, P), r, mu) in enumerate(zip(maps, rows, mus)):
+        if r.size == 0:
             continue
-        ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
-        xs = ca.vertcat(*[ca.vec(v) for v in ins])
-        F = ca.vertcat(*[ca.vec(o) for o in point.call(ins)])[rows.tolist()]
-        m = ca.SX.sym("mu", rows.size)
-        val = ca.dot(m, F)
-        pg = ca.Function(f"grad_{point.name()}", [xs, m], [val, ca.gradient(val, xs)],
-                         ["x", "mu"], ["value", "grad"], {"cse": True})
-        sel = _selection(Xin, w).reshape(n, xs.shape[0])
-        v_pts, g_pts = pg.map(n)(Xin, ca.DM(mu[rows, :]))
-        # the gradient of point i, input r lands on w[sel[i, r]] (a shared variable adds up)
+        n = P.shape[1]
+        pg = gradients[k] if gradients else point_gradient(point, r)
+        nx = pg.size1_in(0)
+        sel = _selection(Xin, w).reshape(n, nx)
+        v_pts, g_pts = pg.map(n)(Xin, ca.DM(mu[r, :]))
+        # the gradient of point i, input j lands on w[sel[i, j]] (a shared variable adds up)
         M = ca.DM(ca.Sparsity.triplet(w.shape[0], sel.size, sel.ravel().tolist(),
                                       list(range(sel.size))), 1.0)
         value = value + ca.sum2(v_pts)
@@ -172,4 +202,5 @@ def objective_gradient(w, f, maps):
     return ca.Function("nlp_grad_f", [w, p], [value, grad], ["x", "p"], ["f", "grad_f_x"])
 
 
-__all__ = ["lagrangian_hessian", "mapped_with_jacobian", "objective_gradient", "point_hessian"]
+__all__ = ["lagrangian_hessian", "mapped_with_jacobian", "objective_gradient", "objective_rows",
+           "point_gradient", "point_hessian", "point_jacobian"]
