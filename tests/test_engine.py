@@ -177,6 +177,32 @@ def test_compiled_point_functions_equal_the_sx_ones(tmp_path, monkeypatch):
                 assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))
 
 
+def test_limit_rows_merge_pairs_with_a_constant_sum_only_on_a_plane():
+    """On a plane the side-slide pair (cap -/+ demand) and the roll-over pair (the loads sum to
+    G cos(slope)) each become one two-sided row whose upper bound is that constant sum; the
+    traction pairs (Fmax follows the load) stay two rows; with the slope an input (curved
+    ground) none merge."""
+    import casadi as ca
+
+    from trackopt.limits import limit_terms
+    from trackopt.solvers import collocation as co
+
+    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_min_time.toml")
+    model = steady_state_function(p.vehicle, p.soil)
+    x, b = ca.SX.sym("x", 4), ca.SX.sym("slope")      # heading, speed, curvature, accel
+    slope = math.radians(25.0)
+    res = dict(zip(model.name_out(), model(slope, x[0], x[1], x[2], x[3])))
+    rows = co.limit_rows(limit_terms(p, res, slope), [x])
+    merged = {r[0]: r[3] for r in rows if "|" in r[0]}
+    assert set(merged) == {"side_slide|side_slide", "rollover_left|rollover_right"}
+    assert merged["rollover_left|rollover_right"] == pytest.approx(
+        math.cos(slope) - 2 * p.limits.rollover_margin, rel=1e-12)
+    assert sum(r[0].startswith("traction_") for r in rows) == 4
+    res = dict(zip(model.name_out(), model(b, x[0], x[1], x[2], x[3])))
+    rows = co.limit_rows(limit_terms(p, res, b), [x, b])
+    assert all("|" not in r[0] and r[2:] == (0.0, np.inf) for r in rows)
+
+
 def test_pointwise_gradient_is_none_for_minimum_time():
     """A minimum-time objective reads no point output: CasADi's own gradient is kept."""
     import casadi as ca

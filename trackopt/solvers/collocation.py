@@ -70,6 +70,15 @@ from .radau import radau_tables
 LENGTH_SCALE = 100.0
 
 VMIN = 0.0
+#: Pairs of limit terms with a constant sum as one two-sided row each (``limit_rows``): on a
+#: plane 50 -> 42 rows per interval (energy problems), 5-10 % less CPU per iteration, but the
+#: iterations move both ways (IPOPT iterations of the minimum-time stage + the energy solve,
+#: against the separate rows: side slope 63 -> 46, steep_climb_min_time 128 -> 83, switchback
+#: 280 -> 211, obstacles 312 -> 217, switchback at 60 intervals 207 -> 140, U-turn at 50
+#: 896 -> 560, but the shipped U-turn 357 -> 1349 (its minimum-time stage 127 -> 1226: it stalls
+#: at mu = 3e-3 with multipliers of 1e5 on the goal and the last collocation equations) and
+#: obstacles with rrt seed 2 316 -> 520). Off until the U-turn's minimum-time stage is robust.
+MERGE_PAIRS = False
 #: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
@@ -403,7 +412,9 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
         terms = [(n, e) for n, e in terms if not n.startswith("traction_")]
     dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
                     V * (kappa / dpsi - geo), a / Vs)
-    g = ca.vertcat(*[e for _, e in terms])
+    rows = limit_rows(terms, [z, u, sig, *extra]) if MERGE_PAIRS else \
+        [(n, e, 0.0, np.inf) for n, e in terms]
+    g = ca.vertcat(*[e for _, e, _, _ in rows])
     # sprocket power for the objective: the model's F * r omega with the slip capped (smoothly) at
     # SLIP_CAP, so iterates that break traction see a bounded power instead of the 1e6-fold
     # plateau of slip -> 100 % (the model clips 1 - i at 1e-6); inactive at feasible points when
@@ -417,7 +428,50 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
     r = ca.vertcat(*[out[n] for n in IMPLICIT_OUTPUTS]) if implicit_slip else ca.SX(0, 1)
     f = ca.Function("point", [z, u, sig, *extra], [dz, g, p, r],
                     ["z", "u", "i"] + (list(TERRAIN_INPUTS) if extra else []), ["dz", "g", "p", "r"])
-    return f, [n for n, _ in terms]
+    return f, [(n, lo, hi) for n, _, lo, hi in rows]
+
+
+def limit_rows(terms, inputs, samples=4):
+    """The NLP rows of the limit terms ``terms`` ((name, SX expression >= 0), ``limits.limit_terms``)
+    of the point inputs ``inputs``: a list of (name, expression, lower, upper). Two terms whose
+    sum is a constant c become the one row e_1 in [0, c] (e_2 = c - e_1 >= 0 is then the upper
+    bound): on a plane the two sides of the side-slide limit (cap -/+ lateral demand, cap fixed by
+    the slope) and the two roll-over terms (the track loads sum to G cos(slope)); the set of
+    feasible points is the same, with fewer rows (each two-sided row is one row of IPOPT's KKT
+    system where the pair was two). The sum is taken as constant when its gradient vanishes and
+    its value is the same at ``samples`` points drawn inside the scaled input box (the terms are
+    analytic, so a sum that is not constant does not pass); on curved ground or a DEM the
+    slope varies and no pair merges. The names of a merged row are joined by "|"."""
+    if len(terms) < 2:
+        return [(n, e, 0.0, np.inf) for n, e in terms]
+    x = ca.vertcat(*[ca.vec(v) for v in inputs])
+    E = ca.vertcat(*[e for _, e in terms])
+    fn = ca.Function("terms", [x], [E, ca.jacobian(E, x)])
+    rng = np.random.default_rng(0)
+    vals, jacs = [], []
+    for _ in range(samples):
+        v, J = fn(rng.uniform(0.05, 0.95, x.shape[0]))
+        vals.append(np.array(v).ravel())
+        jacs.append(np.array(ca.densify(J)))
+    vals, jacs = np.array(vals), np.array(jacs)          # samples x m, samples x m x nx
+    rows, used = [], set()
+    for a in range(len(terms)):
+        if a in used:
+            continue
+        for b in range(a + 1, len(terms)):
+            if b in used:
+                continue
+            tot, dtot = vals[:, a] + vals[:, b], jacs[:, a, :] + jacs[:, b, :]
+            scale = 1.0 + np.abs(jacs[:, a, :]).max() + np.abs(jacs[:, b, :]).max()
+            if (np.all(np.isfinite(tot)) and np.all(np.isfinite(dtot))
+                    and np.abs(dtot).max() <= 1e-12 * scale
+                    and np.ptp(tot) <= 1e-12 * (1.0 + np.abs(tot).max()) and tot[0] > 0.0):
+                used.update((a, b))
+                rows.append((f"{terms[a][0]}|{terms[b][0]}", terms[a][1], 0.0, float(tot[0])))
+                break
+        else:
+            rows.append((terms[a][0], terms[a][1], 0.0, np.inf))
+    return rows
 
 
 def _stage_function(point, objective, ns):
@@ -822,18 +876,19 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     # (refinement), which keeps the rows
     bounds = implicit and SLIP_TRACTION_BOUNDS and margin == 0.0
     ib = traction_slip(problem) if bounds else SLIP_BOUND
-    point_c, _ = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
+    point_c, rows_c = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
     ns = 0 if obj.type not in ("energy", "weighted") else (1 if obj.power_sharing else 2)
     stage_c = _stage_function(point_c, obj, ns)
     Ic = nlp.variable(2, N * d, -ib, ib) if implicit else ca.DM.zeros(0, N * d)
     S = nlp.variable(ns, N * d, 0.0, np.inf) if ns else None
+    rows_n = rows_c
     if power_at_nodes:
         node = _node_function(point_c, with_slip=True)
         In = nlp.variable(2, N, -ib, ib)
         node_in = [Xn[:, :N], U, In]
     else:
-        node = _node_function(_point_function(problem, implicit_slip=implicit,
-                                              traction_rows=True)[0], with_slip=False)
+        point_n, rows_n = _point_function(problem, implicit_slip=implicit, traction_rows=True)
+        node = _node_function(point_n, with_slip=False)
         In = None
         node_in = [Xn[:, :N], U]
     stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
@@ -859,14 +914,17 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         if power_at_nodes:
             nlp.subject_to(outs[1][1])
     # every limit at every point (``margin`` kept at all but the start node)
-    nlp.subject_to(g_c, float(margin), np.inf)
+    # (a merged pair's row e in [0, c] keeps the margin at both ends, ``limit_rows``)
+    lo_c, hi_c = (np.array([r[k] for r in rows_c])[:, None] for k in (1, 2))
+    nlp.subject_to(g_c, np.repeat(lo_c + margin, N * d, 1).ravel(order="F"),
+                   np.repeat(hi_c - margin, N * d, 1).ravel(order="F"))
     g_n = outs[1][0]
+    lo_n, hi_n = (np.repeat(np.array([r[k] for r in rows_n])[:, None], N, 1) for k in (1, 2))
     if margin > 0.0:
-        lb = np.full(g_n.shape, float(margin))
-        lb[:, 0] = 0.0      # the start node: the given state may sit on a limit
-        nlp.subject_to(g_n, lb.ravel(order="F"), np.inf)
-    else:
-        nlp.subject_to(g_n, 0.0, np.inf)
+        # the start node: the given state may sit on a limit
+        lo_n[:, 1:] += margin
+        hi_n[:, 1:] -= margin
+    nlp.subject_to(g_n, lo_n.ravel(order="F"), hi_n.ravel(order="F"))
     step = lim.max_heading_step
     nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
