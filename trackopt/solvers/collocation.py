@@ -349,6 +349,24 @@ TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
 #: 111 against 250 and 126 against 406 iterations (5.4 against 11.5 s and 5.6 against 17.3 s of
 #: CPU) to the same optima (objectives equal to 2e-6).
 DEM_IPOPT = {"mu_strategy": "adaptive"}
+#: IPOPT options of a minimum-time solve on analytic terrain (the shipped minimum-time problem
+#: and the first stage of every energy solve, ``wants_homotopy``; the transcription's ``ipopt``
+#: overrides them). With the monotone barrier update the objective (the duration per the
+#: guess's) rose from 1 to 12 at mu = 0.1 (steep_climb_min_time: the barrier of ~4000
+#: inequalities outweighs an objective of one, the trajectory slows down to stay off its
+#: limits) and came back down over 80 iterations, and the U-turn's stalled at mu = 3e-3 for up
+#: to 800 iterations with multipliers of 1e5. Measured, IPOPT iterations monotone -> adaptive:
+#: U-turn (time) at 50, 60, 100 intervals 758 -> 130, 127 -> 133, 821 -> 401,
+#: steep_climb_min_time 128 -> 84, and on twelve more (the U-turn at 40, 70, 80; the steep
+#: climb at 50, 100, 120; the switchback, side slope, gentle climb and obstacles (two seeds) for
+#: minimum time) 1728 -> 976 in all (CPU 17.4 -> 11.6 s), worse on two (the steep climb at 50
+#: and 100 intervals: 49 -> 85, 97 -> 137), the same minimum times to 0.01 s. Whole energy
+#: solves (both stages) of twelve plane cases (the six shipped, the switchback at 60 and 100,
+#: the U-turn at 50 and 100, the side slope at 100, obstacles with rrt seed 2): 4149 -> 2767
+#: iterations, CPU 40.1 -> 31.4 s; worse on obstacles seed 2 (210 -> 330); the U-turn's energy
+#: optimum moves between local optima (55.0 -> 53.9 kJ at 60 intervals, 59.7 -> 62.9 at 50,
+#: 41.3 -> 47.5 at 100), the switchback's +0.2 %.
+TIME_IPOPT = {"mu_strategy": "adaptive"}
 
 
 def _external_terrain(terrain) -> bool:
@@ -1004,6 +1022,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     # DEM's IPOPT options; on analytic terrain the Hessian is assembled per point
     dem = _external_terrain(problem.terrain)
     sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
+    if not dem and problem.objective.type == "time":
+        ipopt_extra = {**TIME_IPOPT, **ipopt_extra}
     pointwise = sym is ca.MX and not dem and POINTWISE_HESSIAN
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
     arrays = nlp.arrays()
