@@ -59,7 +59,7 @@ print("RESULT " + json.dumps(dict(status=r.status, iterations=int(it or 0), buil
       solve=float(s.get("solve_time", 0.0)), cpu=float(cpu), wall=float(wall),
       solve_cpu=None if solve_cpu is None else float(solve_cpu),
       energy=float(r.energy), duration=float(r.duration), intervals=int(s.get("intervals", 0)),
-      restarted=int(s.get("restarted") or 0),
+      restarted=int(s.get("restarted") or 0), compiled=(s.get("compiled") or {}).get("kind"),
       attempts=len(hist) or 1)))
 """
 
@@ -79,15 +79,21 @@ def ensure_baseline(path: str | None) -> Path:
     return wt
 
 
-def run_case(pkg_root: Path, name: str, n: int, timeout: float) -> dict:
-    """Solve one case in a subprocess with ``pkg_root`` first on PYTHONPATH."""
+def run_case(pkg_root: Path, name: str, n: int, timeout: float, cold: bool = False) -> dict:
+    """Solve one case in a subprocess with ``pkg_root`` first on PYTHONPATH; ``cold``: with an
+    empty cache of compiled point functions (``TRACKOPT_CACHE``), so the build includes the
+    compiler."""
     env = dict(os.environ, PYTHONPATH=str(pkg_root), MPLBACKEND="Agg")
     prob = ROOT / "problems" / f"{name}.toml"
-    try:
-        cp = subprocess.run([sys.executable, "-c", _WORKER, str(prob), str(n)], env=env,
-                            capture_output=True, text=True, timeout=timeout, cwd=str(pkg_root))
-    except subprocess.TimeoutExpired:
-        return dict(status="timeout")
+    with tempfile.TemporaryDirectory(prefix="trackopt-cold-") as cache:
+        if cold:
+            env["TRACKOPT_CACHE"] = cache
+        try:
+            cp = subprocess.run([sys.executable, "-c", _WORKER, str(prob), str(n)], env=env,
+                                capture_output=True, text=True, timeout=timeout,
+                                cwd=str(pkg_root))
+        except subprocess.TimeoutExpired:
+            return dict(status="timeout")
     for line in cp.stdout.splitlines():
         if line.startswith("RESULT "):
             return json.loads(line[7:])
@@ -148,6 +154,8 @@ def main(argv=None):
     ap.add_argument("--only", nargs="*", help="cases as name or name:intervals")
     ap.add_argument("--timeout", type=float, default=300.0, help="per solve, s (default 300)")
     ap.add_argument("--out", help="also write the table to this file")
+    ap.add_argument("--cold", action="store_true", help="each solve with an empty cache of "
+                    "compiled point functions (the build then includes the compiler)")
     a = ap.parse_args(argv)
 
     cases = []
@@ -166,16 +174,17 @@ def main(argv=None):
         refs.append(("start", Path(a.start)))
     lines = [f"# bench_engine {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}  new: {ROOT}  "
              + "  ".join(f"{k}: {v}" for k, v in refs)
+             + ("  cold cache" if a.cold else "")
              + f"  load average {os.getloadavg()[0]:.2f}  (N '-': the problem's own intervals; "
                "ratios: reference time / new time)", HEADER]
     print("\n".join(lines), flush=True)
     ratios = {k: [] for k, _ in refs}
     for name, n in cases:
-        new = run_case(ROOT, name, n, a.timeout)
+        new = run_case(ROOT, name, n, a.timeout, a.cold)
         lines.append(row(name, n, "new", new, new))
         print(lines[-1], flush=True)
         for label, root in refs:
-            res = run_case(root, name, n, a.timeout)
+            res = run_case(root, name, n, a.timeout, a.cold)
             lines.append(row(name, n, label, res, new))
             print(lines[-1], flush=True)
             if "solve" in new and "solve" in res and new["solve"] > 0:
