@@ -71,14 +71,15 @@ LENGTH_SCALE = 100.0
 
 VMIN = 0.0
 #: Pairs of limit terms with a constant sum as one two-sided row each (``limit_rows``): on a
-#: plane 50 -> 42 rows per interval (energy problems), 5-10 % less CPU per iteration, but the
-#: iterations move both ways (IPOPT iterations of the minimum-time stage + the energy solve,
-#: against the separate rows: side slope 63 -> 46, steep_climb_min_time 128 -> 83, switchback
-#: 280 -> 211, obstacles 312 -> 217, switchback at 60 intervals 207 -> 140, U-turn at 50
-#: 896 -> 560, but the shipped U-turn 357 -> 1349 (its minimum-time stage 127 -> 1226: it stalls
-#: at mu = 3e-3 with multipliers of 1e5 on the goal and the last collocation equations) and
-#: obstacles with rrt seed 2 316 -> 520). Off until the U-turn's minimum-time stage is robust.
-MERGE_PAIRS = False
+#: plane 50 -> 42 rows per interval (energy problems), 5-10 % less CPU per iteration. IPOPT
+#: iterations (minimum-time stage + energy solve) of twelve plane cases (the six shipped, the
+#: switchback at 60 and 100 intervals, the U-turn at 50 and 100, the side slope at 100,
+#: obstacles with rrt seed 2), separate rows -> merged, with ``TIME_IPOPT``: 2767 -> 2339 in
+#: all, CPU 31.4 -> 24.4 s; worse on three (steep_climb_min_time 84 -> 103, the side slope
+#: 61 -> 63, the switchback at 100 intervals 270 -> 296); the U-turn's energy moves between
+#: local optima (53.9 -> 51.6 kJ at 60 intervals, 47.5 -> 61.4 at 100). Without ``TIME_IPOPT``
+#: the shipped U-turn's minimum-time stage went from 127 to 1226 iterations.
+MERGE_PAIRS = True
 #: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
