@@ -9,11 +9,16 @@ commit (the baseline), measured in the same run, case by case (not a test: no ti
 Every case runs in a fresh subprocess, first with this checkout's package and then with the
 baseline's on ``PYTHONPATH`` (default: a ``git worktree`` of commit ``BASELINE_COMMIT``, created
 under the system temporary directory when missing). Columns: IPOPT iterations (summed over
-restarts and mesh refinements), wall time per iteration of the solve (ms), build and solve wall
-times (s, from ``Result.stats``; a seeded problem's solve time is that of its final attempt), the
-energy (MJ) and, per case, the ratio baseline / new of the solve time and the relative energy
-difference. A case that does not finish
-within ``--timeout`` seconds is reported as "timeout".
+restarts and mesh refinements) and, after "+", those of the minimum-time first stage of an
+energy solve; CPU per iteration of the final solve (ms); build and solve wall times (s, from
+``Result.stats``; the solve includes the first stage; a seeded problem's solve time is that of
+its final attempt); ``cpu``: the final IPOPT solve's CPU (``stats["solve_cpu"]``; ``*``: the
+whole call's, for an engine that does not report it); ``call``: the CPU of the whole
+``trackopt.solve`` call (build, every stage, re-check; not the C compiler's own processes);
+the energy (MJ) and, per case, the ratios reference / new of the final solve's CPU (``cpu x``),
+the whole call's CPU (``call x``) and the solve's wall time (``wall x``), and the relative
+energy difference. ``--cold`` empties the cache of compiled point functions for every solve.
+A case that does not finish within ``--timeout`` seconds is reported as "timeout".
 """
 
 from __future__ import annotations
@@ -60,6 +65,7 @@ print("RESULT " + json.dumps(dict(status=r.status, iterations=int(it or 0), buil
       solve_cpu=None if solve_cpu is None else float(solve_cpu),
       energy=float(r.energy), duration=float(r.duration), intervals=int(s.get("intervals", 0)),
       restarted=int(s.get("restarted") or 0), compiled=(s.get("compiled") or {}).get("kind"),
+      first_stage=int((s.get("homotopy") or {}).get("iterations") or 0),
       attempts=len(hist) or 1)))
 """
 
@@ -102,8 +108,9 @@ def run_case(pkg_root: Path, name: str, n: int, timeout: float, cold: bool = Fal
 
 def _fmt(r: dict) -> str:
     if "iterations" not in r:
-        return f"{r['status'][:10]:>10} {'':>5} {'':>7} {'':>6} {'':>7} {'':>7} {'':>9}"
+        return f"{r['status'][:10]:>10} {'':>8} {'':>7} {'':>6} {'':>7} {'':>7} {'':>6} {'':>9}"
     it = r["iterations"]
+    its = f"{it}+{r['first_stage']}" if r.get("first_stage") else f"{it}"
     # CPU of the solve where the engine reports it (else the whole process's CPU, marked *)
     cpu = r.get("solve_cpu")
     mark = " "
@@ -111,18 +118,21 @@ def _fmt(r: dict) -> str:
         cpu, mark = r["cpu"], "*"
     ms = 1000.0 * cpu / it if it else float("nan")
     e = r["energy"] / 1e6 if r["energy"] == r["energy"] else float("nan")
-    return (f"{r['status'][:10]:>10} {it:>5d} {ms:>7.1f} {r['build']:>6.2f} {r['solve']:>7.2f} "
-            f"{cpu:>6.2f}{mark} {e:>9.4f}")
+    return (f"{r['status'][:10]:>10} {its:>8} {ms:>7.1f} {r['build']:>6.2f} {r['solve']:>7.2f} "
+            f"{cpu:>6.2f}{mark} {r['cpu']:>6.2f} {e:>9.4f}")
 
 
-HEADER = (f"{'case':<24} {'N':>4} {'engine':>8} | {'status':>10} {'iter':>5} {'ms/it':>7} "
-          f"{'build':>6} {'solve':>7} {'cpu':>7} {'E [MJ]':>9} | {'cpu x':>6} {'wall x':>6} "
-          f"{'dE %':>7}")
+HEADER = (f"{'case':<24} {'N':>4} {'engine':>8} | {'status':>10} {'iter':>8} {'ms/it':>7} "
+          f"{'build':>6} {'solve':>7} {'cpu':>7} {'call':>6} {'E [MJ]':>9} | {'cpu x':>6} "
+          f"{'call x':>6} {'wall x':>6} {'dE %':>7}")
 
 
 def _ratio(a, b, key):
-    va = a.get("solve_cpu") if key == "cpu" else a.get("solve")
-    vb = b.get("solve_cpu") if key == "cpu" else b.get("solve")
+    if key == "call":           # the CPU of the whole trackopt.solve call, every engine
+        va, vb = a.get("cpu"), b.get("cpu")
+    else:
+        va = a.get("solve_cpu") if key == "cpu" else a.get("solve")
+        vb = b.get("solve_cpu") if key == "cpu" else b.get("solve")
     if key == "cpu" and vb is None and "cpu" in b:
         vb = b["cpu"]
     if va and vb:
@@ -134,13 +144,13 @@ def _ratio(a, b, key):
 
 def row(name, n, label, res, new) -> str:
     """One engine's line of a case; the ratios are that engine's time / the new engine's."""
-    cx = wx = de = ""
+    cx = kx = wx = de = ""
     if res is not new:
-        cx, wx = _ratio(new, res, "cpu"), _ratio(new, res, "wall")
+        cx, kx, wx = _ratio(new, res, "cpu"), _ratio(new, res, "call"), _ratio(new, res, "wall")
         if "energy" in new and "energy" in res and res["energy"] == res["energy"] and res["energy"]:
             de = f"{100.0 * (new['energy'] - res['energy']) / abs(res['energy']):+.2f}"
-    return (f"{name:<24} {n if n else '-':>4} {label:>8} | {_fmt(res)} | {cx:>6} {wx:>6} "
-            f"{de:>7}")
+    return (f"{name:<24} {n if n else '-':>4} {label:>8} | {_fmt(res)} | {cx:>6} {kx:>6} "
+            f"{wx:>6} {de:>7}")
 
 
 def main(argv=None):
@@ -179,6 +189,7 @@ def main(argv=None):
                "ratios: reference time / new time)", HEADER]
     print("\n".join(lines), flush=True)
     ratios = {k: [] for k, _ in refs}
+    calls = {k: [] for k, _ in refs}
     for name, n in cases:
         new = run_case(ROOT, name, n, a.timeout, a.cold)
         lines.append(row(name, n, "new", new, new))
@@ -189,10 +200,17 @@ def main(argv=None):
             print(lines[-1], flush=True)
             if "solve" in new and "solve" in res and new["solve"] > 0:
                 ratios[label].append(res["solve"] / new["solve"])
+            if new.get("cpu") and res.get("cpu") and new.get("iterations"):
+                calls[label].append(res["cpu"] / new["cpu"])
     for label, rs in ratios.items():
         if rs:
             lines.append(f"# median wall speed-up ({label} solve / new solve) over {len(rs)} cases: "
                          f"{statistics.median(rs):.1f}x")
+            print(lines[-1])
+    for label, rs in calls.items():
+        if rs:
+            lines.append(f"# median CPU speed-up of the whole call ({label} / new) over {len(rs)} "
+                         f"cases: {statistics.median(rs):.1f}x")
             print(lines[-1])
     lines.append(f"# load average at the end {os.getloadavg()[0]:.2f}")
     if a.out:
