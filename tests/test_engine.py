@@ -121,6 +121,101 @@ def test_multistart_guesses_differ_and_k_is_validated():
         SolverOptions(starts=0)
 
 
+@pytest.mark.parametrize("name", ["steep_climb_switchback", "uturn_20deg"])
+def test_pointwise_gradient_is_casadis_gradient_of_the_objective(name):
+    """The objective and its gradient from per-point SX gradients (``objective_gradient``)
+    equal CasADi's own of the whole objective (energy quadrature, time and rate
+    regularisation) at a random point."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.pointwise import objective_gradient
+
+    p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    w, _, _, x0, _, _, _ = nlp.arrays()
+    grad = objective_gradient(w, parts["J_p"], parts["maps"])
+    ref = ca.Function("ref", [w], [parts["J"], ca.gradient(parts["J"], w)])
+    x = x0 + 0.01 * np.random.default_rng(2).standard_normal(x0.shape)
+    (fa, ga), (fb, gb) = grad(x, []), ref(x)
+    assert float(fa) == pytest.approx(float(fb), rel=1e-12)
+    ga, gb = np.array(ga).ravel(), np.array(gb).ravel()
+    assert np.abs(ga - gb).max() <= 1e-12 * max(1.0, np.abs(gb).max())
+
+
+def test_compiled_point_functions_equal_the_sx_ones(tmp_path, monkeypatch):
+    """The point functions and derivatives compiled to C (``point_derivatives``) give the SX
+    Functions' values; without a compiler they are the SX Functions themselves."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient.compiled import compiler
+
+    if compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv("TRACKOPT_CACHE", str(tmp_path))
+    monkeypatch.setattr(co, "COMPILE_POINTS", 0)
+    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_switchback.toml")
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)
+    assert parts["compiled"]["kind"] == "compiled"
+    w = nlp.arrays()[0]
+    monkeypatch.setattr(co, "COMPILE", False)
+    sx, stats = co.point_derivatives(parts["maps"], parts["J_p"], w, 100)
+    assert stats["kind"].startswith("virtual machine")
+    rng = np.random.default_rng(3)
+    for cv, sv in zip(parts["derivatives"], sx):
+        for name in ("point", "jac", "hess", "grad"):
+            if sv[name] is None:
+                assert cv[name] is None
+                continue
+            args = [rng.standard_normal(sv[name].sparsity_in(i).shape)
+                    for i in range(sv[name].n_in())]
+            for a, b in zip(cv[name].call(args), sv[name].call(args)):
+                a, b = np.array(ca.densify(a)), np.array(ca.densify(b))
+                assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))
+
+
+def test_limit_rows_merge_pairs_with_a_constant_sum_only_on_a_plane():
+    """On a plane the side-slide pair (cap -/+ demand) and the roll-over pair (the loads sum to
+    G cos(slope)) each become one two-sided row whose upper bound is that constant sum; the
+    traction pairs (Fmax follows the load) stay two rows; with the slope an input (curved
+    ground) none merge."""
+    import casadi as ca
+
+    from trackopt.limits import limit_terms
+    from trackopt.solvers import collocation as co
+
+    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_min_time.toml")
+    model = steady_state_function(p.vehicle, p.soil)
+    x, b = ca.SX.sym("x", 4), ca.SX.sym("slope")      # heading, speed, curvature, accel
+    slope = math.radians(25.0)
+    res = dict(zip(model.name_out(), model(slope, x[0], x[1], x[2], x[3])))
+    rows = co.limit_rows(limit_terms(p, res, slope), [x])
+    merged = {r[0]: r[3] for r in rows if "|" in r[0]}
+    assert set(merged) == {"side_slide|side_slide", "rollover_left|rollover_right"}
+    assert merged["rollover_left|rollover_right"] == pytest.approx(
+        math.cos(slope) - 2 * p.limits.rollover_margin, rel=1e-12)
+    assert sum(r[0].startswith("traction_") for r in rows) == 4
+    res = dict(zip(model.name_out(), model(b, x[0], x[1], x[2], x[3])))
+    rows = co.limit_rows(limit_terms(p, res, b), [x, b])
+    assert all("|" not in r[0] and r[2:] == (0.0, np.inf) for r in rows)
+
+
+def test_pointwise_gradient_is_none_for_minimum_time():
+    """A minimum-time objective reads no point output: CasADi's own gradient is kept."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.pointwise import objective_gradient
+
+    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_min_time.toml")
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    assert objective_gradient(nlp.arrays()[0], parts["J_p"], parts["maps"]) is None
+
+
 @pytest.mark.parametrize("name", ["steep_climb_switchback", "plane_obstacles"])
 def test_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp(name):
     """The Lagrangian Hessian assembled from per-point SX Hessians equals CasADi's own Hessian of

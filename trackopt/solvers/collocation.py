@@ -61,7 +61,8 @@ from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprock
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
-from .pointwise import lagrangian_hessian, mapped_with_jacobian
+from .pointwise import (lagrangian_hessian, mapped_with_jacobian, objective_gradient,
+                        objective_rows, point_gradient, point_hessian, point_jacobian)
 from .postprocess import CONVERGED, collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
@@ -69,6 +70,16 @@ from .radau import radau_tables
 LENGTH_SCALE = 100.0
 
 VMIN = 0.0
+#: Pairs of limit terms with a constant sum as one two-sided row each (``limit_rows``): on a
+#: plane 50 -> 42 rows per interval (energy problems), 5-10 % less CPU per iteration. IPOPT
+#: iterations (minimum-time stage + energy solve) of twelve plane cases (the six shipped, the
+#: switchback at 60 and 100 intervals, the U-turn at 50 and 100, the side slope at 100,
+#: obstacles with rrt seed 2), separate rows -> merged, with ``TIME_IPOPT``: 2767 -> 2339 in
+#: all, CPU 31.4 -> 24.4 s; worse on three (steep_climb_min_time 84 -> 103, the side slope
+#: 61 -> 63, the switchback at 100 intervals 270 -> 296); the U-turn's energy moves between
+#: local optima (53.9 -> 51.6 kJ at 60 intervals, 47.5 -> 61.4 at 100). Without ``TIME_IPOPT``
+#: the shipped U-turn's minimum-time stage went from 127 to 1226 iterations.
+MERGE_PAIRS = True
 #: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
@@ -93,6 +104,17 @@ SLIP_TRACTION_BOUNDS = True
 POINTWISE_HESSIAN = True
 #: The mapped point functions carry their own (mapped SX) Jacobian (``_mapped``).
 CUSTOM_JACOBIAN = True
+#: With ``POINTWISE_HESSIAN``: the objective's gradient from per-point SX gradients of the outputs
+#: it reads (``pointwise.objective_gradient``) instead of CasADi's reverse sweep through the whole
+#: mapped point function. The same numbers (to the last bit on the shipped problems), so the
+#: same iterations; measured on the switchback (80 intervals, energy solve, 152 iterations):
+#: ``grad_f`` 0.25 -> 0.025 s of CPU in 308 calls (solve 2.3 -> 2.0 s).
+POINTWISE_GRADIENT = True
+#: With ``POINTWISE_HESSIAN``: the point functions and their Jacobians, Hessians and objective
+#: gradients compiled to C (``point_derivatives``) when the NLP has at least ``COMPILE_POINTS``
+#: collocation points and nodes, N (d + 1).
+COMPILE = True
+COMPILE_POINTS = 200
 #: The control-rate regularisation's weight is relative to the objective at the initial guess
 #: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
 #: large one. Analytic terrain only: on a DEM the weight stays absolute, as the route benchmark
@@ -328,6 +350,24 @@ TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
 #: 111 against 250 and 126 against 406 iterations (5.4 against 11.5 s and 5.6 against 17.3 s of
 #: CPU) to the same optima (objectives equal to 2e-6).
 DEM_IPOPT = {"mu_strategy": "adaptive"}
+#: IPOPT options of a minimum-time solve on analytic terrain (the shipped minimum-time problem
+#: and the first stage of every energy solve, ``wants_homotopy``; the transcription's ``ipopt``
+#: overrides them). With the monotone barrier update the objective (the duration per the
+#: guess's) rose from 1 to 12 at mu = 0.1 (steep_climb_min_time: the barrier of ~4000
+#: inequalities outweighs an objective of one, the trajectory slows down to stay off its
+#: limits) and came back down over 80 iterations, and the U-turn's stalled at mu = 3e-3 for up
+#: to 800 iterations with multipliers of 1e5. Measured, IPOPT iterations monotone -> adaptive:
+#: U-turn (time) at 50, 60, 100 intervals 758 -> 130, 127 -> 133, 821 -> 401,
+#: steep_climb_min_time 128 -> 84, and on twelve more (the U-turn at 40, 70, 80; the steep
+#: climb at 50, 100, 120; the switchback, side slope, gentle climb and obstacles (two seeds) for
+#: minimum time) 1728 -> 976 in all (CPU 17.4 -> 11.6 s), worse on two (the steep climb at 50
+#: and 100 intervals: 49 -> 85, 97 -> 137), the same minimum times to 0.01 s. Whole energy
+#: solves (both stages) of twelve plane cases (the six shipped, the switchback at 60 and 100,
+#: the U-turn at 50 and 100, the side slope at 100, obstacles with rrt seed 2): 4149 -> 2767
+#: iterations, CPU 40.1 -> 31.4 s; worse on obstacles seed 2 (210 -> 330); the U-turn's energy
+#: optimum moves between local optima (55.0 -> 53.9 kJ at 60 intervals, 59.7 -> 62.9 at 50,
+#: 41.3 -> 47.5 at 100), the switchback's +0.2 %.
+TIME_IPOPT = {"mu_strategy": "adaptive"}
 
 
 def _external_terrain(terrain) -> bool:
@@ -391,7 +431,9 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
         terms = [(n, e) for n, e in terms if not n.startswith("traction_")]
     dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
                     V * (kappa / dpsi - geo), a / Vs)
-    g = ca.vertcat(*[e for _, e in terms])
+    rows = limit_rows(terms, [z, u, sig, *extra]) if MERGE_PAIRS else \
+        [(n, e, 0.0, np.inf) for n, e in terms]
+    g = ca.vertcat(*[e for _, e, _, _ in rows])
     # sprocket power for the objective: the model's F * r omega with the slip capped (smoothly) at
     # SLIP_CAP, so iterates that break traction see a bounded power instead of the 1e6-fold
     # plateau of slip -> 100 % (the model clips 1 - i at 1e-6); inactive at feasible points when
@@ -405,7 +447,50 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
     r = ca.vertcat(*[out[n] for n in IMPLICIT_OUTPUTS]) if implicit_slip else ca.SX(0, 1)
     f = ca.Function("point", [z, u, sig, *extra], [dz, g, p, r],
                     ["z", "u", "i"] + (list(TERRAIN_INPUTS) if extra else []), ["dz", "g", "p", "r"])
-    return f, [n for n, _ in terms]
+    return f, [(n, lo, hi) for n, _, lo, hi in rows]
+
+
+def limit_rows(terms, inputs, samples=4):
+    """The NLP rows of the limit terms ``terms`` ((name, SX expression >= 0), ``limits.limit_terms``)
+    of the point inputs ``inputs``: a list of (name, expression, lower, upper). Two terms whose
+    sum is a constant c become the one row e_1 in [0, c] (e_2 = c - e_1 >= 0 is then the upper
+    bound): on a plane the two sides of the side-slide limit (cap -/+ lateral demand, cap fixed by
+    the slope) and the two roll-over terms (the track loads sum to G cos(slope)); the set of
+    feasible points is the same, with fewer rows (each two-sided row is one row of IPOPT's KKT
+    system where the pair was two). The sum is taken as constant when its gradient vanishes and
+    its value is the same at ``samples`` points drawn inside the scaled input box (the terms are
+    analytic, so a sum that is not constant does not pass); on curved ground or a DEM the
+    slope varies and no pair merges. The names of a merged row are joined by "|"."""
+    if len(terms) < 2:
+        return [(n, e, 0.0, np.inf) for n, e in terms]
+    x = ca.vertcat(*[ca.vec(v) for v in inputs])
+    E = ca.vertcat(*[e for _, e in terms])
+    fn = ca.Function("terms", [x], [E, ca.jacobian(E, x)])
+    rng = np.random.default_rng(0)
+    vals, jacs = [], []
+    for _ in range(samples):
+        v, J = fn(rng.uniform(0.05, 0.95, x.shape[0]))
+        vals.append(np.array(v).ravel())
+        jacs.append(np.array(ca.densify(J)))
+    vals, jacs = np.array(vals), np.array(jacs)          # samples x m, samples x m x nx
+    rows, used = [], set()
+    for a in range(len(terms)):
+        if a in used:
+            continue
+        for b in range(a + 1, len(terms)):
+            if b in used:
+                continue
+            tot, dtot = vals[:, a] + vals[:, b], jacs[:, a, :] + jacs[:, b, :]
+            scale = 1.0 + np.abs(jacs[:, a, :]).max() + np.abs(jacs[:, b, :]).max()
+            if (np.all(np.isfinite(tot)) and np.all(np.isfinite(dtot))
+                    and np.abs(dtot).max() <= 1e-12 * scale
+                    and np.ptp(tot) <= 1e-12 * (1.0 + np.abs(tot).max()) and tot[0] > 0.0):
+                used.update((a, b))
+                rows.append((f"{terms[a][0]}|{terms[b][0]}", terms[a][1], 0.0, float(tot[0])))
+                break
+        else:
+            rows.append((terms[a][0], terms[a][1], 0.0, np.inf))
+    return rows
 
 
 def _stage_function(point, objective, ns):
@@ -449,10 +534,46 @@ def _outputs(res):
     return list(res) if isinstance(res, (list, tuple)) else [res]
 
 
-def _mapped(fn, n):
+def _mapped(fn, n, compiled=None):
     """``fn`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
-    Jacobian, mapped (``pointwise.mapped_with_jacobian``), when ``CUSTOM_JACOBIAN``."""
-    return mapped_with_jacobian(fn, n) if CUSTOM_JACOBIAN else fn.map(n)
+    Jacobian, mapped (``pointwise.mapped_with_jacobian``), when ``CUSTOM_JACOBIAN``;
+    ``compiled``: (fn, its Jacobian) compiled (``point_derivatives``), evaluated instead."""
+    if not CUSTOM_JACOBIAN:
+        return (compiled[0] if compiled else fn).map(n)
+    return mapped_with_jacobian(fn, n, compiled)
+
+
+def point_derivatives(maps, J_p, w, points):
+    """The per-point Functions of a pointwise NLP (``transcribe``), one dict per map of
+    ``maps``: ``point`` (the point function), ``jac`` (``pointwise.point_jacobian``), ``hess``
+    (``point_hessian``), ``grad`` (``point_gradient`` of the outputs the objective ``J_p``
+    reads, None if none); compiled to C when ``COMPILE`` and the NLP has at least
+    ``COMPILE_POINTS`` points (the transient engine's ``compiled``: a cached shared library per
+    group, compiled side by side; the SX Functions without a compiler). Returns (the dicts, the
+    compiler's stats: kind "compiled", "cached" or "virtual machine (why)", wait s)."""
+    rows, _ = objective_rows(w, J_p, maps)
+    sx = [dict(point=fn, jac=point_jacobian(fn), hess=point_hessian(fn),
+               grad=point_gradient(fn, r) if r.size else None)
+          for (fn, _, _), r in zip(maps, rows)]
+    enabled = COMPILE and points >= COMPILE_POINTS
+    why = None if enabled else ("COMPILE = False" if not COMPILE else
+                                f"{points} points < COMPILE_POINTS = {COMPILE_POINTS}")
+    if not enabled:
+        return sx, dict(kind=f"virtual machine ({why})")
+    from .transient import compiled as compiled_mod      # a sibling package that imports this one
+
+    # each Hessian in its own library (the largest), the rest together: compiled side by side
+    keys = [(k, name) for k, dv in enumerate(sx) for name in ("point", "jac", "grad")
+            if dv[name] is not None]
+    groups = [[dv["hess"]] for dv in sx] + [[sx[k][name] for k, name in keys]]
+    group = compiled_mod.start_group(groups)
+    fns = group.functions()
+    out = [dict(dv) for dv in sx]
+    for k, f in enumerate(fns[:len(sx)]):
+        out[k]["hess"] = f
+    for (k, name), f in zip(keys, fns[len(sx):]):
+        out[k][name] = f
+    return out, dict(group.stats)
 
 
 def traction_slip(problem) -> float:
@@ -600,6 +721,26 @@ def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d):
     for j in range(1, d + 1):
         end = end + D[j] * Xc[:, j - 1::d]
     nlp.subject_to(Xn[:, 1:] - end)
+
+
+def obstacle_rows(x, y, obstacle, length_scale):
+    """The obstacle rows of the NLP at scaled positions ``x``, ``y``: the distance from the
+    obstacle's centre per its radius, ``>= 1 + OBSTACLE_INFLATION`` outside it (smoothed at the
+    centre by 1e-3 of the radius, where no feasible point lies, so that an iterate there has a
+    gradient).
+
+    Why the distance and not its square: the square grows with the distance squared (to 70 at
+    100 m from a 12 m obstacle, where the barrier reads it), and its curvature 2 / r^2 is the
+    same in every direction, so at an active row (negative multiplier) it makes the Lagrangian
+    Hessian concave in both position directions; the distance has a unit gradient everywhere and
+    curvature only across the radius, 1 / (d r). Measured (energy solve + minimum-time first
+    stage, IPOPT iterations): the shipped plane_obstacles 465 -> 312, and on six variants (60,
+    100, 120 intervals, seeds 2-5) 408 -> 153, 416 -> 240, 285 -> 210, 414 -> 294, 228 -> 171,
+    272 -> 187 (CPU 51 -> 33 s over the six), the energies within 0.03 %."""
+    rs = obstacle.radius / length_scale
+    dx = x - obstacle.x / length_scale
+    dy = y - obstacle.y / length_scale
+    return ca.sqrt(dx * dx + dy * dy + (1e-3 * rs) ** 2) / rs
 
 
 def add_obstacle_steps(nlp, lim, Xn, N, length_scale):
@@ -754,18 +895,19 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     # (refinement), which keeps the rows
     bounds = implicit and SLIP_TRACTION_BOUNDS and margin == 0.0
     ib = traction_slip(problem) if bounds else SLIP_BOUND
-    point_c, _ = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
+    point_c, rows_c = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
     ns = 0 if obj.type not in ("energy", "weighted") else (1 if obj.power_sharing else 2)
     stage_c = _stage_function(point_c, obj, ns)
     Ic = nlp.variable(2, N * d, -ib, ib) if implicit else ca.DM.zeros(0, N * d)
     S = nlp.variable(ns, N * d, 0.0, np.inf) if ns else None
+    rows_n = rows_c
     if power_at_nodes:
         node = _node_function(point_c, with_slip=True)
         In = nlp.variable(2, N, -ib, ib)
         node_in = [Xn[:, :N], U, In]
     else:
-        node = _node_function(_point_function(problem, implicit_slip=implicit,
-                                              traction_rows=True)[0], with_slip=False)
+        point_n, rows_n = _point_function(problem, implicit_slip=implicit, traction_rows=True)
+        node = _node_function(point_n, with_slip=False)
         In = None
         node_in = [Xn[:, :N], U]
     stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
@@ -791,22 +933,23 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         if power_at_nodes:
             nlp.subject_to(outs[1][1])
     # every limit at every point (``margin`` kept at all but the start node)
-    nlp.subject_to(g_c, float(margin), np.inf)
+    # (a merged pair's row e in [0, c] keeps the margin at both ends, ``limit_rows``)
+    lo_c, hi_c = (np.array([r[k] for r in rows_c])[:, None] for k in (1, 2))
+    nlp.subject_to(g_c, np.repeat(lo_c + margin, N * d, 1).ravel(order="F"),
+                   np.repeat(hi_c - margin, N * d, 1).ravel(order="F"))
     g_n = outs[1][0]
+    lo_n, hi_n = (np.repeat(np.array([r[k] for r in rows_n])[:, None], N, 1) for k in (1, 2))
     if margin > 0.0:
-        lb = np.full(g_n.shape, float(margin))
-        lb[:, 0] = 0.0      # the start node: the given state may sit on a limit
-        nlp.subject_to(g_n, lb.ravel(order="F"), np.inf)
-    else:
-        nlp.subject_to(g_n, 0.0, np.inf)
+        # the start node: the given state may sit on a limit
+        lo_n[:, 1:] += margin
+        hi_n[:, 1:] -= margin
+    nlp.subject_to(g_n, lo_n.ravel(order="F"), hi_n.ravel(order="F"))
     step = lim.max_heading_step
     nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
     for o in lim.obstacles:
-        dx = allx[0, :] - o.x / LENGTH_SCALE
-        dy = allx[1, :] - o.y / LENGTH_SCALE
-        nlp.subject_to((dx * dx + dy * dy) / (o.radius / LENGTH_SCALE) ** 2,
-                       (1.0 + OBSTACLE_INFLATION) ** 2, np.inf)
+        nlp.subject_to(obstacle_rows(allx[0, :], allx[1, :], o, LENGTH_SCALE),
+                       1.0 + OBSTACLE_INFLATION, np.inf)
     add_obstacle_steps(nlp, lim, Xn, N, LENGTH_SCALE)
     if ns:
         # the slacks S >= P (per side, or of P_left + P_right when the sides share power), and
@@ -819,10 +962,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     energy_scale = veh.weight * LENGTH_SCALE
     J = objective_expression(problem, energy_s, tT, T, energy_scale)
     if pointwise:
-        real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1])(*ca.vertsplit(Xin, np.cumsum(
-            [0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
-            for fn, Xin, _ in maps]
         J_p, g_p = J, ca.vertcat(*nlp.g)
+        derivs, compile_stats = point_derivatives(maps, J_p, nlp.w(), N * (d + 1))
+        real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1], (dv["point"], dv["jac"]))(
+            *ca.vertsplit(Xin, np.cumsum([0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
+            for (fn, Xin, _), dv in zip(maps, derivs)]
         P_all = [P for _, _, P in maps]
         sub = ca.substitute([J, energy_s, *nlp.g], P_all, real)
         J, energy_s = sub[0], sub[1]
@@ -867,7 +1011,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         J_p = J_p + smooth
     parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0)
     if pointwise:
-        parts.update(J_p=J_p, g_p=g_p, maps=maps)
+        parts.update(J_p=J_p, g_p=g_p, maps=maps, derivatives=derivs, compiled=compile_stats)
     scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
     return nlp, parts, scales
 
@@ -879,6 +1023,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     # DEM's IPOPT options; on analytic terrain the Hessian is assembled per point
     dem = _external_terrain(problem.terrain)
     sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
+    if not dem and problem.objective.type == "time":
+        ipopt_extra = {**TIME_IPOPT, **ipopt_extra}
     pointwise = sym is ca.MX and not dem and POINTWISE_HESSIAN
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
     arrays = nlp.arrays()
@@ -891,7 +1037,14 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         lo, hi = OBJECTIVE_SCALING_RANGE
         base["ipopt.obj_scaling_factor"] = float(min(max(1.0 / parts["objective_scale"], lo), hi))
     if pointwise:
-        base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
+        dv = parts["derivatives"]
+        base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"],
+                                              hessians=[v["hess"] for v in dv])
+        grad_f = (objective_gradient(w, parts["J_p"], parts["maps"],
+                                     gradients=[v["grad"] for v in dv])
+                  if POINTWISE_GRADIENT else None)
+        if grad_f is not None:
+            base["grad_f"] = grad_f
     wopt, stats, build_time, solve_time = run_ipopt("traverse", arrays, parts["J"], problem,
                                                     ipopt_extra, t_build, base, lam_x0=lam_x0,
                                                     lam_g0=lam_g0)
@@ -914,5 +1067,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
     )
+    if parts.get("compiled"):
+        solver_stats["compiled"] = parts["compiled"]
     return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
         problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))
