@@ -160,6 +160,15 @@ def test_compiled_point_functions_equal_the_sx_ones(tmp_path, monkeypatch):
     p = trackopt.load_problem(ROOT / "problems" / "steep_climb_switchback.toml")
     nlp, parts, _ = co.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)
     assert parts["compiled"]["kind"] == "compiled"
+    # below COMPILE_POINTS: the cached libraries when there are some, else no compiler at all
+    # (a first solve of a small problem does not pay ~1.3 s of compiler for ~2 ms an iteration)
+    monkeypatch.setattr(co, "COMPILE_POINTS", 10**9)
+    assert co.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)[1][
+        "compiled"]["kind"] == "cached"
+    monkeypatch.setenv("TRACKOPT_CACHE", str(tmp_path / "empty"))
+    kind = co.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)[1]["compiled"]["kind"]
+    assert kind.startswith("virtual machine") and "not cached" in kind
+    assert not (tmp_path / "empty").exists() or not any((tmp_path / "empty").iterdir())
     w = nlp.arrays()[0]
     monkeypatch.setattr(co, "COMPILE", False)
     sx, stats = co.point_derivatives(parts["maps"], parts["J_p"], w, 100)

@@ -112,9 +112,17 @@ CUSTOM_JACOBIAN = True
 POINTWISE_GRADIENT = True
 #: With ``POINTWISE_HESSIAN``: the point functions and their Jacobians, Hessians and objective
 #: gradients compiled to C (``point_derivatives``) when the NLP has at least ``COMPILE_POINTS``
-#: collocation points and nodes, N (d + 1).
+#: collocation points and nodes, N (d + 1), or when their libraries are in the cache already.
+#: The compiler is paid on the first solve of every problem (its soil, vehicle, slope and limits
+#: are constants of the point function: each case of a study is a new one), about 1.3 s of CPU,
+#: and a compiled iteration saves about 2 ms (measured whole-call CPU, load ~3, no cache / cold /
+#: cached: gentle climb 0.68 / 0.58 + 1.36 compiler / 0.59 s; switchback 2.87 / 2.44 + 1.38 /
+#: 2.35 s; side slope 0.79 / 0.69 + 1.29 / 0.65 s): it pays from about 600 iterations, i.e.
+#: on the fine grids (at 400 intervals the switchback takes 20 s), not on a first solve of a
+#: shipped-size problem. Hence 600 points (150 intervals at degree 3); a repeated solve of the
+#: same problem (a cached library) always uses it.
 COMPILE = True
-COMPILE_POINTS = 200
+COMPILE_POINTS = 600
 #: The control-rate regularisation's weight is relative to the objective at the initial guess
 #: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
 #: large one. Analytic terrain only: on a DEM the weight stays absolute, as the route benchmark
@@ -548,24 +556,25 @@ def point_derivatives(maps, J_p, w, points):
     ``maps``: ``point`` (the point function), ``jac`` (``pointwise.point_jacobian``), ``hess``
     (``point_hessian``), ``grad`` (``point_gradient`` of the outputs the objective ``J_p``
     reads, None if none); compiled to C when ``COMPILE`` and the NLP has at least
-    ``COMPILE_POINTS`` points (the transient engine's ``compiled``: a cached shared library per
-    group, compiled side by side; the SX Functions without a compiler). Returns (the dicts, the
-    compiler's stats: kind "compiled", "cached" or "virtual machine (why)", wait s)."""
+    ``COMPILE_POINTS`` points or the libraries are cached (the transient engine's
+    ``compiled``: a cached shared library per group, compiled side by side; the SX Functions
+    without a compiler). Returns (the dicts, the compiler's stats: kind "compiled", "cached"
+    or "virtual machine (why)", wait s)."""
     rows, _ = objective_rows(w, J_p, maps)
     sx = [dict(point=fn, jac=point_jacobian(fn), hess=point_hessian(fn),
                grad=point_gradient(fn, r) if r.size else None)
           for (fn, _, _), r in zip(maps, rows)]
-    enabled = COMPILE and points >= COMPILE_POINTS
-    why = None if enabled else ("COMPILE = False" if not COMPILE else
-                                f"{points} points < COMPILE_POINTS = {COMPILE_POINTS}")
-    if not enabled:
-        return sx, dict(kind=f"virtual machine ({why})")
+    if not COMPILE:
+        return sx, dict(kind="virtual machine (COMPILE = False)")
     from .transient import compiled as compiled_mod      # a sibling package that imports this one
 
     # each Hessian in its own library (the largest), the rest together: compiled side by side
     keys = [(k, name) for k, dv in enumerate(sx) for name in ("point", "jac", "grad")
             if dv[name] is not None]
     groups = [[dv["hess"]] for dv in sx] + [[sx[k][name] for k, name in keys]]
+    if points < COMPILE_POINTS and not compiled_mod.cached(groups):
+        return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
+                             f"{COMPILE_POINTS}, not cached)")
     group = compiled_mod.start_group(groups)
     fns = group.functions()
     out = [dict(dv) for dv in sx]

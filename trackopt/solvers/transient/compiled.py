@@ -136,6 +136,22 @@ class Compiled:
         return out
 
 
+def library_path(source: str | None, flags=FLAGS, key: str | None = None) -> Path:
+    """Where the cache keeps the library of C ``source`` compiled with ``flags`` (or of the
+    recipe ``key``, ``start``)."""
+    key = hashlib.sha256(((source if key is None else "key " + key) + " ".join(flags))
+                         .encode()).hexdigest()[:24]
+    return cache_dir() / f"point_{key}.so"
+
+
+def cached(groups, flags=None) -> bool:
+    """True when every list of SX Functions in ``groups`` is in the cache already, compiled
+    with its ``flags`` (default ``FLAGS``): ``start_group`` would compile nothing."""
+    flags = flags or [FLAGS] * len(groups)
+    return compiler() is not None and all(
+        library_path(c_source(g), fl).exists() for g, fl in zip(groups, flags) if g)
+
+
 def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS, key=None,
           names=None) -> Compiled:
     """Start compiling the SX ``functions`` into one cached shared library (module docstring)
@@ -155,14 +171,12 @@ def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS, 
         return Compiled(functions, None, None, None, t0,
                         why or ("no C compiler" if enabled else "not enabled"), names)
     src = None if callable(functions) else c_source(functions)
-    key = hashlib.sha256(((src if key is None else "key " + key) + " ".join(flags))
-                         .encode()).hexdigest()[:24]
-    d = cache_dir()
+    lib = library_path(src, flags, key)
+    d = lib.parent
     try:
         d.mkdir(parents=True, exist_ok=True)
     except OSError:
         return Compiled(functions, None, None, None, t0, names=names)
-    lib = d / f"point_{key}.so"
     if lib.exists():
         return Compiled(functions, lib, None, None, t0, names=names)
     if callable(functions):
@@ -216,5 +230,5 @@ def start_group(groups, enabled: bool = True, why: str | None = None, flags=None
                   for g, fl, rc in zip(groups, flags, recipes) if g])
 
 
-__all__ = ["start", "start_group", "Compiled", "Group", "cache_dir", "compiler", "c_source",
+__all__ = ["start", "start_group", "cached", "library_path", "Compiled", "Group", "cache_dir", "compiler", "c_source",
            "FLAGS", "HESSIAN_FLAGS", "FEW_ITERATIONS_FLAGS", "CACHE_ENV"]
