@@ -205,3 +205,37 @@ def test_hills_hessian_matches_casadi_derivative_and_plane_is_flat():
         Jv = J(px, py).full()
         assert _HILL.hessian(px, py) == pytest.approx((Jv[0, 0], Jv[0, 1], Jv[1, 1]), rel=1e-12)
     assert Plane(0.3).hessian(5.0, 7.0) == (0.0, 0.0, 0.0)
+
+
+def test_dem_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp():
+    """On a DEM the Lagrangian Hessian assembled from per-point SX Hessians (each point's cell
+    polynomial a constant input of its point function) equals CasADi's Hessian of the NLP with
+    the terrain values computed outside the point function, and so do the constraints and
+    their Jacobian, at a random point and random multipliers."""
+    from pathlib import Path
+
+    import trackopt
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.pointwise import lagrangian_hessian
+
+    root = Path(__file__).resolve().parent.parent
+    p = trackopt.load_problem(root / "problems" / "jacksboro_ridge_energy.toml")
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    w, _, _, x0, g, _, _ = nlp.arrays()
+    H = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
+    ref_nlp, ref_parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=False)
+    w2, _, _, _, g2, _, _ = ref_nlp.arrays()
+    lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", g2.shape[0])
+    ref = ca.Function("ref", [w2, lf, lg], [ca.triu(ca.hessian(lf * ref_parts["J"] + ca.dot(lg, g2),
+                                                               w2)[0]), g2, ca.jacobian(g2, w2)])
+    new = ca.Function("new", [w], [g, ca.jacobian(g, w)])
+    rng = np.random.default_rng(1)
+    x = x0 + 0.01 * rng.standard_normal(x0.shape)
+    lam = rng.standard_normal(g.shape[0])
+    Hr, gr, Jr = (np.array(ca.densify(v)) for v in ref(x, 0.7, lam))
+    Hn = np.array(ca.densify(H(x, [], 0.7, lam)))
+    gn, Jn = (np.array(ca.densify(v)) for v in new(x))
+    assert np.abs(Hn - Hr).max() <= 1e-10 * max(1.0, np.abs(Hr).max())
+    assert np.abs(gn - gr).max() <= 1e-10 * max(1.0, np.abs(gr).max())
+    assert np.abs(Jn - Jr).max() <= 1e-10 * max(1.0, np.abs(Jr).max())

@@ -564,15 +564,8 @@ class ElevationGrid(Terrain):
             shape = x.shape if x.numel() >= y.numel() else y.shape
             n = shape[0] * shape[1]
             x, y = (ca.reshape(v, 1, n) if v.numel() == n else ca.repmat(v, 1, n) for v in (x, y))
-            if self._table is None:
-                self._table = ca.MX(ca.DM(self.patches.ravel()))
-            fx, fy = (x - self.x[0]) / self.dx, (y - self.y[0]) / self.dy
-            cx = ca.fmin(ca.fmax(ca.floor(fx), 0.0), ncx - 1.0)
-            cy = ca.fmin(ca.fmax(ca.floor(fy), 0.0), ncy - 1.0)
-            first = m * (cy * ncx + cx)
-            index = ca.repmat(first, m, 1) + ca.repmat(ca.DM(np.arange(m, dtype=float)), 1, n)
-            out = self.patch_function.map(n)(2.0 * (fx - cx) - 1.0, 2.0 * (fy - cy) - 1.0,
-                                              self._table[index])
+            cell, coef = self.cells(x, y)
+            out = self.cell_derivatives(x, y, cell, coef)
             return tuple(ca.reshape(v, shape[0], shape[1]) for v in out)
         xa, ya = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         if xa.size == 0:
@@ -585,6 +578,35 @@ class ElevationGrid(Terrain):
                            2.0 * (fy - cy) - 1.0, 2.0 / self.dx, 2.0 / self.dy)
         res = tuple(np.asarray(v, dtype=float).reshape(xa.shape) for v in out)
         return tuple(float(v) for v in res) if xa.ndim == 0 else res
+
+    def cells(self, x, y):
+        """The cell of each point and its polynomial: MX row vectors ``x``, ``y`` (1 x n, m) ->
+        (cell (2 x n): column and row index of the cell, as floats; coefficients
+        ((degree + 1)^2 x n): the cell's ``patches`` entry flattened as [b, a]). A parametric
+        lookup (floor, clip, table index) whose derivative is zero: the polynomial pieces are
+        differentiated by ``cell_derivatives``, which takes the lookup's result as a constant."""
+        ncy, ncx = self.patches.shape[:2]
+        m = (self.degree + 1) ** 2
+        n = x.shape[1]
+        if self._table is None:
+            self._table = ca.MX(ca.DM(self.patches.ravel()))
+        fx, fy = (x - self.x[0]) / self.dx, (y - self.y[0]) / self.dy
+        cx = ca.fmin(ca.fmax(ca.floor(fx), 0.0), ncx - 1.0)
+        cy = ca.fmin(ca.fmax(ca.floor(fy), 0.0), ncy - 1.0)
+        first = m * (cy * ncx + cx)
+        index = ca.repmat(first, m, 1) + ca.repmat(ca.DM(np.arange(m, dtype=float)), 1, n)
+        return ca.vertcat(cx, cy), self._table[index]
+
+    def cell_derivatives(self, x, y, cell, coef):
+        """(z, z_x, z_y, z_xx, z_xy, z_yy) at (x, y) (m; SI results) on the given cell's
+        polynomial (``cells``: ``cell`` = (column, row), ``coef`` its coefficients), for CasADi
+        symbols of any kind (SX inside a point function, MX row vectors of n points: one mapped
+        SX polynomial); a point outside the cell extends its polynomial."""
+        fx, fy = (x - self.x[0]) / self.dx, (y - self.y[0]) / self.dy
+        s, t = 2.0 * (fx - cell[0, :]) - 1.0, 2.0 * (fy - cell[1, :]) - 1.0
+        if isinstance(s, ca.SX):
+            return tuple(self.patch_function(s, t, coef))
+        return tuple(self.patch_function.map(s.shape[1])(s, t, coef))
 
     def hessian(self, x, y):
         if isinstance(x, ca.SX) or isinstance(y, ca.SX):

@@ -328,6 +328,9 @@ TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
 #: 111 against 250 and 126 against 406 iterations (5.4 against 11.5 s and 5.6 against 17.3 s of
 #: CPU) to the same optima (objectives equal to 2e-6).
 DEM_IPOPT = {"mu_strategy": "adaptive"}
+#: On a DEM too, the pointwise Hessian (``POINTWISE_HESSIAN``): each point's cell polynomial is
+#: an input of its point function (``_with_cells``) instead of terrain values computed outside.
+DEM_POINTWISE = True
 
 
 def _external_terrain(terrain) -> bool:
@@ -449,10 +452,27 @@ def _outputs(res):
     return list(res) if isinstance(res, (list, tuple)) else [res]
 
 
-def _mapped(fn, n):
+def _mapped(fn, n, fixed=0):
     """``fn`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
-    Jacobian, mapped (``pointwise.mapped_with_jacobian``), when ``CUSTOM_JACOBIAN``."""
-    return mapped_with_jacobian(fn, n) if CUSTOM_JACOBIAN else fn.map(n)
+    Jacobian, mapped (``pointwise.mapped_with_jacobian``; its last ``fixed`` inputs constants of
+    the point), when ``CUSTOM_JACOBIAN``."""
+    return mapped_with_jacobian(fn, n, fixed) if CUSTOM_JACOBIAN else fn.map(n)
+
+
+def _with_cells(fn, terrain):
+    """A DEM point function ``fn`` (trailing inputs ``TERRAIN_INPUTS``) with those replaced by
+    the point's cell and its polynomial's coefficients (``ElevationGrid.cells``): the terrain
+    derivatives are then SX polynomials of the point's position inside it, so that its SX
+    Hessian (``pointwise.point_hessian``) includes the terrain's, the cell being a constant of
+    the point (its lookup has no derivative)."""
+    k = fn.n_in() - len(TERRAIN_INPUTS)
+    ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(k)]
+    cell, coef = ca.SX.sym("cell", 2), ca.SX.sym("c", (terrain.degree + 1) ** 2)
+    ter = terrain.cell_derivatives(LENGTH_SCALE * ins[0][0], LENGTH_SCALE * ins[0][1], cell, coef)
+    out = fn.call(ins + list(ter[1:]))
+    return ca.Function(fn.name(), ins + [cell, coef], out,
+                       [fn.name_in(i) for i in range(k)] + ["cell", "c"],
+                       [fn.name_out(i) for i in range(fn.n_out())])
 
 
 def traction_slip(problem) -> float:
@@ -769,15 +789,22 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         In = None
         node_in = [Xn[:, :N], U]
     stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
-    maps = []           # (point function, stacked inputs, placeholder) of a pointwise Hessian
+    maps = []           # (point function, stacked inputs, placeholder, constants) of a pointwise Hessian
     if pointwise:
         # placeholders for the mapped point outputs: the outer graph is linear in them
-        # (``pointwise.lagrangian_hessian``); replaced by the maps below
+        # (``pointwise.lagrangian_hessian``); replaced by the maps below. On a DEM each point's
+        # cell and polynomial are constants of the point (``_with_cells``)
         outs = []
+        dem = _external_terrain(problem.terrain)
         for fn, ins in ((stage_c, stage_in), (node, node_in)):
             n = ins[0].shape[1]
+            Q = None
+            if dem:
+                fn = _with_cells(fn, problem.terrain)
+                Q = ca.vertcat(*problem.terrain.cells(LENGTH_SCALE * ins[0][0, :],
+                                                      LENGTH_SCALE * ins[0][1, :]))
             P = ca.MX.sym(f"P_{fn.name()}", sum(fn.size1_out(k) for k in range(fn.n_out())), n)
-            maps.append((fn, ca.vertcat(*ins), P))
+            maps.append((fn, ca.vertcat(*ins), P, Q))
             outs.append(ca.vertsplit(P, np.cumsum([0] + [fn.size1_out(k)
                                                          for k in range(fn.n_out())]).tolist()))
     else:
@@ -819,11 +846,14 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     energy_scale = veh.weight * LENGTH_SCALE
     J = objective_expression(problem, energy_s, tT, T, energy_scale)
     if pointwise:
-        real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1])(*ca.vertsplit(Xin, np.cumsum(
-            [0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
-            for fn, Xin, _ in maps]
+        real = []
+        for fn, Xin, _, Q in maps:
+            XQ = Xin if Q is None else ca.vertcat(Xin, Q)
+            fixed = 0 if Q is None else 2
+            real.append(ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1], fixed)(*ca.vertsplit(
+                XQ, np.cumsum([0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist())))))
         J_p, g_p = J, ca.vertcat(*nlp.g)
-        P_all = [P for _, _, P in maps]
+        P_all = [P for _, _, P, _ in maps]
         sub = ca.substitute([J, energy_s, *nlp.g], P_all, real)
         J, energy_s = sub[0], sub[1]
         nlp.g = list(sub[2:])
@@ -879,7 +909,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     # DEM's IPOPT options; on analytic terrain the Hessian is assembled per point
     dem = _external_terrain(problem.terrain)
     sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
-    pointwise = sym is ca.MX and not dem and POINTWISE_HESSIAN
+    pointwise = sym is ca.MX and POINTWISE_HESSIAN and (DEM_POINTWISE or not dem)
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
     arrays = nlp.arrays()
     if x0 is not None:

@@ -20,30 +20,41 @@ import casadi as ca
 import numpy as np
 
 
-def point_hessian(point):
-    """SX Function (x, mu) -> d2(mu' F(x)) / dx2 of one point, x all inputs of ``point`` stacked
-    (column vectors), F all its outputs stacked."""
+def point_hessian(point, fixed=0):
+    """SX Function (x, mu, q) -> d2(mu' F(x, q)) / dx2 of one point, x the inputs of ``point``
+    stacked (column vectors) but its last ``fixed`` ones, q those stacked (constants of the
+    point, e.g. a DEM cell's polynomial, not differentiated), F all its outputs stacked."""
     ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
-    x = ca.vertcat(*[ca.vec(v) for v in ins])
+    nv = point.n_in() - fixed
+    x = ca.vertcat(*[ca.vec(v) for v in ins[:nv]])
+    q = ca.vertcat(*[ca.vec(v) for v in ins[nv:]])
     F = ca.vertcat(*[ca.vec(o) for o in point.call(ins)])
     mu = ca.SX.sym("mu", F.shape[0])
     H, _ = ca.hessian(ca.dot(mu, F), x)
-    return ca.Function(f"hess_{point.name()}", [x, mu], [H], ["x", "mu"], ["hess"], {"cse": True})
+    return ca.Function(f"hess_{point.name()}", [x, mu, q], [H], ["x", "mu", "q"], ["hess"],
+                       {"cse": True})
 
 
-def mapped_with_jacobian(point, n):
+def mapped_with_jacobian(point, n, fixed=0):
     """``point`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own
     SX Jacobian (all outputs w.r.t. all inputs, one sweep, common subexpressions shared),
     mapped and laid out block-diagonally: CasADi's default Jacobian of a map sweeps the whole
-    map forward once per colour of the NLP's Jacobian."""
+    map forward once per colour of the NLP's Jacobian. The last ``fixed`` inputs get a
+    structurally zero Jacobian: constants of each point whose own derivative is zero (a DEM
+    cell's polynomial, from a parametric lookup)."""
     ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
+    nv = point.n_in() - fixed
     outs = point.call(ins)
-    jall = ca.jacobian(ca.vertcat(*[ca.vec(o) for o in outs]), ca.vertcat(*[ca.vec(i) for i in ins]))
+    jall = ca.jacobian(ca.vertcat(*[ca.vec(o) for o in outs]),
+                       ca.vertcat(*[ca.vec(i) for i in ins[:nv]]))
     exprs, names, r0 = [], [], 0
     for o, on in zip(outs, point.name_out()):
         c0 = 0
-        for i, iname in zip(ins, point.name_in()):
+        for k, (i, iname) in enumerate(zip(ins, point.name_in())):
             names.append(f"jac_{on}_{iname}")
+            if k >= nv:
+                exprs.append(ca.SX(o.numel(), i.numel()))
+                continue
             exprs.append(jall[r0:r0 + o.numel(), c0:c0 + i.numel()])
             c0 += i.numel()
         r0 += o.numel()
@@ -83,13 +94,16 @@ def _selection(Xin, w):
 def lagrangian_hessian(w, f, g, maps):
     """``nlpsol``'s ``hess_lag`` Function (x, p, lam_f, lam_g) -> upper triangle of d2L/dx2 for
     min f s.t. g, where f and g are MX expressions of w and of placeholders P_k; ``maps`` is a
-    list of (point Function, Xin, P): Xin the stacked inputs of the point at every column (MX,
-    each entry one variable of w), P the placeholder (outputs stacked x points) that f and g
-    use in place of the point's outputs there."""
+    list of (point Function, Xin, P) or (point Function, Xin, P, Q): Xin the stacked inputs of
+    the point at every column (MX, each entry one variable of w), P the placeholder (outputs
+    stacked x points) that f and g use in place of the point's outputs there, Q (optional) the
+    stacked values of the point's last inputs, constants of each point whose derivative in w is
+    zero (MX of w: a DEM's parametric cell lookup), which the Hessian does not differentiate."""
+    maps = [(m[0], m[1], m[2], m[3] if len(m) > 3 else None) for m in maps]
     nw = w.shape[0]
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", g.shape[0])
-    vP = ca.vertcat(*[ca.vec(P) for _, _, P in maps])
+    vP = ca.vertcat(*[ca.vec(P) for _, _, P, _ in maps])
     phi = lam_f * f + ca.dot(lam_g, g)
     grad_P = ca.gradient(phi, vP)
     if ca.jacobian(grad_P, ca.vertcat(w, vP)).nnz():
@@ -99,14 +113,21 @@ def lagrangian_hessian(w, f, g, maps):
     # (r, c) of block i lands on (sel_i[r], sel_i[c]) of the NLP's Hessian
     rows, cols, vals = [], [], []
     off = 0
-    for point, Xin, P in maps:
+    for point, Xin, P, Q in maps:
         ny, n = P.shape
         mu = ca.reshape(grad_P[off:off + ny * n], ny, n)
         off += ny * n
-        hp = point_hessian(point)
+        fixed = 0
+        if Q is not None:           # the point's last inputs, as many rows as Q has
+            rows_q = 0
+            while rows_q < Q.shape[0]:
+                fixed += 1
+                rows_q += point.size1_in(point.n_in() - fixed)
+        hp = point_hessian(point, fixed)
         sel = _selection(Xin, w).reshape(n, hp.size1_in(0))      # point-major, like vec(Xin)
         br, bc = (np.array(v, dtype=int) for v in hp.sparsity_out(0).get_triplet())
-        Hmap = hp.map(n)(Xin, mu)          # the blocks side by side: nonzeros block by block
+        # the blocks side by side: nonzeros block by block
+        Hmap = hp.map(n)(Xin, mu, Q if Q is not None else ca.MX(0, n))
         r, c = sel[:, br].ravel(), sel[:, bc].ravel()
         keep = np.flatnonzero(r <= c)
         rows.append(r[keep])
