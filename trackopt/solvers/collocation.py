@@ -663,10 +663,34 @@ def objective_expression(problem, energy_s, tT, T, energy_scale):
     ``energy_scale`` J) for ``weighted``."""
     obj = problem.objective
     if obj.type == "energy":
-        return energy_s + problem.solver.time_regularisation * tT
+        return energy_s + time_term(problem, tT, T)
     if obj.type == "time":
         return tT
     return energy_s + obj.time_weight * T / energy_scale
+
+
+#: On a DEM the duration term of an ``energy`` objective counts T in units of this many seconds
+#: instead of T_guess (``time_regularisation``), s.
+DEM_TIME_UNIT = 10.0
+
+
+def time_term(problem, tT, T):
+    """The duration term of an ``energy`` objective, in the objective's units G * 100 m:
+    ``solver.time_regularisation`` times the scaled duration ``tT`` = T / T_guess; on a DEM
+    ``solver.time_regularisation * T / DEM_TIME_UNIT`` (``T`` in s), i.e. T counted in units of
+    10 s, a cost of time_regularisation * G * 10 m/s whatever the guess (the default 1e-4:
+    200 W for a 20 t vehicle, 0.2-0.3 % of the drive power of a Jacksboro route).
+
+    Why on a DEM: minimum energy at free final time is nearly flat in the speed, and on a coarse
+    grid over a DEM a crawl exploits the collocation quadrature: Jacksboro benchmark pair 1 at
+    60 intervals drove 2.9 km in 10,984 s with 93.4 MJ at the collocation points and 112.4 MJ on
+    the 5x finer re-check (traction broken between points), after 507 iterations; the 120-interval
+    refinement then found 111.3 MJ in 1,420-1,760 s. With a weight of about 140 W the 60-interval
+    solve converged in 146 iterations to 111.3 MJ in 1,423 s, passing the re-check (14 W still
+    crawled, to 10,983 s). On T / T_guess the weight would depend on the guess (a slow RRT*
+    seed of pair 9 crawled again at 10,502 s)."""
+    w = problem.solver.time_regularisation
+    return w * T / DEM_TIME_UNIT if _external_terrain(problem.terrain) else w * tT
 
 
 def rate_regularisation(weight, U, Vn, N):
