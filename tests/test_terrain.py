@@ -239,3 +239,19 @@ def test_dem_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp():
     assert np.abs(Hn - Hr).max() <= 1e-10 * max(1.0, np.abs(Hr).max())
     assert np.abs(gn - gr).max() <= 1e-10 * max(1.0, np.abs(gr).max())
     assert np.abs(Jn - Jr).max() <= 1e-10 * max(1.0, np.abs(Jr).max())
+
+
+def test_dem_energy_time_term_counts_seconds_not_guess_durations():
+    """On a DEM the duration term of an energy objective is time_regularisation * T / 10 s,
+    whatever the guess's duration; on analytic terrain it stays time_regularisation * T / T_guess."""
+    from pathlib import Path
+
+    import trackopt
+    from trackopt.solvers.collocation import DEM_TIME_UNIT, time_term
+
+    root = Path(__file__).resolve().parent.parent
+    dem = trackopt.load_problem(root / "problems" / "jacksboro_ridge_energy.toml")
+    plane = trackopt.load_problem(root / "problems" / "gentle_climb.toml")
+    w = dem.solver.time_regularisation
+    assert time_term(dem, 0.5, 1500.0) == pytest.approx(w * 1500.0 / DEM_TIME_UNIT)
+    assert time_term(plane, 0.5, 1500.0) == pytest.approx(plane.solver.time_regularisation * 0.5)
