@@ -84,6 +84,15 @@ SLIP_BOUND = 1.0
 #: Measured on the switchback (80 intervals): the same time per iteration (14 against 12-14 ms of
 #: CPU), the build 1.4 s (SX) against 0.08 s (MX).
 NLP_SYM = ca.MX
+#: On a DEM the speed bounds only at the nodes, not at the collocation points (``transcribe``):
+#: the speed is linear on each interval (constant acceleration), so the node bounds bound it at
+#: every point, and the last point of each interval is the next node (continuity), whose equal
+#: bound made the active set degenerate where a route drives at the speed cap. Measured on the
+#: Jacksboro benchmark pairs 9, 10, 16 (the 120-interval refinement from the 60-interval
+#: solution, margin 1e-3): IPOPT cycled at mu = 1e-11 to the 600-iteration cap (full steps
+#: alternating, objective steady to 1e-7) on all three, and the restart on two; with the bounds
+#: at the nodes only: 97, 71 and 198 iterations (the first solves 231, 42, 170 against 326, 64, 81).
+NODE_SPEED_BOUNDS_ONLY = True
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
@@ -776,7 +785,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         yend = float(np.unwrap(guess.yaw)[-1]) - float(np.unwrap(guess.yaw)[0]) + st.yaw
         lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
     Xn = nlp.variable(4, N + 1, lbn, ubn)
-    Xc = nlp.variable(4, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
+    clb, cub = np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1)
+    if NODE_SPEED_BOUNDS_ONLY and _external_terrain(problem.terrain):
+        # the speed is linear on each interval, so its node bounds bound every point
+        clb[3, :], cub[3, :] = -np.inf, np.inf
+    Xc = nlp.variable(4, N * d, clb, cub)
     U = nlp.variable(2, N, -1.0, 1.0)
     if STAGEWISE_TIME:
         # the duration as one variable per interval, all equal: each interval's equations then
