@@ -38,8 +38,9 @@ per point bounds P_left + P_right.
 Regularisation (documented, small): ``time_regularisation`` * T / T_guess is added to an energy
 objective (a climb at constant heading costs the same at any speed, so the optimum is not unique
 and IPOPT wanders; this picks the fastest of the equal-energy profiles and is worth about
-time_regularisation * G * 100 m / T_guess watts, e.g. 20 W for a 20 t vehicle and T = 100 s),
-and the control-rate regularisation ``rate_regularisation`` (see ``rate_regularisation``: the
+time_regularisation * G * 100 m / T_guess watts, e.g. 20 W for a 20 t vehicle and T = 100 s;
+on a DEM ``time_regularisation`` * T / 10 s, 200 W for that vehicle whatever the guess, see
+``time_term``), and the control-rate regularisation ``rate_regularisation`` (see ``rate_regularisation``: the
 curvature's rate and the speed's second derivative over normalised time) to every objective.
 """
 
