@@ -15,7 +15,8 @@ the ``solve`` start measures it directly: ``trackopt.solve(problem)`` on the pro
 ``[seed]`` table, i.e. what a user gets (lattice seed on a DEM, then the fallbacks).
 
 ``--draw-seed`` draws other pairs (``--held-out``: seed 1, the held-out set, never used to tune
-anything); ``--time-weight 0`` makes the objective pure ``energy``, the default a user writes;
+anything); ``--time-weight 0`` makes the objective pure ``energy``, the default a user writes (rows also
+record the energy on the 5x finer re-check grid, which shows a solution exploiting the grid);
 ``--shipped`` solves the shipped ``problems/jacksboro_*.toml`` routes instead of drawn pairs
 (with ``--time-weight 0`` their objective replaced by ``energy``). Rows record wall and CPU
 time (``time.process_time``) of plan + solve and the load average.
@@ -171,14 +172,18 @@ def main(argv=None):
                              seed_guess(prob, planner=label))
                     res = solve(prob, guess=guess)
                 ok, energy = res.status == "optimal", res.energy
+                # the energy on the 5x finer re-check grid: a solution whose energy there is
+                # far above the collocation quadrature's exploits the grid
+                fine = res.stats.get("energy_fine_grid", math.nan)
                 cost = (res.duration if prob.objective.type == "time"
                         else energy + tw * res.duration)
                 if not ok:
                     print(f"pair {k} {label}: {res.status}: {res.message[:160]}")
             except ValueError as exc:           # e.g. no seed path found
-                ok, energy, cost = False, math.nan, math.nan
+                ok, energy, cost, fine = False, math.nan, math.nan, math.nan
                 print(f"pair {k} {label}: {exc}")
-            out[label] = (ok, energy, time.perf_counter() - t0, cost, time.process_time() - c0)
+            out[label] = (ok, energy, time.perf_counter() - t0, cost, time.process_time() - c0,
+                          float(fine) if fine is not None else math.nan)
         rows.append(out)
         if args.rows_out:
             import json
@@ -189,7 +194,8 @@ def main(argv=None):
             return f"{v / 1e6:7.2f}" if math.isfinite(v) else "      -"    # (no seed: no value)
 
         print(f"pair {k} ({p0[0]:.0f},{p0[1]:.0f})->({p1[0]:.0f},{p1[1]:.0f}): " + " | ".join(
-            f"{lab} {'ok ' if v[0] else 'FAIL'} E {mj(v[1])} MJ J {mj(v[3])} MJ "
+            f"{lab} {'ok ' if v[0] else 'FAIL'} E {mj(v[1])} MJ "
+            f"(fine grid {mj(v[5]) if len(v) > 5 else '      -'} MJ) J {mj(v[3])} MJ "
             f"{v[2]:6.1f} s (CPU {v[4]:5.1f} s)" for lab, v in out.items()
             if isinstance(v, (list, tuple))), flush=True)
         table(rows, args)                  # running summary (the last one is the result)
