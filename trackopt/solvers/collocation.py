@@ -38,8 +38,9 @@ per point bounds P_left + P_right.
 Regularisation (documented, small): ``time_regularisation`` * T / T_guess is added to an energy
 objective (a climb at constant heading costs the same at any speed, so the optimum is not unique
 and IPOPT wanders; this picks the fastest of the equal-energy profiles and is worth about
-time_regularisation * G * 100 m / T_guess watts, e.g. 20 W for a 20 t vehicle and T = 100 s),
-and the control-rate regularisation ``rate_regularisation`` (see ``rate_regularisation``: the
+time_regularisation * G * 100 m / T_guess watts, e.g. 20 W for a 20 t vehicle and T = 100 s;
+on a DEM ``time_regularisation`` * T / 10 s, 200 W for that vehicle whatever the guess, see
+``time_term``), and the control-rate regularisation ``rate_regularisation`` (see ``rate_regularisation``: the
 curvature's rate and the speed's second derivative over normalised time) to every objective.
 """
 
@@ -61,8 +62,9 @@ from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprock
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
-from .pointwise import (lagrangian_hessian, mapped_with_jacobian, objective_gradient,
-                        objective_rows, point_gradient, point_hessian, point_jacobian)
+from .pointwise import (fixed_inputs, lagrangian_hessian, mapped_with_jacobian, normalised_maps,
+                        objective_gradient, objective_rows, point_gradient, point_hessian,
+                        point_jacobian)
 from .postprocess import CONVERGED, collocation_result, evaluate_trajectory
 from .radau import radau_tables
 
@@ -95,6 +97,15 @@ SLIP_BOUND = 1.0
 #: Measured on the switchback (80 intervals): the same time per iteration (14 against 12-14 ms of
 #: CPU), the build 1.4 s (SX) against 0.08 s (MX).
 NLP_SYM = ca.MX
+#: On a DEM the speed bounds only at the nodes, not at the collocation points (``transcribe``):
+#: the speed is linear on each interval (constant acceleration), so the node bounds bound it at
+#: every point, and the last point of each interval is the next node (continuity), whose equal
+#: bound made the active set degenerate where a route drives at the speed cap. Measured on the
+#: Jacksboro benchmark pairs 9, 10, 16 (the 120-interval refinement from the 60-interval
+#: solution, margin 1e-3): IPOPT cycled at mu = 1e-11 to the 600-iteration cap (full steps
+#: alternating, objective steady to 1e-7) on all three, and the restart on two; with the bounds
+#: at the nodes only: 97, 71 and 198 iterations (the first solves 231, 42, 170 against 326, 64, 81).
+NODE_SPEED_BOUNDS_ONLY = True
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
@@ -376,6 +387,9 @@ DEM_IPOPT = {"mu_strategy": "adaptive"}
 #: optimum moves between local optima (55.0 -> 53.9 kJ at 60 intervals, 59.7 -> 62.9 at 50,
 #: 41.3 -> 47.5 at 100), the switchback's +0.2 %.
 TIME_IPOPT = {"mu_strategy": "adaptive"}
+#: On a DEM too, the pointwise Hessian (``POINTWISE_HESSIAN``): each point's cell polynomial is
+#: an input of its point function (``_with_cells``) instead of terrain values computed outside.
+DEM_POINTWISE = True
 
 
 def _external_terrain(terrain) -> bool:
@@ -542,16 +556,17 @@ def _outputs(res):
     return list(res) if isinstance(res, (list, tuple)) else [res]
 
 
-def _mapped(fn, n, compiled=None):
+def _mapped(fn, n, compiled=None, fixed=0):
     """``fn`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
-    Jacobian, mapped (``pointwise.mapped_with_jacobian``), when ``CUSTOM_JACOBIAN``;
-    ``compiled``: (fn, its Jacobian) compiled (``point_derivatives``), evaluated instead."""
+    Jacobian, mapped (``pointwise.mapped_with_jacobian``; its last ``fixed`` inputs constants of
+    the point), when ``CUSTOM_JACOBIAN``; ``compiled``: (fn, its Jacobian) compiled
+    (``point_derivatives``), evaluated instead."""
     if not CUSTOM_JACOBIAN:
         return (compiled[0] if compiled else fn).map(n)
-    return mapped_with_jacobian(fn, n, compiled)
+    return mapped_with_jacobian(fn, n, compiled, fixed)
 
 
-def point_derivatives(maps, J_p, w, points):
+def point_derivatives(maps, J_p, w, points, allow_compile=True):
     """The per-point Functions of a pointwise NLP (``transcribe``), one dict per map of
     ``maps``: ``point`` (the point function), ``jac`` (``pointwise.point_jacobian``), ``hess``
     (``point_hessian``), ``grad`` (``point_gradient`` of the outputs the objective ``J_p``
@@ -559,13 +574,17 @@ def point_derivatives(maps, J_p, w, points):
     ``COMPILE_POINTS`` points or the libraries are cached (the transient engine's
     ``compiled``: a cached shared library per group, compiled side by side; the SX Functions
     without a compiler). Returns (the dicts, the compiler's stats: kind "compiled", "cached"
-    or "virtual machine (why)", wait s)."""
+    or "virtual machine (why)", wait s). ``allow_compile`` False (a DEM): the SX Functions."""
+    maps = normalised_maps(maps)
     rows, _ = objective_rows(w, J_p, maps)
-    sx = [dict(point=fn, jac=point_jacobian(fn), hess=point_hessian(fn),
-               grad=point_gradient(fn, r) if r.size else None)
-          for (fn, _, _), r in zip(maps, rows)]
-    if not COMPILE:
-        return sx, dict(kind="virtual machine (COMPILE = False)")
+    sx = []
+    for (fn, _, _, Q), r in zip(maps, rows):
+        k = fixed_inputs(fn, Q)
+        sx.append(dict(point=fn, jac=point_jacobian(fn, k), hess=point_hessian(fn, k),
+                       grad=point_gradient(fn, r, k) if r.size else None))
+    if not COMPILE or not allow_compile:
+        return sx, dict(kind="virtual machine (" + ("COMPILE = False" if not COMPILE else
+                                                    "not on a DEM: not measured there") + ")")
     from .transient import compiled as compiled_mod      # a sibling package that imports this one
 
     # each Hessian in its own library (the largest), the rest together: compiled side by side
@@ -583,6 +602,22 @@ def point_derivatives(maps, J_p, w, points):
     for (k, name), f in zip(keys, fns[len(sx):]):
         out[k][name] = f
     return out, dict(group.stats)
+
+
+def _with_cells(fn, terrain):
+    """A DEM point function ``fn`` (trailing inputs ``TERRAIN_INPUTS``) with those replaced by
+    the point's cell and its polynomial's coefficients (``ElevationGrid.cells``): the terrain
+    derivatives are then SX polynomials of the point's position inside it, so that its SX
+    Hessian (``pointwise.point_hessian``) includes the terrain's, the cell being a constant of
+    the point (its lookup has no derivative)."""
+    k = fn.n_in() - len(TERRAIN_INPUTS)
+    ins = [ca.SX.sym(fn.name_in(i), fn.sparsity_in(i)) for i in range(k)]
+    cell, coef = ca.SX.sym("cell", 2), ca.SX.sym("c", (terrain.degree + 1) ** 2)
+    ter = terrain.cell_derivatives(LENGTH_SCALE * ins[0][0], LENGTH_SCALE * ins[0][1], cell, coef)
+    out = fn.call(ins + list(ter[1:]))
+    return ca.Function(fn.name(), ins + [cell, coef], out,
+                       [fn.name_in(i) for i in range(k)] + ["cell", "c"],
+                       [fn.name_out(i) for i in range(fn.n_out())])
 
 
 def traction_slip(problem) -> float:
@@ -793,10 +828,34 @@ def objective_expression(problem, energy_s, tT, T, energy_scale):
     ``energy_scale`` J) for ``weighted``."""
     obj = problem.objective
     if obj.type == "energy":
-        return energy_s + problem.solver.time_regularisation * tT
+        return energy_s + time_term(problem, tT, T)
     if obj.type == "time":
         return tT
     return energy_s + obj.time_weight * T / energy_scale
+
+
+#: On a DEM the duration term of an ``energy`` objective counts T in units of this many seconds
+#: instead of T_guess (``time_regularisation``), s.
+DEM_TIME_UNIT = 10.0
+
+
+def time_term(problem, tT, T):
+    """The duration term of an ``energy`` objective, in the objective's units G * 100 m:
+    ``solver.time_regularisation`` times the scaled duration ``tT`` = T / T_guess; on a DEM
+    ``solver.time_regularisation * T / DEM_TIME_UNIT`` (``T`` in s), i.e. T counted in units of
+    10 s, a cost of time_regularisation * G * 10 m/s whatever the guess (the default 1e-4:
+    200 W for a 20 t vehicle, 0.2-0.3 % of the drive power of a Jacksboro route).
+
+    Why on a DEM: minimum energy at free final time is nearly flat in the speed, and on a coarse
+    grid over a DEM a crawl exploits the collocation quadrature: Jacksboro benchmark pair 1 at
+    60 intervals drove 2.9 km in 10,984 s with 93.4 MJ at the collocation points and 112.4 MJ on
+    the 5x finer re-check (traction broken between points), after 507 iterations; the 120-interval
+    refinement then found 111.3 MJ in 1,420-1,760 s. With a weight of about 140 W the 60-interval
+    solve converged in 146 iterations to 111.3 MJ in 1,423 s, passing the re-check (14 W still
+    crawled, to 10,983 s). On T / T_guess the weight would depend on the guess (a slow RRT*
+    seed of pair 9 crawled again at 10,502 s)."""
+    w = problem.solver.time_regularisation
+    return w * T / DEM_TIME_UNIT if _external_terrain(problem.terrain) else w * tT
 
 
 def rate_regularisation(weight, U, Vn, N):
@@ -882,7 +941,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         yend = float(np.unwrap(guess.yaw)[-1]) - float(np.unwrap(guess.yaw)[0]) + st.yaw
         lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
     Xn = nlp.variable(4, N + 1, lbn, ubn)
-    Xc = nlp.variable(4, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
+    clb, cub = np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1)
+    if NODE_SPEED_BOUNDS_ONLY and _external_terrain(problem.terrain):
+        # the speed is linear on each interval, so its node bounds bound every point
+        clb[3, :], cub[3, :] = -np.inf, np.inf
+    Xc = nlp.variable(4, N * d, clb, cub)
     U = nlp.variable(2, N, -1.0, 1.0)
     if STAGEWISE_TIME:
         # the duration as one variable per interval, all equal: each interval's equations then
@@ -920,15 +983,22 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         In = None
         node_in = [Xn[:, :N], U]
     stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
-    maps = []           # (point function, stacked inputs, placeholder) of a pointwise Hessian
+    maps = []           # (point function, stacked inputs, placeholder, constants) of a pointwise Hessian
     if pointwise:
         # placeholders for the mapped point outputs: the outer graph is linear in them
-        # (``pointwise.lagrangian_hessian``); replaced by the maps below
+        # (``pointwise.lagrangian_hessian``); replaced by the maps below. On a DEM each point's
+        # cell and polynomial are constants of the point (``_with_cells``)
         outs = []
+        dem = _external_terrain(problem.terrain)
         for fn, ins in ((stage_c, stage_in), (node, node_in)):
             n = ins[0].shape[1]
+            Q = None
+            if dem:
+                fn = _with_cells(fn, problem.terrain)
+                Q = ca.vertcat(*problem.terrain.cells(LENGTH_SCALE * ins[0][0, :],
+                                                      LENGTH_SCALE * ins[0][1, :]))
             P = ca.MX.sym(f"P_{fn.name()}", sum(fn.size1_out(k) for k in range(fn.n_out())), n)
-            maps.append((fn, ca.vertcat(*ins), P))
+            maps.append((fn, ca.vertcat(*ins), P, Q))
             outs.append(ca.vertsplit(P, np.cumsum([0] + [fn.size1_out(k)
                                                          for k in range(fn.n_out())]).tolist()))
     else:
@@ -972,11 +1042,15 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     J = objective_expression(problem, energy_s, tT, T, energy_scale)
     if pointwise:
         J_p, g_p = J, ca.vertcat(*nlp.g)
-        derivs, compile_stats = point_derivatives(maps, J_p, nlp.w(), N * (d + 1))
-        real = [ca.vertcat(*_outputs(_mapped(fn, Xin.shape[1], (dv["point"], dv["jac"]))(
-            *ca.vertsplit(Xin, np.cumsum([0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist()))))
-            for (fn, Xin, _), dv in zip(maps, derivs)]
-        P_all = [P for _, _, P in maps]
+        derivs, compile_stats = point_derivatives(maps, J_p, nlp.w(), N * (d + 1),
+                                                  allow_compile=not _external_terrain(problem.terrain))
+        real = []
+        for (fn, Xin, _, Q), dv in zip(normalised_maps(maps), derivs):
+            XQ = Xin if Q is None else ca.vertcat(Xin, Q)
+            real.append(ca.vertcat(*_outputs(_mapped(
+                fn, Xin.shape[1], (dv["point"], dv["jac"]), fixed_inputs(fn, Q))(*ca.vertsplit(
+                    XQ, np.cumsum([0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist())))))
+        P_all = [m[2] for m in maps]
         sub = ca.substitute([J, energy_s, *nlp.g], P_all, real)
         J, energy_s = sub[0], sub[1]
         nlp.g = list(sub[2:])
@@ -1034,7 +1108,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
     if not dem and problem.objective.type == "time":
         ipopt_extra = {**TIME_IPOPT, **ipopt_extra}
-    pointwise = sym is ca.MX and not dem and POINTWISE_HESSIAN
+    pointwise = sym is ca.MX and POINTWISE_HESSIAN and (DEM_POINTWISE or not dem)
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
     arrays = nlp.arrays()
     if x0 is not None:

@@ -20,28 +20,44 @@ import casadi as ca
 import numpy as np
 
 
-def point_hessian(point):
-    """SX Function (x, mu) -> d2(mu' F(x)) / dx2 of one point, x all inputs of ``point`` stacked
-    (column vectors), F all its outputs stacked."""
+def _inputs(point, fixed):
+    """(SX symbols of all inputs of ``point``, x: all but the last ``fixed`` stacked, q: those
+    stacked)."""
     ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
-    x = ca.vertcat(*[ca.vec(v) for v in ins])
+    nv = point.n_in() - fixed
+    return (ins, ca.vertcat(*[ca.vec(v) for v in ins[:nv]]),
+            ca.vertcat(*[ca.vec(v) for v in ins[nv:]]))
+
+
+def point_hessian(point, fixed=0):
+    """SX Function (x, mu, q) -> d2(mu' F(x, q)) / dx2 of one point, x the inputs of ``point``
+    stacked (column vectors) but its last ``fixed`` ones, q those stacked (constants of the
+    point, e.g. a DEM cell's polynomial, not differentiated), F all its outputs stacked."""
+    ins, x, q = _inputs(point, fixed)
     F = ca.vertcat(*[ca.vec(o) for o in point.call(ins)])
     mu = ca.SX.sym("mu", F.shape[0])
     H, _ = ca.hessian(ca.dot(mu, F), x)
-    return ca.Function(f"hess_{point.name()}", [x, mu], [H], ["x", "mu"], ["hess"], {"cse": True})
+    return ca.Function(f"hess_{point.name()}", [x, mu, q], [H], ["x", "mu", "q"], ["hess"],
+                       {"cse": True})
 
 
-def point_jacobian(point):
+def point_jacobian(point, fixed=0):
     """SX Function of one point with the same inputs as ``point`` -> the Jacobian of each output
-    w.r.t. each input (``jac_<out>_<in>``), all in one sweep, common subexpressions shared."""
-    ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
+    w.r.t. each input (``jac_<out>_<in>``), all in one sweep, common subexpressions shared. The
+    last ``fixed`` inputs get a structurally zero Jacobian: constants of each point whose own
+    derivative is zero (a DEM cell's polynomial, from a parametric lookup)."""
+    ins, x, _ = _inputs(point, fixed)
+    nv = point.n_in() - fixed
     outs = point.call(ins)
-    jall = ca.jacobian(ca.vertcat(*[ca.vec(o) for o in outs]), ca.vertcat(*[ca.vec(i) for i in ins]))
+    jall = ca.jacobian(ca.vertcat(*[ca.vec(o) for o in outs]), x)
     exprs, names, r0 = [], [], 0
     for o, on in zip(outs, point.name_out()):
         c0 = 0
-        for i, iname in zip(ins, point.name_in()):
+        for k, (i, iname) in enumerate(zip(ins, point.name_in())):
             names.append(f"jac_{on}_{iname}")
+            if k >= nv:
+                exprs.append(ca.SX(o.numel(), i.numel()))
+                continue
             exprs.append(jall[r0:r0 + o.numel(), c0:c0 + i.numel()])
             c0 += i.numel()
         r0 += o.numel()
@@ -49,12 +65,13 @@ def point_jacobian(point):
                        {"cse": True})
 
 
-def mapped_with_jacobian(point, n, compiled=None):
+def mapped_with_jacobian(point, n, compiled=None, fixed=0):
     """``point`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own
-    SX Jacobian (``point_jacobian``), mapped and laid out block-diagonally: CasADi's default
-    Jacobian of a map sweeps the whole map forward once per colour of the NLP's Jacobian.
-    ``compiled``: (point, its ``point_jacobian``) as compiled Functions, evaluated instead."""
-    fpt, jp = compiled or (point, point_jacobian(point))
+    SX Jacobian (``point_jacobian``, its last ``fixed`` inputs constants of the point), mapped
+    and laid out block-diagonally: CasADi's default Jacobian of a map sweeps the whole map
+    forward once per colour of the NLP's Jacobian. ``compiled``: (point, its
+    ``point_jacobian``) as compiled Functions, evaluated instead."""
+    fpt, jp = compiled or (point, point_jacobian(point, fixed))
     fmap, jmap = fpt.map(n), jp.map(n)
     Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), n) for i in range(point.n_in())]
     Outs = [ca.MX.sym(f"out_{point.name_out(k)}", point.size1_out(k), n)
@@ -87,17 +104,39 @@ def _selection(Xin, w):
     return sel
 
 
+def normalised_maps(maps):
+    """``maps`` as (point Function, Xin, P, Q) each (Q None where a map has no constants)."""
+    return [(m[0], m[1], m[2], m[3] if len(m) > 3 else None) for m in maps]
+
+
+def fixed_inputs(point, Q) -> int:
+    """How many of ``point``'s last inputs the stacked constants ``Q`` (rows) are; 0 for None."""
+    fixed = rows_q = 0
+    if Q is not None:
+        while rows_q < Q.shape[0]:
+            fixed += 1
+            rows_q += point.size1_in(point.n_in() - fixed)
+    return fixed
+
+
+def _constants(Q, n):
+    return Q if Q is not None else ca.MX(0, n)
+
+
 def lagrangian_hessian(w, f, g, maps, hessians=None):
     """``nlpsol``'s ``hess_lag`` Function (x, p, lam_f, lam_g) -> upper triangle of d2L/dx2 for
     min f s.t. g, where f and g are MX expressions of w and of placeholders P_k; ``maps`` is a
-    list of (point Function, Xin, P): Xin the stacked inputs of the point at every column (MX,
-    each entry one variable of w), P the placeholder (outputs stacked x points) that f and g
-    use in place of the point's outputs there. ``hessians``: each map's ``point_hessian``
-    (compiled), evaluated instead of the SX one."""
+    list of (point Function, Xin, P) or (point Function, Xin, P, Q): Xin the stacked inputs of
+    the point at every column (MX, each entry one variable of w), P the placeholder (outputs
+    stacked x points) that f and g use in place of the point's outputs there, Q (optional) the
+    stacked values of the point's last inputs, constants of each point whose derivative in w is
+    zero (MX of w: a DEM's parametric cell lookup), which the Hessian does not differentiate.
+    ``hessians``: each map's ``point_hessian`` (compiled), evaluated instead of the SX one."""
+    maps = normalised_maps(maps)
     nw = w.shape[0]
     lam_f = ca.MX.sym("lam_f")
     lam_g = ca.MX.sym("lam_g", g.shape[0])
-    vP = ca.vertcat(*[ca.vec(P) for _, _, P in maps])
+    vP = ca.vertcat(*[ca.vec(P) for _, _, P, _ in maps])
     phi = lam_f * f + ca.dot(lam_g, g)
     grad_P = ca.gradient(phi, vP)
     if ca.jacobian(grad_P, ca.vertcat(w, vP)).nnz():
@@ -107,14 +146,15 @@ def lagrangian_hessian(w, f, g, maps, hessians=None):
     # (r, c) of block i lands on (sel_i[r], sel_i[c]) of the NLP's Hessian
     rows, cols, vals = [], [], []
     off = 0
-    for k, (point, Xin, P) in enumerate(maps):
+    for k, (point, Xin, P, Q) in enumerate(maps):
         ny, n = P.shape
         mu = ca.reshape(grad_P[off:off + ny * n], ny, n)
         off += ny * n
-        hp = hessians[k] if hessians else point_hessian(point)
+        hp = hessians[k] if hessians else point_hessian(point, fixed_inputs(point, Q))
         sel = _selection(Xin, w).reshape(n, hp.size1_in(0))      # point-major, like vec(Xin)
         br, bc = (np.array(v, dtype=int) for v in hp.sparsity_out(0).get_triplet())
-        Hmap = hp.map(n)(Xin, mu)          # the blocks side by side: nonzeros block by block
+        # the blocks side by side: nonzeros block by block
+        Hmap = hp.map(n)(Xin, mu, _constants(Q, n))
         r, c = sel[:, br].ravel(), sel[:, bc].ravel()
         keep = np.flatnonzero(r <= c)
         rows.append(r[keep])
@@ -137,7 +177,7 @@ def objective_rows(w, f, maps):
     """For an objective f (MX expression of w, affine in the placeholders P_k of ``maps``):
     (each map's rows of its point outputs that f reads, as an int array, empty for none;
     mu_k = df/dP_k, a constant ny x n array per map). Raises if f is not affine in the P_k."""
-    Ps = [P for _, _, P in maps]
+    Ps = [m[2] for m in maps]
     vP = ca.vertcat(*[ca.vec(P) for P in Ps])
     mu_all = ca.gradient(f, vP)
     if ca.jacobian(mu_all, ca.vertcat(w, vP)).nnz():
@@ -155,16 +195,16 @@ def objective_rows(w, f, maps):
     return rows, mus
 
 
-def point_gradient(point, rows):
-    """SX Function of one point (x, mu) -> (mu' F_rows(x), its gradient in x), x all inputs of
-    ``point`` stacked, F_rows the ``rows`` of its stacked outputs (one reverse sweep of them)."""
-    ins = [ca.SX.sym(point.name_in(i), point.sparsity_in(i)) for i in range(point.n_in())]
-    xs = ca.vertcat(*[ca.vec(v) for v in ins])
+def point_gradient(point, rows, fixed=0):
+    """SX Function of one point (x, mu, q) -> (mu' F_rows(x, q), its gradient in x), x the
+    inputs of ``point`` stacked but its last ``fixed`` ones (q, constants of the point), F_rows
+    the ``rows`` of its stacked outputs (one reverse sweep of them)."""
+    ins, xs, q = _inputs(point, fixed)
     F = ca.vertcat(*[ca.vec(o) for o in point.call(ins)])[[int(r) for r in rows]]
     m = ca.SX.sym("mu", len(rows))
     val = ca.dot(m, F)
-    return ca.Function(f"grad_{point.name()}", [xs, m], [val, ca.gradient(val, xs)],
-                       ["x", "mu"], ["value", "grad"], {"cse": True})
+    return ca.Function(f"grad_{point.name()}", [xs, m, q], [val, ca.gradient(val, xs)],
+                       ["x", "mu", "q"], ["value", "grad"], {"cse": True})
 
 
 def objective_gradient(w, f, maps, gradients=None):
@@ -179,21 +219,22 @@ def objective_gradient(w, f, maps, gradients=None):
     each call. ``gradients``: each map's ``point_gradient`` (compiled, None where the objective
     reads none of its outputs), evaluated instead of the SX ones. None when the objective reads
     no point output (nothing to gain)."""
+    maps = normalised_maps(maps)
     rows, mus = objective_rows(w, f, maps)
     if not any(r.size for r in rows):
         return None
     p = ca.MX.sym("p", 0, 1)
-    f0 = ca.substitute([f], [P for _, _, P in maps],
-                       [ca.DM.zeros(P.shape) for _, _, P in maps])[0]   # the outer part
+    f0 = ca.substitute([f], [P for _, _, P, _ in maps],
+                       [ca.DM.zeros(P.shape) for _, _, P, _ in maps])[0]   # the outer part
     value, grad = f0, ca.gradient(f0, w)
-    for k, ((point, Xin, P), r, mu) in enumerate(zip(maps, rows, mus)):
+    for k, ((point, Xin, P, Q), r, mu) in enumerate(zip(maps, rows, mus)):
         if r.size == 0:
             continue
         n = P.shape[1]
-        pg = gradients[k] if gradients else point_gradient(point, r)
+        pg = gradients[k] if gradients else point_gradient(point, r, fixed_inputs(point, Q))
         nx = pg.size1_in(0)
         sel = _selection(Xin, w).reshape(n, nx)
-        v_pts, g_pts = pg.map(n)(Xin, ca.DM(mu[r, :]))
+        v_pts, g_pts = pg.map(n)(Xin, ca.DM(mu[r, :]), _constants(Q, n))
         # the gradient of point i, input j lands on w[sel[i, j]] (a shared variable adds up)
         M = ca.DM(ca.Sparsity.triplet(w.shape[0], sel.size, sel.ravel().tolist(),
                                       list(range(sel.size))), 1.0)
@@ -202,5 +243,6 @@ def objective_gradient(w, f, maps, gradients=None):
     return ca.Function("nlp_grad_f", [w, p], [value, grad], ["x", "p"], ["f", "grad_f_x"])
 
 
-__all__ = ["lagrangian_hessian", "mapped_with_jacobian", "objective_gradient", "objective_rows",
-           "point_gradient", "point_hessian", "point_jacobian"]
+__all__ = ["fixed_inputs", "lagrangian_hessian", "mapped_with_jacobian", "normalised_maps",
+           "objective_gradient", "objective_rows", "point_gradient", "point_hessian",
+           "point_jacobian"]
