@@ -111,3 +111,19 @@ def test_an_energy_solve_on_a_plane_goes_through_minimum_time_first():
     assert not C.wants_homotopy(_traverse(12, homotopy="none").with_options())
     with pytest.raises(ValueError, match=r"solver.homotopy = 'energy' is not known"):
         SolverOptions(homotopy="energy")
+
+
+def test_the_yaw_bound_per_interval_is_off_by_default_and_honoured_when_set():
+    """``limits.max_heading_step`` (a yaw bound per interval, hence grid-dependent) is not in the
+    NLP unless set; when set, N rows and every interval's yaw change within it."""
+    assert Limits().max_heading_step is None
+    free = _traverse(12)
+    step = math.radians(4.0)
+    bound = free.replace(limits=Limits(max_speed=2.0, traction_margin=0.9, max_heading_step=step))
+    g = default_guess(free)
+    rows = [C.transcribe(p, g, 12, 3)[0].arrays()[4].shape[0] for p in (free, bound)]
+    assert rows[1] - rows[0] == 12
+    r = solve(bound)
+    assert r.status == "optimal"
+    yaw = np.asarray(r.trajectory["yaw"])[::r.stats["degree"]]
+    assert np.max(np.abs(np.diff(yaw))) <= step + 1e-6

@@ -192,8 +192,14 @@ class Limits:
     max_curvature : 1/m, |kappa|; None: 1/B (the turn radius at least the tread).
     max_accel : m/s^2, |a| along the path.
     side_slide_margin, rollover_margin : -, required margins (fractions of G cos(alpha) / G), >= 0.
-    max_heading_step : rad, largest yaw change over one interval (so no turn can jump between
-        two samples across headings where it is infeasible).
+    max_heading_step : rad or None (default), an optional bound on the yaw change over one
+        collocation interval. A discretisation device, not a physical limit: a bound per
+        interval makes the feasible set, hence the optimum, depend on the number of intervals
+        (a 15-degree bound, the former default, bound the minimum-time climb on every grid:
+        452 s at 50 intervals where 389 s is feasible). By default nothing bounds it: the yaw
+        rate is bounded by the curvature and speed caps, and a turn that jumps across infeasible
+        headings between samples is caught by the 5x finer re-check of every limit, which
+        re-solves on twice the intervals (``SolverOptions.refine``).
     corridor : ``Corridor`` or None; obstacles : tuple of ``Obstacle``.
     """
 
@@ -204,7 +210,7 @@ class Limits:
     max_accel: float = DEFAULT_MAX_ACCEL
     side_slide_margin: float = 0.0
     rollover_margin: float = 0.0
-    max_heading_step: float = math.radians(15.0)
+    max_heading_step: float | None = None
     corridor: Corridor | None = None
     obstacles: tuple = ()
 
@@ -222,7 +228,7 @@ class Limits:
                                              0.0, 1.0))
         _set(self, "rollover_margin", _num("limits", "rollover_margin", self.rollover_margin, 0.0, 0.5))
         _set(self, "max_heading_step", _num("limits", "max_heading_step", self.max_heading_step, 0.0,
-                                            math.pi, lo_open=True))
+                                            math.pi, lo_open=True, optional=True))
         if self.corridor is not None and not isinstance(self.corridor, Corridor):
             raise ValueError("limits.corridor must be a Corridor")
         obs = tuple(self.obstacles)

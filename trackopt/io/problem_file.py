@@ -20,7 +20,8 @@ y = 100.0
 [objective]                      # type = "energy" | "time" | "weighted"; drive_efficiency,
 type = "energy"                  # regen_efficiency, power_sharing, time_weight (W)
 [limits]                         # traction_margin, max_speed, max_power, max_curvature, max_accel,
-traction_margin = 1.0            # side_slide_margin, rollover_margin, max_heading_step_deg,
+traction_margin = 1.0            # side_slide_margin, rollover_margin, max_heading_step_deg
+                                 # (a yaw bound per interval: optional, off by default),
                                  # corridor = {x_min, x_max, y_min, y_max},
                                  # obstacles = [{x, y, radius}, ...]
 [solver]                         # intervals, transcription, degree, max_iter, tol, verbose,

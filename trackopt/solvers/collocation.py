@@ -22,9 +22,10 @@ is evaluated at every collocation point and at every interval's start node with 
 control, and every limit holds at each of them. Every nonlinearity of the NLP sits in two SX
 point functions (``_stage_function``, ``_node_function``) mapped over their points; on analytic
 terrain the NLP is MX over those maps, with their own mapped Jacobians and the exact Lagrangian
-Hessian assembled from per-point Hessians (``pointwise``). The yaw change per
-interval is bounded (``Limits.max_heading_step``) so a turn cannot jump across infeasible
-headings between samples; ``Result`` re-checks the answer on a 5x finer grid.
+Hessian assembled from per-point Hessians (``pointwise``). ``Result`` re-checks the answer on a
+5x finer grid, so a turn that jumps across infeasible headings between samples is re-solved on
+more intervals; a bound on the yaw change per interval (``Limits.max_heading_step``) is optional
+and off by default, since it makes the optimum depend on the grid.
 
 Scaling: positions in hundreds of metres, speed per speed cap, controls per their caps, time per
 the guess's duration, forces per vehicle weight G, powers per G * speed cap, energy per G * 100 m.
@@ -799,8 +800,9 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         nlp.subject_to(g_n, lb.ravel(order="F"), np.inf)
     else:
         nlp.subject_to(g_n, 0.0, np.inf)
-    step = lim.max_heading_step
-    nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
+    if lim.max_heading_step is not None:     # optional, and grid-dependent (``Limits``)
+        step = lim.max_heading_step
+        nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
     for o in lim.obstacles:
         dx = allx[0, :] - o.x / LENGTH_SCALE

@@ -9,7 +9,8 @@ steady-turn check), each with its measured default.
 Radau collocation of degree d with the tables, the NLP builder and the position scale of the
 quasi-steady transcription (``trackopt.solvers.collocation``). Every limit holds at every
 collocation point and at each interval's start node; the yaw change per interval is bounded by
-``limits.max_heading_step``; the result is re-checked on a 5x finer grid (``result``). Free
+``limits.max_heading_step`` when it is set (off by default: ``Limits``); the result is re-checked
+on a 5x finer grid (``result``). Free
 final time T; the controls (rim accelerations) constant over each interval.
 
 The start is a steady state: (x, y, yaw), u = start.speed and omega = 0; v and the sprocket
@@ -325,7 +326,8 @@ class TransientCollocation:
         nlp.subject_to(g_all, 0.0, np.inf)
         # a steady start: zero body accelerations at t = 0 (the start node is column N*d of the map)
         nlp.subject_to(dz_all[3:6, N * d])
-        nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -lim.max_heading_step, lim.max_heading_step)
+        if lim.max_heading_step is not None:     # optional, and grid-dependent (``Limits``)
+            nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -lim.max_heading_step, lim.max_heading_step)
         allx = ca.horzcat(Xn, Xc)
         for o in lim.obstacles:
             dx = allx[0, :] - o.x / sc.L
