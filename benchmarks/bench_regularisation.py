@@ -2,10 +2,13 @@
 
     python benchmarks/bench_regularisation.py --weights 0 1e-9 1e-8 1e-7 \
         --only steep_climb_switchback uturn_20deg side_slope_traverse plane_obstacles
+    python benchmarks/bench_regularisation.py --weights 0 1e-9 --time-scales none 100
 
-For each problem and ``[solver] rate_regularisation`` weight: the status, the energy (and its
-change against the first weight given), the duration, the number of sign alternations of the
-interval accelerations (consecutive intervals whose accelerations have opposite signs, ignoring
+For each problem, regularisation time scale (``collocation.RATE_TIME_SCALE`` in s, "none": the
+normalised time; default: the module's) and ``[solver] rate_regularisation`` weight: the
+status, the energy (and its change against the first weight given; the duration and its change
+for a minimum-time problem), the duration, the number of sign alternations of the interval
+accelerations (consecutive intervals whose accelerations have opposite signs, ignoring
 accelerations below 1e-3 of the largest) and the longest run of consecutive alternations (the
 chatter the regularisation is there to remove), and the CPU time of the whole solve.
 """
@@ -37,30 +40,38 @@ def alternations(result) -> tuple[int, int]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--weights", type=float, nargs="+", default=[0.0, 1e-9, 1e-8, 1e-7])
+    ap.add_argument("--time-scales", nargs="*", help="RATE_TIME_SCALE values, s, or none "
+                    "(default: the module's)")
     ap.add_argument("--only", nargs="*", help="problem names (default: every plane problem)")
     a = ap.parse_args(argv)
     import trackopt
+    from trackopt.solvers import collocation
 
-    print(f"{'problem':24} {'weight':>8} {'status':>10} {'E [kJ]':>12} {'dE %':>7} {'T [s]':>8} "
-          f"{'alt':>4} {'run':>4} {'cpu s':>6}")
+    scales = ([None if v == "none" else float(v) for v in a.time_scales] if a.time_scales
+              else [collocation.RATE_TIME_SCALE])
+    print(f"{'problem':24} {'t_r':>5} {'weight':>8} {'status':>10} {'E [kJ]':>12} {'dJ %':>7} "
+          f"{'T [s]':>8} {'alt':>4} {'run':>4} {'cpu s':>6}")
     for name in a.only or plane_problems():
         base = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
-        if base.objective.type == "time":
-            continue
-        e_ref = None
-        for w in a.weights:
-            p = base.replace(solver=dataclasses.replace(base.solver, rate_regularisation=w))
-            c0 = time.process_time()
-            r = trackopt.solve(p)
-            cpu = time.process_time() - c0
-            if str(r.status) != "optimal":
-                print(f"{name:24} {w:8.0e} {str(r.status):>10}")
-                continue
-            e_ref = r.energy if e_ref is None else e_ref
-            alt, run = alternations(r)
-            print(f"{name:24} {w:8.0e} {str(r.status):>10} {r.energy / 1e3:12.2f} "
-                  f"{100 * (r.energy / e_ref - 1):+7.2f} {r.duration:8.1f} {alt:4d} {run:4d} "
-                  f"{cpu:6.1f}", flush=True)
+        timed = base.objective.type == "time"
+        for ts in scales:
+            collocation.RATE_TIME_SCALE = ts
+            j_ref = None
+            for w in a.weights:
+                p = base.replace(solver=dataclasses.replace(base.solver, rate_regularisation=w))
+                c0 = time.process_time()
+                r = trackopt.solve(p)
+                cpu = time.process_time() - c0
+                tag = f"{name:24} {str(ts if ts is None else int(ts)):>5} {w:8.0e}"
+                if str(r.status) != "optimal":
+                    print(f"{tag} {str(r.status):>10}")
+                    continue
+                j = r.duration if timed else r.energy
+                j_ref = j if j_ref is None else j_ref
+                alt, run = alternations(r)
+                print(f"{tag} {str(r.status):>10} {r.energy / 1e3:12.2f} "
+                      f"{100 * (j / j_ref - 1):+7.2f} {r.duration:8.1f} {alt:4d} {run:4d} "
+                      f"{cpu:6.1f}", flush=True)
     return 0
 
 

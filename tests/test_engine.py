@@ -75,11 +75,14 @@ def test_traction_slip_bound_is_the_traction_limit_at_any_load(soil, margin):
 
 
 @pytest.mark.slow
-def test_switchback_accelerations_do_not_chatter():
-    """The 26-degree-class switchback (shipped, 25 deg, braked descent in the turn): accelerations
-    may not alternate sign on consecutive intervals over more than 3 intervals (before the
-    control-rate regularisation: 13-17 at 80 intervals, +-0.16 m/s^2, speed 0 <-> 1 m/s)."""
-    p = trackopt.load_problem(ROOT / "problems" / "steep_climb_switchback.toml")
+@pytest.mark.parametrize("name", ["steep_climb_switchback", "uturn_20deg"])
+def test_accelerations_do_not_chatter(name):
+    """The 26-degree-class switchback (shipped, 25 deg, braked descent in the turn) and the
+    20-degree U-turn: accelerations may not alternate sign on consecutive intervals over more
+    than 3 intervals (before the control-rate regularisation: the switchback 13-17 at 80
+    intervals, +-0.16 m/s^2, speed 0 <-> 1 m/s; the U-turn 6 in a row with the regularisation
+    over normalised time, speed pulses 1.1 -> 0.2 m/s in one interval)."""
+    p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
     r = solve(p)
     assert r.status == "optimal", r.message
     d = r.stats["degree"]

@@ -650,31 +650,45 @@ def objective_expression(problem, energy_s, tT, T, energy_scale):
     return energy_s + obj.time_weight * T / energy_scale
 
 
-def rate_regularisation(weight, U, Vn, N):
+#: Time scale of the control-rate regularisation, s (``rate_regularisation``): its integrals run
+#: over t / max(T0, RATE_TIME_SCALE); None: over the normalised time t / T0.
+RATE_TIME_SCALE = 100.0
+
+
+def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None):
     """The control-rate regularisation of the objective (dimensionless, like the scaled energy):
 
-        w * [ int_0^1 |d u_kappa / ds|^2 ds + int_0^1 |d^2 (V / V_cap) / ds^2|^2 ds ],
+        w * [ int |d u_kappa / ds|^2 ds + int |d^2 (V / V_cap) / ds^2|^2 ds ],
 
-    s = t / T the normalised time, u_kappa the curvature per cap, written with differences of the
-    piecewise-constant controls between consecutive intervals (``U`` scaled controls 2 x N):
-    N * sum (u_kappa,k+1 - u_kappa,k)^2, and with second differences of the node speeds per cap
-    ``Vn`` (1 x N+1): N^3 * sum (V_k+2 - 2 V_k+1 + V_k)^2. The speed change over an interval is
-    a_k h_k exactly (V' = a, a constant over the interval), so this is the change of the
-    intervals' speed steps, written on the node speeds so that the term is a convex quadratic of
-    the variables (on a h it was bilinear, and tripled the iterations of the side-slope
-    traverse).
+    s = t / t_r, t_r = max(``duration``, ``time_scale``) (``duration`` the guess's T0; with no
+    ``time_scale`` t_r = T0 and s is the normalised time, 0 to 1), u_kappa the curvature per cap,
+    written with differences of the piecewise-constant controls between consecutive intervals
+    (``U`` scaled controls 2 x N): r N * sum (u_kappa,k+1 - u_kappa,k)^2, and with second
+    differences of the node speeds per cap ``Vn`` (1 x N+1): r^3 N^3 * sum (V_k+2 - 2 V_k+1 +
+    V_k)^2, r = t_r / T0 >= 1. The speed change over an interval is a_k h_k exactly (V' = a, a
+    constant over the interval), so this is the change of the intervals' speed steps, written
+    on the node speeds so that the term is a convex quadratic of the variables (on a h it was
+    bilinear, and tripled the iterations of the side-slope traverse). Both terms are
+    grid-independent integrals for a smooth profile (the weight does not depend on N: a
+    consistent discretisation) and grow like N^2 for a chattering one.
 
     Why: where the energy objective is flat (a descent braked by both tracks costs nothing, since
     braking power is free), the optimum's accelerations alternated sign on consecutive intervals
     (the 26-degree switchback: 13-17 alternations at 80 intervals, speeds jumping 0 <-> 1 m/s).
     The speed term picks the smooth profile among those; it is written on the speed, not on the
     acceleration per cap, because a penalty on a itself is cheaper the slower the vehicle drives
-    (a ~ 1/T^2 along a given path) and stretched the switchback's duration 2.5-5 fold. Both terms
-    are grid-independent integrals for a smooth profile and grow like N^2 for a chattering one.
-    Cost, measured at 80 intervals: the chatter-free switchback needs 0.6 % more energy than the
-    chattering one at the default weight 1e-9 (15.94 against 15.84 MJ; 0.9 % at 1e-8). At 1e-8 a
-    Jacksboro route of the dem_route example (benchmark pair 5) stopped at 600 iterations; at 1e-9
-    and at 0 it converged in 41 and 40.
+    (a ~ 1/T^2 along a given path) and stretched the switchback's duration 2.5-5 fold. A cost on
+    braking power (eps * max(-P, 0), eps = 0.02-0.2) did not remove the U-turn's alternations
+    (18-20 in 60 intervals): its braking is set by the descent, not free to move.
+
+    Why the time scale: over the normalised time, a speed pulse of a given size and length costs
+    (T / t)^3 less in a short manoeuvre than in a long one, so the weight that kept the 10-minute
+    switchback smooth (1e-9) left the 30-second U-turn chattering (20 alternations in 60
+    intervals, 6 in a row), and 1e-7, which smooths the U-turn, cost the switchback 1.45 %. With
+    time in units of max(T0, 100 s), manoeuvres longer than 100 s keep the normalised form, and
+    in a shorter one a pulse costs what it would in a 100-second one. Measured at the shipped intervals
+    (``benchmarks/bench_regularisation.py``): the U-turn with t_r = 50, 100, 200 s: longest run
+    of alternations 3, 1, 1 at 50.5, 57.4, 93.0 kJ (51.9 kJ unregularised, chattering).
 
     ``transcribe`` passes ``weight`` = ``solver.rate_regularisation`` times |objective at the
     initial guess| (``REGULARISATION_RELATIVE``): the objective is energy per G * 100 m, so an
@@ -682,12 +696,15 @@ def rate_regularisation(weight, U, Vn, N):
     a 16 MJ climb. Measured on the 20-degree U-turn (60 intervals): with the absolute weight its
     bang-bang optimum (49.5 kJ, the energy of the f4805a4 engine) paid 45 kJ of regularisation, and
     the solve settled at 60 kJ; with the relative weight at 51.4 kJ (the switchback, whose guess
-    objective is 0.5, keeps at most 3 alternations)."""
+    objective is 0.5, keeps at most 3 alternations). At 1e-8 a Jacksboro route of the dem_route
+    example (benchmark pair 5) stopped at 600 iterations; at 1e-9 and at 0 it converged in 41
+    and 40 (routes last far longer than 100 s, so the time scale leaves them as they were)."""
     if weight == 0.0:
         return 0.0
     dk = U[0, 1:] - U[0, :-1]
     d2v = Vn[2:] - 2 * Vn[1:-1] + Vn[:-2]
-    return weight * N * ca.sumsqr(dk) + weight * N ** 3 * ca.sumsqr(d2v)
+    r = max(1.0, time_scale / duration) if time_scale is not None and duration else 1.0
+    return weight * r * N * ca.sumsqr(dk) + weight * r ** 3 * N ** 3 * ca.sumsqr(d2v)
 
 
 def position_box(problem):
@@ -863,7 +880,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     J0 = abs(float(ca.Function("J0", [nlp.w()], [J])(np.concatenate(nlp.x0))))
     J0 = J0 if math.isfinite(J0) and J0 > 0.0 else 1.0
     scale = J0 if REGULARISATION_RELATIVE and not _external_terrain(problem.terrain) else 1.0
-    smooth = rate_regularisation(problem.solver.rate_regularisation * scale, U, Xn[3, :], N)
+    smooth = rate_regularisation(problem.solver.rate_regularisation * scale, U, Xn[3, :], N,
+                                 duration=T0, time_scale=RATE_TIME_SCALE)
     J = J + smooth
     if pointwise:
         J_p = J_p + smooth
