@@ -127,3 +127,22 @@ def test_the_yaw_bound_per_interval_is_off_by_default_and_honoured_when_set():
     assert r.status == "optimal"
     yaw = np.asarray(r.trajectory["yaw"])[::r.stats["degree"]]
     assert np.max(np.abs(np.diff(yaw))) <= step + 1e-6
+
+
+def test_a_solve_is_guided_by_a_yaw_bound_then_released_with_the_same_regularisation():
+    """Without ``max_heading_step`` the homotopy solves the first grid with
+    ``GUIDE_HEADING_STEP`` and then again without it; the later stages keep that stage's
+    regularisation scales, whatever their own guess."""
+    r = solve(_traverse(12))
+    assert r.status == "optimal"
+    guided = r.stats["homotopy"]["guided"]
+    assert guided["converged"] and guided["iterations"] > 0
+    assert guided["max_heading_step"] == pytest.approx(C.GUIDE_HEADING_STEP)
+    assert "yaw bound per interval" in r.stats["initial_guess"]
+    p = _traverse(12, homotopy="none")
+    g = default_guess(p)
+    own = C._solve(p, g, 12, 3, {})
+    kept = C._solve(p, g, 12, 3, {}, reg_scale=(2.5, 7.0))
+    assert kept.stats["regularisation_scale"] == (2.5, 7.0)
+    assert own.stats["regularisation_scale"] != (2.5, 7.0)
+    assert C.guided_problem(_traverse(12).replace(limits=Limits(max_heading_step=0.3))) is None

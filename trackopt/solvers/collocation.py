@@ -165,19 +165,25 @@ class Collocation:
         opts = dict(self.ipopt)
         levels = grid_sequence(N)
         homotopy = None
+        reg = None          # the regularisation's scales of the first solve, kept by the others
         if wants_homotopy(problem):
-            guess, homotopy = self._time_first(problem, guess, levels[0], d)
+            guided = guided_problem(problem)
+            guess, homotopy = self._time_first(guided or problem, guess, levels[0], d)
             if homotopy["converged"]:
                 opts = {**WARM_OPTIONS, **dict(self.ipopt)}
+                if guided is not None:
+                    guess, reg = self._guided(guided, guess, levels[0], d, opts, homotopy)
         for n in levels[:-1]:               # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
-            coarse = self._restarted(problem, guess, n, d, opts, history)
+            coarse = self._restarted(problem, guess, n, d, opts, history, reg_scale=reg)
             history.append(_attempt(coarse, n, then="refined"))
+            reg = reg or coarse.stats.get("regularisation_scale")
             if coarse.stats.get("return_status") not in CONVERGED:
                 break           # the finer grids from the last converged one (or the guess)
             guess = _guess_from_result(coarse)
             opts = {**WARM_OPTIONS, **dict(self.ipopt)}
-        result = self._restarted(problem, guess, N, d, opts, history)
+        result = self._restarted(problem, guess, N, d, opts, history, reg_scale=reg)
+        reg = reg or result.stats.get("regularisation_scale")
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
                and 2 * N <= 5000):
@@ -190,7 +196,7 @@ class Collocation:
             # a refined solve that stops at the cap is restarted like any other (Jacksboro
             # benchmark pair 9: the 120-interval refinement stopped at 600 iterations)
             result = self._restarted(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
-                                     history, margin=REFINE_MARGIN)
+                                     history, margin=REFINE_MARGIN, reg_scale=reg)
         if history:
             history.append(_attempt(result, N))
             result.stats["solve_time"] = sum(h.solve_time for h in history)
@@ -201,6 +207,29 @@ class Collocation:
         for k in _WARM_KEYS:          # the warm-start arrays stay out of the Result
             result.stats.pop(k, None)
         return result
+
+    def _guided(self, guided, guess, N, d, opts, homotopy):
+        """The guided stage of the homotopy (``guided_problem``): the problem with a yaw bound
+        per interval on ``N`` intervals from ``guess``; recorded in ``homotopy["guided"]`` (its
+        iterations and time added to the homotopy's). Returns (the guess for the solve without
+        the bound: that solution when IPOPT converged, else ``guess``; that solve's
+        regularisation scales or None)."""
+        progress.current().stage("homotopy", f"{N} intervals with a yaw bound per interval")
+        attempts = []
+        r = self._restarted(guided, guess, N, d, opts, attempts)
+        converged = r.stats.get("return_status") in CONVERGED
+        its = sum(h.iterations or 0 for h in attempts) + r.stats["iterations"]
+        t = sum(h.solve_time for h in attempts) + r.stats["solve_time"]
+        homotopy["guided"] = dict(intervals=N, status=str(r.status), converged=converged,
+                                  iterations=its, solve_time=t,
+                                  max_heading_step=float(guided.limits.max_heading_step))
+        homotopy["iterations"] += its
+        homotopy["solve_time"] += t
+        if not converged:
+            return guess, None
+        return (_guess_from_result(r, note=f"the {N}-interval solution with a yaw bound per "
+                                           f"interval, from {guess.note or 'the guess'}"),
+                r.stats.get("regularisation_scale"))
 
     def _time_first(self, problem, guess, N, d):
         """The homotopy's first stage (``wants_homotopy``): the same problem for minimum time on
@@ -220,11 +249,11 @@ class Collocation:
         return _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
                                          f"{guess.note or 'the guess'}"), record
 
-    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0):
+    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
         NLP from its last iterate's variables and multipliers (``problem.solver.restart``
         times at most), each capped attempt appended to ``history``."""
-        result = _solve(problem, guess, N, d, opts, margin=margin)
+        result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale)
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
                and restarts < problem.solver.restart):
@@ -241,9 +270,35 @@ class Collocation:
             last = result.stats
             result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **dict(self.ipopt)},
                             margin=margin, x0=last.get("w"), lam_x0=last.get("lam_x"),
-                            lam_g0=last.get("lam_g"))
+                            lam_g0=last.get("lam_g"), reg_scale=reg_scale)
             result.stats["restarted"] = restarts
         return result
+
+
+#: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
+#: solve.
+GUIDE_HEADING_STEP = math.radians(15.0)
+
+
+def guided_problem(problem):
+    """The problem of the guided homotopy stage, or None: when an energy solve goes through
+    minimum time first (``wants_homotopy``) and the problem sets no yaw bound per interval
+    (``Limits.max_heading_step``, off by default since it makes the optimum depend on the
+    grid), ``Collocation.solve`` solves the minimum-time stage and then the problem itself with
+    the bound ``GUIDE_HEADING_STEP`` on its first grid, then releases the bound and solves
+    again from that solution (``stats["homotopy"]["guided"]``): the answer is an optimum of the
+    problem as stated, on the grid-independent feasible set; the guided stage only chooses
+    where IPOPT starts.
+
+    Why: the bound spreads every turn over several intervals, and the optimum IPOPT finds from
+    there was the better one. Measured on the shipped switchback (80 intervals): without the
+    bound, every one of 8 starts ended at 16.28-25.8 MJ; with it 15.94 MJ, and released from
+    that 15.87 MJ (64 more iterations, 1.1 s of CPU). The U-turn's minimum-time first stage took
+    731 iterations without it, 127 with it."""
+    if GUIDE_HEADING_STEP is None or problem.limits.max_heading_step is not None:
+        return None
+    return problem.replace(limits=dataclasses.replace(problem.limits,
+                                                      max_heading_step=GUIDE_HEADING_STEP))
 
 
 def grid_sequence(N: int) -> list[int]:
@@ -719,12 +774,16 @@ def position_box(problem):
     return tuple(float(v) for v in box)
 
 
-def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
+def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg_scale=None):
     """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales).
     ``margin`` (per weight, >= 0) is kept on every limit at every point but the start node
     (mesh-refinement solves use it, see ``Collocation.solve``). ``pointwise`` (MX, analytic
     terrain): the outer graph is written on placeholders of the point outputs, kept in
-    ``parts`` ("J_p", "g_p", "maps") for ``pointwise.lagrangian_hessian``."""
+    ``parts`` ("J_p", "g_p", "maps") for ``pointwise.lagrangian_hessian``. ``reg_scale``: the
+    (objective, duration) scales of the control-rate regularisation (``rate_regularisation``),
+    by default this guess's; ``Collocation.solve`` passes those of its first solve to the later
+    ones, so that every stage of one solve minimises the same objective (``parts["reg_scale"]``
+    returns those used)."""
     veh, lim, obj = problem.vehicle, problem.limits, problem.objective
     Vs = lim.speed_cap(veh)
     kc, ac = lim.curvature_cap(veh), lim.max_accel
@@ -880,19 +939,22 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     J0 = abs(float(ca.Function("J0", [nlp.w()], [J])(np.concatenate(nlp.x0))))
     J0 = J0 if math.isfinite(J0) and J0 > 0.0 else 1.0
     scale = J0 if REGULARISATION_RELATIVE and not _external_terrain(problem.terrain) else 1.0
-    smooth = rate_regularisation(problem.solver.rate_regularisation * scale, U, Xn[3, :], N,
-                                 duration=T0, time_scale=RATE_TIME_SCALE)
+    reg_scale = tuple(reg_scale) if reg_scale is not None else (scale, T0)
+    smooth = rate_regularisation(problem.solver.rate_regularisation * reg_scale[0], U, Xn[3, :],
+                                 N, duration=reg_scale[1], time_scale=RATE_TIME_SCALE)
     J = J + smooth
     if pointwise:
         J_p = J_p + smooth
-    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0)
+    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0,
+                 reg_scale=reg_scale)
     if pointwise:
         parts.update(J_p=J_p, g_p=g_p, maps=maps)
     scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
     return nlp, parts, scales
 
 
-def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=None, x0=None):
+def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=None, x0=None,
+           reg_scale=None):
     t_build = time.perf_counter()
     # on a DEM the spline's cell lookup is an MX parametric index (``_terrain_inputs``): there
     # the NLP stays MX, the mapped point function one call, with CasADi's own Hessian and the
@@ -900,7 +962,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     dem = _external_terrain(problem.terrain)
     sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
     pointwise = sym is ca.MX and not dem and POINTWISE_HESSIAN
-    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
+    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise,
+                                reg_scale=reg_scale)
     arrays = nlp.arrays()
     if x0 is not None:
         arrays = (*arrays[:3], np.asarray(x0, float), *arrays[4:])
@@ -933,6 +996,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         build_time=build_time, solve_time=solve_time, solve_cpu=float(stats.get("solve_cpu", 0.0)),
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
+        regularisation_scale=tuple(float(v) for v in parts["reg_scale"]),
     )
     return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
         problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))
