@@ -277,8 +277,10 @@ class SolverOptions:
     the best optimum (1..16; ``trackopt.solvers.multistart``); workers : how many processes
     those starts run in (0, the default: one per core, at most ``starts``; 1: one after the
     other; 0..64); homotopy : "time" solves an energy or weighted problem first for minimum
-    time and starts it from that solution, "none" starts it from the guess, "auto" (default):
-    "time" on analytic terrain, "none" on a DEM (``Collocation.solve``).
+    time and starts it from that solution (with a yaw bound per interval on both, released for
+    the last solve, when ``Limits.max_heading_step`` is not set: ``collocation.guided_problem``),
+    "none" starts it from the guess, "auto" (default): "time" on analytic terrain, "none" on a
+    DEM (``Collocation.solve``).
     """
 
     intervals: int = 100
