@@ -294,7 +294,7 @@ def guided_problem(problem):
     there was the better one. Measured on the shipped switchback (80 intervals): without the
     bound, every one of 8 starts ended at 16.28-25.8 MJ; with it 15.94 MJ, and released from
     that 15.87 MJ (64 more iterations, 1.1 s of CPU). The U-turn's minimum-time first stage took
-    731 iterations without it, 127 with it."""
+    731 iterations without it, 268 with it; its whole solve 6.7 s of CPU against 3.7 s."""
     if GUIDE_HEADING_STEP is None or problem.limits.max_heading_step is not None:
         return None
     return problem.replace(limits=dataclasses.replace(problem.limits,
