@@ -111,3 +111,38 @@ def test_an_energy_solve_on_a_plane_goes_through_minimum_time_first():
     assert not C.wants_homotopy(_traverse(12, homotopy="none").with_options())
     with pytest.raises(ValueError, match=r"solver.homotopy = 'energy' is not known"):
         SolverOptions(homotopy="energy")
+
+
+def test_the_yaw_bound_per_interval_is_off_by_default_and_honoured_when_set():
+    """``limits.max_heading_step`` (a yaw bound per interval, hence grid-dependent) is not in the
+    NLP unless set; when set, N rows and every interval's yaw change within it."""
+    assert Limits().max_heading_step is None
+    free = _traverse(12)
+    step = math.radians(4.0)
+    bound = free.replace(limits=Limits(max_speed=2.0, traction_margin=0.9, max_heading_step=step))
+    g = default_guess(free)
+    rows = [C.transcribe(p, g, 12, 3)[0].arrays()[4].shape[0] for p in (free, bound)]
+    assert rows[1] - rows[0] == 12
+    r = solve(bound)
+    assert r.status == "optimal"
+    yaw = np.asarray(r.trajectory["yaw"])[::r.stats["degree"]]
+    assert np.max(np.abs(np.diff(yaw))) <= step + 1e-6
+
+
+def test_a_solve_is_guided_by_a_yaw_bound_then_released_with_the_same_regularisation():
+    """Without ``max_heading_step`` the homotopy solves the first grid with
+    ``GUIDE_HEADING_STEP`` and then again without it; the later stages keep that stage's
+    regularisation scales, whatever their own guess."""
+    r = solve(_traverse(12))
+    assert r.status == "optimal"
+    guided = r.stats["homotopy"]["guided"]
+    assert guided["converged"] and guided["iterations"] > 0
+    assert guided["max_heading_step"] == pytest.approx(C.GUIDE_HEADING_STEP)
+    assert "yaw bound per interval" in r.stats["initial_guess"]
+    p = _traverse(12, homotopy="none")
+    g = default_guess(p)
+    own = C._solve(p, g, 12, 3, {})
+    kept = C._solve(p, g, 12, 3, {}, reg_scale=(2.5, 7.0))
+    assert kept.stats["regularisation_scale"] == (2.5, 7.0)
+    assert own.stats["regularisation_scale"] != (2.5, 7.0)
+    assert C.guided_problem(_traverse(12).replace(limits=Limits(max_heading_step=0.3))) is None

@@ -22,9 +22,10 @@ is evaluated at every collocation point and at every interval's start node with 
 control, and every limit holds at each of them. Every nonlinearity of the NLP sits in two SX
 point functions (``_stage_function``, ``_node_function``) mapped over their points; on analytic
 terrain the NLP is MX over those maps, with their own mapped Jacobians and the exact Lagrangian
-Hessian assembled from per-point Hessians (``pointwise``). The yaw change per
-interval is bounded (``Limits.max_heading_step``) so a turn cannot jump across infeasible
-headings between samples; ``Result`` re-checks the answer on a 5x finer grid.
+Hessian assembled from per-point Hessians (``pointwise``). ``Result`` re-checks the answer on a
+5x finer grid, so a turn that jumps across infeasible headings between samples is re-solved on
+more intervals; a bound on the yaw change per interval (``Limits.max_heading_step``) is optional
+and off by default, since it makes the optimum depend on the grid.
 
 Scaling: positions in hundreds of metres, speed per speed cap, controls per their caps, time per
 the guess's duration, forces per vehicle weight G, powers per G * speed cap, energy per G * 100 m.
@@ -205,19 +206,25 @@ class Collocation:
         opts = dict(self.ipopt)
         levels = grid_sequence(N)
         homotopy = None
+        reg = None          # the regularisation's scales of the first solve, kept by the others
         if wants_homotopy(problem):
-            guess, homotopy = self._time_first(problem, guess, levels[0], d)
+            guided = guided_problem(problem)
+            guess, homotopy = self._time_first(guided or problem, guess, levels[0], d)
             if homotopy["converged"]:
                 opts = {**WARM_OPTIONS, **dict(self.ipopt)}
+                if guided is not None:
+                    guess, reg = self._guided(guided, guess, levels[0], d, opts, homotopy)
         for n in levels[:-1]:               # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
-            coarse = self._restarted(problem, guess, n, d, opts, history)
+            coarse = self._restarted(problem, guess, n, d, opts, history, reg_scale=reg)
             history.append(_attempt(coarse, n, then="refined"))
+            reg = reg or coarse.stats.get("regularisation_scale")
             if coarse.stats.get("return_status") not in CONVERGED:
                 break           # the finer grids from the last converged one (or the guess)
             guess = _guess_from_result(coarse)
             opts = {**WARM_OPTIONS, **dict(self.ipopt)}
-        result = self._restarted(problem, guess, N, d, opts, history)
+        result = self._restarted(problem, guess, N, d, opts, history, reg_scale=reg)
+        reg = reg or result.stats.get("regularisation_scale")
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
                and 2 * N <= 5000):
@@ -230,7 +237,7 @@ class Collocation:
             # a refined solve that stops at the cap is restarted like any other (Jacksboro
             # benchmark pair 9: the 120-interval refinement stopped at 600 iterations)
             result = self._restarted(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
-                                     history, margin=REFINE_MARGIN)
+                                     history, margin=REFINE_MARGIN, reg_scale=reg)
         if history:
             history.append(_attempt(result, N))
             result.stats["solve_time"] = sum(h.solve_time for h in history)
@@ -241,6 +248,29 @@ class Collocation:
         for k in _WARM_KEYS:          # the warm-start arrays stay out of the Result
             result.stats.pop(k, None)
         return result
+
+    def _guided(self, guided, guess, N, d, opts, homotopy):
+        """The guided stage of the homotopy (``guided_problem``): the problem with a yaw bound
+        per interval on ``N`` intervals from ``guess``; recorded in ``homotopy["guided"]`` (its
+        iterations and time added to the homotopy's). Returns (the guess for the solve without
+        the bound: that solution when IPOPT converged, else ``guess``; that solve's
+        regularisation scales or None)."""
+        progress.current().stage("homotopy", f"{N} intervals with a yaw bound per interval")
+        attempts = []
+        r = self._restarted(guided, guess, N, d, opts, attempts)
+        converged = r.stats.get("return_status") in CONVERGED
+        its = sum(h.iterations or 0 for h in attempts) + r.stats["iterations"]
+        t = sum(h.solve_time for h in attempts) + r.stats["solve_time"]
+        homotopy["guided"] = dict(intervals=N, status=str(r.status), converged=converged,
+                                  iterations=its, solve_time=t,
+                                  max_heading_step=float(guided.limits.max_heading_step))
+        homotopy["iterations"] += its
+        homotopy["solve_time"] += t
+        if not converged:
+            return guess, None
+        return (_guess_from_result(r, note=f"the {N}-interval solution with a yaw bound per "
+                                           f"interval, from {guess.note or 'the guess'}"),
+                r.stats.get("regularisation_scale"))
 
     def _time_first(self, problem, guess, N, d):
         """The homotopy's first stage (``wants_homotopy``): the same problem for minimum time on
@@ -260,11 +290,11 @@ class Collocation:
         return _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
                                          f"{guess.note or 'the guess'}"), record
 
-    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0):
+    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
         NLP from its last iterate's variables and multipliers (``problem.solver.restart``
         times at most), each capped attempt appended to ``history``."""
-        result = _solve(problem, guess, N, d, opts, margin=margin)
+        result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale)
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
                and restarts < problem.solver.restart):
@@ -281,9 +311,35 @@ class Collocation:
             last = result.stats
             result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **dict(self.ipopt)},
                             margin=margin, x0=last.get("w"), lam_x0=last.get("lam_x"),
-                            lam_g0=last.get("lam_g"))
+                            lam_g0=last.get("lam_g"), reg_scale=reg_scale)
             result.stats["restarted"] = restarts
         return result
+
+
+#: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
+#: solve.
+GUIDE_HEADING_STEP = math.radians(15.0)
+
+
+def guided_problem(problem):
+    """The problem of the guided homotopy stage, or None: when an energy solve goes through
+    minimum time first (``wants_homotopy``) and the problem sets no yaw bound per interval
+    (``Limits.max_heading_step``, off by default since it makes the optimum depend on the
+    grid), ``Collocation.solve`` solves the minimum-time stage and then the problem itself with
+    the bound ``GUIDE_HEADING_STEP`` on its first grid, then releases the bound and solves
+    again from that solution (``stats["homotopy"]["guided"]``): the answer is an optimum of the
+    problem as stated, on the grid-independent feasible set; the guided stage only chooses
+    where IPOPT starts.
+
+    Why: the bound spreads every turn over several intervals, and the optimum IPOPT finds from
+    there was the better one. Measured on the shipped switchback (80 intervals): without the
+    bound, every one of 8 starts ended at 16.28-25.8 MJ; with it 15.94 MJ, and released from
+    that 15.87 MJ (64 more iterations, 1.1 s of CPU). The U-turn's minimum-time first stage took
+    731 iterations without it, 268 with it; its whole solve 6.7 s of CPU against 3.7 s."""
+    if GUIDE_HEADING_STEP is None or problem.limits.max_heading_step is not None:
+        return None
+    return problem.replace(limits=dataclasses.replace(problem.limits,
+                                                      max_heading_step=GUIDE_HEADING_STEP))
 
 
 def grid_sequence(N: int) -> list[int]:
@@ -858,31 +914,45 @@ def time_term(problem, tT, T):
     return w * T / DEM_TIME_UNIT if _external_terrain(problem.terrain) else w * tT
 
 
-def rate_regularisation(weight, U, Vn, N):
+#: Time scale of the control-rate regularisation, s (``rate_regularisation``): its integrals run
+#: over t / max(T0, RATE_TIME_SCALE); None: over the normalised time t / T0.
+RATE_TIME_SCALE = 100.0
+
+
+def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None):
     """The control-rate regularisation of the objective (dimensionless, like the scaled energy):
 
-        w * [ int_0^1 |d u_kappa / ds|^2 ds + int_0^1 |d^2 (V / V_cap) / ds^2|^2 ds ],
+        w * [ int |d u_kappa / ds|^2 ds + int |d^2 (V / V_cap) / ds^2|^2 ds ],
 
-    s = t / T the normalised time, u_kappa the curvature per cap, written with differences of the
-    piecewise-constant controls between consecutive intervals (``U`` scaled controls 2 x N):
-    N * sum (u_kappa,k+1 - u_kappa,k)^2, and with second differences of the node speeds per cap
-    ``Vn`` (1 x N+1): N^3 * sum (V_k+2 - 2 V_k+1 + V_k)^2. The speed change over an interval is
-    a_k h_k exactly (V' = a, a constant over the interval), so this is the change of the
-    intervals' speed steps, written on the node speeds so that the term is a convex quadratic of
-    the variables (on a h it was bilinear, and tripled the iterations of the side-slope
-    traverse).
+    s = t / t_r, t_r = max(``duration``, ``time_scale``) (``duration`` the guess's T0; with no
+    ``time_scale`` t_r = T0 and s is the normalised time, 0 to 1), u_kappa the curvature per cap,
+    written with differences of the piecewise-constant controls between consecutive intervals
+    (``U`` scaled controls 2 x N): r N * sum (u_kappa,k+1 - u_kappa,k)^2, and with second
+    differences of the node speeds per cap ``Vn`` (1 x N+1): r^3 N^3 * sum (V_k+2 - 2 V_k+1 +
+    V_k)^2, r = t_r / T0 >= 1. The speed change over an interval is a_k h_k exactly (V' = a, a
+    constant over the interval), so this is the change of the intervals' speed steps, written
+    on the node speeds so that the term is a convex quadratic of the variables (on a h it was
+    bilinear, and tripled the iterations of the side-slope traverse). Both terms are
+    grid-independent integrals for a smooth profile (the weight does not depend on N: a
+    consistent discretisation) and grow like N^2 for a chattering one.
 
     Why: where the energy objective is flat (a descent braked by both tracks costs nothing, since
     braking power is free), the optimum's accelerations alternated sign on consecutive intervals
     (the 26-degree switchback: 13-17 alternations at 80 intervals, speeds jumping 0 <-> 1 m/s).
     The speed term picks the smooth profile among those; it is written on the speed, not on the
     acceleration per cap, because a penalty on a itself is cheaper the slower the vehicle drives
-    (a ~ 1/T^2 along a given path) and stretched the switchback's duration 2.5-5 fold. Both terms
-    are grid-independent integrals for a smooth profile and grow like N^2 for a chattering one.
-    Cost, measured at 80 intervals: the chatter-free switchback needs 0.6 % more energy than the
-    chattering one at the default weight 1e-9 (15.94 against 15.84 MJ; 0.9 % at 1e-8). At 1e-8 a
-    Jacksboro route of the dem_route example (benchmark pair 5) stopped at 600 iterations; at 1e-9
-    and at 0 it converged in 41 and 40.
+    (a ~ 1/T^2 along a given path) and stretched the switchback's duration 2.5-5 fold. A cost on
+    braking power (eps * max(-P, 0), eps = 0.02-0.2) did not remove the U-turn's alternations
+    (18-20 in 60 intervals): its braking is set by the descent, not free to move.
+
+    Why the time scale: over the normalised time, a speed pulse of a given size and length costs
+    (T / t)^3 less in a short manoeuvre than in a long one, so the weight that kept the 10-minute
+    switchback smooth (1e-9) left the 30-second U-turn chattering (20 alternations in 60
+    intervals, 6 in a row), and 1e-7, which smooths the U-turn, cost the switchback 1.45 %. With
+    time in units of max(T0, 100 s), manoeuvres longer than 100 s keep the normalised form, and
+    in a shorter one a pulse costs what it would in a 100-second one. Measured at the shipped intervals
+    (``benchmarks/bench_regularisation.py``): the U-turn with t_r = 50, 100, 200 s: longest run
+    of alternations 3, 1, 1 at 50.5, 57.4, 93.0 kJ (51.9 kJ unregularised, chattering).
 
     ``transcribe`` passes ``weight`` = ``solver.rate_regularisation`` times |objective at the
     initial guess| (``REGULARISATION_RELATIVE``): the objective is energy per G * 100 m, so an
@@ -890,12 +960,15 @@ def rate_regularisation(weight, U, Vn, N):
     a 16 MJ climb. Measured on the 20-degree U-turn (60 intervals): with the absolute weight its
     bang-bang optimum (49.5 kJ, the energy of the f4805a4 engine) paid 45 kJ of regularisation, and
     the solve settled at 60 kJ; with the relative weight at 51.4 kJ (the switchback, whose guess
-    objective is 0.5, keeps at most 3 alternations)."""
+    objective is 0.5, keeps at most 3 alternations). At 1e-8 a Jacksboro route of the dem_route
+    example (benchmark pair 5) stopped at 600 iterations; at 1e-9 and at 0 it converged in 41
+    and 40 (routes last far longer than 100 s, so the time scale leaves them as they were)."""
     if weight == 0.0:
         return 0.0
     dk = U[0, 1:] - U[0, :-1]
     d2v = Vn[2:] - 2 * Vn[1:-1] + Vn[:-2]
-    return weight * N * ca.sumsqr(dk) + weight * N ** 3 * ca.sumsqr(d2v)
+    r = max(1.0, time_scale / duration) if time_scale is not None and duration else 1.0
+    return weight * r * N * ca.sumsqr(dk) + weight * r ** 3 * N ** 3 * ca.sumsqr(d2v)
 
 
 def position_box(problem):
@@ -910,12 +983,16 @@ def position_box(problem):
     return tuple(float(v) for v in box)
 
 
-def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
+def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg_scale=None):
     """Build the NLP: returns (nlp builder, objective, dict of symbolic pieces, scales).
     ``margin`` (per weight, >= 0) is kept on every limit at every point but the start node
     (mesh-refinement solves use it, see ``Collocation.solve``). ``pointwise`` (MX, analytic
     terrain): the outer graph is written on placeholders of the point outputs, kept in
-    ``parts`` ("J_p", "g_p", "maps") for ``pointwise.lagrangian_hessian``."""
+    ``parts`` ("J_p", "g_p", "maps") for ``pointwise.lagrangian_hessian``. ``reg_scale``: the
+    (objective, duration) scales of the control-rate regularisation (``rate_regularisation``),
+    by default this guess's; ``Collocation.solve`` passes those of its first solve to the later
+    ones, so that every stage of one solve minimises the same objective (``parts["reg_scale"]``
+    returns those used)."""
     veh, lim, obj = problem.vehicle, problem.limits, problem.objective
     Vs = lim.speed_cap(veh)
     kc, ac = lim.curvature_cap(veh), lim.max_accel
@@ -1023,8 +1100,9 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
         lo_n[:, 1:] += margin
         hi_n[:, 1:] -= margin
     nlp.subject_to(g_n, lo_n.ravel(order="F"), hi_n.ravel(order="F"))
-    step = lim.max_heading_step
-    nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
+    if lim.max_heading_step is not None:     # optional, and grid-dependent (``Limits``)
+        step = lim.max_heading_step
+        nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
     for o in lim.obstacles:
         nlp.subject_to(obstacle_rows(allx[0, :], allx[1, :], o, LENGTH_SCALE),
@@ -1088,18 +1166,22 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False):
     J0 = abs(float(ca.Function("J0", [nlp.w()], [J])(np.concatenate(nlp.x0))))
     J0 = J0 if math.isfinite(J0) and J0 > 0.0 else 1.0
     scale = J0 if REGULARISATION_RELATIVE and not _external_terrain(problem.terrain) else 1.0
-    smooth = rate_regularisation(problem.solver.rate_regularisation * scale, U, Xn[3, :], N)
+    reg_scale = tuple(reg_scale) if reg_scale is not None else (scale, T0)
+    smooth = rate_regularisation(problem.solver.rate_regularisation * reg_scale[0], U, Xn[3, :],
+                                 N, duration=reg_scale[1], time_scale=RATE_TIME_SCALE)
     J = J + smooth
     if pointwise:
         J_p = J_p + smooth
-    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0)
+    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0,
+                 reg_scale=reg_scale)
     if pointwise:
         parts.update(J_p=J_p, g_p=g_p, maps=maps, derivatives=derivs, compiled=compile_stats)
     scales = dict(Vs=Vs, kc=kc, ac=ac, T0=T0, energy_scale=energy_scale)
     return nlp, parts, scales
 
 
-def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=None, x0=None):
+def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=None, x0=None,
+           reg_scale=None):
     t_build = time.perf_counter()
     # on a DEM the spline's cell lookup is an MX parametric index (``_terrain_inputs``): there
     # the NLP stays MX, the mapped point function one call, with CasADi's own Hessian and the
@@ -1109,7 +1191,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     if not dem and problem.objective.type == "time":
         ipopt_extra = {**TIME_IPOPT, **ipopt_extra}
     pointwise = sym is ca.MX and POINTWISE_HESSIAN and (DEM_POINTWISE or not dem)
-    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise)
+    nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise,
+                                reg_scale=reg_scale)
     arrays = nlp.arrays()
     if x0 is not None:
         arrays = (*arrays[:3], np.asarray(x0, float), *arrays[4:])
@@ -1149,6 +1232,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         build_time=build_time, solve_time=solve_time, solve_cpu=float(stats.get("solve_cpu", 0.0)),
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
+        regularisation_scale=tuple(float(v) for v in parts["reg_scale"]),
     )
     if parts.get("compiled"):
         solver_stats["compiled"] = parts["compiled"]
