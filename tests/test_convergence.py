@@ -129,15 +129,23 @@ def test_the_yaw_bound_per_interval_is_off_by_default_and_honoured_when_set():
     assert np.max(np.abs(np.diff(yaw))) <= step + 1e-6
 
 
-def test_a_solve_is_guided_by_a_yaw_bound_then_released_with_the_same_regularisation():
+def test_a_solve_is_guided_by_a_yaw_bound_then_released_with_the_same_regularisation(monkeypatch):
     """Without ``max_heading_step`` the homotopy solves the first grid with
-    ``GUIDE_HEADING_STEP`` and then again without it; the later stages keep that stage's
-    regularisation scales, whatever their own guess."""
-    r = solve(_traverse(12))
+    ``GUIDE_HEADING_STEP`` and then again without it where the bound is active (else the guided
+    optimum is the answer: an inactive bound changes no KKT condition); the later stages keep
+    that stage's regularisation scales, whatever their own guess."""
+    r = solve(_traverse(12))            # a gentle traverse: no yaw step near 15 degrees
     assert r.status == "optimal"
     guided = r.stats["homotopy"]["guided"]
     assert guided["converged"] and guided["iterations"] > 0
     assert guided["max_heading_step"] == pytest.approx(C.GUIDE_HEADING_STEP)
+    assert not guided["released"] and guided["largest_yaw_step"] < C.GUIDE_HEADING_STEP
+    assert r.problem.limits.max_heading_step is None         # the answer to the problem as posed
+    assert "minimum-time solution" in r.stats["initial_guess"]
+    # a bound that binds (the traverse turns by up to 8.7 degrees an interval): released
+    monkeypatch.setattr(C, "GUIDE_HEADING_STEP", math.radians(6.0))
+    r = solve(_traverse(12))
+    assert r.status == "optimal" and r.stats["homotopy"]["guided"]["released"]
     assert "yaw bound per interval" in r.stats["initial_guess"]
     p = _traverse(12, homotopy="none")
     g = default_guess(p)

@@ -213,7 +213,9 @@ class Collocation:
             if homotopy["converged"]:
                 opts = {**WARM_OPTIONS, **dict(self.ipopt)}
                 if guided is not None:
-                    guess, reg = self._guided(guided, guess, levels[0], d, opts, homotopy)
+                    guess, reg, kept = self._guided(guided, guess, levels[0], d, opts, homotopy)
+                    if kept is not None and len(levels) == 1:
+                        return self._finish(kept.replace(problem=problem), [], homotopy)
         for n in levels[:-1]:               # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
             coarse = self._restarted(problem, guess, n, d, opts, history, reg_scale=reg)
@@ -238,6 +240,11 @@ class Collocation:
             # benchmark pair 9: the 120-interval refinement stopped at 600 iterations)
             result = self._restarted(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
                                      history, margin=REFINE_MARGIN, reg_scale=reg)
+        return self._finish(result, history, homotopy, N)
+
+    @staticmethod
+    def _finish(result, history, homotopy, N=None):
+        """The Result with its attempts (``history``) and homotopy record, solve times summed."""
         if history:
             history.append(_attempt(result, N))
             result.stats["solve_time"] = sum(h.solve_time for h in history)
@@ -254,7 +261,13 @@ class Collocation:
         per interval on ``N`` intervals from ``guess``; recorded in ``homotopy["guided"]`` (its
         iterations and time added to the homotopy's). Returns (the guess for the solve without
         the bound: that solution when IPOPT converged, else ``guess``; that solve's
-        regularisation scales or None)."""
+        regularisation scales or None; that solution itself when it is optimal and the bound is
+        active at no interval, else None).
+
+        A solution on which the bound is nowhere active (every yaw step below
+        ``1 - GUIDE_SLACK`` of it) is a local optimum of the problem without it too (an inactive
+        inequality has a zero multiplier), so the solve without the bound would stop where it
+        starts: ``Collocation.solve`` keeps it (``homotopy["guided"]["released"]`` False)."""
         progress.current().stage("homotopy", f"{N} intervals with a yaw bound per interval")
         attempts = []
         r = self._restarted(guided, guess, N, d, opts, attempts)
@@ -267,10 +280,22 @@ class Collocation:
         homotopy["iterations"] += its
         homotopy["solve_time"] += t
         if not converged:
-            return guess, None
+            return guess, None, None
+        step = float(guided.limits.max_heading_step)
+        d_yaw = np.abs(np.diff(np.asarray(r.trajectory["yaw"], float)[::d]))
+        active = bool(d_yaw.size and d_yaw.max() >= (1.0 - GUIDE_SLACK) * step)
+        homotopy["guided"].update(largest_yaw_step=float(d_yaw.max()) if d_yaw.size else 0.0,
+                                  released=active or str(r.status) != "optimal")
+        kept = None
+        if not homotopy["guided"]["released"]:
+            # that solve is the answer: its iterations and time are the Result's own, not the
+            # homotopy's
+            kept = r
+            homotopy["iterations"] -= its
+            homotopy["solve_time"] -= t
         return (_guess_from_result(r, note=f"the {N}-interval solution with a yaw bound per "
                                            f"interval, from {guess.note or 'the guess'}"),
-                r.stats.get("regularisation_scale"))
+                r.stats.get("regularisation_scale"), kept)
 
     def _time_first(self, problem, guess, N, d):
         """The homotopy's first stage (``wants_homotopy``): the same problem for minimum time on
@@ -319,6 +344,11 @@ class Collocation:
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
 #: solve.
 GUIDE_HEADING_STEP = math.radians(15.0)
+#: The guided solution is kept without the solve that releases the bound when every yaw step is
+#: below (1 - GUIDE_SLACK) of it (``Collocation._guided``). Measured (CPU of the whole call, load
+#: ~2): the bound was active on neither the gentle climb nor the side slope nor the U-turn, where
+#: that solve re-solved the same optimum.
+GUIDE_SLACK = 1e-3
 
 
 def guided_problem(problem):
