@@ -15,7 +15,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent / "trackopt"
 
 LAYERS = (
-    ("trackopt.constants", "trackopt._sym", "trackopt._validate", "trackopt.progress"),
+    ("trackopt.constants", "trackopt._sym", "trackopt._validate", "trackopt.progress",
+     "trackopt._format"),
     ("trackopt.models", "trackopt.params", "trackopt.presets"),
     ("trackopt.terrain", "trackopt.georef", "trackopt.paths"),
     ("trackopt.problem",),

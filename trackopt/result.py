@@ -23,7 +23,7 @@ rollover_margin_left/right, pivot_margin) and ``limit_<name>``: the margin to ea
 of the problem (``trackopt.limits.LIMIT_TEXT``), per weight; < 0 means violated.
 
 This module holds data only: it is built by ``trackopt.solvers.postprocess`` and read by the plots,
-the studies and the CLI. It imports nothing of trackopt but the plots (lazily, in ``plot``), which
+the studies and the CLI. It imports nothing of trackopt but ``_format`` and the plots (lazily, in ``plot``), which
 sit below it: they read a Result by its attributes and import nothing above the problem.
 """
 
@@ -38,6 +38,8 @@ import os
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from ._format import format_finite
 
 TRAJECTORY_NAMES = (
     "t", "x", "y", "yaw", "speed", "curvature", "accel", "heading", "slope", "F_left", "F_right",
@@ -101,14 +103,6 @@ def _clean(v):
     if isinstance(v, dict):
         return {k: _clean(x) for k, x in v.items()}
     return v
-
-
-def format_finite(v, spec: str) -> str:
-    """``v`` formatted, or "-" when it is not a finite number."""
-    try:
-        return format(v, spec) if math.isfinite(v) else "-"
-    except (TypeError, ValueError):
-        return "-"
 
 
 def _nan(v):

@@ -8,7 +8,7 @@ import os
 
 import numpy as np
 
-from ..result import format_finite
+from .._format import format_finite
 from ._fig import finish, heading_axis, new_figure, terrain_contours, twin_axis
 
 
