@@ -395,6 +395,65 @@ def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypat
                                np.array(point(z, [0.1, -0.2])[0]), rtol=1e-12)
 
 
+def test_hessian_begun_in_the_virtual_machine_switches_to_the_compiled_one(tmp_path,
+                                                                          monkeypatch):
+    """A Hessian whose library is still compiling is evaluated in the virtual machine, then by
+    the compiled Function once its compiler is done (``compiled.Swappable``): the same Lagrangian
+    Hessian as the plain one; a compiler left running moves its library into the cache itself."""
+    import casadi as ca
+
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient import compiled, states_from_quasi_steady
+    from trackopt.solvers.transient.hessian import lagrangian_hessian, point_hessian
+    from trackopt.solvers.transient.mapped import point_jacobian
+
+    p = _gentle_problem().with_options(intervals=3)
+    p = p.replace(objective=Objective("weighted", time_weight=1.0))
+    g0 = default_guess(p)
+    states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
+                                      g0.accel)
+    nlp, parts, _, point, _ = TransientCollocation().transcribe(p, states, 3, 2)
+    w, _, _, x0, g, _, _ = nlp.arrays()
+    n = parts["Zin"].shape[1]
+    hp = point_hessian(point)
+    seen = []
+
+    class Part:      # a compiler that finishes after the first evaluation
+        def ready(self):
+            return bool(seen)
+
+        def functions(self):
+            return [hp]
+
+    def make(fs):
+        seen.append("switched")
+        return fs[0].map(n)
+
+    swap = compiled.Swappable("h", hp.map(n), Part(), make)
+    args = (w, parts["J_p"], parts["g_p"], parts["P"], parts["Zin"], parts["Win"], point)
+    jp = point_jacobian(point)
+    plain = lagrangian_hessian(*args, (point, jp, hp))
+    hl = lagrangian_hessian(*args, (point, jp), hess_map=(swap, hp.sparsity_out(0)))
+    rng = np.random.default_rng(2)
+    x = x0 + 1e-2 * rng.standard_normal(x0.shape)
+    lam = rng.standard_normal(g.shape[0])
+    ref = np.array(ca.densify(plain(x, ca.DM.zeros(0, 1), 0.7, lam)))
+    seen.append("first call")
+    for _ in range(2):
+        got = np.array(ca.densify(hl(x, ca.DM.zeros(0, 1), 0.7, lam)))
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    assert swap.calls == 2 and swap.calls_before == 0 and "switched" in seen
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    xs = ca.SX.sym("x")
+    small = ca.Function("small", [xs], [xs * ca.sin(xs)])
+    job = compiled.start([small], flags=compiled.FEW_ITERATIONS_FLAGS)
+    job._process.wait()           # nobody asks for its functions
+    assert list(tmp_path.glob("point_*.so")) and not list(tmp_path.glob("*.c"))
+    assert compiled.start([small], flags=compiled.FEW_ITERATIONS_FLAGS).ready()
+
+
 def test_transcription_fields_are_validated():
     with pytest.raises(ValueError, match="TransientCollocation.hessian = 'newton'"):
         TransientCollocation(hessian="newton")

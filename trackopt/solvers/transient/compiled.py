@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -91,7 +92,10 @@ class Compiled:
         """Stop a compiler still running (its result is not needed) and remove its files."""
         if self._process is not None and self._out is None:
             if self._process.poll() is None:
-                self._process.kill()
+                try:    # the shell and its compiler: their own process group
+                    os.killpg(self._process.pid, signal.SIGKILL)
+                except OSError:
+                    self._process.kill()
             self._process.communicate()
             Path(self._process.args[-1]).unlink(missing_ok=True)
             if self._source is not None:
@@ -99,6 +103,10 @@ class Compiled:
             self._process = None
             self._library = None
         self.stats = dict(kind="not needed")
+
+    def ready(self) -> bool:
+        """True when ``functions()`` would not wait for the compiler."""
+        return self._out is not None or self._process is None or self._process.poll() is not None
 
     def _sx_functions(self) -> list:
         """The SX Functions (built now when they were handed over as a builder)."""
@@ -114,8 +122,9 @@ class Compiled:
         if self._process is not None:
             err = self._process.communicate()[1]
             tmp = Path(self._process.args[-1])
-            if self._process.returncode == 0 and tmp.exists():
-                os.replace(tmp, self._library)
+            if self._process.returncode == 0 and (tmp.exists() or self._library.exists()):
+                if tmp.exists():
+                    os.replace(tmp, self._library)
                 how = "compiled"
             else:
                 how = f"virtual machine (the compiler failed: {err.decode(errors='replace')[-200:]})"
@@ -173,11 +182,57 @@ def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS, 
         with os.fdopen(fd, "w") as fh:
             fh.write(src)
         tmp_lib = Path(cpath).with_suffix(".so.tmp")
-        proc = subprocess.Popen([cc, *flags, cpath, "-lm", "-o", str(tmp_lib)],
+        # the process moves its library into the cache itself: a solve that ends before the
+        # compiler (``Swappable``) leaves it to finish for the next solve
+        script = '"$0" "$@" && mv -f "$TMP_LIB" "$LIB"; s=$?; rm -f "$SRC"; exit $s'
+        env = dict(os.environ, TMP_LIB=str(tmp_lib), LIB=str(lib), SRC=cpath)
+        proc = subprocess.Popen(["/bin/sh", "-c", script, cc, *flags, cpath, "-lm", "-o",
+                                 str(tmp_lib)], env=env, start_new_session=True,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     except OSError as exc:   # a read-only cache, a compiler that does not start
         return Compiled(functions, None, None, None, t0, f"compiler not started: {exc}", names)
     return Compiled(functions, lib, proc, Path(cpath), t0, names=names)
+
+
+class Swappable(ca.Callback):
+    """A Function evaluated by ``vm`` (the SX Function in CasADi's virtual machine) until the
+    compiler of ``part`` (a ``Compiled``) has finished, from then on by ``make(part.functions())``
+    (the compiled one, the same values): a solve starts without waiting for the compiler and
+    its later evaluations run compiled. ``calls_before`` counts the evaluations before the
+    switch (None while not switched)."""
+
+    def __init__(self, name, vm, part, make):
+        ca.Callback.__init__(self)
+        self._vm, self._part, self._make = vm, part, make
+        self._f = None
+        self.calls = 0
+        self.calls_before = None
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return self._vm.n_in()
+
+    def get_n_out(self):
+        return self._vm.n_out()
+
+    def get_name_in(self, i):
+        return self._vm.name_in(i)
+
+    def get_name_out(self, i):
+        return self._vm.name_out(i)
+
+    def get_sparsity_in(self, i):
+        return self._vm.sparsity_in(i)
+
+    def get_sparsity_out(self, i):
+        return self._vm.sparsity_out(i)
+
+    def eval(self, args):
+        if self._f is None and self._part.ready():
+            self._f = self._make(self._part.functions())
+            self.calls_before = self.calls
+        self.calls += 1
+        return (self._f or self._vm).call(args)
 
 
 class Group:
@@ -216,5 +271,5 @@ def start_group(groups, enabled: bool = True, why: str | None = None, flags=None
                   for g, fl, rc in zip(groups, flags, recipes) if g])
 
 
-__all__ = ["start", "start_group", "Compiled", "Group", "cache_dir", "compiler", "c_source",
+__all__ = ["start", "start_group", "Compiled", "Group", "Swappable", "cache_dir", "compiler", "c_source",
            "FLAGS", "HESSIAN_FLAGS", "FEW_ITERATIONS_FLAGS", "CACHE_ENV"]

@@ -34,12 +34,14 @@ def point_hessian(point):
     return ca.Function("hess_point", [z, w, mu], [H], ["z", "w", "mu"], ["hess"], {"cse": True})
 
 
-def lagrangian_hessian(w, f, g, P, Zin, Win, point, compiled=None):
+def lagrangian_hessian(w, f, g, P, Zin, Win, point, compiled=None, hess_map=None):
     """The Hessian function for IPOPT (``nlpsol`` option ``hess_lag``: (x, p, lam_f, lam_g) ->
     upper triangle of d2L/dx2) of the NLP min f(w) s.t. g(w), where f and g are MX expressions
     of w and of the placeholder ``P`` [ny x n] standing for the mapped point outputs
     F(Zin, Win) (``Zin`` [8 x n], ``Win`` [2 x n] MX expressions of w, linear). ``compiled``:
-    (point, ``point_jacobian``, ``point_hessian``) compiled, evaluated instead of the SX ones."""
+    (point, ``point_jacobian``, ``point_hessian``) compiled, evaluated instead of the SX ones;
+    ``hess_map``: (a Function of ``point_hessian`` mapped over the n points, the sparsity of
+    one point's block), used instead of ``point_hessian`` (e.g. ``compiled.Swappable``)."""
     n = P.shape[1]
     ny = P.shape[0]
     lam_f = ca.MX.sym("lam_f")
@@ -55,9 +57,14 @@ def lagrangian_hessian(w, f, g, P, Zin, Win, point, compiled=None):
     Xin = ca.vertcat(Zin, Win)
     A = ca.evalf(ca.substitute(ca.jacobian(ca.vec(Xin), w), w, ca.DM.zeros(w.shape)))
     # one block dF/dx per point (all outputs w.r.t. z and w), one d2(mu' F)/dx2 per point
-    fpt, jblock, hp = compiled or (point, point_jacobian(point), point_hessian(point))
+    if compiled is None:
+        compiled = (point, point_jacobian(point))
+    fpt, jblock = compiled[:2]
+    if hess_map is None:
+        hp = compiled[2] if len(compiled) > 2 else point_hessian(point)
+        hess_map = (hp.map(n), hp.sparsity_out(0))
     JF = blockdiag(jblock.map(n)(Zin, Win), jblock.sparsity_out(0), n)
-    H2 = blockdiag(hp.map(n)(Zin, Win, mu), hp.sparsity_out(0), n)
+    H2 = blockdiag(hess_map[0](Zin, Win, mu), hess_map[1], n)
     Jy = ca.vertcat(ca.MX.eye(nw), ca.mtimes(JF, A))
     H = ca.mtimes([Jy.T, Hyy, Jy]) + ca.mtimes([A.T, H2, A])
     # at P = F(w): the outer graph is at most bilinear in (w, P) here, but stay exact in general

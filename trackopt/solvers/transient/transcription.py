@@ -250,6 +250,44 @@ class TransientCollocation:
         return compiled_mod.start_group(groups, enabled=enabled, why=why, flags=flags,
                                         recipes=recipes)
 
+    @staticmethod
+    def _functions(build, n):
+        """(the point function and its Jacobian as evaluated, the mapped point Hessian or None,
+        the Hessian's ``Compiled`` or None). The Hessian's library (exact Hessian: 10 s of gcc
+        CPU, longer than the quasi-steady warm start) is not waited for: while its compiler
+        runs IPOPT evaluates it in the virtual machine, then compiled (``compiled.Swappable``,
+        the same values)."""
+        parts = getattr(build, "parts", [build])
+        if len(parts) < 2 or parts[1].ready():
+            return build.functions(), None, None
+        functions = parts[0].functions()
+        hpart = parts[1]
+        vm = hpart._sx_functions()[0]
+        swap = compiled_mod.Swappable(f"hess_point_map{n}", vm.map(n), hpart,
+                                      lambda fs: fs[0].map(n))
+        return functions, (swap, vm.sparsity_out(0)), hpart
+
+    @staticmethod
+    def _compiled_stats(build, hess_map, hess_part):
+        """``stats["compiled"]``: how the point functions were evaluated (``compiled.Group``),
+        with a Hessian that IPOPT began in the virtual machine: how many of its evaluations
+        ran there before its library was ready (all of them: the compiler outlived the solve
+        and fills the cache for the next one)."""
+        if hess_map is None:
+            return build.stats
+        swap = hess_map[0]
+        first = build.parts[0].stats
+        if swap.calls_before is None:
+            kind = f"{first.get('kind')}, Hessian virtual machine (its compiler still running)"
+        else:
+            kind = (f"{first.get('kind')}, Hessian compiled after {swap.calls_before} of "
+                    f"{swap.calls} evaluations in the virtual machine")
+        return dict(kind=kind, wait=first.get("wait", 0.0),
+                    since_start=first.get("since_start", 0.0), hessian_vm_calls=(
+                        swap.calls if swap.calls_before is None else swap.calls_before),
+                    hessian_calls=swap.calls,
+                    libraries=[first.get("library"), hess_part.stats.get("library")])
+
     def warm_intervals_for(self, problem, N) -> int:
         """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
         energy and weighted objectives and N / 2 (at least 10) for minimum time. Measured on the
@@ -397,7 +435,7 @@ class TransientCollocation:
             built = (point, names, self._compile(problem, point, N * (d + 1)))
         point, names, build = built
         t_build = time.perf_counter()
-        functions = build.functions()
+        functions, hess_map, hess_part = self._functions(build, N * d + N)
         nlp, parts, sc, point, names = self.transcribe(problem, states, N, d, point=(point, names),
                                                        functions=functions)
         arrays = nlp.arrays()
@@ -425,9 +463,10 @@ class TransientCollocation:
             def exact_options():
                 nonlocal hess_lag
                 if hess_lag is None:
-                    comp = functions if len(functions) == 3 else None
+                    comp = functions if len(functions) >= 2 else None
                     hess_lag = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["P"],
-                                                  parts["Zin"], parts["Win"], point, comp)
+                                                  parts["Zin"], parts["Win"], point, comp,
+                                                  hess_map)
                 return dict(exact, hess_lag=hess_lag)
         else:
             def exact_options():
@@ -470,7 +509,8 @@ class TransientCollocation:
             degree=d,
             variables=int(w.shape[0]), constraints=int(g.shape[0]), initial_guess=note,
             model="transient", quadrature=tuple(model_nodes(problem)),
-            objective=float(J_v.ravel()[0]), timing=timing, compiled=build.stats,
+            objective=float(J_v.ravel()[0]), timing=timing,
+            compiled=self._compiled_stats(build, hess_map, hess_part),
         )
         return build_transient_result(problem, dict(N=N, degree=d, T=float(T_v.ravel()[0]),
                                                     nodes=Xn_v, colloc=Xc_v, controls=U_v),
