@@ -8,7 +8,10 @@ Hessian of a point 325 -> 60 us). Compiling costs seconds (the Hessian, 120 000 
 ~10 s of gcc CPU at -Og), so:
 
 * the compiler runs in a separate process (``start``), started before the quasi-steady warm start
-  so that the two overlap;
+  so that the two overlap; a library still compiling when IPOPT starts (the exact Hessian's)
+  is not waited for: ``Swappable`` evaluates its SX Function in the virtual machine until the
+  compiler is done, then the compiled one, and the compiler process moves its library into
+  the cache itself (a solve that ends first leaves it to the next one);
 * the shared library is cached under ``cache_dir()`` (``$TRACKOPT_CACHE``, default
   ``~/.cache/trackopt/compiled``) by the SHA-256 of its C source, or of a key that determines its
   functions (the serialised point function and the code deriving the Jacobian or Hessian from

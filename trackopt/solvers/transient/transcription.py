@@ -141,7 +141,11 @@ class TransientCollocation:
       runs, cached on disk) when the NLP has at least ``compile_points`` points (N (d + 1)): the
       compiler's 5-20 s pay on the shipped problems (240-400 points, 50-400 iterations), not on
       a small NLP that converges in seconds. Without a C compiler, or False, CasADi's virtual
-      machine (the same values).
+      machine (the same values). IPOPT does not wait for the exact Hessian's library (about
+      10 s of gcc CPU): it begins with the Hessian in the virtual machine and switches to the
+      library when its compiler is done (``_functions``; ``stats["compiled"]`` says after how
+      many evaluations). The point function and Jacobian are waited for (with L-BFGS their
+      -O0 library is ready before the quasi-steady warm start ends: the U-turn's wait is 1 ms).
     """
 
     intervals: int | None = None
