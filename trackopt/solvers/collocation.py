@@ -215,7 +215,9 @@ class Collocation:
                 if guided is not None:
                     guess, reg, kept = self._guided(guided, guess, levels[0], d, opts, homotopy)
                     if kept is not None and len(levels) == 1:
-                        return self._finish(kept.replace(problem=problem), [], homotopy)
+                        r, attempts = kept
+                        return self._finish(r.replace(problem=problem), attempts, homotopy,
+                                            levels[0])
         for n in levels[:-1]:               # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
             coarse = self._restarted(problem, guess, n, d, opts, history, reg_scale=reg)
@@ -261,8 +263,8 @@ class Collocation:
         per interval on ``N`` intervals from ``guess``; recorded in ``homotopy["guided"]`` (its
         iterations and time added to the homotopy's). Returns (the guess for the solve without
         the bound: that solution when IPOPT converged, else ``guess``; that solve's
-        regularisation scales or None; that solution itself when it is optimal and the bound is
-        active at no interval, else None).
+        regularisation scales or None; (that solution, its capped attempts) when it is optimal
+        and the bound is active at no interval, else None).
 
         A solution on which the bound is nowhere active (every yaw step below
         ``1 - GUIDE_SLACK`` of it) is a local optimum of the problem without it too (an inactive
@@ -290,7 +292,7 @@ class Collocation:
         if not homotopy["guided"]["released"]:
             # that solve is the answer: its iterations and time are the Result's own, not the
             # homotopy's
-            kept = r
+            kept = (r, attempts)
             homotopy["iterations"] -= its
             homotopy["solve_time"] -= t
         return (_guess_from_result(r, note=f"the {N}-interval solution with a yaw bound per "
