@@ -148,9 +148,11 @@ def main(argv=None) -> int:
                 if r.get("status") in ("optimal", "infeasible", "failed"):
                     cpu[name].append(r["cpu"])
             for r in res[1:]:
-                ratio = r.get("cpu", math.nan) / res[0].get("cpu", math.nan)
+                c0 = res[0].get("cpu", math.nan)
+                ratio = r.get("cpu", math.nan) / c0 if c0 else math.nan
                 o0, o1 = objective(spec, res[0]), objective(spec, r)
-                cells.append(f"{ratio:.2f}x, {100 * (o1 / o0 - 1):+.2f} %")
+                rel = 100 * (o1 / o0 - 1) if o0 and math.isfinite(o0) and math.isfinite(o1) else math.nan
+                cells.append(f"{ratio:.2f}x, " + ("-" if math.isnan(rel) else f"{rel:+.2f} %"))
             row = "| " + " | ".join(cells) + " |"
             lines.append(row)
             print(row, flush=True)
