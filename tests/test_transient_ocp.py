@@ -324,15 +324,11 @@ def test_transient_plot_refuses_a_quasi_steady_result():
 # ------------------------------------------------------------------------------------------
 # the exact Hessian from per-point second derivatives
 # ------------------------------------------------------------------------------------------
-def test_lagrangian_hessian_is_casadis_own():
-    """The Lagrangian Hessian built from the per-point second derivatives (hessian.py) equals
-    CasADi's Hessian of the whole MX graph, entry by entry, at a perturbed warm start with random
-    multipliers (same sparsity, 1e-10 relative)."""
-    import casadi as ca
-
+def _weighted_three_interval_nlp():
+    """(nlp, parts, point function) of the gentle problem, weighted objective, 3 intervals of
+    degree 2, transcribed from its quasi-steady warm start: the NLP the Hessian tests compare."""
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.transient import states_from_quasi_steady
-    from trackopt.solvers.transient.hessian import lagrangian_hessian
 
     p = _gentle_problem().with_options(intervals=3)
     p = p.replace(objective=Objective("weighted", time_weight=1.0))
@@ -340,6 +336,18 @@ def test_lagrangian_hessian_is_casadis_own():
     states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
                                       g0.accel)
     nlp, parts, _, point, _ = TransientCollocation().transcribe(p, states, 3, 2)
+    return nlp, parts, point
+
+
+def test_lagrangian_hessian_is_casadis_own():
+    """The Lagrangian Hessian built from the per-point second derivatives (hessian.py) equals
+    CasADi's Hessian of the whole MX graph, entry by entry, at a perturbed warm start with random
+    multipliers (same sparsity, 1e-10 relative)."""
+    import casadi as ca
+
+    from trackopt.solvers.transient.hessian import lagrangian_hessian
+
+    nlp, parts, point = _weighted_three_interval_nlp()
     w, _, _, x0, g, _, _ = nlp.arrays()
     hl = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["P"], parts["Zin"], parts["Win"],
                             point)
@@ -402,17 +410,11 @@ def test_hessian_begun_in_the_virtual_machine_switches_to_the_compiled_one(tmp_p
     Hessian as the plain one; a compiler left running moves its library into the cache itself."""
     import casadi as ca
 
-    from trackopt.solvers.guess import default_guess
-    from trackopt.solvers.transient import compiled, states_from_quasi_steady
+    from trackopt.solvers.transient import compiled
     from trackopt.solvers.transient.hessian import lagrangian_hessian, point_hessian
     from trackopt.solvers.transient.mapped import point_jacobian
 
-    p = _gentle_problem().with_options(intervals=3)
-    p = p.replace(objective=Objective("weighted", time_weight=1.0))
-    g0 = default_guess(p)
-    states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
-                                      g0.accel)
-    nlp, parts, _, point, _ = TransientCollocation().transcribe(p, states, 3, 2)
+    nlp, parts, point = _weighted_three_interval_nlp()
     w, _, _, x0, g, _, _ = nlp.arrays()
     n = parts["Zin"].shape[1]
     hp = point_hessian(point)
