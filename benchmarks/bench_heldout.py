@@ -5,6 +5,7 @@ the same run, case by case, in fresh subprocesses (not a test: no timing asserti
 
     python benchmarks/bench_heldout.py --seed 1 --n 12 --ref /path/to/older/checkout
     python benchmarks/bench_heldout.py --seed 2 --n 12 --ref A --ref B --out table.md
+    python benchmarks/bench_heldout.py --seed 3 --n 10 --variant 'MERGE_PAIRS=false'
 
 The shipped problems are what the engine's changes were measured on (``bench_engine.py``,
 ``bench_convergence.py``); these are the held-out set: report each seed separately. Every problem
@@ -38,6 +39,9 @@ OBJECTIVES = ("energy", "energy", "energy", "time", "weighted")
 _WORKER = r"""
 import json, sys, time
 import trackopt
+import trackopt.solvers.collocation as collocation
+for name, value in json.loads(sys.argv[2]).items():   # a --variant: an engine constant changed
+    setattr(collocation, name, value)
 p = trackopt.load_problem(sys.argv[1])
 c0 = time.process_time()
 r = trackopt.solve(p)
@@ -90,11 +94,12 @@ def _toml(spec: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(checkout: Path, path: Path, timeout: float) -> dict:
+def run(checkout: Path, path: Path, timeout: float, overrides: dict | None = None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(checkout), MPLBACKEND="Agg")
     t0 = time.perf_counter()
     try:
-        cp = subprocess.run([sys.executable, "-c", _WORKER, str(path)], capture_output=True, text=True,
+        cp = subprocess.run([sys.executable, "-c", _WORKER, str(path),
+                             json.dumps(overrides or {})], capture_output=True, text=True,
                             timeout=timeout, env=env, cwd=str(checkout))
     except subprocess.TimeoutExpired:
         return dict(status="timeout", wall=time.perf_counter() - t0)
@@ -121,27 +126,33 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--n", type=int, default=12)
     ap.add_argument("--ref", action="append", default=[], help="a reference checkout (repeatable)")
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
+                    help="also this checkout with a constant of trackopt.solvers.collocation set "
+                         "(repeatable), e.g. 'TIME_IPOPT={\"mu_strategy\": \"adaptive\"}'")
     ap.add_argument("--timeout", type=float, default=300.0)
     ap.add_argument("--out", help="also write the table to this file")
     args = ap.parse_args(argv)
-    checkouts = [("this", ROOT)] + [(Path(r).name, Path(r)) for r in args.ref]
+    checkouts = [("this", ROOT, None)] + [(Path(r).name, Path(r), None) for r in args.ref]
+    for v in args.variant:
+        name, _, value = v.partition("=")
+        checkouts.append((f"this with {name}={value}", ROOT, {name: json.loads(value)}))
     specs = draw(args.seed, args.n)
     lines = [f"seed {args.seed}, {args.n} problems; load average at start "
              f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}", ""]
-    head = ["case", "problem"] + [f"{name}: status, it., CPU s, objective" for name, _ in checkouts]
-    head += [f"CPU {name}/this, objective vs this" for name, _ in checkouts[1:]]
+    head = ["case", "problem"] + [f"{name}: status, it., CPU s, objective" for name, _, _ in checkouts]
+    head += [f"CPU {name}/this, objective vs this" for name, _, _ in checkouts[1:]]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     print("\n".join(lines), flush=True)
-    cpu = {name: [] for name, _ in checkouts}
+    cpu = {name: [] for name, _, _ in checkouts}
     with tempfile.TemporaryDirectory() as tmp:
         for spec in specs:
             path = Path(tmp) / f"{spec['name']}.toml"
             path.write_text(_toml(spec))
-            res = [run(c, path, args.timeout) for _, c in checkouts]
+            res = [run(c, path, args.timeout, o) for _, c, o in checkouts]
             desc = (f"{spec['soil']['preset']} {spec['terrain']['slope_deg']} deg, "
                     f"{spec['objective']['type']}, N={spec['solver']['intervals']}")
             cells = [spec["name"], desc]
-            for (name, _), r in zip(checkouts, res):
+            for (name, _, _), r in zip(checkouts, res):
                 o = objective(spec, r)
                 cells.append(f"{r['status']}, {r.get('iterations', '-')}, "
                              f"{r.get('cpu', math.nan):.2f}, {o:.5g}")

@@ -475,8 +475,9 @@ DEM_IPOPT = {"mu_strategy": "adaptive"}
 #: optimum moves between local optima (55.0 -> 53.9 kJ at 60 intervals, 59.7 -> 62.9 at 50,
 #: 41.3 -> 47.5 at 100), the switchback's +0.2 %.
 #: Those cases are all variants of the shipped problems. On 30 random plane problems none of
-#: them was tuned on (``benchmarks/bench_heldout.py`` seeds 1-3, whole ``trackopt.solve`` on main
-#: with every change of the round, one process each way): adaptive -> monotone, 24 -> 25 optimal
+#: them was tuned on (``python benchmarks/bench_heldout.py --seed K --n 10 --variant
+#: 'TIME_IPOPT={"mu_strategy": "adaptive"}'``, K = 1, 2, 3; CPU of the whole solve):
+#: adaptive -> monotone, 24 -> 25 optimal
 #: (seed 2 case 8 failed with the adaptive update), total CPU 241.5 -> 180.6 s, median 3.29 ->
 #: 3.26 s, the objective lower on 4 and higher on 2 (by more than 0.1 %); on the six shipped
 #: plane problems 13.6 -> 17.3 s (the U-turn 2.7 -> 5.4 s) with the minimum-time climb 377 ->
