@@ -154,7 +154,7 @@ def test_compiled_point_functions_equal_the_sx_ones(tmp_path, monkeypatch):
 
     from trackopt.solvers import collocation as co
     from trackopt.solvers.guess import default_guess
-    from trackopt.solvers.transient.compiled import compiler
+    from trackopt.solvers.compiled import compiler
 
     if compiler() is None:
         pytest.skip("no C compiler")

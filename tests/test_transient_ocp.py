@@ -366,7 +366,8 @@ def test_compiled_point_function_matches_the_virtual_machine(tmp_path, monkeypat
     """The point function compiled to C (compiled.py) gives the SX Function's values (1e-12),
     is cached by its source or by a key (a second start compiles nothing; a keyed builder is
     not even built), and without a compiler the SX Function itself is used, saying why."""
-    from trackopt.solvers.transient import compiled, point_function
+    from trackopt.solvers import compiled
+    from trackopt.solvers.transient import point_function
 
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
     point, _ = point_function(_gentle_problem())
@@ -410,7 +411,7 @@ def test_hessian_begun_in_the_virtual_machine_switches_to_the_compiled_one(tmp_p
     Hessian as the plain one; a compiler left running moves its library into the cache itself."""
     import casadi as ca
 
-    from trackopt.solvers.transient import compiled
+    from trackopt.solvers import compiled
     from trackopt.solvers.transient.hessian import lagrangian_hessian, point_hessian
     from trackopt.solvers.transient.mapped import point_jacobian
 
@@ -602,7 +603,8 @@ def test_compiler_flags_follow_the_hessian(objective, hessian, flags,
     """What is compiled, with which flags: L-BFGS (minimum time) compiles the point function and
     its Jacobian at -O0, the exact Hessian compiles them at -O1 and the Hessian at -Og; the
     flags are the module's constants."""
-    from trackopt.solvers.transient import compiled, transcription
+    from trackopt.solvers import compiled
+    from trackopt.solvers.transient import transcription
 
     import casadi as ca
 

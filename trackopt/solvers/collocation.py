@@ -63,6 +63,7 @@ from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprock
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
+from . import compiled as compiled_mod
 from .pointwise import (fixed_inputs, lagrangian_hessian, mapped_with_jacobian, normalised_maps,
                         objective_gradient, objective_rows, point_gradient, point_hessian,
                         point_jacobian)
@@ -682,8 +683,6 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
     if not COMPILE or not allow_compile:
         return sx, dict(kind="virtual machine (" + ("COMPILE = False" if not COMPILE else
                                                     "not on a DEM: not measured there") + ")")
-    from .transient import compiled as compiled_mod      # a sibling package that imports this one
-
     # each Hessian in its own library (the largest), the rest together: compiled side by side
     keys = [(k, name) for k, dv in enumerate(sx) for name in ("point", "jac", "grad")
             if dv[name] is not None]

@@ -3,7 +3,6 @@
 
 * ``model``: scales, limits and the point function of one collocation point;
 * ``mapped``: the point function mapped over the NLP with its own derivatives;
-* ``compiled``: the point function and its derivatives compiled to C, cached on disk;
 * ``warm_start``: quasi-steady trajectories as transient states, the transient model's
   quasi-equilibrium, the quasi-steady warm start;
 * ``steady_check``: the fast infeasibility check of the steady turns along the quasi-steady
@@ -15,10 +14,9 @@
 from .model import LIMIT_TEXT, OCP_NODES, limit_terms, model_nodes, point_function
 from .result import build_transient_result, evaluate_transient
 from .steady_check import check_steady_turns
-from . import compiled
 from .transcription import TransientCollocation, objective_scaling
 from .warm_start import states_from_quasi_steady, steady_states
 
-__all__ = ["compiled", "TransientCollocation", "OCP_NODES", "LIMIT_TEXT", "point_function", "limit_terms",
+__all__ = ["TransientCollocation", "OCP_NODES", "LIMIT_TEXT", "point_function", "limit_terms",
            "states_from_quasi_steady", "steady_states", "check_steady_turns",
            "evaluate_transient", "build_transient_result", "model_nodes", "objective_scaling"]

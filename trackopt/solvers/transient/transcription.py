@@ -52,7 +52,7 @@ import numpy as np
 from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, add_energy_slacks,
                            add_obstacle_steps, objective_expression, position_box, run_ipopt)
 from ..radau import radau_tables
-from . import compiled as compiled_mod
+from .. import compiled as compiled_mod
 from . import hessian as hessian_mod
 from . import mapped as mapped_mod
 from .hessian import lagrangian_hessian, point_hessian

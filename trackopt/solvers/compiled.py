@@ -1,4 +1,6 @@
-"""The transient point function and its derivatives compiled to machine code, cached on disk.
+"""Point functions and their derivatives compiled to machine code, cached on disk: used by the
+transient engine (``transient.transcription``) and by the quasi-steady one
+(``collocation.point_derivatives``).
 
 CasADi evaluates an SX Function in its virtual machine, one instruction at a time; the same
 Function generated as C and compiled (``gcc -O1``, the Hessian ``-Og``: ``FLAGS``,
