@@ -61,7 +61,7 @@ class Wording:
     limit_text: dict
     model: str = ""
     bounds: str = "corridor, obstacles, heading step or speed bounds"
-    refine_hint: str = "use more intervals or a smaller max_heading_step_deg"
+    refine_hint: str = "use more intervals ([solver] intervals) or more mesh refinements ([solver] refine)"
     with_speed: bool = False
     fine_checked: tuple | None = None
 
