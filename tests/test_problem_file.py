@@ -115,6 +115,12 @@ BAD = [
     ("unknown-terrain-type", "terrain.type", "moon", ["terrain.type", "moon"]),
     ("vehicle-range", "vehicle.mass", -5.0, ["vehicle.mass", "range"]),
     ("speed-over-cap", "limits.max_speed", 0.5, ["start.speed", "speed limit"]),
+    ("unknown-lateral", "model", {"lateral": "coulomb"}, ["model.lateral", "side_bulldozing"]),
+    ("sinkage-missing", "model", {"lateral": "side_bulldozing"}, ["model.sinkage", "missing"]),
+    ("sinkage-range", "model", {"lateral": "side_bulldozing", "sinkage": 2.0},
+     ["model.sinkage", "range"]),
+    ("unit-weight-type", "model", {"lateral": "side_bulldozing", "sinkage": 0.05,
+                                   "unit_weight": "wet"}, ["model.unit_weight", "number"]),
 ]
 
 
@@ -157,3 +163,46 @@ def test_round_trip_of_base_spec_through_toml(tmp_path):
                            for t, tab in BASE.items()).replace("True", "true"))
     assert tomllib.loads(f.read_text())["start"]["yaw_deg"] == 90.0
     assert load_problem(f).goal.y == 100.0
+
+
+def _turn_spec(**model):
+    """A 90-degree turn on a 10-degree dry-sand plane (20 intervals: a quick solve)."""
+    spec = {k: dict(v) if isinstance(v, dict) else v for k, v in BASE.items()}
+    spec["start"] = {"x": 0.0, "y": 0.0, "yaw_deg": 0.0, "speed": 1.0}
+    spec["goal"] = {"x": 20.0, "y": 20.0, "yaw_deg": 90.0, "speed": 1.0}
+    spec["limits"] = {"traction_margin": 0.9, "max_speed": 1.5}
+    spec["solver"] = {"intervals": 20}
+    if model:
+        spec["model"] = model
+    return spec
+
+
+def test_side_bulldozing_is_selected_from_the_model_table():
+    """[model] lateral = "side_bulldozing" gives the quasi-steady model the mu of
+    SideBulldozing.for_ (the Python API's selection) and the transient one its lateral strength."""
+    from trackopt.models.lateral import LateralSoil, SideBulldozing
+    from trackopt.models.steady_state import steady_state
+
+    plain = problem_from_dict(_turn_spec())
+    p = problem_from_dict(_turn_spec(lateral="side_bulldozing", sinkage=0.08, unit_weight=1.6e4))
+    sb = SideBulldozing(sinkage=0.08, unit_weight=1.6e4)
+    assert p.model.lateral == "side_bulldozing" and isinstance(p.soil, LateralSoil)
+    assert p.soil.lateral_strength == pytest.approx(sb.lateral_strength(p.vehicle, plain.soil))
+    kw = dict(slope=0.17, heading=0.4, speed=1.2, curvature=0.15)
+    ours = steady_state(p.vehicle, p.soil, **kw)
+    api = steady_state(plain.vehicle, plain.soil, lateral=sb.for_(plain.vehicle, plain.soil), **kw)
+    base = steady_state(plain.vehicle, plain.soil, **kw)
+    assert float(ours.mu) == pytest.approx(float(api.mu), rel=1e-12)
+    assert float(ours.mu) > 1.2 * float(base.mu)      # x1.34 here
+    # a copy keeps the applied soil as it is (no second application)
+    assert p.replace(name="again").soil == p.soil
+    assert problem_from_dict(_turn_spec(lateral="empirical")).soil == plain.soil
+
+
+def test_side_bulldozing_solves_and_costs_more_to_turn():
+    plain = problem_from_dict(_turn_spec())
+    p = problem_from_dict(_turn_spec(lateral="side_bulldozing", sinkage=0.08))
+    r0, r1 = trackopt.solve(plain), trackopt.solve(p)
+    assert r0.status == "optimal" and r1.status == "optimal", (r0.message, r1.message)
+    # the stronger lateral resistance makes the turn dearer
+    assert r1.energy > 1.02 * r0.energy, (r0.energy, r1.energy)

@@ -316,6 +316,8 @@ class SolverOptions:
 
 #: Dynamics models of the OCP (``ModelOptions.type``).
 MODEL_TYPES = ("quasi_steady", "transient")
+#: Lateral-resistance models (``ModelOptions.lateral``; ``trackopt.models.lateral``).
+LATERAL_MODELS = ("empirical", "side_bulldozing")
 
 
 @dataclass(frozen=True)
@@ -330,6 +332,12 @@ class ModelOptions:
         None: the OCP's measured choice (``trackopt.solvers.transient_collocation.OCP_NODES``).
     load_iterations : corrections of the load-transfer accelerations (transient model).
     max_slip : -, (0, 1); the transient OCP bounds each track's slip |1 - u_t/(r omega_s)| by it.
+    lateral : the lateral resistance, "empirical" (default; Milicevic & Blagojevic (2023), eq. 19)
+        or "side_bulldozing" (``trackopt.models.lateral.SideBulldozing``: the sides of tracks sunk
+        to ``sinkage`` push soil sideways in a turn; either model type): the ``Problem`` then
+        solves with the soil of ``SideBulldozing.problem_soil``.
+    sinkage : m, [0, 1]; the rut depth z of "side_bulldozing" (required by it, unused otherwise).
+    unit_weight : N/m^3, (0, 1e5]; the soil's unit weight gamma of "side_bulldozing".
     """
 
     type: str = "quasi_steady"
@@ -337,6 +345,9 @@ class ModelOptions:
     quadrature: tuple | None = None
     load_iterations: int = 1
     max_slip: float = 0.9
+    lateral: str = "empirical"
+    sinkage: float | None = None
+    unit_weight: float = 17.0e3
 
     def __post_init__(self):
         if self.type not in MODEL_TYPES:
@@ -363,6 +374,21 @@ class ModelOptions:
             raise ValueError(f"model.load_iterations = {v!r}; accepted: an integer in [0, 3]")
         _set(self, "max_slip", _num("model", "max_slip", self.max_slip, 0.0, 1.0, lo_open=True,
                                     hi_open=True))
+        check_choice("model.lateral", self.lateral, LATERAL_MODELS)
+        _set(self, "sinkage", _num("model", "sinkage", self.sinkage, 0.0, 1.0, optional=True))
+        _set(self, "unit_weight", _num("model", "unit_weight", self.unit_weight, 0.0, 1e5,
+                                       lo_open=True))
+        if self.lateral == "side_bulldozing" and self.sinkage is None:
+            raise ValueError("model.sinkage is missing (required by model.lateral = "
+                             "'side_bulldozing': the rut depth, m)")
+
+    def lateral_model(self):
+        """The ``SideBulldozing`` of ``lateral = "side_bulldozing"``, else None."""
+        if self.lateral != "side_bulldozing":
+            return None
+        from .models.lateral import SideBulldozing
+
+        return SideBulldozing(sinkage=self.sinkage, unit_weight=self.unit_weight)
 
 
 #: Planners accepted by the [seed] table (run by ``trackopt.planners`` when it exists).
@@ -422,6 +448,12 @@ class Problem:
     def __post_init__(self):
         _set(self, "vehicle", as_vehicle(self.vehicle, "Problem.vehicle"))
         _set(self, "soil", as_soil(self.soil, "Problem.soil"))
+        if isinstance(self.model, ModelOptions) and isinstance(self.soil, Soil):
+            # the lateral model the options select, applied to the soil every solver reads
+            # (once: a copy made by ``replace`` carries the applied soil already)
+            lateral = self.model.lateral_model()
+            if lateral is not None:
+                _set(self, "soil", lateral.problem_soil(self.vehicle, self.soil))
         for n, cls in (("vehicle", Vehicle), ("soil", Soil), ("terrain", Terrain), ("start", Pose),
                        ("goal", Goal), ("objective", Objective), ("limits", Limits),
                        ("solver", SolverOptions), ("model", ModelOptions)):

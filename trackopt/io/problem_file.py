@@ -31,7 +31,9 @@ intervals = 100                  # time_regularisation, smoothness, rate_regular
                                  # planner ("rrtstar", ...), time (s), rng_seed
 [model]                          # optional: type = "quasi_steady" (default) | "transient";
 type = "quasi_steady"            # transient only: pressure, quadrature = [nx, ny],
-                                 # load_iterations, max_slip
+                                 # load_iterations, max_slip; either type: lateral =
+                                 # "empirical" (default) | "side_bulldozing" (with sinkage, m,
+                                 # and unit_weight, N/m^3, default 17e3)
 ```
 
 Every error is one ``ValueError`` whose message names the key (``limits.traction_margin``), the
@@ -79,7 +81,7 @@ _SCHEMA = {
                "starts": INT, "workers": INT, "homotopy": STR},
     "seed": {"planner": STR, "time": NUM, "rng_seed": INT},
     "model": {"type": STR, "pressure": STR, "quadrature": INTS, "load_iterations": INT,
-              "max_slip": NUM},
+              "max_slip": NUM, "lateral": STR, "sinkage": NUM, "unit_weight": NUM},
     "limits.corridor": {"x_min": NUM, "x_max": NUM, "y_min": NUM, "y_max": NUM},
     "limits.obstacles": {"x": NUM, "y": NUM, "radius": NUM},
 }

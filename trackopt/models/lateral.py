@@ -154,6 +154,19 @@ class SideBulldozing:
         return 1.0 + 2.0 * q * vehicle.contact_length / (
             vehicle.weight * soil.lateral_coefficient_max(vehicle))
 
+    def problem_soil(self, vehicle, soil) -> "LateralSoil":
+        """The soil a ``trackopt.Problem`` solves with under ``[model] lateral =
+        "side_bulldozing"`` (``ModelOptions.lateral``), for either model type: ``soil_for``'s
+        lateral strength q / b (read by the transient track-terrain model) and mu_max times
+        ``capacity_ratio`` (read by the quasi-steady empirical law, ``EmpiricalLateral.for_``,
+        which is linear in mu_max: the same mu as ``for_``). A soil that carries a lateral
+        strength already (``LateralSoil``) is returned as it is."""
+        if isinstance(soil, LateralSoil):
+            return soil
+        mu_max = self.capacity_ratio(vehicle, soil) * soil.lateral_coefficient_max(vehicle)
+        name = f"{soil.name} with side bulldozing (z = {self.sinkage:g} m)"
+        return dataclasses.replace(self.soil_for(vehicle, soil), mu_max=mu_max, name=name)
+
     def for_(self, vehicle, soil, base=None) -> "ScaledLateral":
         """A lateral model for the quasi-steady ``steady_state``: ``base`` (default
         ``EmpiricalLateral.for_(vehicle, soil)``) times ``capacity_ratio``."""
