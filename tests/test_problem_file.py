@@ -199,6 +199,30 @@ def test_side_bulldozing_is_selected_from_the_model_table():
     assert problem_from_dict(_turn_spec(lateral="empirical")).soil == plain.soil
 
 
+def test_side_bulldozing_follows_the_model_options_of_a_copy():
+    """A copy with other model options derives its soil again from the soil the applied one was
+    made of: back to "empirical" gives the plain soil, a deeper rut a stronger soil than the
+    first one (no second bulldozing stacked on the first), a repeated copy the same soil."""
+    import dataclasses
+
+    from trackopt.models.lateral import LateralSoil, SideBulldozing
+
+    plain = problem_from_dict(_turn_spec())
+    p = problem_from_dict(_turn_spec(lateral="side_bulldozing", sinkage=0.08))
+    back = p.replace(model=dataclasses.replace(p.model, lateral="empirical", sinkage=None))
+    assert back.soil == plain.soil and not isinstance(back.soil, LateralSoil)
+    deeper = p.replace(model=dataclasses.replace(p.model, sinkage=0.12))
+    direct = SideBulldozing(sinkage=0.12).problem_soil(plain.vehicle, plain.soil)
+    assert deeper.soil.lateral_strength == pytest.approx(direct.lateral_strength, rel=1e-12)
+    assert deeper.soil.mu_max == pytest.approx(direct.mu_max, rel=1e-12)
+    assert deeper.soil.lateral_strength > p.soil.lateral_strength
+    assert deeper.replace(name="again").replace(name="twice").soil == deeper.soil
+    # a lateral strength given by hand is the user's soil, kept as it is
+    hand = LateralSoil(**{f.name: getattr(plain.soil, f.name)
+                          for f in dataclasses.fields(plain.soil)}, lateral_strength=900.0)
+    assert SideBulldozing(sinkage=0.08).problem_soil(plain.vehicle, hand) is hand
+
+
 def test_side_bulldozing_solves_and_costs_more_to_turn():
     plain = problem_from_dict(_turn_spec())
     p = problem_from_dict(_turn_spec(lateral="side_bulldozing", sinkage=0.08))

@@ -449,11 +449,13 @@ class Problem:
         _set(self, "vehicle", as_vehicle(self.vehicle, "Problem.vehicle"))
         _set(self, "soil", as_soil(self.soil, "Problem.soil"))
         if isinstance(self.model, ModelOptions) and isinstance(self.soil, Soil):
-            # the lateral model the options select, applied to the soil every solver reads
-            # (once: a copy made by ``replace`` carries the applied soil already)
+            # the lateral model the options select, applied to the soil every solver reads; a
+            # copy made by ``replace`` carries an applied soil already, which is derived again
+            # from the soil it was made of (``LateralSoil.base``): other options, sinkage or
+            # vehicle then apply to that, and lateral = "empirical" restores it
+            soil = getattr(self.soil, "base", None) or self.soil
             lateral = self.model.lateral_model()
-            if lateral is not None:
-                _set(self, "soil", lateral.problem_soil(self.vehicle, self.soil))
+            _set(self, "soil", soil if lateral is None else lateral.problem_soil(self.vehicle, soil))
         for n, cls in (("vehicle", Vehicle), ("soil", Soil), ("terrain", Terrain), ("start", Pose),
                        ("goal", Goal), ("objective", Objective), ("limits", Limits),
                        ("solver", SolverOptions), ("model", ModelOptions)):

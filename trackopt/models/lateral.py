@@ -165,7 +165,7 @@ class SideBulldozing:
             return soil
         mu_max = self.capacity_ratio(vehicle, soil) * soil.lateral_coefficient_max(vehicle)
         name = f"{soil.name} with side bulldozing (z = {self.sinkage:g} m)"
-        return dataclasses.replace(self.soil_for(vehicle, soil), mu_max=mu_max, name=name)
+        return dataclasses.replace(self.soil_for(vehicle, soil), mu_max=mu_max, name=name, base=soil)
 
     def for_(self, vehicle, soil, base=None) -> "ScaledLateral":
         """A lateral model for the quasi-steady ``steady_state``: ``base`` (default
@@ -187,6 +187,10 @@ class ScaledLateral:
 
 @dataclass(frozen=True)
 class LateralSoil(Soil):
-    """A ``Soil`` with an extra lateral shear strength (Pa) read by the track-terrain model."""
+    """A ``Soil`` with an extra lateral shear strength (Pa) read by the track-terrain model.
+    ``base``: the soil it was derived from by ``SideBulldozing.problem_soil`` (None for one made by
+    hand), so that a ``Problem`` copied with other model options re-derives its soil from that one
+    instead of stacking a second bulldozing on the first."""
 
     lateral_strength: float = 0.0
+    base: Soil | None = None
