@@ -154,3 +154,43 @@ def test_a_solve_is_guided_by_a_yaw_bound_then_released_with_the_same_regularisa
     assert kept.stats["regularisation_scale"] == (2.5, 7.0)
     assert own.stats["regularisation_scale"] != (2.5, 7.0)
     assert C.guided_problem(_traverse(12).replace(limits=Limits(max_heading_step=0.3))) is None
+
+
+def test_controls_at_interpolates_node_controls_and_repeats_interval_ones():
+    """``postprocess.controls_at``: N + 1 columns are node values, linear in time on each
+    interval ((1 - tau) u_k + tau u_k+1, continuous at the nodes); N columns are constant over
+    each interval; numpy and CasADi give the same numbers."""
+    import casadi as ca
+
+    from trackopt.solvers.postprocess import controls_at
+
+    rng = np.random.default_rng(4)
+    N, tau = 5, np.array([0.0, 0.155, 0.4, 1.0])
+    Un = rng.standard_normal((2, N + 1))
+    v = controls_at(Un, N, tau).reshape(2, N, len(tau))
+    assert np.allclose(v[:, :, 0], Un[:, :N]) and np.allclose(v[:, :, -1], Un[:, 1:])
+    assert np.allclose(v[:, :, 2], 0.6 * Un[:, :N] + 0.4 * Un[:, 1:])
+    assert np.allclose(v[:, 1:, 0], v[:, :-1, -1])            # continuous at the nodes
+    Ui = rng.standard_normal((2, N))
+    assert np.allclose(controls_at(Ui, N, tau).reshape(2, N, len(tau)), Ui[:, :, None])
+    for U in (Un, Ui):
+        dm = np.array(controls_at(ca.DM(U), N, tau))
+        X = ca.MX.sym("U", *U.shape)
+        mx = np.array(ca.Function("f", [X], [controls_at(X, N, tau)])(U))
+        assert np.allclose(dm, controls_at(U, N, tau)) and np.allclose(mx, dm)
+
+
+def test_linear_and_constant_controls_give_the_same_energy(monkeypatch):
+    """``collocation.CONTROLS``: the NLP has N + 1 control columns ("linear") or N ("constant"),
+    the Result says which, and on a smooth traverse both give the same optimum at 40 intervals
+    (within 0.05 %; measured 1.15115 and 1.15116 MJ, at 10 intervals 1.15154 and 1.15163)."""
+    energy = {}
+    for kind in ("linear", "constant"):
+        monkeypatch.setattr(C, "CONTROLS", kind)
+        p = _traverse(40)
+        nlp, parts, _ = C.transcribe(p, default_guess(p), 40, 3)
+        assert parts["U"].shape[1] == (41 if kind == "linear" else 40)
+        r = solve(p)
+        assert r.status == "optimal" and r.stats["controls"] == kind
+        energy[kind] = r.energy
+    assert energy["linear"] == pytest.approx(energy["constant"], rel=5e-4)

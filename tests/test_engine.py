@@ -86,7 +86,10 @@ def test_accelerations_do_not_chatter(name):
     r = solve(p)
     assert r.status == "optimal", r.message
     d = r.stats["degree"]
-    a = np.asarray(r.trajectory["accel"])[1::d]          # one value per interval
+    # one value per interval (constant controls) or per node (linear controls: their interval
+    # means would average an alternation away)
+    a = np.asarray(r.trajectory["accel"])[::d] if r.stats["controls"] == "linear" else \
+        np.asarray(r.trajectory["accel"])[1::d]
     assert longest_alternation(a, 0.02 * p.limits.max_accel) <= 3
 
 
@@ -229,12 +232,14 @@ def test_pointwise_gradient_is_none_for_minimum_time():
 
 
 @pytest.mark.parametrize("name", ["steep_climb_switchback", "plane_obstacles"])
-def test_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp(name):
+def test_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp(name, tmp_path, monkeypatch):
     """The Lagrangian Hessian assembled from per-point SX Hessians equals CasADi's own Hessian of
     the whole NLP (energy slacks, slips, per-interval durations, obstacles) at a random point
-    and random multipliers."""
+    and random multipliers. (An empty cache: a compiled point function cached by an earlier
+    solve of the same problem has no derivatives for CasADi's own Hessian.)"""
     import casadi as ca
 
+    monkeypatch.setenv("TRACKOPT_CACHE", str(tmp_path))
     from trackopt.solvers import collocation as co
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.pointwise import lagrangian_hessian

@@ -4,7 +4,7 @@ The transcription is a strategy object (rockit style): ``Collocation(intervals=1
 is handed to ``trackopt.solve(problem, transcription=...)``; the problem says what, this says how.
 
 States (x, y, yaw, V) on the plane of the map, controls (kappa, a) constant over each of N
-intervals, free final time T. Kinematics on the surface (exact on a plane):
+intervals (or linear in time on each, ``CONTROLS``), free final time T. Kinematics on the surface (exact on a plane):
 
     x' = V cos(yaw) / stretch,  y' = V sin(yaw) / stretch,  V' = a,
     yaw' = V (kappa / (d psi / d yaw) - g),
@@ -67,8 +67,8 @@ from . import compiled as compiled_mod
 from .pointwise import (fixed_inputs, lagrangian_hessian, mapped_with_jacobian, normalised_maps,
                         objective_gradient, objective_rows, point_gradient, point_hessian,
                         point_jacobian)
-from .postprocess import CONVERGED, collocation_result, evaluate_trajectory
-from .radau import radau_tables
+from .postprocess import CONVERGED, collocation_result, controls_at, evaluate_trajectory
+from .radau import lagrange_matrix, radau_tables
 
 #: Length scale of positions in the NLP, m (docs/optimal-control.md: positions in hundreds of metres).
 LENGTH_SCALE = 100.0
@@ -84,6 +84,44 @@ VMIN = 0.0
 #: local optima (53.9 -> 51.6 kJ at 60 intervals, 47.5 -> 61.4 at 100). Without ``TIME_IPOPT``
 #: the shipped U-turn's minimum-time stage went from 127 to 1226 iterations.
 MERGE_PAIRS = True
+#: The controls (curvature, acceleration) of the transcription (``transcribe``): "constant", one
+#: pair per interval; "linear", variables at the N + 1 nodes, linear in time on each interval
+#: (continuous), with every limit also at ``CHECK_POINTS``. Why linear was tried (issue 13):
+#: along a boundary arc (a traction limit binding over a stretch, the switchback's turns) a
+#: control constant over an interval holds the limit at one of its d points while the state
+#: moves, so each interval gives away O(h), an objective error of first order in h.
+#: Measured (``benchmarks/bench_convergence.py --before . --sections grid --only ...
+#: --variant 'CONTROLS="constant"'``), the objective at 50/100/200/400 intervals, 100 against
+#: 400, and CPU 400 / 100 intervals, linear | constant:
+#: switchback 15.33/15.13/15.04/15.01 MJ, +0.83 %, 2.7 | 16.02/15.80/15.42/15.23 MJ, +3.75 %, 4.6;
+#: minimum-time climb 337.7/333.9/332.6/324.6 s, +2.9 %, 2.2 | 389.1/358.4/342.1/333.5 s, +7.5 %,
+#: 2.1; U-turn 79.8/70.9/60.5/57.3 kJ, +23.7 %, 5.5 | 71.0/63.2/64.5/63.5 kJ, -0.5 %, 1.8; side
+#: slope 2.2090/2.2089/2.2084/2.2078 MJ, +0.05 %, 4.8 | 2.2096/2.2079/2.2079/2.2077, +0.01 %, 3.8.
+#: At the shipped intervals (whole-call CPU, constant -> linear, ``--sections shipped --before .
+#: --before-variant 'CONTROLS="constant"'``): 28.2 -> 28.4 s for the six, the minimum-time climb
+#: 2.4 -> 4.4 s (CPU per iteration +40 %: its check points solve the slips by Newton steps),
+#: the switchback 15.89 -> 15.16 MJ, the U-turn 58.2 -> 88.0 kJ (its optima turn in pulses of
+#: one interval at the curvature cap, which a linear control turns into two ramps). Held out
+#: (``benchmarks/bench_heldout.py --seed 1 --n 10 --variant 'CONTROLS="constant"'``): the same
+#: statuses (7 optimal), CPU 80.4 -> 172.8 s in all (median 2.46 -> 3.32 s; one energy case 7.7 -> 29.8 s),
+#: the objective lower on 3 (by 0.1-1.8 %), higher on 2 (by 3.7 and 9.8 %). And where the
+#: optimal control jumps inside an interval (the switchback's turn end: the curvature from the
+#: cap to zero), the ramp breaks traction between the points: the 16-interval switchback's
+#: refinement to 32 intervals still broke it by 0.0014 G (constant: optimal). Better on the
+#: climbs' grid consistency, worse on the U-turn's and on held-out CPU: not adopted, "linear"
+#: kept as an option.
+CONTROLS = "constant"
+#: With linear controls: local times (in (0, 1)) of each interval where every limit holds too,
+#: besides the collocation points (the middles of the two long gaps between the Radau points
+#: 0, 0.155, 0.645, 1 of degree 3). Why: where the control bends (the switchback's turn: the
+#: curvature rising ever faster, then dropping at the turn's end) the linear interpolant of the
+#: control lies on one side of it between the nodes, so the optimum holds a limit at the Radau
+#: points and breaks it between them. Measured on the shipped switchback (80 intervals, 5x finer
+#: re-check): with no check point traction broken by 0.0032 G between the points at 15.12 MJ
+#: (failed; after refinements to 160 and 320 intervals still 0.0020 and 0.0011 G), with 0.4
+#: by 0.0011 G (failed, at tau = 0.8 at the end of the turn), with 0.4 and 0.82 by 0.0003 G
+#: (optimal within tolerance, 15.17 MJ).
+CHECK_POINTS = (0.4, 0.82)
 #: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
@@ -634,10 +672,11 @@ def _stage_function(point, objective, ns):
                        list(point.name_in())[:3] + ["t", "s"] + list(point.name_in())[3:], names)
 
 
-def _node_function(point, with_slip):
+def _node_function(point, with_slip, name="node"):
     """SX Function of one interval's start node: (z, u, [i,] *terrain) -> (g, [r]): the limits,
     and the thrust law where the node carries slip variables (``with_slip``, a power cap);
-    without them the slips are zero (no limit at the node reads them then)."""
+    without them the slips are zero (no limit at the node reads them then). ``name``: the
+    Function's (the check points' is another, so that compiled libraries do not clash)."""
     ins = [ca.SX.sym(point.name_in(k), point.sparsity_in(k)) for k in range(point.n_in())]
     call = list(ins)
     if not with_slip:
@@ -645,7 +684,7 @@ def _node_function(point, with_slip):
     _, g, _, r = point.call(call)
     keep = ins if with_slip else ins[:2] + ins[3:]
     names = [n for k, n in enumerate(point.name_in()) if with_slip or k != 2]
-    return ca.Function("node", keep, [g, r] if with_slip else [g], names,
+    return ca.Function(name, keep, [g, r] if with_slip else [g], names,
                        ["g", "r"] if with_slip else ["g"])
 
 
@@ -959,22 +998,33 @@ def time_term(problem, tT, T):
 RATE_TIME_SCALE = 100.0
 
 
-def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None):
+def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None, Vc=None, tau=None):
     """The control-rate regularisation of the objective (dimensionless, like the scaled energy):
 
         w * [ int |d u_kappa / ds|^2 ds + int |d^2 (V / V_cap) / ds^2|^2 ds ],
 
     s = t / t_r, t_r = max(``duration``, ``time_scale``) (``duration`` the guess's T0; with no
-    ``time_scale`` t_r = T0 and s is the normalised time, 0 to 1), u_kappa the curvature per cap,
-    written with differences of the piecewise-constant controls between consecutive intervals
-    (``U`` scaled controls 2 x N): r N * sum (u_kappa,k+1 - u_kappa,k)^2, and with second
-    differences of the node speeds per cap ``Vn`` (1 x N+1): r^3 N^3 * sum (V_k+2 - 2 V_k+1 +
-    V_k)^2, r = t_r / T0 >= 1. The speed change over an interval is a_k h_k exactly (V' = a, a
-    constant over the interval), so this is the change of the intervals' speed steps, written
-    on the node speeds so that the term is a convex quadratic of the variables (on a h it was
-    bilinear, and tripled the iterations of the side-slope traverse). Both terms are
-    grid-independent integrals for a smooth profile (the weight does not depend on N: a
-    consistent discretisation) and grow like N^2 for a chattering one.
+    ``time_scale`` t_r = T0 and s is the normalised time, 0 to 1), r = t_r / T0 >= 1, u_kappa
+    the curvature per cap, ``U`` the scaled controls (2 x N+1 at the nodes with linear controls,
+    2 x N one per interval, ``CONTROLS``), ``Vn`` the node speeds per cap (1 x N+1), ``Vc`` the
+    collocation points' (1 x N*d) and ``tau`` the Radau points with 0 first (linear controls).
+
+    * The curvature term: r N * sum (u_kappa,k+1 - u_kappa,k)^2, the integral exactly for
+      linear controls (d u / ds = N r (u_k+1 - u_k) on interval k), for constant ones the same
+      sum of the jumps between consecutive intervals.
+    * The speed term with linear controls: r^3 N^3 * sum_k (d^2 V_k / d tau^2)^2, V_k the speed
+      polynomial of interval k (node and collocation points, local time tau in [0, 1]), its
+      second derivative at tau = 1/2: V' = a is linear on the interval and collocation makes V
+      exactly quadratic (degree >= 2), so d^2 V / d tau^2 = h (a_k+1 - a_k) is constant and the
+      sum the integral exactly. (The node speeds' second differences do not do: they are
+      h (a_k+2 - a_k) / 2 there, blind to accelerations that alternate from node to node.) With
+      constant controls (and at degree 1, where the speed polynomial is linear): the second
+      differences of the node speeds, r^3 N^3 * sum (V_k+2 - 2 V_k+1 + V_k)^2, the change of
+      the intervals' speed steps a_k h. Either way a convex quadratic of the state variables (on
+      a h it was bilinear, and tripled the iterations of the side-slope traverse).
+
+    Both terms are grid-independent integrals for a smooth profile (the weight does not depend on
+    N: a consistent discretisation) and grow like N^2 for a chattering one.
 
     Why: where the energy objective is flat (a descent braked by both tracks costs nothing, since
     braking power is free), the optimum's accelerations alternated sign on consecutive intervals
@@ -990,9 +1040,10 @@ def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None):
     switchback smooth (1e-9) left the 30-second U-turn chattering (20 alternations in 60
     intervals, 6 in a row), and 1e-7, which smooths the U-turn, cost the switchback 1.45 %. With
     time in units of max(T0, 100 s), manoeuvres longer than 100 s keep the normalised form, and
-    in a shorter one a pulse costs what it would in a 100-second one. Measured at the shipped intervals
-    (``benchmarks/bench_regularisation.py``): the U-turn with t_r = 50, 100, 200 s: longest run
-    of alternations 3, 1, 1 at 50.5, 57.4, 93.0 kJ (51.9 kJ unregularised, chattering).
+    in a shorter one a pulse costs what it would in a 100-second one. Measured at the shipped
+    intervals with constant controls (``benchmarks/bench_regularisation.py``): the U-turn with
+    t_r = 50, 100, 200 s: longest run of alternations 3, 1, 1 at 50.5, 57.4, 93.0 kJ (51.9 kJ
+    unregularised, chattering).
 
     ``transcribe`` passes ``weight`` = ``solver.rate_regularisation`` times |objective at the
     initial guess| (``REGULARISATION_RELATIVE``): the objective is energy per G * 100 m, so an
@@ -1006,8 +1057,18 @@ def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None):
     if weight == 0.0:
         return 0.0
     dk = U[0, 1:] - U[0, :-1]
-    d2v = Vn[2:] - 2 * Vn[1:-1] + Vn[:-2]
     r = max(1.0, time_scale / duration) if time_scale is not None and duration else 1.0
+    d = 0 if tau is None else len(tau) - 1
+    if U.shape[1] == N + 1 and Vc is not None and d >= 2:
+        # the second derivative at tau = 1/2 of the Lagrange basis on [0, tau_1 .. tau_d]
+        w2 = np.array([np.polyder(np.poly1d(np.poly(np.delete(tau, j)))
+                                  / np.prod(tau[j] - np.delete(tau, j)), 2)(0.5)
+                       for j in range(d + 1)])
+        d2v = w2[0] * Vn[:N]
+        for j in range(1, d + 1):
+            d2v = d2v + w2[j] * Vc[j - 1::d]
+    else:
+        d2v = Vn[2:] - 2 * Vn[1:-1] + Vn[:-2]
     return weight * r * N * ca.sumsqr(dk) + weight * r ** 3 * N ** 3 * ca.sumsqr(d2v)
 
 
@@ -1057,13 +1118,20 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         # the goal yaw modulo 2 pi: fixed to the branch nearest the guess's final yaw
         yend = float(np.unwrap(guess.yaw)[-1]) - float(np.unwrap(guess.yaw)[0]) + st.yaw
         lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
-    Xn = nlp.variable(4, N + 1, lbn, ubn)
+    linear = CONTROLS == "linear"
     clb, cub = np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1)
     if NODE_SPEED_BOUNDS_ONLY and _external_terrain(problem.terrain):
-        # the speed is linear on each interval, so its node bounds bound every point
-        clb[3, :], cub[3, :] = -np.inf, np.inf
+        # each speed bound on one variable only (``NODE_SPEED_BOUNDS_ONLY``)
+        if linear:          # the speed is quadratic on each interval: bounded at every point
+            free = slice(1, N + 1) if gl.speed is None else slice(1, N)
+            lbn[3, free], ubn[3, free] = -np.inf, np.inf
+        else:               # linear on each interval: its node bounds bound every point
+            clb[3, :], cub[3, :] = -np.inf, np.inf
+    Xn = nlp.variable(4, N + 1, lbn, ubn)
     Xc = nlp.variable(4, N * d, clb, cub)
-    U = nlp.variable(2, N, -1.0, 1.0)
+    # the controls (``CONTROLS``): at the N + 1 nodes, linear in time on each interval, or one
+    # per interval
+    U = nlp.variable(2, N + 1 if linear else N, -1.0, 1.0)
     if STAGEWISE_TIME:
         # the duration as one variable per interval, all equal: each interval's equations then
         # involve only its own time, so the KKT matrix stays banded (one shared T couples every
@@ -1075,7 +1143,25 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         tTk = tT = nlp.variable(1, 1, 0.02, 50.0)
     T = T0 * tT
 
-    Uc = ca.kron(U, ca.DM.ones(1, d))          # each interval's control at its d points
+    if linear and d > 1:
+        # the controls at the d - 1 inner points of each interval as variables, linear in time
+        # between the nodes by equalities: every point input is then one NLP variable, which
+        # the pointwise Hessian needs (``pointwise.lagrangian_hessian``); the last point
+        # (tau = 1) takes the next node's controls themselves
+        Ui = nlp.variable(2, N * (d - 1), -1.0, 1.0)
+        inner = [k * d + j for k in range(N) for j in range(d - 1)]
+        nlp.subject_to(Ui - controls_at(U, N, tau[1:])[:, inner])
+        cols = np.empty(N * d, dtype=int)
+        cols[inner] = N + 1 + np.arange(N * (d - 1))
+        cols[d - 1::d] = np.arange(1, N + 1)
+        Uc = ca.horzcat(U, Ui)[:, cols.tolist()]  # each interval's controls at its d points
+    else:
+        Ui = None
+        Uc = controls_at(U, N, tau[1:])           # each interval's controls at its d points
+    # the limits at the start node; with linear controls every other node is the last point of
+    # the interval before (same state, same controls), so the start node only, since the same
+    # limit twice on one point made the active set degenerate (``NODE_SPEED_BOUNDS_ONLY``)
+    nn = 1 if linear else N
     tc = ca.kron(tTk, ca.DM.ones(1, d)) if STAGEWISE_TIME else ca.repmat(tT, 1, N * d)
     # thrust-law slips: variables where a power is needed (every collocation point; the start
     # nodes too when a power cap is in force); the node function has no slip input elsewhere
@@ -1092,14 +1178,35 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     rows_n = rows_c
     if power_at_nodes:
         node = _node_function(point_c, with_slip=True)
-        In = nlp.variable(2, N, -ib, ib)
-        node_in = [Xn[:, :N], U, In]
+        In = nlp.variable(2, nn, -ib, ib)
+        node_in = [Xn[:, :nn], U[:, :nn], In]
     else:
         point_n, rows_n = _point_function(problem, implicit_slip=implicit, traction_rows=True)
         node = _node_function(point_n, with_slip=False)
         In = None
-        node_in = [Xn[:, :N], U]
+        node_in = [Xn[:, :nn], U[:, :nn]]
     stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
+    groups = [(stage_c, stage_in), (node, node_in)]
+    tm = np.asarray(CHECK_POINTS if linear else (), float)
+    nm = len(tm)
+    if nm:
+        # the limits also at the check points (``CHECK_POINTS``): their states, controls and slips
+        # as variables tied by linear equalities to the interval's state polynomial and controls
+        # (the pointwise Hessian needs every point input to be one variable), the thrust law there
+        Lm = lagrange_matrix(tau, tm)
+        Xm = nlp.variable(4, N * nm, np.repeat(zlb, N * nm, 1), np.repeat(zub, N * nm, 1))
+        for j in range(nm):
+            poly = Lm[j, 0] * Xn[:, :N]
+            for i in range(1, d + 1):
+                poly = poly + Lm[j, i] * Xc[:, i - 1::d]
+            nlp.subject_to(Xm[:, j::nm] - poly)
+        Um = nlp.variable(2, N * nm, -1.0, 1.0)
+        nlp.subject_to(Um - controls_at(U, N, tm))
+        if implicit:
+            Im = nlp.variable(2, N * nm, -ib, ib)
+            groups.append((_node_function(point_c, with_slip=True, name="check"), [Xm, Um, Im]))
+        else:               # (no slips: no power cap, hence ``point_n``)
+            groups.append((_node_function(point_n, with_slip=False, name="check"), [Xm, Um]))
     maps = []           # (point function, stacked inputs, placeholder, constants) of a pointwise Hessian
     if pointwise:
         # placeholders for the mapped point outputs: the outer graph is linear in them
@@ -1107,7 +1214,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         # cell and polynomial are constants of the point (``_with_cells``)
         outs = []
         dem = _external_terrain(problem.terrain)
-        for fn, ins in ((stage_c, stage_in), (node, node_in)):
+        for fn, ins in groups:
             n = ins[0].shape[1]
             Q = None
             if dem:
@@ -1120,7 +1227,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
                                                          for k in range(fn.n_out())]).tolist()))
     else:
         outs = [_outputs(fn.map(ins[0].shape[1])(*ins, *_terrain_inputs(problem.terrain, ins[0])))
-                for fn, ins in ((stage_c, stage_in), (node, node_in))]
+                for fn, ins in groups]
     hdz_c, g_c, r_c = outs[0][:3]
     # the dynamics: h dz = (T0 / N) (tT dz), the point function gives tT dz
     add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d)
@@ -1134,12 +1241,19 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     nlp.subject_to(g_c, np.repeat(lo_c + margin, N * d, 1).ravel(order="F"),
                    np.repeat(hi_c - margin, N * d, 1).ravel(order="F"))
     g_n = outs[1][0]
-    lo_n, hi_n = (np.repeat(np.array([r[k] for r in rows_n])[:, None], N, 1) for k in (1, 2))
+    lo_n, hi_n = (np.repeat(np.array([r[k] for r in rows_n])[:, None], nn, 1) for k in (1, 2))
     if margin > 0.0:
         # the start node: the given state may sit on a limit
         lo_n[:, 1:] += margin
         hi_n[:, 1:] -= margin
     nlp.subject_to(g_n, lo_n.ravel(order="F"), hi_n.ravel(order="F"))
+    if nm:
+        rows_m = rows_c if implicit else rows_n
+        lo_m, hi_m = (np.array([r[k] for r in rows_m])[:, None] for k in (1, 2))
+        nlp.subject_to(outs[2][0], np.repeat(lo_m + margin, N * nm, 1).ravel(order="F"),
+                       np.repeat(hi_m - margin, N * nm, 1).ravel(order="F"))
+        if implicit:
+            nlp.subject_to(outs[2][1])
     if lim.max_heading_step is not None:     # optional, and grid-dependent (``Limits``)
         step = lim.max_heading_step
         nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
@@ -1160,7 +1274,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     J = objective_expression(problem, energy_s, tT, T, energy_scale)
     if pointwise:
         J_p, g_p = J, ca.vertcat(*nlp.g)
-        derivs, compile_stats = point_derivatives(maps, J_p, nlp.w(), N * (d + 1),
+        derivs, compile_stats = point_derivatives(maps, J_p, nlp.w(), N * (d + nm) + nn,
                                                   allow_compile=not _external_terrain(problem.terrain))
         real = []
         for (fn, Xin, _, Q), dv in zip(normalised_maps(maps), derivs):
@@ -1176,7 +1290,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     # initial guess on the grid
     tgrid = (np.arange(N)[:, None] + tau[None, 1:]).ravel() / N
     gn, gc = guess.sample(np.arange(N + 1) / N), guess.sample(tgrid)
-    um = guess.sample((np.arange(N) + 0.5) / N)
+    # the controls at the nodes (linear) or at the middle of each interval (constant)
+    um = gn if linear else guess.sample((np.arange(N) + 0.5) / N)
     shift = 2 * math.pi * round((gn["yaw"][0] - st.yaw) / (2 * math.pi))
 
     def zs(gv):
@@ -1187,15 +1302,24 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     U0 = np.vstack([np.clip(um["curvature"] / kc, -1, 1), np.clip(um["accel"] / ac, -1, 1)])
     nlp.set_initial(Xn, Z0n)
     nlp.set_initial(Xc, Z0c)
+    U0c = controls_at(U0, N, tau[1:])
     nlp.set_initial(U, U0)
+    if Ui is not None:
+        nlp.set_initial(Ui, U0c[:, inner])
     nlp.set_initial(tTk, np.ones(tTk.shape[1]))
-    U0c = np.repeat(U0, d, axis=1)
     I0c = np.zeros((0, N * d))
     if implicit:
         I0c = np.clip(_thrust_slips(problem, Z0c, U0c), -ib, ib)
         nlp.set_initial(Ic, I0c)
         if power_at_nodes:
-            nlp.set_initial(In, np.clip(_thrust_slips(problem, Z0n[:, :N], U0), -ib, ib))
+            nlp.set_initial(In, np.clip(_thrust_slips(problem, Z0n[:, :nn], U0[:, :nn]), -ib, ib))
+    if nm:
+        Lm0 = np.concatenate([Z0n[:, :N, None], Z0c.reshape(4, N, d)], axis=2) @ Lm.T  # 4 x N x nm
+        Z0m, U0m = Lm0.reshape(4, N * nm), controls_at(U0, N, tm)
+        nlp.set_initial(Xm, Z0m)
+        nlp.set_initial(Um, U0m)
+        if implicit:
+            nlp.set_initial(Im, np.clip(_thrust_slips(problem, Z0m, U0m), -ib, ib))
     if S is not None:
         pv = np.array(point_c.map(N * d)(Z0c, U0c, I0c,
                                        *_terrain_inputs(problem.terrain, Z0c, numeric=True))[2])
@@ -1208,7 +1332,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     scale = J0 if REGULARISATION_RELATIVE and not _external_terrain(problem.terrain) else 1.0
     reg_scale = tuple(reg_scale) if reg_scale is not None else (scale, T0)
     smooth = rate_regularisation(problem.solver.rate_regularisation * reg_scale[0], U, Xn[3, :],
-                                 N, duration=reg_scale[1], time_scale=RATE_TIME_SCALE)
+                                 N, duration=reg_scale[1], time_scale=RATE_TIME_SCALE,
+                                 Vc=Xc[3, :], tau=tau)
     J = J + smooth
     if pointwise:
         J_p = J_p + smooth

@@ -5,13 +5,15 @@ transcriptions (quasi-steady ``Collocation`` and ``TransientCollocation``).
 
 * ``raw``: N, degree, T and the solution in the units ``evaluate`` takes: ``nodes`` (states at the
   N + 1 nodes), ``colloc`` (states at the N * d Radau points, interval-major), ``controls``
-  (N columns, constant over each interval);
+  (N columns, constant over each interval, or N + 1, at the nodes and linear in time on each
+  interval: ``controls_at``);
 * ``evaluate(t, Z, U)``: the trajectory dict (``trackopt.result`` module doc) at states Z and
   controls U (columns), with ``limit_<name>`` margins, x, y, heading, slope and the sprocket
   powers;
 * the trajectory covers the start node and every collocation point; the energy is the Radau
   quadrature of ``trackopt.limits.energy_rate``; the answer is re-checked on a 5x finer grid (the
-  state polynomial of each interval at 5 d + 1 points) against ``FINE_TOLERANCE``;
+  state polynomial of each interval at 5 d + 1 points, the controls there by ``controls_at``)
+  against ``FINE_TOLERANCE``;
 * status: "optimal" when IPOPT converged and the fine grid holds, naming the binding limit
   (margin <= ``BINDING``) or the closest one; "optimal within tolerance" (status "optimal",
   ``Result.fine_grid_margin`` < 0, said in the message with the number) when the fine grid breaks
@@ -36,6 +38,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
 
 from ..limits import LIMIT_TEXT, energy_rate, evaluate_states, worst
@@ -90,6 +93,19 @@ def evaluate_trajectory(problem, t, x, y, yaw, speed, curvature, accel) -> dict:
     for n, v in margins.items():
         traj[f"limit_{n}"] = np.asarray(v, float)
     return traj
+
+
+def controls_at(U, N, tau):
+    """The controls at local times ``tau`` (in [0, 1]) of each of the N intervals, interval-major
+    (2 x N * len(tau)), from ``U``: N columns, constant over each interval, or N + 1, at the nodes
+    and linear in time on each interval ((1 - tau) u_k + tau u_k+1). CasADi or numpy, as ``U``."""
+    sym = isinstance(U, (ca.MX, ca.SX, ca.DM))
+    kron = ca.kron if sym else np.kron
+    row = np.asarray(tau, float).reshape(1, -1)
+    if U.shape[1] == N:
+        return kron(U, ca.DM(np.ones_like(row)) if sym else np.ones_like(row))
+    lo, hi = (ca.DM(1.0 - row), ca.DM(row)) if sym else (1.0 - row, row)
+    return kron(U[:, :N], lo) + kron(U[:, 1:], hi)
 
 
 def _limits_of(tr, names=None) -> dict:
@@ -240,7 +256,7 @@ def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wordi
     nodes, colloc, U = raw["nodes"], raw["colloc"], raw["controls"]
     # time-ordered points: node 0, then the d collocation points of each interval
     t = collocation_times(N, d, T, tau)
-    tr = evaluate(t, np.hstack([nodes[:, :1], colloc]), np.hstack([U[:, :1], np.repeat(U, d, axis=1)]))
+    tr = evaluate(t, np.hstack([nodes[:, :1], colloc]), np.hstack([U[:, :1], controls_at(U, N, tau[1:])]))
     rate = energy_rate(problem.objective, tr["power_left"], tr["power_right"])
     tr["cumulative_energy"], energy = cumulative_energy(rate, N, d, h, A, B)
 
@@ -251,7 +267,7 @@ def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wordi
     fz = np.hstack([np.hstack([nodes[:, k:k + 1], colloc[:, k * d:(k + 1) * d]]) @ L.T
                     for k in range(N)])
     ft = ((np.arange(N)[:, None] + te[None, :]) * h).ravel()
-    ftr = evaluate(ft, fz, np.repeat(U, m, axis=1))
+    ftr = evaluate(ft, fz, controls_at(U, N, te))
     frate = energy_rate(problem.objective, ftr["power_left"], ftr["power_right"]).reshape(N, m)
     fine_energy = float(np.sum(np.trapezoid(frate, dx=h / (m - 1), axis=1)))
     fine = dict(t=ft, **{k: v for k, v in ftr.items() if k.startswith("limit_")}, x=ftr["x"],
@@ -260,7 +276,8 @@ def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wordi
     fmargins = _limits_of(ftr, wording.fine_checked)
     fname, fval, _ = worst(fmargins)
     stats = dict(stats, energy_fine_grid=fine_energy,
-                 fine_grid_worst={"limit": fname, "margin": float(fval)})
+                 fine_grid_worst={"limit": fname, "margin": float(fval)},
+                 controls="constant" if U.shape[1] == N else "linear")
     status, msg, binding = _status(problem, stats, _limits_of(tr), tr, fmargins, ftr, wording)
     kind = "solution"
     if status == Status.FAILED and stats.get("return_status") in CONVERGED:
