@@ -14,9 +14,13 @@ or ``--before``'s). Sections (``--sections``):
   iterations summed over every attempt (grid sequence, restarts, refinements) and the attempts
   (intervals:iterations, ``t`` the minimum-time first stage, ``r`` restarted, ``+`` solved
   next on twice the intervals or the next stage), CPU and
-  wall time of the whole ``trackopt.solve`` call in the worker (build included), energy.
+  wall time of the whole ``trackopt.solve`` call in the worker (build included), energy;
+  ``--before-variant NAME=JSON`` sets a constant of ``trackopt.solvers.collocation`` in the
+  before run (``--before . --before-variant 'CONTROLS="constant"'``: this engine against itself).
 * ``grid``: this checkout at 50/100/200/400 intervals: energy, iterations, CPU, and the
-  deviation of each from the 400-interval energy (goal: 100 within 1 %).
+  deviation of each from the 400-interval energy (goal: 100 within 1 %); with ``--variant
+  NAME=JSON`` (repeatable) also this checkout with a constant of
+  ``trackopt.solvers.collocation`` changed, e.g. ``--variant 'CONTROLS="constant"'``.
 * ``homotopy``, ``lattice`` (not in the default ``--sections``): ideas measured and not adopted,
   a minimum-time solve first and the energy problem warm from it; the lattice seed of
   ``trackopt.planners`` on every problem.
@@ -46,7 +50,10 @@ GRID = (50, 100, 200, 400)
 _WORKER = r"""
 import json, sys, time
 import trackopt
+import trackopt.solvers.collocation as collocation
 path, n, k = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+for name, value in json.loads(sys.argv[4]).items():   # a --variant: an engine constant changed
+    setattr(collocation, name, value)
 p = trackopt.load_problem(path)
 if n > 0:
     p = p.with_options(intervals=n)
@@ -88,17 +95,18 @@ starts = [dict(objective=float(d["objective"]), status=str(d["status"]), iterati
 print("RESULT " + json.dumps(dict(status=str(r.status), iterations=int(it), attempts=att,
       cpu=cpu, wall=wall, energy=float(r.energy), duration=float(r.duration),
       intervals=int(s.get("intervals", 0)), starts=starts, best_start=s.get("best_start"),
-      workers=s.get("start_workers"))))
+      workers=s.get("start_workers"), energy_fine=s.get("energy_fine_grid"))))
 """
 
 
-def run_case(checkout: Path, name: str, n: int, k: int, timeout: float) -> dict:
+def run_case(checkout: Path, name: str, n: int, k: int, timeout: float, variant=None) -> dict:
     env = dict(os.environ, PYTHONPATH=str(checkout), MPLBACKEND="Agg")
     path = str(ROOT / "problems" / f"{name}.toml")
     t0 = time.perf_counter()
     try:
         # cwd: the checkout, since ``python -c`` puts the working directory first on sys.path
-        out = subprocess.run([sys.executable, "-c", _WORKER, path, str(n), str(k)], env=env,
+        out = subprocess.run([sys.executable, "-c", _WORKER, path, str(n), str(k),
+                              json.dumps(variant or {})], env=env,
                              capture_output=True, text=True, timeout=timeout, cwd=str(checkout))
     except subprocess.TimeoutExpired:
         return dict(status="timeout", wall=time.perf_counter() - t0)
@@ -128,7 +136,18 @@ def main(argv=None):
     ap.add_argument("--sections", default="shipped,grid,starts")
     ap.add_argument("--starts", type=int, default=8)
     ap.add_argument("--out", help="also write the tables to this file")
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
+                    help="grid section: also this checkout with a constant of "
+                         "trackopt.solvers.collocation set (repeatable), e.g. "
+                         "'CONTROLS=\"constant\"'")
+    ap.add_argument("--before-variant", action="append", default=[], metavar="NAME=JSON",
+                    help="shipped section: the 'before' run with a constant of "
+                         "trackopt.solvers.collocation set (repeatable), e.g. --before . "
+                         "--before-variant 'CONTROLS=\"constant\"': this checkout against itself "
+                         "with that constant")
     a = ap.parse_args(argv)
+    before_variant = dict((v.partition("=")[0], json.loads(v.partition("=")[2]))
+                          for v in a.before_variant)
     names = a.only or plane_problems()
     sections = a.sections.split(",")
     before = Path(a.before).resolve()
@@ -150,7 +169,7 @@ def main(argv=None):
              "| CPU s b -> a | wall s b -> a | energy MJ b -> a |")
         emit("|---|---|---|---|---|---|---|---|")
         for name in names:
-            rb = run_case(before, name, 0, 1, a.timeout)
+            rb = run_case(before, name, 0, 1, a.timeout, before_variant)
             ra = run_case(ROOT, name, 0, 1, a.timeout)
             shipped[name] = ra
             emit(f"| {name} | {rb['status']}/{ra['status']} | {rb.get('iterations', '-')} -> "
@@ -159,15 +178,18 @@ def main(argv=None):
                  f"{rb.get('wall', float('nan')):.1f} -> {ra.get('wall', float('nan')):.1f} | "
                  f"{_e(rb)} -> {_e(ra)} |")
         emit("")
+    variants = [("this", None)] + [(v, {v.partition("=")[0]: json.loads(v.partition("=")[2])})
+                                   for v in a.variant]
     if "grid" in sections:
         emit("## The objective on 50/100/200/400 intervals (after): energy in MJ, the duration in s "
-             "for a minimum-time problem; deviation from 400")
+             "for a minimum-time problem; deviation from 400; CPU 400/100: the ratio of the "
+             "solves' CPU times")
         emit("")
-        emit("| problem | " + " | ".join(f"{n}: MJ or s (it., CPU s)" for n in GRID)
-             + " | 100 vs 400 |")
-        emit("|---|" + "---|" * (len(GRID) + 1))
-        for name in names:
-            rs = {n: run_case(ROOT, name, n, 1, a.timeout) for n in GRID}
+        emit("| problem | engine | " + " | ".join(f"{n}: MJ or s (it., CPU s)" for n in GRID)
+             + " | 100 vs 400 | CPU 400/100 |")
+        emit("|---|---|" + "---|" * (len(GRID) + 2))
+        for name, (tag, variant) in ((n, v) for n in names for v in variants):
+            rs = {n: run_case(ROOT, name, n, 1, a.timeout, variant) for n in GRID}
             ref = rs[400]
             key, unit, f = ("duration", 1.0, ".2f") if name.endswith("min_time") else ("energy", 1e6,
                                                                                       ".4f")
@@ -177,10 +199,11 @@ def main(argv=None):
                 cells.append(f"{format(r[key] / unit, f)} ({r.get('iterations', '-')}, "
                              f"{r.get('cpu', float('nan')):.1f})"
                              if r.get("status") == "optimal" else str(r.get("status")))
-            dev = "-"
+            dev = ratio = "-"
             if ref.get("status") == rs[100].get("status") == "optimal":
                 dev = f"{100 * (rs[100][key] / ref[key] - 1):+.2f} %"
-            emit(f"| {name} | " + " | ".join(cells) + f" | {dev} |")
+                ratio = f"{ref['cpu'] / rs[100]['cpu']:.1f}"
+            emit(f"| {name} | {tag} | " + " | ".join(cells) + f" | {dev} | {ratio} |")
         emit("")
     if "starts" in sections:
         emit(f"## Default solve against the best of {a.starts} starts (after)")

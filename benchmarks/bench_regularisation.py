@@ -3,6 +3,7 @@
     python benchmarks/bench_regularisation.py --weights 0 1e-9 1e-8 1e-7 \
         --only steep_climb_switchback uturn_20deg side_slope_traverse plane_obstacles
     python benchmarks/bench_regularisation.py --weights 0 1e-9 --time-scales none 100
+    python benchmarks/bench_regularisation.py --weights 0 1e-9 --controls constant
 
 For each problem, regularisation time scale (``collocation.RATE_TIME_SCALE`` in s, "none": the
 normalised time; default: the module's) and ``[solver] rate_regularisation`` weight: the
@@ -24,10 +25,15 @@ from _cases import ROOT, plane_problems
 
 
 def alternations(result) -> tuple[int, int]:
-    """(sign alternations, longest run of consecutive ones) of the interval accelerations."""
+    """(sign alternations, longest run of consecutive ones) of the interval accelerations (with
+    linear controls, ``stats["controls"]``, of the node accelerations: their interval means
+    would average an alternation away)."""
     tr, N = result.trajectory, result.stats["intervals"]
-    mid = (np.arange(N) + 0.5) / N * result.duration
-    a = np.interp(mid, np.asarray(tr["t"]), np.asarray(tr["accel"]))
+    if result.stats.get("controls") == "linear":
+        a = np.asarray(tr["accel"])[::result.stats["degree"]]
+    else:
+        mid = (np.arange(N) + 0.5) / N * result.duration
+        a = np.interp(mid, np.asarray(tr["t"]), np.asarray(tr["accel"]))
     s = np.sign(np.where(np.abs(a) > 1e-3 * np.abs(a).max(), a, 0.0))
     alt = s[1:] * s[:-1] < 0
     run = best = 0
@@ -43,9 +49,15 @@ def main(argv=None) -> int:
     ap.add_argument("--time-scales", nargs="*", help="RATE_TIME_SCALE values, s, or none "
                     "(default: the module's)")
     ap.add_argument("--only", nargs="*", help="problem names (default: every plane problem)")
+    ap.add_argument("--controls", choices=("linear", "constant"),
+                    help="``collocation.CONTROLS`` (default: the module's)")
     a = ap.parse_args(argv)
     import trackopt
     from trackopt.solvers import collocation
+
+    if a.controls:
+        collocation.CONTROLS = a.controls
+    print(f"controls: {collocation.CONTROLS}")
 
     scales = ([None if v == "none" else float(v) for v in a.time_scales] if a.time_scales
               else [collocation.RATE_TIME_SCALE])
