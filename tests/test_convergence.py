@@ -194,3 +194,37 @@ def test_linear_and_constant_controls_give_the_same_energy(monkeypatch):
         assert r.status == "optimal" and r.stats["controls"] == kind
         energy[kind] = r.energy
     assert energy["linear"] == pytest.approx(energy["constant"], rel=5e-4)
+
+
+def test_rate_regularisation_of_linear_controls_is_the_integral_and_sees_node_alternations():
+    """With linear controls the speed term is r^3 N^3 sum (d^2 V / d tau^2)^2 on each interval's
+    speed polynomial: for node accelerations a_k (V quadratic on each interval) that is
+    N sum (a_k+1 - a_k)^2, the integral of (dV'/ds)^2 over normalised time; accelerations that
+    alternate from node to node pay it, where the node speeds' second differences (the form of
+    constant controls) are blind to them."""
+    import casadi as ca
+
+    from trackopt.solvers.radau import radau_tables
+
+    N, d = 8, 3
+    tau = radau_tables(d)[0]
+    h = 1.0 / N
+
+    def speeds(a):
+        tl = np.concatenate([[0.0], tau[1:]])
+        vn, vc, v = [0.0], [], 0.0
+        for k in range(N):
+            vk = v + h * (a[k] * tl + 0.5 * (a[k + 1] - a[k]) * tl ** 2)
+            vc.extend(vk[1:])
+            v = vk[-1]
+            vn.append(v)
+        return ca.DM(np.array(vn)[None, :]), ca.DM(np.array(vc)[None, :])
+
+    rng = np.random.default_rng(5)
+    for a in (rng.standard_normal(N + 1), np.array([(-1.0) ** k for k in range(N + 1)])):
+        Vn, Vc = speeds(a)
+        U = ca.DM(np.vstack([np.zeros(N + 1), a]))
+        term = float(C.rate_regularisation(2.0, U, Vn, N, Vc=Vc, tau=tau))
+        assert term == pytest.approx(2.0 * N * np.sum(np.diff(a) ** 2), rel=1e-9)
+    d2 = np.diff(np.array(Vn).ravel(), 2)               # alternating: the node form sees nothing
+    assert np.abs(d2).max() < 1e-12 and term > 100.0
