@@ -1043,7 +1043,12 @@ def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None, Vc=Non
     in a shorter one a pulse costs what it would in a 100-second one. Measured at the shipped
     intervals with constant controls (``benchmarks/bench_regularisation.py``): the U-turn with
     t_r = 50, 100, 200 s: longest run of alternations 3, 1, 1 at 50.5, 57.4, 93.0 kJ (51.9 kJ
-    unregularised, chattering).
+    unregularised, chattering). What weight 1e-9 costs against 0 at the shipped intervals
+    (``bench_regularisation.py --weights 0 1e-9 --controls linear|constant``), linear | constant,
+    the objective and the longest run of alternations 0 -> 1e-9: switchback -0.81 %, 5 -> 2 |
+    +0.75 %, 15 -> 2; U-turn +32 % (66.5 -> 88.0 kJ), 3 -> 2 | +15 % (50.8 -> 58.2 kJ), 4 -> 1;
+    side slope +0.02 %, 6 -> 1 | +0.02 %, 2 -> 1; obstacles +0.01 %, 4 -> 1 | +0.00 %, 1 -> 2;
+    minimum-time climb -0.30 %, 2 -> 0 | +0.13 %, 3 -> 0.
 
     ``transcribe`` passes ``weight`` = ``solver.rate_regularisation`` times |objective at the
     initial guess| (``REGULARISATION_RELATIVE``): the objective is energy per G * 100 m, so an
