@@ -228,3 +228,26 @@ def test_rate_regularisation_of_linear_controls_is_the_integral_and_sees_node_al
         assert term == pytest.approx(2.0 * N * np.sum(np.diff(a) ** 2), rel=1e-9)
     d2 = np.diff(np.array(Vn).ravel(), 2)               # alternating: the node form sees nothing
     assert np.abs(d2).max() < 1e-12 and term > 100.0
+
+
+def test_the_energy_quadrature_integrates_at_every_degree(monkeypatch):
+    """``radau_tables``: B (the quadrature of a rate known at the d Radau points) sums to one and
+    integrates polynomials of degree 2 d - 2 exactly at every degree, and the energy of a
+    traverse is the same at degree 1 as at 3 (within 0.2 %; the degree-1 quadrature used to give
+    1/2 to the point it reads, and the energy came out halved: 0.576 against 1.151 MJ), with
+    either kind of controls."""
+    from trackopt.solvers.radau import radau_tables
+
+    for d in range(1, 6):
+        tau, _, _, B, _ = radau_tables(d)
+        assert B[0] == 0.0 and B.sum() == pytest.approx(1.0, abs=1e-12)
+        for q in range(2 * d - 1):
+            assert B[1:] @ tau[1:] ** q == pytest.approx(1.0 / (q + 1), abs=1e-12)
+    for kind in ("constant", "linear"):
+        monkeypatch.setattr(C, "CONTROLS", kind)
+        energy = {}
+        for d in (1, 3):
+            r = solve(_traverse(30, degree=d))
+            assert r.status == "optimal"
+            energy[d] = r.energy
+        assert energy[1] == pytest.approx(energy[3], rel=2e-3)

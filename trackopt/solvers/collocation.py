@@ -1161,8 +1161,9 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         cols[d - 1::d] = np.arange(1, N + 1)
         Uc = ca.horzcat(U, Ui)[:, cols.tolist()]  # each interval's controls at its d points
     else:
+        # (degree 1 with linear controls: the one point, tau = 1, takes the next node's)
         Ui = None
-        Uc = controls_at(U, N, tau[1:])           # each interval's controls at its d points
+        Uc = U[:, 1:] if linear else controls_at(U, N, tau[1:])
     # the limits at the start node; with linear controls every other node is the last point of
     # the interval before (same state, same controls), so the start node only, since the same
     # limit twice on one point made the active set degenerate (``NODE_SPEED_BOUNDS_ONLY``)

@@ -11,8 +11,13 @@ import numpy as np
 
 def radau_tables(degree: int):
     """Radau collocation: points tau (with 0 first), derivative matrix C[j, r] = dL_j/dtau(tau_r),
-    continuity D[j] = L_j(1), quadrature B[j] = int_0^1 L_j, and the cumulative quadrature
-    A[r, j] = int_0^{tau_r} l_j over the d Radau points (for the cumulative energy)."""
+    continuity D[j] = L_j(1), the cumulative quadrature A[r, j] = int_0^{tau_r} l_j over the d
+    Radau points (for the cumulative energy), and the quadrature B of a function known at the d
+    points: B[0] = 0, B[1:] = A[d - 1] = int_0^1 l_j (l_j the Lagrange basis on the d points).
+    For d >= 2 that is int_0^1 L_j of the basis L_j on the d + 1 points, the form before (its
+    weight of tau = 0 is zero); for d = 1 that basis gave 1/2 to each end and the energy, read at
+    the one point only, came out halved (measured: a 15-degree traverse 0.576 MJ at degree 1
+    against 1.151 MJ at degrees 2 to 4)."""
     tau = np.array([0.0] + list(ca.collocation_points(degree, "radau")))
     d = degree
     C = np.zeros((d + 1, d + 1))
@@ -38,6 +43,7 @@ def radau_tables(degree: int):
         P = np.polyint(p)
         for r in range(d):
             A[r, j] = P(pts[r]) - P(0.0)
+    B = np.concatenate([[0.0], A[d - 1]])
     return tau, C, D, B, A
 
 
