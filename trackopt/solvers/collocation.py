@@ -99,9 +99,10 @@ MERGE_PAIRS = True
 #: slope 2.2090/2.2089/2.2084/2.2078 MJ, +0.05 %, 4.8 | 2.2096/2.2079/2.2079/2.2077, +0.01 %, 3.8.
 #: At the shipped intervals (whole-call CPU, constant -> linear, ``--sections shipped --before .
 #: --before-variant 'CONTROLS="constant"'``): 28.2 -> 28.4 s for the six, the minimum-time climb
-#: 2.4 -> 4.4 s (CPU per iteration +40 %: its check points solve the slips by Newton steps),
+#: 2.4 -> 4.4 s (142 -> 189 iterations, CPU per iteration +40 %: the check points' rows),
 #: the switchback 15.89 -> 15.16 MJ, the U-turn 58.2 -> 88.0 kJ (its optima turn in pulses of
-#: one interval at the curvature cap, which a linear control turns into two ramps). Held out
+#: one interval at the curvature cap, which a linear control turns into two ramps; its 8 starts,
+#: ``multistart(p, 8)``, 60.8-88.0 kJ against 43.2-60.2 kJ). Held out
 #: (``benchmarks/bench_heldout.py --seed 1 --n 10 --variant 'CONTROLS="constant"'``): the same
 #: statuses (7 optimal), CPU 80.4 -> 172.8 s in all (median 2.46 -> 3.32 s; one energy case 7.7 -> 29.8 s),
 #: the objective lower on 3 (by 0.1-1.8 %), higher on 2 (by 3.7 and 9.8 %). And where the
