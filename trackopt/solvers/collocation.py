@@ -105,7 +105,7 @@ MERGE_PAIRS = True
 #: ``multistart(p, 8)``, 60.8-88.0 kJ against 43.2-60.2 kJ). Held out
 #: (``benchmarks/bench_heldout.py --seed 1 --n 10 --variant 'CONTROLS="constant"'``): the same
 #: statuses (7 optimal), CPU 80.4 -> 172.8 s in all (median 2.46 -> 3.32 s; one energy case 7.7 -> 29.8 s),
-#: the objective lower on 3 (by 0.1-1.8 %), higher on 2 (by 3.7 and 9.8 %); ``--seed 2``: the
+#: the objective lower on 4 (by 0.02-1.8 %), higher on 2 (by 3.7 and 9.8 %); ``--seed 2``: the
 #: same statuses (9 optimal), CPU 178.6 -> 303.2 s (median 9.2 -> 25.1 s), lower on 5 (by
 #: 0.02-0.8 %), higher on 4 (by 0.02-3.7 %). The NLP grows (switchback, 100 intervals: 3104 ->
 #: 5106 variables, 4099 -> 5905 rows, mostly the check points). And where the
