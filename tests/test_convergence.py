@@ -154,3 +154,100 @@ def test_a_solve_is_guided_by_a_yaw_bound_then_released_with_the_same_regularisa
     assert kept.stats["regularisation_scale"] == (2.5, 7.0)
     assert own.stats["regularisation_scale"] != (2.5, 7.0)
     assert C.guided_problem(_traverse(12).replace(limits=Limits(max_heading_step=0.3))) is None
+
+
+def test_controls_at_interpolates_node_controls_and_repeats_interval_ones():
+    """``postprocess.controls_at``: N + 1 columns are node values, linear in time on each
+    interval ((1 - tau) u_k + tau u_k+1, continuous at the nodes); N columns are constant over
+    each interval; numpy and CasADi give the same numbers."""
+    import casadi as ca
+
+    from trackopt.solvers.postprocess import controls_at
+
+    rng = np.random.default_rng(4)
+    N, tau = 5, np.array([0.0, 0.155, 0.4, 1.0])
+    Un = rng.standard_normal((2, N + 1))
+    v = controls_at(Un, N, tau).reshape(2, N, len(tau))
+    assert np.allclose(v[:, :, 0], Un[:, :N]) and np.allclose(v[:, :, -1], Un[:, 1:])
+    assert np.allclose(v[:, :, 2], 0.6 * Un[:, :N] + 0.4 * Un[:, 1:])
+    assert np.allclose(v[:, 1:, 0], v[:, :-1, -1])            # continuous at the nodes
+    Ui = rng.standard_normal((2, N))
+    assert np.allclose(controls_at(Ui, N, tau).reshape(2, N, len(tau)), Ui[:, :, None])
+    for U in (Un, Ui):
+        dm = np.array(controls_at(ca.DM(U), N, tau))
+        X = ca.MX.sym("U", *U.shape)
+        mx = np.array(ca.Function("f", [X], [controls_at(X, N, tau)])(U))
+        assert np.allclose(dm, controls_at(U, N, tau)) and np.allclose(mx, dm)
+
+
+def test_linear_and_constant_controls_give_the_same_energy(monkeypatch):
+    """``collocation.CONTROLS``: the NLP has N + 1 control columns ("linear") or N ("constant"),
+    the Result says which, and on a smooth traverse both give the same optimum at 40 intervals
+    (within 0.05 %; measured 1.15115 and 1.15116 MJ, at 10 intervals 1.15154 and 1.15163)."""
+    energy = {}
+    for kind in ("linear", "constant"):
+        monkeypatch.setattr(C, "CONTROLS", kind)
+        p = _traverse(40)
+        nlp, parts, _ = C.transcribe(p, default_guess(p), 40, 3)
+        assert parts["U"].shape[1] == (41 if kind == "linear" else 40)
+        r = solve(p)
+        assert r.status == "optimal" and r.stats["controls"] == kind
+        energy[kind] = r.energy
+    assert energy["linear"] == pytest.approx(energy["constant"], rel=5e-4)
+
+
+def test_rate_regularisation_of_linear_controls_is_the_integral_and_sees_node_alternations():
+    """With linear controls the speed term is r^3 N^3 sum (d^2 V / d tau^2)^2 on each interval's
+    speed polynomial: for node accelerations a_k (V quadratic on each interval) that is
+    N sum (a_k+1 - a_k)^2, the integral of (dV'/ds)^2 over normalised time; accelerations that
+    alternate from node to node pay it, where the node speeds' second differences (the form of
+    constant controls) are blind to them."""
+    import casadi as ca
+
+    from trackopt.solvers.radau import radau_tables
+
+    N, d = 8, 3
+    tau = radau_tables(d)[0]
+    h = 1.0 / N
+
+    def speeds(a):
+        tl = np.concatenate([[0.0], tau[1:]])
+        vn, vc, v = [0.0], [], 0.0
+        for k in range(N):
+            vk = v + h * (a[k] * tl + 0.5 * (a[k + 1] - a[k]) * tl ** 2)
+            vc.extend(vk[1:])
+            v = vk[-1]
+            vn.append(v)
+        return ca.DM(np.array(vn)[None, :]), ca.DM(np.array(vc)[None, :])
+
+    rng = np.random.default_rng(5)
+    for a in (rng.standard_normal(N + 1), np.array([(-1.0) ** k for k in range(N + 1)])):
+        Vn, Vc = speeds(a)
+        U = ca.DM(np.vstack([np.zeros(N + 1), a]))
+        term = float(C.rate_regularisation(2.0, U, Vn, N, Vc=Vc, tau=tau))
+        assert term == pytest.approx(2.0 * N * np.sum(np.diff(a) ** 2), rel=1e-9)
+    d2 = np.diff(np.array(Vn).ravel(), 2)               # alternating: the node form sees nothing
+    assert np.abs(d2).max() < 1e-12 and term > 100.0
+
+
+def test_the_energy_quadrature_integrates_at_every_degree(monkeypatch):
+    """``radau_tables``: B (the quadrature of a rate known at the d Radau points) sums to one and
+    integrates polynomials of degree 2 d - 2 exactly at every degree, and the energy of a
+    traverse is the same at degree 1 as at 3 (within 0.2 %; the degree-1 quadrature used to give
+    1/2 to the point it reads, and the energy came out halved: 0.576 against 1.151 MJ), with
+    either kind of controls."""
+    from trackopt.solvers.radau import radau_tables
+
+    for d in range(1, 6):
+        tau, _, _, B, _ = radau_tables(d)
+        assert B[0] == 0.0 and B.sum() == pytest.approx(1.0, abs=1e-12)
+        for q in range(2 * d - 1):
+            assert B[1:] @ tau[1:] ** q == pytest.approx(1.0 / (q + 1), abs=1e-12)
+    for kind in ("constant", "linear"):
+        monkeypatch.setattr(C, "CONTROLS", kind)
+        energy = {}
+        for d in (1, 3):
+            r = solve(_traverse(30, degree=d))
+            assert r.status == "optimal"
+            energy[d] = r.energy
+        assert energy[1] == pytest.approx(energy[3], rel=2e-3)
