@@ -457,6 +457,32 @@ def test_hessian_begun_in_the_virtual_machine_switches_to_the_compiled_one(tmp_p
     assert compiled.start([small], flags=compiled.FEW_ITERATIONS_FLAGS).ready()
 
 
+def test_limits_hold_once_per_point_of_the_collocation_grid():
+    """The point function is mapped over the N d collocation points and the start node only
+    (Radau's last point of an interval is the next interval's start node: evaluating the nodes
+    as well repeated 9 (N - 1) limit rows); the NLP solved either way has the same optimum (the
+    gentle lane change at 6 intervals, energy within 1e-6 relative)."""
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient import states_from_quasi_steady
+
+    p = _gentle_problem().with_options(intervals=6)
+    g0 = default_guess(p)
+    states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
+                                      g0.accel)
+    n_g = {}
+    for nodes in (False, True):
+        tc = TransientCollocation(node_points=nodes)
+        nlp, parts, _, _, names = tc.transcribe(p, states, 6, 3)
+        assert parts["P"].shape[1] == tc.map_points(6, 3) == (6 * 3 + (6 if nodes else 1))
+        n_g[nodes] = nlp.arrays()[4].shape[0]
+    assert n_g[True] - n_g[False] == len(names) * (6 - 1)
+    a, b = (TransientCollocation(node_points=nodes, compile=False).solve(p) for nodes in
+            (False, True))
+    assert a.status == b.status == "optimal", (a.message, b.message)
+    assert a.energy == pytest.approx(b.energy, rel=1e-6)
+    assert a.duration == pytest.approx(b.duration, rel=1e-5)
+
+
 def test_transcription_fields_are_validated():
     with pytest.raises(ValueError, match="TransientCollocation.hessian = 'newton'"):
         TransientCollocation(hessian="newton")

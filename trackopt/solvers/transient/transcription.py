@@ -8,7 +8,8 @@ steady-turn check), each with its measured default.
 
 Radau collocation of degree d with the tables, the NLP builder and the position scale of the
 quasi-steady transcription (``trackopt.solvers.collocation``). Every limit holds at every
-collocation point and at each interval's start node; the yaw change per interval is bounded by
+collocation point and at the start node (Radau's last point of each interval is the next
+interval's start node: its limits hold there too); the yaw change per interval is bounded by
 ``limits.max_heading_step`` when it is set (off by default: ``Limits``); the result is re-checked
 on a 5x finer grid (``result``). Free
 final time T; the controls (rim accelerations) constant over each interval.
@@ -139,14 +140,23 @@ class TransientCollocation:
       the quasi-steady optimum has turns it cannot hold (``steady_check``).
     * ``compile``, ``compile_points``: evaluate the point function and its derivatives as
       compiled C (``compiled``: 3-6x faster per point, compiled while the quasi-steady warm start
-      runs, cached on disk) when the NLP has at least ``compile_points`` points (N (d + 1)): the
-      compiler's 5-20 s pay on the shipped problems (240-400 points, 50-400 iterations), not on
+      runs, cached on disk) when the NLP has at least ``compile_points`` points (N d + 1,
+      ``map_points``): the compiler's 5-20 s pay on the shipped problems (181-301 points, 50-400
+      iterations), not on
       a small NLP that converges in seconds. Without a C compiler, or False, CasADi's virtual
       machine (the same values). IPOPT does not wait for the exact Hessian's library (about
       10 s of gcc CPU): it begins with the Hessian in the virtual machine and switches to the
       library when its compiler is done (``_functions``; ``stats["compiled"]`` says after how
       many evaluations). The point function and Jacobian are waited for (with L-BFGS their
       -O0 library is ready before the quasi-steady warm start ends: the U-turn's wait is 1 ms).
+    * ``node_points``: evaluate the point function (the dynamics and every limit) at every
+      interval's start node as well as at the collocation points (N d + N points; the default
+      N d + 1: the collocation points and the start node). With Radau the last collocation
+      point of an interval is the next interval's start node (continuity makes them equal; the
+      limits do not depend on the controls), so those N - 1 nodes repeated its limit rows
+      (9 (N - 1) duplicate inequalities, degenerate for IPOPT) and cost a quarter of the point
+      evaluations. Measured, the U-turn at 100 intervals (L-BFGS): 75 -> 59 iterations, IPOPT
+      CPU 5.3-6.5 -> 4.2-4.3 s, T the same to 1e-7 (tests/test_transient_ocp.py).
     """
 
     intervals: int | None = None
@@ -164,7 +174,8 @@ class TransientCollocation:
     steady_check: bool = True
     custom_hessian: bool = True
     compile: bool = True
-    compile_points: int = 200
+    compile_points: int = 150
+    node_points: bool = False
 
     def __post_init__(self):
         for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5),
@@ -175,7 +186,7 @@ class TransientCollocation:
                 raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
                                  f"[{lo}, {hi}]")
         for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
-                     "steady_check", "custom_hessian", "compile"):
+                     "steady_check", "custom_hessian", "compile", "node_points"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"TransientCollocation.{name} must be True or False, got "
                                  f"{getattr(self, name)!r}")
@@ -203,7 +214,7 @@ class TransientCollocation:
             result = self._steady_infeasible(problem, envelope, guess.note, N, d, point, names)
             result.stats["turn_envelope"] = envelope.stats
             return result
-        build = self._compile(problem, point, N * (d + 1))
+        build = self._compile(problem, point, self.map_points(N, d))
         if self.warm_start:
             states, note, qs = quasi_steady_warm_start(problem, guess, N, d,
                                                        self.warm_intervals_for(problem, N),
@@ -293,6 +304,11 @@ class TransientCollocation:
                     hessian_calls=swap.calls,
                     libraries=[first.get("library"), hess_part.stats.get("library")])
 
+    def map_points(self, N, d) -> int:
+        """Points the point function is mapped over: the N d collocation points and the start
+        node (with ``node_points`` every interval's start node, N d + N)."""
+        return N * d + (N if self.node_points else 1)
+
     def warm_intervals_for(self, problem, N) -> int:
         """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
         energy and weighted objectives and N / 2 (at least 10) for minimum time. Measured on the
@@ -372,14 +388,19 @@ class TransientCollocation:
         h = T / N
 
         Uc = ca.kron(U, ca.DM.ones(1, d))
-        fmap = mapped_point(point, N * d + N, custom_jacobian=self.custom_jacobian,
+        n_pts = self.map_points(N, d)
+        fmap = mapped_point(point, n_pts, custom_jacobian=self.custom_jacobian,
                             mode=self.map_mode, threads=self.map_threads, jacobian=jpt,
                             compiled=fpt)
-        Zin, Win = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
+        # the collocation points, then the start node (and, with ``node_points``, the other
+        # interval start nodes: Radau's last point of each interval is the next one's start
+        # node, so their rows repeat those of the collocation points)
+        Zin = ca.horzcat(Xc, Xn[:, :n_pts - N * d])
+        Win = ca.horzcat(Uc, U[:, :n_pts - N * d])
         # the NLP is written over a placeholder P of the mapped point outputs (the outer graph
         # that the exact Hessian differentiates on its own, ``hessian``), then P = F(Zin, Win)
         ny = point.size1_out(0) + point.size1_out(1) + point.size1_out(2)
-        P = ca.MX.sym("P", ny, N * d + N)
+        P = ca.MX.sym("P", ny, n_pts)
         n_dz, n_g = point.size1_out(0), point.size1_out(1)
         dz_all, g_all, p_all = P[:n_dz, :], P[n_dz:n_dz + n_g, :], P[n_dz + n_g:, :]
         dz_c = dz_all[:, :N * d]
@@ -438,10 +459,10 @@ class TransientCollocation:
         ipopt_extra = dict(self.ipopt)
         if built is None:
             point, names = point_function(problem)
-            built = (point, names, self._compile(problem, point, N * (d + 1)))
+            built = (point, names, self._compile(problem, point, self.map_points(N, d)))
         point, names, build = built
         t_build = time.perf_counter()
-        functions, hess_map, hess_part = self._functions(build, N * d + N)
+        functions, hess_map, hess_part = self._functions(build, self.map_points(N, d))
         nlp, parts, sc, point, names = self.transcribe(problem, states, N, d, point=(point, names),
                                                        functions=functions)
         arrays = nlp.arrays()
