@@ -29,7 +29,13 @@ run):
    constraint Jacobian), wall time of the whole ``solve``, the result (T, E, status), for the
    default settings and for the alternatives (default map AD, 2 map threads, the quasi-steady
    warm start on N/2 intervals, exact Hessian),
-   ratio = solve time / the default's solve time at the same N.
+   ratio = solve time / the default's solve time at the same N;
+4. held-out minimum-time problems (``--seed``, ``--n``: random transient problems nobody tuned
+   on: soil, slope and its direction, start heading and speed, a U-turn, a quarter turn or a
+   lane change, speed cap, 60-120 intervals), each solved with the default transcription and
+   with each ``--variant NAME=JSON`` (``TransientCollocation`` fields, e.g.
+   ``'nodes={"node_points": true, "node_variables": true}'``) in this process (compiled
+   libraries cached: warm): status, IPOPT iterations, IPOPT CPU s, CPU s of the whole solve, T.
 """
 
 from __future__ import annotations
@@ -331,6 +337,66 @@ def bench_uturn(intervals, quick):
           "the 5x re-check)")
 
 
+HELDOUT_SOILS = ("tang_sand", "sandy_loam", "clay", "dry_sandy_loam", "lete_sand")
+
+
+def draw_heldout(seed, n):
+    """``n`` random minimum-time transient problems (problem-file dicts) from ``seed``."""
+    from trackopt.io.problem_file import problem_from_dict
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n):
+        yaw = float(rng.uniform(-180, 180))
+        turn = float(rng.choice((0.0, 90.0, -90.0, 180.0)))
+        fwd, lat = float(rng.uniform(10, 30)), float(rng.uniform(-15, 15))
+        if turn == 180.0:
+            fwd, lat = float(rng.uniform(0, 6)), float(rng.choice((-1, 1)) * rng.uniform(10, 16))
+        c, s = math.cos(math.radians(yaw)), math.sin(math.radians(yaw))
+        spec = {"name": f"heldout_s{seed}_{k}", "vehicle": {"preset": "tang2017"},
+                "soil": {"preset": str(rng.choice(HELDOUT_SOILS))},
+                "terrain": {"type": "plane", "slope_deg": round(float(rng.uniform(3, 22)), 1),
+                            "uphill_deg": round(float(rng.uniform(0, 360)), 1)},
+                "start": {"x": 0.0, "y": 0.0, "yaw_deg": round(yaw, 1),
+                          "speed": round(float(rng.uniform(0.8, 2.0)), 1)},
+                "goal": {"x": round(fwd * c - lat * s, 1), "y": round(fwd * s + lat * c, 1),
+                         "yaw_deg": round(yaw + turn, 1)},
+                "objective": {"type": "time"},
+                "limits": {"traction_margin": 0.9,
+                           "max_speed": round(float(rng.uniform(2.0, 3.0)), 1)},
+                "solver": {"intervals": int(rng.choice((60, 80, 100, 120)))},
+                "model": {"type": "transient"}}
+        out.append((spec, problem_from_dict(spec)))
+    return out
+
+
+def bench_heldout(seed, n, variants):
+    import json
+
+    kinds = {"default": {}}
+    for v in variants or []:
+        name, _, js = v.partition("=")
+        kinds[name] = json.loads(js)
+    print(f"\n4. held-out minimum-time transient problems (seed {seed}, {n} problems), each "
+          f"solved by TransientCollocation with: " + "; ".join(f"{k} {v}" for k, v in kinds.items()))
+    print(f"{'problem':>16} {'soil':>14} {'slope':>5} {'turn':>6} {'N':>4} {'variant':>10} "
+          f"{'status':>10} {'iters':>5} {'IPOPT s':>8} {'CPU s':>7} {'T s':>8}")
+    for spec, p in draw_heldout(seed, n):
+        for name, kw in kinds.items():
+            c0 = time.process_time()
+            r = TransientCollocation(**kw).solve(p)
+            cpu = time.process_time() - c0
+            s = r.stats
+            print(f"{spec['name']:>16} {spec['soil']['preset']:>14} "
+                  f"{spec['terrain']['slope_deg']:5.1f} "
+                  f"{spec['goal']['yaw_deg'] - spec['start']['yaw_deg']:6.0f} "
+                  f"{spec['solver']['intervals']:4d} {name[:10]:>10} {str(r.status)[:10]:>10} "
+                  f"{s.get('iterations', 0):5d} {s.get('solve_cpu', 0.0):8.2f} {cpu:7.2f} "
+                  f"{_num(r.duration, '8.4f'):>8}", flush=True)
+    print("IPOPT s = CPU of the transient IPOPT solve(s); CPU s = the whole solve (turn envelope, "
+          "quasi-steady warm start, checks, build, IPOPT, result)")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--intervals", type=int, nargs="+", default=[50, 100])
@@ -341,6 +407,10 @@ def main(argv=None):
                     help="the baseline trees (their PYTHONPATH), each run in table 0")
     ap.add_argument("--timeout", type=float, default=300.0, help="cap of each solve in table 0, s")
     ap.add_argument("--only", nargs="+", help="table 0: only the files whose name contains one")
+    ap.add_argument("--seed", type=int, default=1, help="table 4: the held-out problems' seed")
+    ap.add_argument("--n", type=int, default=8, help="table 4: how many held-out problems")
+    ap.add_argument("--variant", nargs="*", help="table 4: NAME=JSON of TransientCollocation "
+                                                 "fields, solved beside the default")
     args = ap.parse_args(argv)
     if "0" in args.tables:
         bench_problems(args.baseline, args.timeout, args.only)
@@ -350,6 +420,8 @@ def main(argv=None):
         bench_jacobian()
     if "3" in args.tables:
         bench_uturn(args.intervals, args.quick)
+    if "4" in args.tables:
+        bench_heldout(args.seed, args.n, args.variant)
 
 
 if __name__ == "__main__":

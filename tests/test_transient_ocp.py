@@ -460,8 +460,9 @@ def test_hessian_begun_in_the_virtual_machine_switches_to_the_compiled_one(tmp_p
 def test_limits_hold_once_per_point_of_the_collocation_grid():
     """The point function is mapped over the N d collocation points and the start node only
     (Radau's last point of an interval is the next interval's start node: evaluating the nodes
-    as well repeated 9 (N - 1) limit rows); the NLP solved either way has the same optimum (the
-    gentle lane change at 6 intervals, energy within 1e-6 relative)."""
+    as well repeated 9 (N - 1) limit rows); the NLP solved either way, or with the nodes
+    eliminated, has the same optimum (the gentle lane change at 6 intervals, energy within 1e-6
+    relative, duration 1e-5)."""
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.transient import states_from_quasi_steady
 
@@ -476,11 +477,17 @@ def test_limits_hold_once_per_point_of_the_collocation_grid():
         assert parts["P"].shape[1] == tc.map_points(6, 3) == (6 * 3 + (6 if nodes else 1))
         n_g[nodes] = nlp.arrays()[4].shape[0]
     assert n_g[True] - n_g[False] == len(names) * (6 - 1)
-    a, b = (TransientCollocation(node_points=nodes, compile=False).solve(p) for nodes in
-            (False, True))
-    assert a.status == b.status == "optimal", (a.message, b.message)
-    assert a.energy == pytest.approx(b.energy, rel=1e-6)
-    assert a.duration == pytest.approx(b.duration, rel=1e-5)
+    # and with the interval ends as the last collocation points (node_variables=False: the
+    # continuity rows gone, 8 N variables fewer)
+    tc = TransientCollocation(node_variables=False)
+    nlp = tc.transcribe(p, states, 6, 3)[0]
+    assert nlp.arrays()[0].shape[0] == TransientCollocation().transcribe(
+        p, states, 6, 3)[0].arrays()[0].shape[0] - 8 * 6
+    a, b, c = (TransientCollocation(node_points=nodes, node_variables=nv, compile=False).solve(p)
+               for nodes, nv in ((False, True), (True, True), (False, False)))
+    assert a.status == b.status == c.status == "optimal", (a.message, b.message, c.message)
+    assert a.energy == pytest.approx(b.energy, rel=1e-6) == c.energy
+    assert a.duration == pytest.approx(b.duration, rel=1e-5) == c.duration
 
 
 def test_transcription_fields_are_validated():

@@ -156,7 +156,15 @@ class TransientCollocation:
       limits do not depend on the controls), so those N - 1 nodes repeated its limit rows
       (9 (N - 1) duplicate inequalities, degenerate for IPOPT) and cost a quarter of the point
       evaluations. Measured, the U-turn at 100 intervals (L-BFGS): 75 -> 59 iterations, IPOPT
-      CPU 5.3-6.5 -> 4.2-4.3 s, T the same to 1e-7 (tests/test_transient_ocp.py).
+      CPU 5.3-6.5 -> 4.2-4.3 s, T the same to 1e-7 (tests/test_transient_ocp.py); held-out
+      minimum-time problems (``bench_transient_ocp.py --tables 4``, seed 1, problems 0, 2, 4,
+      5): 161 -> 180, 227 -> 223, 187 -> 143, 63 -> 37 iterations, IPOPT CPU 50 -> 41 s.
+    * ``node_variables``: the interval start nodes are NLP variables, tied to the last
+      collocation point of the interval before by the continuity rows. False: those nodes ARE
+      the last collocation points (8 N variables and continuity rows fewer; Radau only).
+      Measured, not adopted: 30 % cheaper iterations (U-turn at 100 intervals: 55 against 80 ms)
+      but more of them everywhere: U-turn 59 -> 110, held-out (as above) 180 -> 228,
+      223 -> 228, 143 -> 154, 37 -> 49; IPOPT CPU 45 -> 48 s over the five.
     """
 
     intervals: int | None = None
@@ -176,6 +184,7 @@ class TransientCollocation:
     compile: bool = True
     compile_points: int = 150
     node_points: bool = False
+    node_variables: bool = True
 
     def __post_init__(self):
         for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5),
@@ -186,7 +195,8 @@ class TransientCollocation:
                 raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
                                  f"[{lo}, {hi}]")
         for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
-                     "steady_check", "custom_hessian", "compile", "node_points"):
+                     "steady_check", "custom_hessian", "compile", "node_points",
+                     "node_variables"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"TransientCollocation.{name} must be True or False, got "
                                  f"{getattr(self, name)!r}")
@@ -380,8 +390,20 @@ class TransientCollocation:
         if gl.yaw is not None:
             yend = float(yaw_g[-1]) - float(yaw_g[0]) + st.yaw
             lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
-        Xn = nlp.variable(8, N + 1, lbn, ubn)
-        Xc = nlp.variable(8, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
+        # Radau: the last collocation point of an interval is its end (D = [0 .. 0 1])
+        shared = (not self.node_variables and np.abs(D[:-1]).max() < 1e-12
+                  and abs(D[-1] - 1.0) < 1e-12)
+        if shared:
+            # the interval ends ARE the last collocation points: only the start node is its own
+            # variable, the other nodes are the collocation points (their bounds, the goal's)
+            X0 = nlp.variable(8, 1, lbn[:, :1], ubn[:, :1])
+            lbc, ubc = np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1)
+            lbc[:, d - 1::d], ubc[:, d - 1::d] = lbn[:, 1:], ubn[:, 1:]
+            Xc = nlp.variable(8, N * d, lbc, ubc)
+            Xn = ca.horzcat(X0, Xc[:, d - 1::d])
+        else:
+            Xn = nlp.variable(8, N + 1, lbn, ubn)
+            Xc = nlp.variable(8, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
         U = nlp.variable(2, N, -1.0, 1.0)
         tT = nlp.variable(1, 1, 0.02, 50.0)
         T = T0 * tT
@@ -404,13 +426,20 @@ class TransientCollocation:
         n_dz, n_g = point.size1_out(0), point.size1_out(1)
         dz_all, g_all, p_all = P[:n_dz, :], P[n_dz:n_dz + n_g, :], P[n_dz + n_g:, :]
         dz_c = dz_all[:, :N * d]
-        add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
+        if shared:     # the collocation rows only: continuity holds by construction
+            for r in range(1, d + 1):
+                lhs = C[0, r] * Xn[:, :N]
+                for j in range(1, d + 1):
+                    lhs = lhs + C[j, r] * Xc[:, j - 1::d]
+                nlp.subject_to(lhs - h * dz_c[:, r - 1::d])
+        else:
+            add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
         nlp.subject_to(g_all, 0.0, np.inf)
         # a steady start: zero body accelerations at t = 0 (the start node is column N*d of the map)
         nlp.subject_to(dz_all[3:6, N * d])
         if lim.max_heading_step is not None:     # optional, and grid-dependent (``Limits``)
             nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -lim.max_heading_step, lim.max_heading_step)
-        allx = ca.horzcat(Xn, Xc)
+        allx = ca.horzcat(Xn[:, :1], Xc) if shared else ca.horzcat(Xn, Xc)
         for o in lim.obstacles:
             dx = allx[0, :] - o.x / sc.L
             dy = allx[1, :] - o.y / sc.L
@@ -438,7 +467,7 @@ class TransientCollocation:
         Z0n, Z0c = zs(tn), zs(tc)
         rim_n = Z0n[6:8] * sc.Vs
         U0 = np.clip(np.diff(rim_n, axis=1) / (T0 / N) / sc.ac, -1.0, 1.0)
-        nlp.set_initial(Xn, Z0n)
+        nlp.set_initial(X0 if shared else Xn, Z0n[:, :1] if shared else Z0n)
         nlp.set_initial(Xc, Z0c)
         nlp.set_initial(U, U0)
         nlp.set_initial(tT, 1.0)
