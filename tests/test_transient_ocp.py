@@ -458,9 +458,10 @@ def test_hessian_begun_in_the_virtual_machine_switches_to_the_compiled_one(tmp_p
 
 
 def test_limits_hold_once_per_point_of_the_collocation_grid():
-    """The point function is mapped over the N d collocation points and the start node only
-    (Radau's last point of an interval is the next interval's start node: evaluating the nodes
-    as well repeated 9 (N - 1) limit rows); the NLP solved either way, or with the nodes
+    """For minimum time the point function is mapped over the N d collocation points and the
+    start node only (Radau's last point of an interval is the next interval's start node:
+    evaluating the nodes as well repeats 9 (N - 1) limit rows, kept for energy and weighted
+    objectives, measured per class); the NLP solved either way, or with the nodes
     eliminated, has the same optimum (the gentle lane change at 6 intervals, energy within 1e-6
     relative, duration 1e-5)."""
     from trackopt.solvers.guess import default_guess
@@ -474,9 +475,13 @@ def test_limits_hold_once_per_point_of_the_collocation_grid():
     for nodes in (False, True):
         tc = TransientCollocation(node_points=nodes)
         nlp, parts, _, _, names = tc.transcribe(p, states, 6, 3)
-        assert parts["P"].shape[1] == tc.map_points(6, 3) == (6 * 3 + (6 if nodes else 1))
+        assert parts["P"].shape[1] == tc.map_points(p, 6, 3) == (6 * 3 + (6 if nodes else 1))
         n_g[nodes] = nlp.arrays()[4].shape[0]
     assert n_g[True] - n_g[False] == len(names) * (6 - 1)
+    # by default (measured per class): without the node rows for minimum time only
+    tc = TransientCollocation()
+    assert tc.node_points_for(p) and not tc.node_points_for(
+        p.replace(objective=Objective("time")))
     # and with the interval ends as the last collocation points (node_variables=False: the
     # continuity rows gone, 8 N variables fewer)
     tc = TransientCollocation(node_variables=False)

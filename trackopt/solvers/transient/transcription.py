@@ -75,6 +75,19 @@ FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
 #: 216; the heavy-clay turn (exact) 15.9 s in 327 -> 10.0 s in 241, the same optimum; AMF (2)
 #: 2.3-2.4 s and 11.3 s. (The quasi-steady warm start gains nothing: 1.2 s either way.)
 MUMPS_PIVOT_ORDER = 0
+# Measured for the minimum-time class (L-BFGS), not adopted: the iteration count of these solves
+# moves by +-30 % with any small change of the start or of the linear algebra, so each option was
+# judged on the U-turn (100 intervals, 59 iterations, 4.2-4.7 s IPOPT CPU, the same warm start)
+# and on held-out problems (``bench_transient_ocp.py --tables 4 --seed 1``, problems 0, 2, 4, 5:
+# 180, 223, 143, 37 iterations). mumps_scaling = 0: 10-15 % cheaper iterations, the U-turn
+# 75 -> 72 iterations (before the node rows went), held-out 122, 590 (L-BFGS stalled: the exact
+# restart), 160, 36. mu_oracle = probing: the U-turn 75 -> 49, held-out 151, 576 (stalled), 175,
+# 59 against 161, 227, 187, 63. limited_memory_max_history 3 / 4 / 10 / 20 (default 6): 60 / 62 /
+# 79 / 78 iterations, no cheaper; SR1 updates: 112. limited_memory_initialization = scalar2: no
+# convergence in 1000. The quasi-steady warm start on N / 4 intervals: a slower local optimum
+# (T 32 s instead of 8 s) and 134 transient iterations; N / 3: 242 quasi-steady iterations; its
+# tolerance 1e-4 to 1e-6: 138-143 quasi-steady iterations instead of 146, the transient 77, 69, 50;
+# degree 2: 298 quasi-steady iterations.
 #: Range of IPOPT's objective scaling factor (``objective_scaling``).
 OBJ_SCALING_RANGE = (1e-2, 1e4)
 HESSIANS = ("auto", "limited-memory", "exact")
@@ -140,9 +153,8 @@ class TransientCollocation:
       the quasi-steady optimum has turns it cannot hold (``steady_check``).
     * ``compile``, ``compile_points``: evaluate the point function and its derivatives as
       compiled C (``compiled``: 3-6x faster per point, compiled while the quasi-steady warm start
-      runs, cached on disk) when the NLP has at least ``compile_points`` points (N d + 1,
-      ``map_points``): the compiler's 5-20 s pay on the shipped problems (181-301 points, 50-400
-      iterations), not on
+      runs, cached on disk) when the NLP has at least ``compile_points`` points (N (d + 1)): the
+      compiler's 5-20 s pay on the shipped problems (240-400 points, 50-400 iterations), not on
       a small NLP that converges in seconds. Without a C compiler, or False, CasADi's virtual
       machine (the same values). IPOPT does not wait for the exact Hessian's library (about
       10 s of gcc CPU): it begins with the Hessian in the virtual machine and switches to the
@@ -150,8 +162,10 @@ class TransientCollocation:
       many evaluations). The point function and Jacobian are waited for (with L-BFGS their
       -O0 library is ready before the quasi-steady warm start ends: the U-turn's wait is 1 ms).
     * ``node_points``: evaluate the point function (the dynamics and every limit) at every
-      interval's start node as well as at the collocation points (N d + N points; the default
-      N d + 1: the collocation points and the start node). With Radau the last collocation
+      interval's start node as well as at the collocation points (N d + N points), or at the
+      collocation points and the start node only (N d + 1); None: the measured choice per
+      problem class, N d + 1 for minimum time, N d + N for energy and weighted objectives
+      (``node_points_for``). With Radau the last collocation
       point of an interval is the next interval's start node (continuity makes them equal; the
       limits do not depend on the controls), so those N - 1 nodes repeated its limit rows
       (9 (N - 1) duplicate inequalities, degenerate for IPOPT) and cost a quarter of the point
@@ -159,6 +173,10 @@ class TransientCollocation:
       CPU 5.3-6.5 -> 4.2-4.3 s, T the same to 1e-7 (tests/test_transient_ocp.py); held-out
       minimum-time problems (``bench_transient_ocp.py --tables 4``, seed 1, problems 0, 2, 4,
       5): 161 -> 180, 227 -> 223, 187 -> 143, 63 -> 37 iterations, IPOPT CPU 50 -> 41 s.
+      Energy (exact Hessian) without the node rows: the heavy-clay turn (60 intervals) took 114
+      iterations instead of 224 (17.5 instead of 30.7 s CPU, cold) but landed on another local
+      optimum, 1750.8 kJ instead of 1697.2 kJ; the Tang's-sand turn onto the contour 194
+      instead of 221 (939.0 against 939.7 kJ): not adopted for that class (the answers kept).
     * ``node_variables``: the interval start nodes are NLP variables, tied to the last
       collocation point of the interval before by the continuity rows. False: those nodes ARE
       the last collocation points (8 N variables and continuity rows fewer; Radau only).
@@ -182,8 +200,8 @@ class TransientCollocation:
     steady_check: bool = True
     custom_hessian: bool = True
     compile: bool = True
-    compile_points: int = 150
-    node_points: bool = False
+    compile_points: int = 200
+    node_points: bool | None = None
     node_variables: bool = True
 
     def __post_init__(self):
@@ -195,11 +213,13 @@ class TransientCollocation:
                 raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
                                  f"[{lo}, {hi}]")
         for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
-                     "steady_check", "custom_hessian", "compile", "node_points",
-                     "node_variables"):
+                     "steady_check", "custom_hessian", "compile", "node_variables"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"TransientCollocation.{name} must be True or False, got "
                                  f"{getattr(self, name)!r}")
+        if self.node_points is not None and not isinstance(self.node_points, bool):
+            raise ValueError(f"TransientCollocation.node_points must be None, True or False, got "
+                             f"{self.node_points!r}")
         for name, accepted in (("hessian", HESSIANS), ("map_mode", MAP_MODES)):
             if getattr(self, name) not in accepted:
                 raise ValueError(f"TransientCollocation.{name} = {getattr(self, name)!r}; "
@@ -224,7 +244,7 @@ class TransientCollocation:
             result = self._steady_infeasible(problem, envelope, guess.note, N, d, point, names)
             result.stats["turn_envelope"] = envelope.stats
             return result
-        build = self._compile(problem, point, self.map_points(N, d))
+        build = self._compile(problem, point, N * (d + 1))
         if self.warm_start:
             states, note, qs = quasi_steady_warm_start(problem, guess, N, d,
                                                        self.warm_intervals_for(problem, N),
@@ -314,10 +334,17 @@ class TransientCollocation:
                     hessian_calls=swap.calls,
                     libraries=[first.get("library"), hess_part.stats.get("library")])
 
-    def map_points(self, N, d) -> int:
+    def node_points_for(self, problem) -> bool:
+        """Whether every interval's start node is a point of the map (``node_points``; None:
+        only for energy and weighted objectives, see the class docstring)."""
+        if self.node_points is not None:
+            return self.node_points
+        return problem.objective.type != "time"
+
+    def map_points(self, problem, N, d) -> int:
         """Points the point function is mapped over: the N d collocation points and the start
-        node (with ``node_points`` every interval's start node, N d + N)."""
-        return N * d + (N if self.node_points else 1)
+        node, and with ``node_points_for`` every interval's start node (N d + N)."""
+        return N * d + (N if self.node_points_for(problem) else 1)
 
     def warm_intervals_for(self, problem, N) -> int:
         """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
@@ -410,7 +437,7 @@ class TransientCollocation:
         h = T / N
 
         Uc = ca.kron(U, ca.DM.ones(1, d))
-        n_pts = self.map_points(N, d)
+        n_pts = self.map_points(problem, N, d)
         fmap = mapped_point(point, n_pts, custom_jacobian=self.custom_jacobian,
                             mode=self.map_mode, threads=self.map_threads, jacobian=jpt,
                             compiled=fpt)
@@ -488,10 +515,10 @@ class TransientCollocation:
         ipopt_extra = dict(self.ipopt)
         if built is None:
             point, names = point_function(problem)
-            built = (point, names, self._compile(problem, point, self.map_points(N, d)))
+            built = (point, names, self._compile(problem, point, N * (d + 1)))
         point, names, build = built
         t_build = time.perf_counter()
-        functions, hess_map, hess_part = self._functions(build, self.map_points(N, d))
+        functions, hess_map, hess_part = self._functions(build, self.map_points(problem, N, d))
         nlp, parts, sc, point, names = self.transcribe(problem, states, N, d, point=(point, names),
                                                        functions=functions)
         arrays = nlp.arrays()
