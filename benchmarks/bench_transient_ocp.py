@@ -28,7 +28,8 @@ run):
    warm start (solve s, iterations), the transient NLP (build s, solve s, iterations, time in the
    constraint Jacobian), wall time of the whole ``solve``, the result (T, E, status), for the
    default settings and for the alternatives (default map AD, 2 map threads, the quasi-steady
-   warm start on N/2 intervals, exact Hessian),
+   warm start on N/2 intervals, the limit rows at every interval start node (``node_points``),
+   the nodes eliminated (``node_variables=False``), exact Hessian),
    ratio = solve time / the default's solve time at the same N;
 4. held-out minimum-time problems (``--seed``, ``--n``: random transient problems nobody tuned
    on: soil, slope and its direction, start heading and speed, a U-turn, a quarter turn or a
@@ -307,7 +308,9 @@ def _variant(name, N):
     kw = {"default map AD": dict(custom_jacobian=False),
           "2 map threads": dict(map_mode="thread", map_threads=2),
           "exact Hessian": dict(hessian="exact"),
-          "QS on N/2": dict(warm_intervals=N // 2)}.get(name, {})
+          "QS on N/2": dict(warm_intervals=N // 2),
+          "node rows": dict(node_points=True),
+          "nodes elim.": dict(node_variables=False)}.get(name, {})
     return _solve(_problem(N), **kw)
 
 
@@ -316,7 +319,8 @@ def bench_uturn(intervals, quick):
           f"{tc.OCP_NODES} per panel, Radau degree 3")
     print(f"{'N':>4} {'variant':>15} {'QS s':>6} {'QS it':>6} {'build s':>7} {'solve s':>8} "
           f"{'iters':>5} {'jac_g s':>7} {'wall s':>7} {'T s':>7} {'E kJ':>8} {'ratio':>6}  status")
-    variants = ["default", "default map AD", "2 map threads", "QS on N/2", "exact Hessian"]
+    variants = ["default", "default map AD", "2 map threads", "QS on N/2", "node rows",
+                "nodes elim.", "exact Hessian"]
     for N in intervals:
         t_def = None
         for v in variants:

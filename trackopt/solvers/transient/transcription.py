@@ -129,7 +129,8 @@ class TransientCollocation:
       choice per problem class, L-BFGS for minimum time, exact for energy and weighted
       objectives. Minimum time (the U-turn at 100 intervals, MUMPS by AMD): L-BFGS converges in
       64 iterations, the exact Hessian (compiled) in 113, 7.4-8.2 s of IPOPT CPU against
-      L-BFGS's 2.1-2.8 s. Energy: L-BFGS stalls where the optimum brake-steers or turns at the
+      L-BFGS's 2.1-2.8 s (measured with the node rows, ``node_points``; without them L-BFGS
+      takes 59). Energy: L-BFGS stalls where the optimum brake-steers or turns at the
       curvature cap (heavy clay: > 1000 iterations; the baseline's 250 L-BFGS iterations before
       its exact restart were lost), the exact Hessian converges (heavy-clay turn at 60
       intervals: 241 iterations, 10 s of IPOPT CPU compiled; Tang's-sand turn: 216, 7.5 s).
