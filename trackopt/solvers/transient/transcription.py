@@ -8,7 +8,8 @@ steady-turn check), each with its measured default.
 
 Radau collocation of degree d with the tables, the NLP builder and the position scale of the
 quasi-steady transcription (``trackopt.solvers.collocation``). Every limit holds at every
-collocation point and at each interval's start node; the yaw change per interval is bounded by
+collocation point and at the start node (Radau's last point of each interval is the next
+interval's start node: its limits hold there too); the yaw change per interval is bounded by
 ``limits.max_heading_step`` when it is set (off by default: ``Limits``); the result is re-checked
 on a 5x finer grid (``result``). Free
 final time T; the controls (rim accelerations) constant over each interval.
@@ -74,6 +75,19 @@ FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
 #: 216; the heavy-clay turn (exact) 15.9 s in 327 -> 10.0 s in 241, the same optimum; AMF (2)
 #: 2.3-2.4 s and 11.3 s. (The quasi-steady warm start gains nothing: 1.2 s either way.)
 MUMPS_PIVOT_ORDER = 0
+# Measured for the minimum-time class (L-BFGS), not adopted: the iteration count of these solves
+# moves by +-30 % with any small change of the start or of the linear algebra, so each option was
+# judged on the U-turn (100 intervals, 59 iterations, 4.2-4.7 s IPOPT CPU, the same warm start)
+# and on held-out problems (``bench_transient_ocp.py --tables 4 --seed 1``, problems 0, 2, 4, 5:
+# 180, 223, 143, 37 iterations). mumps_scaling = 0: 10-15 % cheaper iterations, the U-turn
+# 75 -> 72 iterations (before the node rows went), held-out 122, 590 (L-BFGS stalled: the exact
+# restart), 160, 36. mu_oracle = probing: the U-turn 75 -> 49, held-out 151, 576 (stalled), 175,
+# 59 against 161, 227, 187, 63. limited_memory_max_history 3 / 4 / 10 / 20 (default 6): 60 / 62 /
+# 79 / 78 iterations, no cheaper; SR1 updates: 112. limited_memory_initialization = scalar2: no
+# convergence in 1000. The quasi-steady warm start on N / 4 intervals: a slower local optimum
+# (T 32 s instead of 8 s) and 134 transient iterations; N / 3: 242 quasi-steady iterations; its
+# tolerance 1e-4 to 1e-6: 138-143 quasi-steady iterations instead of 146, the transient 77, 69, 50;
+# degree 2: 298 quasi-steady iterations.
 #: Range of IPOPT's objective scaling factor (``objective_scaling``).
 OBJ_SCALING_RANGE = (1e-2, 1e4)
 HESSIANS = ("auto", "limited-memory", "exact")
@@ -115,7 +129,8 @@ class TransientCollocation:
       choice per problem class, L-BFGS for minimum time, exact for energy and weighted
       objectives. Minimum time (the U-turn at 100 intervals, MUMPS by AMD): L-BFGS converges in
       64 iterations, the exact Hessian (compiled) in 113, 7.4-8.2 s of IPOPT CPU against
-      L-BFGS's 2.1-2.8 s. Energy: L-BFGS stalls where the optimum brake-steers or turns at the
+      L-BFGS's 2.1-2.8 s (measured with the node rows, ``node_points``; without them L-BFGS
+      takes 59). Energy: L-BFGS stalls where the optimum brake-steers or turns at the
       curvature cap (heavy clay: > 1000 iterations; the baseline's 250 L-BFGS iterations before
       its exact restart were lost), the exact Hessian converges (heavy-clay turn at 60
       intervals: 241 iterations, 10 s of IPOPT CPU compiled; Tang's-sand turn: 216, 7.5 s).
@@ -147,6 +162,28 @@ class TransientCollocation:
       library when its compiler is done (``_functions``; ``stats["compiled"]`` says after how
       many evaluations). The point function and Jacobian are waited for (with L-BFGS their
       -O0 library is ready before the quasi-steady warm start ends: the U-turn's wait is 1 ms).
+    * ``node_points``: evaluate the point function (the dynamics and every limit) at every
+      interval's start node as well as at the collocation points (N d + N points), or at the
+      collocation points and the start node only (N d + 1); None: the measured choice per
+      problem class, N d + 1 for minimum time, N d + N for energy and weighted objectives
+      (``node_points_for``). With Radau the last collocation
+      point of an interval is the next interval's start node (continuity makes them equal; the
+      limits do not depend on the controls), so those N - 1 nodes repeated its limit rows
+      (9 (N - 1) duplicate inequalities, degenerate for IPOPT) and cost a quarter of the point
+      evaluations. Measured, the U-turn at 100 intervals (L-BFGS): 75 -> 59 iterations, IPOPT
+      CPU 5.3-6.5 -> 4.2-4.3 s, T the same to 1e-7 (tests/test_transient_ocp.py); held-out
+      minimum-time problems (``bench_transient_ocp.py --tables 4``, seed 1, problems 0, 2, 4,
+      5): 161 -> 180, 227 -> 223, 187 -> 143, 63 -> 37 iterations, IPOPT CPU 50 -> 41 s.
+      Energy (exact Hessian) without the node rows: the heavy-clay turn (60 intervals) took 114
+      iterations instead of 224 (17.5 instead of 30.7 s CPU, cold) but landed on another local
+      optimum, 1750.8 kJ instead of 1697.2 kJ; the Tang's-sand turn onto the contour 194
+      instead of 221 (939.0 against 939.7 kJ): not adopted for that class (the answers kept).
+    * ``node_variables``: the interval start nodes are NLP variables, tied to the last
+      collocation point of the interval before by the continuity rows. False: those nodes ARE
+      the last collocation points (8 N variables and continuity rows fewer; Radau only).
+      Measured, not adopted: 30 % cheaper iterations (U-turn at 100 intervals: 55 against 80 ms)
+      but more of them everywhere: U-turn 59 -> 110, held-out (as above) 180 -> 228,
+      223 -> 228, 143 -> 154, 37 -> 49; IPOPT CPU 45 -> 48 s over the five.
     """
 
     intervals: int | None = None
@@ -165,6 +202,8 @@ class TransientCollocation:
     custom_hessian: bool = True
     compile: bool = True
     compile_points: int = 200
+    node_points: bool | None = None
+    node_variables: bool = True
 
     def __post_init__(self):
         for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5),
@@ -175,10 +214,13 @@ class TransientCollocation:
                 raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
                                  f"[{lo}, {hi}]")
         for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
-                     "steady_check", "custom_hessian", "compile"):
+                     "steady_check", "custom_hessian", "compile", "node_variables"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"TransientCollocation.{name} must be True or False, got "
                                  f"{getattr(self, name)!r}")
+        if self.node_points is not None and not isinstance(self.node_points, bool):
+            raise ValueError(f"TransientCollocation.node_points must be None, True or False, got "
+                             f"{self.node_points!r}")
         for name, accepted in (("hessian", HESSIANS), ("map_mode", MAP_MODES)):
             if getattr(self, name) not in accepted:
                 raise ValueError(f"TransientCollocation.{name} = {getattr(self, name)!r}; "
@@ -293,6 +335,18 @@ class TransientCollocation:
                     hessian_calls=swap.calls,
                     libraries=[first.get("library"), hess_part.stats.get("library")])
 
+    def node_points_for(self, problem) -> bool:
+        """Whether every interval's start node is a point of the map (``node_points``; None:
+        only for energy and weighted objectives, see the class docstring)."""
+        if self.node_points is not None:
+            return self.node_points
+        return problem.objective.type != "time"
+
+    def map_points(self, problem, N, d) -> int:
+        """Points the point function is mapped over: the N d collocation points and the start
+        node, and with ``node_points_for`` every interval's start node (N d + N)."""
+        return N * d + (N if self.node_points_for(problem) else 1)
+
     def warm_intervals_for(self, problem, N) -> int:
         """Intervals of the quasi-steady warm start: ``warm_intervals`` when given, else N for
         energy and weighted objectives and N / 2 (at least 10) for minimum time. Measured on the
@@ -364,32 +418,56 @@ class TransientCollocation:
         if gl.yaw is not None:
             yend = float(yaw_g[-1]) - float(yaw_g[0]) + st.yaw
             lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
-        Xn = nlp.variable(8, N + 1, lbn, ubn)
-        Xc = nlp.variable(8, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
+        # Radau: the last collocation point of an interval is its end (D = [0 .. 0 1])
+        shared = (not self.node_variables and np.abs(D[:-1]).max() < 1e-12
+                  and abs(D[-1] - 1.0) < 1e-12)
+        if shared:
+            # the interval ends ARE the last collocation points: only the start node is its own
+            # variable, the other nodes are the collocation points (their bounds, the goal's)
+            X0 = nlp.variable(8, 1, lbn[:, :1], ubn[:, :1])
+            lbc, ubc = np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1)
+            lbc[:, d - 1::d], ubc[:, d - 1::d] = lbn[:, 1:], ubn[:, 1:]
+            Xc = nlp.variable(8, N * d, lbc, ubc)
+            Xn = ca.horzcat(X0, Xc[:, d - 1::d])
+        else:
+            Xn = nlp.variable(8, N + 1, lbn, ubn)
+            Xc = nlp.variable(8, N * d, np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1))
         U = nlp.variable(2, N, -1.0, 1.0)
         tT = nlp.variable(1, 1, 0.02, 50.0)
         T = T0 * tT
         h = T / N
 
         Uc = ca.kron(U, ca.DM.ones(1, d))
-        fmap = mapped_point(point, N * d + N, custom_jacobian=self.custom_jacobian,
+        n_pts = self.map_points(problem, N, d)
+        fmap = mapped_point(point, n_pts, custom_jacobian=self.custom_jacobian,
                             mode=self.map_mode, threads=self.map_threads, jacobian=jpt,
                             compiled=fpt)
-        Zin, Win = ca.horzcat(Xc, Xn[:, :N]), ca.horzcat(Uc, U)
+        # the collocation points, then the start node (and, with ``node_points``, the other
+        # interval start nodes: Radau's last point of each interval is the next one's start
+        # node, so their rows repeat those of the collocation points)
+        Zin = ca.horzcat(Xc, Xn[:, :n_pts - N * d])
+        Win = ca.horzcat(Uc, U[:, :n_pts - N * d])
         # the NLP is written over a placeholder P of the mapped point outputs (the outer graph
         # that the exact Hessian differentiates on its own, ``hessian``), then P = F(Zin, Win)
         ny = point.size1_out(0) + point.size1_out(1) + point.size1_out(2)
-        P = ca.MX.sym("P", ny, N * d + N)
+        P = ca.MX.sym("P", ny, n_pts)
         n_dz, n_g = point.size1_out(0), point.size1_out(1)
         dz_all, g_all, p_all = P[:n_dz, :], P[n_dz:n_dz + n_g, :], P[n_dz + n_g:, :]
         dz_c = dz_all[:, :N * d]
-        add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
+        if shared:     # the collocation rows only: continuity holds by construction
+            for r in range(1, d + 1):
+                lhs = C[0, r] * Xn[:, :N]
+                for j in range(1, d + 1):
+                    lhs = lhs + C[j, r] * Xc[:, j - 1::d]
+                nlp.subject_to(lhs - h * dz_c[:, r - 1::d])
+        else:
+            add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d)
         nlp.subject_to(g_all, 0.0, np.inf)
         # a steady start: zero body accelerations at t = 0 (the start node is column N*d of the map)
         nlp.subject_to(dz_all[3:6, N * d])
         if lim.max_heading_step is not None:     # optional, and grid-dependent (``Limits``)
             nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -lim.max_heading_step, lim.max_heading_step)
-        allx = ca.horzcat(Xn, Xc)
+        allx = ca.horzcat(Xn[:, :1], Xc) if shared else ca.horzcat(Xn, Xc)
         for o in lim.obstacles:
             dx = allx[0, :] - o.x / sc.L
             dy = allx[1, :] - o.y / sc.L
@@ -417,7 +495,7 @@ class TransientCollocation:
         Z0n, Z0c = zs(tn), zs(tc)
         rim_n = Z0n[6:8] * sc.Vs
         U0 = np.clip(np.diff(rim_n, axis=1) / (T0 / N) / sc.ac, -1.0, 1.0)
-        nlp.set_initial(Xn, Z0n)
+        nlp.set_initial(X0 if shared else Xn, Z0n[:, :1] if shared else Z0n)
         nlp.set_initial(Xc, Z0c)
         nlp.set_initial(U, U0)
         nlp.set_initial(tT, 1.0)
@@ -441,7 +519,7 @@ class TransientCollocation:
             built = (point, names, self._compile(problem, point, N * (d + 1)))
         point, names, build = built
         t_build = time.perf_counter()
-        functions, hess_map, hess_part = self._functions(build, N * d + N)
+        functions, hess_map, hess_part = self._functions(build, self.map_points(problem, N, d))
         nlp, parts, sc, point, names = self.transcribe(problem, states, N, d, point=(point, names),
                                                        functions=functions)
         arrays = nlp.arrays()
