@@ -128,14 +128,16 @@ def main(argv=None) -> int:
     ap.add_argument("--ref", action="append", default=[], help="a reference checkout (repeatable)")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
                     help="also this checkout with a constant of trackopt.solvers.collocation set "
-                         "(repeatable), e.g. 'TIME_IPOPT={\"mu_strategy\": \"adaptive\"}'")
+                         "(repeatable; several constants joined by ' & '), e.g. "
+                         "'TIME_IPOPT={\"mu_strategy\": \"adaptive\"}'")
     ap.add_argument("--timeout", type=float, default=300.0)
     ap.add_argument("--out", help="also write the table to this file")
     args = ap.parse_args(argv)
     checkouts = [("this", ROOT, None)] + [(Path(r).name, Path(r), None) for r in args.ref]
-    for v in args.variant:
-        name, _, value = v.partition("=")
-        checkouts.append((f"this with {name}={value}", ROOT, {name: json.loads(value)}))
+    for v in args.variant:          # NAME=JSON, or several joined by " & "
+        pairs = [part.strip().partition("=") for part in v.split(" & ")]
+        checkouts.append((f"this with {v}", ROOT,
+                          {name: json.loads(value) for name, _, value in pairs}))
     specs = draw(args.seed, args.n)
     lines = [f"seed {args.seed}, {args.n} problems; load average at start "
              f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}", ""]

@@ -208,27 +208,39 @@ class Collocation:
         levels = grid_sequence(N)
         homotopy = None
         reg = None          # the regularisation's scales of the first solve, kept by the others
+        warm = None         # (guess, x0 and multipliers) of a warm release (``RELEASE_WARM``)
         if wants_homotopy(problem):
             guided = guided_problem(problem)
-            guess, homotopy = self._time_first(guided or problem, guess, levels[0], d)
+            if TIME_STAGE:
+                guess, homotopy = self._time_first(guided or problem, guess, levels[0], d)
+            else:
+                homotopy = dict(objective=None, intervals=levels[0], status="skipped",
+                                converged=True, duration=None, iterations=0, solve_time=0.0)
             if homotopy["converged"]:
                 opts = {**WARM_OPTIONS, **dict(self.ipopt)}
                 if guided is not None:
-                    guess, reg, kept = self._guided(guided, guess, levels[0], d, opts, homotopy)
+                    guess, reg, kept, warm = self._guided(guided, guess, levels[0], d,
+                                                    {**opts, **GUIDED_IPOPT, **dict(self.ipopt)},
+                                                    homotopy)
                     if kept is not None and len(levels) == 1:
                         r, attempts = kept
                         return self._finish(r.replace(problem=problem), attempts, homotopy,
                                             levels[0])
         for n in levels[:-1]:               # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
-            coarse = self._restarted(problem, guess, n, d, opts, history, reg_scale=reg)
+            coarse = self._restarted(*self._release(problem, guess, warm), n, d,
+                                     *self._release_opts(opts, warm), history, reg_scale=reg,
+                                     warm=warm and warm[1])
+            warm = None
             history.append(_attempt(coarse, n, then="refined"))
             reg = reg or coarse.stats.get("regularisation_scale")
             if coarse.stats.get("return_status") not in CONVERGED:
                 break           # the finer grids from the last converged one (or the guess)
             guess = _guess_from_result(coarse)
             opts = {**WARM_OPTIONS, **dict(self.ipopt)}
-        result = self._restarted(problem, guess, N, d, opts, history, reg_scale=reg)
+        result = self._restarted(*self._release(problem, guess, warm), N, d,
+                                 *self._release_opts(opts, warm), history, reg_scale=reg,
+                                 warm=warm and warm[1])
         reg = reg or result.stats.get("regularisation_scale")
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
@@ -244,6 +256,17 @@ class Collocation:
             result = self._restarted(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
                                      history, margin=REFINE_MARGIN, reg_scale=reg)
         return self._finish(result, history, homotopy, N)
+
+    @staticmethod
+    def _release(problem, guess, warm):
+        """(problem, guess) of the solve after the guided stage: with a warm release the guess
+        the guided NLP was built from (so that its solution's variables fit the new NLP)."""
+        return (problem, guess if warm is None else warm[0])
+
+    def _release_opts(self, opts, warm):
+        """(IPOPT options,) of the solve after the guided stage: IPOPT's warm start
+        (``RELEASE_IPOPT``) with a warm release."""
+        return (opts if warm is None else {**RESTART_OPTIONS, **RELEASE_IPOPT, **dict(self.ipopt)},)
 
     @staticmethod
     def _finish(result, history, homotopy, N=None):
@@ -283,7 +306,7 @@ class Collocation:
         homotopy["iterations"] += its
         homotopy["solve_time"] += t
         if not converged:
-            return guess, None, None
+            return guess, None, None, None
         step = float(guided.limits.max_heading_step)
         d_yaw = np.abs(np.diff(np.asarray(r.trajectory["yaw"], float)[::d]))
         active = bool(d_yaw.size and d_yaw.max() >= (1.0 - GUIDE_SLACK) * step)
@@ -296,9 +319,17 @@ class Collocation:
             kept = (r, attempts)
             homotopy["iterations"] -= its
             homotopy["solve_time"] -= t
+        warm = None
+        if RELEASE_WARM and homotopy["guided"]["released"]:
+            # the same NLP (built from the same guess, so the same scaling) without the yaw
+            # rows, from that solution's variables and multipliers
+            a, b = r.stats["heading_rows"]
+            lam_g = np.asarray(r.stats["lam_g"], float)
+            warm = (guess, dict(x0=r.stats["w"], lam_x0=r.stats["lam_x"],
+                                lam_g0=np.concatenate([lam_g[:a], lam_g[b:]])))
         return (_guess_from_result(r, note=f"the {N}-interval solution with a yaw bound per "
                                            f"interval, from {guess.note or 'the guess'}"),
-                r.stats.get("regularisation_scale"), kept)
+                r.stats.get("regularisation_scale"), kept, warm)
 
     def _time_first(self, problem, guess, N, d):
         """The homotopy's first stage (``wants_homotopy``): the same problem for minimum time on
@@ -307,7 +338,7 @@ class Collocation:
         progress.current().stage("homotopy", f"minimum time first, {N} intervals")
         tp = problem.replace(objective=dataclasses.replace(problem.objective, type="time"))
         attempts = []
-        r = self._restarted(tp, guess, N, d, dict(self.ipopt), attempts)
+        r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT, **dict(self.ipopt)}, attempts)
         converged = r.stats.get("return_status") in CONVERGED
         record = dict(objective="time", intervals=N, status=str(r.status), converged=converged,
                       duration=float(r.duration) if converged else None,
@@ -315,14 +346,21 @@ class Collocation:
                       solve_time=sum(h.solve_time for h in attempts) + r.stats["solve_time"])
         if not converged or not all(k in r.trajectory for k in ("t", "x", "curvature", "accel")):
             return guess, record
-        return _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
-                                         f"{guess.note or 'the guess'}"), record
+        g = _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
+                                      f"{guess.note or 'the guess'}")
+        if TIME_STAGE_RETIME:
+            from .guess import retimed
+            g = retimed(problem, g, note=g.note + ", re-timed at the guess's speed")
+        return g, record
 
-    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None):
+    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None,
+                   warm=None):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
         NLP from its last iterate's variables and multipliers (``problem.solver.restart``
-        times at most), each capped attempt appended to ``history``."""
-        result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale)
+        times at most), each capped attempt appended to ``history``. ``warm``: keyword
+        arguments ``x0``, ``lam_x0``, ``lam_g0`` of the first solve (``_solve``)."""
+        result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale,
+                        **(warm or {}))
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
                and restarts < problem.solver.restart):
@@ -343,6 +381,22 @@ class Collocation:
             result.stats["restarted"] = restarts
         return result
 
+
+#: IPOPT options of the homotopy's minimum-time stage (``Collocation._time_first``; not of a
+#: minimum-time problem, whose answer that solve is).
+TIME_STAGE_IPOPT: dict = {}
+#: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``.
+GUIDED_IPOPT: dict = {}
+#: The solve that releases the guided stage's yaw bound starts from that solution's variables and
+#: multipliers on the same NLP (the same guess, hence scaling) without the yaw rows, with
+#: IPOPT's warm start (``RESTART_OPTIONS``, then ``RELEASE_IPOPT``), instead of a new NLP built
+#: from that solution.
+RELEASE_WARM = False
+RELEASE_IPOPT: dict = {}
+#: The homotopy's minimum-time stage is solved (False: the guided stage from the guess).
+TIME_STAGE = True
+#: The minimum-time stage's path handed on re-timed at the default guess's speed (``retimed``).
+TIME_STAGE_RETIME = False
 
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
 #: solve.
@@ -442,7 +496,7 @@ RESTART_OPTIONS = {**WARM_OPTIONS, "warm_start_init_point": "yes", "warm_start_b
 SEQUENCE_ABOVE = 150
 
 #: Keys of ``_solve``'s stats that carry the solution's arrays to a warm re-solve.
-_WARM_KEYS = ("w", "lam_x", "lam_g")
+_WARM_KEYS = ("w", "lam_x", "lam_g", "heading_rows")
 
 #: Margin (per weight) every limit keeps at the points in a mesh-refinement solve: the re-check
 #: tolerance, so an overshoot between points up to twice the tolerance still passes.
@@ -485,6 +539,9 @@ DEM_IPOPT = {"mu_strategy": "adaptive"}
 #: 366 s and the U-turn 65.8 -> 63.6 kJ. Hence empty: IPOPT's monotone update, as before;
 #: ``Collocation(ipopt={"mu_strategy": "adaptive"})`` restores it for one solve.
 TIME_IPOPT: dict = {}
+#: IPOPT options of every solve on analytic terrain (``_solve``; the stage's own options and
+#: the transcription's ``ipopt`` override them).
+PLANE_IPOPT: dict = {}
 #: On a DEM too, the pointwise Hessian (``POINTWISE_HESSIAN``): each point's cell polynomial is
 #: an input of its point function (``_with_cells``) instead of terrain values computed outside.
 DEM_POINTWISE = True
@@ -1140,8 +1197,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         lo_n[:, 1:] += margin
         hi_n[:, 1:] -= margin
     nlp.subject_to(g_n, lo_n.ravel(order="F"), hi_n.ravel(order="F"))
+    heading_rows = None
     if lim.max_heading_step is not None:     # optional, and grid-dependent (``Limits``)
         step = lim.max_heading_step
+        first = sum(e.shape[0] for e in nlp.g)
+        heading_rows = (first, first + N)    # their rows in g (a warm release drops them)
         nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
     for o in lim.obstacles:
@@ -1213,6 +1273,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     if pointwise:
         J_p = J_p + smooth
     parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0,
+                 heading_rows=heading_rows,
                  reg_scale=reg_scale)
     if pointwise:
         parts.update(J_p=J_p, g_p=g_p, maps=maps, derivatives=derivs, compiled=compile_stats)
@@ -1227,7 +1288,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     # the NLP stays MX, the mapped point function one call, with CasADi's own Hessian and the
     # DEM's IPOPT options; on analytic terrain the Hessian is assembled per point
     dem = _external_terrain(problem.terrain)
-    sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
+    sym, ipopt_extra = ((ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else
+                        (NLP_SYM, {**PLANE_IPOPT, **ipopt_extra}))
     if not dem and problem.objective.type == "time":
         ipopt_extra = {**TIME_IPOPT, **ipopt_extra}
     pointwise = sym is ca.MX and POINTWISE_HESSIAN and (DEM_POINTWISE or not dem)
@@ -1273,6 +1335,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
         regularisation_scale=tuple(float(v) for v in parts["reg_scale"]),
+        heading_rows=parts["heading_rows"],
     )
     if parts.get("compiled"):
         solver_stats["compiled"] = parts["compiled"]

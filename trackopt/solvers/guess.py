@@ -210,3 +210,22 @@ def default_guess(problem) -> InitialGuess:
         if _fits(problem, sb):
             return sb
     return g
+
+
+def retimed(problem, g: InitialGuess, note: str) -> InitialGuess:
+    """The path of ``g`` driven no faster than the default guess's speed (``_guess_speed``):
+    speed min(g.speed, v), the time grid recomputed from the planar arc length and the speeds
+    (trapezoidal), acceleration from the new speeds."""
+    v = np.clip(np.minimum(g.speed, _guess_speed(problem)), 1e-3, None)
+    x, y = g.x, g.y
+    seg = np.hypot(np.diff(x), np.diff(y))
+    mid_yaw = 0.5 * (g.yaw[1:] + g.yaw[:-1])
+    stretch = np.asarray(problem.terrain.stretch(0.5 * (x[1:] + x[:-1]), 0.5 * (y[1:] + y[:-1]),
+                                                 mid_yaw), dtype=float) + 0.0 * seg
+    dt = seg * stretch / (0.5 * (v[1:] + v[:-1]))
+    keep = np.concatenate([[True], dt > 1e-9])
+    t = np.concatenate([[0.0], np.cumsum(dt)])[keep]
+    v = v[keep]
+    acc = np.gradient(v, t) if t.size > 2 else np.zeros_like(t)
+    return InitialGuess(t=t, x=x[keep], y=y[keep], yaw=g.yaw[keep], speed=v,
+                        curvature=g.curvature[keep], accel=acc, note=note)
