@@ -6,6 +6,7 @@ the same run, case by case, in fresh subprocesses (not a test: no timing asserti
     python benchmarks/bench_heldout.py --seed 1 --n 12 --ref /path/to/older/checkout
     python benchmarks/bench_heldout.py --seed 2 --n 12 --ref A --ref B --out table.md
     python benchmarks/bench_heldout.py --seed 3 --n 10 --variant 'MERGE_PAIRS=false'
+    python benchmarks/bench_heldout.py --turns 7 --n 8 --variant 'TIME_STAGE=false & RELEASE_WARM=true'
 
 The shipped problems are what the engine's changes were measured on (``bench_engine.py``,
 ``bench_convergence.py``); these are the held-out set: report each seed separately. Every problem
@@ -125,6 +126,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--n", type=int, default=12)
+    ap.add_argument("--turns", type=int, default=None, metavar="SEED",
+                    help="the random turning manoeuvres of bench_starts.py (U-turns, 90-degree "
+                         "turns) of this seed instead of the traverses")
     ap.add_argument("--ref", action="append", default=[], help="a reference checkout (repeatable)")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
                     help="also this checkout with a constant of trackopt.solvers.collocation set "
@@ -138,8 +142,17 @@ def main(argv=None) -> int:
         pairs = [part.strip().partition("=") for part in v.split(" & ")]
         checkouts.append((f"this with {v}", ROOT,
                           {name: json.loads(value) for name, _, value in pairs}))
-    specs = draw(args.seed, args.n)
-    lines = [f"seed {args.seed}, {args.n} problems; load average at start "
+    if args.turns is not None:      # the turning manoeuvres of bench_starts.py instead
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_starts import turns
+
+        specs = turns(args.turns, args.n)
+        for spec in specs:
+            spec.pop("_kind", None)
+    else:
+        specs = draw(args.seed, args.n)
+    lines = [f"{'turns' if args.turns is not None else 'seed'} "
+             f"{args.seed if args.turns is None else args.turns}, {args.n} problems; load average at start "
              f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}", ""]
     head = ["case", "problem"] + [f"{name}: status, it., CPU s, objective" for name, _, _ in checkouts]
     head += [f"CPU {name}/this, objective vs this" for name, _, _ in checkouts[1:]]

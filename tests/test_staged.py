@@ -1,0 +1,85 @@
+"""The staged pipeline of the quasi-steady solve (``Collocation.solve``): the minimum-time stage's
+path re-timed for the energy stages (``guess.retimed``) and the release of the guided stage's yaw
+bound on the same NLP from its variables and multipliers (``RELEASE_WARM``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import trackopt
+from trackopt import Goal, Limits, Pose, Problem, SolverOptions
+from trackopt.solvers import collocation as C
+from trackopt.solvers import solve
+from trackopt.solvers.guess import _guess_speed, default_guess, retimed
+
+TANG = trackopt.vehicles["tang2017"]
+
+
+def _traverse(intervals, **solver):
+    """A 15-degree dry-sand plane: start along the contour, end 40 m across and 10 m up."""
+    return Problem(TANG, trackopt.soils["dry_sand"], trackopt.Plane(math.radians(15.0)),
+                   Pose(0.0, 0.0, 0.0, 1.0), Goal(40.0, 10.0, speed=1.0),
+                   limits=Limits(max_speed=2.0, traction_margin=0.9),
+                   solver=SolverOptions(intervals=intervals, **solver))
+
+
+def test_retimed_keeps_the_path_and_drives_it_no_faster_than_the_guess_speed():
+    p = _traverse(12)
+    g = default_guess(p)
+    fast = g.__class__(t=g.t / 2.0, x=g.x, y=g.y, yaw=g.yaw, speed=np.minimum(2 * g.speed, 2.0),
+                       curvature=g.curvature, accel=g.accel, note="fast")
+    r = retimed(p, fast, note="re-timed")
+    v = _guess_speed(p)
+    assert np.all(np.diff(r.t) > 0) and r.t[0] == 0.0
+    assert np.max(r.speed) <= v + 1e-12
+    np.testing.assert_allclose(r.x, fast.x)
+    np.testing.assert_allclose(r.y, fast.y)
+    # constant speed v along the surface length: duration = length / v
+    seg = np.hypot(np.diff(r.x), np.diff(r.y))
+    st = p.terrain.stretch(0.5 * (r.x[1:] + r.x[:-1]), 0.5 * (r.y[1:] + r.y[:-1]),
+                           0.5 * (r.yaw[1:] + r.yaw[:-1]))
+    assert r.duration == pytest.approx(float(np.sum(seg * st)) / v, rel=1e-9)
+    assert r.note == "re-timed"
+
+
+def test_a_warm_release_drops_the_yaw_rows_and_reaches_the_cold_releases_optimum(monkeypatch):
+    """A yaw bound that binds (6 degrees: the traverse turns by up to 8.7 an interval): the
+    release from the guided solution's variables and multipliers on the same NLP lands on the
+    optimum of the release built anew from that solution (0.1 %); it is given multipliers of
+    the constraints without the yaw rows (an array of another size would raise)."""
+    monkeypatch.setattr(C, "GUIDE_HEADING_STEP", math.radians(6.0))
+    seen = []
+    plain = C._solve
+
+    def spy(problem, guess, N, d, ipopt_extra, **kw):
+        seen.append(kw.get("lam_g0") is not None)
+        return plain(problem, guess, N, d, ipopt_extra, **kw)
+
+    monkeypatch.setattr(C, "_solve", spy)
+    out = {}
+    for warm in (False, True):
+        monkeypatch.setattr(C, "RELEASE_WARM", warm)
+        r = solve(_traverse(12))
+        assert r.status == "optimal" and r.stats["homotopy"]["guided"]["released"]
+        assert "yaw bound per interval" in r.stats["initial_guess"]
+        assert "heading_rows" not in r.stats
+        out[warm] = r
+        assert seen[-1] is warm          # the release, the last solve
+    assert out[True].energy == pytest.approx(out[False].energy, rel=1e-3)
+
+
+def test_the_yaw_rows_are_recorded_where_transcribe_puts_them():
+    free = _traverse(12)
+    bound = free.replace(limits=Limits(max_speed=2.0, traction_margin=0.9,
+                                       max_heading_step=math.radians(4.0)))
+    g = default_guess(free)
+    nlp, parts, _ = C.transcribe(bound, g, 12, 3)
+    a, b = parts["heading_rows"]
+    assert b - a == 12
+    lbg, ubg = nlp.arrays()[5], nlp.arrays()[6]
+    np.testing.assert_allclose(ubg[a:b], math.radians(4.0))
+    np.testing.assert_allclose(lbg[a:b], -math.radians(4.0))
+    assert C.transcribe(free, g, 12, 3)[1]["heading_rows"] is None
