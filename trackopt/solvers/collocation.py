@@ -397,17 +397,41 @@ class Collocation:
 #: minimum-time stages converge before), the objectives within 0.11 %.
 TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
                     "acceptable_obj_change_tol": 1e-4, "acceptable_constr_viol_tol": 1e-6}
-#: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``.
+#: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
+#: not adopted: mu_init 1e-3 or 1e-5 instead of 1e-4 moved the iterations both ways on the
+#: shipped problems (obstacles 196 -> 122 / 195, side slope 56 -> 89 / 50) and on two held-out
+#: ones (heldout_s2_5 683 -> 638 / -, mu_init 1e-2 395; heldout_s2_1 184 -> 224, 1e-2 313).
 GUIDED_IPOPT: dict = {}
 #: The solve that releases the guided stage's yaw bound starts from that solution's variables and
 #: multipliers on the same NLP (the same guess, hence scaling) without the yaw rows, with
 #: IPOPT's warm start (``RESTART_OPTIONS``, then ``RELEASE_IPOPT``), instead of a new NLP built
-#: from that solution.
+#: from that solution. Measured, not adopted: the shipped switchback's release 66 -> 47
+#: iterations (the same 15.895 MJ; with mu_init 1e-6 44 and 15.904 MJ), but on held-out
+#: problems with ``TIME_STAGE_IPOPT`` (``bench_heldout.py --seed K --n 10 --variant
+#: "TIME_STAGE_IPOPT=... & RELEASE_WARM=true"``) CPU of the ten 101.0 -> 99.3 s (seed 1) and
+#: 127.5 -> 146.3 s (seed 2; heldout_s2_1 630 -> 998 iterations), objectives within 2 % either
+#: way; the 12-interval traverse of tests/test_staged.py 30 -> 45.
 RELEASE_WARM = False
 RELEASE_IPOPT: dict = {}
-#: The homotopy's minimum-time stage is solved (False: the guided stage from the guess).
+#: The homotopy's minimum-time stage is solved (False: the guided stage from the guess itself,
+#: cold). Measured, not adopted: on the U-turn it is the stage that leads to the worse optima
+#: (energies at 40/50/70/80/100 intervals with it 78.7/71.0/75.3/71.9/63.2 kJ, without it
+#: 58.2/57.2/49.1/47.5/57.8; at the shipped 60 intervals 58.2 against 62.3). Without it and the
+#: guided stage warm from the guess (``WARM_OPTIONS``), before ``TIME_STAGE_IPOPT``: held-out
+#: CPU of the ten 98.2 -> 61.4 s (seed 1), 141.4 -> 107.6 s (seed 2), iterations of the shipped
+#: switchback 271 -> 241, obstacles 267 -> 179, but the U-turn 58.2 -> 70.5 kJ, heldout_s1_6
+#: +1.1 %, heldout_s2_3 +3.8 %, and heldout_s2_0 stopped at the iteration cap (then restarted);
+#: cold (as now) and with ``RELEASE_WARM``: 96.2 -> 117.6 s (seed 1), 162.1 -> 178.8 s (seed 2;
+#: heldout_s2_8 642 -> 1567 iterations), the objectives moving either way by up to 7 %.
 TIME_STAGE = True
-#: The minimum-time stage's path handed on re-timed at the default guess's speed (``retimed``).
+#: The minimum-time stage's path handed on re-timed at the default guess's speed (``retimed``):
+#: that solution drives at the speed cap, where the energy optimum is slower. Measured, not
+#: adopted: the U-turn's energy lower on every grid (40/50/60/70/80/100 intervals: 78.7 -> 67.9,
+#: 71.0 -> 64.6, 58.2 -> 54.5, 75.3 -> 56.9, 71.9 -> 66.5, 63.2 -> 52.2 kJ) and the switchback's
+#: 15.895 -> 15.885 MJ; on the random turns of ``bench_heldout.py --turns 7 --n 8`` lower on 6 of
+#: 8 (by up to 6.1 %) but 8.2 % higher on one; on the held-out traverses more iterations (seed 1:
+#: more on all six solved, one 7.1 % higher; seed 2 CPU 132.1 -> 140.5 s, heldout_s2_0 461 ->
+#: 1175 iterations).
 TIME_STAGE_RETIME = False
 
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
