@@ -250,27 +250,40 @@ class Collocation:
         levels = grid_sequence(N)
         homotopy = None
         reg = None          # the regularisation's scales of the first solve, kept by the others
+        warm = None         # (guess, x0 and multipliers) of a warm release (``RELEASE_WARM``)
         if wants_homotopy(problem):
             guided = guided_problem(problem)
-            guess, homotopy = self._time_first(guided or problem, guess, levels[0], d)
+            if TIME_STAGE:
+                guess, homotopy = self._time_first(guided or problem, guess, levels[0], d)
+            else:
+                homotopy = dict(objective=None, intervals=levels[0], status="skipped",
+                                converged=True, duration=None, iterations=0, solve_time=0.0)
             if homotopy["converged"]:
-                opts = {**WARM_OPTIONS, **dict(self.ipopt)}
+                # (the guided stage from the guess itself starts cold)
+                opts = {**WARM_OPTIONS, **dict(self.ipopt)} if TIME_STAGE else dict(self.ipopt)
                 if guided is not None:
-                    guess, reg, kept = self._guided(guided, guess, levels[0], d, opts, homotopy)
+                    guess, reg, kept, warm = self._guided(guided, guess, levels[0], d,
+                                                    {**opts, **GUIDED_IPOPT, **dict(self.ipopt)},
+                                                    homotopy)
                     if kept is not None and len(levels) == 1:
                         r, attempts = kept
                         return self._finish(r.replace(problem=problem), attempts, homotopy,
                                             levels[0])
         for n in levels[:-1]:               # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
-            coarse = self._restarted(problem, guess, n, d, opts, history, reg_scale=reg)
+            coarse = self._restarted(*self._release(problem, guess, warm), n, d,
+                                     *self._release_opts(opts, warm), history, reg_scale=reg,
+                                     warm=warm and warm[1])
+            warm = None
             history.append(_attempt(coarse, n, then="refined"))
             reg = reg or coarse.stats.get("regularisation_scale")
             if coarse.stats.get("return_status") not in CONVERGED:
                 break           # the finer grids from the last converged one (or the guess)
             guess = _guess_from_result(coarse)
             opts = {**WARM_OPTIONS, **dict(self.ipopt)}
-        result = self._restarted(problem, guess, N, d, opts, history, reg_scale=reg)
+        result = self._restarted(*self._release(problem, guess, warm), N, d,
+                                 *self._release_opts(opts, warm), history, reg_scale=reg,
+                                 warm=warm and warm[1])
         reg = reg or result.stats.get("regularisation_scale")
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
@@ -286,6 +299,17 @@ class Collocation:
             result = self._restarted(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
                                      history, margin=REFINE_MARGIN, reg_scale=reg)
         return self._finish(result, history, homotopy, N)
+
+    @staticmethod
+    def _release(problem, guess, warm):
+        """(problem, guess) of the solve after the guided stage: with a warm release the guess
+        the guided NLP was built from (so that its solution's variables fit the new NLP)."""
+        return (problem, guess if warm is None else warm[0])
+
+    def _release_opts(self, opts, warm):
+        """(IPOPT options,) of the solve after the guided stage: IPOPT's warm start
+        (``RELEASE_IPOPT``) with a warm release."""
+        return (opts if warm is None else {**RESTART_OPTIONS, **RELEASE_IPOPT, **dict(self.ipopt)},)
 
     @staticmethod
     def _finish(result, history, homotopy, N=None):
@@ -325,7 +349,7 @@ class Collocation:
         homotopy["iterations"] += its
         homotopy["solve_time"] += t
         if not converged:
-            return guess, None, None
+            return guess, None, None, None
         step = float(guided.limits.max_heading_step)
         d_yaw = np.abs(np.diff(np.asarray(r.trajectory["yaw"], float)[::d]))
         active = bool(d_yaw.size and d_yaw.max() >= (1.0 - GUIDE_SLACK) * step)
@@ -338,9 +362,18 @@ class Collocation:
             kept = (r, attempts)
             homotopy["iterations"] -= its
             homotopy["solve_time"] -= t
-        return (_guess_from_result(r, note=f"the {N}-interval solution with a yaw bound per "
-                                           f"interval, from {guess.note or 'the guess'}"),
-                r.stats.get("regularisation_scale"), kept)
+        note = (f"the {N}-interval solution with a yaw bound per interval, from "
+                f"{guess.note or 'the guess'}")
+        warm = None
+        if RELEASE_WARM and homotopy["guided"]["released"]:
+            # the same NLP (built from the same guess, so the same scaling) without the yaw
+            # rows, from that solution's variables and multipliers
+            a, b = r.stats["heading_rows"]
+            lam_g = np.asarray(r.stats["lam_g"], float)
+            warm = (dataclasses.replace(guess, note=note),
+                    dict(x0=r.stats["w"], lam_x0=r.stats["lam_x"],
+                         lam_g0=np.concatenate([lam_g[:a], lam_g[b:]])))
+        return (_guess_from_result(r, note=note), r.stats.get("regularisation_scale"), kept, warm)
 
     def _time_first(self, problem, guess, N, d):
         """The homotopy's first stage (``wants_homotopy``): the same problem for minimum time on
@@ -349,7 +382,7 @@ class Collocation:
         progress.current().stage("homotopy", f"minimum time first, {N} intervals")
         tp = problem.replace(objective=dataclasses.replace(problem.objective, type="time"))
         attempts = []
-        r = self._restarted(tp, guess, N, d, dict(self.ipopt), attempts)
+        r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT, **dict(self.ipopt)}, attempts)
         converged = r.stats.get("return_status") in CONVERGED
         record = dict(objective="time", intervals=N, status=str(r.status), converged=converged,
                       duration=float(r.duration) if converged else None,
@@ -357,14 +390,21 @@ class Collocation:
                       solve_time=sum(h.solve_time for h in attempts) + r.stats["solve_time"])
         if not converged or not all(k in r.trajectory for k in ("t", "x", "curvature", "accel")):
             return guess, record
-        return _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
-                                         f"{guess.note or 'the guess'}"), record
+        g = _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
+                                      f"{guess.note or 'the guess'}")
+        if TIME_STAGE_RETIME:
+            from .guess import retimed
+            g = retimed(problem, g, note=g.note + ", re-timed at the guess's speed")
+        return g, record
 
-    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None):
+    def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None,
+                   warm=None):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
         NLP from its last iterate's variables and multipliers (``problem.solver.restart``
-        times at most), each capped attempt appended to ``history``."""
-        result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale)
+        times at most), each capped attempt appended to ``history``. ``warm``: keyword
+        arguments ``x0``, ``lam_x0``, ``lam_g0`` of the first solve (``_solve``)."""
+        result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale,
+                        **(warm or {}))
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
                and restarts < problem.solver.restart):
@@ -385,6 +425,56 @@ class Collocation:
             result.stats["restarted"] = restarts
         return result
 
+
+#: IPOPT options of the homotopy's minimum-time stage (``Collocation._time_first``; not of a
+#: minimum-time problem, whose answer that solve is): that stage only shapes the guess of the
+#: energy stages, so it stops where its duration changes by less than 1e-4 (relative) over 5
+#: iterations at an error below 1e-3 and constraints within 1e-6 (IPOPT's acceptable point).
+#: On held-out plane problems it crept for hundreds of iterations at a fixed barrier parameter
+#: with full steps, the duration falling by 1e-4 every 25 (heldout_s2_1: 754 iterations, 65
+#: with these options). Measured, IPOPT iterations of the whole solve (``python
+#: benchmarks/bench_heldout.py --seed 2 --n 10 --variant 'TIME_STAGE_IPOPT=...'``): 712 -> 461,
+#: 1207 -> 630, 893 -> 469, 497 -> 305 on four of seed 2 (CPU of the ten 162.1 -> 127.5 s), the
+#: same on the other six, on the ten of seed 1 and on the shipped plane problems (their
+#: minimum-time stages converge before), the objectives within 0.11 %.
+TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
+                    "acceptable_obj_change_tol": 1e-4, "acceptable_constr_viol_tol": 1e-6}
+#: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
+#: not adopted: mu_init 1e-3 or 1e-5 instead of 1e-4 moved the iterations both ways on the
+#: shipped problems (obstacles 196 -> 122 / 195, side slope 56 -> 89 / 50) and on two held-out
+#: ones (heldout_s2_5 683 -> 638 / -, mu_init 1e-2 395; heldout_s2_1 184 -> 224, 1e-2 313).
+GUIDED_IPOPT: dict = {}
+#: The solve that releases the guided stage's yaw bound starts from that solution's variables and
+#: multipliers on the same NLP (the same guess, hence scaling) without the yaw rows, with
+#: IPOPT's warm start (``RESTART_OPTIONS``, then ``RELEASE_IPOPT``), instead of a new NLP built
+#: from that solution. Measured, not adopted: the shipped switchback's release 66 -> 47
+#: iterations (the same 15.895 MJ; with mu_init 1e-6 44 and 15.904 MJ), but on held-out
+#: problems with ``TIME_STAGE_IPOPT`` (``bench_heldout.py --seed K --n 10 --variant
+#: "TIME_STAGE_IPOPT=... & RELEASE_WARM=true"``) CPU of the ten 101.0 -> 99.3 s (seed 1) and
+#: 127.5 -> 146.3 s (seed 2; heldout_s2_1 630 -> 998 iterations), objectives within 2 % either
+#: way; the 12-interval traverse of tests/test_staged.py 30 -> 45.
+RELEASE_WARM = False
+RELEASE_IPOPT: dict = {}
+#: The homotopy's minimum-time stage is solved (False: the guided stage from the guess itself,
+#: cold). Measured, not adopted: on the U-turn it is the stage that leads to the worse optima
+#: (energies at 40/50/70/80/100 intervals with it 78.7/71.0/75.3/71.9/63.2 kJ, without it
+#: 58.2/57.2/49.1/47.5/57.8; at the shipped 60 intervals 58.2 against 62.3). Without it and the
+#: guided stage warm from the guess (``WARM_OPTIONS``), before ``TIME_STAGE_IPOPT``: held-out
+#: CPU of the ten 98.2 -> 61.4 s (seed 1), 141.4 -> 107.6 s (seed 2), iterations of the shipped
+#: switchback 271 -> 241, obstacles 267 -> 179, but the U-turn 58.2 -> 70.5 kJ, heldout_s1_6
+#: +1.1 %, heldout_s2_3 +3.8 %, and heldout_s2_0 stopped at the iteration cap (then restarted);
+#: cold (as now) and with ``RELEASE_WARM``: 96.2 -> 117.6 s (seed 1), 162.1 -> 178.8 s (seed 2;
+#: heldout_s2_8 642 -> 1567 iterations), the objectives moving either way by up to 7 %.
+TIME_STAGE = True
+#: The minimum-time stage's path handed on re-timed at the default guess's speed (``retimed``):
+#: that solution drives at the speed cap, where the energy optimum is slower. Measured, not
+#: adopted: the U-turn's energy lower on every grid (40/50/60/70/80/100 intervals: 78.7 -> 67.9,
+#: 71.0 -> 64.6, 58.2 -> 54.5, 75.3 -> 56.9, 71.9 -> 66.5, 63.2 -> 52.2 kJ) and the switchback's
+#: 15.895 -> 15.885 MJ; on the random turns of ``bench_heldout.py --turns 7 --n 8`` lower on 6 of
+#: 8 (by up to 6.1 %) but 8.2 % higher on one; on the held-out traverses more iterations (seed 1:
+#: more on all six solved, one 7.1 % higher; seed 2 CPU 132.1 -> 140.5 s, heldout_s2_0 461 ->
+#: 1175 iterations).
+TIME_STAGE_RETIME = False
 
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
 #: solve.
@@ -484,7 +574,7 @@ RESTART_OPTIONS = {**WARM_OPTIONS, "warm_start_init_point": "yes", "warm_start_b
 SEQUENCE_ABOVE = 150
 
 #: Keys of ``_solve``'s stats that carry the solution's arrays to a warm re-solve.
-_WARM_KEYS = ("w", "lam_x", "lam_g")
+_WARM_KEYS = ("w", "lam_x", "lam_g", "heading_rows")
 
 #: Margin (per weight) every limit keeps at the points in a mesh-refinement solve: the re-check
 #: tolerance, so an overshoot between points up to twice the tolerance still passes.
@@ -527,6 +617,9 @@ DEM_IPOPT = {"mu_strategy": "adaptive"}
 #: 366 s and the U-turn 65.8 -> 63.6 kJ. Hence empty: IPOPT's monotone update, as before;
 #: ``Collocation(ipopt={"mu_strategy": "adaptive"})`` restores it for one solve.
 TIME_IPOPT: dict = {}
+#: IPOPT options of every solve on analytic terrain (``_solve``; the stage's own options and
+#: the transcription's ``ipopt`` override them).
+PLANE_IPOPT: dict = {}
 #: On a DEM too, the pointwise Hessian (``POINTWISE_HESSIAN``): each point's cell polynomial is
 #: an input of its point function (``_with_cells``) instead of terrain values computed outside.
 DEM_POINTWISE = True
@@ -1264,8 +1357,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
                        np.repeat(hi_m - margin, N * nm, 1).ravel(order="F"))
         if implicit:
             nlp.subject_to(outs[2][1])
+    heading_rows = None
     if lim.max_heading_step is not None:     # optional, and grid-dependent (``Limits``)
         step = lim.max_heading_step
+        first = sum(e.shape[0] for e in nlp.g)
+        heading_rows = (first, first + N)    # their rows in g (a warm release drops them)
         nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
     allx = ca.horzcat(Xn, Xc)
     for o in lim.obstacles:
@@ -1348,6 +1444,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     if pointwise:
         J_p = J_p + smooth
     parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0,
+                 heading_rows=heading_rows,
                  reg_scale=reg_scale)
     if pointwise:
         parts.update(J_p=J_p, g_p=g_p, maps=maps, derivatives=derivs, compiled=compile_stats)
@@ -1362,7 +1459,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     # the NLP stays MX, the mapped point function one call, with CasADi's own Hessian and the
     # DEM's IPOPT options; on analytic terrain the Hessian is assembled per point
     dem = _external_terrain(problem.terrain)
-    sym, ipopt_extra = (ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else (NLP_SYM, ipopt_extra)
+    sym, ipopt_extra = ((ca.MX, {**DEM_IPOPT, **ipopt_extra}) if dem else
+                        (NLP_SYM, {**PLANE_IPOPT, **ipopt_extra}))
     if not dem and problem.objective.type == "time":
         ipopt_extra = {**TIME_IPOPT, **ipopt_extra}
     pointwise = sym is ca.MX and POINTWISE_HESSIAN and (DEM_POINTWISE or not dem)
@@ -1408,6 +1506,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         intervals=N, degree=d, variables=int(w.shape[0]), constraints=int(g.shape[0]),
         initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
         regularisation_scale=tuple(float(v) for v in parts["reg_scale"]),
+        heading_rows=parts["heading_rows"],
     )
     if parts.get("compiled"):
         solver_stats["compiled"] = parts["compiled"]
