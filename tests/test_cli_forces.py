@@ -47,6 +47,16 @@ def test_forces_json_to_stdout_is_valid_json():
     (["--radius", "0"], "--radius"), (["--vehicle", "tank"], "unknown vehicle preset 'tank'"),
     (["--soil", "dry_snad"], "did you mean dry_sand"), (["--steps", "1"], "--steps"),
     (["--sweep", "radius", "--range", "-2", "5"], "--range"),
+    # absurd but finite flags printed NaN tables or 300-digit forces with exit code 0
+    (["--heading-deg", "inf", "--sweep", "speed"], "--heading-deg = inf is not finite"),
+    (["--heading-deg", "1e300", "--sweep", "speed"], "--heading-deg = 1e+300 is out of range"),
+    (["--accel", "1e300"], "--accel = 1e+300 is out of range; accepted range [-100, 100] m/s^2"),
+    (["--speed", "1e300"], "--speed = 1e+300 is out of range; accepted range [0, 100] m/s"),
+    (["--radius", "1e-300"], "--radius = 1e-300 is out of range; accepted: |R| >= 0.01 m"),
+    (["--sweep", "radius", "--range", "10", "inf"], "a radius sweep needs finite radii"),
+    (["--sweep", "heading", "--range", "nan", "5"], "--range = nan is not finite"),
+    (["--sweep", "heading", "--range", "0", "1e300"], "--range = 1e+300 is out of range"),
+    (["--sweep", "speed", "--range", "0", "1e300"], "--range = 1e+300 is out of range"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, needle):
     p = run_cli("forces", *args)
@@ -54,6 +64,15 @@ def test_bad_input_is_one_line_and_exit_2(args, needle):
     assert "Traceback" not in p.stderr
     lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and needle in lines[0]
+
+
+@pytest.mark.parametrize("args", [["--heading-deg", "720", "--sweep", "speed"], ["--accel", "-100"],
+                                  ["--speed", "100"], ["--radius", "-0.01"], ["--radius", "inf"],
+                                  ["--sweep", "heading", "--range", "-720", "720"]])
+def test_flags_at_their_bounds_print_finite_tables(args, capsys):
+    assert main(["forces", "--steps", "5", *args]) == 0
+    out = capsys.readouterr().out
+    assert "nan" not in out.lower() and max(len(line) for line in out.splitlines()) < 200
 
 
 def test_presets_lists_every_preset_with_source(capsys):

@@ -44,6 +44,9 @@ def test_failed_turn_exits_1(capsys):
     (["--pressure", "dual:9"], "DualTrapezoid.k = 9"),
     (["--vehicle", "tang"], "unknown vehicle preset"),
     (["--steering-ratio", "0"], "steering_ratio = 0 is out of range"),
+    # 1e300 m/s printed a failed turn with NaN forces and exit code 1
+    (["--speed", "1e300"], "--speed = 1e+300 is out of range; accepted range (0, 100] m/s"),
+    (["--heading-deg", "1e300"], "--heading-deg = 1e+300 is out of range; accepted range [-720, 720] deg"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, msg, capsys):
     assert main(["turn", *argv]) == 2

@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from .._validate import check_number
+from . import _bounds
 from ._output import write_json
 
 
@@ -18,12 +20,12 @@ def register(sub):
     p.add_argument("--vehicle", default="kar", help="vehicle preset (trackopt presets vehicles)")
     p.add_argument("--soil", default="dry_sand", help="soil preset (trackopt presets soils)")
     p.add_argument("--slope-deg", type=float, default=20.0, help="slope inclination, deg [0, 90)")
-    p.add_argument("--speed", type=float, default=2.0, help="CG speed, m/s (>= 0)")
+    p.add_argument("--speed", type=float, default=2.0, help="CG speed, m/s [0, 100]")
     p.add_argument("--radius", type=float, default=10.0,
-                   help="turning radius, m (> 0 left turn, < 0 right turn, inf straight)")
+                   help="turning radius, m (> 0 left turn, < 0 right turn, |R| >= 0.01, inf straight)")
     p.add_argument("--heading-deg", type=float, default=0.0,
-                   help="heading from the uphill fall line, deg (when not swept)")
-    p.add_argument("--accel", type=float, default=0.0, help="acceleration along the path, m/s^2")
+                   help="heading from the uphill fall line, deg [-720, 720] (when not swept)")
+    p.add_argument("--accel", type=float, default=0.0, help="acceleration along the path, m/s^2 [-100, 100]")
     p.add_argument("--sweep", choices=["heading", "radius", "speed"], default="heading",
                    help="what to sweep (default heading 0..360 deg)")
     p.add_argument("--range", nargs=2, type=float, metavar=("FROM", "TO"),
@@ -43,9 +45,17 @@ def _sweep_values(args):
         if lo == 0 or hi == 0 or (lo < 0) != (hi < 0):
             raise ValueError(f"--range {lo:g} {hi:g}: a radius sweep needs two non-zero radii of one "
                              "sign (m; negative = right turn)")
+        for r in (lo, hi):
+            if math.isinf(r):   # geomspace to inf gave NaN radii
+                raise ValueError(f"--range {lo:g} {hi:g}: a radius sweep needs finite radii (m); "
+                                 "straight driving is --radius inf with another sweep")
+            _bounds.radius("--range", r)
         return np.sign(lo) * np.geomspace(abs(lo), abs(hi), args.steps)
     if args.sweep == "speed" and min(lo, hi) < 0:
         raise ValueError(f"--range {lo:g} {hi:g}: speeds must be >= 0 m/s")
+    check = _bounds.speed if args.sweep == "speed" else _bounds.heading
+    for v in (lo, hi):
+        check("--range", v)
     return np.linspace(lo, hi, args.steps)
 
 
@@ -56,13 +66,10 @@ def evaluate(args):
     vehicle, soil = vehicles[args.vehicle], soils[args.soil]
     if not (0.0 <= args.slope_deg < 90.0) or not math.isfinite(args.slope_deg):
         raise ValueError(f"--slope-deg = {args.slope_deg:g} is out of range; accepted range [0, 90) deg")
-    if not (args.speed >= 0.0) or not math.isfinite(args.speed):
-        raise ValueError(f"--speed = {args.speed:g} is out of range; accepted range [0, inf) m/s")
-    if args.radius == 0 or math.isnan(args.radius):
-        raise ValueError(f"--radius = {args.radius:g} is out of range; accepted: a non-zero radius in m "
-                         "(inf for straight driving)")
-    if not math.isfinite(args.accel):
-        raise ValueError("--accel must be finite (m/s^2)")
+    _bounds.speed("--speed", args.speed)
+    _bounds.radius("--radius", args.radius)
+    _bounds.heading("--heading-deg", args.heading_deg)
+    check_number("--accel", args.accel, -_bounds.MAX_ACCEL, _bounds.MAX_ACCEL, unit="m/s^2")
     values = _sweep_values(args)
     heading = np.radians(args.heading_deg)
     speed, curvature = args.speed, 1.0 / args.radius

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+from . import _bounds
 from ._output import write_json
 
 
@@ -17,7 +18,7 @@ def register(sub):
     p.add_argument("--vehicle", default="tang2017", help="vehicle preset (trackopt presets vehicles)")
     p.add_argument("--soil", default="tang_sand", help="soil preset (trackopt presets soils)")
     p.add_argument("--speed", type=float, default=10.0,
-                   help="CG ground speed, m/s (> 0); with --speed-reference sprocket: mean rim speed")
+                   help="CG ground speed, m/s (0, 100]; with --speed-reference sprocket: mean rim speed")
     p.add_argument("--speed-reference", choices=["cg", "sprocket"], default="cg")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--steering-ratio", type=float,
@@ -25,7 +26,7 @@ def register(sub):
     g.add_argument("--speed-difference-ratio", type=float,
                    help="Delta u / u = (r omega_sR - r omega_sL) / u_r in (-2, 2) (default 0.05)")
     p.add_argument("--slope-deg", type=float, default=0.0, help="slope inclination, deg [0, 90)")
-    p.add_argument("--heading-deg", type=float, default=0.0, help="heading from the uphill fall line, deg")
+    p.add_argument("--heading-deg", type=float, default=0.0, help="heading from the uphill fall line, deg [-720, 720]")
     p.add_argument("--pressure", default="trapezoid",
                    help="normal pressure: uniform | trapezoid (k2 from load transfer) | "
                         "trapezoid:K2 | dual:K (K in 1/m^2, |K| <= 4/L^2)")
@@ -41,8 +42,8 @@ def run(args) -> int:
     vehicle, soil = vehicles[args.vehicle], soils[args.soil]
     if not math.isfinite(args.slope_deg) or not 0.0 <= args.slope_deg < 90.0:
         raise ValueError(f"--slope-deg = {args.slope_deg:g} is out of range; accepted range [0, 90) deg")
-    if not math.isfinite(args.heading_deg):
-        raise ValueError("--heading-deg must be finite (deg)")
+    _bounds.heading("--heading-deg", args.heading_deg)
+    _bounds.speed("--speed", args.speed, positive=True)
     kw = dict(speed=args.speed, slope=math.radians(args.slope_deg),
               heading=math.radians(args.heading_deg), pressure=args.pressure,
               speed_reference=args.speed_reference)
