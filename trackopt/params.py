@@ -15,6 +15,13 @@ from typing import Any
 from ._validate import check_number, range_text
 from .constants import GRAVITY
 
+#: Largest vehicle length (contact length, track width, tread, CG height, sprocket radius), m: the
+#: largest crawlers' tracks are about 15 m long; at 1e300 m the pre-solve checks answered with
+#: "misses by nan of the weight" and "breaks ... by inf".
+MAX_LENGTH = 100.0
+#: Largest vehicle top speed, m/s, as ``trackopt.problem.MAX_SPEED_CAP`` (the speed caps' bound).
+MAX_SPEED = 100.0
+
 
 def _f(doc: str, unit: str, lo: float | None = None, hi: float | None = None, *,
        lo_open: bool = False, hi_open: bool = False, default: Any = dataclasses.MISSING,
@@ -87,11 +94,15 @@ class Vehicle(_Params):
     """
 
     mass: float = _f("total mass (from a 100 g robot to 10,000 t)", "kg", 0.1, 1e7)
-    contact_length: float = _f("track-ground contact length l (Tang's L)", "m", 0.0, None, lo_open=True)
-    track_width: float = _f("width b of one track's contact patch", "m", 0.0, None, lo_open=True)
-    tread: float = _f("tread B: lateral distance between the track centre lines", "m", 0.0, None, lo_open=True)
-    cg_height: float = _f("height h of the centre of gravity above the contact plane", "m", 0.0, None)
-    sprocket_radius: float = _f("sprocket (drive wheel) pitch radius r", "m", 0.0, None, lo_open=True)
+    contact_length: float = _f("track-ground contact length l (Tang's L)", "m", 0.0, MAX_LENGTH,
+                               lo_open=True)
+    track_width: float = _f("width b of one track's contact patch", "m", 0.0, MAX_LENGTH, lo_open=True)
+    tread: float = _f("tread B: lateral distance between the track centre lines", "m", 0.0, MAX_LENGTH,
+                      lo_open=True)
+    cg_height: float = _f("height h of the centre of gravity above the contact plane", "m", 0.0,
+                          MAX_LENGTH)
+    sprocket_radius: float = _f("sprocket (drive wheel) pitch radius r", "m", 0.0, MAX_LENGTH,
+                                lo_open=True)
     yaw_inertia: float | None = _f("yaw moment of inertia about the CG; None: a uniform box, "
                                    "m (l^2 + B^2) / 12", "kg m^2", 0.0, None, lo_open=True,
                                    default=None, optional=True)
@@ -105,7 +116,7 @@ class Vehicle(_Params):
     max_power: float | None = _f("total sprocket power the drivetrain can deliver; None: unlimited",
                                  "W", 0.0, None, lo_open=True, default=None, optional=True)
     max_speed: float | None = _f("top speed; None: unlimited (at least 0.01 m/s, ten times the "
-                                 "models' 1 mm/s standstill smoothing)", "m/s", 0.01, None,
+                                 "models' 1 mm/s standstill smoothing)", "m/s", 0.01, MAX_SPEED,
                                  default=None, optional=True)
     name: str = field(default="custom", compare=False)
     source: str = field(default="", compare=False)

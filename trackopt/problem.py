@@ -59,6 +59,15 @@ def goal_apart_from_start(start_xy, goal_xy) -> tuple[float, float]:
 #: Smallest speed cap, m/s: ten times the width over which the models smooth a track's direction
 #: of motion (1 mm/s); at 1e-9 m/s IPOPT failed, at 1e-4 m/s the energy was already 0.7 % off.
 MIN_SPEED_CAP = 0.01
+#: Largest speed cap, m/s (360 km/h, five times the fastest tracked vehicles): the gentle climb
+#: solved at 100 m/s, IPOPT reported it infeasible at 1000 m/s, and 1e300 m/s gave NaN in the NLP.
+MAX_SPEED_CAP = 100.0   # = trackopt.params.MAX_SPEED, the bound of vehicle.max_speed
+#: Largest |acceleration| bound, m/s^2 (10 g, ten times what traction can give): the gentle climb
+#: solved up to 1e6, but 1e300 m/s^2 ran 37 s of CPU to Error_In_Step_Computation.
+MAX_ACCEL_CAP = 100.0
+#: Largest ``time_weight``, W (a second worth a TW-second of energy): the gentle climb solved up to
+#: 1e15 W (the same optimum from 1e8 W on); at 1e300 W the objective was NaN and IPOPT ran on.
+MAX_TIME_WEIGHT = 1e12
 #: Most collocation intervals: 1000 solved the gentle climb in 22 s, 2000 in 101 s.
 MAX_INTERVALS = 2000
 #: Most circular obstacles: each adds a constraint at every collocation point (100 obstacles at
@@ -136,7 +145,8 @@ class Objective:
                                             0.0, 1.0, lo_open=True))
         _set(self, "regen_efficiency", _num("objective", "regen_efficiency", self.regen_efficiency,
                                             0.0, 1.0))
-        _set(self, "time_weight", _num("objective", "time_weight", self.time_weight, 0.0))
+        _set(self, "time_weight", _num("objective", "time_weight", self.time_weight, 0.0,
+                                       MAX_TIME_WEIGHT))
         check_bool("objective.power_sharing", self.power_sharing)
         if self.type == "weighted" and self.time_weight <= 0.0:
             raise ValueError("objective.time_weight must be > 0 W for type = \"weighted\"")
@@ -175,7 +185,8 @@ class Obstacle:
     def __post_init__(self):
         _set(self, "x", _num("limits.obstacles", "x", self.x, -MAX_COORDINATE, MAX_COORDINATE))
         _set(self, "y", _num("limits.obstacles", "y", self.y, -MAX_COORDINATE, MAX_COORDINATE))
-        _set(self, "radius", _num("limits.obstacles", "radius", self.radius, 0.0, lo_open=True))
+        _set(self, "radius", _num("limits.obstacles", "radius", self.radius, 0.0, MAX_COORDINATE,
+                                  lo_open=True))
 
     def contains(self, x, y) -> bool:
         return (x - self.x) ** 2 + (y - self.y) ** 2 < self.radius ** 2
@@ -218,12 +229,13 @@ class Limits:
         _set(self, "traction_margin", _num("limits", "traction_margin", self.traction_margin, 0.0, 1.0,
                                            lo_open=True))
         _set(self, "max_speed", _num("limits", "max_speed", self.max_speed, MIN_SPEED_CAP,
-                                     optional=True))
+                                     MAX_SPEED_CAP, optional=True))
         _set(self, "max_power", _num("limits", "max_power", self.max_power, 0.0, lo_open=True,
                                      optional=True))
         _set(self, "max_curvature", _num("limits", "max_curvature", self.max_curvature, 0.0,
                                          lo_open=True, optional=True))
-        _set(self, "max_accel", _num("limits", "max_accel", self.max_accel, 0.0, lo_open=True))
+        _set(self, "max_accel", _num("limits", "max_accel", self.max_accel, 0.0, MAX_ACCEL_CAP,
+                                     lo_open=True))
         _set(self, "side_slide_margin", _num("limits", "side_slide_margin", self.side_slide_margin,
                                              0.0, 1.0))
         _set(self, "rollover_margin", _num("limits", "rollover_margin", self.rollover_margin, 0.0, 0.5))

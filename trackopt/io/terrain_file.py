@@ -24,6 +24,17 @@ def _number(key, val, lo=None, hi=None, *, lo_open=False, unit=""):
                         unit=unit)
 
 
+#: Largest |uphill_deg|, deg: two turns either way, as ``start.yaw_deg`` (``uphill_deg = 1e300``
+#: passed ``trackopt check`` and solved the gentle climb to "energy: 0 MJ": its radians had lost
+#: every digit of the direction).
+MAX_UPHILL_DEG = 720.0
+
+
+def _uphill(spec):
+    return check_number("terrain.uphill_deg", spec.get("uphill_deg", 90.0), -MAX_UPHILL_DEG,
+                        MAX_UPHILL_DEG, unit="deg")
+
+
 def _reject_unknown(kind, spec, allowed):
     check_keys("terrain", spec, set(allowed), qualifier=f'for type = "{kind}"')
 
@@ -68,12 +79,12 @@ def terrain_from_spec(spec: dict, base_dir: str | os.PathLike | None = None) -> 
     if kind == "plane":
         _reject_unknown(kind, spec, {"slope_deg", "uphill_deg"})
         slope = _number("slope_deg", spec.get("slope_deg", 0.0), 0.0, 90.0, unit="deg")
-        uphill = _number("uphill_deg", spec.get("uphill_deg", 90.0), unit="deg")
+        uphill = _uphill(spec)
         return Plane(math.radians(slope), math.radians(uphill))
     if kind == "hills":
         _reject_unknown(kind, spec, {"hills", "slope_deg", "uphill_deg", *_WINDOW_KEYS})
         slope = _number("slope_deg", spec.get("slope_deg", 0.0), 0.0, 90.0, unit="deg")
-        uphill = _number("uphill_deg", spec.get("uphill_deg", 90.0), unit="deg")
+        uphill = _uphill(spec)
         raw = spec.get("hills", [])
         if not isinstance(raw, (list, tuple)):
             raise ValueError(f"terrain.hills must be an array of tables {{x, y, height, sigma}}, "
