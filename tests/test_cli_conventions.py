@@ -185,3 +185,18 @@ def test_transient_result_json_is_valid(tmp_path, capsys):
 def test_problem_file_given_to_sweep_points_to_solve(tmp_path, capsys):
     code = main(["sweep", _file(tmp_path, GOOD), "--out", str(tmp_path / "out"), "--serial"])
     _one_line_error(capsys, code, "this is a problem file", "trackopt solve")
+
+
+def test_a_keyerror_inside_trackopt_is_not_bad_input(monkeypatch, capsys):
+    """KeyError(None) from the status text of a NaN iterate printed 'trackopt solve: error: None'
+    with exit code 2, as if the input were wrong; a preset name's KeyError still is bad input."""
+    import trackopt.cli.presets as presets
+
+    def broken(args):
+        return {}[None]
+
+    monkeypatch.setattr(presets, "run", broken)
+    with pytest.raises(KeyError):
+        main(["presets"])
+    assert main(["forces", "--vehicle", "tank"]) == 2
+    assert "unknown vehicle preset 'tank'" in capsys.readouterr().err

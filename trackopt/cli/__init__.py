@@ -4,7 +4,8 @@ Each command lives in its own module in this package exposing ``register(subpars
 automatically: adding a module adds a command); ``args.run(args)`` returns the exit code.
 Exit codes: 0 success, 1 infeasible/failed, 2 bad input.
 Bad input (``ValueError``, ``KeyError`` from presets, ``FileNotFoundError``) becomes one line on
-stderr and exit code 2, never a traceback.
+stderr and exit code 2, never a traceback; a ``KeyError`` without a message text is a bug inside
+trackopt and is raised as one.
 """
 
 from __future__ import annotations
@@ -100,7 +101,11 @@ def _main(argv=None) -> int:
     except BrokenPipeError:
         raise
     except (ValueError, KeyError, FileNotFoundError, IsADirectoryError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+        if isinstance(exc, KeyError) and not (exc.args and isinstance(exc.args[0], str)):
+            # a lookup that failed inside trackopt, not a preset name: KeyError(None) from the
+            # status text of a NaN iterate printed "trackopt solve: error: None" as bad input
+            raise
+        msg = exc.args[0] if isinstance(exc, KeyError) else str(exc)
         print(f"trackopt {args.command}: error: {msg}", file=sys.stderr)
         return 2
     except RecursionError:
