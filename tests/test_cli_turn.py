@@ -26,6 +26,17 @@ def test_turn_json_to_stdout_and_steering_ratio(capsys):
     assert r["radius"] > 0 and r["outputs"]["W_right"] > r["outputs"]["W_left"]
 
 
+def test_turn_json_is_strict_json(tmp_path, capsys):
+    """The continuation history starts straight (radius inf): json.dumps wrote 'Infinity', which
+    strict parsers refuse; non-finite numbers are null, as in Result.to_json."""
+    path = tmp_path / "turn.json"
+    assert main(["turn", "--speed-difference-ratio", "0.1", "--json", str(path)]) == 0
+    text = path.read_text()
+    assert "Infinity" not in text and "NaN" not in text
+    data = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+    assert data["result"]["path"]["radius"][0] is None
+
+
 def test_turn_plot_is_written(tmp_path, capsys):
     path = tmp_path / "turn.png"
     assert main(["turn", "--steering-ratio", "1.1", "--plot", str(path)]) == 0

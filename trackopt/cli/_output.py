@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import sys
 
@@ -45,9 +46,24 @@ def write_text(target: str, text: str) -> None:
         fh.write(text + "\n")
 
 
+def _finite(data):
+    """``data`` with every non-finite float (NaN, +-inf) replaced by None: JSON has no literal for
+    them (``json.dumps`` wrote ``Infinity``, which strict parsers and ``jq`` refuse; ``trackopt
+    turn --json`` held one for the straight-running start of every continuation history), and
+    ``Result.to_json`` writes null there too."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: _finite(v) for k, v in data.items()}
+    if isinstance(data, (list, tuple)):
+        return [_finite(v) for v in data]
+    return data
+
+
 def write_json(target: str, data, indent: int = 1) -> None:
-    """Write ``data`` as JSON to the file ``target``, or to stdout when ``target`` is ``-``."""
-    write_text(target, json.dumps(data, indent=indent))
+    """Write ``data`` as JSON to the file ``target``, or to stdout when ``target`` is ``-``;
+    NaN and infinities become null."""
+    write_text(target, json.dumps(_finite(data), indent=indent, allow_nan=False))
 
 
 def _check_folder(path: str, flag: str) -> None:
