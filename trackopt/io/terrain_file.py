@@ -9,8 +9,9 @@ import math
 import os
 
 from .._validate import check_bool, check_keys, check_number
-from ..terrain import (DEFAULT_SPLINE_DEGREE, SPLINE_DEGREES, ElevationGrid, Hill, Hills, Plane,
-                       Terrain)
+from ..problem import MAX_COORDINATE
+from ..terrain import (DEFAULT_SPLINE_DEGREE, MAX_ELEVATION, SPLINE_DEGREES, ElevationGrid, Hill,
+                       Hills, Plane, Terrain)
 
 __all__ = ["terrain_from_spec"]
 
@@ -30,6 +31,14 @@ def _number(key, val, lo=None, hi=None, *, lo_open=False, unit=""):
 MAX_UPHILL_DEG = 720.0
 
 
+#: Smallest hill width sigma, m: a hill narrower than 10 cm is a stone under one track, not
+#: terrain; sigma = 1e-300 m (and a hill centre at 1e300 m, a width of 1e300 m) raised
+#: OverflowError, a traceback, in ``trackopt check``. Centres and widths are bounded by
+#: ``MAX_COORDINATE``, heights by the DEM elevations' ``MAX_ELEVATION`` (a height of 1e300 m made
+#: the start slope 90 degrees, answered with a line naming neither file nor key).
+MIN_HILL_SIGMA = 0.1
+
+
 def _uphill(spec):
     return check_number("terrain.uphill_deg", spec.get("uphill_deg", 90.0), -MAX_UPHILL_DEG,
                         MAX_UPHILL_DEG, unit="deg")
@@ -40,7 +49,8 @@ def _reject_unknown(kind, spec, allowed):
 
 
 def _window(spec, full=None):
-    given = {k: _number(k, spec[k], unit="m") for k in _WINDOW_KEYS if k in spec}
+    given = {k: check_number(f"terrain.{k}", spec[k], -MAX_COORDINATE, MAX_COORDINATE, unit="m")
+             for k in _WINDOW_KEYS if k in spec}   # 1e300 overflowed the map's sampling
     if not given:
         return None
     if full is None and len(given) < 4:
@@ -104,12 +114,13 @@ def terrain_from_spec(spec: dict, base_dir: str | os.PathLike | None = None) -> 
             sy = h.get("sigma", h.get("sigma_y", sx))
             if sx is None:
                 raise ValueError(f"terrain.{where}.sigma is missing (m, > 0)")
-            vals = [_number(f"{where}.{key}", h[key] if key in h else v, unit="m")
-                    for key, v in (("x", None), ("y", None), ("height", None))]
-            sxv = _number(f"{where}.sigma_x" if "sigma_x" in h else f"{where}.sigma", sx, 0.0,
-                          lo_open=True, unit="m")
-            syv = _number(f"{where}.sigma_y" if "sigma_y" in h else f"{where}.sigma", sy, 0.0,
-                          lo_open=True, unit="m")
+            vals = [check_number(f"terrain.{where}.{key}", h[key], -bound, bound, unit="m")
+                    for key, bound in (("x", MAX_COORDINATE), ("y", MAX_COORDINATE),
+                                       ("height", MAX_ELEVATION))]
+            sxv = check_number(f"terrain.{where}.sigma_x" if "sigma_x" in h else f"terrain.{where}.sigma",
+                               sx, MIN_HILL_SIGMA, MAX_COORDINATE, unit="m")
+            syv = check_number(f"terrain.{where}.sigma_y" if "sigma_y" in h else f"terrain.{where}.sigma",
+                               sy, MIN_HILL_SIGMA, MAX_COORDINATE, unit="m")
             hills.append(Hill(*vals, sxv, syv))
         return Hills(tuple(hills), math.radians(slope), math.radians(uphill), _window(spec))
     if kind == "dem":
