@@ -68,6 +68,12 @@ MAX_ACCEL_CAP = 100.0
 #: Largest ``time_weight``, W (a second worth a TW-second of energy): the gentle climb solved up to
 #: 1e15 W (the same optimum from 1e8 W on); at 1e300 W the objective was NaN and IPOPT ran on.
 MAX_TIME_WEIGHT = 1e12
+#: Largest curvature cap, 1/m (a turn radius of 1 cm, ``trackopt forces``' smallest): the gentle
+#: climb solved at 100 1/m, at 1e300 1/m the NLP's Jacobian held NaN (Invalid_Number_Detected).
+MAX_CURVATURE_CAP = 100.0
+#: Smallest drive efficiency: 1 % (no drivetrain converts less); the gentle climb solved at 1e-6
+#: (energy 1e6 times larger), at 1e-300 IPOPT ran on past 20 s of CPU.
+MIN_DRIVE_EFFICIENCY = 0.01
 #: Most collocation intervals: 1000 solved the gentle climb in 22 s, 2000 in 101 s.
 MAX_INTERVALS = 2000
 #: Most circular obstacles: each adds a constraint at every collocation point (100 obstacles at
@@ -142,7 +148,7 @@ class Objective:
             raise ValueError(f"objective.type = {self.type!r} is not known (accepted: "
                              f"{', '.join(repr(o) for o in OBJECTIVES)})")
         _set(self, "drive_efficiency", _num("objective", "drive_efficiency", self.drive_efficiency,
-                                            0.0, 1.0, lo_open=True))
+                                            MIN_DRIVE_EFFICIENCY, 1.0))
         _set(self, "regen_efficiency", _num("objective", "regen_efficiency", self.regen_efficiency,
                                             0.0, 1.0))
         _set(self, "time_weight", _num("objective", "time_weight", self.time_weight, 0.0,
@@ -233,7 +239,7 @@ class Limits:
         _set(self, "max_power", _num("limits", "max_power", self.max_power, 0.0, lo_open=True,
                                      optional=True))
         _set(self, "max_curvature", _num("limits", "max_curvature", self.max_curvature, 0.0,
-                                         lo_open=True, optional=True))
+                                         MAX_CURVATURE_CAP, lo_open=True, optional=True))
         _set(self, "max_accel", _num("limits", "max_accel", self.max_accel, 0.0, MAX_ACCEL_CAP,
                                      lo_open=True))
         _set(self, "side_slide_margin", _num("limits", "side_slide_margin", self.side_slide_margin,
