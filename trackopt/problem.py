@@ -68,9 +68,12 @@ MAX_ACCEL_CAP = 100.0
 #: Largest ``time_weight``, W (a second worth a TW-second of energy): the gentle climb solved up to
 #: 1e15 W (the same optimum from 1e8 W on); at 1e300 W the objective was NaN and IPOPT ran on.
 MAX_TIME_WEIGHT = 1e12
-#: Largest curvature cap, 1/m (a turn radius of 1 cm, ``trackopt forces``' smallest): the gentle
-#: climb solved at 100 1/m, at 1e300 1/m the NLP's Jacobian held NaN (Invalid_Number_Detected).
+#: Curvature caps, 1/m: at most 100 (a turn radius of 1 cm, ``trackopt forces``' smallest), at
+#: least 1e-6 (radius 1000 km: straight driving). The gentle climb solved at both; at 1e300 1/m
+#: the NLP's Jacobian held NaN (Invalid_Number_Detected), at 1e-300 1/m the straight climb
+#: "failed" (Restoration_Failed after 12.7 s).
 MAX_CURVATURE_CAP = 100.0
+MIN_CURVATURE_CAP = 1e-6
 #: Smallest drive efficiency: 1 % (no drivetrain converts less); the gentle climb solved at 1e-6
 #: (energy 1e6 times larger), at 1e-300 IPOPT ran on past 20 s of CPU.
 MIN_DRIVE_EFFICIENCY = 0.01
@@ -238,8 +241,8 @@ class Limits:
                                      MAX_SPEED_CAP, optional=True))
         _set(self, "max_power", _num("limits", "max_power", self.max_power, 0.0, lo_open=True,
                                      optional=True))
-        _set(self, "max_curvature", _num("limits", "max_curvature", self.max_curvature, 0.0,
-                                         MAX_CURVATURE_CAP, lo_open=True, optional=True))
+        _set(self, "max_curvature", _num("limits", "max_curvature", self.max_curvature, MIN_CURVATURE_CAP,
+                                         MAX_CURVATURE_CAP, optional=True))
         _set(self, "max_accel", _num("limits", "max_accel", self.max_accel, 0.0, MAX_ACCEL_CAP,
                                      lo_open=True))
         _set(self, "side_slide_margin", _num("limits", "side_slide_margin", self.side_slide_margin,
