@@ -200,3 +200,30 @@ def test_a_keyerror_inside_trackopt_is_not_bad_input(monkeypatch, capsys):
         main(["presets"])
     assert main(["forces", "--vehicle", "tank"]) == 2
     assert "unknown vehicle preset 'tank'" in capsys.readouterr().err
+
+
+def test_map_speed_is_bounded(tmp_path, capsys):
+    """--speed 1e300 drew a map at 1e+300 m/s (exit 0)."""
+    _one_line_error(capsys, main(["map", _file(tmp_path, GOOD), "--speed", "1e300"]),
+                    "--speed = 1e+300 is out of range; accepted range (0, 100] m/s")
+
+
+def test_report_of_a_foreign_csv_names_the_missing_columns(tmp_path, capsys):
+    """A results.csv not written by sweep said only 'trackopt report: error: status'."""
+    (tmp_path / "results.csv").write_text("a,b\n1,2\n")
+    _one_line_error(capsys, main(["report", str(tmp_path)]),
+                    "results.csv has no status, energy, duration column(s)")
+
+
+def test_sweep_with_an_unreachable_scheduler_is_one_line(tmp_path):
+    """Dask's connection timeout was a traceback with exit code 1."""
+    study = tmp_path / "s.toml"
+    (tmp_path / "base.toml").write_text(GOOD)
+    study.write_text('name = "s"\nbase = "base.toml"\n[grid]\n"terrain.slope_deg" = [5.0]\n')
+    env = dict(os.environ, DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT="1s")
+    p = subprocess.run([sys.executable, "-m", "trackopt", "sweep", str(study), "--out",
+                        str(tmp_path / "out"), "--scheduler", "tcp://127.0.0.1:1", "--no-progress"],
+                       capture_output=True, text=True, timeout=120, env=env)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    assert lines[0].startswith("trackopt sweep: error: --scheduler tcp://127.0.0.1:1: Timed out")

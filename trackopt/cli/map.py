@@ -7,6 +7,8 @@ import math
 
 import numpy as np
 
+from . import _bounds
+
 
 def register(sub):
     p = sub.add_parser(
@@ -18,7 +20,7 @@ def register(sub):
                     "it over a hillshade.")
     p.add_argument("problem", help="problem file (TOML)")
     p.add_argument("--plot", metavar="OUT.png", help="draw the map over a hillshade")
-    p.add_argument("--speed", type=float, default=None, help="nominal speed, m/s (default: the "
+    p.add_argument("--speed", type=float, default=None, help="nominal speed, m/s (0, 100] (default: the "
                    "planner's, half the speed cap up to 3 m/s)")
     p.add_argument("--path", action="store_true", help="also plan the seed path (the problem's [seed] planner, default "
                    "the lattice search) and draw it")
@@ -35,8 +37,7 @@ def run(args) -> int:
     speed = args.speed
     if speed is None:
         speed = min(max(problem.start.speed, 0.5 * lim.speed_cap(veh)), lim.speed_cap(veh), 3.0)
-    if not (math.isfinite(speed) and speed > 0):
-        raise ValueError(f"--speed = {speed:g} is out of range; accepted range (0, inf) m/s")
+    _bounds.speed("--speed", speed, positive=True)
     describe = getattr(ter, "describe", None)
     print(f"trackopt map: {problem.name}")
     print(describe() if describe else f"terrain: {ter!r} (unbounded)")

@@ -16,6 +16,10 @@ def run(args) -> int:
     from ..studies.runner import COLUMNS
 
     rows = read_results(args.dir)
+    missing = [k for k in ("status", "energy", "duration") if rows and k not in rows[0]]
+    if missing:   # a CSV not written by trackopt sweep: the KeyError said only "status"
+        raise ValueError(f"{args.dir}: results.csv has no {', '.join(missing)} column(s); it was "
+                         "not written by trackopt sweep")
     varied = [k for k in (rows[0] if rows else {}) if k not in COLUMNS]
     print(summarise(rows, varied))
     head = "  ".join(f"{k:>18}" for k in varied) + f"  {'status':>10} {'energy kJ':>10} {'time s':>8}"

@@ -32,8 +32,16 @@ def run(args) -> int:
     except ValueError:
         _problem_file_hint(args.study)
         raise
-    rows = run_study(study, args.out, scheduler=args.scheduler, workers=args.workers,
-                     serial=args.serial, progress=not (args.no_progress or args.quiet), max_cases=args.max_cases)
+    try:
+        rows = run_study(study, args.out, scheduler=args.scheduler, workers=args.workers,
+                         serial=args.serial, progress=not (args.no_progress or args.quiet),
+                         max_cases=args.max_cases)
+    except OSError as exc:
+        # an unreachable scheduler: Dask's "Timed out trying to connect to ..." was a traceback
+        if args.scheduler and not args.serial and "connect" in str(exc):
+            raise ValueError(f"--scheduler {args.scheduler}: {exc} (is a Dask scheduler running "
+                             "there? without --scheduler a local cluster is started)") from None
+        raise
     total = len(study.cases())
     print(f"{study.name}: {summarise(rows, study.varied)}")
     if len(rows) < total:
