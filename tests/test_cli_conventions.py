@@ -227,3 +227,10 @@ def test_sweep_with_an_unreachable_scheduler_is_one_line(tmp_path):
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2 and len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
     assert lines[0].startswith("trackopt sweep: error: --scheduler tcp://127.0.0.1:1: Timed out")
+
+
+def test_every_long_command_takes_quiet(tmp_path, capsys):
+    """solve, map and sweep took --quiet; drive refused it ('unrecognized arguments')."""
+    problem = _file(tmp_path, GOOD + '\n[path]\npoints = [[0.0, 0.0], [0.0, 100.0]]\n')
+    assert main(["drive", problem, "--quiet"]) in (0, 1)
+    assert "unrecognized" not in capsys.readouterr().err

@@ -44,7 +44,7 @@ def test_forces_json_to_stdout_is_valid_json():
 
 @pytest.mark.parametrize("args,needle", [
     (["--slope-deg", "95"], "--slope-deg"), (["--speed", "-1"], "--speed"),
-    (["--radius", "0"], "--radius"), (["--vehicle", "tank"], "unknown vehicle preset 'tank'"),
+    (["--radius", "0"], "--radius"), (["--vehicle", "tank"], "--vehicle: unknown vehicle preset 'tank'"),
     (["--soil", "dry_snad"], "did you mean dry_sand"), (["--steps", "1"], "--steps"),
     (["--sweep", "radius", "--range", "-2", "5"], "--range"),
     # absurd but finite flags printed NaN tables or 300-digit forces with exit code 0

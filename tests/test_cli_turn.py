@@ -53,7 +53,8 @@ def test_failed_turn_exits_1(capsys):
     (["--speed", "-1"], "speed = -1 is out of range"),
     (["--slope-deg", "95"], "--slope-deg = 95 is out of range"),
     (["--pressure", "dual:9"], "DualTrapezoid.k = 9"),
-    (["--vehicle", "tang"], "unknown vehicle preset"),
+    (["--vehicle", "tang"], "--vehicle: unknown vehicle preset"),
+    (["--soil", "dry_snad"], "--soil: unknown soil preset 'dry_snad'; did you mean dry_sand"),
     (["--steering-ratio", "0"], "steering_ratio = 0 is out of range"),
     # 1e300 m/s printed a failed turn with NaN forces and exit code 1
     (["--speed", "1e300"], "--speed = 1e+300 is out of range; accepted range (0, 100] m/s"),

@@ -1,4 +1,4 @@
-"""Accepted ranges of the manoeuvre flags of ``trackopt forces`` and ``trackopt turn``.
+"""Accepted ranges (and preset names) of the manoeuvre flags of ``trackopt forces`` and ``trackopt turn``.
 
 The problem files bound every number where it enters (``docs/conventions.md``, accepted ranges);
 these flags had only finiteness checks, and absurd but finite values printed NaN tables or
@@ -49,3 +49,17 @@ def radius(flag: str, value: float) -> float:
         raise ValueError(f"{flag} = {value:g} is out of range; accepted: |R| >= {MIN_RADIUS:g} m "
                          "(negative = right turn; inf for straight driving)")
     return value
+
+
+def presets(args):
+    """(Vehicle, Soil) of ``--vehicle`` and ``--soil``; an unknown name is one line that names
+    the flag (the presets' KeyError named neither flag nor field)."""
+    from .. import soils, vehicles
+
+    out = []
+    for flag, table, name in (("--vehicle", vehicles, args.vehicle), ("--soil", soils, args.soil)):
+        try:
+            out.append(table[name])
+        except KeyError as exc:
+            raise ValueError(f"{flag}: {exc.args[0] if exc.args else name}") from None
+    return tuple(out)

@@ -25,6 +25,8 @@ def register(sub):
     p.add_argument("--csv", metavar="OUT", help="write the profile as CSV")
     p.add_argument("--plot", metavar="OUT.png", help="draw the path over the terrain coloured by "
                                                      "speed, speed against its limit, forces")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress on stderr")
     p.set_defaults(run=run)
 
 

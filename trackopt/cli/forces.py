@@ -61,9 +61,9 @@ def _sweep_values(args):
 
 def evaluate(args):
     """Build the sweep and evaluate the model; returns (sweep values, SteadyStateResult)."""
-    from .. import soils, steady_state, vehicles
+    from .. import steady_state
 
-    vehicle, soil = vehicles[args.vehicle], soils[args.soil]
+    vehicle, soil = _bounds.presets(args)
     if not (0.0 <= args.slope_deg < 90.0) or not math.isfinite(args.slope_deg):
         raise ValueError(f"--slope-deg = {args.slope_deg:g} is out of range; accepted range [0, 90) deg")
     _bounds.speed("--speed", args.speed)

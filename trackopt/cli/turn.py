@@ -36,10 +36,9 @@ def register(sub):
 
 
 def run(args) -> int:
-    from .. import soils, vehicles
     from ..models.steady_turn import steady_turn, understeer_from_turn
 
-    vehicle, soil = vehicles[args.vehicle], soils[args.soil]
+    vehicle, soil = _bounds.presets(args)
     if not math.isfinite(args.slope_deg) or not 0.0 <= args.slope_deg < 90.0:
         raise ValueError(f"--slope-deg = {args.slope_deg:g} is out of range; accepted range [0, 90) deg")
     _bounds.heading("--heading-deg", args.heading_deg)
