@@ -219,9 +219,24 @@ def problem_from_dict(spec: dict, *, name: str = "problem",
     solver = SolverOptions(**spec.get("solver", {}))
     seed = SeedOptions(**spec["seed"]) if "seed" in spec else None
     model = ModelOptions(**spec.get("model", {}))
+    _check_pressure_fits(model, vehicle)
     return Problem(vehicle=vehicle, soil=soil, terrain=terrain, start=start, goal=goal,
                    objective=objective, limits=limits, solver=solver, seed=seed, model=model,
                    name=spec.get("name", name), description=spec.get("description", ""))
+
+
+def _check_pressure_fits(model, vehicle) -> None:
+    """A ``dual:K`` pressure whose K is out of range for the vehicle's contact length: ModelOptions
+    checks the spec's form only (it has no vehicle), so ``trackopt check`` called ``dual:1e9``
+    valid and ``trackopt solve`` refused it."""
+    from ..models.pressure import pressure_from_spec
+
+    dist = pressure_from_spec(model.pressure)
+    if hasattr(dist, "check"):
+        try:
+            dist.check(vehicle.contact_length)
+        except ValueError as exc:
+            raise ValueError(f"model.pressure = {model.pressure!r}: {exc}") from None
 
 
 def load_problem(path: str | os.PathLike) -> Problem:
