@@ -26,6 +26,17 @@ def test_turn_json_to_stdout_and_steering_ratio(capsys):
     assert r["radius"] > 0 and r["outputs"]["W_right"] > r["outputs"]["W_left"]
 
 
+def test_turn_json_is_strict_json(tmp_path, capsys):
+    """The continuation history starts straight (radius inf): json.dumps wrote 'Infinity', which
+    strict parsers refuse; non-finite numbers are null, as in Result.to_json."""
+    path = tmp_path / "turn.json"
+    assert main(["turn", "--speed-difference-ratio", "0.1", "--json", str(path)]) == 0
+    text = path.read_text()
+    assert "Infinity" not in text and "NaN" not in text
+    data = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+    assert data["result"]["path"]["radius"][0] is None
+
+
 def test_turn_plot_is_written(tmp_path, capsys):
     path = tmp_path / "turn.png"
     assert main(["turn", "--steering-ratio", "1.1", "--plot", str(path)]) == 0
@@ -42,8 +53,12 @@ def test_failed_turn_exits_1(capsys):
     (["--speed", "-1"], "speed = -1 is out of range"),
     (["--slope-deg", "95"], "--slope-deg = 95 is out of range"),
     (["--pressure", "dual:9"], "DualTrapezoid.k = 9"),
-    (["--vehicle", "tang"], "unknown vehicle preset"),
+    (["--vehicle", "tang"], "--vehicle: unknown vehicle preset"),
+    (["--soil", "dry_snad"], "--soil: unknown soil preset 'dry_snad'; did you mean dry_sand"),
     (["--steering-ratio", "0"], "steering_ratio = 0 is out of range"),
+    # 1e300 m/s printed a failed turn with NaN forces and exit code 1
+    (["--speed", "1e300"], "--speed = 1e+300 is out of range; accepted range (0, 100] m/s"),
+    (["--heading-deg", "1e300"], "--heading-deg = 1e+300 is out of range; accepted range [-720, 720] deg"),
 ])
 def test_bad_input_is_one_line_and_exit_2(argv, msg, capsys):
     assert main(["turn", *argv]) == 2
