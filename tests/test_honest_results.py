@@ -124,3 +124,23 @@ def test_impossible_climb_json_has_no_absurd_numbers():
 
 def test_messages_print_no_inf():
     assert postprocess._num(math.inf) == "unbounded" and postprocess._num(0.5) == "0.5"
+
+
+def test_worst_passes_over_nan_points_and_says_when_nothing_evaluates():
+    """``limits.worst`` takes the smallest margin among the points where it is a number (a NaN at
+    one point no longer hides a limit's broken points), and (None, nan, -1) when every margin is
+    NaN; a last iterate whose margins are all NaN is then a "failed" result that says so, not a
+    KeyError."""
+    from trackopt.limits import worst
+
+    nan = float("nan")
+    assert worst({"traction": np.array([nan, 0.3, -0.1]), "roll": np.array([0.2])}) == \
+        ("traction", -0.1, 2)
+    name, val, i = worst({"traction": np.array([nan, nan]), "roll": np.array([nan])})
+    assert name is None and math.isnan(val) and i == -1
+    assert worst({}) == (None, math.inf, -1)
+    m = {"traction": np.array([nan, nan])}
+    status, msg, binding = _status(None, {"return_status": "Restoration_Failed", "iterations": 7,
+                                          "intervals": 20}, m, {}, m, {}, QUASI_STEADY)
+    assert status == "failed" and binding is None
+    assert "no limit can be evaluated" in msg and "7 iterations" in msg

@@ -239,14 +239,21 @@ def evaluate_states(problem: Problem, x: ArrayLike, y: ArrayLike, yaw: ArrayLike
 
 
 def worst(margins: dict) -> tuple[str | None, float, int]:
-    """(name, value, flat index) of the smallest margin over all limits and points."""
-    best = (None, math.inf, -1)
+    """(name, value, flat index) of the smallest margin over all limits and points; points where
+    a margin is NaN (states no model output is defined at, e.g. an iterate IPOPT left at NaN) are
+    passed over; (None, nan, -1) when margins are given and every one of them is NaN, (None, inf,
+    -1) when none are."""
+    best, nan = (None, math.inf, -1), False
     for name, v in margins.items():
-        v = np.atleast_1d(v)
-        i = int(np.argmin(v))
-        if v[i] < best[1]:
+        v = np.atleast_1d(np.asarray(v, float))
+        ok = ~np.isnan(v)
+        if not ok.any():
+            nan = nan or v.size > 0
+            continue
+        i = int(np.flatnonzero(ok)[np.argmin(v[ok])])
+        if best[0] is None or v[i] < best[1]:
             best = (name, float(v[i]), i)
-    return best
+    return (None, math.nan, -1) if best[0] is None and nan else best
 
 
 def manoeuvre_margins(ls: LimitSet | Problem, slope: ArrayLike, heading: ArrayLike, speed: ArrayLike,

@@ -934,7 +934,7 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
     stats = dict(stats, return_status=status, iterations=0, intervals=m - 1)
     margins = {k[6:]: v for k, v in traj.items() if k.startswith("limit_")}
     drove = ""
-    if status != "infeasible" and margins:
+    if status != "infeasible" and margins and worst(margins)[0] is not None:
         name, val, i = worst(margins)
         drove = (f"driven in {duration:.4g} s; worst margin {val:.3g} ({_text(name)}) at s = "
                  f"{traj['s'][i]:.4g} m, (x, y) = ({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m")

@@ -23,7 +23,7 @@ def check_state(problem, which: str, x, y, yaw, speed) -> str | None:
     every limit holds, else a sentence naming the broken limit, its margin and the pose."""
     _, slope, heading, margins = evaluate_states(problem, [x], [y], [yaw], [speed], 0.0, 0.0)
     name, val, _ = worst(margins)
-    if val >= -1e-9:
+    if name is None or val >= -1e-9:      # None: no limit evaluates there (nothing proven)
         return None
     held = holdable_headings(problem, x, y, speed)
     hint = ""

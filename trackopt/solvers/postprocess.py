@@ -119,6 +119,12 @@ def _status(problem, stats, margins, tr, fine_margins, ftr, wording):
     name, val, idx = worst(margins)
     fname, fval, fidx = worst(fine_margins)
     st = stats.get("return_status", "")
+    if name is None or (fname is None and math.isnan(fval)):
+        # no limit evaluates to a number anywhere: the iterate's states are not finite
+        return Status.FAILED, (
+            f"IPOPT stopped with {st} after {stats.get('iterations')} iterations on "
+            f"{stats.get('intervals')} intervals; no limit can be evaluated at its last iterate "
+            f"(its states are not finite numbers); try: {TRY_HINT}"), None
     if st in CONVERGED:
         if fval < -FINE_TOLERANCE:
             return Status.FAILED, (
