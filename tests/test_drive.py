@@ -264,7 +264,9 @@ def test_an_energy_solve_ipopt_does_not_finish_keeps_the_time_optimal_profile():
     assert re.status == "failed"
     assert "the result is the time-optimal profile" in re.message
     np.testing.assert_array_equal(re.trajectory["speed"], rt.trajectory["speed"])
-    assert re.duration == rt.duration and re.worst_margin > -1e-6
+    # failed: no duration as an answer, the kept profile's in stats
+    assert math.isnan(re.duration) and math.isnan(re.energy)
+    assert re.stats["duration_last_iterate"] == rt.duration and re.worst_margin > -1e-6
 
 
 def test_a_profile_that_breaks_a_limit_is_failed_not_optimal(monkeypatch):

@@ -28,7 +28,25 @@ def load_drive_problem(file, route=None):
         spec = with_path_ends(spec, fp.parent)
         problem = problem_from_dict(spec, name=fp.stem, base_dir=fp.parent)
         path = path_from_table(spec["path"], problem.terrain, fp.parent)
-    except ValueError as exc:
+    except (ValueError, FileNotFoundError) as exc:
         msg = str(exc)
+        flagged = _route_error(msg, route)
+        if flagged is not None:
+            raise ValueError(flagged) from None
+        if isinstance(exc, FileNotFoundError):
+            raise
         raise ValueError(msg if msg.startswith(fp.name) else f"{fp.name}: {msg}") from None
     return problem, path
+
+
+def _route_error(msg, route):
+    """The error of the route given apart (``trackopt drive --path``), naming the flag: the route
+    reader names the file alone ('nope.gpx: no such route file' under the problem file's name, as
+    if the problem file were wrong); None for an error that is not the route's."""
+    if route is None:
+        return None
+    full = os.path.abspath(os.fspath(route))
+    for prefix in (full, os.path.basename(full)):
+        if msg.startswith(prefix + ": "):
+            return f"--path {os.fspath(route)}: {msg[len(prefix) + 2:]}"
+    return None

@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .._format import format_finite
 from .._validate import check_keys
 from ..limits import LIMIT_TEXT, energy_rate, geometry_margins, worst
 from ..result import Result
@@ -933,11 +934,12 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
     energy, duration = float(cum[-1]), float(t[-1])
     stats = dict(stats, return_status=status, iterations=0, intervals=m - 1)
     margins = {k[6:]: v for k, v in traj.items() if k.startswith("limit_")}
-    drove = ""
+    drove = worst_text = ""
     if status != "infeasible" and margins and worst(margins)[0] is not None:
         name, val, i = worst(margins)
-        drove = (f"driven in {duration:.4g} s; worst margin {val:.3g} ({_text(name)}) at s = "
-                 f"{traj['s'][i]:.4g} m, (x, y) = ({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m")
+        worst_text = (f"worst margin {val:.3g} ({_text(name)}) at s = {traj['s'][i]:.4g} m, "
+                      f"(x, y) = ({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m")
+        drove = f"driven in {duration:.4g} s; {worst_text}"
         stats["worst"] = dict(limit=name, margin=float(val), s=float(traj["s"][i]),
                               x=float(traj["x"][i]), y=float(traj["y"][i]))
         if why is None and val < -MARGIN_TOL:
@@ -947,10 +949,18 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
             why = (f"the {problem.objective.type} profile breaks {_text(name)} by {-val:.3g} "
                    f"(per weight; accepted {MARGIN_TOL:g}) at s = {traj['s'][i]:.4g} m, (x, y) = "
                    f"({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m", i, i, name)
+    kind = "solution"
     if why is None:
         msg = drove
     elif status == "failed":
-        msg = why[0] + (f"; {drove}" if drove else "")
+        # the Result's rule (trackopt.result): a profile that is not the answer gives no duration
+        # and no energy (a failed drive printed its 2877 s and 1.7 MJ as answers); its own are
+        # kept in stats, as the free-path solve keeps its last iterate's
+        msg = why[0] + (f"; {worst_text}" if worst_text and why[3] is None else "")
+        stats["duration_last_iterate"] = duration if math.isfinite(duration) else None
+        stats["energy_last_iterate"] = energy if math.isfinite(energy) else None
+        energy = duration = math.nan
+        kind = "last iterate"
     else:
         msg, i0, i1, name = why
         s_all = geom.s
@@ -963,7 +973,7 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
     binding = stats.get("worst", {}).get("limit") if why is None or why[3] is None else why[3]
     return DriveResult(status=status, message=msg, energy=energy, duration=duration,
                        trajectory=traj, stats=stats, problem=problem, geometry=geom,
-                       binding_limit=binding)
+                       binding_limit=binding, trajectory_kind=kind)
 
 
 def path_energy(problem, traj, geom, a):
@@ -997,18 +1007,25 @@ class DriveResult(Result):
     path's grid points plus ``s`` (surface arc length, m) and ``speed_limit`` (the highest
     admissible speed at each point, m/s); ``stats`` has the path fit, the infeasible stretch or
     the worst margin, and timings. An infeasible result keeps the profile up to the stretch
-    (``trajectory``), with ``energy`` and ``duration`` NaN."""
+    (``trajectory``), with ``energy`` and ``duration`` NaN; a failed one (a profile that breaks a
+    limit, an energy NLP IPOPT did not finish) keeps its profile as ``Result``'s last iterate:
+    ``trajectory_kind`` "last iterate", ``energy`` and ``duration`` NaN, the profile's own in
+    ``stats`` ``energy_last_iterate`` / ``duration_last_iterate``."""
 
     geometry: object = None
 
     def summary(self) -> str:
         st = self.stats
         lines = [f"status: {self.status}: {self.message}"]
-        if self.status == "optimal" or self.status == "failed":
-            w = st.get("worst", {})
+        w = st.get("worst", {})
+        where = f" ({w.get('limit')} at s = {w.get('s', 0):.4g} m)" if w else ""
+        if self.status == "optimal":
             lines.append(f"duration: {self.duration:.4g} s   energy: {self.energy / 1e6:.4g} MJ   "
-                         f"worst margin: {self.worst_margin:.3g}"
-                         + (f" ({w.get('limit')} at s = {w.get('s', 0):.4g} m)" if w else ""))
+                         f"worst margin: {self.worst_margin:.3g}{where}")
+        elif self.status == "failed":
+            lines.append(f"profile (not a solution): duration "
+                         f"{format_finite(st.get('duration_last_iterate'), '.4g')} s, worst margin "
+                         f"{format_finite(self.worst_margin, '.3g')}{where}; no energy reported")
         else:
             inf = st.get("infeasible", {})
             lines.append(f"profile driven up to s = {inf.get('profile_to_s', 0):.4g} m of "
