@@ -8,7 +8,7 @@ import os
 import numpy as np
 
 from ..problem import seed_label
-from ._fig import finish, heading_axis, new_figure, terrain_contours, twin_axis
+from ._fig import finish, heading_axis, margin_colours, new_figure, terrain_contours, twin_axis
 
 
 def plot_result(result, path: str | os.PathLike | None = None):
@@ -20,9 +20,15 @@ def plot_result(result, path: str | os.PathLike | None = None):
     prob = result.problem
     terrain_contours(ax, prob, x, y)
     worst = np.min(np.stack([v for k, v in tr.items() if k.startswith("limit_")]), axis=0)
-    sc = ax.scatter(x, y, c=worst, s=8, cmap="viridis", vmin=0.0, vmax=max(float(np.nanmax(worst)), 1e-3),
-                    zorder=3)
-    fig.colorbar(sc, ax=ax, label="worst margin (per weight)")
+    cmap, norm = margin_colours(worst)
+    sc = ax.scatter(x, y, c=worst, s=8, cmap=cmap, norm=norm, plotnonfinite=True, zorder=3)
+    cb = fig.colorbar(sc, ax=ax, label="worst margin (per weight" +
+                      ("; < 0 broken, in reds)" if norm.vmin < 0 else ")"))
+    if norm.vmin < 0:
+        # ticks on both halves (the default locator spaced for the broken half left the held
+        # one, often 1e-3 long, without a number)
+        cb.set_ticks(np.r_[np.linspace(norm.vmin, 0.0, 5), np.linspace(0.0, norm.vmax, 3)[1:]])
+        cb.ax.axhline(0.0, color="k", lw=1.0)
     step = max(1, len(x) // 25)
     ax.quiver(x[::step], y[::step], np.cos(tr["yaw"][::step]), np.sin(tr["yaw"][::step]),
               angles="xy", scale=25, width=0.004, color="C3", zorder=4)
