@@ -78,3 +78,43 @@ def test_drive_path_errors_name_the_flag(tmp_path, capsys, monkeypatch, route, t
     assert code == 2 and len(err.splitlines()) == 1, err
     assert err.startswith(f"trackopt drive: error: --path {route}: "), err
     assert text in err, err
+
+
+def _track(n=5, speed=2.0):
+    import numpy as np
+
+    z = np.zeros(n)
+    return dict(t=np.linspace(0, 4, n), x=z, y=z, heading=z, slope=z + 0.26, speed=z + speed)
+
+
+def test_a_transient_slip_margin_is_not_called_per_weight():
+    """The firm turn at 20 intervals said the re-check 'breaks slip of the right track ... by
+    5.4e-11 (per weight; ...)': the slip margin is a squared speed per speed cap squared."""
+    import numpy as np
+
+    from trackopt.solvers.postprocess import QUASI_STEADY, _status
+    from trackopt.solvers.transient.result import WORDING
+
+    tr = _track()
+    held = dict(traction_right=np.full(5, 0.2), slip_right=np.full(5, 0.05))
+    fine = dict(traction_right=np.full(5, 0.2), slip_right=np.array([0.05, 0.05, -5e-4, 0.05, 0.05]))
+    stats = dict(return_status="Solve_Succeeded", iterations=10, intervals=20)
+    status, msg, _ = _status(None, stats, held, tr, fine, tr, WORDING)
+    assert status == "optimal" and "within tolerance" in msg
+    assert "per weight" not in msg
+    assert "by 0.0005 ((m/s)^2 per speed cap squared; accepted up to 0.001)" in msg, msg
+    # a broken traction limit still says per weight, in both wordings
+    fine["traction_right"] = np.array([0.2, -2e-4, 0.2, 0.2, 0.2])
+    fine["slip_right"] = np.full(5, 0.05)
+    assert "by 0.0002 (per weight; accepted" in _status(None, stats, held, tr, fine, tr, WORDING)[1]
+    held.pop("slip_right"), fine.pop("slip_right")
+    assert "by 0.0002 (per weight; accepted" in _status(None, stats, held, tr, fine, tr,
+                                                        QUASI_STEADY)[1]
+
+
+def test_a_broken_power_limit_names_its_scale(tmp_path, capsys):
+    """The power margin is per weight times the speed cap, not per weight."""
+    code = main(["drive", _file(tmp_path, DRIVE)])
+    out = capsys.readouterr().out
+    assert code == 1 and "breaks drive power" in out
+    assert "(W per (weight x speed cap); accepted 1e-06)" in out and "per weight;" not in out

@@ -30,6 +30,8 @@ API:
 
 ``LIMIT_TEXT``, ``TRANSIENT_LIMIT_TEXT``
     name -> the sentence that names each limit in messages.
+``LIMIT_UNIT``, ``TRANSIENT_LIMIT_UNIT``
+    name -> the unit of that limit's margin ("per weight" for the forces).
 ``limit_terms(ls, out, slope)``
     the quasi-steady limits as (name, expression >= 0), smooth; CasADi or numpy.
 ``transient_limit_terms(ls, out, u, v, omega, rim_left, rim_right)``
@@ -86,6 +88,28 @@ TRANSIENT_LIMIT_TEXT = {
     "slip_left": "slip of the left track (|1 - u_t / (r omega_s)| <= model.max_slip)",
     "slip_right": "slip of the right track (|1 - u_t / (r omega_s)| <= model.max_slip)",
     "curvature": "path curvature (|omega| <= max_curvature * speed)",
+}
+
+#: The unit of each limit's margin (its ``limit_<name>`` array and the "broken by ..." of the
+#: messages): each term of ``limit_terms`` is scaled to be near one at its cap, forces by the
+#: weight G, the power by G times the speed cap, the corridor by ``GEOMETRY_SCALE``. (Every
+#: message said "per weight", also of a transient slip limit.)
+LIMIT_UNIT = {
+    "traction_left": "per weight", "traction_right": "per weight", "side_slide": "per weight",
+    "rollover_left": "per weight", "rollover_right": "per weight",
+    "power": "W per (weight x speed cap)",
+    "corridor": "m per 100 m",
+    "obstacle": "distance from the centre per radius",
+}
+
+#: The unit of each transient limit's margin (``transient_limit_terms``): the slip term
+#: max_slip^2 (r omega_s)^2 - (r omega_s - u_t)^2 is a squared speed, per speed cap squared (it
+#: is small wherever the track is slow, whatever its slip); the curvature term
+#: max_curvature^2 V^2 - omega^2 a squared yaw rate, per (max_curvature x speed cap)^2.
+TRANSIENT_LIMIT_UNIT = {
+    **LIMIT_UNIT,
+    "slip_left": "(m/s)^2 per speed cap squared", "slip_right": "(m/s)^2 per speed cap squared",
+    "curvature": "(rad/s)^2 per (max_curvature x speed cap)^2",
 }
 
 #: Box bounds of the NLP's states and controls (``box_margins``), reported, not terms.

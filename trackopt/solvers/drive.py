@@ -60,7 +60,7 @@ import numpy as np
 
 from .._format import format_finite
 from .._validate import check_keys
-from ..limits import LIMIT_TEXT, energy_rate, geometry_margins, worst
+from ..limits import LIMIT_TEXT, LIMIT_UNIT, energy_rate, geometry_margins, worst
 from ..result import Result
 from .drive_limits import V_FLOOR, Key as _Key, limit_function
 from .postprocess import evaluate_trajectory
@@ -947,7 +947,8 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
             # bounds' fixed Newton steps or IPOPT's tolerance fell short) is no optimum
             status = "failed"
             why = (f"the {problem.objective.type} profile breaks {_text(name)} by {-val:.3g} "
-                   f"(per weight; accepted {MARGIN_TOL:g}) at s = {traj['s'][i]:.4g} m, (x, y) = "
+                   f"({LIMIT_UNIT.get(name, 'scaled')}; accepted {MARGIN_TOL:g}) at s = "
+                   f"{traj['s'][i]:.4g} m, (x, y) = "
                    f"({traj['x'][i]:.5g}, {traj['y'][i]:.5g}) m", i, i, name)
     kind = "solution"
     if why is None:

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from ..limits import (LIMIT_TEXT, closed_form_critical_heading, critical_heading, evaluate_states,
-                      straight_margin, worst)
+from ..limits import (LIMIT_TEXT, LIMIT_UNIT, closed_form_critical_heading, critical_heading,
+                      evaluate_states, straight_margin, worst)
 
 __all__ = ["LIMIT_TEXT", "check_state", "closed_form_critical_heading", "critical_heading",
            "evaluate_states", "holdable_headings", "hopeless", "worst"]
@@ -30,7 +30,7 @@ def check_state(problem, which: str, x, y, yaw, speed) -> str | None:
     if held is not None:
         hint = f"; headings that can be held there: {held}"
     return (f"the {which} state breaks the limit of {LIMIT_TEXT[name]} by {-val:.3g} "
-            f"(per weight) at ({x:g}, {y:g}) m, heading on the slope "
+            f"({LIMIT_UNIT[name]}) at ({x:g}, {y:g}) m, heading on the slope "
             f"{math.degrees(float(heading[0])):.1f} deg, slope {math.degrees(float(slope[0])):.1f} deg, "
             f"speed {speed:g} m/s{hint}")
 

@@ -36,12 +36,12 @@ trajectory arrays of planar states.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from ..limits import LIMIT_TEXT, energy_rate, evaluate_states, worst
+from ..limits import LIMIT_TEXT, LIMIT_UNIT, energy_rate, evaluate_states, worst
 from ..result import TRAJECTORY_NAMES, Result, Status
 from .radau import collocation_times, cumulative_energy, lagrange_matrix, radau_tables
 
@@ -67,6 +67,11 @@ class Wording:
     refine_hint: str = "use more intervals ([solver] intervals) or more mesh refinements ([solver] refine)"
     with_speed: bool = False
     fine_checked: tuple | None = None
+    #: the unit of each limit's margin in messages (``trackopt.limits.LIMIT_UNIT``)
+    limit_unit: dict = field(default_factory=lambda: LIMIT_UNIT)
+
+    def unit(self, name) -> str:
+        return self.limit_unit.get(name, "scaled")
 
     def where(self, tr, i) -> str:
         speed = f", speed {tr['speed'][i]:.3g} m/s" if self.with_speed else ""
@@ -115,7 +120,7 @@ def _limits_of(tr, names=None) -> dict:
 
 def _status(problem, stats, margins, tr, fine_margins, ftr, wording):
     """(status, message, binding limit name or None)."""
-    text, where = wording.limit_text, wording.where
+    text, where, unit = wording.limit_text, wording.where, wording.unit
     name, val, idx = worst(margins)
     fname, fval, fidx = worst(fine_margins)
     st = stats.get("return_status", "")
@@ -128,13 +133,13 @@ def _status(problem, stats, margins, tr, fine_margins, ftr, wording):
     if st in CONVERGED:
         if fval < -FINE_TOLERANCE:
             return Status.FAILED, (
-                f"the solution breaks the limit of {text[fname]} by {-fval:.3g} (per weight) "
+                f"the solution breaks the limit of {text[fname]} by {-fval:.3g} ({unit(fname)}) "
                 f"between the collocation points (re-check on a 5x finer grid) at "
                 f"{where(ftr, fidx)}; {wording.refine_hint}"), fname
         tol = ""
         if fval < 0:
             tol = (f"; within tolerance: the re-check on a 5x finer grid breaks "
-                   f"{text[fname]} by {-fval:.2g} (per weight; accepted up to {FINE_TOLERANCE:g}) "
+                   f"{text[fname]} by {-fval:.2g} ({unit(fname)}; accepted up to {FINE_TOLERANCE:g}) "
                    f"at {where(ftr, fidx)}")
         bound = [(n, float(np.mean(v <= BINDING))) for n, v in margins.items() if np.any(v <= BINDING)]
         if not bound:
@@ -153,8 +158,8 @@ def _status(problem, stats, margins, tr, fine_margins, ftr, wording):
                  "answer, not a proof that none exists)")
     sus = suspects(problem, tr, margins, text)
     if val < 0:
-        last = (f"worst limit at the last iterate: {text[name]}, broken by {_num(-val)} (per "
-                f"weight) at {where(tr, idx)}")
+        last = (f"worst limit at the last iterate: {text[name]}, broken by {_num(-val)} "
+                f"({unit(name)}) at {where(tr, idx)}")
     else:
         last = (f"the limits hold at the last iterate (closest: {text[name]}, margin {_num(val)}), "
                 f"its dynamics or goal do not")

@@ -9,7 +9,7 @@ import numpy as np
 
 from ...models.terramechanics import max_tractive_effort
 from ...models.transient import OUTPUT_NAMES
-from ...limits import geometry_margins
+from ...limits import TRANSIENT_LIMIT_UNIT, geometry_margins
 from ..postprocess import Wording, collocation_result
 from .model import LIMIT_TEXT, STATES, outputs
 
@@ -62,7 +62,8 @@ def evaluate_transient(problem, sc, point, names, t, Z, W) -> dict:
 #: How the transient result's messages differ from the quasi-steady one's.
 WORDING = Wording(LIMIT_TEXT, model=" with the transient model",
                   bounds="heading step, speed or sprocket acceleration bounds",
-                  refine_hint="use more intervals", with_speed=True, fine_checked=FINE_CHECKED)
+                  refine_hint="use more intervals", with_speed=True, fine_checked=FINE_CHECKED,
+                  limit_unit=TRANSIENT_LIMIT_UNIT)
 
 
 def build_transient_result(problem, raw, stats, sc, point, names):
