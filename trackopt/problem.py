@@ -341,6 +341,12 @@ MODEL_TYPES = ("quasi_steady", "transient")
 LATERAL_MODELS = ("empirical", "side_bulldozing")
 
 
+def _no_effect(key, value, lateral) -> str:
+    """The error of a side-bulldozing key given with another lateral model."""
+    return (f"model.{key} = {value!r} has no effect with model.lateral = {lateral!r}: it is a "
+            f"parameter of model.lateral = 'side_bulldozing' (set that, or remove model.{key})")
+
+
 @dataclass(frozen=True)
 class ModelOptions:
     """Which dynamics the OCP uses.
@@ -357,8 +363,10 @@ class ModelOptions:
         or "side_bulldozing" (``trackopt.models.lateral.SideBulldozing``: the sides of tracks sunk
         to ``sinkage`` push soil sideways in a turn; either model type): the ``Problem`` then
         solves with the soil of ``SideBulldozing.problem_soil``.
-    sinkage : m, [0, 1]; the rut depth z of "side_bulldozing" (required by it, unused otherwise).
-    unit_weight : N/m^3, (0, 1e5]; the soil's unit weight gamma of "side_bulldozing".
+    sinkage : m, [0, 1]; the rut depth z of "side_bulldozing" (required by it; given with another
+        lateral model it would have no effect, and is refused as a key of another terrain type is).
+    unit_weight : N/m^3, (0, 1e5]; the soil's unit weight gamma of "side_bulldozing" (a problem
+        file that gives it with another lateral model is refused the same way).
     """
 
     type: str = "quasi_steady"
@@ -402,6 +410,9 @@ class ModelOptions:
         if self.lateral == "side_bulldozing" and self.sinkage is None:
             raise ValueError("model.sinkage is missing (required by model.lateral = "
                              "'side_bulldozing': the rut depth, m)")
+        if self.lateral != "side_bulldozing" and self.sinkage is not None:
+            # silently ignored, a rut depth given for the empirical model looked like it was used
+            raise ValueError(_no_effect("sinkage", self.sinkage, self.lateral))
 
     def lateral_model(self):
         """The ``SideBulldozing`` of ``lateral = "side_bulldozing"``, else None."""

@@ -49,7 +49,7 @@ from .._validate import check_keys, check_number
 from ..params import Soil, Vehicle
 from ..presets import soils, vehicles
 from ..problem import (Corridor, Goal, Limits, ModelOptions, Objective, Obstacle, Pose, Problem,
-                       SeedOptions, SolverOptions)
+                       SeedOptions, SolverOptions, _no_effect)
 from .terrain_file import terrain_from_spec
 from .toml import load_toml
 
@@ -219,6 +219,9 @@ def problem_from_dict(spec: dict, *, name: str = "problem",
     solver = SolverOptions(**spec.get("solver", {}))
     seed = SeedOptions(**spec["seed"]) if "seed" in spec else None
     model = ModelOptions(**spec.get("model", {}))
+    if "unit_weight" in spec.get("model", {}) and model.lateral != "side_bulldozing":
+        # ModelOptions cannot tell a given unit weight from its default; the file can
+        raise ValueError(_no_effect("unit_weight", spec["model"]["unit_weight"], model.lateral))
     _check_pressure_fits(model, vehicle)
     return Problem(vehicle=vehicle, soil=soil, terrain=terrain, start=start, goal=goal,
                    objective=objective, limits=limits, solver=solver, seed=seed, model=model,
