@@ -21,6 +21,23 @@ from .constants import GRAVITY
 MAX_LENGTH = 100.0
 #: Largest vehicle top speed, m/s, as ``trackopt.problem.MAX_SPEED_CAP`` (the speed caps' bound).
 MAX_SPEED = 100.0
+#: Largest mass coefficient delta, -: a mass factor of the form 1.04 + 0.0025 xi^2 (Wong's, xi the
+#: overall gear ratio) is about 5 at xi = 40, a very low gear. Measured on a 20 x 40 m turning
+#: climb of Tang's vehicle on dry sand (20 intervals, energy): delta = 10 and 100 solve (2.6 s and
+#: 4.0 s CPU); 1e300 ended "failed" (Restoration_Failed after 1 iteration).
+MAX_MASS_COEFFICIENT = 10.0
+#: Largest given lateral-resistance coefficient mu_max, -: the model's own value without it,
+#: tan(phi) + 2 A c / G, is 0.55 for Tang's vehicle on dry sand, 1.85 on heavy clay (c = 69 kPa)
+#: and about 7.7 for a 100 kg robot with two 0.5 x 0.1 m tracks there. Measured: mu_max = 10
+#: solves a straight climb of Tang's vehicle (0.4 s CPU; on the 20 x 40 m turning climb 2 to 100
+#: end "failed" honestly, the turning moment beyond traction); 1e300 put NaN in the NLP (failed,
+#: Diverging_Iterates).
+MAX_MU_MAX = 10.0
+#: Largest soil cohesion, Pa: Wong's table reaches 69 kPa (heavy clay), hard clays about 200 kPa;
+#: 1 MPa is the strength of a soft rock, not of a soil for tracks. Measured on the 20 x 40 m
+#: turning climb: 1e6 Pa solves (0.9 s CPU); 1e300 Pa ended "failed" (Diverging_Iterates, 37.8 s
+#: CPU on the straight climb).
+MAX_COHESION = 1e6
 
 
 def _f(doc: str, unit: str, lo: float | None = None, hi: float | None = None, *,
@@ -112,7 +129,7 @@ class Vehicle(_Params):
     drag_coefficient: float = _f("aerodynamic drag coefficient C_D", "-", 0.0, None, default=0.0)
     frontal_area: float = _f("frontal area A for aerodynamic drag", "m^2", 0.0, None, default=0.0)
     mass_coefficient: float = _f("mass coefficient delta for rotating inertia (Milićević & Blagojević "
-                                 "(2023), eqs. 15-16)", "-", 1.0, None, default=1.0)
+                                 "(2023), eqs. 15-16)", "-", 1.0, MAX_MASS_COEFFICIENT, default=1.0)
     max_power: float | None = _f("total sprocket power the drivetrain can deliver; None: unlimited",
                                  "W", 0.0, None, lo_open=True, default=None, optional=True)
     max_speed: float | None = _f("top speed; None: unlimited (at least 0.01 m/s, ten times the "
@@ -157,7 +174,7 @@ class Soil(_Params):
     bulldozing resistance); give all three or none.
     """
 
-    cohesion: float = _f("cohesion c", "Pa", 0.0, None)
+    cohesion: float = _f("cohesion c", "Pa", 0.0, MAX_COHESION)
     friction_angle: float = _f("angle of internal shearing resistance phi", "rad", 0.0, math.pi / 2,
                                hi_open=True)
     shear_modulus: float = _f("shear deformation modulus K (Janosi-Hanamoto)", "m", 0.0, None, lo_open=True)
@@ -179,7 +196,8 @@ class Soil(_Params):
                            "(2023), eq. 5)", "s/m", 0.0, None, default=0.0)
     mu_max: float | None = _f("lateral-resistance coefficient at R = B/2 (Milićević & Blagojević (2023), "
                               "eq. 19); None: "
-                              "the soil's lateral capacity tan(phi) + 2 A c / G for the vehicle", "-", 0.0, None,
+                              "the soil's lateral capacity tan(phi) + 2 A c / G for the vehicle", "-", 0.0,
+                              MAX_MU_MAX,
                               lo_open=True, default=None,
                               optional=True)
     a_e: float = _f("empirical coefficient a of Milićević & Blagojević (2023), eq. 19 (0.85 or 0.925)", "-", 0.0, 1.0,
