@@ -6,6 +6,7 @@ each start costs (not a test: no timing assertions).
     python benchmarks/bench_starts.py --seed 1 --n 10 --k 8 --out table.md
     python benchmarks/bench_starts.py --turns 7 --n 8 --k 8
     python benchmarks/bench_starts.py --shipped --seed 1 --n 6 --turns 7 --rule
+    python benchmarks/bench_starts.py --turns 7 --n 8 --k 1 --rule     # the rule alone
 
 Problems: ``--shipped`` the shipped plane problems (``_cases.plane_problems``); ``--seed K --n N``
 the held-out random plane problems of ``bench_heldout.py`` (its generator, imported); ``--turns
@@ -20,9 +21,10 @@ so it is not repeated) and the default guess without the minimum-time first stag
 no starts when the default is the pre-check's "infeasible".
 Columns: the objective of each (MJ for energy and weighted, s for time), the best, the gap of the
 default to it, CPU s of each (``time.process_time`` of the ``Collocation.solve`` call in its
-process). ``--rule``: also ``trackopt.solve`` as shipped (``[solver] starts`` unset, the
-automatic rule of ``trackopt.solvers.multistart.auto_starts``), its objective, gap and CPU (the
-parent process and its start workers).
+process). ``--rule``: also ``trackopt.solve`` with ``[solver] starts = "auto"`` (the automatic
+rule, ``trackopt.solvers.multistart.auto_starts``), its objective, gap and CPU (the parent
+process and its start workers), and the rule's inputs (``heading_change`` in degrees and
+``turning_share``).
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ c0 = time.process_time()
 if which == "one":
     r = trackopt.solve(p.with_options(starts=1))
 elif which == "rule":
-    r = trackopt.solve(p)
+    r = trackopt.solve(p.with_options(starts="auto"))
     ch = os.times()
     extra = dict(children_cpu=ch.children_user + ch.children_system,
                  starts=[d["start"] for d in r.stats.get("starts", [])],
@@ -147,6 +149,16 @@ def _scale(kind, r):
     return r["objective"] if kind == "time" else r["objective"] / 1e6
 
 
+def _rule_inputs(path) -> str:
+    """The inputs of ``auto_starts`` for the problem file ``path``."""
+    sys.path.insert(0, str(ROOT))
+    import trackopt
+    from trackopt.solvers.multistart import heading_change, turning_share
+
+    p = trackopt.load_problem(path)
+    return f"{math.degrees(heading_change(p)):.0f}, {turning_share(p):.3f}"
+
+
 def _fmt(v, r=None):
     if math.isfinite(v):
         return f"{v:.5g}"
@@ -177,7 +189,7 @@ def main(argv=None) -> int:
             + [f"start {i}" for i in range(1, args.k)] + ["best (start)", "gap default",
                                                            "CPU s of the k starts"])
     if args.rule:
-        head += ["solve as shipped (starts run; CPU s)", "gap as shipped"]
+        head += ["heading change deg, turning share", "auto (starts run; CPU s)", "gap auto"]
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     print("\n".join(lines[-2:]), flush=True)
     rows = []
@@ -226,7 +238,8 @@ def main(argv=None) -> int:
             if args.rule:
                 rr = res["rule"]
                 g2 = 100 * (val["rule"] / bv - 1) if best and math.isfinite(val["rule"]) else math.nan
-                cells += [f"{_fmt(val['rule'], rr)} ({len(rr.get('starts') or []) or 1}; "
+                cells += [_rule_inputs(path),
+                          f"{_fmt(val['rule'], rr)} ({len(rr.get('starts') or []) or 1}; "
                           f"{rr.get('cpu', math.nan):.1f})", "-" if math.isnan(g2) else f"{g2:+.2f} %"]
             rows.append(row)
             line = "| " + " | ".join(cells) + " |"

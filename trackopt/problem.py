@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 
 from ._validate import check_bool, check_choice, check_int, check_number
@@ -79,6 +80,9 @@ MIN_CURVATURE_CAP = 1e-6
 MIN_DRIVE_EFFICIENCY = 0.01
 #: Most collocation intervals: 1000 solved the gentle climb in 22 s, 2000 in 101 s.
 MAX_INTERVALS = 2000
+#: Most starts of a multi-start solve (``SolverOptions.starts``): ``multistart.start_guesses``
+#: has 10 distinct guesses; 16 leaves room and bounds the CPU of a mistyped count.
+MAX_STARTS = 16
 #: Most circular obstacles: each adds a constraint at every collocation point (100 obstacles at
 #: 100 intervals took 96 s).
 MAX_OBSTACLES = 100
@@ -295,7 +299,9 @@ class SolverOptions:
     quasi-steady transcription); restart : how many times a solve that stops at ``max_iter`` is
     restarted from its last iterate on the same grid (0..3; quasi-steady transcription; see
     ``Collocation.solve``); starts : how many initial guesses a quasi-steady solve tries, keeping
-    the best optimum (1..16; ``trackopt.solvers.multistart``); workers : how many processes
+    the best optimum (1..16; ``trackopt.solvers.multistart``), or "auto": as many as
+    ``multistart.auto_starts`` decides from the problem (1 on a traverse, more on a turn);
+    workers : how many processes
     those starts run in (0, the default: one per core, at most ``starts``; 1: one after the
     other; 0..64); homotopy : "time" solves an energy or weighted problem first for minimum
     time and starts it from that solution (with a yaw bound per interval on both, released for
@@ -315,15 +321,20 @@ class SolverOptions:
     rate_regularisation: float = RATE_REGULARISATION
     refine: int = 2
     restart: int = 1
-    starts: int = 1
+    starts: int | str = 1
     workers: int = 0
     homotopy: str = "auto"
 
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, MAX_INTERVALS), ("degree", 1, 5), ("max_iter", 1, 100000),
-                          ("refine", 0, 4), ("restart", 0, 3), ("starts", 1, 16),
-                          ("workers", 0, 64)):
+                          ("refine", 0, 4), ("restart", 0, 3), ("workers", 0, 64)):
             _set(self, n, check_int(f"solver.{n}", getattr(self, n), lo, hi))
+        if self.starts != "auto":
+            if isinstance(self.starts, str) or not isinstance(self.starts, numbers.Integral) \
+                    or isinstance(self.starts, bool):
+                raise ValueError(f"solver.starts must be an integer in [1, {MAX_STARTS}] or "
+                                 f"\"auto\", got {self.starts!r}")
+            _set(self, "starts", check_int("solver.starts", self.starts, 1, MAX_STARTS))
         check_choice("solver.transcription", self.transcription, TRANSCRIPTIONS)
         check_choice("solver.homotopy", self.homotopy, HOMOTOPIES)
         _set(self, "tol", _num("solver", "tol", self.tol, 0.0, 1.0, lo_open=True))

@@ -26,7 +26,7 @@ traction_margin = 1.0            # side_slide_margin, rollover_margin, max_headi
                                  # obstacles = [{x, y, radius}, ...]
 [solver]                         # intervals, transcription, degree, max_iter, tol, verbose,
 intervals = 100                  # time_regularisation, smoothness, rate_regularisation,
-                                 # refine, restart, starts, workers, homotopy
+                                 # refine, restart, starts (k or "auto"), workers, homotopy
 [seed]                           # optional seed: planner = "lattice" (default) or an OMPL
                                  # planner ("rrtstar", ...), time (s), rng_seed
 [model]                          # optional: type = "quasi_steady" (default) | "transient";
@@ -56,6 +56,7 @@ from .toml import load_toml
 NUM, INT, BOOL, STR, TABLE, TABLES = "a number", "an integer", "true or false", "a string", \
     "a table", "an array of tables"
 INTS = "an array of integers"
+INT_OR_AUTO = 'an integer or "auto"'
 
 _TOP = {"name": STR, "description": STR, "vehicle": TABLE, "soil": TABLE, "terrain": TABLE,
         "start": TABLE, "goal": TABLE, "objective": TABLE, "limits": TABLE, "solver": TABLE,
@@ -78,7 +79,7 @@ _SCHEMA = {
     "solver": {"intervals": INT, "transcription": STR, "degree": INT, "max_iter": INT, "tol": NUM,
                "verbose": BOOL, "time_regularisation": NUM, "smoothness": NUM, "refine": INT,
                "restart": INT, "rate_regularisation": NUM,
-               "starts": INT, "workers": INT, "homotopy": STR},
+               "starts": INT_OR_AUTO, "workers": INT, "homotopy": STR},
     "seed": {"planner": STR, "time": NUM, "rng_seed": INT},
     "model": {"type": STR, "pressure": STR, "quadrature": INTS, "load_iterations": INT,
               "max_slip": NUM, "lateral": STR, "sinkage": NUM, "unit_weight": NUM},
@@ -102,6 +103,8 @@ def _kind_ok(value, kind) -> bool:
         return isinstance(value, dict)
     if kind == TABLES:
         return isinstance(value, list) and all(isinstance(v, dict) for v in value)
+    if kind == INT_OR_AUTO:
+        return value == "auto" or (isinstance(value, int) and not isinstance(value, bool))
     if kind == INTS:
         return isinstance(value, list) and all(isinstance(v, int) and not isinstance(v, bool)
                                                for v in value)

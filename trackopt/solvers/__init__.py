@@ -89,11 +89,13 @@ def solve(problem: Problem, guess: InitialGuess | None = None, transcription=Non
     if why is not None:
         return hopeless_result(problem, why)
     wants_seed = problem.seed is not None or _seeded_by_default(problem)
-    if (guess is None and problem.solver.starts > 1 and problem.model.type == "quasi_steady"
+    if (guess is None and problem.solver.starts != 1 and problem.model.type == "quasi_steady"
             and not wants_seed):
-        from .multistart import multistart
+        from .multistart import auto_starts, multistart
 
-        return multistart(problem, problem.solver.starts, transcription)
+        k = auto_starts(problem) if problem.solver.starts == "auto" else problem.solver.starts
+        if k > 1:
+            return multistart(problem, k, transcription)
     if guess is not None or not wants_seed:
         return transcription.solve(problem, guess if guess is not None else default_guess(problem))
     if seeder is None:

@@ -48,6 +48,50 @@ from .guess import InitialGuess, default_guess, switchback_guess
 #: Sideways amplitudes of the bent starts, as fractions of the start-goal distance.
 BEND_AMPLITUDES = (0.1, -0.1, 0.2, -0.2, 0.3, -0.3)
 
+#: ``auto_starts``: a problem is a turn when its turning share (``turning_share``) is at least
+#: this (provisional: the threshold is set from bench_starts.py in the next commit).
+AUTO_TURN_SHARE = 0.06
+#: ``auto_starts``: starts of a turn (provisional, as AUTO_TURN_SHARE).
+AUTO_TURN_STARTS = 8
+
+
+def _wrap(a: float) -> float:
+    """An angle wrapped to [-pi, pi), rad."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def heading_change(problem) -> float:
+    """rad, [0, 2 pi]: the least total turning of a path from the start pose to the goal: from
+    the start yaw to the start-goal bearing, and from it to the goal yaw (0 when the goal yaw is
+    free). 0 for a straight traverse that starts heading at the goal; pi for a U-turn."""
+    st, gl = problem.start, problem.goal
+    bearing = math.atan2(gl.y - st.y, gl.x - st.x)
+    turn = abs(_wrap(bearing - st.yaw))
+    if gl.yaw is not None:
+        turn += abs(_wrap(gl.yaw - bearing))
+    return turn
+
+
+def turning_share(problem) -> float:
+    """-, >= 0: the heading change (``heading_change``) driven at the curvature cap
+    (``Limits.curvature_cap``) as a share of the straight start-goal distance: the length of
+    the tightest arcs that make the turn over the distance. 0 on a straight traverse, 0.45 on
+    the shipped U-turn (pi rad at 1/B over 20 m); it grows as the turn gets tighter for the
+    room it has."""
+    st, gl = problem.start, problem.goal
+    dist = math.hypot(gl.x - st.x, gl.y - st.y)
+    cap = problem.limits.curvature_cap(problem.vehicle)
+    return heading_change(problem) / (cap * max(dist, 1e-9))
+
+
+def auto_starts(problem) -> int:
+    """How many starts a quasi-steady solve with ``SolverOptions.starts = "auto"`` runs:
+    ``AUTO_TURN_STARTS`` on a turn (``turning_share`` at least ``AUTO_TURN_SHARE``), 1
+    otherwise (module docstring of the measurements)."""
+    if turning_share(problem) >= AUTO_TURN_SHARE:
+        return AUTO_TURN_STARTS
+    return 1
+
 
 def _rescaled(g: InitialGuess, factor: float, cap: float, label: str) -> InitialGuess:
     """The same path at ``factor`` times the speed (capped), re-timed."""
