@@ -60,9 +60,17 @@ def test_auto_starts_on_the_shipped_plane_problems(name, k):
     (90.0, (-25.0, 25.0), 180.0, ms.AUTO_TURN_STARTS),    # a 90-degree turn over 35 m
     (0.0, (120.0, 10.0), None, 1),                        # a traverse, heading at the goal
     (0.0, (120.0, 10.0), 0.0, 1),                         # the same with the goal yaw fixed
+    (-30.0, (0.0, 130.0), 120.0, 1),                      # turning 150 deg over 130 m: a traverse
 ])
 def test_auto_starts_on_turns_and_traverses(start_yaw, goal, goal_yaw, k):
     assert ms.auto_starts(problem_from_dict(_spec(start_yaw, goal, goal_yaw))) == k
+
+
+def test_auto_starts_is_one_for_minimum_time():
+    spec = _spec(0.0, (0.0, -12.0), 180.0)
+    assert ms.auto_starts(problem_from_dict(spec)) == ms.AUTO_TURN_STARTS
+    spec["objective"] = {"type": "time"}
+    assert ms.auto_starts(problem_from_dict(spec)) == 1
 
 
 def test_starts_accepts_auto_and_names_what_is_accepted():

@@ -31,6 +31,13 @@ ones: a spawned worker re-imports the caller's main module, which breaks a scrip
 ``trackopt.solve`` outside an ``if __name__ == "__main__":`` guard. The results are the same either
 way (each start is an independent, deterministic solve). ``SolverOptions.starts`` (problem
 files: ``[solver] starts = k``) makes ``trackopt.solve`` call this for ``k > 1``.
+
+``SolverOptions.starts = "auto"`` (``[solver] starts = "auto"``) lets ``auto_starts`` choose ``k``
+from the problem: ``AUTO_TURN_STARTS`` when the manoeuvre is a turn for the room it has (its
+``turning_share``, the heading change at the curvature cap over the start-goal distance, at
+least ``AUTO_TURN_SHARE``) and the objective is energy or weighted, else 1. The default stays 1:
+on the held-out traverses the rule also picks turns, one of which no start solves
+(``benchmarks/results/bench_starts.md``).
 """
 
 from __future__ import annotations
@@ -49,9 +56,16 @@ from .guess import InitialGuess, default_guess, switchback_guess
 BEND_AMPLITUDES = (0.1, -0.1, 0.2, -0.2, 0.3, -0.3)
 
 #: ``auto_starts``: a problem is a turn when its turning share (``turning_share``) is at least
-#: this (provisional: the threshold is set from bench_starts.py in the next commit).
-AUTO_TURN_SHARE = 0.06
-#: ``auto_starts``: starts of a turn (provisional, as AUTO_TURN_SHARE).
+#: this. Measured with ``benchmarks/bench_starts.py`` (``benchmarks/results/bench_starts.md``):
+#: below it the default start was within 1 % of the best of 8 on every problem measured (the
+#: shipped traverses and climbs at 0-0.05, held-out seed 1 at 0.011 and 0.066: +0.06 %, +0.31 %);
+#: at 0.070-0.45 the random turns and the U-turn were up to 31 % above it (0.078: +6.9 %, 0.10:
+#: +4.9 %, 0.45: +35 %). 0.07 sits in that bracket; the data do not place the boundary closer.
+AUTO_TURN_SHARE = 0.07
+#: ``auto_starts``: starts of a turn. On the measured turns the best start was start 1, 4, 5, 6
+#: or 7 (no one start wins: they differ in speed, path kind and side), and the best of the first
+#: 4 was still 1.6-6.9 % above the best of 8 on four of the eight turns of seed 7; 8 is the
+#: count measured, at about 8 times the CPU of one start.
 AUTO_TURN_STARTS = 8
 
 
@@ -87,7 +101,11 @@ def turning_share(problem) -> float:
 def auto_starts(problem) -> int:
     """How many starts a quasi-steady solve with ``SolverOptions.starts = "auto"`` runs:
     ``AUTO_TURN_STARTS`` on a turn (``turning_share`` at least ``AUTO_TURN_SHARE``), 1
-    otherwise (module docstring of the measurements)."""
+    otherwise, and 1 on a minimum-time problem: it has no minimum-time first stage to lead the
+    default start astray, and its default was within 0.13 % of the best of 8 on the measured
+    problems (the shipped steep climb, a held-out turn at turning share 0.21)."""
+    if problem.objective.type == "time":
+        return 1
     if turning_share(problem) >= AUTO_TURN_SHARE:
         return AUTO_TURN_STARTS
     return 1
