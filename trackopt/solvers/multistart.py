@@ -59,13 +59,13 @@ BEND_AMPLITUDES = (0.1, -0.1, 0.2, -0.2, 0.3, -0.3)
 #: this. Measured with ``benchmarks/bench_starts.py`` (``benchmarks/results/bench_starts.md``):
 #: below it the default start was within 1 % of the best of 8 on every problem measured (the
 #: shipped traverses and climbs at 0-0.05, held-out seed 1 at 0.011 and 0.066: +0.06 %, +0.31 %);
-#: at 0.070-0.74 the 16 random turns, the U-turn and a held-out turn were 0.05-35 % above it
-#: (0.078: +6.9 %, 0.10: +4.9 %, 0.45: +35 %, 0.74: +21 %), 12 of 18 by more than 1 %. 0.07
+#: at 0.070-0.74 the 16 random turns, the U-turn and a held-out turn were 0.01-31 % above it
+#: (0.078: +6.9 %, 0.10: +4.9 %, 0.45: +28 %, 0.74: +21 %), 12 of 18 by more than 1 %. 0.07
 #: sits in that bracket; the data do not place the boundary closer.
 AUTO_TURN_SHARE = 0.07
 #: ``auto_starts``: starts of a turn. On the 16 random turns measured the best start was start 1,
 #: 3, 4, 5, 6 or 7 (no one start wins: they differ in speed, path kind and side); the best of the
-#: first 4 was 1.6-6.9 % above the best of 8 on four turns of seed 7, the best of the first 6
+#: first 4 was 1.6-7.0 % above the best of 8 on four turns of seed 7, the best of the first 6
 #: 1.1-1.5 % on two of seed 11. 8 costs 7-12 times the CPU of one start on them.
 AUTO_TURN_STARTS = 8
 
