@@ -102,7 +102,8 @@ MERGE_PAIRS = True
 #: 2.4 -> 4.4 s (142 -> 189 iterations, CPU per iteration +40 %: the check points' rows),
 #: the switchback 15.89 -> 15.16 MJ, the U-turn 58.2 -> 88.0 kJ (its optima turn in pulses of
 #: one interval at the curvature cap, which a linear control turns into two ramps; its 8 starts,
-#: ``multistart(p, 8)``, 60.8-88.0 kJ against 43.2-60.2 kJ). Held out
+#: ``multistart(p, 8)``, 60.8-88.0 kJ against 43.2-60.2 kJ, measured before ``TIME_STAGE_IPOPT``;
+#: with it the constant controls' best of 8 is 45.4 kJ, benchmarks/results/bench_starts.md). Held out
 #: (``benchmarks/bench_heldout.py --seed 1 --n 10 --variant 'CONTROLS="constant"'``): the same
 #: statuses (7 optimal), CPU 80.4 -> 172.8 s in all (median 2.46 -> 3.32 s; one energy case 7.7 -> 29.8 s),
 #: the objective lower on 4 (by 0.02-1.8 %), higher on 2 (by 3.7 and 9.8 %); ``--seed 2``: the
