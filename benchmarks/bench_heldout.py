@@ -25,13 +25,12 @@ import json
 import math
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from _cases import run_worker
 
 ROOT = Path(__file__).resolve().parents[1]
 SOILS = ("dry_sand", "sandy_loam", "clay", "dry_sandy_loam", "heavy_clay", "lete_sand")
@@ -96,19 +95,7 @@ def _toml(spec: dict) -> str:
 
 
 def run(checkout: Path, path: Path, timeout: float, overrides: dict | None = None) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(checkout), MPLBACKEND="Agg")
-    t0 = time.perf_counter()
-    try:
-        cp = subprocess.run([sys.executable, "-c", _WORKER, str(path),
-                             json.dumps(overrides or {})], capture_output=True, text=True,
-                            timeout=timeout, env=env, cwd=str(checkout))
-    except subprocess.TimeoutExpired:
-        return dict(status="timeout", wall=time.perf_counter() - t0)
-    for line in cp.stdout.splitlines():
-        if line.startswith("RESULT "):
-            return dict(json.loads(line[7:]), wall=time.perf_counter() - t0)
-    tail = (cp.stderr.strip().splitlines() or ["?"])[-1]
-    return dict(status="error", message=tail[:100], wall=time.perf_counter() - t0)
+    return run_worker(checkout, _WORKER, [str(path), json.dumps(overrides or {})], timeout)
 
 
 def objective(spec: dict, r: dict) -> float:

@@ -33,16 +33,14 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _cases import plane_problems  # noqa: E402
+from _cases import plane_problems, run_worker  # noqa: E402
 from bench_heldout import SOILS, _toml, draw  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -128,18 +126,7 @@ def turns(seed: int, n: int) -> list[dict]:
 
 
 def run(path: Path, which: str, k: int, timeout: float) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
-    t0 = time.perf_counter()
-    try:
-        cp = subprocess.run([sys.executable, "-c", _WORKER, str(path), which, str(k)],
-                            capture_output=True, text=True, timeout=timeout, env=env, cwd=str(ROOT))
-    except subprocess.TimeoutExpired:
-        return dict(status="timeout", wall=time.perf_counter() - t0)
-    for line in cp.stdout.splitlines():
-        if line.startswith("RESULT "):
-            return dict(json.loads(line[7:]), wall=time.perf_counter() - t0)
-    tail = (cp.stderr.strip().splitlines() or ["?"])[-1]
-    return dict(status="error", message=tail[:100], wall=time.perf_counter() - t0)
+    return run_worker(ROOT, _WORKER, [str(path), which, str(k)], timeout)
 
 
 def _scale(kind, r):
