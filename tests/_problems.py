@@ -1,8 +1,42 @@
-"""Small problem files the tests write: one builder instead of the same TOML in every file.
+"""Small problems the tests share: one builder instead of the same TOML or Problem in every file.
 
 ``plane_climb()`` is a climb of Tang's 20 t vehicle on dry sand up a plane, from (0, 0) heading
 north at 1 m/s to (0, ``goal_y``): a few seconds to solve at its default 20 intervals.
+``DRIVE_PLANE`` is the head of a fixed-path (``trackopt drive``) problem file on a 5-degree plane,
+its ``[limits]`` table last (append limits, then a ``[path]`` table). ``curved_traverse()`` is a
+``Problem`` across a 15-degree dry-sand plane.
 """
+
+import math
+
+DRIVE_PLANE = """
+name = "drive_test"
+[vehicle]
+preset = "tang2017"
+[soil]
+preset = "dry_sand"
+[terrain]
+type = "plane"
+slope_deg = 5.0
+[start]
+speed = 0.0
+[objective]
+type = "time"
+[limits]
+max_speed = 2.0
+max_accel = 0.5
+"""
+
+
+def curved_traverse(intervals, **solver):
+    """A 15-degree dry-sand plane: start along the contour, end 40 m across and 10 m up."""
+    import trackopt
+    from trackopt import Goal, Limits, Pose, Problem, SolverOptions
+
+    return Problem(trackopt.vehicles["tang2017"], trackopt.soils["dry_sand"],
+                   trackopt.Plane(math.radians(15.0)), Pose(0.0, 0.0, 0.0, 1.0),
+                   Goal(40.0, 10.0, speed=1.0), limits=Limits(max_speed=2.0, traction_margin=0.9),
+                   solver=SolverOptions(intervals=intervals, **solver))
 
 
 def plane_climb(*, slope_deg: float = 10.0, goal_y: float = 40.0, goal_speed: float | None = 1.0,

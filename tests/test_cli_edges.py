@@ -7,29 +7,12 @@ import json
 
 import pytest
 
+from _problems import DRIVE_PLANE
+
 from trackopt.cli import main
 
 #: A drive on a 5-degree plane with a 1 kW power cap: the profile breaks the power limit (failed).
-DRIVE = """
-name = "drive_edge"
-[vehicle]
-preset = "tang2017"
-[soil]
-preset = "dry_sand"
-[terrain]
-type = "plane"
-slope_deg = 5.0
-[start]
-speed = 0.0
-[objective]
-type = "time"
-[limits]
-max_speed = 2.0
-max_accel = 0.5
-max_power = 1000
-[path]
-points = [[0, 0], [50, 0], [80, 20]]
-"""
+DRIVE = DRIVE_PLANE + "max_power = 1000\n[path]\npoints = [[0, 0], [50, 0], [80, 20]]\n"
 
 
 def _file(tmp_path, text, name="p.toml"):

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import trackopt
-from trackopt import Goal, Limits, Pose, Problem, SolverOptions
+from _problems import curved_traverse
+from trackopt import Limits, SolverOptions
 from trackopt.solvers import solve
 from trackopt.solvers import collocation as C
 from trackopt.solvers.guess import default_guess
@@ -22,13 +23,7 @@ from trackopt.solvers.multistart import can_fork, multistart, start_workers
 
 TANG = trackopt.vehicles["tang2017"]
 
-
-def _traverse(intervals, **solver):
-    """A 15-degree dry-sand plane: start along the contour, end 40 m across and 10 m up."""
-    return Problem(TANG, trackopt.soils["dry_sand"], trackopt.Plane(math.radians(15.0)),
-                   Pose(0.0, 0.0, 0.0, 1.0), Goal(40.0, 10.0, speed=1.0),
-                   limits=Limits(max_speed=2.0, traction_margin=0.9),
-                   solver=SolverOptions(intervals=intervals, **solver))
+_traverse = curved_traverse
 
 
 def test_energy_of_a_curved_traverse_is_the_same_on_a_coarse_and_a_fine_grid():

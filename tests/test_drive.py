@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import trackopt as t
+from _problems import DRIVE_PLANE
 from trackopt.cli import main
 from trackopt.paths import Path
 from trackopt.problem import Goal, Limits, Objective, Pose, Problem
@@ -144,23 +145,7 @@ def test_path_geometry_on_a_plane():
     assert g.stretch[i] == pytest.approx(1 / math.cos(math.radians(20)), rel=1e-6)
 
 
-_TOML = """
-name = "drive_test"
-[vehicle]
-preset = "tang2017"
-[soil]
-preset = "dry_sand"
-[terrain]
-type = "plane"
-slope_deg = 5.0
-[start]
-speed = 0.0
-[objective]
-type = "time"
-[limits]
-max_speed = 2.0
-max_accel = 0.5
-"""
+_TOML = DRIVE_PLANE
 
 
 def test_problem_file_path_table_and_cli(tmp_path, capsys):
