@@ -101,3 +101,23 @@ def test_a_broken_power_limit_names_its_scale(tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 1 and "breaks drive power" in out
     assert "(W per (weight x speed cap); accepted 1e-06)" in out and "per weight;" not in out
+
+
+def test_the_steady_turn_checks_word_a_margin_in_its_limits_unit(monkeypatch):
+    """The turn envelope and the steady-turn check said "per weight" whatever the limit; they
+    take the unit from ``TRANSIENT_LIMIT_UNIT`` (traction, their limit here, is per weight)."""
+    from pathlib import Path
+
+    import trackopt
+    from trackopt.limits import TRANSIENT_LIMIT_UNIT
+    from trackopt.solvers.transient import turn_envelope
+    from trackopt.solvers.transient.steady_check import CHECKED
+
+    assert all(n in TRANSIENT_LIMIT_UNIT for n in CHECKED)
+    p = trackopt.load_problem(Path(__file__).resolve().parents[1] / "problems"
+                              / "transient_turn_soft.toml")
+    monkeypatch.setattr(turn_envelope, "TRANSIENT_LIMIT_UNIT",
+                        {**TRANSIENT_LIMIT_UNIT, **{n: f"furlongs of {n}" for n in CHECKED}})
+    c = turn_envelope.check_turn_envelope(p)
+    assert c.stats["limit"].startswith("traction")   # per weight, as before
+    assert f" furlongs of {c.stats['limit']}) unless wider" in c.message, c.message

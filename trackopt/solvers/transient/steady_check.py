@@ -121,6 +121,7 @@ def check_steady_turns(problem, qs) -> SteadyCheck:
         return SteadyCheck(None, st, stats)
     i = int(np.argmax(bad))
     name = min((n for n in broken if broken[n][i]), key=lambda n: min(m_own[n][i], m_crawl[n][i]))
+    from ...limits import TRANSIENT_LIMIT_UNIT
     from .model import LIMIT_TEXT
 
     kap = float(tr["curvature"][i])
@@ -138,7 +139,7 @@ def check_steady_turns(problem, qs) -> SteadyCheck:
     else:
         need = (f"margin {m_own[name][i]:.3g} at {V[i]:.3g} m/s, {m_crawl[name][i]:.3g} at "
                 f"{CRAWL * V[i]:.2g} m/s and {m_wide[name][i]:.3g} on a {WIDER:g}x wider turn "
-                f"(per weight)")
+                f"({TRANSIENT_LIMIT_UNIT[name]})")
     msg = (f"the transient model cannot hold the turns of the quasi-steady optimum: at {where}, "
            f"its steady {radius} breaks the limit of {LIMIT_TEXT[name]}: {need}; "
            f"{int(bad.sum())} of {V.size} points (t = {t_bad.min():.3g}-{t_bad.max():.3g} s) "

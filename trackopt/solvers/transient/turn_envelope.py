@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 
+from ...limits import TRANSIENT_LIMIT_UNIT
 from ...terrain import Plane
 from .model import LIMIT_TEXT, STATES, model_nodes
 from .steady_check import CHECKED, TOLERANCE, SteadyCheck, _steady
@@ -139,7 +140,7 @@ def check_turn_envelope(problem) -> SteadyCheck | None:
     direction = "right" if side < 0 else "left"
     msg = (f"no steady turn reaches the goal: on this {slope:.1f}-degree slope the transient "
            f"model's steady turns at yaw {deg[0]:.0f}-{deg[1]:.0f} deg break the limit of "
-           f"{LIMIT_TEXT[name]} (margin {worst[i_star]:.3g} per weight) unless wider than "
+           f"{LIMIT_TEXT[name]} (margin {worst[i_star]:.3g} {TRANSIENT_LIMIT_UNIT[name]}) unless wider than "
            f"{radii[j_lb[k_star]]:.3g} m (at a crawl, {CRAWL_SPEED:g} m/s, where turns need the "
            f"least); turning {direction} by {abs(math.degrees(turn)):.0f} deg from the start "
            f"(x, y) = ({st.x:.4g}, {st.y:.4g}) m with turns no tighter than those covers at least "
