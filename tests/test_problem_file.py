@@ -121,6 +121,13 @@ BAD = [
      ["model.sinkage", "range"]),
     ("unit-weight-type", "model", {"lateral": "side_bulldozing", "sinkage": 0.05,
                                    "unit_weight": "wet"}, ["model.unit_weight", "number"]),
+    ("transient-key-on-quasi-steady", "model", {"max_slip": 0.5},
+     ["model.max_slip = 0.5", "no effect", "'quasi_steady'"]),
+    ("pressure-on-quasi-steady", "model", {"type": "quasi_steady", "pressure": "uniform"},
+     ["model.pressure = 'uniform'", "no effect"]),
+    ("quadrature-on-quasi-steady", "model", {"quadrature": [4, 2]}, ["model.quadrature", "no effect"]),
+    ("load-iterations-on-quasi-steady", "model", {"load_iterations": 2},
+     ["model.load_iterations = 2", "no effect"]),
 ]
 
 
@@ -132,6 +139,26 @@ def test_bad_spec_names_the_key(path, value, words):
     assert "\n" not in msg
     for w in words:
         assert w in msg, msg
+
+
+def test_keys_of_the_other_model_type_are_refused_only_there():
+    """The transient keys of [model] load with type = "transient" and are refused on a
+    quasi-steady problem; [solver] starts > 1 is refused on a transient one (a single start is
+    what runs), accepted as 1."""
+    model = {"type": "transient", "pressure": "uniform", "quadrature": [4, 2],
+             "load_iterations": 2, "max_slip": 0.5}
+    p = problem_from_dict(_with("model", model))
+    assert (p.model.pressure, p.model.quadrature, p.model.max_slip) == ("uniform", (4, 2), 0.5)
+    spec = _with("model", {"type": "transient"})
+    spec["solver"] = {"intervals": 100, "starts": 1}
+    assert problem_from_dict(spec).solver.starts == 1
+    for starts in (4, "auto"):
+        spec["solver"]["starts"] = starts
+        with pytest.raises(ValueError, match=f"solver.starts = {starts!r} has no effect with "
+                                             "model.type = 'transient'"):
+            problem_from_dict(spec)
+    spec = _with("solver", {"intervals": 100, "starts": 4})
+    assert problem_from_dict(spec).solver.starts == 4
 
 
 def test_bad_file_messages_carry_the_file_name(tmp_path):

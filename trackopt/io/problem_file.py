@@ -30,8 +30,8 @@ intervals = 100                  # time_regularisation, smoothness, rate_regular
 [seed]                           # optional seed: planner = "lattice" (default) or an OMPL
                                  # planner ("rrtstar", ...), time (s), rng_seed
 [model]                          # optional: type = "quasi_steady" (default) | "transient";
-type = "quasi_steady"            # transient only: pressure, quadrature = [nx, ny],
-                                 # load_iterations, max_slip; either type: lateral =
+type = "quasi_steady"            # transient only (refused otherwise): pressure, quadrature =
+                                 # [nx, ny], load_iterations, max_slip; either type: lateral =
                                  # "empirical" (default) | "side_bulldozing" (with sinkage, m,
                                  # and unit_weight, N/m^3, default 17e3)
 ```
@@ -225,10 +225,37 @@ def problem_from_dict(spec: dict, *, name: str = "problem",
     if "unit_weight" in spec.get("model", {}) and model.lateral != "side_bulldozing":
         # ModelOptions cannot tell a given unit weight from its default; the file can
         raise ValueError(_no_effect("unit_weight", spec["model"]["unit_weight"], model.lateral))
+    _check_model_keys(spec.get("model", {}), spec.get("solver", {}), model)
     _check_pressure_fits(model, vehicle)
     return Problem(vehicle=vehicle, soil=soil, terrain=terrain, start=start, goal=goal,
                    objective=objective, limits=limits, solver=solver, seed=seed, model=model,
                    name=spec.get("name", name), description=spec.get("description", ""))
+
+
+#: Keys of [model] read only by the transient model (``trackopt.solvers.transient``): the
+#: quasi-steady solve never reads them, so a quasi-steady file that gives one is refused (a
+#: ``max_slip = 0.5`` there looked like a slip limit that held). The API keeps them on a
+#: quasi-steady ``ModelOptions``: ``TransientCollocation().solve`` solves such a problem with
+#: the transient model and uses them.
+TRANSIENT_ONLY = ("pressure", "quadrature", "load_iterations", "max_slip")
+
+
+def _check_model_keys(model_table: dict, solver_table: dict, model) -> None:
+    """Keys a file gives for the other model type, where they would have no effect: the
+    transient keys of [model] on a quasi-steady problem, and ``[solver] starts`` other than 1 on
+    a transient one (``trackopt.solvers.solve`` runs one start of the transient model; only the
+    quasi-steady solve is multi-started)."""
+    if model.type == "quasi_steady":
+        given = [k for k in TRANSIENT_ONLY if k in model_table]
+        if given:
+            key = given[0]
+            raise ValueError(f"model.{key} = {model_table[key]!r} has no effect with model.type = "
+                             f"'quasi_steady': it is a parameter of the transient model (set "
+                             f"model.type = \"transient\", or remove model.{key})")
+    elif solver_table.get("starts", 1) != 1:
+        raise ValueError(f"solver.starts = {solver_table['starts']!r} has no effect with model.type = "
+                         f"'transient': only a quasi-steady solve tries several starts (remove "
+                         f"solver.starts, or set model.type = \"quasi_steady\")")
 
 
 def _check_pressure_fits(model, vehicle) -> None:
