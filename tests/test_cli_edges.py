@@ -121,3 +121,16 @@ def test_the_steady_turn_checks_word_a_margin_in_its_limits_unit(monkeypatch):
     c = turn_envelope.check_turn_envelope(p)
     assert c.stats["limit"].startswith("traction")   # per weight, as before
     assert f" furlongs of {c.stats['limit']}) unless wider" in c.message, c.message
+
+
+def test_an_infeasible_drive_says_its_profile_is_partial(tmp_path, capsys):
+    """An infeasible drive's trajectory is the admissible profile up to the stretch that cannot
+    be driven; its JSON said trajectory_kind "solution"."""
+    text = DRIVE_PLANE + "max_curvature = 0.05\n[path]\npoints = [[0, 0], [10, 0], [10, 10]]\n"
+    code = main(["drive", _file(tmp_path, text), "--json", "-"])
+    cap = capsys.readouterr()
+    assert code == 1 and "status: infeasible" in cap.err and "curvature cap" in cap.err, cap.err
+    d = json.loads(cap.out)
+    assert d["status"] == "infeasible" and d["trajectory_kind"] == "partial profile"
+    assert d["energy"] is None and d["duration"] is None
+    assert d["trajectory"]["s"][-1] <= d["stats"]["infeasible"]["s_from"] + 1e-9

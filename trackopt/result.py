@@ -7,7 +7,8 @@ see the plain word); ``message`` is one sentence naming the binding (optimal) or
 (otherwise) limit and where, and ``binding_limit`` that limit's name (a key of
 ``trackopt.limits.LIMIT_TEXT``; None when none binds). A failed or infeasible result keeps the
 last iterate (or, refused before solving, the initial guess) in ``trajectory`` for diagnosis; it
-is never None. ``trajectory_kind`` says which ("solution", "last iterate", "initial guess"); in
+is never None. ``trajectory_kind`` says which ("solution", "last iterate", "initial guess"; an
+infeasible ``trackopt drive``: "partial profile", the profile up to the stretch); in
 anything but a solution the energy is NaN and the values no physical state can have (slips
 beyond +-100 % and what follows from them) are NaN: None in JSON, empty cells in CSV, "-" in the
 summary, gaps in the plots. ``fine_grid_margin`` is the worst margin of the re-check on the 5x

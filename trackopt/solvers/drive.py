@@ -971,6 +971,8 @@ def _result(problem, geom, b, a, speed_limit, status, why, stats):
                                    profile_to_s=float(traj["s"][-1]))
         if status == "infeasible":
             energy = duration = math.nan
+            # not a solution (it said "solution"): the admissible profile up to the stretch
+            kind = "partial profile"
     binding = stats.get("worst", {}).get("limit") if why is None or why[3] is None else why[3]
     return DriveResult(status=status, message=msg, energy=energy, duration=duration,
                        trajectory=traj, stats=stats, problem=problem, geometry=geom,
@@ -1008,7 +1010,8 @@ class DriveResult(Result):
     path's grid points plus ``s`` (surface arc length, m) and ``speed_limit`` (the highest
     admissible speed at each point, m/s); ``stats`` has the path fit, the infeasible stretch or
     the worst margin, and timings. An infeasible result keeps the profile up to the stretch
-    (``trajectory``), with ``energy`` and ``duration`` NaN; a failed one (a profile that breaks a
+    (``trajectory``, ``trajectory_kind`` "partial profile"), with ``energy`` and ``duration``
+    NaN; a failed one (a profile that breaks a
     limit, an energy NLP IPOPT did not finish) keeps its profile as ``Result``'s last iterate:
     ``trajectory_kind`` "last iterate", ``energy`` and ``duration`` NaN, the profile's own in
     ``stats`` ``energy_last_iterate`` / ``duration_last_iterate``."""
