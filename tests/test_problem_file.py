@@ -257,3 +257,22 @@ def test_side_bulldozing_solves_and_costs_more_to_turn():
     assert r0.status == "optimal" and r1.status == "optimal", (r0.message, r1.message)
     # the stronger lateral resistance makes the turn dearer
     assert r1.energy > 1.02 * r0.energy, (r0.energy, r1.energy)
+
+
+def test_a_bekker_soil_the_vehicle_sinks_into_without_end_is_refused():
+    """k_c = k_phi = 0 made every force NaN (the sinkage (p / k)^(1/n) divided by zero); a
+    problem refuses a static sinkage beyond MAX_STATIC_SINKAGE, and every preset pair is inside
+    it."""
+    from trackopt.models.terramechanics import sinkage
+    from trackopt.problem import MAX_STATIC_SINKAGE
+
+    for v in trackopt.vehicles.values():
+        for s in trackopt.soils.values():
+            if s.deformable:
+                assert sinkage(s, v.weight / 2, v.contact_length, v.track_width) < MAX_STATIC_SINKAGE
+    bek = {"preset": "dry_sand_bekker"}
+    assert problem_from_dict(_with("soil", bek)).soil.k_phi == trackopt.soils["dry_sand_bekker"].k_phi
+    for moduli, words in (({"k_c": 0.0, "k_phi": 0.0}, "without end"), ({"k_phi": 0.0}, "16.9 m deep")):
+        with pytest.raises(ValueError, match="static sinkage up to 1 m") as exc:
+            problem_from_dict(_with("soil", {**bek, **moduli}))
+        assert words in str(exc.value) and str(exc.value).startswith("soil: n = 1.1, k_c = ")

@@ -38,6 +38,44 @@ MAX_MU_MAX = 10.0
 #: turning climb: 1e6 Pa solves (0.9 s CPU); 1e300 Pa ended "failed" (Diverging_Iterates, 37.8 s
 #: CPU on the straight climb).
 MAX_COHESION = 1e6
+#: The soil bounds below were measured on one problem, the 20 x 40 m turning climb: Tang's vehicle
+#: on a 10-degree plane (uphill north) from (0, 0) heading east at 1 m/s to (20, 40) m, energy, 20
+#: intervals, traction margin 0.9, speed cap 2 m/s, each value solved in a fresh process (CPU
+#: time); dry sand for K and f_s, its Bekker version (``dry_sand_bekker``) for the others.
+#:
+#: Largest shear deformation modulus K, m: Wong's soils have 0.01-0.05 m (the presets), Tang's
+#: sand 0.12 m; Fmax = capacity (1 - K/l (1 - exp(-l/K))) falls like l / (2 K) beyond the contact
+#: length, so a K of metres is a track that hardly grips. Measured: K = 1 m solves (1.0 s CPU),
+#: 3 m solves by a 150 m detour (14 MJ for the 45 m traverse), 10 m ran past 150 s without an
+#: answer; from 100 m on the start state is "infeasible".
+MAX_SHEAR_MODULUS = 1.0
+#: Largest Bekker modulus k_c or k_phi (N/m^(n+1), N/m^(n+2)): Wong's largest k_phi is 5.3e6 (LETE
+#: sand); at 1e9 a 100 kPa track sinks 0.1 mm at n = 1, which is firm ground (give none of n,
+#: k_c, k_phi). Measured: k_c or k_phi from 1e8 to 1e300 all solve to the same firm-ground optimum
+#: (1.79 MJ); nothing breaks, a modulus beyond this bound is only absurd. (The smallest: see
+#: ``trackopt.problem.MAX_STATIC_SINKAGE``.)
+MAX_BEKKER_MODULUS = 1e9
+#: Largest track-ground friction coefficient of Wong's general theory, -: rubber on dry concrete is
+#: about 1, Al-Milli et al.'s sands 0.33-0.4; as ``MAX_MU_MAX``. Measured with
+#: ``WongLateral.build(kar, dry_sand, speeds=(0, 2), radii=(5, 20, 50))``: mu = 10 gives mu_t =
+#: 7.2 at 1 m/s on 20 m (0.3 s CPU), 100 gives 72; 1e300 overflowed and the theory did not
+#: converge for straight driving.
+MAX_FRICTION_COEFFICIENT = MAX_MU_MAX
+#: Largest speed term f_s of the rolling-resistance coefficient f_0 + f_s V, s/m: at 1 s/m the
+#: coefficient reaches 1 (the weight, ``rolling_f0``'s own bound) at 1 m/s. Measured: f_s = 0.1
+#: solves (1.6 s CPU; it drives slowly, 451 s); from 1 s/m the 1 m/s start state is "infeasible",
+#: at 1e300 "broken by 5.6e+299 (per weight)".
+MAX_ROLLING_FS = 1.0
+#: Largest bulldozing capacity factor K_pc or K_pgamma, -: from Terzaghi's bearing capacity
+#: factors, K_pc = (N_c - tan phi) cos^2 phi is about 66 at phi = 45 deg and 143 at 50 deg.
+#: Measured (unit weight 17 kN/m^3): K_pc = 100 and 1000 solve (2.5 s, 0.9 s CPU), from 1e4 the
+#: start state is "infeasible", at 1e300 "broken by 1.1e+296 (per weight)"; K_pgamma = 1000
+#: solves (2.3 s CPU), 1e300 "broken by 5.2e+295".
+MAX_BULLDOZING_FACTOR = 1000.0
+#: Largest specific weight of the soil gamma_s, N/m^3, as ``ModelOptions.unit_weight``: soils weigh
+#: 15-22 kN/m^3, iron 77 kN/m^3. Measured (K_pgamma = 5): 1e6 solves (1.7 s CPU), 1e300 "broken
+#: by 1.5e+292 (per weight)".
+MAX_UNIT_WEIGHT = 1e5
 
 
 def _f(doc: str, unit: str, lo: float | None = None, hi: float | None = None, *,
@@ -177,23 +215,24 @@ class Soil(_Params):
     cohesion: float = _f("cohesion c", "Pa", 0.0, MAX_COHESION)
     friction_angle: float = _f("angle of internal shearing resistance phi", "rad", 0.0, math.pi / 2,
                                hi_open=True)
-    shear_modulus: float = _f("shear deformation modulus K (Janosi-Hanamoto)", "m", 0.0, None, lo_open=True)
+    shear_modulus: float = _f("shear deformation modulus K (Janosi-Hanamoto)", "m", 0.0, MAX_SHEAR_MODULUS,
+                              lo_open=True)
     n: float | None = _f("Bekker sinkage exponent n", "-", 0.0, None, lo_open=True, default=None,
                          optional=True)
-    k_c: float | None = _f("Bekker cohesive modulus k_c", "N/m^(n+1)", 0.0, None, default=None,
-                           optional=True)
-    k_phi: float | None = _f("Bekker frictional modulus k_phi", "N/m^(n+2)", 0.0, None, default=None,
-                             optional=True)
-    unit_weight: float = _f("specific weight of the soil gamma_s (bulldozing)", "N/m^3", 0.0, None,
-                            default=0.0)
+    k_c: float | None = _f("Bekker cohesive modulus k_c", "N/m^(n+1)", 0.0, MAX_BEKKER_MODULUS,
+                           default=None, optional=True)
+    k_phi: float | None = _f("Bekker frictional modulus k_phi", "N/m^(n+2)", 0.0, MAX_BEKKER_MODULUS,
+                             default=None, optional=True)
+    unit_weight: float = _f("specific weight of the soil gamma_s (bulldozing)", "N/m^3", 0.0,
+                            MAX_UNIT_WEIGHT, default=0.0)
     K_pc: float = _f("bulldozing capacity factor K_pc (Milićević & Blagojević (2023), eq. 11)", "-", 0.0,
-                     None, default=0.0)
-    K_pgamma: float = _f("bulldozing capacity factor K_pgamma (Milićević & Blagojević (2023), eq. 11)", "-", 0.0, None,
-                         default=0.0)
+                     MAX_BULLDOZING_FACTOR, default=0.0)
+    K_pgamma: float = _f("bulldozing capacity factor K_pgamma (Milićević & Blagojević (2023), eq. 11)", "-", 0.0,
+                         MAX_BULLDOZING_FACTOR, default=0.0)
     rolling_f0: float = _f("rolling-resistance coefficient f_0 (Milićević & Blagojević (2023), eq. 5)", "-", 0.0, 1.0,
                            default=0.05)
     rolling_fs: float = _f("speed term f_s of the rolling-resistance coefficient (Milićević & Blagojević "
-                           "(2023), eq. 5)", "s/m", 0.0, None, default=0.0)
+                           "(2023), eq. 5)", "s/m", 0.0, MAX_ROLLING_FS, default=0.0)
     mu_max: float | None = _f("lateral-resistance coefficient at R = B/2 (Milićević & Blagojević (2023), "
                               "eq. 19); None: "
                               "the soil's lateral capacity tan(phi) + 2 A c / G for the vehicle", "-", 0.0,
@@ -204,7 +243,7 @@ class Soil(_Params):
                     lo_open=True, hi_open=True, default=0.85)
     friction_coefficient: float | None = _f(
         "track-ground friction coefficient for Wong's general theory (Al-Milli et al. (2007), eqs. 17-24); None: "
-        "tan(friction_angle)", "-", 0.0, None, lo_open=True, default=None, optional=True)
+        "tan(friction_angle)", "-", 0.0, MAX_FRICTION_COEFFICIENT, lo_open=True, default=None, optional=True)
     name: str = field(default="custom", compare=False)
     source: str = field(default="", compare=False)
 

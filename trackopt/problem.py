@@ -47,6 +47,12 @@ MAX_YAW = 4.0 * math.pi
 #: tolerance 1e-7, so a goal 1e-5 m away is below what it resolves (it failed after 40 s); 1 mm
 #: still solved, 1 cm keeps two orders of magnitude in hand.
 MIN_GOAL_DISTANCE = 0.01
+#: Deepest static sinkage of a track on the problem's Bekker soil, m (Bekker's z0 =
+#: (p / (k_c / b + k_phi))^(1/n) at the mean pressure of half the weight on flat ground), as the
+#: rut depth ``ModelOptions.sinkage`` accepts: the deepest preset pair is 0.52 m (``chiang`` on
+#: snow). k_c = k_phi = 0 made every force NaN (``steady_state``: F and the traction margin nan)
+#: and 1e-300 too; k_phi = 0 on dry_sand_bekker sinks Tang's vehicle 17 m (answered "infeasible").
+MAX_STATIC_SINKAGE = 1.0
 
 
 def goal_apart_from_start(start_xy, goal_xy) -> tuple[float, float]:
@@ -470,6 +476,24 @@ class SeedOptions:
         check_int("seed.rng_seed", self.rng_seed, 0)
 
 
+def _check_sinkage(vehicle, soil) -> None:
+    """Refuse a Bekker soil the vehicle sinks into deeper than ``MAX_STATIC_SINKAGE`` (or
+    without end: k_c / b + k_phi = 0)."""
+    if not soil.deformable:
+        return
+    b, w = vehicle.track_width, 0.5 * vehicle.weight
+    p = w / (vehicle.contact_length * b)
+    k = soil.k_c / b + soil.k_phi
+    # z0 = (p / k)^(1/n) in logarithms: neither 0 nor overflow to divide by (a tiny k)
+    log_z0 = (math.log(p) - math.log(k)) / soil.n if k > 0 else math.inf
+    if log_z0 > math.log(MAX_STATIC_SINKAGE):
+        z0 = f"{math.exp(log_z0):.3g} m deep" if log_z0 < 700 else "without end"
+        raise ValueError(f"soil: n = {soil.n:g}, k_c = {soil.k_c:g}, k_phi = {soil.k_phi:g} sink the "
+                         f"vehicle's tracks (mean pressure {p / 1e3:.3g} kPa) {z0}; accepted: a "
+                         f"static sinkage up to {MAX_STATIC_SINKAGE:g} m (a stiffer soil, larger "
+                         f"k_c / track_width + k_phi)")
+
+
 @dataclass(frozen=True)
 class Problem:
     """A traverse: vehicle on soil over a terrain from ``start`` to ``goal``, minimising
@@ -507,6 +531,7 @@ class Problem:
                                  f"{type(getattr(self, n)).__name__}")
         if self.seed is not None and not isinstance(self.seed, SeedOptions):
             raise ValueError("Problem.seed must be a SeedOptions or None")
+        _check_sinkage(self.vehicle, self.soil)
         gap = math.hypot(self.goal.x - self.start.x, self.goal.y - self.start.y)
         if gap < MIN_GOAL_DISTANCE:
             raise ValueError(f"goal: (x, y) coincides with the start or lies {gap:.3g} m from it; "
