@@ -204,18 +204,33 @@ def _cost(res):
     return res.energy + (obj.time_weight * res.duration if obj.type == "weighted" else 0.0)
 
 
+#: Intervals the seeded solves start at (None: the file's 80). The mesh refinement takes the two
+#: from 40 to 80, where they end optimal (ridge 174 iterations, 14-16 s CPU; steep face 87, 11-12
+#: s), the steep face at 1 % less energy than from 80 (which failed there and refined to 160: 23.5
+#: s); from the file's 80 the ridge took 19 s. The minimum-time route stays at 80 (30 s; from 40
+#: it refined twice, 50 s). Measured one process at a time, seeds as shipped.
+START_INTERVALS = {"jacksboro_ridge_energy": 40, "jacksboro_steep_face": 40, "jacksboro_min_time": None}
+
+
 @pytest.fixture(scope="module")
 def seeded_routes():
     from trackopt.pipeline import solve
 
-    return {name: solve(_route(name)) for name in ROUTES}
+    out = {}
+    for name in ROUTES:
+        prob = _route(name)
+        if START_INTERVALS[name]:
+            prob = prob.with_options(intervals=START_INTERVALS[name])
+        out[name] = solve(prob)
+    return out
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ROUTES)
 def test_seeded_solve_of_each_shipped_route_is_optimal_within_limits(seeded_routes, name):
-    """Each Jacksboro route, as shipped (seeded by OMPL, automatic mesh refinement on): status
-    "optimal" means IPOPT converged and the 5x re-check holds every limit to 1e-3 G."""
+    """Each Jacksboro route, as shipped (seeded by OMPL, automatic mesh refinement on; two start
+    coarser, ``START_INTERVALS``): status "optimal" means IPOPT converged and the 5x re-check
+    holds every limit to 1e-3 G."""
     res = seeded_routes[name]
     assert res.status == "optimal", res.message
     assert res.worst_margin >= -1e-6
