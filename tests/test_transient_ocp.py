@@ -636,8 +636,7 @@ def test_transient_positions_are_bounded_by_the_terrain_extent_as_quasi_steady()
 @pytest.mark.parametrize("objective, hessian, flags", [
     (Objective("time"), "limited-memory", ["FEW_ITERATIONS_FLAGS"]),
     (Objective("energy"), "exact", ["FLAGS", "HESSIAN_FLAGS"])], ids=["time", "energy"])
-def test_compiler_flags_follow_the_hessian(objective, hessian, flags,
-                                                              monkeypatch):
+def test_compiler_flags_follow_the_hessian(objective, hessian, flags, monkeypatch, tmp_path):
     """What is compiled, with which flags: L-BFGS (minimum time) compiles the point function and
     its Jacobian at -O0, the exact Hessian compiles them at -O1 and the Hessian at -Og; the
     flags are the module's constants."""
@@ -646,24 +645,88 @@ def test_compiler_flags_follow_the_hessian(objective, hessian, flags,
 
     import casadi as ca
 
+    import types
+
     seen = {}
     x = ca.SX.sym("x")
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))     # nothing cached
+    monkeypatch.setattr(compiled, "compiler", lambda: "cc")
     monkeypatch.setattr(transcription, "point_hessian",   # its SX build is what costs here
                         lambda point: ca.Function("hess_point", [x], [x]))
     monkeypatch.setattr(compiled, "start_group",
                         lambda groups, enabled=True, why=None, flags=None, recipes=None:
                         seen.update(groups=[[f.name() for f in g()] for g in groups], flags=flags,
-                                    names=[names for _, names in recipes]))
+                                    names=[names for _, names in recipes],
+                                    recipes=recipes) or types.SimpleNamespace())
     p = _gentle_problem().replace(objective=objective)
     tc = TransientCollocation()
     assert tc.hessian_for(p) == hessian
     point, _ = transcription.point_function(p)
-    tc._compile(p, point, 10_000)
+    group = tc._compile(p, point, 10_000)
     assert seen["flags"] == [getattr(compiled, f) for f in flags]
     assert seen["groups"][0] == ["transient_point", "jac_point"]
     assert seen["groups"][1:] == ([["hess_point"]] if hessian == "exact" else [])
     assert seen["names"] == seen["groups"]
     assert compiled.FEW_ITERATIONS_FLAGS[0] == "-O0" and compiled.HESSIAN_FLAGS[0] == "-Og"
+    # L-BFGS: the same recipe again at -O1 once the -O0 library is loaded (``upgrade_compile``)
+    assert group.upgrade == (seen["recipes"][0] if hessian == "limited-memory" else None)
+    assert TransientCollocation(upgrade_compile=False)._compile(p, point, 10_000).upgrade is None
+    if hessian == "limited-memory":     # the -O1 library cached: that one, nothing after it
+        lib = compiled.library_path(None, compiled.FLAGS, seen["recipes"][0][0])
+        lib.write_bytes(b"")
+        assert tc._compile(p, point, 10_000).upgrade is None
+        assert seen["flags"] == [compiled.FLAGS]
+
+
+def test_upgraded_maps_give_the_nlp_of_the_plain_ones():
+    """The point function and Jacobian maps that switch to the -O1 library mid-solve
+    (``upgrade_compile``: ``_SwappableMap``) give the NLP's constraints and Jacobian of the
+    plain maps (the same sparsity, the same values before and after the switch), and nlpsol
+    builds on them (their Jacobian sparsity is the map's, not a Callback's dense one)."""
+    import casadi as ca
+
+    from trackopt.solvers.guess import default_guess
+    from trackopt.solvers.transient import states_from_quasi_steady, transcription
+    from trackopt.solvers.transient.mapped import point_jacobian
+
+    p = _gentle_problem().with_options(intervals=3).replace(objective=Objective("time"))
+    g0 = default_guess(p)
+    states = states_from_quasi_steady(p, g0.t, g0.x, g0.y, g0.yaw, g0.speed, g0.curvature,
+                                      g0.accel)
+    tc = TransientCollocation(compile=False)
+    point, names = transcription.point_function(p)
+    jp = point_jacobian(point)
+    n = tc.map_points(p, 3, 2)
+    switched = []
+
+    class Part:      # a compiler that finishes after the first evaluation
+        def ready(self):
+            return bool(switched)
+
+        def functions(self):
+            return [point, jp]
+
+    maps = tuple(transcription._SwappableMap(f"m{k}", f.map(n), Part(),
+                                             lambda fs, k=k: fs[k].map(n))
+                 for k, f in enumerate((point, jp)))
+    plain = tc.transcribe(p, states, 3, 2, point=(point, names), functions=[point, jp])[0]
+    swap = tc.transcribe(p, states, 3, 2, point=(point, names), functions=[point, jp],
+                         maps=maps)[0]
+    (w0, *_, x0, g0_, _, _), (w1, *_, x1, g1, _, _) = plain.arrays(), swap.arrays()
+    f0 = ca.Function("f0", [w0], [g0_, ca.jacobian(g0_, w0)])
+    f1 = ca.Function("f1", [w1], [g1, ca.jacobian(g1, w1)])
+    assert f0.sparsity_out(1) == f1.sparsity_out(1)
+    x = x0 + 1e-2 * np.random.default_rng(3).standard_normal(x0.shape)
+    ref = [np.array(ca.densify(v)) for v in f0(x)]
+    for step in ("before", "after"):
+        got = [np.array(ca.densify(v)) for v in f1(x)]
+        for a, b in zip(got, ref):
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * max(np.abs(b).max(), 1.0))
+        switched.append(step)
+    assert maps[1].calls_before == 1 and maps[0].calls_before == 1
+    solver = ca.nlpsol("s", "ipopt", {"x": w1, "g": g1, "f": w1[0] ** 2},
+                       {"ipopt.hessian_approximation": "limited-memory"})
+    assert solver.get_function("nlp_jac_g").sparsity_out(1) == f0.sparsity_out(1)
 
 
 def test_transient_nlp_orders_mumps_by_amd_unless_told(monkeypatch):

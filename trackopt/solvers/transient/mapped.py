@@ -40,16 +40,19 @@ def blockdiag(mapped_out, block_sparsity, n):
 
 
 def mapped_point(point, n, *, custom_jacobian=True, mode="serial", threads=1, jacobian=None,
-                 compiled=None):
+                 compiled=None, maps=None):
     """``point`` mapped over ``n`` points as an MX Function; with ``custom_jacobian`` its
     Jacobian is the point's own SX Jacobian, mapped (module docstring), else CasADi's default.
     ``compiled`` / ``jacobian``: the same point function / ``point_jacobian`` compiled
-    (``compiled.start``), evaluated instead of the SX ones."""
+    (``compiled.start``), evaluated instead of the SX ones; ``maps``: (the point function, its
+    Jacobian) already mapped over the ``n`` points (e.g. ``compiled.Swappable``), used as the
+    maps of those two (``jacobian`` still gives the block's sparsity)."""
     f = compiled or point
     if not custom_jacobian:
-        return _par(f, n, mode, threads)
+        return maps[0] if maps is not None else _par(f, n, mode, threads)
     jp = jacobian or point_jacobian(point)
-    fmap, jmap = _par(f, n, mode, threads), _par(jp, n, mode, threads)
+    fmap, jmap = maps if maps is not None else (_par(f, n, mode, threads),
+                                                _par(jp, n, mode, threads))
     # a block of any shape: the map puts the points' blocks side by side, so entry e of point j
     # is entry j * numel + e of the mapped block, vectorised (the order of CasADi's Jacobians)
     Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), point.size2_in(i) * n)

@@ -88,10 +88,30 @@ MUMPS_PIVOT_ORDER = 0
 # (T 32 s instead of 8 s) and 134 transient iterations; N / 3: 242 quasi-steady iterations; its
 # tolerance 1e-4 to 1e-6: 138-143 quasi-steady iterations instead of 146, the transient 77, 69, 50;
 # degree 2: 298 quasi-steady iterations.
+#: IPOPT options of the quasi-steady warm start of a minimum-time problem (``warm_ipopt``).
+#: Measured, not adopted: mu_strategy = adaptive, the U-turn's quasi-steady solve 146 -> 119
+#: iterations and its transient solve 59 -> 42, but held-out (``bench_transient_ocp.py --tables
+#: 4 --seed 1 --n 6 --variant 'a={"warm_ipopt": {"mu_strategy": "adaptive"}}'``) problems 0, 1,
+#: 2, 4, 5: 180 -> 134, 85 -> 100, 223 -> 584 (L-BFGS stalled: the exact restart), 143 -> 203,
+#: 37 -> 59 iterations. (mu_init has no effect there: see ``TransientCollocation``; the
+#: acceptable-point stop of ``collocation.TIME_STAGE_IPOPT``: 146 iterations either way.)
+WARM_IPOPT: dict = {}
 #: Range of IPOPT's objective scaling factor (``objective_scaling``).
 OBJ_SCALING_RANGE = (1e-2, 1e4)
 HESSIANS = ("auto", "limited-memory", "exact")
 MAP_MODES = ("serial", "thread")
+
+
+class _SwappableMap(compiled_mod.Swappable):
+    """``compiled.Swappable`` of a mapped point function inside the NLP's graph: with the
+    Jacobian sparsity of the map it stands for (a Callback's default is dense, and nlpsol's
+    colouring of the whole NLP then never ends)."""
+
+    def has_jac_sparsity(self, oind, iind):
+        return True
+
+    def get_jac_sparsity(self, oind, iind, symmetric):
+        return self._vm.jac_sparsity(oind, iind)
 
 
 def _sample(states, tq):
@@ -178,6 +198,18 @@ class TransientCollocation:
       iterations instead of 224 (17.5 instead of 30.7 s CPU, cold) but landed on another local
       optimum, 1750.8 kJ instead of 1697.2 kJ; the Tang's-sand turn onto the contour 194
       instead of 221 (939.0 against 939.7 kJ): not adopted for that class (the answers kept).
+    * ``upgrade_compile``: L-BFGS (``compile`` on): the point function and its Jacobian are
+      compiled at -O0 (``compiled.FEW_ITERATIONS_FLAGS``, ready within the quasi-steady warm
+      start), then again at -O1 (``compiled.FLAGS``) beside IPOPT, which switches to that
+      library when its compiler is done (``_SwappableMap``; ``stats["compiled"]`` says after how
+      many Jacobians); a later solve of the same point function finds the -O1 library cached
+      and uses it from the start (nothing compiled). Measured on the U-turn at 100 intervals
+      (301 points): the Jacobian map 20.0 -> 7.5 ms, the point map 4.7 -> 1.6 ms, the
+      transient IPOPT's function evaluations 1.9-2.0 -> 0.6-0.7 s CPU in its 59 iterations;
+      the cold solve pays a second compiler, 5.3 s of gcc CPU instead of 1.8 s (beside IPOPT,
+      on the other core; -O1 alone, waited for, would hold IPOPT back ~3 s). False: -O0 only.
+    * ``warm_ipopt``: IPOPT options of the quasi-steady warm start (None: ``WARM_IPOPT`` for
+      minimum time, none for the other objectives).
     * ``node_variables``: the interval start nodes are NLP variables, tied to the last
       collocation point of the interval before by the continuity rows. False: those nodes ARE
       the last collocation points (8 N variables and continuity rows fewer; Radau only).
@@ -204,6 +236,8 @@ class TransientCollocation:
     compile_points: int = 200
     node_points: bool | None = None
     node_variables: bool = True
+    warm_ipopt: tuple | None = None
+    upgrade_compile: bool = True
 
     def __post_init__(self):
         for name, lo, hi in (("intervals", 2, 5000), ("warm_intervals", 2, 5000), ("degree", 1, 5),
@@ -214,7 +248,8 @@ class TransientCollocation:
                 raise ValueError(f"TransientCollocation.{name} = {v!r}; accepted: an integer in "
                                  f"[{lo}, {hi}]")
         for name in ("warm_start", "expand", "custom_jacobian", "steady_warm_start",
-                     "steady_check", "custom_hessian", "compile", "node_variables"):
+                     "steady_check", "custom_hessian", "compile", "node_variables",
+                     "upgrade_compile"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"TransientCollocation.{name} must be True or False, got "
                                  f"{getattr(self, name)!r}")
@@ -249,7 +284,8 @@ class TransientCollocation:
         if self.warm_start:
             states, note, qs = quasi_steady_warm_start(problem, guess, N, d,
                                                        self.warm_intervals_for(problem, N),
-                                                       self.steady_warm_start)
+                                                       self.steady_warm_start,
+                                                       self.warm_ipopt_for(problem))
             if self.steady_check and qs.status == "optimal":
                 check = check_steady_turns(problem, qs)
         else:
@@ -291,11 +327,19 @@ class TransientCollocation:
             groups.append(lambda: [point_hessian(point)])   # its own library, side by side
             recipes.append((base + Path(hessian_mod.__file__).read_text(), ["hess_point"]))
             flags.append(compiled_mod.HESSIAN_FLAGS)
+        upgrade = None
+        if enabled and kind != "exact" and self.upgrade_compile:
+            if compiled_mod.library_path(None, compiled_mod.FLAGS, recipes[0][0]).exists():
+                flags[0] = compiled_mod.FLAGS       # the faster library is cached: that one
+            elif compiled_mod.compiler() is not None:
+                upgrade = recipes[0]                # compiled once the -O0 one is loaded
         why = None if enabled else ("compile=False" if not self.compile else
                                     "expand=True" if self.expand else
                                     f"{points} points < compile_points = {self.compile_points}")
-        return compiled_mod.start_group(groups, enabled=enabled, why=why, flags=flags,
-                                        recipes=recipes)
+        group = compiled_mod.start_group(groups, enabled=enabled, why=why, flags=flags,
+                                         recipes=recipes)
+        group.upgrade = upgrade
+        return group
 
     @staticmethod
     def _functions(build, n):
@@ -305,14 +349,27 @@ class TransientCollocation:
         runs IPOPT evaluates it in the virtual machine, then compiled (``compiled.Swappable``,
         the same values)."""
         parts = getattr(build, "parts", [build])
+        recipe = getattr(build, "upgrade", None)
+        if recipe is not None and len(parts) == 1:
+            functions = build.functions()
+            if build.stats.get("kind") not in ("compiled", "cached"):
+                return functions, None, None, None
+            # the -O1 library (``upgrade_compile``): compiled now, beside IPOPT, which switches
+            # to it when it is ready (both maps, the same values)
+            up = compiled_mod.start(list(parts[0]._sx_functions()), flags=compiled_mod.FLAGS,
+                                    key=recipe[0], names=recipe[1])
+            maps = tuple(_SwappableMap(f"{functions[k].name()}_map{n}", functions[k].map(n), up,
+                                       lambda fs, k=k: fs[k].map(n)) for k in (0, 1))
+            build.upgraded = (up, maps)
+            return functions, None, None, maps
         if len(parts) < 2 or parts[1].ready():
-            return build.functions(), None, None
+            return build.functions(), None, None, None
         functions = parts[0].functions()
         hpart = parts[1]
         vm = hpart._sx_functions()[0]
         swap = compiled_mod.Swappable(f"hess_point_map{n}", vm.map(n), hpart,
                                       lambda fs: fs[0].map(n))
-        return functions, (swap, vm.sparsity_out(0)), hpart
+        return functions, (swap, vm.sparsity_out(0)), hpart, None
 
     @staticmethod
     def _compiled_stats(build, hess_map, hess_part):
@@ -320,6 +377,15 @@ class TransientCollocation:
         with a Hessian that IPOPT began in the virtual machine: how many of its evaluations
         ran there before its library was ready (all of them: the compiler outlived the solve
         and fills the cache for the next one)."""
+        if getattr(build, "upgraded", None) is not None:
+            up, maps = build.upgraded
+            first = dict(build.stats)
+            n = maps[1].calls_before
+            first["kind"] = (f"{first.get('kind')} -O0, -O1 after {n} of {maps[1].calls} "
+                             f"Jacobians" if n is not None else
+                             f"{first.get('kind')} -O0 (the -O1 compiler still running)")
+            first["upgrade"] = dict(jacobian_calls_before=n, jacobian_calls=maps[1].calls)
+            return first
         if hess_map is None:
             return build.stats
         swap = hess_map[0]
@@ -359,6 +425,14 @@ class TransientCollocation:
             return self.warm_intervals
         return max(N // 2, 10) if problem.objective.type == "time" else N
 
+    def warm_ipopt_for(self, problem) -> tuple:
+        """IPOPT options of the quasi-steady warm start (``warm_ipopt``; None: ``WARM_IPOPT``
+        for minimum time, none otherwise)."""
+        if self.warm_ipopt is not None:
+            return tuple(tuple(kv) for kv in (self.warm_ipopt.items() if isinstance(
+                self.warm_ipopt, dict) else self.warm_ipopt))
+        return tuple(WARM_IPOPT.items()) if problem.objective.type == "time" else ()
+
     def hessian_for(self, problem) -> str:
         """IPOPT's Hessian for this problem ("auto": by objective, see the class docstring)."""
         if self.hessian != "auto":
@@ -388,7 +462,8 @@ class TransientCollocation:
                       binding_limit=check.stats.get("limit"))
 
     # --------------------------------------------------------------------------------------
-    def transcribe(self, problem, states, N, d, sym=ca.MX, point=None, functions=None):
+    def transcribe(self, problem, states, N, d, sym=ca.MX, point=None, functions=None,
+                   maps=None):
         """Build the NLP from a guess ``states`` (dict of arrays over t, SI): returns (nlp
         builder, symbolic parts, scales, point function, limit names). ``point``: (point
         function, limit names) when already built; ``functions``: the point function and its
@@ -441,7 +516,7 @@ class TransientCollocation:
         n_pts = self.map_points(problem, N, d)
         fmap = mapped_point(point, n_pts, custom_jacobian=self.custom_jacobian,
                             mode=self.map_mode, threads=self.map_threads, jacobian=jpt,
-                            compiled=fpt)
+                            compiled=fpt, maps=maps if self.custom_jacobian else None)
         # the collocation points, then the start node (and, with ``node_points``, the other
         # interval start nodes: Radau's last point of each interval is the next one's start
         # node, so their rows repeat those of the collocation points)
@@ -519,9 +594,10 @@ class TransientCollocation:
             built = (point, names, self._compile(problem, point, N * (d + 1)))
         point, names, build = built
         t_build = time.perf_counter()
-        functions, hess_map, hess_part = self._functions(build, self.map_points(problem, N, d))
+        functions, hess_map, hess_part, maps = self._functions(build,
+                                                               self.map_points(problem, N, d))
         nlp, parts, sc, point, names = self.transcribe(problem, states, N, d, point=(point, names),
-                                                       functions=functions)
+                                                       functions=functions, maps=maps)
         arrays = nlp.arrays()
         w, g = arrays[0], arrays[4]
         keys = {k.split(".")[-1] for k in ipopt_extra}

@@ -138,11 +138,12 @@ def projected(problem, st, accel):
     return out, np.where(ok, nrm, np.inf)
 
 
-def quasi_steady_warm_start(problem, guess, N, d, warm_intervals=None, steady=True):
+def quasi_steady_warm_start(problem, guess, N, d, warm_intervals=None, steady=True, ipopt=()):
     """(states dict, note, quasi-steady Result): the quasi-steady optimum of the same problem
     on ``warm_intervals`` (default N) intervals turned into the 8 states; with ``steady``
     (energy and weighted objectives only) v and the sprocket speeds of the transient model's
-    quasi-equilibrium. The guess itself when that solve does not end optimal."""
+    quasi-equilibrium. The guess itself when that solve does not end optimal. ``ipopt``: IPOPT
+    options of the quasi-steady solve (pairs), over its defaults."""
     from ...problem import ModelOptions
     from ..collocation import Collocation
 
@@ -151,7 +152,7 @@ def quasi_steady_warm_start(problem, guess, N, d, warm_intervals=None, steady=Tr
     # the quasi-steady NLP is small (no patch quadrature): expanded to SX it solves 3x faster
     # (measured on the U-turn at 100 intervals: 4.2 s instead of 13.6 s)
     qs = Collocation(intervals=warm_intervals or N, degree=d,
-                     ipopt=(("expand", True),)).solve(qs_problem, guess)
+                     ipopt=(("expand", True), *tuple(ipopt))).solve(qs_problem, guess)
     wall = time.perf_counter() - t0
     if qs.status == "optimal":
         tr = qs.trajectory
