@@ -87,14 +87,19 @@ MUMPS_PIVOT_ORDER = 0
 # convergence in 1000. The quasi-steady warm start on N / 4 intervals: a slower local optimum
 # (T 32 s instead of 8 s) and 134 transient iterations; N / 3: 242 quasi-steady iterations; its
 # tolerance 1e-4 to 1e-6: 138-143 quasi-steady iterations instead of 146, the transient 77, 69, 50;
-# degree 2: 298 quasi-steady iterations.
+# degree 2: 298 quasi-steady iterations. IPOPT with L-BFGS updates the barrier adaptively by default (the
+# quality-function oracle): mu_init and mu_strategy = adaptive change nothing (59 iterations,
+# measured); mu_strategy = monotone is the slower alternative (mu = 0.1 held over 33 iterations
+# while the objective rose from 1 to 8). linear_solver = spral (in this IPOPT build): 52
+# iterations at 120 instead of 85 ms (IPOPT CPU 6.3-6.5 s); limited_memory_aug_solver =
+# extended: 66 iterations at 49 ms (with history 3: 99).
 #: IPOPT options of the quasi-steady warm start of a minimum-time problem (``warm_ipopt``).
 #: Measured, not adopted: mu_strategy = adaptive, the U-turn's quasi-steady solve 146 -> 119
 #: iterations and its transient solve 59 -> 42, but held-out (``bench_transient_ocp.py --tables
 #: 4 --seed 1 --n 6 --variant 'a={"warm_ipopt": {"mu_strategy": "adaptive"}}'``) problems 0, 1,
 #: 2, 4, 5: 180 -> 134, 85 -> 100, 223 -> 584 (L-BFGS stalled: the exact restart), 143 -> 203,
-#: 37 -> 59 iterations. (mu_init has no effect there: see ``TransientCollocation``; the
-#: acceptable-point stop of ``collocation.TIME_STAGE_IPOPT``: 146 iterations either way.)
+#: 37 -> 59 iterations. mu_init 1e-3 / 1e-2: the quasi-steady solve 162 / 225 iterations,
+#: the transient 77 / 45; the acceptable-point stop of ``collocation.TIME_STAGE_IPOPT``: 146.
 WARM_IPOPT: dict = {}
 #: Range of IPOPT's objective scaling factor (``objective_scaling``).
 OBJ_SCALING_RANGE = (1e-2, 1e4)
