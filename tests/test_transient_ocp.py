@@ -729,9 +729,10 @@ def test_upgraded_maps_give_the_nlp_of_the_plain_ones():
     assert solver.get_function("nlp_jac_g").sparsity_out(1) == f0.sparsity_out(1)
 
 
-def test_transient_nlp_orders_mumps_by_amd_unless_told(monkeypatch):
-    """MUMPS orders the transient KKT matrix by AMD (mumps_pivot_order 0; an ``ipopt`` option
-    of the transcription overrides it like any other)."""
+def test_transient_nlp_orders_mumps_by_qamd_for_lbfgs_unless_told(monkeypatch):
+    """MUMPS orders the transient KKT matrix by QAMD for L-BFGS (mumps_pivot_order 6,
+    ``LBFGS_PIVOT_ORDER``) and by AMD for the exact Hessian (0, ``MUMPS_PIVOT_ORDER``); an
+    ``ipopt`` option of the transcription overrides it like any other."""
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.transient import states_from_quasi_steady, transcription
 
@@ -754,4 +755,14 @@ def test_transient_nlp_orders_mumps_by_amd_unless_told(monkeypatch):
                                       g0.accel)
     with pytest.raises(Stop):
         TransientCollocation(compile=False)._solve(p, states, "", 3, 2)
-    assert seen["ipopt.mumps_pivot_order"] == 0
+    assert seen["ipopt.mumps_pivot_order"] == transcription.LBFGS_PIVOT_ORDER == 6
+    seen.clear()
+    with pytest.raises(Stop):
+        TransientCollocation(compile=False, hessian="exact", custom_hessian=False)._solve(
+            p, states, "", 3, 2)
+    assert seen["ipopt.mumps_pivot_order"] == transcription.MUMPS_PIVOT_ORDER == 0
+    seen.clear()
+    with pytest.raises(Stop):
+        TransientCollocation(compile=False, ipopt=(("mumps_pivot_order", 2),))._solve(
+            p, states, "", 3, 2)
+    assert seen["ipopt.mumps_pivot_order"] == 2

@@ -75,6 +75,17 @@ FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
 #: 216; the heavy-clay turn (exact) 15.9 s in 327 -> 10.0 s in 241, the same optimum; AMF (2)
 #: 2.3-2.4 s and 11.3 s. (The quasi-steady warm start gains nothing: 1.2 s either way.)
 MUMPS_PIVOT_ORDER = 0
+#: MUMPS's ordering for the L-BFGS solves (the minimum-time class): 6 = QAMD (AMD with
+#: quasi-dense rows detected). Measured against AMD, the U-turn at 100 intervals (two pairs,
+#: warm cache): 59 -> 52 iterations, IPOPT's linear algebra (PDSystemSolverTotal) 2.06-2.18 ->
+#: 1.37-1.59 s CPU, the whole call 5.37-5.65 -> 4.56-4.93 s CPU, T the same to 1e-4 s; PORD
+#: (4) and METIS (5) as AMD or slower (58 iterations, 3.4-3.9 s against AMD's 3.2 in that
+#: run). Held-out (``bench_transient_ocp.py --tables 4 --seed 1 --n 6``, problems 0, 1, 2, 4,
+#: 5, warm cache): iterations 180 / 85 / 223 / 143 / 37 -> 183 / 79 / 218 / 157 / 36, IPOPT CPU
+#: 14.9 / 6.6 / 8.3 / 11.3 / 2.7 -> 13.5 / 2.9 / 9.4 / 10.7 / 2.7 s (43.7 -> 39.2), T within
+#: 1e-3 s (heldout_s1_1 6.9327 -> 6.9337, heldout_s1_4 11.1784 -> 11.1792). The exact Hessian's
+#: solves (energy) keep AMD: not measured with QAMD.
+LBFGS_PIVOT_ORDER = 6
 # Measured for the minimum-time class (L-BFGS), not adopted: the iteration count of these solves
 # moves by +-30 % with any small change of the start or of the linear algebra, so each option was
 # judged on the U-turn (100 intervals, 59 iterations, 4.2-4.7 s IPOPT CPU, the same warm start)
@@ -610,7 +621,8 @@ class TransientCollocation:
         hess = str(ipopt_extra.get("hessian_approximation",
                                    ipopt_extra.get("ipopt.hessian_approximation", kind)))
         base = {"expand": self.expand, "ipopt.hessian_approximation": kind,
-                "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER}
+                "ipopt.mumps_pivot_order": (LBFGS_PIVOT_ORDER if hess == "limited-memory"
+                                            else MUMPS_PIVOT_ORDER)}
         if "obj_scaling_factor" not in keys:
             base["ipopt.obj_scaling_factor"] = objective_scaling(parts["J"], w, arrays[3])
         cap = int(ipopt_extra.get("max_iter", ipopt_extra.get("ipopt.max_iter",
@@ -621,7 +633,8 @@ class TransientCollocation:
         if fallback:
             first = {k: v for k, v in ipopt_extra.items() if k not in ("max_iter", "ipopt.max_iter")}
             first["max_iter"] = self.lbfgs_iterations
-        exact = dict(base, **{"ipopt.hessian_approximation": "exact"})
+        exact = dict(base, **{"ipopt.hessian_approximation": "exact",
+                              "ipopt.mumps_pivot_order": MUMPS_PIVOT_ORDER})
         if self.custom_hessian and not self.expand:
             hess_lag = None
 
@@ -682,4 +695,5 @@ class TransientCollocation:
                                       solver_stats, sc, point, names)
 
 
-__all__ = ["TransientCollocation", "objective_scaling", "FALLBACK_STATUSES", "MUMPS_PIVOT_ORDER"]
+__all__ = ["TransientCollocation", "objective_scaling", "FALLBACK_STATUSES", "MUMPS_PIVOT_ORDER",
+           "LBFGS_PIVOT_ORDER"]
