@@ -71,6 +71,12 @@ p = trackopt.load_problem(sys.argv[1])
 t0, c0 = time.perf_counter(), time.process_time()
 r = trackopt.solve(p)
 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+import os
+while True:     # a compiler that outlived the solve (it fills the cache): its CPU counts too
+    try:
+        os.waitpid(-1, 0)
+    except ChildProcessError:
+        break
 ch = resource.getrusage(resource.RUSAGE_CHILDREN)
 s = r.stats
 print(json.dumps(dict(status=str(r.status), energy=r.energy, duration=r.duration, wall=wall,
@@ -223,9 +229,11 @@ def bench_problems(baselines, timeout, only=None):
                       flush=True)
                 if r["status"] != "optimal" and tag == "warm":
                     print(f"{'':>26} {r['message']}")
+                if tag in ("cold", "warm") and r["status"] == "optimal":
+                    print(f"{'':>26} {tag} point functions: {r['compiled']}")
     print("wall = the whole trackopt.solve in a fresh process (turn envelope, warm start, checks, "
           "compile wait, build, IPOPT, result); CPU = its process CPU + its children's (the C "
-          "compiler: 'cc CPU'); x tree = wall/CPU ratio to that tree's run of the same kind (cold to "
+          "compiler: 'cc CPU', a compiler that outlived the solve included); x tree = wall/CPU ratio to that tree's run of the same kind (cold to "
           "cold, warm to warm; '<x': it hit the cap); cold = an empty compiled-library cache, warm "
           "= the cache the cold run filled (each tree its own)")
 
