@@ -223,7 +223,12 @@ class TransientCollocation:
       (301 points): the Jacobian map 20.0 -> 7.5 ms, the point map 4.7 -> 1.6 ms, the
       transient IPOPT's function evaluations 1.9-2.0 -> 0.6-0.7 s CPU in its 59 iterations;
       the cold solve pays a second compiler, 5.3 s of gcc CPU instead of 1.8 s (beside IPOPT,
-      on the other core; -O1 alone, waited for, would hold IPOPT back ~3 s). False: -O0 only.
+      on the other core; -O1 alone, waited for, would hold IPOPT back ~3 s). Table 0 of
+      ``bench_transient_ocp.py`` (with QAMD, ``LBFGS_PIVOT_ORDER``): the U-turn warm 4.9 s CPU
+      (wt-start 7.1-9.4), cold 14.0 s of which 7.5 s gcc (wt-start 10.3 s, 2.3 s gcc): its
+      -O1 library is done after that solve and serves only the next one, the cost of this
+      default for a problem solved once; held-out problems (each cold, 80-120 intervals,
+      80-500 iterations) switch within the solve. False: -O0 only.
     * ``warm_ipopt``: IPOPT options of the quasi-steady warm start (None: ``WARM_IPOPT`` for
       minimum time, none for the other objectives).
     * ``node_variables``: the interval start nodes are NLP variables, tied to the last
