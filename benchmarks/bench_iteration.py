@@ -1,0 +1,200 @@
+"""Where the CPU of one quasi-steady IPOPT iteration goes (not a test: no timing assertions).
+
+    python benchmarks/bench_iteration.py                                  # switchback, U-turn, obstacles
+    python benchmarks/bench_iteration.py gentle_climb steep_climb_switchback:100
+    python benchmarks/bench_iteration.py uturn_20deg --variant 'PLANE_IPOPT={"mumps_pivtol": 1e-4}'
+
+Every case is solved by ``trackopt.solve`` (the whole staged pipeline) in a fresh process with
+this checkout first on the path, once as it is and once per ``--variant`` (engine constants of
+``trackopt.solvers.collocation`` set, several joined by " & "); every IPOPT call of the solve
+(the minimum-time stage, the guided stage, the energy solve, restarts, refinements) writes IPOPT's
+own timing statistics (``print_timing_statistics``, CPU) to a file, which is read back. Columns
+per IPOPT call: iterations, the iterations on which IPOPT regularised the Hessian (its
+``lg(rg)`` column not "-": each of those factorised the KKT matrix more than once), CPU of the
+solve (s) and per iteration (ms), and per iteration: the Lagrangian Hessian (``hess``), the
+constraint Jacobian (``jac``), constraints and objective (``f+g``, in the line search), the
+objective gradient (``grad``), the linear solves (``lin``: IPOPT's
+StdAugSystemSolverMultiSolve, MUMPS' factorisations and back solves), and the rest of IPOPT
+(``ipopt``: the solve's CPU less those); then the KKT system's size (variables + inequality
+slacks + rows, and the nonzeros of the Jacobian and the Hessian's triangle). ``--keep DIR``
+keeps IPOPT's output files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT = ("steep_climb_switchback", "uturn_20deg", "plane_obstacles")
+
+_WORKER = r"""
+import json, os, resource, sys, time
+import trackopt
+import trackopt.solvers.collocation as co
+name, n, variant, out = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3]), sys.argv[4]
+for k, v in variant.items():
+    setattr(co, k, v)
+calls = []
+run = co.run_ipopt
+def timed(name_, arrays, objective, problem, ipopt_extra, t_build, base_options=None, **kw):
+    f = f"{out}/ipopt_{len(calls)}.txt"
+    extra = dict(ipopt_extra, print_timing_statistics="yes", output_file=f, file_print_level=int(os.environ.get("BENCH_ITER_LEVEL", 5)))
+    w, st, bt, stime = run(name_, arrays, objective, problem, extra, t_build, base_options, **kw)
+    calls.append(dict(file=f, iterations=int(st.get("iter_count", -1)), cpu=float(st["solve_cpu"]),
+                      status=str(st.get("return_status"))))
+    return w, st, bt, stime
+co.run_ipopt = timed
+p = trackopt.load_problem(name)
+if n > 0:
+    p = p.with_options(intervals=n)
+c0 = time.process_time()
+r = trackopt.solve(p)
+print("RESULT " + json.dumps(dict(status=str(r.status), energy=float(r.energy),
+                                  duration=float(r.duration), call=time.process_time() - c0,
+                                  children=resource.getrusage(resource.RUSAGE_CHILDREN).ru_utime
+                                  + resource.getrusage(resource.RUSAGE_CHILDREN).ru_stime,
+                                  compiled=(r.stats.get("compiled") or {}).get("kind"),
+                                  calls=calls)))
+"""
+
+_TIMERS = {"lin": "StdAugSystemSolverMultiSolve", "hess": "Lagrangian Hessian",
+           "jac_e": "Equality constraint Jacobian", "jac_i": "Inequality constraint Jacobian",
+           "f": "Objective function", "grad": "Objective function gradient",
+           "g_e": "Equality constraints", "g_i": "Inequality constraints"}
+_SIZES = {"nx": "Total number of variables", "ne": "Total number of equality constraints",
+          "ni": "Total number of inequality constraints",
+          "nnz_je": "Number of nonzeros in equality constraint Jacobian",
+          "nnz_ji": "Number of nonzeros in inequality constraint Jacobian",
+          "nnz_h": "Number of nonzeros in Lagrangian Hessian"}
+
+
+def parse(path: str) -> dict:
+    """IPOPT's CPU timers (s), the problem's sizes and the count of regularised iterations from
+    one output file (``print_timing_statistics``, ``file_print_level`` 5)."""
+    text = Path(path).read_text()
+    out = {}
+    for key, label in _TIMERS.items():
+        m = re.search(r"^\s*" + re.escape(label) + r"\.*:\s*([0-9.]+)", text, re.M)
+        out[key] = float(m.group(1)) if m else 0.0
+    for key, label in _SIZES.items():
+        m = re.search(re.escape(label) + r"\.*:\s*([0-9]+)", text)
+        out[key] = int(m.group(1)) if m else 0
+    reg = 0
+    for line in text.splitlines():
+        f = line.split()
+        if len(f) >= 10 and re.fullmatch(r"\d+r?", f[0]) and f[6] != "-":
+            reg += 1
+    out["regularised"] = reg
+    return out
+
+
+def run_case(name: str, n: int, variant: dict, keep: str | None, cold: bool = False) -> dict:
+    out = keep or tempfile.mkdtemp(prefix="bench-iteration-")
+    os.makedirs(out, exist_ok=True)
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    if cold:            # an empty cache of compiled point functions
+        env["TRACKOPT_CACHE"] = tempfile.mkdtemp(prefix="bench-iteration-cache-")
+    prob = Path(name) if name.endswith(".toml") else ROOT / "problems" / f"{name}.toml"
+    cp = subprocess.run([sys.executable, "-c", _WORKER, str(prob), str(n), json.dumps(variant), out],
+                        capture_output=True, text=True, env=env, cwd=str(ROOT))
+    for line in cp.stdout.splitlines():
+        if line.startswith("RESULT "):
+            res = json.loads(line[7:])
+            for c in res["calls"]:
+                c.update(parse(c["file"]))
+            return res
+    return dict(status="error: " + (cp.stderr.strip().splitlines() or ["?"])[-1][:100], calls=[])
+
+
+HEADER = (f"{'case':<26} {'variant':<12} {'call':>4} {'status':>10} {'iter':>5} {'reg':>4} "
+          f"{'cpu s':>6} {'ms/it':>6} | {'hess':>5} {'jac':>5} {'f+g':>5} {'grad':>5} "
+          f"{'lin':>5} {'ipopt':>5} | {'KKT n':>6} {'nnz J':>6} {'nnz H':>6}")
+
+
+def rows(case: str, label: str, res: dict) -> list[str]:
+    out = []
+    for k, c in enumerate(res["calls"]):
+        it = max(c["iterations"], 1)
+        per = {key: 1e3 * c[key] / it for key in _TIMERS}
+        jac, fg = per["jac_e"] + per["jac_i"], per["f"] + per["g_e"] + per["g_i"]
+        ms = 1e3 * c["cpu"] / it
+        rest = ms - per["hess"] - jac - fg - per["grad"] - per["lin"]
+        kkt = c["nx"] + 2 * c["ni"] + c["ne"]
+        out.append(f"{case:<26} {label:<12} {k:>4} {c['status'][:10]:>10} {c['iterations']:>5} "
+                   f"{c['regularised']:>4} {c['cpu']:>6.2f} {ms:>6.1f} | {per['hess']:>5.1f} "
+                   f"{jac:>5.1f} {fg:>5.1f} {per['grad']:>5.1f} {per['lin']:>5.1f} {rest:>5.1f} | "
+                   f"{kkt:>6} {c['nnz_je'] + c['nnz_ji']:>6} {c['nnz_h']:>6}")
+    tot_it = sum(c["iterations"] for c in res["calls"])
+    tot = sum(c["cpu"] for c in res["calls"])
+    e = res.get("energy", float("nan"))
+    out.append(f"{case:<26} {label:<12} {'all':>4} {res['status'][:10]:>10} {tot_it:>5} "
+               f"{sum(c['regularised'] for c in res['calls']):>4} {tot:>6.2f} "
+               f"{1e3 * tot / max(tot_it, 1):>6.1f} | whole call {res.get('call', 0.0):.2f} s CPU "
+               f"+ {res.get('children', 0.0):.2f} s compiler, "
+               f"E {e / 1e6:.4f} MJ, T {res.get('duration', float('nan')):.1f} s, "
+               f"{res.get('compiled')}")
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("cases", nargs="*", default=list(DEFAULT), help="name or name:intervals")
+    ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
+                    help="also with a constant of trackopt.solvers.collocation set (repeatable; "
+                         "several joined by ' & ')")
+    ap.add_argument("--no-base", action="store_true", help="the variants only")
+    ap.add_argument("--keep", help="keep IPOPT's output files under this directory")
+    ap.add_argument("--cold", action="store_true", help="each solve with an empty cache of "
+                    "compiled point functions (the compiler's CPU is in the 'compiler' figure)")
+    ap.add_argument("--heldout", nargs=2, type=int, metavar=("SEED", "N"),
+                    help="the N held-out random plane problems of bench_heldout.py's SEED "
+                         "instead of the named cases")
+    args = ap.parse_args(argv)
+    if args.heldout:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from bench_heldout import _toml, draw
+
+        folder = Path(tempfile.mkdtemp(prefix="bench-iteration-heldout-"))
+        args.cases = []
+        for spec in draw(*args.heldout):
+            path = folder / f"{spec['name']}.toml"
+            path.write_text(_toml(spec))
+            args.cases.append(str(path))
+    variants = [] if args.no_base else [("as is", {})]
+    for k, v in enumerate(args.variant):
+        pairs = [part.strip().partition("=") for part in v.split(" & ")]
+        variants.append((f"variant {k + 1}", {n: json.loads(val) for n, _, val in pairs}))
+        print(f"# variant {k + 1}: {v}")
+    print(HEADER)
+    totals = {label: [0, 0, 0.0, 0.0, 0.0] for label, _ in variants}
+    for case in args.cases:
+        name, _, n = case.partition(":") if not case.endswith(".toml") else (case, "", "")
+        label_case = Path(name).stem
+        for label, var in variants:
+            keep = None if args.keep is None else os.path.join(
+                args.keep, f"{label_case}_{n or 'shipped'}_{label.replace(' ', '_')}")
+            res = run_case(name, int(n or 0), var, keep, args.cold)
+            t = totals[label]
+            t[0] += res.get("status") == "optimal"
+            t[1] += sum(c["iterations"] for c in res["calls"])
+            t[2] += sum(c["cpu"] for c in res["calls"])
+            t[3] += res.get("call", 0.0)
+            t[4] += res.get("children", 0.0)
+            for line in rows(label_case + (f":{n}" if n else ""), label, res):
+                print(line, flush=True)
+    for label, (ok, it, cpu, call, cc) in totals.items():
+        print(f"# {label}: {ok}/{len(args.cases)} optimal, {it} iterations, IPOPT CPU {cpu:.2f} s "
+              f"({1e3 * cpu / max(it, 1):.1f} ms/it), whole calls {call:.2f} s CPU + {cc:.2f} s "
+              f"compiler = {call + cc:.2f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
