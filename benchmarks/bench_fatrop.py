@@ -38,6 +38,10 @@ if str(ROOT) not in sys.path:
 import trackopt  # noqa: E402
 from trackopt.solvers import collocation as co  # noqa: E402
 
+#: FATROP's stages close their gaps with x_(k+1) - f(x_k, u_k) rows: the node states as variables
+#: of their own, tied to the intervals' last points (``SHARED_NODES`` off).
+co.SHARED_NODES = False
+
 DEFAULT = ("gentle_climb", "side_slope_traverse", "steep_climb_switchback", "uturn_20deg",
            "plane_obstacles")
 

@@ -151,6 +151,18 @@ NLP_SYM = ca.MX
 #: alternating, objective steady to 1e-7) on all three, and the restart on two; with the bounds
 #: at the nodes only: 97, 71 and 198 iterations (the first solves 231, 42, 170 against 326, 64, 81).
 NODE_SPEED_BOUNDS_ONLY = True
+#: The state at each node after the first as the last Radau point (tau = 1) of the interval
+#: before, one NLP variable (``transcribe``), instead of a variable of its own tied to that point
+#: by the continuity equality: 4 variables and 4 equality rows fewer per interval, and no
+#: obstacle row twice on one point. Measured, not adopted (``benchmarks/bench_iteration.py
+#: steep_climb_switchback uturn_20deg plane_obstacles --variant SHARED_NODES=true``, all stages
+#: of each solve): the KKT system of the switchback's energy solve 7197 -> 6557 rows, but the
+#: CPU per iteration within this loaded machine's noise (17.3 -> 17.7, 14.5 -> 12.7, 22.6 ->
+#: 24.0 ms) and more iterations on all three (266 -> 307, 621 -> 739, 221 -> 292), the
+#: switchback 15.8948 -> 15.8773 MJ, the U-turn 58.2 -> 62.9 kJ, the obstacles 3.1997 -> 3.1998
+#: MJ. (With the continuity rows each node's state is a copy whose bounds IPOPT's barrier counts
+#: twice; without them the iterates differ from the first step on.)
+SHARED_NODES = False
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
@@ -179,6 +191,14 @@ POINTWISE_GRADIENT = True
 #: same problem (a cached library) always uses it.
 COMPILE = True
 COMPILE_POINTS = 600
+#: Compiler flags of every library of ``point_derivatives``. Measured on the switchback's (80
+#: intervals) libraries, gcc CPU and the mapped evaluation over its 240 collocation points: the
+#: stage Hessian (2,757 instructions a point) -O0 0.20 s, 1.15 ms; -Og 0.36 s, 0.33 ms; -O1
+#: 0.56 s, 0.47 ms; -O2 0.86 s, 0.33 ms (the virtual machine 5.2 ms); the other library (point
+#: functions, Jacobians, objective gradient) -O0 0.26 s, Jacobian 0.96 ms; -Og 0.63 s, 0.50 ms;
+#: -O1 0.77 s, 0.49 ms (virtual machine 2.5 ms). (The transient engine's much larger functions
+#: keep ``compiled.FLAGS``.)
+COMPILE_FLAGS = ("-Og", "-fPIC", "-shared")
 #: The control-rate regularisation's weight is relative to the objective at the initial guess
 #: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
 #: large one. Analytic terrain only: on a DEM the weight stays absolute, as the route benchmark
@@ -824,10 +844,11 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
     keys = [(k, name) for k, dv in enumerate(sx) for name in ("point", "jac", "grad")
             if dv[name] is not None]
     groups = [[dv["hess"]] for dv in sx] + [[sx[k][name] for k, name in keys]]
-    if points < COMPILE_POINTS and not compiled_mod.cached(groups):
+    flags = [COMPILE_FLAGS] * len(groups)
+    if points < COMPILE_POINTS and not compiled_mod.cached(groups, flags):
         return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
                              f"{COMPILE_POINTS}, not cached)")
-    group = compiled_mod.start_group(groups)
+    group = compiled_mod.start_group(groups, flags=flags)
     fns = group.functions()
     out = [dict(dv) for dv in sx]
     for k, f in enumerate(fns[:len(sx)]):
@@ -982,18 +1003,21 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
     return wopt, stats, build_time, time.perf_counter() - t0
 
 
-def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d):
+def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d, continuity=True):
     """Radau collocation of the dynamics: at each of the d points of every interval the state
     polynomial's derivative (``C``) equals h times the state derivative ``dz_c`` there, and each
     interval ends (``D``) on the next node. ``Xn`` nodes (n x N+1), ``Xc`` and ``dz_c`` the
     collocation points (n x N*d, interval-major); ``h`` the step, one for all intervals or a row
-    of N (one per interval)."""
+    of N (one per interval). ``continuity`` False: no end-of-interval rows (the nodes after the
+    first are the intervals' last points themselves, ``SHARED_NODES``)."""
     hr = ca.repmat(h, Xn.shape[0], 1) if h.shape[1] == N > 1 else h
     for r in range(1, d + 1):
         lhs = C[0, r] * Xn[:, :N]
         for j in range(1, d + 1):
             lhs = lhs + C[j, r] * Xc[:, j - 1::d]
         nlp.subject_to(lhs - hr * dz_c[:, r - 1::d])
+    if not continuity:
+        return
     end = D[0] * Xn[:, :N]
     for j in range(1, d + 1):
         end = end + D[j] * Xc[:, j - 1::d]
@@ -1230,8 +1254,17 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
             lbn[3, free], ubn[3, free] = -np.inf, np.inf
         else:               # linear on each interval: its node bounds bound every point
             clb[3, :], cub[3, :] = -np.inf, np.inf
-    Xn = nlp.variable(4, N + 1, lbn, ubn)
-    Xc = nlp.variable(4, N * d, clb, cub)
+    if SHARED_NODES:
+        # the node after each interval is its last Radau point (tau = 1): one variable, with
+        # the bounds of both (``SHARED_NODES``)
+        clb[:, d - 1::d] = np.maximum(clb[:, d - 1::d], lbn[:, 1:])
+        cub[:, d - 1::d] = np.minimum(cub[:, d - 1::d], ubn[:, 1:])
+        X0 = nlp.variable(4, 1, lbn[:, :1], ubn[:, :1])
+        Xc = nlp.variable(4, N * d, clb, cub)
+        Xn = ca.horzcat(X0, Xc[:, d - 1::d])
+    else:
+        Xn = X0 = nlp.variable(4, N + 1, lbn, ubn)
+        Xc = nlp.variable(4, N * d, clb, cub)
     # the controls (``CONTROLS``): at the N + 1 nodes, linear in time on each interval, or one
     # per interval
     U = nlp.variable(2, N + 1 if linear else N, -1.0, 1.0)
@@ -1334,7 +1367,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
                 for fn, ins in groups]
     hdz_c, g_c, r_c = outs[0][:3]
     # the dynamics: h dz = (T0 / N) (tT dz), the point function gives tT dz
-    add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d)
+    add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d,
+                              continuity=not SHARED_NODES)
     if implicit:         # the thrust law at every point that carries slip variables
         nlp.subject_to(r_c)
         if power_at_nodes:
@@ -1364,7 +1398,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         first = sum(e.shape[0] for e in nlp.g)
         heading_rows = (first, first + N)    # their rows in g (a warm release drops them)
         nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
-    allx = ca.horzcat(Xn, Xc)
+    allx = ca.horzcat(Xn[:, :1] if SHARED_NODES else Xn, Xc)   # every point once
     for o in lim.obstacles:
         nlp.subject_to(obstacle_rows(allx[0, :], allx[1, :], o, LENGTH_SCALE),
                        1.0 + OBSTACLE_INFLATION, np.inf)
@@ -1407,7 +1441,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
 
     Z0n, Z0c = zs(gn), zs(gc)
     U0 = np.vstack([np.clip(um["curvature"] / kc, -1, 1), np.clip(um["accel"] / ac, -1, 1)])
-    nlp.set_initial(Xn, Z0n)
+    nlp.set_initial(X0, Z0n[:, :X0.shape[1]])
     nlp.set_initial(Xc, Z0c)
     U0c = controls_at(U0, N, tau[1:])
     nlp.set_initial(U, U0)

@@ -1,0 +1,96 @@
+"""The cost of one quasi-steady IPOPT iteration: the compiled point derivatives (their compiler
+flags, the same iterates as the virtual machine) and the shared-node transcription option."""
+
+import math
+
+import numpy as np
+import pytest
+
+import trackopt
+from trackopt import Goal, Limits, Pose, Problem, SolverOptions
+
+
+def _traverse(intervals):
+    """A 15-degree dry-sand plane, 40 m across and 10 m up (energy): seconds to solve."""
+    return Problem(trackopt.vehicles["tang2017"], trackopt.soils["dry_sand"],
+                   trackopt.Plane(math.radians(15.0)), Pose(0.0, 0.0, 0.0, 1.0),
+                   Goal(40.0, 10.0, speed=1.0), limits=Limits(max_speed=2.0, traction_margin=0.9),
+                   solver=SolverOptions(intervals=intervals))
+
+
+def test_compiled_libraries_use_the_quasi_steady_flags(tmp_path, monkeypatch):
+    """Every library of ``point_derivatives`` is compiled with ``COMPILE_FLAGS`` (its cache
+    key), and a second transcription of the same problem finds them in the cache."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers import compiled
+    from trackopt.solvers.guess import default_guess
+
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    monkeypatch.setattr(co, "COMPILE_POINTS", 0)
+    p = _traverse(4)
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    assert parts["compiled"]["kind"] == "compiled"
+    libs = sorted(parts["compiled"]["libraries"])
+    assert libs and all(lib.endswith(".so") for lib in libs)
+    hessians = [dv["hess"] for dv in co.point_derivatives(
+        parts["maps"], parts["J_p"], nlp.arrays()[0], 0, allow_compile=False)[0]]
+    # the Hessians' libraries are keyed by their C source and COMPILE_FLAGS
+    for h in hessians:
+        assert str(compiled.library_path(compiled.c_source([h]), co.COMPILE_FLAGS)) in libs
+    monkeypatch.setattr(co, "COMPILE_POINTS", 10**9)
+    _, again, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    assert again["compiled"]["kind"] == "cached"
+
+
+def test_a_compiled_solve_takes_the_virtual_machines_iterations(tmp_path, monkeypatch):
+    """The compiled point derivatives change the time of an iteration, not the iterates: the
+    same IPOPT iterations and the same objective (to 1e-9) as the virtual machine."""
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers import compiled
+
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    out = {}
+    for points in (10**9, 0):
+        monkeypatch.setattr(co, "COMPILE_POINTS", points)
+        r = trackopt.solve(_traverse(12))
+        assert r.status == "optimal"
+        out[points] = (r.stats["iterations"], r.stats["homotopy"]["iterations"], r.energy,
+                       (r.stats.get("compiled") or {}).get("kind", ""))
+    assert "compiled" in out[0][3] and out[10**9][3].startswith("virtual machine")
+    assert out[0][:2] == out[10**9][:2]
+    assert out[0][2] == pytest.approx(out[10**9][2], rel=1e-9)
+
+
+def test_shared_nodes_drop_the_continuity_rows_and_keep_the_optimum(monkeypatch):
+    """With ``SHARED_NODES`` the node after each interval is that interval's last Radau point:
+    4 N variables and 4 N equality rows fewer, the nodes equal to the last points, and the
+    same optimum (within 1e-4) as with the continuity rows."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers.guess import default_guess
+
+    N, d = 12, 3
+    p = _traverse(N)
+    sizes, energy = {}, {}
+    for shared in (False, True):
+        monkeypatch.setattr(co, "SHARED_NODES", shared)
+        nlp, parts, _ = co.transcribe(p, default_guess(p), N, d, sym=ca.MX, pointwise=True)
+        w, g = nlp.arrays()[0], nlp.arrays()[4]
+        sizes[shared] = (w.shape[0], g.shape[0])
+        if shared:
+            Xn, Xc = parts["Xn"], parts["Xc"]
+            diff = ca.Function("d", [w], [Xn[:, 1:] - Xc[:, d - 1::d]])(np.ones(w.shape[0]))
+            assert np.abs(np.array(diff)).max() == 0.0
+        r = trackopt.solve(p)
+        assert r.status == "optimal"
+        energy[shared] = r.energy
+    assert sizes[False][0] - sizes[True][0] == 4 * N
+    assert sizes[False][1] - sizes[True][1] == 4 * N
+    assert energy[True] == pytest.approx(energy[False], rel=1e-4)
