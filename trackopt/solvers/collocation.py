@@ -163,6 +163,11 @@ NODE_SPEED_BOUNDS_ONLY = True
 #: MJ. (With the continuity rows each node's state is a copy whose bounds IPOPT's barrier counts
 #: twice; without them the iterates differ from the first step on.)
 SHARED_NODES = False
+#: Slip variables (and the thrust law) at the intervals' start nodes too, where there are slip
+#: variables at the collocation points: the node's traction limits are then bounds on them
+#: (``SLIP_TRACTION_BOUNDS``), 2 variables and 2 equality rows in place of 4 inequality rows
+#: (and their 4 slacks) per node.
+NODE_SLIPS = False
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
@@ -191,6 +196,17 @@ POINTWISE_GRADIENT = True
 #: same problem (a cached library) always uses it.
 COMPILE = True
 COMPILE_POINTS = 600
+#: Below ``COMPILE_POINTS`` (and not cached): the point functions and their derivatives start in
+#: the virtual machine, and each library (each Hessian, the rest together) is compiled in the
+#: background once its evaluations have cost as much CPU as its compiler is expected to
+#: (``COMPILE_CPU_PER_INSTRUCTION`` times its instructions; ``compiled.Deferred``, the
+#: ski-rental rule), then evaluated compiled: the same values, so the same iterates; a short
+#: solve never pays the compiler, a long one pays at most about twice the better choice.
+DEFERRED_COMPILE = True
+#: gcc CPU per instruction of a quasi-steady library at ``COMPILE_FLAGS``, s: the switchback's
+#: stage Hessian 0.36 s for 2,757 instructions, the rest (point functions, Jacobians) 0.63 s for
+#: ~3,000.
+COMPILE_CPU_PER_INSTRUCTION = 1.6e-4
 #: Compiler flags of every library of ``point_derivatives``. Measured on the switchback's (80
 #: intervals) libraries, gcc CPU and the mapped evaluation over its 240 collocation points: the
 #: stage Hessian (2,757 instructions a point) -O0 0.20 s, 1.15 ms; -Og 0.36 s, 0.33 ms; -O1
@@ -811,14 +827,17 @@ def _outputs(res):
     return list(res) if isinstance(res, (list, tuple)) else [res]
 
 
-def _mapped(fn, n, compiled=None, fixed=0):
+def _mapped(fn, n, compiled=None, fixed=0, mapped=None):
     """``fn`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
     Jacobian, mapped (``pointwise.mapped_with_jacobian``; its last ``fixed`` inputs constants of
     the point), when ``CUSTOM_JACOBIAN``; ``compiled``: (fn, its Jacobian) compiled
-    (``point_derivatives``), evaluated instead."""
+    (``point_derivatives``), evaluated instead; ``mapped``: (point map, Jacobian map) standing
+    for their maps (``compiled.DeferredMap``, None for either: its map)."""
     if not CUSTOM_JACOBIAN:
+        if mapped is not None and mapped[0] is not None:
+            return mapped[0]
         return (compiled[0] if compiled else fn).map(n)
-    return mapped_with_jacobian(fn, n, compiled, fixed)
+    return mapped_with_jacobian(fn, n, compiled, fixed, mapped)
 
 
 def point_derivatives(maps, J_p, w, points, allow_compile=True):
@@ -846,8 +865,22 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
     groups = [[dv["hess"]] for dv in sx] + [[sx[k][name] for k, name in keys]]
     flags = [COMPILE_FLAGS] * len(groups)
     if points < COMPILE_POINTS and not compiled_mod.cached(groups, flags):
+        if not DEFERRED_COMPILE:
+            return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
+                                 f"{COMPILE_POINTS}, not cached)")
+        # compiled once their evaluations have cost what their compiler would
+        # (``DEFERRED_COMPILE``): each Hessian its own library, the rest one
+        deferred = []
+        for (_, _, P, _), dv, group in zip(maps, sx, groups):
+            deferred.append(_deferred(group, flags[0]))
+            dv["hess_mapped"] = deferred[-1].mapped(0, P.shape[1])
+        deferred.append(_deferred(groups[-1], flags[-1]))
+        for idx, (k, name) in enumerate(keys):
+            if name in ("point", "jac"):
+                sx[k][name + "_mapped"] = deferred[-1].mapped(idx, maps[k][2].shape[1])
         return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
-                             f"{COMPILE_POINTS}, not cached)")
+                             f"{COMPILE_POINTS}, not cached), compiled when they have cost "
+                             "their compiler", deferred=deferred)
     group = compiled_mod.start_group(groups, flags=flags)
     fns = group.functions()
     out = [dict(dv) for dv in sx]
@@ -856,6 +889,14 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
     for (k, name), f in zip(keys, fns[len(sx):]):
         out[k][name] = f
     return out, dict(group.stats)
+
+
+def _deferred(functions, flags):
+    """``compiled.Deferred`` of ``functions`` (one library): its budget the expected compiler
+    CPU (``COMPILE_CPU_PER_INSTRUCTION``), zero when the library is in the cache already."""
+    budget = (0.0 if compiled_mod.cached([functions], [flags]) else
+              COMPILE_CPU_PER_INSTRUCTION * sum(f.n_instructions() for f in functions))
+    return compiled_mod.Deferred(functions, budget, flags)
 
 
 def _with_cells(fn, terrain):
@@ -1226,7 +1267,9 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     kc, ac = lim.curvature_cap(veh), lim.max_accel
     tau, C, D, B, _ = radau_tables(d)
     implicit = IMPLICIT_SLIP and needs_slip(problem)
-    power_at_nodes = implicit and lim.power_cap(veh) is not None
+    # slip variables at the start nodes too: with a power cap (the node's power needs them),
+    # or everywhere with ``NODE_SLIPS``
+    power_at_nodes = implicit and (lim.power_cap(veh) is not None or NODE_SLIPS)
     T0 = max(guess.duration, 1e-3)
     st, gl = problem.start, problem.goal
     xlo, xhi, ylo, yhi = position_box(problem)
@@ -1421,7 +1464,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         for (fn, Xin, _, Q), dv in zip(normalised_maps(maps), derivs):
             XQ = Xin if Q is None else ca.vertcat(Xin, Q)
             real.append(ca.vertcat(*_outputs(_mapped(
-                fn, Xin.shape[1], (dv["point"], dv["jac"]), fixed_inputs(fn, Q))(*ca.vertsplit(
+                fn, Xin.shape[1], (dv["point"], dv["jac"]), fixed_inputs(fn, Q),
+                (dv.get("point_mapped"), dv.get("jac_mapped")))(*ca.vertsplit(
                     XQ, np.cumsum([0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist())))))
         P_all = [m[2] for m in maps]
         sub = ca.substitute([J, energy_s, *nlp.g], P_all, real)
@@ -1513,7 +1557,9 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     if pointwise:
         dv = parts["derivatives"]
         base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"],
-                                              hessians=[v["hess"] for v in dv])
+                                              hessians=[v["hess"] for v in dv],
+                                              mapped=[v.get("hess_mapped") for v in dv])
+        parts["deferred"] = parts["compiled"].pop("deferred", None)
         grad_f = (objective_gradient(w, parts["J_p"], parts["maps"],
                                      gradients=[v["grad"] for v in dv])
                   if POINTWISE_GRADIENT else None)
@@ -1544,6 +1590,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         heading_rows=parts["heading_rows"],
     )
     if parts.get("compiled"):
-        solver_stats["compiled"] = parts["compiled"]
+        solver_stats["compiled"] = dict(parts["compiled"])
+        if parts.get("deferred"):
+            solver_stats["compiled"]["deferred"] = [d.describe() for d in parts["deferred"]]
     return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
         problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))

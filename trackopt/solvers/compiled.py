@@ -254,6 +254,114 @@ class Swappable(ca.Callback):
         return (self._f or self._vm).call(args)
 
 
+class Deferred:
+    """SX Functions whose compiled twins are built only once their evaluations in CasADi's
+    virtual machine have cost as much CPU as their compiler is expected to (``compile_cpu``, s;
+    the ski-rental rule: a solve that ends early never pays the compiler, one that runs long
+    pays at most about twice the better choice made in hindsight); then ``functions`` are
+    compiled in the background (``start``, with ``flags``, one library). ``mapped(k, n)`` is
+    function k mapped over n points as a Function (``DeferredMap``) that evaluates the SX map
+    and, from the first evaluation after the library is ready, the compiled one (the same
+    values). ``started``: the evaluations (of all its maps) before the compiler started (None
+    if it did not)."""
+
+    def __init__(self, functions, compile_cpu, flags=FLAGS):
+        self.functions = list(functions)
+        self._budget, self._flags = float(compile_cpu), flags
+        self._part = self._out = None
+        self.vm_cpu = 0.0
+        self.calls = 0
+        self.started = None
+        self.maps = []
+
+    def charge(self, cpu):
+        """Count ``cpu`` s of evaluations in the virtual machine; start the compiler when they
+        reach the budget."""
+        self.calls += 1
+        self.vm_cpu += cpu
+        if self._part is None and self.vm_cpu >= self._budget:
+            self._part = start(self.functions, flags=self._flags)
+            self.started = self.calls
+
+    def compiled(self):
+        """The compiled Functions when their library is ready, else None."""
+        if self._out is None and self._part is not None and self._part.ready():
+            self._out = self._part.functions()
+        return self._out
+
+    def mapped(self, k, n):
+        m = DeferredMap(self, k, n)
+        self.maps.append(m)       # (a Callback must outlive the Functions that call it)
+        return m
+
+    def describe(self) -> str:
+        """How its functions were evaluated, for ``stats["compiled"]``."""
+        names = ", ".join(f.name() for f in self.functions)
+        if self.started is None:
+            return f"{names}: virtual machine ({self.calls} evaluations, {self.vm_cpu:.2f} s)"
+        switched = [m.calls_before for m in self.maps if m.calls_before is not None]
+        if not switched:
+            return (f"{names}: compiler started after {self.started} evaluations, not ready "
+                    "before the end")
+        kind = (self._part.stats or {}).get("kind", "?")
+        return (f"{names}: {kind} (compiler started after {self.started} evaluations; "
+                f"{sum(m.calls for m in self.maps)} in all)")
+
+
+class DeferredMap(ca.Callback):
+    """Function k of a ``Deferred`` mapped over n points: the SX map until the library is
+    ready, then the compiled one. ``calls_before``: its evaluations before the switch."""
+
+    def __init__(self, deferred, k, n):
+        ca.Callback.__init__(self)
+        self._d, self._k, self._n = deferred, k, n
+        self._vm = deferred.functions[k].map(n)
+        self._f = None
+        self.calls = 0
+        self.calls_before = None
+        self.construct(f"{self._vm.name()}_deferred", {})
+
+    def get_n_in(self):
+        return self._vm.n_in()
+
+    def get_n_out(self):
+        return self._vm.n_out()
+
+    def get_name_in(self, i):
+        return self._vm.name_in(i)
+
+    def get_name_out(self, i):
+        return self._vm.name_out(i)
+
+    def get_sparsity_in(self, i):
+        return self._vm.sparsity_in(i)
+
+    def get_sparsity_out(self, i):
+        return self._vm.sparsity_out(i)
+
+    def has_jac_sparsity(self, oind, iind):
+        return True
+
+    def get_jac_sparsity(self, oind, iind, symmetric):
+        # the map's own pattern: a Callback is otherwise taken as dense, and the NLP's
+        # Jacobian and Hessian patterns with it
+        return self._vm.jac_sparsity(oind, iind, symmetric)
+
+    def eval(self, args):
+        if self._f is None:
+            fns = self._d.compiled()
+            if fns is not None:
+                self._f = fns[self._k].map(self._n)
+                self.calls_before = self.calls
+        self.calls += 1
+        if self._f is not None:
+            return self._f.call(args)
+        c0 = time.process_time()
+        out = self._vm.call(args)
+        self._d.charge(time.process_time() - c0)
+        return out
+
+
 class Group:
     """Several ``Compiled`` libraries compiled side by side (one compiler process each: on two
     cores the Jacobian's library does not wait behind the Hessian's); ``functions()`` is their
@@ -290,6 +398,7 @@ def start_group(groups, enabled: bool = True, why: str | None = None, flags=None
                   for g, fl, rc in zip(groups, flags, recipes) if g])
 
 
-__all__ = ["start", "start_group", "cached", "library_path", "Compiled", "Group", "Swappable",
+__all__ = ["start", "start_group", "cached", "library_path", "Compiled", "Deferred", "DeferredMap",
+           "Group", "Swappable",
            "cache_dir", "compiler", "c_source",
            "FLAGS", "HESSIAN_FLAGS", "FEW_ITERATIONS_FLAGS", "CACHE_ENV"]

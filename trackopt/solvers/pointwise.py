@@ -65,14 +65,18 @@ def point_jacobian(point, fixed=0):
                        {"cse": True})
 
 
-def mapped_with_jacobian(point, n, compiled=None, fixed=0):
+def mapped_with_jacobian(point, n, compiled=None, fixed=0, mapped=None):
     """``point`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own
     SX Jacobian (``point_jacobian``, its last ``fixed`` inputs constants of the point), mapped
     and laid out block-diagonally: CasADi's default Jacobian of a map sweeps the whole map
     forward once per colour of the NLP's Jacobian. ``compiled``: (point, its
-    ``point_jacobian``) as compiled Functions, evaluated instead."""
+    ``point_jacobian``) as compiled Functions, evaluated instead; ``mapped``: (Functions standing
+    for the point function and its Jacobian mapped over the n points, e.g.
+    ``compiled.DeferredMap``; None for either: its map), called instead of their maps."""
     fpt, jp = compiled or (point, point_jacobian(point, fixed))
     fmap, jmap = fpt.map(n), jp.map(n)
+    if mapped is not None:
+        fmap, jmap = (m if m is not None else d for m, d in zip(mapped, (fmap, jmap)))
     Ins = [ca.MX.sym(point.name_in(i), point.size1_in(i), n) for i in range(point.n_in())]
     Outs = [ca.MX.sym(f"out_{point.name_out(k)}", point.size1_out(k), n)
             for k in range(point.n_out())]
@@ -123,7 +127,7 @@ def _constants(Q, n):
     return Q if Q is not None else ca.MX(0, n)
 
 
-def lagrangian_hessian(w, f, g, maps, hessians=None):
+def lagrangian_hessian(w, f, g, maps, hessians=None, mapped=None):
     """``nlpsol``'s ``hess_lag`` Function (x, p, lam_f, lam_g) -> upper triangle of d2L/dx2 for
     min f s.t. g, where f and g are MX expressions of w and of placeholders P_k; ``maps`` is a
     list of (point Function, Xin, P) or (point Function, Xin, P, Q): Xin the stacked inputs of
@@ -131,7 +135,9 @@ def lagrangian_hessian(w, f, g, maps, hessians=None):
     stacked x points) that f and g use in place of the point's outputs there, Q (optional) the
     stacked values of the point's last inputs, constants of each point whose derivative in w is
     zero (MX of w: a DEM's parametric cell lookup), which the Hessian does not differentiate.
-    ``hessians``: each map's ``point_hessian`` (compiled), evaluated instead of the SX one."""
+    ``hessians``: each map's ``point_hessian`` (compiled), evaluated instead of the SX one;
+    ``mapped``: for each map None or a Function standing for that Hessian mapped over its points
+    (the same inputs and outputs, e.g. ``compiled.Deferred``), called instead of its map."""
     maps = normalised_maps(maps)
     nw = w.shape[0]
     lam_f = ca.MX.sym("lam_f")
@@ -154,7 +160,8 @@ def lagrangian_hessian(w, f, g, maps, hessians=None):
         sel = _selection(Xin, w).reshape(n, hp.size1_in(0))      # point-major, like vec(Xin)
         br, bc = (np.array(v, dtype=int) for v in hp.sparsity_out(0).get_triplet())
         # the blocks side by side: nonzeros block by block
-        Hmap = hp.map(n)(Xin, mu, _constants(Q, n))
+        Hmap = (mapped[k] if mapped and mapped[k] is not None else hp.map(n))(
+            Xin, mu, _constants(Q, n))
         r, c = sel[:, br].ravel(), sel[:, bc].ravel()
         keep = np.flatnonzero(r <= c)
         rows.append(r[keep])
