@@ -163,11 +163,6 @@ NODE_SPEED_BOUNDS_ONLY = True
 #: MJ. (With the continuity rows each node's state is a copy whose bounds IPOPT's barrier counts
 #: twice; without them the iterates differ from the first step on.)
 SHARED_NODES = False
-#: Slip variables (and the thrust law) at the intervals' start nodes too, where there are slip
-#: variables at the collocation points: the node's traction limits are then bounds on them
-#: (``SLIP_TRACTION_BOUNDS``), 2 variables and 2 equality rows in place of 4 inequality rows
-#: (and their 4 slacks) per node.
-NODE_SLIPS = False
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
@@ -187,22 +182,35 @@ POINTWISE_GRADIENT = True
 #: gradients compiled to C (``point_derivatives``) when the NLP has at least ``COMPILE_POINTS``
 #: collocation points and nodes, N (d + 1), or when their libraries are in the cache already.
 #: The compiler is paid on the first solve of every problem (its soil, vehicle, slope and limits
-#: are constants of the point function: each case of a study is a new one), about 1.3 s of CPU,
-#: and a compiled iteration saves about 2 ms (measured whole-call CPU, load ~3, no cache / cold /
-#: cached: gentle climb 0.68 / 0.58 + 1.36 compiler / 0.59 s; switchback 2.87 / 2.44 + 1.38 /
-#: 2.35 s; side slope 0.79 / 0.69 + 1.29 / 0.65 s): it pays from about 600 iterations, i.e.
-#: on the fine grids (at 400 intervals the switchback takes 20 s), not on a first solve of a
-#: shipped-size problem. Hence 600 points (150 intervals at degree 3); a repeated solve of the
-#: same problem (a cached library) always uses it.
+#: are constants of the point function: each case of a study is a new one) and the compiled
+#: functions give the virtual machine's values, so the same iterates. Measured (round 6, this
+#: machine, load 8-11, ``benchmarks/bench_iteration.py --cold CASES --variant
+#: COMPILE_POINTS=0`` against 600, gcc's CPU counted, ``COMPILE_FLAGS``): the same iterations,
+#: statuses and objectives everywhere; CPU per iteration the six shipped plane problems 14.9 ->
+#: 9.8 ms (1346 iterations; the switchback's Hessian 5.7 -> 0.5 ms, Jacobian 2.9 -> 0.8 ms),
+#: held-out ``--heldout 1 10`` 25.4 -> 15.8 ms (3175 iterations), ``--heldout 2 10`` 24.8 ->
+#: 18.9 ms (6307 iterations); gcc 0.5-1.6 s a problem; whole calls + gcc: the six 23.8 -> 23.1 s
+#: (the gentle climb 0.87 -> 0.66 + 1.12 s, the side slope 1.20 -> 0.88 + 1.16 s, the U-turn
+#: 7.74 -> 5.36 + 1.06 s), seed 1 83.8 -> 63.9 s, seed 2 163.9 -> 140.2 s. (Before, with
+#: ``compiled.FLAGS`` and on a faster machine, a compiled iteration saved about 2 ms and the
+#: threshold was 600.) Hence 240 points: every problem from 60 intervals at degree 3 (the
+#: shipped ones and the held-out draws of 60-100 intervals) compiles, the small grids of the
+#: tests and quick looks (the compiler dearer than their few iterations) do not.
 COMPILE = True
-COMPILE_POINTS = 600
+COMPILE_POINTS = 240
 #: Below ``COMPILE_POINTS`` (and not cached): the point functions and their derivatives start in
 #: the virtual machine, and each library (each Hessian, the rest together) is compiled in the
 #: background once its evaluations have cost as much CPU as its compiler is expected to
 #: (``COMPILE_CPU_PER_INSTRUCTION`` times its instructions; ``compiled.Deferred``, the
-#: ski-rental rule), then evaluated compiled: the same values, so the same iterates; a short
-#: solve never pays the compiler, a long one pays at most about twice the better choice.
-DEFERRED_COMPILE = True
+#: ski-rental rule), then evaluated compiled: the same values, so the same iterates. Measured,
+#: not adopted (``bench_iteration.py --cold``, load 9-11, the same 1346 iterations): the six
+#: shipped plane problems IPOPT CPU 21.7 s and whole calls 26.2 s + 3.2 s of gcc, against 20.1
+#: and 23.8 s in the virtual machine and 13.2 and 17.0 + 6.1 s compiled up front
+#: (``COMPILE_POINTS = 0``); held-out seed 1 case 1 6.8 s of IPOPT CPU against 6.6 (virtual
+#: machine) and 3.9 (up front). Each library runs its budget in the virtual machine before its
+#: compiler starts, in each stage of the staged solve, and the evaluations go through Python
+#: callbacks (``compiled.DeferredMap``).
+DEFERRED_COMPILE = False
 #: gcc CPU per instruction of a quasi-steady library at ``COMPILE_FLAGS``, s: the switchback's
 #: stage Hessian 0.36 s for 2,757 instructions, the rest (point functions, Jacobians) 0.63 s for
 #: ~3,000.
@@ -1267,9 +1275,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     kc, ac = lim.curvature_cap(veh), lim.max_accel
     tau, C, D, B, _ = radau_tables(d)
     implicit = IMPLICIT_SLIP and needs_slip(problem)
-    # slip variables at the start nodes too: with a power cap (the node's power needs them),
-    # or everywhere with ``NODE_SLIPS``
-    power_at_nodes = implicit and (lim.power_cap(veh) is not None or NODE_SLIPS)
+    power_at_nodes = implicit and lim.power_cap(veh) is not None
     T0 = max(guess.duration, 1e-3)
     st, gl = problem.start, problem.goal
     xlo, xhi, ylo, yhi = position_box(problem)
