@@ -151,6 +151,18 @@ NLP_SYM = ca.MX
 #: alternating, objective steady to 1e-7) on all three, and the restart on two; with the bounds
 #: at the nodes only: 97, 71 and 198 iterations (the first solves 231, 42, 170 against 326, 64, 81).
 NODE_SPEED_BOUNDS_ONLY = True
+#: The state at each node after the first as the last Radau point (tau = 1) of the interval
+#: before, one NLP variable (``transcribe``), instead of a variable of its own tied to that point
+#: by the continuity equality: 4 variables and 4 equality rows fewer per interval, and no
+#: obstacle row twice on one point. Measured, not adopted (``benchmarks/bench_iteration.py
+#: steep_climb_switchback uturn_20deg plane_obstacles --variant SHARED_NODES=true``, all stages
+#: of each solve): the KKT system of the switchback's energy solve 7197 -> 6557 rows, but the
+#: CPU per iteration within this loaded machine's noise (17.3 -> 17.7, 14.5 -> 12.7, 22.6 ->
+#: 24.0 ms) and more iterations on all three (266 -> 307, 621 -> 739, 221 -> 292), the
+#: switchback 15.8948 -> 15.8773 MJ, the U-turn 58.2 -> 62.9 kJ, the obstacles 3.1997 -> 3.1998
+#: MJ. (With the continuity rows each node's state is a copy whose bounds IPOPT's barrier counts
+#: twice; without them the iterates differ from the first step on.)
+SHARED_NODES = False
 #: One duration variable per interval (linked by equalities) instead of one for all (``transcribe``).
 STAGEWISE_TIME = True
 #: Traction limits as bounds on the slip variables where there are slip variables (``traction_slip``).
@@ -170,15 +182,47 @@ POINTWISE_GRADIENT = True
 #: gradients compiled to C (``point_derivatives``) when the NLP has at least ``COMPILE_POINTS``
 #: collocation points and nodes, N (d + 1), or when their libraries are in the cache already.
 #: The compiler is paid on the first solve of every problem (its soil, vehicle, slope and limits
-#: are constants of the point function: each case of a study is a new one), about 1.3 s of CPU,
-#: and a compiled iteration saves about 2 ms (measured whole-call CPU, load ~3, no cache / cold /
-#: cached: gentle climb 0.68 / 0.58 + 1.36 compiler / 0.59 s; switchback 2.87 / 2.44 + 1.38 /
-#: 2.35 s; side slope 0.79 / 0.69 + 1.29 / 0.65 s): it pays from about 600 iterations, i.e.
-#: on the fine grids (at 400 intervals the switchback takes 20 s), not on a first solve of a
-#: shipped-size problem. Hence 600 points (150 intervals at degree 3); a repeated solve of the
-#: same problem (a cached library) always uses it.
+#: are constants of the point function: each case of a study is a new one) and the compiled
+#: functions give the virtual machine's values, so the same iterates. Measured (round 6, this
+#: machine, load 8-11, ``benchmarks/bench_iteration.py --cold CASES --variant
+#: COMPILE_POINTS=0`` against 600, gcc's CPU counted, ``COMPILE_FLAGS``): the same iterations,
+#: statuses and objectives everywhere; CPU per iteration the six shipped plane problems 14.9 ->
+#: 9.8 ms (1346 iterations; the switchback's Hessian 5.7 -> 0.5 ms, Jacobian 2.9 -> 0.8 ms),
+#: held-out ``--heldout 1 10`` 25.4 -> 15.8 ms (3175 iterations), ``--heldout 2 10`` 24.8 ->
+#: 18.9 ms (6307 iterations); gcc 0.5-1.6 s a problem; whole calls + gcc: the six 23.8 -> 23.1 s
+#: (the gentle climb 0.87 -> 0.66 + 1.12 s, the side slope 1.20 -> 0.88 + 1.16 s, the U-turn
+#: 7.74 -> 5.36 + 1.06 s), seed 1 83.8 -> 63.9 s, seed 2 163.9 -> 140.2 s. (Before, with
+#: ``compiled.FLAGS`` and on a faster machine, a compiled iteration saved about 2 ms and the
+#: threshold was 600.) Hence 240 points: every problem from 60 intervals at degree 3 (the
+#: shipped ones and the held-out draws of 60-100 intervals) compiles, the small grids of the
+#: tests and quick looks (the compiler dearer than their few iterations) do not.
 COMPILE = True
-COMPILE_POINTS = 600
+COMPILE_POINTS = 240
+#: Below ``COMPILE_POINTS`` (and not cached): the point functions and their derivatives start in
+#: the virtual machine, and each library (each Hessian, the rest together) is compiled in the
+#: background once its evaluations have cost as much CPU as its compiler is expected to
+#: (``COMPILE_CPU_PER_INSTRUCTION`` times its instructions; ``compiled.Deferred``, the
+#: ski-rental rule), then evaluated compiled: the same values, so the same iterates. Measured,
+#: not adopted (``bench_iteration.py --cold``, load 9-11, the same 1346 iterations): the six
+#: shipped plane problems IPOPT CPU 21.7 s and whole calls 26.2 s + 3.2 s of gcc, against 20.1
+#: and 23.8 s in the virtual machine and 13.2 and 17.0 + 6.1 s compiled up front
+#: (``COMPILE_POINTS = 0``); held-out seed 1 case 1 6.8 s of IPOPT CPU against 6.6 (virtual
+#: machine) and 3.9 (up front). Each library runs its budget in the virtual machine before its
+#: compiler starts, in each stage of the staged solve, and the evaluations go through Python
+#: callbacks (``compiled.DeferredMap``).
+DEFERRED_COMPILE = False
+#: gcc CPU per instruction of a quasi-steady library at ``COMPILE_FLAGS``, s: the switchback's
+#: stage Hessian 0.36 s for 2,757 instructions, the rest (point functions, Jacobians) 0.63 s for
+#: ~3,000.
+COMPILE_CPU_PER_INSTRUCTION = 1.6e-4
+#: Compiler flags of every library of ``point_derivatives``. Measured on the switchback's (80
+#: intervals) libraries, gcc CPU and the mapped evaluation over its 240 collocation points: the
+#: stage Hessian (2,757 instructions a point) -O0 0.20 s, 1.15 ms; -Og 0.36 s, 0.33 ms; -O1
+#: 0.56 s, 0.47 ms; -O2 0.86 s, 0.33 ms (the virtual machine 5.2 ms); the other library (point
+#: functions, Jacobians, objective gradient) -O0 0.26 s, Jacobian 0.96 ms; -Og 0.63 s, 0.50 ms;
+#: -O1 0.77 s, 0.49 ms (virtual machine 2.5 ms). (The transient engine's much larger functions
+#: keep ``compiled.FLAGS``.)
+COMPILE_FLAGS = ("-Og", "-fPIC", "-shared")
 #: The control-rate regularisation's weight is relative to the objective at the initial guess
 #: (``rate_regularisation``), so that it costs the same fraction of a small objective as of a
 #: large one. Analytic terrain only: on a DEM the weight stays absolute, as the route benchmark
@@ -791,14 +835,17 @@ def _outputs(res):
     return list(res) if isinstance(res, (list, tuple)) else [res]
 
 
-def _mapped(fn, n, compiled=None, fixed=0):
+def _mapped(fn, n, compiled=None, fixed=0, mapped=None):
     """``fn`` mapped over ``n`` points as an MX Function whose Jacobian is the point's own SX
     Jacobian, mapped (``pointwise.mapped_with_jacobian``; its last ``fixed`` inputs constants of
     the point), when ``CUSTOM_JACOBIAN``; ``compiled``: (fn, its Jacobian) compiled
-    (``point_derivatives``), evaluated instead."""
+    (``point_derivatives``), evaluated instead; ``mapped``: (point map, Jacobian map) standing
+    for their maps (``compiled.DeferredMap``, None for either: its map)."""
     if not CUSTOM_JACOBIAN:
+        if mapped is not None and mapped[0] is not None:
+            return mapped[0]
         return (compiled[0] if compiled else fn).map(n)
-    return mapped_with_jacobian(fn, n, compiled, fixed)
+    return mapped_with_jacobian(fn, n, compiled, fixed, mapped)
 
 
 def point_derivatives(maps, J_p, w, points, allow_compile=True):
@@ -824,10 +871,25 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
     keys = [(k, name) for k, dv in enumerate(sx) for name in ("point", "jac", "grad")
             if dv[name] is not None]
     groups = [[dv["hess"]] for dv in sx] + [[sx[k][name] for k, name in keys]]
-    if points < COMPILE_POINTS and not compiled_mod.cached(groups):
+    flags = [COMPILE_FLAGS] * len(groups)
+    if points < COMPILE_POINTS and not compiled_mod.cached(groups, flags):
+        if not DEFERRED_COMPILE:
+            return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
+                                 f"{COMPILE_POINTS}, not cached)")
+        # compiled once their evaluations have cost what their compiler would
+        # (``DEFERRED_COMPILE``): each Hessian its own library, the rest one
+        deferred = []
+        for (_, _, P, _), dv, group in zip(maps, sx, groups):
+            deferred.append(_deferred(group, flags[0]))
+            dv["hess_mapped"] = deferred[-1].mapped(0, P.shape[1])
+        deferred.append(_deferred(groups[-1], flags[-1]))
+        for idx, (k, name) in enumerate(keys):
+            if name in ("point", "jac"):
+                sx[k][name + "_mapped"] = deferred[-1].mapped(idx, maps[k][2].shape[1])
         return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
-                             f"{COMPILE_POINTS}, not cached)")
-    group = compiled_mod.start_group(groups)
+                             f"{COMPILE_POINTS}, not cached), compiled when they have cost "
+                             "their compiler", deferred=deferred)
+    group = compiled_mod.start_group(groups, flags=flags)
     fns = group.functions()
     out = [dict(dv) for dv in sx]
     for k, f in enumerate(fns[:len(sx)]):
@@ -835,6 +897,14 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
     for (k, name), f in zip(keys, fns[len(sx):]):
         out[k][name] = f
     return out, dict(group.stats)
+
+
+def _deferred(functions, flags):
+    """``compiled.Deferred`` of ``functions`` (one library): its budget the expected compiler
+    CPU (``COMPILE_CPU_PER_INSTRUCTION``), zero when the library is in the cache already."""
+    budget = (0.0 if compiled_mod.cached([functions], [flags]) else
+              COMPILE_CPU_PER_INSTRUCTION * sum(f.n_instructions() for f in functions))
+    return compiled_mod.Deferred(functions, budget, flags)
 
 
 def _with_cells(fn, terrain):
@@ -982,18 +1052,21 @@ def run_ipopt(name, arrays, objective, problem, ipopt_extra, t_build, base_optio
     return wopt, stats, build_time, time.perf_counter() - t0
 
 
-def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d):
+def add_collocation_equations(nlp, Xn, Xc, dz_c, C, D, h, N, d, continuity=True):
     """Radau collocation of the dynamics: at each of the d points of every interval the state
     polynomial's derivative (``C``) equals h times the state derivative ``dz_c`` there, and each
     interval ends (``D``) on the next node. ``Xn`` nodes (n x N+1), ``Xc`` and ``dz_c`` the
     collocation points (n x N*d, interval-major); ``h`` the step, one for all intervals or a row
-    of N (one per interval)."""
+    of N (one per interval). ``continuity`` False: no end-of-interval rows (the nodes after the
+    first are the intervals' last points themselves, ``SHARED_NODES``)."""
     hr = ca.repmat(h, Xn.shape[0], 1) if h.shape[1] == N > 1 else h
     for r in range(1, d + 1):
         lhs = C[0, r] * Xn[:, :N]
         for j in range(1, d + 1):
             lhs = lhs + C[j, r] * Xc[:, j - 1::d]
         nlp.subject_to(lhs - hr * dz_c[:, r - 1::d])
+    if not continuity:
+        return
     end = D[0] * Xn[:, :N]
     for j in range(1, d + 1):
         end = end + D[j] * Xc[:, j - 1::d]
@@ -1230,8 +1303,17 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
             lbn[3, free], ubn[3, free] = -np.inf, np.inf
         else:               # linear on each interval: its node bounds bound every point
             clb[3, :], cub[3, :] = -np.inf, np.inf
-    Xn = nlp.variable(4, N + 1, lbn, ubn)
-    Xc = nlp.variable(4, N * d, clb, cub)
+    if SHARED_NODES:
+        # the node after each interval is its last Radau point (tau = 1): one variable, with
+        # the bounds of both (``SHARED_NODES``)
+        clb[:, d - 1::d] = np.maximum(clb[:, d - 1::d], lbn[:, 1:])
+        cub[:, d - 1::d] = np.minimum(cub[:, d - 1::d], ubn[:, 1:])
+        X0 = nlp.variable(4, 1, lbn[:, :1], ubn[:, :1])
+        Xc = nlp.variable(4, N * d, clb, cub)
+        Xn = ca.horzcat(X0, Xc[:, d - 1::d])
+    else:
+        Xn = X0 = nlp.variable(4, N + 1, lbn, ubn)
+        Xc = nlp.variable(4, N * d, clb, cub)
     # the controls (``CONTROLS``): at the N + 1 nodes, linear in time on each interval, or one
     # per interval
     U = nlp.variable(2, N + 1 if linear else N, -1.0, 1.0)
@@ -1334,7 +1416,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
                 for fn, ins in groups]
     hdz_c, g_c, r_c = outs[0][:3]
     # the dynamics: h dz = (T0 / N) (tT dz), the point function gives tT dz
-    add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d)
+    add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d,
+                              continuity=not SHARED_NODES)
     if implicit:         # the thrust law at every point that carries slip variables
         nlp.subject_to(r_c)
         if power_at_nodes:
@@ -1364,7 +1447,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         first = sum(e.shape[0] for e in nlp.g)
         heading_rows = (first, first + N)    # their rows in g (a warm release drops them)
         nlp.subject_to(Xn[2, 1:] - Xn[2, :N], -step, step)
-    allx = ca.horzcat(Xn, Xc)
+    allx = ca.horzcat(Xn[:, :1] if SHARED_NODES else Xn, Xc)   # every point once
     for o in lim.obstacles:
         nlp.subject_to(obstacle_rows(allx[0, :], allx[1, :], o, LENGTH_SCALE),
                        1.0 + OBSTACLE_INFLATION, np.inf)
@@ -1387,7 +1470,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         for (fn, Xin, _, Q), dv in zip(normalised_maps(maps), derivs):
             XQ = Xin if Q is None else ca.vertcat(Xin, Q)
             real.append(ca.vertcat(*_outputs(_mapped(
-                fn, Xin.shape[1], (dv["point"], dv["jac"]), fixed_inputs(fn, Q))(*ca.vertsplit(
+                fn, Xin.shape[1], (dv["point"], dv["jac"]), fixed_inputs(fn, Q),
+                (dv.get("point_mapped"), dv.get("jac_mapped")))(*ca.vertsplit(
                     XQ, np.cumsum([0] + [fn.size1_in(k) for k in range(fn.n_in())]).tolist())))))
         P_all = [m[2] for m in maps]
         sub = ca.substitute([J, energy_s, *nlp.g], P_all, real)
@@ -1407,7 +1491,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
 
     Z0n, Z0c = zs(gn), zs(gc)
     U0 = np.vstack([np.clip(um["curvature"] / kc, -1, 1), np.clip(um["accel"] / ac, -1, 1)])
-    nlp.set_initial(Xn, Z0n)
+    nlp.set_initial(X0, Z0n[:, :X0.shape[1]])
     nlp.set_initial(Xc, Z0c)
     U0c = controls_at(U0, N, tau[1:])
     nlp.set_initial(U, U0)
@@ -1479,7 +1563,9 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     if pointwise:
         dv = parts["derivatives"]
         base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"],
-                                              hessians=[v["hess"] for v in dv])
+                                              hessians=[v["hess"] for v in dv],
+                                              mapped=[v.get("hess_mapped") for v in dv])
+        parts["deferred"] = parts["compiled"].pop("deferred", None)
         grad_f = (objective_gradient(w, parts["J_p"], parts["maps"],
                                      gradients=[v["grad"] for v in dv])
                   if POINTWISE_GRADIENT else None)
@@ -1510,6 +1596,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         heading_rows=parts["heading_rows"],
     )
     if parts.get("compiled"):
-        solver_stats["compiled"] = parts["compiled"]
+        solver_stats["compiled"] = dict(parts["compiled"])
+        if parts.get("deferred"):
+            solver_stats["compiled"]["deferred"] = [d.describe() for d in parts["deferred"]]
     return collocation_result(problem, raw, solver_stats, lambda t, Z, U: evaluate_trajectory(
         problem, t, Z[0], Z[1], Z[2], Z[3], U[0], U[1]))
