@@ -78,3 +78,51 @@ def test_the_yaw_rows_are_recorded_where_transcribe_puts_them():
     np.testing.assert_allclose(ubg[a:b], math.radians(4.0))
     np.testing.assert_allclose(lbg[a:b], -math.radians(4.0))
     assert C.transcribe(free, g, 12, 3)[1]["heading_rows"] is None
+
+
+def test_stage_intervals_scale_with_the_grid_and_keep_a_floor(monkeypatch):
+    monkeypatch.setattr(C, "STAGE_FRACTION", None)
+    assert C.stage_intervals(80) == 80
+    monkeypatch.setattr(C, "STAGE_FRACTION", 0.5)
+    monkeypatch.setattr(C, "STAGE_MIN_INTERVALS", 20)
+    assert C.stage_intervals(80) == 40 and C.stage_intervals(61) == 31
+    assert C.stage_intervals(30) == 20 and C.stage_intervals(12) == 12
+
+
+def test_the_guide_bound_per_interval_scales_with_the_coarse_grid():
+    """The same yaw bound per unit time: twice the bound per interval on half the intervals; a
+    problem's own bound (no guided stage then) is scaled the same way for the minimum-time stage."""
+    g = C.guided_problem(_traverse(12), 2.0)
+    assert g.limits.max_heading_step == pytest.approx(2.0 * C.GUIDE_HEADING_STEP)
+    own = _traverse(12).replace(limits=Limits(max_speed=2.0, max_heading_step=0.1))
+    assert C._per_interval(own, 3.0).limits.max_heading_step == pytest.approx(0.3)
+    assert C._per_interval(_traverse(12), 3.0).limits.max_heading_step is None
+
+
+def test_coarse_stages_run_on_fewer_intervals_and_the_release_on_the_problems_grid(monkeypatch):
+    """With ``STAGE_FRACTION`` the minimum-time and guided stages solve on half the intervals,
+    the guided solution is always released (it is a guess of another grid), and the answer is
+    on the problem's grid, within 1 % of the energy of the stages on the full grid."""
+    out = {}
+    for frac in (None, 0.5):
+        monkeypatch.setattr(C, "STAGE_FRACTION", frac)
+        monkeypatch.setattr(C, "STAGE_MIN_INTERVALS", 4)
+        r = solve(_traverse(16))
+        h = r.stats["homotopy"]
+        assert r.status == "optimal" and r.stats["intervals"] == 16
+        assert h["intervals"] == (8 if frac else 16) and h["guided"]["intervals"] == h["intervals"]
+        if frac:
+            assert h["guided"]["released"]
+            assert h["guided"]["max_heading_step"] == pytest.approx(2 * C.GUIDE_HEADING_STEP)
+            assert "8-interval solution" in r.stats["initial_guess"]
+        out[frac] = r
+    assert out[0.5].energy == pytest.approx(out[None].energy, rel=1e-2)
+
+
+def test_a_capped_guided_stage_hands_its_last_iterate_on(monkeypatch):
+    monkeypatch.setattr(C, "GUIDE_HEADING_STEP", math.radians(6.0))
+    monkeypatch.setattr(C, "GUIDED_MAX_ITER", 3)
+    r = solve(_traverse(12))
+    g = r.stats["homotopy"]["guided"]
+    assert g["iterations"] == 3 and g["converged"] and g["released"]
+    assert r.status == "optimal" and "yaw bound per interval" in r.stats["initial_guess"]

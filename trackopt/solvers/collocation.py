@@ -253,19 +253,25 @@ class Collocation:
         reg = None          # the regularisation's scales of the first solve, kept by the others
         warm = None         # (guess, x0 and multipliers) of a warm release (``RELEASE_WARM``)
         if wants_homotopy(problem):
-            guided = guided_problem(problem)
+            ns = stage_intervals(levels[0])     # the stages' grid (coarser: ``STAGE_FRACTION``)
+            guided = guided_problem(problem, levels[0] / ns)
             if TIME_STAGE:
-                guess, homotopy = self._time_first(guided or problem, guess, levels[0], d)
+                guess, homotopy = self._time_first(guided or _per_interval(problem, levels[0] / ns),
+                                                   guess, ns, d)
             else:
-                homotopy = dict(objective=None, intervals=levels[0], status="skipped",
+                homotopy = dict(objective=None, intervals=ns, status="skipped",
                                 converged=True, duration=None, iterations=0, solve_time=0.0)
             if homotopy["converged"]:
                 # (the guided stage from the guess itself starts cold)
                 opts = {**WARM_OPTIONS, **dict(self.ipopt)} if TIME_STAGE else dict(self.ipopt)
                 if guided is not None:
-                    guess, reg, kept, warm = self._guided(guided, guess, levels[0], d,
+                    guess, reg, kept, warm = self._guided(guided, guess, ns, d,
                                                     {**opts, **GUIDED_IPOPT, **dict(self.ipopt)},
-                                                    homotopy)
+                                                    homotopy, final_grid=ns == levels[0])
+                    if ns != levels[0]:
+                        # a coarse guided stage: its solution is a guess of the problem's grid
+                        # (the release always runs, warm: ``WARM_OPTIONS``)
+                        opts = {**WARM_OPTIONS, **STAGE_RELEASE_IPOPT, **dict(self.ipopt)}
                     if kept is not None and len(levels) == 1:
                         r, attempts = kept
                         return self._finish(r.replace(problem=problem), attempts, homotopy,
@@ -326,7 +332,7 @@ class Collocation:
             result.stats.pop(k, None)
         return result
 
-    def _guided(self, guided, guess, N, d, opts, homotopy):
+    def _guided(self, guided, guess, N, d, opts, homotopy, final_grid=True):
         """The guided stage of the homotopy (``guided_problem``): the problem with a yaw bound
         per interval on ``N`` intervals from ``guess``; recorded in ``homotopy["guided"]`` (its
         iterations and time added to the homotopy's). Returns (the guess for the solve without
@@ -340,8 +346,15 @@ class Collocation:
         starts: ``Collocation.solve`` keeps it (``homotopy["guided"]["released"]`` False)."""
         progress.current().stage("homotopy", f"{N} intervals with a yaw bound per interval")
         attempts = []
-        r = self._restarted(guided, guess, N, d, opts, attempts)
-        converged = r.stats.get("return_status") in CONVERGED
+        if GUIDED_MAX_ITER:
+            # a capped stage: its last iterate is the guess of the release (no restart)
+            r = self._restarted(guided, guess, N, d, {**opts, "max_iter": GUIDED_MAX_ITER},
+                                attempts, restarts=0)
+        else:
+            r = self._restarted(guided, guess, N, d, opts, attempts)
+        converged = (r.stats.get("return_status") in CONVERGED
+                     or bool(GUIDED_MAX_ITER) and r.stats.get("return_status")
+                     == "Maximum_Iterations_Exceeded" and "yaw" in r.trajectory)
         its = sum(h.iterations or 0 for h in attempts) + r.stats["iterations"]
         t = sum(h.solve_time for h in attempts) + r.stats["solve_time"]
         homotopy["guided"] = dict(intervals=N, status=str(r.status), converged=converged,
@@ -355,7 +368,8 @@ class Collocation:
         d_yaw = np.abs(np.diff(np.asarray(r.trajectory["yaw"], float)[::d]))
         active = bool(d_yaw.size and d_yaw.max() >= (1.0 - GUIDE_SLACK) * step)
         homotopy["guided"].update(largest_yaw_step=float(d_yaw.max()) if d_yaw.size else 0.0,
-                                  released=active or str(r.status) != "optimal")
+                                  released=active or str(r.status) != "optimal"
+                                  or not final_grid)
         kept = None
         if not homotopy["guided"]["released"]:
             # that solve is the answer: its iterations and time are the Result's own, not the
@@ -366,7 +380,7 @@ class Collocation:
         note = (f"the {N}-interval solution with a yaw bound per interval, from "
                 f"{guess.note or 'the guess'}")
         warm = None
-        if RELEASE_WARM and homotopy["guided"]["released"]:
+        if RELEASE_WARM and final_grid and homotopy["guided"]["released"]:
             # the same NLP (built from the same guess, so the same scaling) without the yaw
             # rows, from that solution's variables and multipliers
             a, b = r.stats["heading_rows"]
@@ -399,16 +413,17 @@ class Collocation:
         return g, record
 
     def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None,
-                   warm=None):
+                   warm=None, restarts=None):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
         NLP from its last iterate's variables and multipliers (``problem.solver.restart``
         times at most), each capped attempt appended to ``history``. ``warm``: keyword
         arguments ``x0``, ``lam_x0``, ``lam_g0`` of the first solve (``_solve``)."""
         result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale,
                         **(warm or {}))
+        cap = problem.solver.restart if restarts is None else restarts
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
-               and restarts < problem.solver.restart):
+               and restarts < cap):
             # IPOPT can cycle at a fixed barrier parameter near the optimum when a limit binds
             # along a stretch (Jacksboro benchmark pair 9: 600 iterations at mu = 2e-6, the
             # objective steady to 1e-4, the constraint violation swinging between 1e-9 and 4e-2);
@@ -445,6 +460,9 @@ TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
 #: shipped problems (obstacles 196 -> 122 / 195, side slope 56 -> 89 / 50) and on two held-out
 #: ones (heldout_s2_5 683 -> 638 / -, mu_init 1e-2 395; heldout_s2_1 184 -> 224, 1e-2 313).
 GUIDED_IPOPT: dict = {}
+#: IPOPT iteration cap of the guided stage (None: the problem's ``max_iter``, with restarts);
+#: a capped stage hands its last iterate on as the release's guess.
+GUIDED_MAX_ITER = None
 #: The solve that releases the guided stage's yaw bound starts from that solution's variables and
 #: multipliers on the same NLP (the same guess, hence scaling) without the yaw rows, with
 #: IPOPT's warm start (``RESTART_OPTIONS``, then ``RELEASE_IPOPT``), instead of a new NLP built
@@ -477,6 +495,15 @@ TIME_STAGE = True
 #: 1175 iterations).
 TIME_STAGE_RETIME = False
 
+#: The homotopy's stages (minimum time, guided) on ``ceil(STAGE_FRACTION * N)`` intervals
+#: (``stage_intervals``, at least ``STAGE_MIN_INTERVALS``), N the first grid of the solve, the
+#: guided stage's yaw bound per interval scaled by N over that (the same bound per unit time);
+#: the release on N starts from that solution re-sampled (``_guess_from_result``) with
+#: ``WARM_OPTIONS`` and ``STAGE_RELEASE_IPOPT``. None: the stages on N.
+STAGE_FRACTION = None
+STAGE_MIN_INTERVALS = 20
+STAGE_RELEASE_IPOPT: dict = {}
+
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
 #: solve.
 GUIDE_HEADING_STEP = math.radians(15.0)
@@ -487,7 +514,15 @@ GUIDE_HEADING_STEP = math.radians(15.0)
 GUIDE_SLACK = 1e-3
 
 
-def guided_problem(problem):
+def stage_intervals(N: int) -> int:
+    """Intervals of the homotopy's stages (minimum time, guided) of a solve whose first grid has
+    ``N``: ``ceil(STAGE_FRACTION * N)``, at least ``STAGE_MIN_INTERVALS`` (and at most N)."""
+    if STAGE_FRACTION is None or STAGE_FRACTION >= 1.0:
+        return int(N)
+    return int(min(N, max(STAGE_MIN_INTERVALS, math.ceil(STAGE_FRACTION * N))))
+
+
+def guided_problem(problem, scale=1.0):
     """The problem of the guided homotopy stage, or None: when an energy solve goes through
     minimum time first (``wants_homotopy``) and the problem sets no yaw bound per interval
     (``Limits.max_heading_step``, off by default since it makes the optimum depend on the
@@ -504,8 +539,18 @@ def guided_problem(problem):
     731 iterations without it, 268 with it; its whole solve 6.7 s of CPU against 3.7 s."""
     if GUIDE_HEADING_STEP is None or problem.limits.max_heading_step is not None:
         return None
+    return problem.replace(limits=dataclasses.replace(
+        problem.limits, max_heading_step=GUIDE_HEADING_STEP * float(scale)))
+
+
+def _per_interval(problem, scale):
+    """``problem`` with its own yaw bound per interval (``Limits.max_heading_step``, if any)
+    times ``scale``: the same bound per unit time on a grid of 1 / ``scale`` the intervals."""
+    step = problem.limits.max_heading_step
+    if step is None or scale == 1.0:
+        return problem
     return problem.replace(limits=dataclasses.replace(problem.limits,
-                                                      max_heading_step=GUIDE_HEADING_STEP))
+                                                      max_heading_step=step * float(scale)))
 
 
 def grid_sequence(N: int) -> list[int]:
