@@ -126,3 +126,16 @@ def test_a_capped_guided_stage_hands_its_last_iterate_on(monkeypatch):
     g = r.stats["homotopy"]["guided"]
     assert g["iterations"] == 3 and g["converged"] and g["released"]
     assert r.status == "optimal" and "yaw bound per interval" in r.stats["initial_guess"]
+
+
+def test_only_the_minimum_time_stage_coarse(monkeypatch):
+    """``STAGE_GUIDED_COARSE`` False: the minimum-time stage on half the intervals, the guided
+    stage (with the unscaled bound) on the problem's."""
+    monkeypatch.setattr(C, "STAGE_FRACTION", 0.5)
+    monkeypatch.setattr(C, "STAGE_MIN_INTERVALS", 4)
+    monkeypatch.setattr(C, "STAGE_GUIDED_COARSE", False)
+    r = solve(_traverse(16))
+    h = r.stats["homotopy"]
+    assert r.status == "optimal" and r.stats["intervals"] == 16
+    assert h["intervals"] == 8 and h["guided"]["intervals"] == 16
+    assert h["guided"]["max_heading_step"] == pytest.approx(C.GUIDE_HEADING_STEP)

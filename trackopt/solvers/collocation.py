@@ -258,7 +258,10 @@ class Collocation:
             if TIME_STAGE:
                 guess, homotopy = self._time_first(guided or _per_interval(problem, levels[0] / ns),
                                                    guess, ns, d)
-            else:
+            if not STAGE_GUIDED_COARSE:     # only the minimum-time stage on the coarse grid
+                ns = levels[0]
+                guided = guided_problem(problem)
+            if not TIME_STAGE:
                 homotopy = dict(objective=None, intervals=ns, status="skipped",
                                 converged=True, duration=None, iterations=0, solve_time=0.0)
             if homotopy["converged"]:
@@ -503,6 +506,8 @@ TIME_STAGE_RETIME = False
 STAGE_FRACTION = None
 STAGE_MIN_INTERVALS = 20
 STAGE_RELEASE_IPOPT: dict = {}
+#: With ``STAGE_FRACTION``: the guided stage on the coarse grid too (False: on the problem's).
+STAGE_GUIDED_COARSE = True
 
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
 #: solve.
