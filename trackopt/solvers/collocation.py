@@ -456,6 +456,10 @@ class Collocation:
 #: 1207 -> 630, 893 -> 469, 497 -> 305 on four of seed 2 (CPU of the ten 162.1 -> 127.5 s), the
 #: same on the other six, on the ten of seed 1 and on the shipped plane problems (their
 #: minimum-time stages converge before), the objectives within 0.11 %.
+#: Measured, not adopted (round 6): with ``"mu_init": 1e-2`` (the stage spends its first 30
+#: iterations at mu = 0.1 with the duration rising from 1 to 5 guess durations on the
+#: switchback) the shipped switchback's guided stage took 1101 iterations (CPU 6.1 -> 21.0 s),
+#: the U-turn 58.2 -> 70.9 kJ.
 TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
                     "acceptable_obj_change_tol": 1e-4, "acceptable_constr_viol_tol": 1e-6}
 #: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
@@ -464,7 +468,12 @@ TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
 #: ones (heldout_s2_5 683 -> 638 / -, mu_init 1e-2 395; heldout_s2_1 184 -> 224, 1e-2 313).
 GUIDED_IPOPT: dict = {}
 #: IPOPT iteration cap of the guided stage (None: the problem's ``max_iter``, with restarts);
-#: a capped stage hands its last iterate on as the release's guess.
+#: a capped stage hands its last iterate on as the release's guess. Why tried: on a coarse grid
+#: the obstacles' guided stage cycled at mu = 1e-4 for 180 iterations (full steps, objective
+#: swinging by 2 %). Measured, not adopted, with ``STAGE_FRACTION`` 0.5 and a cap of 80 (40):
+#: obstacles 7.96 -> 6.52 s (7.20), the switchback 3.86 -> 3.24 s (2.49) at 15.848 (15.914) MJ
+#: against 15.833; held out ``--seed 2`` and ``--turns 7``: the same objectives, CPU within
+#: the noise but for heldout_s2_1 (5.6 -> 3.6 s) and heldout_s2_2 (6.9 -> 10.4 s).
 GUIDED_MAX_ITER = None
 #: The solve that releases the guided stage's yaw bound starts from that solution's variables and
 #: multipliers on the same NLP (the same guess, hence scaling) without the yaw rows, with
@@ -503,10 +512,25 @@ TIME_STAGE_RETIME = False
 #: guided stage's yaw bound per interval scaled by N over that (the same bound per unit time);
 #: the release on N starts from that solution re-sampled (``_guess_from_result``) with
 #: ``WARM_OPTIONS`` and ``STAGE_RELEASE_IPOPT``. None: the stages on N.
+#: Measured, not adopted (benchmarks/results/bench_staged.md, round 6; CPU of the whole call):
+#: with 0.5 the shipped switchback 6.1 -> 3.9 s (15.895 -> 15.833 MJ), the U-turn 9.4 -> 3.9 s
+#: but 58.2 -> 67.9 kJ, obstacles 10.0 -> 8.0 s, the gentle climb and side slope the same;
+#: held out (``bench_heldout.py``), CPU and the objectives that moved by more than 0.1 %:
+#: ``--seed 1 --n 10`` 86.2 -> 74.1 s, worse on 2 (+2.1, +1.8 %); ``--seed 2 --n 10`` about
+#: half the CPU of the solved cases, worse on 1 (+0.8 %); ``--turns 7 --n 8`` 30.7 -> 18.5 s,
+#: worse on 5 (+0.8 to +7.4 %), better on 1 (-2.6 %); ``--turns 11 --n 8`` 44.7 -> 28.0 s,
+#: better on 4 (-0.4 to -6.6 %), worse on 2 (+0.4, +0.8 %). 0.34: the obstacles' minimum-time
+#: stage on 28 intervals did not converge, the U-turn 75.5 kJ, heldout_s1_4 +4 % and 2.9x the
+#: CPU, heldout_s1_3 a timeout. Only the minimum-time stage coarse (``STAGE_GUIDED_COARSE``
+#: False): ``--turns 11`` 44.7 -> 23.6 s, objectives within 0.8 % either way; the switchback
+#: 5.6 s and 15.905 MJ, the U-turn 4.2 s and 65.7 kJ. Faster, but the coarse grid picks other
+#: local optima, worse more often than better (9 against 6 over the shipped and held-out sets)
+#: and the U-turn, the problem whose optimum was to improve, 17 % worse.
 STAGE_FRACTION = None
 STAGE_MIN_INTERVALS = 20
 STAGE_RELEASE_IPOPT: dict = {}
-#: With ``STAGE_FRACTION``: the guided stage on the coarse grid too (False: on the problem's).
+#: With ``STAGE_FRACTION``: the guided stage on the coarse grid too (False: on the problem's;
+#: measured with ``STAGE_FRACTION``, see there).
 STAGE_GUIDED_COARSE = True
 
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
