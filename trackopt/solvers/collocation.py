@@ -512,21 +512,21 @@ TIME_STAGE_RETIME = False
 #: guided stage's yaw bound per interval scaled by N over that (the same bound per unit time);
 #: the release on N starts from that solution re-sampled (``_guess_from_result``) with
 #: ``WARM_OPTIONS`` and ``STAGE_RELEASE_IPOPT``. None: the stages on N.
-#: Measured, not adopted (benchmarks/results/bench_staged.md, round 6; CPU of the whole call):
-#: with 0.5 the shipped switchback 6.1 -> 3.9 s (15.895 -> 15.833 MJ), the U-turn 9.4 -> 3.9 s
-#: but 58.2 -> 67.9 kJ, obstacles 10.0 -> 8.0 s, the gentle climb and side slope the same;
-#: held out (``bench_heldout.py``), CPU and the objectives that moved by more than 0.1 %:
-#: ``--seed 1 --n 10`` 86.2 -> 74.1 s, worse on 2 (+2.1, +1.8 %); ``--seed 2 --n 10`` 72.1 ->
-#: 41.8 s on the eight both solved, worse on 1 (+0.8 %), better on 1 (-0.1 %); ``--turns 7
-#: --n 8`` 30.7 -> 18.5 s, worse on 5 (+0.8 to +7.4 %), better on 1 (-2.6 %); ``--turns 11
-#: --n 8`` 44.7 -> 28.0 s, better on 4 (-0.4 to -6.6 %), worse on 2 (+0.4, +0.8 %). With
-#: ``STAGE_MIN_INTERVALS`` = 20 the turns of 40 intervals staged on 20. 0.34: the obstacles'
-#: minimum-time stage on 28 intervals did not converge, the U-turn 75.5 kJ, heldout_s1_4 +4 % and 2.9x the
-#: CPU, heldout_s1_3 a timeout. Only the minimum-time stage coarse (``STAGE_GUIDED_COARSE``
-#: False): ``--turns 11`` 44.7 -> 23.6 s, objectives within 0.8 % either way; the switchback
-#: 5.6 s and 15.905 MJ, the U-turn 4.2 s and 65.7 kJ. Faster, but the coarse grid picks other
-#: local optima, worse more often than better (11 against 7 over the shipped and held-out sets)
-#: and the U-turn, the problem whose optimum was to improve, 17 % worse.
+#: Measured, not adopted (benchmarks/results/bench_staged.md, round 6; CPU of the whole call): with
+#: 0.5 the shipped switchback 6.1 -> 3.9 s (15.895 -> 15.833 MJ), the U-turn 9.4 -> 3.9 s but 58.2
+#: -> 67.9 kJ, obstacles 10.0 -> 8.0 s, the gentle climb and side slope the same; held out
+#: (``bench_heldout.py``), CPU and the objectives that moved by more than 0.1 %: ``--seed 1 --n
+#: 10`` 86.2 -> 74.1 s, worse on 2 (+2.1, +1.8 %); ``--seed 2 --n 10`` 72.1 -> 41.8 s on the eight
+#: both solved, worse on 1 (+0.8 %), better on 1 (-0.1 %); ``--turns 7 --n 8`` 30.7 -> 18.5 s,
+#: worse on 5 (+0.8 to +7.4 %), better on 1 (-2.6 %); ``--turns 11 --n 8`` 44.7 -> 28.0 s, better
+#: on 4 (-0.4 to -6.6 %), worse on 2 (+0.4, +0.8 %). With ``STAGE_MIN_INTERVALS`` = 20 the turns of
+#: 40 intervals staged on 20. 0.34: the obstacles' minimum-time stage on 28 intervals did not
+#: converge, the U-turn 75.5 kJ, heldout_s1_4 +4 % and 2.9x the CPU, heldout_s1_3 a timeout. Only
+#: the minimum-time stage coarse (``STAGE_GUIDED_COARSE`` False): ``--turns 11`` 44.7 -> 23.6 s,
+#: objectives within 0.8 % either way; the switchback 5.6 s and 15.905 MJ, the U-turn 4.2 s and
+#: 65.7 kJ. Faster, but the coarse grid picks other local optima, worse more often than better (11
+#: against 7 over the shipped and held-out sets) and the U-turn, the problem whose optimum was to
+#: improve, 17 % worse.
 STAGE_FRACTION = None
 STAGE_MIN_INTERVALS = 20
 STAGE_RELEASE_IPOPT: dict = {}
