@@ -222,7 +222,9 @@ class Collocation:
         Minimum time first (``wants_homotopy``): an energy or weighted problem is first solved
         for minimum time from ``guess`` on the first grid, and starts from that solution
         (``WARM_OPTIONS``); ``stats["homotopy"]`` records that stage, whose time the solve time
-        includes. When it does not converge the energy problem starts from ``guess``.
+        includes. When it does not converge the energy problem starts from ``guess``. With
+        ``STAGE_FRACTION`` (off by default, measured) both stages run on a coarser grid and the
+        problem's grid starts from their solution re-sampled.
 
         Grid sequence: above ``SEQUENCE_ABOVE`` intervals the problem is first solved on half
         the intervals (recursively, ``grid_sequence``) and each finer grid starts from the
@@ -346,7 +348,9 @@ class Collocation:
         A solution on which the bound is nowhere active (every yaw step below
         ``1 - GUIDE_SLACK`` of it) is a local optimum of the problem without it too (an inactive
         inequality has a zero multiplier), so the solve without the bound would stop where it
-        starts: ``Collocation.solve`` keeps it (``homotopy["guided"]["released"]`` False)."""
+        starts: ``Collocation.solve`` keeps it (``homotopy["guided"]["released"]`` False) when
+        ``final_grid`` (the stage ran on the problem's own first grid; a coarse stage's solution
+        is always released)."""
         progress.current().stage("homotopy", f"{N} intervals with a yaw bound per interval")
         attempts = []
         if GUIDED_MAX_ITER:
