@@ -531,8 +531,9 @@ TIME_STAGE_RETIME = False
 #: 65.7 kJ. Faster, but the coarse grid picks other local optima, worse more often than better (11
 #: against 7 over the shipped and held-out sets) and the U-turn, the problem whose optimum was to
 #: improve, 17 % worse. A lead, with ``TIME_STAGE_RETIME``: every shipped objective the same or
-#: lower (the U-turn 55.6 kJ, 3.1 s), held-out objectives lower on 13 and higher on 4 (turns 7:
-#: 31.5 -> 21.4 s), but turn_s11_3 failed (2721 iterations) where the default is optimal.
+#: lower (the U-turn 55.6 kJ, 3.1 s), held-out objectives lower on 14 and higher on 4 (turns 7:
+#: 31.5 -> 21.4 s, seed 2 168.1 -> 112.5 s), but turn_s11_3 failed (2721 iterations) where the
+#: default is optimal.
 STAGE_FRACTION = None
 STAGE_MIN_INTERVALS = 20
 STAGE_RELEASE_IPOPT: dict = {}
