@@ -266,7 +266,9 @@ class Collocation:
         Minimum time first (``wants_homotopy``): an energy or weighted problem is first solved
         for minimum time from ``guess`` on the first grid, and starts from that solution
         (``WARM_OPTIONS``); ``stats["homotopy"]`` records that stage, whose time the solve time
-        includes. When it does not converge the energy problem starts from ``guess``.
+        includes. When it does not converge the energy problem starts from ``guess``. With
+        ``STAGE_FRACTION`` (off by default, measured) both stages run on a coarser grid and the
+        problem's grid starts from their solution re-sampled.
 
         Grid sequence: above ``SEQUENCE_ABOVE`` intervals the problem is first solved on half
         the intervals (recursively, ``grid_sequence``) and each finer grid starts from the
@@ -297,19 +299,28 @@ class Collocation:
         reg = None          # the regularisation's scales of the first solve, kept by the others
         warm = None         # (guess, x0 and multipliers) of a warm release (``RELEASE_WARM``)
         if wants_homotopy(problem):
-            guided = guided_problem(problem)
+            ns = stage_intervals(levels[0])     # the stages' grid (coarser: ``STAGE_FRACTION``)
+            guided = guided_problem(problem, levels[0] / ns)
             if TIME_STAGE:
-                guess, homotopy = self._time_first(guided or problem, guess, levels[0], d)
-            else:
-                homotopy = dict(objective=None, intervals=levels[0], status="skipped",
+                guess, homotopy = self._time_first(guided or _per_interval(problem, levels[0] / ns),
+                                                   guess, ns, d)
+            if not STAGE_GUIDED_COARSE:     # only the minimum-time stage on the coarse grid
+                ns = levels[0]
+                guided = guided_problem(problem)
+            if not TIME_STAGE:
+                homotopy = dict(objective=None, intervals=ns, status="skipped",
                                 converged=True, duration=None, iterations=0, solve_time=0.0)
             if homotopy["converged"]:
                 # (the guided stage from the guess itself starts cold)
                 opts = {**WARM_OPTIONS, **dict(self.ipopt)} if TIME_STAGE else dict(self.ipopt)
                 if guided is not None:
-                    guess, reg, kept, warm = self._guided(guided, guess, levels[0], d,
+                    guess, reg, kept, warm = self._guided(guided, guess, ns, d,
                                                     {**opts, **GUIDED_IPOPT, **dict(self.ipopt)},
-                                                    homotopy)
+                                                    homotopy, final_grid=ns == levels[0])
+                    if ns != levels[0]:
+                        # a coarse guided stage: its solution is a guess of the problem's grid
+                        # (the release always runs, warm: ``WARM_OPTIONS``)
+                        opts = {**WARM_OPTIONS, **STAGE_RELEASE_IPOPT, **dict(self.ipopt)}
                     if kept is not None and len(levels) == 1:
                         r, attempts = kept
                         return self._finish(r.replace(problem=problem), attempts, homotopy,
@@ -370,7 +381,7 @@ class Collocation:
             result.stats.pop(k, None)
         return result
 
-    def _guided(self, guided, guess, N, d, opts, homotopy):
+    def _guided(self, guided, guess, N, d, opts, homotopy, final_grid=True):
         """The guided stage of the homotopy (``guided_problem``): the problem with a yaw bound
         per interval on ``N`` intervals from ``guess``; recorded in ``homotopy["guided"]`` (its
         iterations and time added to the homotopy's). Returns (the guess for the solve without
@@ -381,11 +392,20 @@ class Collocation:
         A solution on which the bound is nowhere active (every yaw step below
         ``1 - GUIDE_SLACK`` of it) is a local optimum of the problem without it too (an inactive
         inequality has a zero multiplier), so the solve without the bound would stop where it
-        starts: ``Collocation.solve`` keeps it (``homotopy["guided"]["released"]`` False)."""
+        starts: ``Collocation.solve`` keeps it (``homotopy["guided"]["released"]`` False) when
+        ``final_grid`` (the stage ran on the problem's own first grid; a coarse stage's solution
+        is always released)."""
         progress.current().stage("homotopy", f"{N} intervals with a yaw bound per interval")
         attempts = []
-        r = self._restarted(guided, guess, N, d, opts, attempts)
-        converged = r.stats.get("return_status") in CONVERGED
+        if GUIDED_MAX_ITER:
+            # a capped stage: its last iterate is the guess of the release (no restart)
+            r = self._restarted(guided, guess, N, d, {**opts, "max_iter": GUIDED_MAX_ITER},
+                                attempts, restarts=0)
+        else:
+            r = self._restarted(guided, guess, N, d, opts, attempts)
+        converged = (r.stats.get("return_status") in CONVERGED
+                     or bool(GUIDED_MAX_ITER) and r.stats.get("return_status")
+                     == "Maximum_Iterations_Exceeded" and "yaw" in r.trajectory)
         its = sum(h.iterations or 0 for h in attempts) + r.stats["iterations"]
         t = sum(h.solve_time for h in attempts) + r.stats["solve_time"]
         homotopy["guided"] = dict(intervals=N, status=str(r.status), converged=converged,
@@ -399,7 +419,8 @@ class Collocation:
         d_yaw = np.abs(np.diff(np.asarray(r.trajectory["yaw"], float)[::d]))
         active = bool(d_yaw.size and d_yaw.max() >= (1.0 - GUIDE_SLACK) * step)
         homotopy["guided"].update(largest_yaw_step=float(d_yaw.max()) if d_yaw.size else 0.0,
-                                  released=active or str(r.status) != "optimal")
+                                  released=active or str(r.status) != "optimal"
+                                  or not final_grid)
         kept = None
         if not homotopy["guided"]["released"]:
             # that solve is the answer: its iterations and time are the Result's own, not the
@@ -410,7 +431,7 @@ class Collocation:
         note = (f"the {N}-interval solution with a yaw bound per interval, from "
                 f"{guess.note or 'the guess'}")
         warm = None
-        if RELEASE_WARM and homotopy["guided"]["released"]:
+        if RELEASE_WARM and final_grid and homotopy["guided"]["released"]:
             # the same NLP (built from the same guess, so the same scaling) without the yaw
             # rows, from that solution's variables and multipliers
             a, b = r.stats["heading_rows"]
@@ -443,16 +464,17 @@ class Collocation:
         return g, record
 
     def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None,
-                   warm=None):
+                   warm=None, restarts=None):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
         NLP from its last iterate's variables and multipliers (``problem.solver.restart``
         times at most), each capped attempt appended to ``history``. ``warm``: keyword
         arguments ``x0``, ``lam_x0``, ``lam_g0`` of the first solve (``_solve``)."""
         result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale,
                         **(warm or {}))
+        cap = problem.solver.restart if restarts is None else restarts
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
-               and restarts < problem.solver.restart):
+               and restarts < cap):
             # IPOPT can cycle at a fixed barrier parameter near the optimum when a limit binds
             # along a stretch (Jacksboro benchmark pair 9: 600 iterations at mu = 2e-6, the
             # objective steady to 1e-4, the constraint violation swinging between 1e-9 and 4e-2);
@@ -482,6 +504,10 @@ class Collocation:
 #: 1207 -> 630, 893 -> 469, 497 -> 305 on four of seed 2 (CPU of the ten 162.1 -> 127.5 s), the
 #: same on the other six, on the ten of seed 1 and on the shipped plane problems (their
 #: minimum-time stages converge before), the objectives within 0.11 %.
+#: Measured, not adopted (round 6): with ``"mu_init": 1e-2`` (the stage spends its first 30
+#: iterations at mu = 0.1 with the duration rising from 1 to 5 guess durations on the
+#: switchback) the shipped switchback's guided stage took 1101 iterations (CPU 6.1 -> 21.0 s),
+#: the U-turn 58.2 -> 70.9 kJ.
 TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
                     "acceptable_obj_change_tol": 1e-4, "acceptable_constr_viol_tol": 1e-6}
 #: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
@@ -489,6 +515,14 @@ TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
 #: shipped problems (obstacles 196 -> 122 / 195, side slope 56 -> 89 / 50) and on two held-out
 #: ones (heldout_s2_5 683 -> 638 / -, mu_init 1e-2 395; heldout_s2_1 184 -> 224, 1e-2 313).
 GUIDED_IPOPT: dict = {}
+#: IPOPT iteration cap of the guided stage (None: the problem's ``max_iter``, with restarts);
+#: a capped stage hands its last iterate on as the release's guess. Why tried: on a coarse grid
+#: the obstacles' guided stage cycled at mu = 1e-4 for 180 iterations (full steps, objective
+#: swinging by 2 %). Measured, not adopted, with ``STAGE_FRACTION`` 0.5 and a cap of 80 (40):
+#: obstacles 7.96 -> 6.52 s (7.20), the switchback 3.86 -> 3.24 s (2.49) at 15.848 (15.914) MJ
+#: against 15.833; held out ``--seed 2`` and ``--turns 7``: the same objectives, CPU within
+#: the noise but for heldout_s2_1 (5.6 -> 3.6 s) and heldout_s2_2 (6.9 -> 10.4 s).
+GUIDED_MAX_ITER = None
 #: The solve that releases the guided stage's yaw bound starts from that solution's variables and
 #: multipliers on the same NLP (the same guess, hence scaling) without the yaw rows, with
 #: IPOPT's warm start (``RESTART_OPTIONS``, then ``RELEASE_IPOPT``), instead of a new NLP built
@@ -521,6 +555,36 @@ TIME_STAGE = True
 #: 1175 iterations).
 TIME_STAGE_RETIME = False
 
+#: The homotopy's stages (minimum time, guided) on ``ceil(STAGE_FRACTION * N)`` intervals
+#: (``stage_intervals``, at least ``STAGE_MIN_INTERVALS``), N the first grid of the solve, the
+#: guided stage's yaw bound per interval scaled by N over that (the same bound per unit time);
+#: the release on N starts from that solution re-sampled (``_guess_from_result``) with
+#: ``WARM_OPTIONS`` and ``STAGE_RELEASE_IPOPT``. None: the stages on N.
+#: Measured, not adopted (benchmarks/results/bench_staged.md, round 6; CPU of the whole call): with
+#: 0.5 the shipped switchback 6.1 -> 3.9 s (15.895 -> 15.833 MJ), the U-turn 9.4 -> 3.9 s but 58.2
+#: -> 67.9 kJ, obstacles 10.0 -> 8.0 s, the gentle climb and side slope the same; held out
+#: (``bench_heldout.py``), CPU and the objectives that moved by more than 0.1 %: ``--seed 1 --n
+#: 10`` 86.2 -> 74.1 s, worse on 2 (+2.1, +1.8 %); ``--seed 2 --n 10`` 72.1 -> 41.8 s on the eight
+#: both solved, worse on 1 (+0.8 %), better on 1 (-0.1 %); ``--turns 7 --n 8`` 30.7 -> 18.5 s,
+#: worse on 5 (+0.8 to +7.4 %), better on 1 (-2.6 %); ``--turns 11 --n 8`` 44.7 -> 28.0 s, better
+#: on 4 (-0.4 to -6.6 %), worse on 2 (+0.4, +0.8 %). With ``STAGE_MIN_INTERVALS`` = 20 the turns of
+#: 40 intervals staged on 20. 0.34: the obstacles' minimum-time stage on 28 intervals did not
+#: converge, the U-turn 75.5 kJ, heldout_s1_4 +4 % and 2.9x the CPU, heldout_s1_3 a timeout. Only
+#: the minimum-time stage coarse (``STAGE_GUIDED_COARSE`` False): ``--turns 11`` 44.7 -> 23.6 s,
+#: objectives within 0.8 % either way; the switchback 5.6 s and 15.905 MJ, the U-turn 4.2 s and
+#: 65.7 kJ. Faster, but the coarse grid picks other local optima, worse more often than better (11
+#: against 7 over the shipped and held-out sets) and the U-turn, the problem whose optimum was to
+#: improve, 17 % worse. A lead, with ``TIME_STAGE_RETIME``: every shipped objective the same or
+#: lower (the U-turn 55.6 kJ, 3.1 s), held-out objectives lower on 14 and higher on 4 (turns 7:
+#: 31.5 -> 21.4 s, seed 2 168.1 -> 112.5 s), but turn_s11_3 failed (2721 iterations) where the
+#: default is optimal.
+STAGE_FRACTION = None
+STAGE_MIN_INTERVALS = 20
+STAGE_RELEASE_IPOPT: dict = {}
+#: With ``STAGE_FRACTION``: the guided stage on the coarse grid too (False: on the problem's;
+#: measured with ``STAGE_FRACTION``, see there).
+STAGE_GUIDED_COARSE = True
+
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
 #: solve.
 GUIDE_HEADING_STEP = math.radians(15.0)
@@ -531,7 +595,15 @@ GUIDE_HEADING_STEP = math.radians(15.0)
 GUIDE_SLACK = 1e-3
 
 
-def guided_problem(problem):
+def stage_intervals(N: int) -> int:
+    """Intervals of the homotopy's stages (minimum time, guided) of a solve whose first grid has
+    ``N``: ``ceil(STAGE_FRACTION * N)``, at least ``STAGE_MIN_INTERVALS`` (and at most N)."""
+    if STAGE_FRACTION is None or STAGE_FRACTION >= 1.0:
+        return int(N)
+    return int(min(N, max(STAGE_MIN_INTERVALS, math.ceil(STAGE_FRACTION * N))))
+
+
+def guided_problem(problem, scale=1.0):
     """The problem of the guided homotopy stage, or None: when an energy solve goes through
     minimum time first (``wants_homotopy``) and the problem sets no yaw bound per interval
     (``Limits.max_heading_step``, off by default since it makes the optimum depend on the
@@ -548,8 +620,18 @@ def guided_problem(problem):
     731 iterations without it, 268 with it; its whole solve 6.7 s of CPU against 3.7 s."""
     if GUIDE_HEADING_STEP is None or problem.limits.max_heading_step is not None:
         return None
+    return problem.replace(limits=dataclasses.replace(
+        problem.limits, max_heading_step=GUIDE_HEADING_STEP * float(scale)))
+
+
+def _per_interval(problem, scale):
+    """``problem`` with its own yaw bound per interval (``Limits.max_heading_step``, if any)
+    times ``scale``: the same bound per unit time on a grid of 1 / ``scale`` the intervals."""
+    step = problem.limits.max_heading_step
+    if step is None or scale == 1.0:
+        return problem
     return problem.replace(limits=dataclasses.replace(problem.limits,
-                                                      max_heading_step=GUIDE_HEADING_STEP))
+                                                      max_heading_step=step * float(scale)))
 
 
 def grid_sequence(N: int) -> list[int]:
