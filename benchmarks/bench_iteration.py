@@ -45,7 +45,8 @@ calls = []
 run = co.run_ipopt
 def timed(name_, arrays, objective, problem, ipopt_extra, t_build, base_options=None, **kw):
     f = f"{out}/ipopt_{len(calls)}.txt"
-    extra = dict(ipopt_extra, print_timing_statistics="yes", output_file=f, file_print_level=int(os.environ.get("BENCH_ITER_LEVEL", 5)))
+    extra = dict(ipopt_extra, print_timing_statistics="yes", output_file=f,
+                 file_print_level=int(os.environ.get("BENCH_ITER_LEVEL", 5)))
     w, st, bt, stime = run(name_, arrays, objective, problem, extra, t_build, base_options, **kw)
     calls.append(dict(file=f, iterations=int(st.get("iter_count", -1)), cpu=float(st["solve_cpu"]),
                       status=str(st.get("return_status"))))

@@ -233,7 +233,8 @@ def bench_problems(baselines, timeout, only=None):
                     print(f"{'':>26} {tag} point functions: {r['compiled']}")
     print("wall = the whole trackopt.solve in a fresh process (turn envelope, warm start, checks, "
           "compile wait, build, IPOPT, result); CPU = its process CPU + its children's (the C "
-          "compiler: 'cc CPU', a compiler that outlived the solve included); x tree = wall/CPU ratio to that tree's run of the same kind (cold to "
+          "compiler: 'cc CPU', a compiler that outlived the solve included); x tree = wall/CPU "
+          "ratio to that tree's run of the same kind (cold to "
           "cold, warm to warm; '<x': it hit the cap); cold = an empty compiled-library cache, warm "
           "= the cache the cold run filled (each tree its own)")
 

@@ -712,7 +712,7 @@ def test_upgraded_maps_give_the_nlp_of_the_plain_ones():
     plain = tc.transcribe(p, states, 3, 2, point=(point, names), functions=[point, jp])[0]
     swap = tc.transcribe(p, states, 3, 2, point=(point, names), functions=[point, jp],
                          maps=maps)[0]
-    (w0, *_, x0, g0_, _, _), (w1, *_, x1, g1, _, _) = plain.arrays(), swap.arrays()
+    (w0, *_, x0, g0_, _, _), (w1, *_, _x1, g1, _, _) = plain.arrays(), swap.arrays()
     f0 = ca.Function("f0", [w0], [g0_, ca.jacobian(g0_, w0)])
     f1 = ca.Function("f1", [w1], [g1, ca.jacobian(g1, w1)])
     assert f0.sparsity_out(1) == f1.sparsity_out(1)
