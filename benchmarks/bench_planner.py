@@ -79,6 +79,10 @@ def main(argv=None):
     ap.add_argument("--cpu-limit", type=float, default=None,
                     help="CPU s: as --timeout, but the child is stopped after this much CPU time "
                          "(RLIMIT_CPU; steadier than wall time on a shared machine)")
+    ap.add_argument("--variant", type=str, default=None, metavar="NAME=JSON",
+                    help="a constant of trackopt.solvers.collocation set for this run (several "
+                         "joined by ' & '), e.g. 'DEM_IPOPT={\"mu_strategy\": \"adaptive\"}': "
+                         "measure an engine option before it becomes the default")
     ap.add_argument("--rows-out", type=str, default=None, help="write the rows as JSON here")
     ap.add_argument("--summarise", nargs="+", default=None,
                     help="print the table of saved --rows-out files and exit")
@@ -112,6 +116,16 @@ def main(argv=None):
     from trackopt.solvers import default_guess, solve
     from trackopt.terrain import ElevationGrid
 
+    if args.variant:            # NAME=JSON, or several joined by " & " (children get it too)
+        import json
+
+        import trackopt.solvers.collocation as collocation
+
+        for part in args.variant.split(" & "):
+            name, _, value = part.strip().partition("=")
+            if not hasattr(collocation, name):
+                raise SystemExit(f"--variant: trackopt.solvers.collocation has no {name}")
+            setattr(collocation, name, json.loads(value))
     if args.held_out:
         args.draw_seed = 1
     if args.shipped:
@@ -156,7 +170,8 @@ def main(argv=None):
         tw = prob.objective.time_weight if prob.objective.type == "weighted" else 0.0
         p0, p1 = (prob.start.x, prob.start.y), (prob.goal.x, prob.goal.y)
         out = {"pair": k, "draw_seed": None if args.shipped else args.draw_seed,
-               "objective": prob.objective.type, "load": os.getloadavg()[0]}
+               "objective": prob.objective.type, "load": os.getloadavg()[0],
+               "variant": args.variant}
         for label in args.starts.split(","):
             if args.timeout or args.cpu_limit:
                 out[label] = _child(argv, k if not args.shipped else cases.index((k, prob)) + lo,
