@@ -590,7 +590,16 @@ TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
 #: update, measured on two benchmark pairs at 60 intervals from the same lattice seeds, needed
 #: 111 against 250 and 126 against 406 iterations (5.4 against 11.5 s and 5.6 against 17.3 s of
 #: CPU) to the same optima (objectives equal to 2e-6).
-DEM_IPOPT = {"mu_strategy": "adaptive"}
+#: Second-order corrections off (``max_soc`` 0): on the round-6 engine the Jacksboro routes' 60-interval
+#: solves cycled with full steps, a period-4 cycle with one SOC-accepted step each period
+#: (benchmark pair 9, weighted: 300 iterations at objective 6.9557, mu ~ 1e-7, the constraint
+#: violation cycling 3e-3 -> 1.7e-2), or ran to the iteration cap. Measured, CPU of plan + solve,
+#: (``python benchmarks/bench_planner.py --starts solve --cpu-limit 120 --variant
+#: 'DEM_IPOPT={"mu_strategy": "adaptive", "max_soc": 0}'``, results in
+#: ``benchmarks/results/bench_planner.md``, section "Round 6"): held-out energy pair 1 no answer
+#: in 120 s -> 17.6 s, held-out weighted pair 3 33.9 -> 10.2 s (same optimum), benchmark weighted
+#: pairs 9 and 4 27.8 -> 18.7 s and 38.9 -> 2.7 s, energy pair 0 45.5 -> 36.9 s.
+DEM_IPOPT = {"mu_strategy": "adaptive", "max_soc": 0}
 #: IPOPT options of a minimum-time solve on analytic terrain (the shipped minimum-time problem
 #: and the first stage of every energy solve, ``wants_homotopy``; the transcription's ``ipopt``
 #: overrides them). With the monotone barrier update the objective (the duration per the
