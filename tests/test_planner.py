@@ -287,3 +287,27 @@ def test_a_failed_seeded_solve_falls_back(planner, first, second, fell_back_to, 
 def test_bad_time_weight_is_a_clear_input_error(dem, tw):
     with pytest.raises(ValueError, match=r"time_weight = .* is (out of range|not finite); accepted range \[0, inf\) W"):
         _dem_plan(dem, time_weight=tw)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("TRACKOPT_FULL"),
+                    reason="one more DEM solve (about 20 s of CPU): run with TRACKOPT_FULL=1")
+def test_held_out_energy_route_that_cycled_is_optimal():
+    """Held-out pair 1 of ``benchmarks/bench_planner.py --held-out --time-weight 0`` (2.3 km,
+    pure energy, 60 intervals, the default lattice seed): with IPOPT's second-order corrections
+    (``collocation.DEM_IPOPT`` before ``max_soc = 0``) its solves cycled and gave no answer in
+    120 s of CPU; now optimal, refined once, at 21.65 MJ (tolerance 0.5 %: another local optimum
+    of the same valley would show as a larger change)."""
+    from trackopt.problem import Goal, Limits, Objective, Pose, Problem, SolverOptions
+
+    dem = ElevationGrid.jacksboro(window=(14500.0, 18500.0, 2500.0, 6500.0))
+    (x0, y0), (x1, y1) = (15884.082378959634, 2866.7241424988124), (18195.850236930284,
+                                                                     3144.149059514826)
+    prob = Problem(vehicle=VEH, soil=t.soils["sandy_loam"], terrain=dem,
+                   start=Pose(x0, y0, math.atan2(y1 - y0, x1 - x0), 1.0), goal=Goal(x1, y1),
+                   limits=Limits(traction_margin=0.9, max_speed=3.0, max_curvature=0.02),
+                   objective=Objective("energy"), solver=SolverOptions(intervals=60, max_iter=600))
+    res = t.solve(prob)
+    assert res.status == "optimal", res.message
+    assert res.energy == pytest.approx(21.65e6, rel=5e-3)
+    assert len(res.refinements) <= 3
