@@ -598,7 +598,9 @@ TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
 #: 'DEM_IPOPT={"mu_strategy": "adaptive", "max_soc": 0}'``, results in
 #: ``benchmarks/results/bench_planner.md``, section "Round 6"): held-out energy pair 1 no answer
 #: in 120 s -> 17.6 s, held-out weighted pair 3 33.9 -> 10.2 s (same optimum), benchmark weighted
-#: pairs 9 and 4 27.8 -> 18.7 s and 38.9 -> 2.7 s, energy pair 0 45.5 -> 36.9 s.
+#: pairs 9 and 4 27.8 -> 18.7 s and 38.9 -> 2.7 s, energy pair 0 45.5 -> 36.9 s. It costs one:
+#: held-out energy pair 12, optimal in 8.9 s with the corrections, no answer in 120 s without
+#: (and pair 16 47.4 -> 75.6 s); held-out energy pairs 0-9 6/8 (0-7) -> 10/10, 0-19 19/20 now.
 DEM_IPOPT = {"mu_strategy": "adaptive", "max_soc": 0}
 #: IPOPT options of a minimum-time solve on analytic terrain (the shipped minimum-time problem
 #: and the first stage of every energy solve, ``wants_homotopy``; the transcription's ``ipopt``
