@@ -26,6 +26,19 @@ MAX_SPEED = 100.0
 #: climb of Tang's vehicle on dry sand (20 intervals, energy): delta = 10 and 100 solve (2.6 s and
 #: 4.0 s CPU); 1e300 ended "failed" (Restoration_Failed after 1 iteration).
 MAX_MASS_COEFFICIENT = 10.0
+#: Largest aerodynamic drag coefficient C_D, -: bluff bodies reach about 2 (a flat plate 1.2-2).
+#: Measured on a 20 x 40 m turning climb of Tang's vehicle on a 10-degree dry-sand plane (20
+#: intervals, energy; C_D A in one fresh process per value): C_D 100 with A = 10 m^2 solved
+#: (slower, 109 s instead of 34 s), 1e300 said the start state breaks traction "by 1.53e+295".
+MAX_DRAG_COEFFICIENT = 10.0
+#: Largest frontal area A, m^2: MAX_LENGTH squared. Measured as MAX_DRAG_COEFFICIENT (C_D = 1):
+#: 1e4 m^2 solved (194 s at the traction limit from the start), 1e300 said "broken by 1.53e+294".
+MAX_FRONTAL_AREA = MAX_LENGTH ** 2
+#: Largest yaw moment of inertia, kg m^2: a uniform box of the largest mass (1e7 kg) whose
+#: length and tread are MAX_LENGTH has m (l^2 + B^2) / 12 = 1.7e10; 1e11 leaves room for a mass
+#: far from the centre. The quasi-steady model does not use it (1e300 solved the climb above to
+#: the same optimum); in the transient model 1e300 is a body that cannot yaw.
+MAX_YAW_INERTIA = 1e11
 #: Largest given lateral-resistance coefficient mu_max, -: the model's own value without it,
 #: tan(phi) + 2 A c / G, is 0.55 for Tang's vehicle on dry sand, 1.85 on heavy clay (c = 69 kPa)
 #: and about 7.7 for a 100 kg robot with two 0.5 x 0.1 m tracks there. Measured: mu_max = 10
@@ -159,13 +172,15 @@ class Vehicle(_Params):
     sprocket_radius: float = _f("sprocket (drive wheel) pitch radius r", "m", 0.0, MAX_LENGTH,
                                 lo_open=True)
     yaw_inertia: float | None = _f("yaw moment of inertia about the CG; None: a uniform box, "
-                                   "m (l^2 + B^2) / 12", "kg m^2", 0.0, None, lo_open=True,
+                                   "m (l^2 + B^2) / 12", "kg m^2", 0.0, MAX_YAW_INERTIA, lo_open=True,
                                    default=None, optional=True)
     cg_offset: float = _f("longitudinal offset of the CG AHEAD of the patch centre (Tang's l_x is "
                           "positive rearward: cg_offset = -l_x; Baladi's C)", "m", None, None,
                           default=0.0)
-    drag_coefficient: float = _f("aerodynamic drag coefficient C_D", "-", 0.0, None, default=0.0)
-    frontal_area: float = _f("frontal area A for aerodynamic drag", "m^2", 0.0, None, default=0.0)
+    drag_coefficient: float = _f("aerodynamic drag coefficient C_D", "-", 0.0, MAX_DRAG_COEFFICIENT,
+                                 default=0.0)
+    frontal_area: float = _f("frontal area A for aerodynamic drag", "m^2", 0.0, MAX_FRONTAL_AREA,
+                             default=0.0)
     mass_coefficient: float = _f("mass coefficient delta for rotating inertia (Milićević & Blagojević "
                                  "(2023), eqs. 15-16)", "-", 1.0, MAX_MASS_COEFFICIENT, default=1.0)
     max_power: float | None = _f("total sprocket power the drivetrain can deliver; None: unlimited",
