@@ -51,6 +51,7 @@ hist = [h if isinstance(h, dict) else h.__dict__
         for h in (getattr(r, "refinements", None) or s.get("refinements") or [])]
 it = sum(h.get("iterations") or 0 for h in hist) if hist else s.get("iterations", 0)
 it += (s.get("homotopy") or {}).get("iterations", 0) or 0
+it += ((s.get("fallback") or {}).get("homotopy") or {}).get("iterations", 0) or 0  # 1st try's
 print("RESULT " + json.dumps(dict(status=str(r.status), iterations=int(it or 0), cpu=float(cpu),
       energy=float(r.energy), duration=float(r.duration))))
 """

@@ -139,3 +139,28 @@ def test_only_the_minimum_time_stage_coarse(monkeypatch):
     assert r.status == "optimal" and r.stats["intervals"] == 16
     assert h["intervals"] == 8 and h["guided"]["intervals"] == 16
     assert h["guided"]["max_heading_step"] == pytest.approx(C.GUIDE_HEADING_STEP)
+
+
+def test_a_staged_solve_that_does_not_converge_falls_back_to_the_default_stages(monkeypatch):
+    """``STAGE_FALLBACK``: the release after coarse, re-timed stages capped at 2 iterations
+    (``STAGE_FALLBACK_MAX_ITER``) stops at the cap; the default pipeline (stages on the
+    problem's grid, not re-timed) then solves the problem, to the default's own optimum (1e-6),
+    and both attempts are recorded."""
+    monkeypatch.setattr(C, "STAGE_MIN_INTERVALS", 4)
+    plain = solve(_traverse(16))
+    monkeypatch.setattr(C, "STAGE_FRACTION", 0.5)
+    monkeypatch.setattr(C, "TIME_STAGE_RETIME", True)
+    monkeypatch.setattr(C, "STAGE_FALLBACK_MAX_ITER", 2)
+    r = solve(_traverse(16))
+    fb = r.stats["fallback"]
+    assert r.status == "optimal" and r.stats["intervals"] == 16
+    assert fb["return_status"] == "Maximum_Iterations_Exceeded" and fb["homotopy"]["intervals"] == 8
+    assert "8 intervals with the re-timed minimum-time path" in fb["tried"]
+    assert r.stats["homotopy"]["intervals"] == 16
+    assert r.refinements[0].then == "fallback" and r.refinements[0].iterations == 2
+    assert r.refinements[-1].then is None
+    assert r.energy == pytest.approx(plain.energy, rel=1e-6)
+    # without the fallback the cap does not apply, and nothing falls back
+    monkeypatch.setattr(C, "STAGE_FALLBACK", False)
+    r = solve(_traverse(16))
+    assert "fallback" not in r.stats and r.stats["homotopy"]["intervals"] == 8

@@ -180,7 +180,7 @@ class Result:
             def step(h):
                 fm = h.fine_grid_margin
                 fm = "-" if fm is None or not math.isfinite(fm) else f"{fm:.2g}"
-                then = {"restarted": ", then restarted"}.get(h.then, "")
+                then = {"restarted": ", then restarted", "fallback": ", then the default stages"}.get(h.then, "")
                 return f"{h.intervals} ({h.status}, {h.iterations} it., fine-grid margin {fm}{then})"
 
             lines.append(f"mesh refinement: {', '.join(step(h) for h in self.refinements)}")

@@ -292,6 +292,43 @@ class Collocation:
         """
         N = self.intervals or problem.solver.intervals
         d = self.degree or problem.solver.degree
+        first = grid_sequence(N)[0]
+        staged = wants_homotopy(problem) and (stage_intervals(first) != first or TIME_STAGE_RETIME)
+        if not (staged and STAGE_FALLBACK):
+            return self._pipeline(problem, guess, N, d, staged)
+        tried = self._pipeline(problem, guess, N, d, True, restarts=STAGE_FALLBACK_RESTARTS,
+                               max_iter=STAGE_FALLBACK_MAX_ITER)
+        if tried.stats.get("return_status") in CONVERGED:
+            return tried
+        # the coarse / re-timed stages led the problem's grid astray: the default pipeline
+        progress.current().stage("fallback", f"the stages on {first} intervals, not re-timed")
+        result = self._pipeline(problem, guess, N, d, False)
+        h0 = tried.stats.get("homotopy") or {}
+        what = (f"first the stages on {h0.get('intervals')} intervals"
+                + (" with the re-timed minimum-time path" if TIME_STAGE_RETIME else "")
+                + f" ({tried.status}: {tried.stats.get('return_status')}), then the default stages")
+        before = list(tried.refinements or (_alone(tried),))
+        before[-1] = dataclasses.replace(before[-1], then="fallback")
+        after = list(result.refinements or (_alone(result),))
+        result.stats["fallback"] = dict(tried=what, status=str(tried.status),
+                                        return_status=tried.stats.get("return_status"),
+                                        iterations=sum(h.iterations or 0 for h in before),
+                                        solve_time=float(tried.stats.get("solve_time", 0.0)),
+                                        homotopy=h0)
+        result.stats["solve_time"] = (float(result.stats.get("solve_time", 0.0))
+                                      + float(tried.stats.get("solve_time", 0.0)))
+        result = result.replace(refinements=tuple(before + after))
+        if str(result.status) != "optimal":
+            result = result.replace(message=f"{result.message} (tried {what})")
+        return result
+
+    def _pipeline(self, problem, guess, N, d, staged, restarts=None, max_iter=None):
+        """The solve of ``solve`` (its docstring): with ``staged`` the homotopy's stages on
+        ``stage_intervals`` and the minimum-time path re-timed (``TIME_STAGE_RETIME``), else on
+        the first grid and not re-timed; ``restarts``: the restarts at the iteration cap of the
+        solves after the stages (None: ``problem.solver.restart``; mesh refinement keeps its
+        own); ``max_iter``: their iteration cap (None: the problem's)."""
+        cap = {} if max_iter is None else {"max_iter": int(max_iter)}
         history = []
         opts = dict(self.ipopt)
         levels = grid_sequence(N)
@@ -299,11 +336,13 @@ class Collocation:
         reg = None          # the regularisation's scales of the first solve, kept by the others
         warm = None         # (guess, x0 and multipliers) of a warm release (``RELEASE_WARM``)
         if wants_homotopy(problem):
-            ns = stage_intervals(levels[0])     # the stages' grid (coarser: ``STAGE_FRACTION``)
+            # the stages' grid (coarser: ``STAGE_FRACTION``)
+            ns = stage_intervals(levels[0]) if staged else levels[0]
             guided = guided_problem(problem, levels[0] / ns)
             if TIME_STAGE:
                 guess, homotopy = self._time_first(guided or _per_interval(problem, levels[0] / ns),
-                                                   guess, ns, d)
+                                                   guess, ns, d,
+                                                   retime=staged and TIME_STAGE_RETIME)
             if not STAGE_GUIDED_COARSE:     # only the minimum-time stage on the coarse grid
                 ns = levels[0]
                 guided = guided_problem(problem)
@@ -328,8 +367,9 @@ class Collocation:
         for n in levels[:-1]:               # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
             coarse = self._restarted(*self._release(problem, guess, warm), n, d,
-                                     *self._release_opts(opts, warm), history, reg_scale=reg,
-                                     warm=warm and warm[1])
+                                     {**self._release_opts(opts, warm)[0], **cap}, history,
+                                     reg_scale=reg,
+                                     warm=warm and warm[1], restarts=restarts)
             warm = None
             history.append(_attempt(coarse, n, then="refined"))
             reg = reg or coarse.stats.get("regularisation_scale")
@@ -338,8 +378,9 @@ class Collocation:
             guess = _guess_from_result(coarse)
             opts = {**WARM_OPTIONS, **dict(self.ipopt)}
         result = self._restarted(*self._release(problem, guess, warm), N, d,
-                                 *self._release_opts(opts, warm), history, reg_scale=reg,
-                                 warm=warm and warm[1])
+                                 {**self._release_opts(opts, warm)[0], **cap}, history,
+                                 reg_scale=reg,
+                                 warm=warm and warm[1], restarts=restarts)
         reg = reg or result.stats.get("regularisation_scale")
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
@@ -441,7 +482,7 @@ class Collocation:
                          lam_g0=np.concatenate([lam_g[:a], lam_g[b:]])))
         return (_guess_from_result(r, note=note), r.stats.get("regularisation_scale"), kept, warm)
 
-    def _time_first(self, problem, guess, N, d):
+    def _time_first(self, problem, guess, N, d, retime=False):
         """The homotopy's first stage (``wants_homotopy``): the same problem for minimum time on
         ``N`` intervals from ``guess``. Returns (the guess for the energy solve: that solution
         when IPOPT converged, else ``guess``; a record for ``stats["homotopy"]``)."""
@@ -458,7 +499,7 @@ class Collocation:
             return guess, record
         g = _guess_from_result(r, note=f"the {N}-interval minimum-time solution from "
                                       f"{guess.note or 'the guess'}")
-        if TIME_STAGE_RETIME:
+        if retime:
             from .guess import retimed
             g = retimed(problem, g, note=g.note + ", re-timed at the guess's speed")
         return g, record
@@ -584,6 +625,26 @@ STAGE_RELEASE_IPOPT: dict = {}
 #: With ``STAGE_FRACTION``: the guided stage on the coarse grid too (False: on the problem's;
 #: measured with ``STAGE_FRACTION``, see there).
 STAGE_GUIDED_COARSE = True
+#: When the solve started from coarse or re-timed stages (``STAGE_FRACTION``,
+#: ``TIME_STAGE_RETIME``) does not converge on the problem's grid, the default pipeline (the
+#: stages on the problem's grid, not re-timed) solves it again (``Collocation.solve``); both
+#: attempts are in ``Result.refinements`` (the first's last ``then="fallback"``) and
+#: ``stats["fallback"]`` says what was tried first. Why: turn_s11_3 (``bench_heldout.py --turns
+#: 11 --n 8``, lete_sand 20.2 deg, 80 intervals): both stages converged on 40 intervals (the
+#: guided stage's yaw bound inactive), but the release on 80 from that solution re-sampled
+#: stopped at the 1000-iteration cap, and again after its restart (traction_left broken on the
+#: fine grid), where the default pipeline is optimal (1284 iterations).
+STAGE_FALLBACK = True
+#: Restarts at the iteration cap of the solves after coarse / re-timed stages when the fallback
+#: follows (None: ``problem.solver.restart``): a release that reaches the cap is handed to the
+#: fallback at once (turn_s11_3: the restart was 1000 more iterations, 22 s, to the same failure).
+STAGE_FALLBACK_RESTARTS = 0
+#: Iteration cap of those solves when the fallback follows (None: the problem's ``max_iter``): a
+#: release from converged stages that needs more is handed to the fallback. Why 600: the whole
+#: staged solve (stages included) took at most 553 iterations on every held-out and shipped
+#: problem it solved (bench_staged.md, round 6), and a problem that fails either way
+#: (heldout_s1_3, heldout_s2_4) then costs 600 iterations more instead of 2000.
+STAGE_FALLBACK_MAX_ITER = 600
 
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
 #: solve.
@@ -651,6 +712,13 @@ def _attempt(result, N, then=None):
     return Refinement(intervals=N, status=str(result.status), iterations=result.stats.get("iterations"),
                       solve_time=float(result.stats.get("solve_time", 0.0)),
                       fine_grid_margin=fw.get("margin"), fine_grid_limit=fw.get("limit"), then=then)
+
+
+def _alone(result):
+    """``_attempt`` of a Result without refinements, its solve time without its homotopy's."""
+    a = _attempt(result, result.stats.get("intervals"))
+    h = (result.stats.get("homotopy") or {}).get("solve_time") or 0.0
+    return dataclasses.replace(a, solve_time=a.solve_time - h)
 
 
 def wants_homotopy(problem) -> bool:
