@@ -268,7 +268,11 @@ class Collocation:
         (``WARM_OPTIONS``); ``stats["homotopy"]`` records that stage, whose time the solve time
         includes. When it does not converge the energy problem starts from ``guess``. With
         ``STAGE_FRACTION`` (off by default, measured) both stages run on a coarser grid and the
-        problem's grid starts from their solution re-sampled.
+        problem's grid starts from their solution re-sampled. Fallback (``STAGE_FALLBACK``): when
+        the solve started from coarse or re-timed stages does not converge, the default stages
+        (on the problem's grid, not re-timed) are solved and the problem again from theirs;
+        ``stats["fallback"]`` says what was tried first and ``Result.refinements`` lists both
+        attempts (the first's last ``then="fallback"``); the solve time covers both.
 
         Grid sequence: above ``SEQUENCE_ABOVE`` intervals the problem is first solved on half
         the intervals (recursively, ``grid_sequence``) and each finer grid starts from the
