@@ -622,7 +622,7 @@ TIME_STAGE_RETIME = False
 #: improve, 17 % worse. A lead, with ``TIME_STAGE_RETIME``: every shipped objective the same or
 #: lower (the U-turn 55.6 kJ, 3.1 s), held-out objectives lower on 14 and higher on 4 (turns 7:
 #: 31.5 -> 21.4 s, seed 2 168.1 -> 112.5 s), but turn_s11_3 failed (2721 iterations) where the
-#: default is optimal.
+#: default is optimal; with ``STAGE_FALLBACK`` it solves, at a cost (see there): not adopted.
 STAGE_FRACTION = None
 STAGE_MIN_INTERVALS = 20
 STAGE_RELEASE_IPOPT: dict = {}
@@ -637,7 +637,14 @@ STAGE_GUIDED_COARSE = True
 #: 11 --n 8``, lete_sand 20.2 deg, 80 intervals): both stages converged on 40 intervals (the
 #: guided stage's yaw bound inactive), but the release on 80 from that solution re-sampled
 #: stopped at the 1000-iteration cap, and again after its restart (traction_left broken on the
-#: fine grid), where the default pipeline is optimal (1284 iterations).
+#: fine grid), where the default pipeline is optimal (1284 iterations). Measured with
+#: ``STAGE_FRACTION`` 0.5 and ``TIME_STAGE_RETIME`` (bench_staged.md, last section): no failure
+#: where the default solves (turn_s11_3 optimal at the default's optimum, 29.7 s against 15.6
+#: s of CPU); CPU totals against main's default ``--turns 11`` 29.3 -> 40.9 s, ``--turns 7`` 21.8
+#: -> 14.2 s, ``--seed 1`` 59.4 -> 78.6 s, ``--seed 2`` 127.5 -> 95.5 s, the six shipped plane
+#: problems 19.6 -> 14.6 s; a problem that fails either way pays for both pipelines
+#: (heldout_s1_3 36.7 -> 59.6 s, heldout_s2_4 32.8 -> 48.6 s); objectives lower on 19, higher on
+#: 5 (turn_s7_7 +8.3 %, the others below 1 %). Hence the combination stays off by default.
 STAGE_FALLBACK = True
 #: Restarts at the iteration cap of the solves after coarse / re-timed stages when the fallback
 #: follows (None: ``problem.solver.restart``): a release that reaches the cap is handed to the
