@@ -332,7 +332,8 @@ class Collocation:
         the first grid and not re-timed; ``restarts``: the restarts at the iteration cap of the
         solves after the stages (None: ``problem.solver.restart``; mesh refinement keeps its
         own); ``max_iter``: their iteration cap (None: the problem's)."""
-        cap = {} if max_iter is None else {"max_iter": int(max_iter)}
+        cap = ({} if max_iter is None
+               else {"max_iter": int(min(max_iter, problem.solver.max_iter))})
         history = []
         opts = dict(self.ipopt)
         levels = grid_sequence(N)
@@ -650,7 +651,8 @@ STAGE_FALLBACK = True
 #: follows (None: ``problem.solver.restart``): a release that reaches the cap is handed to the
 #: fallback at once (turn_s11_3: the restart was 1000 more iterations, 22 s, to the same failure).
 STAGE_FALLBACK_RESTARTS = 0
-#: Iteration cap of those solves when the fallback follows (None: the problem's ``max_iter``): a
+#: Iteration cap of those solves when the fallback follows (None: the problem's ``max_iter``;
+#: never above it): a
 #: release from converged stages that needs more is handed to the fallback. Why 600: the whole
 #: staged solve (stages included) took at most 553 iterations on every held-out and shipped
 #: problem it solved (bench_staged.md, round 6), and a problem that fails either way
