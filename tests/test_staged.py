@@ -147,6 +147,8 @@ def test_a_staged_solve_that_does_not_converge_falls_back_to_the_default_stages(
     problem's grid, not re-timed) then solves the problem, to the default's own optimum (1e-6),
     and both attempts are recorded."""
     monkeypatch.setattr(C, "STAGE_MIN_INTERVALS", 4)
+    monkeypatch.setattr(C, "STAGE_FRACTION", None)
+    monkeypatch.setattr(C, "TIME_STAGE_RETIME", False)
     plain = solve(_traverse(16))
     monkeypatch.setattr(C, "STAGE_FRACTION", 0.5)
     monkeypatch.setattr(C, "TIME_STAGE_RETIME", True)
