@@ -29,12 +29,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
 from _cases import run_worker
+from _random_problems import draw, turns
+from _random_problems import toml as _toml
 
 ROOT = Path(__file__).resolve().parents[1]
-SOILS = ("dry_sand", "sandy_loam", "clay", "dry_sandy_loam", "heavy_clay", "lete_sand")
-OBJECTIVES = ("energy", "energy", "energy", "time", "weighted")
 
 _WORKER = r"""
 import json, sys, time
@@ -55,44 +54,6 @@ it += ((s.get("fallback") or {}).get("homotopy") or {}).get("iterations", 0) or 
 print("RESULT " + json.dumps(dict(status=str(r.status), iterations=int(it or 0), cpu=float(cpu),
       energy=float(r.energy), duration=float(r.duration))))
 """
-
-
-def draw(seed: int, n: int) -> list[dict]:
-    """``n`` random plane problems (plain problem-file dicts) from ``seed``."""
-    rng = np.random.default_rng(seed)
-    out = []
-    for k in range(n):
-        obj = str(rng.choice(OBJECTIVES))
-        dist, bearing = rng.uniform(40.0, 160.0), rng.uniform(0.0, 2 * math.pi)
-        spec = {
-            "name": f"heldout_s{seed}_{k}",
-            "vehicle": {"preset": "tang2017"},
-            "soil": {"preset": str(rng.choice(SOILS))},
-            "terrain": {"type": "plane", "slope_deg": round(float(rng.uniform(3.0, 25.0)), 1),
-                        "uphill_deg": round(float(rng.uniform(0.0, 360.0)), 1)},
-            "start": {"x": 0.0, "y": 0.0, "yaw_deg": round(float(rng.uniform(-180, 180)), 1),
-                      "speed": 1.0},
-            "goal": {"x": round(dist * math.cos(bearing), 1), "y": round(dist * math.sin(bearing), 1)},
-            "objective": {"type": obj},
-            "limits": {"traction_margin": round(float(rng.uniform(0.8, 0.95)), 2),
-                       "max_speed": round(float(rng.uniform(1.0, 3.0)), 1)},
-            "solver": {"intervals": int(rng.choice((60, 80, 100)))},
-        }
-        if rng.random() < 0.5:
-            spec["goal"]["yaw_deg"] = round(float(rng.uniform(-180, 180)), 1)
-        if obj == "weighted":
-            spec["objective"]["time_weight"] = round(float(rng.uniform(500.0, 5000.0)), 0)
-        out.append(spec)
-    return out
-
-
-def _toml(spec: dict) -> str:
-    lines = [f'name = "{spec["name"]}"']
-    for table, vals in spec.items():
-        if isinstance(vals, dict):
-            lines.append(f"[{table}]")
-            lines += [f"{k} = " + (f'"{v}"' if isinstance(v, str) else repr(v)) for k, v in vals.items()]
-    return "\n".join(lines) + "\n"
 
 
 def run(checkout: Path, path: Path, timeout: float, overrides: dict | None = None) -> dict:
@@ -132,7 +93,6 @@ def main(argv=None) -> int:
                           {name: json.loads(value) for name, _, value in pairs}))
     if args.turns is not None:      # the turning manoeuvres of bench_starts.py instead
         sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from bench_starts import turns
 
         specs = turns(args.turns, args.n)
         for spec in specs:

@@ -37,11 +37,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _cases import plane_problems, run_worker  # noqa: E402
-from bench_heldout import SOILS, _toml, draw  # noqa: E402
+from _random_problems import draw, turns  # noqa: E402
+from _random_problems import toml as _toml  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -76,53 +76,6 @@ cpu = time.process_time() - c0 + extra.pop("children_cpu", 0.0)
 print("RESULT " + json.dumps(dict(status=str(r.status), cpu=cpu, objective=_objective_value(p, r),
       fine=r.stats.get("energy_fine_grid"), energy=r.energy, **extra)))
 """
-
-
-def turns(seed: int, n: int) -> list[dict]:
-    """``n`` random turning manoeuvres (problem-file dicts) from ``seed``: a U-turn (the goal
-    10-30 m to one side, 0-10 m ahead, heading back) or a 90-degree turn (the goal 15-40 m ahead
-    and as far to one side, heading that way), on a plane of 5-22 degrees in any direction."""
-    sys.path.insert(0, str(ROOT))
-    from trackopt.io.problem_file import problem_from_dict
-    from trackopt.solvers.feasibility import hopeless
-
-    rng = np.random.default_rng(1000 + seed)
-    out = []
-    j = 0
-    while len(out) < n:
-        yaw0 = float(rng.uniform(-180.0, 180.0))
-        side = float(rng.choice((-1.0, 1.0)))
-        c, s = math.cos(math.radians(yaw0)), math.sin(math.radians(yaw0))
-        if rng.random() < 0.5:
-            kind, ahead, across, dyaw = "U-turn", rng.uniform(0.0, 10.0), rng.uniform(10.0, 30.0), 180.0
-        else:
-            kind, ahead, across, dyaw = "90-deg turn", rng.uniform(15.0, 40.0), None, 90.0
-            across = ahead * rng.uniform(0.6, 1.4)
-        gx, gy = ahead * c - side * across * s, ahead * s + side * across * c
-        obj = str(rng.choice(("energy", "energy", "weighted")))
-        spec = {
-            "name": f"turn_s{seed}_{len(out)}",
-            "vehicle": {"preset": "tang2017"},
-            "soil": {"preset": str(rng.choice(SOILS))},
-            "terrain": {"type": "plane", "slope_deg": round(float(rng.uniform(5.0, 22.0)), 1),
-                        "uphill_deg": round(float(rng.uniform(0.0, 360.0)), 1)},
-            "start": {"x": 0.0, "y": 0.0, "yaw_deg": round(yaw0, 1), "speed": 1.0},
-            "goal": {"x": round(gx, 1), "y": round(gy, 1),
-                     "yaw_deg": round((yaw0 + side * dyaw + 180.0) % 360.0 - 180.0, 1),
-                     "speed": 1.0},
-            "objective": {"type": obj},
-            "limits": {"traction_margin": round(float(rng.uniform(0.8, 0.95)), 2),
-                       "max_speed": round(float(rng.uniform(1.0, 2.5)), 1)},
-            "solver": {"intervals": int(rng.choice((40, 60, 80)))},
-            "_kind": kind,
-        }
-        if obj == "weighted":
-            spec["objective"]["time_weight"] = round(float(rng.uniform(200.0, 2000.0)), 0)
-        j += 1
-        plain = {key: v for key, v in spec.items() if key != "_kind"}
-        if hopeless(problem_from_dict(plain)) is None:     # a manoeuvre, not a pre-check refusal
-            out.append(spec)
-    return out
 
 
 def run(path: Path, which: str, k: int, timeout: float) -> dict:
