@@ -345,16 +345,23 @@ def test_a_solve_stopped_at_max_iter_is_restarted_from_its_last_iterate():
     p = _climb("energy").with_options(max_iter=8)
     capped = solve(p.with_options(restart=0))
     assert capped.status == "failed" and capped.stats["return_status"] == "Maximum_Iterations_Exceeded"
-    assert capped.refinements == ()
+    # no restart (the staged pipeline's fallback may add a first try: ``STAGE_FALLBACK``)
+    assert all(h["then"] != "restarted" for h in capped.refinements)
     again = solve(p.with_options(max_iter=60, restart=1))          # converges on the first try
     assert "restarted" not in again.stats
     r = solve(p)
     hist = r.refinements
-    assert hist[0]["then"] == "restarted" and hist[0]["status"] == "failed"
-    assert hist[0]["intervals"] == hist[1]["intervals"] == 20
+    # with coarse stages (``STAGE_FALLBACK``) a capped first try comes first, then the default
+    # pipeline, whose attempts are the ones restarted
+    fb = r.stats.get("fallback")
+    k = [h["then"] for h in hist].index("fallback") + 1 if fb else 0
+    own = hist[k:]
+    assert own[0]["then"] == "restarted" and own[0]["status"] == "failed"
+    assert all(h["intervals"] == 20 for h in hist)
     assert r.stats["restarted"] == 1 and r.stats["iterations"] <= 8
     assert "then restarted" in r.summary()
     first = r.stats.get("homotopy", {}).get("solve_time", 0.0)        # the minimum-time stage
-    assert r.stats["solve_time"] == pytest.approx(first + sum(h["solve_time"] for h in hist))
+    tried = fb["solve_time"] if fb else 0.0                            # the first try, all of it
+    assert r.stats["solve_time"] == pytest.approx(first + tried + sum(h["solve_time"] for h in own))
     with pytest.raises(ValueError, match=r"solver.restart = 4 is out of range; accepted range \[0, 3\]"):
         p.with_options(restart=4)

@@ -598,8 +598,9 @@ TIME_STAGE = True
 #: 15.895 -> 15.885 MJ; on the random turns of ``bench_heldout.py --turns 7 --n 8`` lower on 6 of
 #: 8 (by up to 6.1 %) but 8.2 % higher on one; on the held-out traverses more iterations (seed 1:
 #: more on all six solved, one 7.1 % higher; seed 2 CPU 132.1 -> 140.5 s, heldout_s2_0 461 ->
-#: 1175 iterations).
-TIME_STAGE_RETIME = False
+#: 1175 iterations). Adopted in round 6 together with ``STAGE_FRACTION`` 0.5 and
+#: ``STAGE_FALLBACK`` (see there).
+TIME_STAGE_RETIME = True
 
 #: The homotopy's stages (minimum time, guided) on ``ceil(STAGE_FRACTION * N)`` intervals
 #: (``stage_intervals``, at least ``STAGE_MIN_INTERVALS``), N the first grid of the solve, the
@@ -623,8 +624,9 @@ TIME_STAGE_RETIME = False
 #: improve, 17 % worse. A lead, with ``TIME_STAGE_RETIME``: every shipped objective the same or
 #: lower (the U-turn 55.6 kJ, 3.1 s), held-out objectives lower on 14 and higher on 4 (turns 7:
 #: 31.5 -> 21.4 s, seed 2 168.1 -> 112.5 s), but turn_s11_3 failed (2721 iterations) where the
-#: default is optimal; with ``STAGE_FALLBACK`` it solves, at a cost (see there): not adopted.
-STAGE_FRACTION = None
+#: default is optimal; with ``STAGE_FALLBACK`` it solves, at a cost (see there). Adopted in round 6
+#: as that combination (0.5, ``TIME_STAGE_RETIME``, ``STAGE_FALLBACK``): see ``STAGE_FALLBACK``.
+STAGE_FRACTION = 0.5
 STAGE_MIN_INTERVALS = 20
 STAGE_RELEASE_IPOPT: dict = {}
 #: With ``STAGE_FRACTION``: the guided stage on the coarse grid too (False: on the problem's;
@@ -645,7 +647,11 @@ STAGE_GUIDED_COARSE = True
 #: -> 14.2 s, ``--seed 1`` 59.4 -> 78.6 s, ``--seed 2`` 127.5 -> 95.5 s, the six shipped plane
 #: problems 19.6 -> 14.6 s; a problem that fails either way pays for both pipelines
 #: (heldout_s1_3 36.7 -> 59.6 s, heldout_s2_4 32.8 -> 48.6 s); objectives lower on 19, higher on
-#: 5 (turn_s7_7 +8.3 %, the others below 1 %). Hence the combination stays off by default.
+#: 5 (turn_s7_7 +8.3 %, the others below 1 %); the median CPU per problem lower in every set.
+#: Adopted as the default (round 6): every set's median and the five sets' total (257.6
+#: -> 243.8 s) lower, the objectives better on balance, no new failure; the price is that a
+#: problem that fails either way takes longer to fail (both pipelines), and a release that
+#: needs the fallback pays the first try (turn_s11_3 1.9x).
 STAGE_FALLBACK = True
 #: Restarts at the iteration cap of the solves after coarse / re-timed stages when the fallback
 #: follows (None: ``problem.solver.restart``): a release that reaches the cap is handed to the
