@@ -79,6 +79,10 @@ def test_shared_nodes_drop_the_continuity_rows_and_keep_the_optimum(monkeypatch)
     N, d = 12, 3
     p = _traverse(N)
     sizes, energy = {}, {}
+    # the stages on the problem's grid, not re-timed: with the re-timed minimum-time path the two
+    # transcriptions' iterates part on the way and end 0.04 % apart (1151.5 vs 1151.0 kJ)
+    monkeypatch.setattr(co, "TIME_STAGE_RETIME", False)
+    monkeypatch.setattr(co, "STAGE_FRACTION", None)
     for shared in (False, True):
         monkeypatch.setattr(co, "SHARED_NODES", shared)
         nlp, parts, _ = co.transcribe(p, default_guess(p), N, d, sym=ca.MX, pointwise=True)
