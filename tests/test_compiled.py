@@ -2,27 +2,19 @@
 machine until the evaluations have cost the compiler's expected CPU, then the compiled library,
 with the same values (hence the same IPOPT iterates)."""
 
-import math
 
 import casadi as ca
 import numpy as np
 import pytest
 
 import trackopt
-from trackopt import Goal, Limits, Pose, Problem, SolverOptions
+from _problems import curved_traverse as _traverse
 from trackopt.solvers import compiled
 
 
 def _square_map():
     x = ca.SX.sym("x", 2)
     return ca.Function("sq_point", [x], [ca.vertcat(x[0] * x[1], ca.sin(x[0]) + x[1] ** 2)])
-
-
-def _traverse(intervals):
-    return Problem(trackopt.vehicles["tang2017"], trackopt.soils["dry_sand"],
-                   trackopt.Plane(math.radians(15.0)), Pose(0.0, 0.0, 0.0, 1.0),
-                   Goal(40.0, 10.0, speed=1.0), limits=Limits(max_speed=2.0, traction_margin=0.9),
-                   solver=SolverOptions(intervals=intervals))
 
 
 def test_deferred_map_switches_to_the_compiled_library_with_the_same_values(tmp_path, monkeypatch):

@@ -1,21 +1,12 @@
 """The cost of one quasi-steady IPOPT iteration: the compiled point derivatives (their compiler
 flags, the same iterates as the virtual machine) and the shared-node transcription option."""
 
-import math
 
 import numpy as np
 import pytest
 
 import trackopt
-from trackopt import Goal, Limits, Pose, Problem, SolverOptions
-
-
-def _traverse(intervals):
-    """A 15-degree dry-sand plane, 40 m across and 10 m up (energy): seconds to solve."""
-    return Problem(trackopt.vehicles["tang2017"], trackopt.soils["dry_sand"],
-                   trackopt.Plane(math.radians(15.0)), Pose(0.0, 0.0, 0.0, 1.0),
-                   Goal(40.0, 10.0, speed=1.0), limits=Limits(max_speed=2.0, traction_margin=0.9),
-                   solver=SolverOptions(intervals=intervals))
+from _problems import curved_traverse as _traverse
 
 
 def test_compiled_libraries_use_the_quasi_steady_flags(tmp_path, monkeypatch):

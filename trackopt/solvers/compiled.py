@@ -213,20 +213,9 @@ def start(functions, enabled: bool = True, why: str | None = None, flags=FLAGS, 
     return Compiled(functions, lib, proc, Path(cpath), t0, names=names)
 
 
-class Swappable(ca.Callback):
-    """A Function evaluated by ``vm`` (the SX Function in CasADi's virtual machine) until the
-    compiler of ``part`` (a ``Compiled``) has finished, from then on by ``make(part.functions())``
-    (the compiled one, the same values): a solve starts without waiting for the compiler and
-    its later evaluations run compiled. ``calls_before`` counts the evaluations before the
-    switch (None while not switched)."""
-
-    def __init__(self, name, vm, part, make):
-        ca.Callback.__init__(self)
-        self._vm, self._part, self._make = vm, part, make
-        self._f = None
-        self.calls = 0
-        self.calls_before = None
-        self.construct(name, {})
+class _Standing(ca.Callback):
+    """A Callback with the inputs, outputs and sparsities of ``self._vm`` (the SX Function it
+    stands in for; ``Swappable`` and ``DeferredMap``)."""
 
     def get_n_in(self):
         return self._vm.n_in()
@@ -245,6 +234,23 @@ class Swappable(ca.Callback):
 
     def get_sparsity_out(self, i):
         return self._vm.sparsity_out(i)
+
+
+class Swappable(_Standing):
+    """A Function evaluated by ``vm`` (the SX Function in CasADi's virtual machine) until the
+    compiler of ``part`` (a ``Compiled``) has finished, from then on by ``make(part.functions())``
+    (the compiled one, the same values): a solve starts without waiting for the compiler and
+    its later evaluations run compiled. ``calls_before`` counts the evaluations before the
+    switch (None while not switched)."""
+
+    def __init__(self, name, vm, part, make):
+        ca.Callback.__init__(self)
+        self._vm, self._part, self._make = vm, part, make
+        self._f = None
+        self.calls = 0
+        self.calls_before = None
+        self.construct(name, {})
+
 
     def eval(self, args):
         if self._f is None and self._part.ready():
@@ -308,7 +314,7 @@ class Deferred:
                 f"{sum(m.calls for m in self.maps)} in all)")
 
 
-class DeferredMap(ca.Callback):
+class DeferredMap(_Standing):
     """Function k of a ``Deferred`` mapped over n points: the SX map until the library is
     ready, then the compiled one. ``calls_before``: its evaluations before the switch."""
 
@@ -321,23 +327,6 @@ class DeferredMap(ca.Callback):
         self.calls_before = None
         self.construct(f"{self._vm.name()}_deferred", {})
 
-    def get_n_in(self):
-        return self._vm.n_in()
-
-    def get_n_out(self):
-        return self._vm.n_out()
-
-    def get_name_in(self, i):
-        return self._vm.name_in(i)
-
-    def get_name_out(self, i):
-        return self._vm.name_out(i)
-
-    def get_sparsity_in(self, i):
-        return self._vm.sparsity_in(i)
-
-    def get_sparsity_out(self, i):
-        return self._vm.sparsity_out(i)
 
     def has_jac_sparsity(self, oind, iind):
         return True
