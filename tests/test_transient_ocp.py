@@ -680,7 +680,7 @@ def test_compiler_flags_follow_the_hessian(objective, hessian, flags, monkeypatc
 
 def test_upgraded_maps_give_the_nlp_of_the_plain_ones():
     """The point function and Jacobian maps that switch to the -O1 library mid-solve
-    (``upgrade_compile``: ``_SwappableMap``) give the NLP's constraints and Jacobian of the
+    (``upgrade_compile``: ``compiled.SwappableMap``) give the NLP's constraints and Jacobian of the
     plain maps (the same sparsity, the same values before and after the switch), and nlpsol
     builds on them (their Jacobian sparsity is the map's, not a Callback's dense one)."""
     import casadi as ca
@@ -706,7 +706,7 @@ def test_upgraded_maps_give_the_nlp_of_the_plain_ones():
         def functions(self):
             return [point, jp]
 
-    maps = tuple(transcription._SwappableMap(f"m{k}", f.map(n), Part(),
+    maps = tuple(transcription.compiled_mod.SwappableMap(f"m{k}", f.map(n), Part(),
                                              lambda fs, k=k: fs[k].map(n))
                  for k, f in enumerate((point, jp)))
     plain = tc.transcribe(p, states, 3, 2, point=(point, names), functions=[point, jp])[0]

@@ -236,6 +236,20 @@ class _Standing(ca.Callback):
         return self._vm.sparsity_out(i)
 
 
+class _MapPattern:
+    """For a Callback standing in for a mapped point function inside the NLP's graph: the
+    Jacobian sparsity of the map (a Callback's default is dense, and nlpsol's colouring of the
+    whole NLP then never ends)."""
+
+    def has_jac_sparsity(self, oind, iind):
+        return True
+
+    def get_jac_sparsity(self, oind, iind, symmetric):
+        # the map's own pattern: a Callback is otherwise taken as dense, and the NLP's
+        # Jacobian and Hessian patterns with it
+        return self._vm.jac_sparsity(oind, iind, symmetric)
+
+
 class Swappable(_Standing):
     """A Function evaluated by ``vm`` (the SX Function in CasADi's virtual machine) until the
     compiler of ``part`` (a ``Compiled``) has finished, from then on by ``make(part.functions())``
@@ -258,6 +272,10 @@ class Swappable(_Standing):
             self.calls_before = self.calls
         self.calls += 1
         return (self._f or self._vm).call(args)
+
+
+class SwappableMap(_MapPattern, Swappable):
+    """``Swappable`` of a mapped point function inside the NLP's graph (``_MapPattern``)."""
 
 
 class Deferred:
@@ -314,7 +332,7 @@ class Deferred:
                 f"{sum(m.calls for m in self.maps)} in all)")
 
 
-class DeferredMap(_Standing):
+class DeferredMap(_MapPattern, _Standing):
     """Function k of a ``Deferred`` mapped over n points: the SX map until the library is
     ready, then the compiled one. ``calls_before``: its evaluations before the switch."""
 
@@ -326,15 +344,6 @@ class DeferredMap(_Standing):
         self.calls = 0
         self.calls_before = None
         self.construct(f"{self._vm.name()}_deferred", {})
-
-
-    def has_jac_sparsity(self, oind, iind):
-        return True
-
-    def get_jac_sparsity(self, oind, iind, symmetric):
-        # the map's own pattern: a Callback is otherwise taken as dense, and the NLP's
-        # Jacobian and Hessian patterns with it
-        return self._vm.jac_sparsity(oind, iind, symmetric)
 
     def eval(self, args):
         if self._f is None:
@@ -388,6 +397,6 @@ def start_group(groups, enabled: bool = True, why: str | None = None, flags=None
 
 
 __all__ = ["start", "start_group", "cached", "library_path", "Compiled", "Deferred", "DeferredMap",
-           "Group", "Swappable",
+           "Group", "Swappable", "SwappableMap",
            "cache_dir", "compiler", "c_source",
            "FLAGS", "HESSIAN_FLAGS", "FEW_ITERATIONS_FLAGS", "CACHE_ENV"]

@@ -118,18 +118,6 @@ HESSIANS = ("auto", "limited-memory", "exact")
 MAP_MODES = ("serial", "thread")
 
 
-class _SwappableMap(compiled_mod.Swappable):
-    """``compiled.Swappable`` of a mapped point function inside the NLP's graph: with the
-    Jacobian sparsity of the map it stands for (a Callback's default is dense, and nlpsol's
-    colouring of the whole NLP then never ends)."""
-
-    def has_jac_sparsity(self, oind, iind):
-        return True
-
-    def get_jac_sparsity(self, oind, iind, symmetric):
-        return self._vm.jac_sparsity(oind, iind)
-
-
 def _sample(states, tq):
     """Linear interpolation of the guess states at physical times tq."""
     t = states["t"]
@@ -217,8 +205,8 @@ class TransientCollocation:
     * ``upgrade_compile``: L-BFGS (``compile`` on): the point function and its Jacobian are
       compiled at -O0 (``compiled.FEW_ITERATIONS_FLAGS``, ready within the quasi-steady warm
       start), then again at -O1 (``compiled.FLAGS``) beside IPOPT, which switches to that
-      library when its compiler is done (``_SwappableMap``; ``stats["compiled"]`` says after how
-      many Jacobians); a later solve of the same point function finds the -O1 library cached
+      library when its compiler is done (``compiled.SwappableMap``; ``stats["compiled"]`` says
+      after how many Jacobians); a later solve of the same point function finds the -O1 library cached
       and uses it from the start (nothing compiled). Measured on the U-turn at 100 intervals
       (301 points): the Jacobian map 20.0 -> 7.5 ms, the point map 4.7 -> 1.6 ms, the
       transient IPOPT's function evaluations 1.9-2.0 -> 0.6-0.7 s CPU in its 59 iterations;
@@ -379,8 +367,10 @@ class TransientCollocation:
             # to it when it is ready (both maps, the same values)
             up = compiled_mod.start(list(parts[0]._sx_functions()), flags=compiled_mod.FLAGS,
                                     key=recipe[0], names=recipe[1])
-            maps = tuple(_SwappableMap(f"{functions[k].name()}_map{n}", functions[k].map(n), up,
-                                       lambda fs, k=k: fs[k].map(n)) for k in (0, 1))
+            maps = tuple(compiled_mod.SwappableMap(f"{functions[k].name()}_map{n}",
+                                                   functions[k].map(n), up,
+                                                   lambda fs, k=k: fs[k].map(n))
+                         for k in (0, 1))
             build.upgraded = (up, maps)
             return functions, None, None, maps
         if len(parts) < 2 or parts[1].ready():
