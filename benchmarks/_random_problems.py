@@ -15,6 +15,15 @@ SOILS = ("dry_sand", "sandy_loam", "clay", "dry_sandy_loam", "heavy_clay", "lete
 OBJECTIVES = ("energy", "energy", "energy", "time", "weighted")
 
 
+def _ground(rng, lo: float, hi: float) -> dict:
+    """The vehicle, a random soil of ``SOILS`` and a plane of ``lo``-``hi`` degrees in a random
+    uphill direction (problem-file tables; three draws of ``rng``, in that order)."""
+    return {"vehicle": {"preset": "tang2017"},
+            "soil": {"preset": str(rng.choice(SOILS))},
+            "terrain": {"type": "plane", "slope_deg": round(float(rng.uniform(lo, hi)), 1),
+                        "uphill_deg": round(float(rng.uniform(0.0, 360.0)), 1)}}
+
+
 def draw(seed: int, n: int) -> list[dict]:
     """``n`` random plane problems (plain problem-file dicts) from ``seed``."""
     rng = np.random.default_rng(seed)
@@ -24,10 +33,7 @@ def draw(seed: int, n: int) -> list[dict]:
         dist, bearing = rng.uniform(40.0, 160.0), rng.uniform(0.0, 2 * math.pi)
         spec = {
             "name": f"heldout_s{seed}_{k}",
-            "vehicle": {"preset": "tang2017"},
-            "soil": {"preset": str(rng.choice(SOILS))},
-            "terrain": {"type": "plane", "slope_deg": round(float(rng.uniform(3.0, 25.0)), 1),
-                        "uphill_deg": round(float(rng.uniform(0.0, 360.0)), 1)},
+            **_ground(rng, 3.0, 25.0),
             "start": {"x": 0.0, "y": 0.0, "yaw_deg": round(float(rng.uniform(-180, 180)), 1),
                       "speed": 1.0},
             "goal": {"x": round(dist * math.cos(bearing), 1), "y": round(dist * math.sin(bearing), 1)},
@@ -77,10 +83,7 @@ def turns(seed: int, n: int) -> list[dict]:
         obj = str(rng.choice(("energy", "energy", "weighted")))
         spec = {
             "name": f"turn_s{seed}_{len(out)}",
-            "vehicle": {"preset": "tang2017"},
-            "soil": {"preset": str(rng.choice(SOILS))},
-            "terrain": {"type": "plane", "slope_deg": round(float(rng.uniform(5.0, 22.0)), 1),
-                        "uphill_deg": round(float(rng.uniform(0.0, 360.0)), 1)},
+            **_ground(rng, 5.0, 22.0),
             "start": {"x": 0.0, "y": 0.0, "yaw_deg": round(yaw0, 1), "speed": 1.0},
             "goal": {"x": round(gx, 1), "y": round(gy, 1),
                      "yaw_deg": round((yaw0 + side * dyaw + 180.0) % 360.0 - 180.0, 1),
