@@ -1,9 +1,20 @@
-"""Throughput of a study: serial (one process) vs a local Dask cluster, measured in the same run.
+"""Throughput of a study: serial (one process) vs a local Dask cluster, measured in the same run;
+or the per-case account of a study file.
 
     python benchmarks/bench_sweep.py [--workers 2] [--cases 16] [--intervals 40]
+    python benchmarks/bench_sweep.py --study problems/study_switchback_soils.toml --out DIR
+                                     [--serial | --workers 2] [--set run.KEY=VALUE ...]
+    python benchmarks/bench_sweep.py --table DIR
 
-Prints a table: cases, wall time, cases per minute, speed-up against serial, and the peak resident
-memory of each worker process. Goal: >= 1.7x on 2 cores.
+The first prints a table: cases, wall time, cases per minute, speed-up against serial, and the
+peak resident memory of each worker process. Goal: >= 1.7x on 2 cores.
+
+``--study`` runs the study into DIR (``--set`` overrides its ``[run]`` options, e.g.
+``--set warm_start=false``) and prints, as ``--table`` does for a finished DIR, one line per case:
+status, CPU (the worker's and its C compiler's: on a shared machine steadier than wall time),
+IPOPT iterations of every stage, the case the warm start came from, and the totals; then the
+critical path on 2 workers: the longest chain's CPU (the cases warm-started one after the other
+must run in turn), a lower bound on the study's wall time on an idle machine.
 """
 
 from __future__ import annotations
@@ -60,12 +71,89 @@ def worker_memory(client) -> list[float]:
     return sorted(client.run(rss).values())
 
 
+def _short(v) -> str:
+    return {"dry_sand": "dry sand", "sandy_loam": "sandy loam"}.get(v, str(v)) if isinstance(v, str) \
+        else f"{v:g}"
+
+
+def case_table(out_dir) -> str:
+    """The per-case account of a finished study folder (module doc)."""
+    import json
+    from pathlib import Path
+
+    recs = [json.loads(p.read_text()) for p in sorted(Path(out_dir, "cases").glob("*.json"))]
+    recs.sort(key=lambda d: d["index"])
+    lines = [f"{'case':<24}{'status':<11}{'CPU s':>7}{'gcc s':>7}{'iters':>7}  "
+             f"{'warm from':<22}stages"]
+    tot_cpu = tot_cc = tot_it = 0.0
+    chains: dict = {}
+    for d in recs:
+        r = d["row"]
+        vals = list(d["values"].values())
+        name = " ".join(_short(v) for v in vals)
+        cpu = r.get("cpu_time") or 0.0
+        cc = r.get("compile_cpu") or 0.0
+        its = r.get("iterations_all") or 0
+        tot_cpu, tot_cc, tot_it = tot_cpu + cpu, tot_cc + cc, tot_it + its
+        chains[tuple(vals[:-1])] = chains.get(tuple(vals[:-1]), 0.0) + cpu
+        wf = " ".join(_short(v.split(" = ")[1].strip("'")) for v in (r.get("warm_from") or "").split(", ")
+                      if " = " in v)
+        lines.append(f"{name:<24}{r['status']:<11}{cpu:7.1f}{cc:7.1f}{its:7d}  {wf or '-':<22}"
+                     f"{r.get('stages') or ''}")
+    lines.append(f"{'total':<24}{'':<11}{tot_cpu:7.1f}{tot_cc:7.1f}{int(tot_it):7d}")
+    if chains:
+        longest = max(chains.items(), key=lambda kv: kv[1])
+        lines.append("CPU per chain (first keys): " + ", ".join(
+            f"{' '.join(_short(v) for v in k)} {c:.1f} s" for k, c in chains.items())
+            + f"; on 2 workers the wall time is at least max({longest[1]:.1f}, "
+              f"{tot_cpu / 2:.1f}) s")
+    return "\n".join(lines)
+
+
+def run_file(args) -> None:
+    """``--study``: run a study file (``--set`` run options) and print its case table."""
+    import resource
+    from trackopt.io.toml import read_toml
+    from trackopt.studies import study_from_dict
+    from pathlib import Path
+
+    path = Path(args.study)
+    spec = read_toml(path, "study")
+    for item in args.set or []:
+        k, _, v = item.partition("=")
+        spec.setdefault("run", {})[k.removeprefix("run.")] = (
+            {"true": True, "false": False}.get(v.lower(), v))
+    study = study_from_dict(spec, name=path.stem, root=path.parent)
+    t, c = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
+    c0 = time.process_time()
+    rows = run_study(study, args.out, serial=args.serial, workers=args.workers, progress=False)
+    wall = time.perf_counter() - t
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = time.process_time() - c0 + (ch.ru_utime + ch.ru_stime) - (c.ru_utime + c.ru_stime)
+    print(case_table(args.out))
+    print(f"{len(rows)} cases, " + ", ".join(f"{sum(r['status'] == s for r in rows)} {s}" for s in
+                                             dict.fromkeys(r["status"] for r in rows))
+          + f"; wall {wall:.1f} s, CPU {cpu:.1f} s (this process and its children), load "
+          + " ".join(f"{x:.1f}" for x in os.getloadavg()))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2)
     ap.add_argument("--cases", type=int, default=16)
     ap.add_argument("--intervals", type=int, default=40)
+    ap.add_argument("--study", help="a study file to run and account for case by case")
+    ap.add_argument("--out", help="with --study: the output folder")
+    ap.add_argument("--serial", action="store_true", help="with --study: one process")
+    ap.add_argument("--set", action="append", metavar="KEY=VALUE", help="with --study: a run option")
+    ap.add_argument("--table", metavar="DIR", help="print the case table of a finished study folder")
     args = ap.parse_args()
+    if args.table:
+        print(case_table(args.table))
+        return
+    if args.study:
+        run_file(args)
+        return
     study = make_study(args.cases, args.intervals)
     n = len(study.cases())
 

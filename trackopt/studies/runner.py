@@ -35,8 +35,19 @@ from .spec import Case, Study
 
 #: Columns of the results table after the varied keys.
 COLUMNS = ("case_id", "status", "energy", "duration", "worst_margin", "binding_limit",
-           "solve_time", "iterations", "warm_started", "message", "note")
+           "solve_time", "iterations", "warm_started", "message", "note", "cpu_time",
+           "compile_cpu", "iterations_all", "warm_from", "stages")
 _GUESS_FIELDS = ("t", "x", "y", "yaw", "speed", "curvature", "accel")
+#: Iteration cap of a second-pass solve (``run.warm_mode = "second_pass"``: a case solved again
+#: from a solved neighbour's solution, the homotopy skipped). Measured on the shipped study
+#: (every case first from its default start, then from each solved neighbour with a cap of 300,
+#: ``WARM_OPTIONS``): the solves that ended optimal took 56-280 iterations, 9 of 14 at most
+#: 150; those that did not ended at the cap (or infeasible), none of them better than 300
+#: iterations of CPU spent. 150 keeps a hopeless second-pass solve at ~1.5 s of CPU.
+SECOND_PASS_MAX_ITER = 150
+#: A second-pass answer replaces the first when its objective is lower by more than this
+#: fraction (the same optimum found again differs in the last digits).
+SECOND_PASS_GAIN = 1e-5
 
 
 def _finite_or_none(v):
@@ -58,6 +69,63 @@ def _result_row(result) -> dict:
                 message=str(getattr(result, "message", "")))
 
 
+def stage_record(result) -> tuple[int, str]:
+    """(IPOPT iterations of every stage of a solve, a one-line account of them): the homotopy's
+    minimum-time and guided stages, each solve of the problem (grid sequence, restarts,
+    refinements) and, after a fallback, what was tried first, e.g. ``time 41/30, guided 96/30,
+    60: 77 optimal``."""
+    stats = getattr(result, "stats", {}) or {}
+
+    def hom(h):
+        parts, its = [], 0
+        if h:
+            g = h.get("guided") or {}
+            # (a guided solve kept as the answer is not in the homotopy's count: its own)
+            t_its = int(h.get("iterations") or 0) - (0 if g.get("released") is False
+                                                     else int(g.get("iterations") or 0))
+            if h.get("objective") == "time":
+                parts.append(f"time {t_its}/{h.get('intervals')}"
+                             + ("" if h.get("converged") else " not converged"))
+                its += t_its
+            g = h.get("guided")
+            if g:
+                kept = g.get("released") is False
+                parts.append(f"guided {g.get('iterations')}/{g.get('intervals')}"
+                             + (" kept" if kept else "")
+                             + ("" if g.get("converged") else " not converged"))
+                if not kept:    # a kept guided solve is the final solve, counted below
+                    its += int(g.get("iterations") or 0)
+        return its, parts
+
+    total, parts = 0, []
+    fb = stats.get("fallback")
+    refs = list(getattr(result, "refinements", ()) or ())
+    if fb:
+        its, p = hom(fb.get("homotopy"))
+        n_first = 0
+        for k, r in enumerate(refs):      # the first pipeline's attempts end with then="fallback"
+            if r.then == "fallback":
+                n_first = k + 1
+                break
+        first = refs[:n_first]
+        its += sum(int(r.iterations or 0) for r in first)
+        p += [f"{r.intervals}: {r.iterations} {r.status}" for r in first]
+        total += its
+        parts.append("first " + ", ".join(p) + " | fallback")
+        refs = refs[n_first:]
+    its, p = hom(stats.get("homotopy"))
+    total += its
+    parts += p
+    if refs:
+        total += sum(int(r.iterations or 0) for r in refs)
+        parts += [f"{r.intervals}: {r.iterations} {r.status}" + (f" {r.then}" if r.then else "")
+                  for r in refs]
+    elif stats.get("iterations") is not None:
+        total += int(stats.get("iterations") or 0)
+        parts.append(f"{stats.get('intervals')}: {stats.get('iterations')} {result.status}")
+    return total, ", ".join(parts)
+
+
 def _trajectory_payload(result) -> dict | None:
     traj = getattr(result, "trajectory", None)
     if not traj or str(result.status) != "optimal":
@@ -68,45 +136,86 @@ def _trajectory_payload(result) -> dict | None:
         return None
 
 
-def run_case(spec: dict, warm: dict | None = None, base_dir: str | None = None) -> dict:
+def _cpu() -> tuple[float, float]:
+    """(CPU of this process, CPU of its finished children: the C compiler), s."""
+    t = os.times()
+    return time.process_time(), t.children_user + t.children_system
+
+
+def run_case(spec: dict, warm: dict | None = None, base_dir: str | None = None,
+             warm_from: str = "", direct: bool = False) -> dict:
     """Solve one case from its plain problem spec; never raises (errors become a row).
 
     Returns ``{"row": {...}, "guess": {...} | None}`` with only plain values (picklable, JSON-able).
     ``warm`` is a previous solution's trajectory arrays (t, x, y, yaw, speed, curvature, accel);
-    ``base_dir`` the folder relative file names of the spec are relative to (``Study.base_dir``).
+    ``warm_from`` names the case it came from (the row's ``warm_from``); ``base_dir`` the folder
+    relative file names of the spec are relative to (``Study.base_dir``). The row holds the
+    case's CPU (``cpu_time``: the worker's and its C compiler's, s; ``compile_cpu``: the
+    compiler's), the IPOPT iterations of every stage of every attempt (``iterations_all``) and
+    an account of them (``stages``: ``warm: ... || cold: ...`` when the warm start failed).
+    ``direct`` (a second-pass solve, ``Study.warm_mode``): the quasi-steady problem solved from
+    ``warm`` alone (no cold solve after it) without the homotopy, with ``WARM_OPTIONS``, at most
+    ``SECOND_PASS_MAX_ITER`` iterations, no restart and no mesh refinement.
     """
     t0 = time.perf_counter()
+    c0, k0 = _cpu()
+    attempts, total = [], 0
+
+    def record(label, result):
+        nonlocal total
+        its, text = stage_record(result)
+        total += its
+        attempts.append(f"{label}: {text} -> {result.status}")
+
     try:
         from ..pipeline import solve
         from ..io.problem_file import problem_from_dict
         from ..solvers.guess import InitialGuess
 
         problem = problem_from_dict(spec, base_dir=base_dir)
-        result, warm_used = None, False
+        result, warm_used, transcription = None, False, None
+        if direct and warm is not None and problem.model.type == "quasi_steady":
+            from ..solvers import Collocation
+            from ..solvers.collocation import WARM_OPTIONS
+
+            problem = problem.with_options(homotopy="none", restart=0, refine=0,
+                                           max_iter=min(SECOND_PASS_MAX_ITER,
+                                                        problem.solver.max_iter))
+            transcription = Collocation(ipopt=tuple(WARM_OPTIONS.items()))
         if warm is not None:
             try:
                 result = solve(problem, guess=InitialGuess(**{k: np.asarray(v) for k, v in warm.items()},
-                                                           note="warm start from a neighbouring case"))
+                                                           note="warm start from a neighbouring case"),
+                               transcription=transcription)
                 warm_used = True
+                record("warm", result)
             except ValueError:
                 result = None
-            if result is not None and str(result.status) != "optimal":
+            if result is not None and str(result.status) != "optimal" and not direct:
                 result, warm_used = None, False
+        if result is None and direct:
+            raise ValueError("a second-pass solve needs a warm start")
         if result is None:
             result = solve(problem)
+            record("cold", result)
         row = _result_row(result)
         row["warm_started"] = warm_used
         row["warm_tried"] = warm is not None
         if row["solve_time"] is None:
             row["solve_time"] = time.perf_counter() - t0
-        return dict(row=row, guess=_trajectory_payload(result))
+        payload = dict(row=row, guess=_trajectory_payload(result))
     except Exception as exc:  # noqa: BLE001 - a case that raises is recorded, never stops the study
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
-        return dict(row=dict(status="error", energy=None, duration=None, worst_margin=None,
-                             binding_limit="", solve_time=time.perf_counter() - t0, iterations=None,
-                             warm_started=False,
-                             message=f"{type(exc).__name__}: {exc}{where}"), guess=None)
+        payload = dict(row=dict(status="error", energy=None, duration=None, worst_margin=None,
+                                binding_limit="", solve_time=time.perf_counter() - t0,
+                                iterations=None, warm_started=False,
+                                message=f"{type(exc).__name__}: {exc}{where}"), guess=None)
+    c1, k1 = _cpu()
+    payload["row"].update(cpu_time=(c1 - c0) + (k1 - k0), compile_cpu=k1 - k0,
+                          iterations_all=total, stages=" || ".join(attempts),
+                          warm_from=warm_from if warm is not None else "")
+    return payload
 
 
 def _groups(study: Study, cases: list[Case]) -> list[list[Case]]:
@@ -128,6 +237,8 @@ def _groups(study: Study, cases: list[Case]) -> list[list[Case]]:
 
 def _chains(study: Study, cases: list[Case], n_workers: int) -> list[list[Case]]:
     """The chains of ``_groups``, the longest split in halves until there is one per worker."""
+    if study.warm_mode == "second_pass":
+        return [[c] for c in cases]      # the first pass: every case from its default start
     chains = _groups(study, cases)
     target = max(n_workers, 1)
     while len(chains) < target and any(len(ch) > 1 for ch in chains):
@@ -135,7 +246,9 @@ def _chains(study: Study, cases: list[Case], n_workers: int) -> list[list[Case]]
         ch = chains.pop(longest)
         mid = len(ch) // 2
         chains += [ch[:mid], ch[mid:]]
-    return chains
+    # the longest first: a chain runs its cases one after the other, so the longest bounds the
+    # study's wall time and should not be the last to start
+    return sorted(chains, key=len, reverse=True)
 
 
 class _Store:
@@ -169,7 +282,7 @@ def _retries(study: Study, cases: list[Case], done: dict) -> list[tuple[Case, Ca
     """(case, neighbour) pairs: a case that ended "failed" or "error" next to an optimal case of
     its chain (``_groups``) that it was not started from: the next one up (solved after it), else
     the one before when the case had no warm start."""
-    if not study.warm_start:
+    if not study.warm_start or study.warm_mode == "second_pass":
         return []
     out = []
     for ch in _groups(study, cases):
@@ -186,18 +299,106 @@ def _retries(study: Study, cases: list[Case], done: dict) -> list[tuple[Case, Ca
     return out
 
 
+def _shown(case: Case) -> str:
+    """The varied values of a case as text (``key = value, ...``)."""
+    return ", ".join(f"{k} = {v!r}" for k, v in case.values.items())
+
+
 def _merge_retry(first: dict, retry: dict, neighbour: Case) -> dict:
     """The payload kept after a retry: the retry's when optimal, else the first with a note."""
-    shown = ", ".join(f"{k} = {v!r}" for k, v in neighbour.values.items())
+    shown = _shown(neighbour)
+    # the case's cost is both solves'
+    f, r = first["row"], retry["row"]
+    cost = {k: (f.get(k) or 0) + (r.get(k) or 0) for k in ("cpu_time", "compile_cpu", "iterations_all")}
+    cost["stages"] = f"{f.get('stages', '')} || retry {r.get('stages', '')}"
+    retry = dict(retry, row=dict(r, **cost))
     if retry["row"]["status"] == "optimal":
         retry["row"]["message"] = (f"{retry['row']['message']} (solved again from the solution "
                                    f"of its neighbour {shown} after: {first['row']['message'][:160]})")
         retry["row"]["retried"] = True
         return retry
     first = dict(first)
-    first["row"] = dict(first["row"], retried=True, message=f"{first['row']['message']}; solved again from the "
+    first["row"] = dict(first["row"], retried=True, **cost, message=f"{first['row']['message']}; solved again from the "
                         f"solution of its neighbour {shown}: {retry['row']['status']} too")
     return first
+
+
+def _neighbours(study: Study, cases: list[Case]) -> dict[str, list[Case]]:
+    """The grid neighbours of each case (by id): the cases one value away along one grid key
+    (the value before and after it in that key's list), the others the same; for a study
+    without a grid, its neighbours along the continuation key (``_groups``)."""
+    by_values = {json.dumps(c.values, sort_keys=True, default=str): c for c in cases}
+    out: dict[str, list[Case]] = {c.case_id: [] for c in cases}
+    for c in cases:
+        for k, vals in study.grid.items():
+            i = next((j for j, v in enumerate(vals) if v == c.values.get(k)), None)
+            if i is None:
+                continue
+            for j in (i - 1, i + 1):
+                if 0 <= j < len(vals):
+                    nb = by_values.get(json.dumps(dict(c.values, **{k: vals[j]}), sort_keys=True,
+                                                  default=str))
+                    if nb is not None and nb.case_id != c.case_id:
+                        out[c.case_id].append(nb)
+    if not study.grid:
+        for ch in _groups(study, cases):
+            for i, c in enumerate(ch):
+                out[c.case_id] += [ch[j] for j in (i - 1, i + 1) if 0 <= j < len(ch)]
+    return out
+
+
+def _objective(row: dict, spec: dict) -> float | None:
+    """The objective of an optimal row (J, s or J + w T, as the problem's ``objective.type``)."""
+    if row.get("status") != "optimal":
+        return None
+    obj = spec.get("objective") or {}
+    kind = obj.get("type", "energy")
+    e, t = row.get("energy"), row.get("duration")
+    if kind == "time":
+        return t
+    if e is None:
+        return None
+    return e + (float(obj.get("time_weight", 0.0)) * (t or 0.0) if kind == "weighted" else 0.0)
+
+
+def _second_pass_pairs(study: Study, cases: list[Case], done: dict,
+                       first: dict) -> list[tuple[Case, Case]]:
+    """(case, neighbour) pairs of the second pass (``Study.warm_mode``): every case with a first
+    answer that is optimal or failed, from each neighbour whose first answer is optimal, not yet
+    tried (``row["tried_from"]``, so a resumed study does not repeat them). ``first``: the
+    first-pass guesses by case id."""
+    if not (study.warm_start and study.warm_mode == "second_pass"):
+        return []
+    out = []
+    nbs = _neighbours(study, cases)
+    for c in cases:
+        d = done.get(c.case_id)
+        if d is None or d["row"]["status"] not in ("optimal", "failed"):
+            continue
+        tried = set(d["row"].get("tried_from") or ())
+        out += [(c, nb) for nb in nbs[c.case_id] if first.get(nb.case_id)
+                and nb.case_id not in tried]
+    return out
+
+
+def _keep_better(current: dict, attempt: dict, case: Case, neighbour: Case) -> dict:
+    """The payload kept after a second-pass solve of ``case`` from ``neighbour``: the attempt's
+    when it is optimal and ``current`` is not, or its objective is lower by more than
+    ``SECOND_PASS_GAIN``; either way with both solves' cost and the neighbour in ``tried_from``."""
+    f, r = current["row"], attempt["row"]
+    cost = {k: (f.get(k) or 0) + (r.get(k) or 0) for k in ("cpu_time", "compile_cpu", "iterations_all")}
+    shown = _shown(neighbour)
+    cost["stages"] = f"{f.get('stages', '')} || from {shown}: {r.get('stages', '')}"
+    cost["tried_from"] = list(f.get("tried_from") or ()) + [neighbour.case_id]
+    j0, j1 = _objective(f, case.spec), _objective(r, case.spec)
+    better = j1 is not None and (j0 is None or j1 < j0 - SECOND_PASS_GAIN * abs(j0))
+    if better:
+        was = (f"{f['status']}" if j0 is None else f"objective {j0:.6g}")
+        row = dict(r, **cost, warm_started=True, warm_from=shown,
+                   message=f"{r['message']} (solved again from the solution of its neighbour "
+                           f"{shown}: {was} -> {j1:.6g})")
+        return dict(row=row, guess=attempt.get("guess"))
+    return dict(row=dict(f, **cost), guess=current.get("guess"))
 
 
 def _progress(total: int, initial: int, enabled: bool):
@@ -235,32 +436,51 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
             bar.update(1)
 
     def retries():
-        """The second pass (module doc), once every case has a first answer."""
+        """The retries (module doc), once every case has a first answer."""
         if any(done[c.case_id] is None for c in cases):
             return []
         return _retries(study, cases, done)
+
+    def second_pass():
+        """(the pairs of the second pass, the guesses they start from), once every case has a
+        first answer (``run.warm_mode = "second_pass"``)."""
+        if any(done[c.case_id] is None for c in cases):
+            return [], {}
+        first = {c.case_id: done[c.case_id].get("guess") for c in cases}
+        return _second_pass_pairs(study, cases, done, first), first
+
+    def keep(case, nb, payload):
+        current = dict(row=done[case.case_id]["row"], guess=done[case.case_id].get("guess"))
+        finish(case, _keep_better(current, payload, case, nb), count=False)
 
     if serial or not todo:
         n_workers = 1
         chains = _chains(study, cases, n_workers)
         for ch in chains:
-            warm = None
+            warm, warm_from = None, ""
             for c in ch:
                 if done[c.case_id] is not None:
-                    warm = done[c.case_id].get("guess")
+                    if done[c.case_id].get("guess"):
+                        warm, warm_from = done[c.case_id]["guess"], _shown(c)
                     continue
                 if budget <= 0:
                     break
-                payload = run_case(c.spec, warm if study.warm_start else None, study.base_dir)
+                payload = run_case(c.spec, warm if study.warm_start else None, study.base_dir,
+                                   warm_from)
                 budget -= 1
                 finish(c, payload)
-                warm = payload.get("guess") or warm
+                if payload.get("guess"):
+                    warm, warm_from = payload["guess"], _shown(c)
         for c, nb in retries():
             first = dict(row=done[c.case_id]["row"], guess=done[c.case_id].get("guess"))
             finish(c, _merge_retry(first, run_case(c.spec, done[nb.case_id]["guess"],
-                                                   study.base_dir), nb), count=False)
+                                                   study.base_dir, _shown(nb)), nb), count=False)
+        pairs, first = second_pass()
+        for c, nb in pairs:
+            keep(c, nb, run_case(c.spec, first[nb.case_id], study.base_dir, _shown(nb), direct=True))
     else:
-        _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit, retries)
+        _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit, retries,
+                  second_pass, keep)
     if bar is not None:
         bar.close()
     rows = _table_rows(study, cases, done)
@@ -268,7 +488,8 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
     return rows
 
 
-def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit, retries):
+def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit, retries,
+              second_pass, keep):
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -289,17 +510,21 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
         submitted = 0
 
         def submit_next(ch, warm):
+            """Submit the next unsolved case of ``ch`` from ``warm``: (guess, the case it came
+            from) or None."""
             nonlocal submitted
             while pos[id(ch)] < len(ch):
                 c = ch[pos[id(ch)]]
                 if done[c.case_id] is not None:
-                    warm = done[c.case_id].get("guess") or warm
+                    if done[c.case_id].get("guess"):
+                        warm = (done[c.case_id]["guess"], _shown(c))
                     pos[id(ch)] += 1
                     continue
                 if submitted >= budget:
                     return
-                fut = client.submit(run_case, c.spec, warm if study.warm_start else None,
-                                    study.base_dir, key=f"case-{c.case_id}", pure=False)
+                guess, label = warm if (warm and study.warm_start) else (None, "")
+                fut = client.submit(run_case, c.spec, guess, study.base_dir, label,
+                                    key=f"case-{c.case_id}", pure=False)
                 owner[fut.key] = (ch, c)
                 futures.add(fut)
                 submitted += 1
@@ -320,11 +545,13 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
                                guess=None)
             finish(c, payload)
             pos[id(ch)] += 1
-            last[id(ch)] = payload.get("guess") or last.get(id(ch))
-            submit_next(ch, last[id(ch)])
+            if payload.get("guess"):
+                last[id(ch)] = (payload["guess"], _shown(c))
+            submit_next(ch, last.get(id(ch)))
         second = retries()
         futs = {client.submit(run_case, c.spec, done[nb.case_id]["guess"], study.base_dir,
-                              key=f"retry-{c.case_id}", pure=False): (c, nb) for c, nb in second}
+                              _shown(nb), key=f"retry-{c.case_id}", pure=False): (c, nb)
+                for c, nb in second}
         for fut in as_completed(list(futs)):
             c, nb = futs[fut]
             first = dict(row=done[c.case_id]["row"], guess=done[c.case_id].get("guess"))
@@ -333,6 +560,17 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
             except Exception:  # noqa: BLE001 - a lost retry leaves the first answer
                 continue
             finish(c, payload, count=False)
+        pairs, first = second_pass()
+        futs = {client.submit(run_case, c.spec, first[nb.case_id], study.base_dir, _shown(nb),
+                              True, key=f"second-{c.case_id}-{nb.case_id}", pure=False): (c, nb)
+                for c, nb in pairs}
+        for fut in as_completed(list(futs)):
+            c, nb = futs[fut]
+            try:
+                payload = fut.result()
+            except Exception:  # noqa: BLE001 - a lost second-pass solve leaves the first answer
+                continue
+            keep(c, nb, payload)
     finally:
         client.close()
         if cluster is not None:
