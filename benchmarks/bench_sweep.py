@@ -103,10 +103,12 @@ def case_table(out_dir) -> str:
     lines.append(f"{'total':<24}{'':<11}{tot_cpu:7.1f}{tot_cc:7.1f}{int(tot_it):7d}")
     if chains:
         longest = max(chains.items(), key=lambda kv: kv[1])
+        one = max((d["row"].get("cpu_time") or 0.0) for d in recs)
         lines.append("CPU per chain (first keys): " + ", ".join(
             f"{' '.join(_short(v) for v in k)} {c:.1f} s" for k, c in chains.items())
-            + f"; on 2 workers the wall time is at least max({longest[1]:.1f}, "
-              f"{tot_cpu / 2:.1f}) s")
+            + f"; on 2 workers the wall time is at least max(the longest chain {longest[1]:.1f} "
+              f"(warm_mode \"chain\"), or the longest case {one:.1f} (\"second_pass\", no warm "
+              f"start), half the CPU {tot_cpu / 2:.1f}) s")
     return "\n".join(lines)
 
 

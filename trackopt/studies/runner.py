@@ -4,13 +4,30 @@ the machine by default, or an existing scheduler) or serially in this process.
 * No CasADi object crosses a process boundary: a task receives the case's problem spec (a dict of
   plain values) and an optional warm start (arrays), builds the problem itself, solves it and
   returns a plain row plus the trajectory arrays.
-* Warm starts: the cases are arranged in chains along one numeric varied key (``run.continuation``,
-  default the last numeric grid key); the client submits the next case of a chain when the previous
-  one finishes, starting it from the last optimal solution of the chain (and, if that fails, again
-  from the default guess). Chains are split only until there is one per worker (each split adds a
-  cold start). When the chains are done, a case that failed next to an optimal neighbour it was
-  not started from is solved again from that neighbour (``_retries``), and kept if that is optimal;
-  otherwise its message says the retry failed too.
+* Warm starts, ``run.warm_mode = "chain"``: the cases are arranged in chains along one numeric
+  varied key (``run.continuation``, default the last numeric grid key); the client submits the
+  next case of a chain when the previous one finishes, starting it from the last optimal solution
+  of the chain (and, if that fails, again from the default guess). Chains are split only until
+  there is one per worker (each split adds a cold start), and start longest first. When the
+  chains are done, a case that failed next to an optimal neighbour it was not started from is
+  solved again from that neighbour (``_retries``), and kept if that is optimal; otherwise its
+  message says the retry failed too.
+* ``run.warm_mode = "second_pass"``: every case is first solved from its own default start (no
+  case waits for another: all in parallel); then each case that is optimal or failed is solved
+  again from the first-pass solution of each optimal grid neighbour (``_neighbours``: one value
+  away along any grid key, e.g. the next slope or the next soil), with the homotopy skipped and
+  at most ``SECOND_PASS_MAX_ITER`` iterations (``run_case(direct=True)``), and the better answer
+  is kept (``_keep_better``). On Dask a pair starts as soon as both its cases have a first
+  answer. The answer does not depend on the order (the second pass starts from first-pass
+  solutions only). Why (the shipped study, serial, CPU): a warm start from the lower slope led
+  the staged pipeline astray where the optimum changes shape (dry sand 20 and sandy loam 25
+  degrees: 3303 and 4118 iterations, all failed, before a cold solve found the optimum in ~320),
+  so the chains cost 296 s where cold solves cost 116 s; the second pass (162.6 s) then lowered
+  three of the cold answers (by 0.35, 0.7 and 0.006 %).
+* Every row says what the case cost: ``cpu_time`` (the worker's CPU and its C compiler's, s;
+  ``compile_cpu`` the compiler's), ``iterations_all`` (IPOPT iterations of every stage of every
+  attempt) and ``stages`` (which stage took how many, ``stage_record``), and ``warm_from`` (the
+  neighbour the answer was started from).
 * Every finished case is written at once to ``OUT/cases/<case_id>.json``; a case whose file exists
   is not solved again, so an interrupted study resumes where it stopped.
 * A case that is infeasible, fails, raises, or whose worker dies is recorded as a row with its
@@ -361,23 +378,29 @@ def _objective(row: dict, spec: dict) -> float | None:
     return e + (float(obj.get("time_weight", 0.0)) * (t or 0.0) if kind == "weighted" else 0.0)
 
 
-def _second_pass_pairs(study: Study, cases: list[Case], done: dict,
-                       first: dict) -> list[tuple[Case, Case]]:
+def _second_pass_pairs(study: Study, cases: list[Case], done: dict, first: dict,
+                       nbs: dict | None = None, only: Case | None = None
+                       ) -> list[tuple[Case, Case]]:
     """(case, neighbour) pairs of the second pass (``Study.warm_mode``): every case with a first
     answer that is optimal or failed, from each neighbour whose first answer is optimal, not yet
     tried (``row["tried_from"]``, so a resumed study does not repeat them). ``first``: the
-    first-pass guesses by case id."""
+    first-pass guesses by case id (a case without one has no first answer yet); ``nbs``:
+    ``_neighbours`` (computed when not given); ``only``: the pairs of which it is one end."""
     if not (study.warm_start and study.warm_mode == "second_pass"):
         return []
     out = []
-    nbs = _neighbours(study, cases)
+    nbs = _neighbours(study, cases) if nbs is None else nbs
+    if only is not None:
+        ids = {only.case_id} | {n.case_id for n in nbs[only.case_id]}
+        cases = [c for c in cases if c.case_id in ids]
     for c in cases:
         d = done.get(c.case_id)
         if d is None or d["row"]["status"] not in ("optimal", "failed"):
             continue
         tried = set(d["row"].get("tried_from") or ())
         out += [(c, nb) for nb in nbs[c.case_id] if first.get(nb.case_id)
-                and nb.case_id not in tried]
+                and nb.case_id not in tried
+                and (only is None or only.case_id in (c.case_id, nb.case_id))]
     return out
 
 
@@ -442,11 +465,9 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
         return _retries(study, cases, done)
 
     def second_pass():
-        """(the pairs of the second pass, the guesses they start from), once every case has a
-        first answer (``run.warm_mode = "second_pass"``)."""
-        if any(done[c.case_id] is None for c in cases):
-            return [], {}
-        first = {c.case_id: done[c.case_id].get("guess") for c in cases}
+        """(the pairs of the second pass between the cases answered, the guesses they start
+        from) (``run.warm_mode = "second_pass"``)."""
+        first = {c.case_id: (done[c.case_id] or {}).get("guess") for c in cases}
         return _second_pass_pairs(study, cases, done, first), first
 
     def keep(case, nb, payload):
@@ -480,7 +501,7 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
             keep(c, nb, run_case(c.spec, first[nb.case_id], study.base_dir, _shown(nb), direct=True))
     else:
         _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit, retries,
-                  second_pass, keep)
+                  keep)
     if bar is not None:
         bar.close()
     rows = _table_rows(study, cases, done)
@@ -489,7 +510,7 @@ def run_study(study: Study, out_dir, *, scheduler: str | None = None, workers: i
 
 
 def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_limit, retries,
-              second_pass, keep):
+              keep):
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -530,10 +551,36 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
                 submitted += 1
                 return
 
+        # the second pass streams: a pair starts as soon as both its cases have a first answer
+        # (from the first pass's guesses: the answer does not depend on the order)
+        nbs = _neighbours(study, cases) if study.warm_mode == "second_pass" else {}
+        first = {c.case_id: (done[c.case_id] or {}).get("guess") for c in cases}
+        second, started = {}, set()
+
+        def submit_second(pairs):
+            for c, nb in pairs:
+                if (c.case_id, nb.case_id) in started:
+                    continue
+                started.add((c.case_id, nb.case_id))
+                fut = client.submit(run_case, c.spec, first[nb.case_id], study.base_dir,
+                                    _shown(nb), True, key=f"second-{c.case_id}-{nb.case_id}",
+                                    pure=False)
+                second[fut.key] = (c, nb)
+                futures.add(fut)
+
         last = {}             # the last optimal solution of each chain: the next case's start
         for ch in chains:
             submit_next(ch, None)
+        if nbs:   # the pairs whose cases were both answered before (a resumed study)
+            submit_second(_second_pass_pairs(study, cases, done, first, nbs))
         for fut in futures:
+            if fut.key in second:
+                c, nb = second.pop(fut.key)
+                try:
+                    keep(c, nb, fut.result())
+                except Exception:  # noqa: BLE001 - a lost second-pass solve leaves the first answer
+                    pass
+                continue
             ch, c = owner.pop(fut.key)
             try:
                 payload = fut.result()
@@ -548,6 +595,9 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
             if payload.get("guess"):
                 last[id(ch)] = (payload["guess"], _shown(c))
             submit_next(ch, last.get(id(ch)))
+            if nbs:
+                first[c.case_id] = payload.get("guess")
+                submit_second(_second_pass_pairs(study, cases, done, first, nbs, only=c))
         second = retries()
         futs = {client.submit(run_case, c.spec, done[nb.case_id]["guess"], study.base_dir,
                               _shown(nb), key=f"retry-{c.case_id}", pure=False): (c, nb)
@@ -560,17 +610,6 @@ def _run_dask(study, cases, done, finish, scheduler, workers, budget, memory_lim
             except Exception:  # noqa: BLE001 - a lost retry leaves the first answer
                 continue
             finish(c, payload, count=False)
-        pairs, first = second_pass()
-        futs = {client.submit(run_case, c.spec, first[nb.case_id], study.base_dir, _shown(nb),
-                              True, key=f"second-{c.case_id}-{nb.case_id}", pure=False): (c, nb)
-                for c, nb in pairs}
-        for fut in as_completed(list(futs)):
-            c, nb = futs[fut]
-            try:
-                payload = fut.result()
-            except Exception:  # noqa: BLE001 - a lost second-pass solve leaves the first answer
-                continue
-            keep(c, nb, payload)
     finally:
         client.close()
         if cluster is not None:
