@@ -124,3 +124,17 @@ def test_stage_record_counts_every_stage():
              else r.stats["iterations"])
     assert its == h["iterations"] + final
     json.dumps(text)
+
+
+@pytest.mark.slow
+def test_second_pass_on_dask_gives_the_serial_answers(tmp_path):
+    serial = run_study(study(warm_mode="second_pass"), tmp_path / "s", serial=True, progress=False)
+    dask = run_study(study(warm_mode="second_pass"), tmp_path / "d", workers=2, progress=False)
+    ref = {r["case_id"]: r for r in serial}
+    assert len(dask) == len(serial)
+    for r in dask:
+        s = ref[r["case_id"]]
+        # (which neighbour's answer is kept may differ where two are within SECOND_PASS_GAIN)
+        assert r["status"] == s["status"]
+        if s["status"] == "optimal":
+            assert r["energy"] == pytest.approx(s["energy"], rel=2e-5)

@@ -19,7 +19,8 @@ the machine by default, or an existing scheduler) or serially in this process.
   at most ``SECOND_PASS_MAX_ITER`` iterations (``run_case(direct=True)``), and the better answer
   is kept (``_keep_better``). On Dask a pair starts as soon as both its cases have a first
   answer. The answer does not depend on the order (the second pass starts from first-pass
-  solutions only). Why (the shipped study, serial, CPU): a warm start from the lower slope led
+  solutions only) but within ``SECOND_PASS_GAIN``: of two neighbours' answers that close, the
+  one finished first is kept. Why (the shipped study, serial, CPU): a warm start from the lower slope led
   the staged pipeline astray where the optimum changes shape (dry sand 20 and sandy loam 25
   degrees: 3303 and 4118 iterations, all failed, before a cold solve found the optimum in ~320),
   so the chains cost 296 s where cold solves cost 116 s; the second pass (162.6 s) then lowered
