@@ -104,7 +104,8 @@ def test_dask_local_cluster_gives_the_same_numbers_as_one_by_one(tmp_path, refer
 
 @pytest.mark.slow
 def test_warm_started_study_matches_cold_solves(tmp_path, reference):
-    rows = run_study(small_study(warm_start=True), tmp_path, serial=True, progress=False)
+    rows = run_study(small_study(warm_start=True, warm_mode="chain"), tmp_path, serial=True,
+                     progress=False)
     assert any(r["warm_started"] for r in rows)
     for row in rows:
         ref = reference[row["case_id"]]
@@ -137,7 +138,8 @@ def test_a_case_that_raises_is_recorded_and_the_rest_complete(tmp_path, monkeypa
 
 
 def test_an_interrupted_study_resumes_without_resolving(tmp_path, monkeypatch):
-    st = study_from_dict({"problem": BASE, "grid": {"terrain.slope_deg": [2.0, 4.0, 6.0, 8.0]}})
+    st = study_from_dict({"problem": BASE, "grid": {"terrain.slope_deg": [2.0, 4.0, 6.0, 8.0]},
+                          "run": {"warm_mode": "chain"}})   # (second_pass: test_study_second_pass)
     first = run_study(st, tmp_path, serial=True, progress=False, max_cases=2)
     assert len(first) == 2
     stamps = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "cases").glob("*.json")}
@@ -225,7 +227,7 @@ def test_holdable_start_heading_moves_only_the_starts_that_cannot_be_held():
 def test_chains_split_only_to_one_per_worker_and_failed_cases_are_retried_from_a_neighbour():
     from trackopt.studies.runner import _chains, _merge_retry, _retries
 
-    st = small_study(warm_start=True)
+    st = small_study(warm_start=True, warm_mode="chain")
     cases = st.cases()
     assert len(_chains(st, cases, 2)) == 2            # two soils, two workers: no extra cold start
     assert len(_chains(st, cases, 3)) == 3

@@ -42,7 +42,9 @@ def test_grid_neighbours_are_one_value_away_along_one_key():
 
 
 def test_chains_longest_first():
-    st = study_from_dict({"name": "uneven", "problem": BASE, "run": {"warm_start": True},
+    assert study().warm_mode == "second_pass"                     # the default
+    st = study_from_dict({"name": "uneven", "problem": BASE,
+                          "run": {"warm_start": True, "warm_mode": "chain"},
                           "list": {"soil.preset": ["dry_sand", "sandy_loam", "sandy_loam", "sandy_loam"],
                                    "terrain.slope_deg": [3.0, 3.0, 6.0, 9.0]},
                           })

@@ -12,7 +12,7 @@ the machine by default, or an existing scheduler) or serially in this process.
   chains are done, a case that failed next to an optimal neighbour it was not started from is
   solved again from that neighbour (``_retries``), and kept if that is optimal; otherwise its
   message says the retry failed too.
-* ``run.warm_mode = "second_pass"``: every case is first solved from its own default start (no
+* ``run.warm_mode = "second_pass"`` (the default since round 7): every case is first solved from its own default start (no
   case waits for another: all in parallel); then each case that is optimal or failed is solved
   again from the first-pass solution of each optimal grid neighbour (``_neighbours``: one value
   away along any grid key, e.g. the next slope or the next soil), with the homotopy skipped and

@@ -15,7 +15,7 @@ rng_seed = 1
 "limits.traction_margin" = [0.6, 1.0]
 [run]
 warm_start = true                       # start cases from their solved neighbours
-warm_mode = "chain"                     # or "second_pass": see below
+warm_mode = "second_pass"               # (default) or "chain": see below
 start_heading = "holdable"              # or "fixed" (default): see below
 ```
 
@@ -25,11 +25,11 @@ failed solve. ``run.start_heading = "holdable"``: a case whose start state break
 base's start heading (a steeper slope, a weaker soil) starts instead at the nearest heading on the
 slope that can be held there, ``HOLD_INSET`` inside the range that can (``Case.note`` says so);
 where none can, the start is left as it is and the case is answered "infeasible" before solving.
-``run.warm_mode`` (with ``warm_start``; ``trackopt.studies.runner``): "chain" (default) starts
-each case from the last solved case before it along ``run.continuation`` (cold when that fails);
-"second_pass" first solves every case from its own default start (independent cases, all in
-parallel), then solves each again from the solution of each solved grid neighbour (one varied
-value away, along any key) with the homotopy skipped, and keeps the better answer.
+``run.warm_mode`` (with ``warm_start``; ``trackopt.studies.runner``): "second_pass" (default)
+first solves every case from its own default start (independent cases, all in parallel), then
+solves each again from the solution of each solved grid neighbour (one varied value away, along
+any key) with the homotopy skipped, and keeps the better answer; "chain" starts each case from the
+last solved case before it along ``run.continuation`` (cold when that fails), as before round 7.
 A case is identified by a hash of its full spec: the same case in another study, or
 in the same study run again, has the same id (that is what lets an interrupted study resume).
 """
@@ -113,7 +113,7 @@ class Study:
     warm_start: bool = True
     continuation: str | None = None
     start_heading: str = "fixed"
-    warm_mode: str = "chain"
+    warm_mode: str = "second_pass"
     description: str = ""
     #: folder that relative file names of the problem (``terrain.path``) are relative to: the base
     #: problem file's, else the study file's (None: the current directory)
@@ -300,7 +300,7 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
     if run.get("start_heading", "fixed") not in _START_HEADINGS:
         raise ValueError(f"study.run.start_heading = {run['start_heading']!r}; accepted: "
                          f"{', '.join(map(repr, _START_HEADINGS))}")
-    if run.get("warm_mode", "chain") not in _WARM_MODES:
+    if run.get("warm_mode", "second_pass") not in _WARM_MODES:
         raise ValueError(f"study.run.warm_mode = {run['warm_mode']!r}; accepted: "
                          f"{', '.join(map(repr, _WARM_MODES))}")
     cont = run.get("continuation")
@@ -313,7 +313,7 @@ def study_from_dict(spec: dict, *, name: str = "study", root: Path | None = None
     return Study(name=spec.get("name", name), base=base, grid=grid, zipped=zipped, sample=sample,
                  warm_start=run.get("warm_start", True), continuation=cont,
                  start_heading=run.get("start_heading", "fixed"),
-                 warm_mode=run.get("warm_mode", "chain"),
+                 warm_mode=run.get("warm_mode", "second_pass"),
                  description=spec.get("description", ""), base_dir=base_dir)
 
 
