@@ -12,19 +12,20 @@ the machine by default, or an existing scheduler) or serially in this process.
   chains are done, a case that failed next to an optimal neighbour it was not started from is
   solved again from that neighbour (``_retries``), and kept if that is optimal; otherwise its
   message says the retry failed too.
-* ``run.warm_mode = "second_pass"`` (the default since round 7): every case is first solved from its own default start (no
-  case waits for another: all in parallel); then each case that is optimal or failed is solved
-  again from the first-pass solution of each optimal grid neighbour (``_neighbours``: one value
-  away along any grid key, e.g. the next slope or the next soil), with the homotopy skipped and
-  at most ``SECOND_PASS_MAX_ITER`` iterations (``run_case(direct=True)``), and the better answer
-  is kept (``_keep_better``). On Dask a pair starts as soon as both its cases have a first
-  answer. The answer does not depend on the order (the second pass starts from first-pass
-  solutions only) but within ``SECOND_PASS_GAIN``: of two neighbours' answers that close, the
-  one finished first is kept. Why (the shipped study, serial, CPU): a warm start from the lower slope led
-  the staged pipeline astray where the optimum changes shape (dry sand 20 and sandy loam 25
-  degrees: 3303 and 4118 iterations, all failed, before a cold solve found the optimum in ~320),
-  so the chains cost 296 s where cold solves cost 116 s; the second pass (162.6 s) then lowered
-  three of the cold answers (by 0.35, 0.7 and 0.006 %).
+* ``run.warm_mode = "second_pass"`` (the default since round 7): every case is first solved from
+  its own default start (no case waits for another: all in parallel); then each case that is
+  optimal or failed is solved again from the first-pass solution of each optimal grid neighbour
+  (``_neighbours``: one value away along any grid key, e.g. the next slope or the next soil),
+  with the homotopy skipped and at most ``SECOND_PASS_MAX_ITER`` iterations
+  (``run_case(direct=True)``), and the better answer is kept (``_keep_better``). On Dask a pair
+  starts as soon as both its cases have a first answer. The answer does not depend on the order
+  (the second pass starts from first-pass solutions only) but within ``SECOND_PASS_GAIN``: of two
+  neighbours' answers that close, the one finished first is kept. Why (the shipped study, serial,
+  CPU; benchmarks/results/bench_sweep.md): a warm start from the lower slope led the staged
+  pipeline astray where the optimum changes shape (dry sand 20 and sandy loam 25 degrees: 3303
+  and 4118 iterations, all failed, before a cold solve found the optimum in ~320), so the chains
+  cost 296 s where cold solves cost 116 s; the second pass (162.6 s in all) then lowered three of
+  the cold answers (by 0.35, 0.7 and 0.006 %).
 * Every row says what the case cost: ``cpu_time`` (the worker's CPU and its C compiler's, s;
   ``compile_cpu`` the compiler's), ``iterations_all`` (IPOPT iterations of every stage of every
   attempt) and ``stages`` (which stage took how many, ``stage_record``), and ``warm_from`` (the
@@ -59,9 +60,10 @@ _GUESS_FIELDS = ("t", "x", "y", "yaw", "speed", "curvature", "accel")
 #: Iteration cap of a second-pass solve (``run.warm_mode = "second_pass"``: a case solved again
 #: from a solved neighbour's solution, the homotopy skipped). Measured on the shipped study
 #: (every case first from its default start, then from each solved neighbour with a cap of 300,
-#: ``WARM_OPTIONS``): the solves that ended optimal took 56-280 iterations, 9 of 14 at most
-#: 150; those that did not ended at the cap (or infeasible), none of them better than 300
-#: iterations of CPU spent. 150 keeps a hopeless second-pass solve at ~1.5 s of CPU.
+#: ``WARM_OPTIONS``, no refinement): the solves that ended optimal took 56-280 iterations, 9 of
+#: 14 at most 150, and the five that took more lowered no objective by more than 0.004 %; the
+#: others stopped at the cap or infeasible. With 150 (the shipped study): 24 second-pass solves,
+#: 9 optimal, 3 kept as lower, 15 at the cap (~1.5 s of CPU each).
 SECOND_PASS_MAX_ITER = 150
 #: A second-pass answer replaces the first when its objective is lower by more than this
 #: fraction (the same optimum found again differs in the last digits).
