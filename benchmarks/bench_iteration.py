@@ -17,7 +17,9 @@ objective gradient (``grad``), the linear solves (``lin``: IPOPT's
 StdAugSystemSolverMultiSolve, MUMPS' factorisations and back solves), and the rest of IPOPT
 (``ipopt``: the solve's CPU less those); then the KKT system's size (variables + inequality
 slacks + rows, and the nonzeros of the Jacobian and the Hessian's triangle). ``--keep DIR``
-keeps IPOPT's output files.
+keeps IPOPT's output files. ``--factorisations``: IPOPT's files at print level 7 (MUMPS' calls
+logged), and the column ``fac`` the numerical factorisations of the KKT matrix per iteration
+(1 where every first trial had the right inertia; the log's I/O adds to the CPU figures).
 """
 
 from __future__ import annotations
@@ -93,13 +95,17 @@ def parse(path: str) -> dict:
         if len(f) >= 10 and re.fullmatch(r"\d+r?", f[0]) and f[6] != "-":
             reg += 1
     out["regularised"] = reg
+    out["factorisations"] = text.count("Calling MUMPS-2 for numerical factorization")
     return out
 
 
-def run_case(name: str, n: int, variant: dict, keep: str | None, cold: bool = False) -> dict:
+def run_case(name: str, n: int, variant: dict, keep: str | None, cold: bool = False,
+             factorisations: bool = False) -> dict:
     out = keep or tempfile.mkdtemp(prefix="bench-iteration-")
     os.makedirs(out, exist_ok=True)
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    if factorisations:  # MUMPS' calls are in IPOPT's log from print level 7
+        env["BENCH_ITER_LEVEL"] = "7"
     if cold:            # an empty cache of compiled point functions
         env["TRACKOPT_CACHE"] = tempfile.mkdtemp(prefix="bench-iteration-cache-")
     prob = Path(name) if name.endswith(".toml") else ROOT / "problems" / f"{name}.toml"
@@ -115,7 +121,7 @@ def run_case(name: str, n: int, variant: dict, keep: str | None, cold: bool = Fa
 
 
 HEADER = (f"{'case':<26} {'variant':<12} {'call':>4} {'status':>10} {'iter':>5} {'reg':>4} "
-          f"{'cpu s':>6} {'ms/it':>6} | {'hess':>5} {'jac':>5} {'f+g':>5} {'grad':>5} "
+          f"{'fac':>4} {'cpu s':>6} {'ms/it':>6} | {'hess':>5} {'jac':>5} {'f+g':>5} {'grad':>5} "
           f"{'lin':>5} {'ipopt':>5} | {'KKT n':>6} {'nnz J':>6} {'nnz H':>6}")
 
 
@@ -128,15 +134,18 @@ def rows(case: str, label: str, res: dict) -> list[str]:
         ms = 1e3 * c["cpu"] / it
         rest = ms - per["hess"] - jac - fg - per["grad"] - per["lin"]
         kkt = c["nx"] + 2 * c["ni"] + c["ne"]
+        fac = f"{c['factorisations'] / it:>4.2f}" if c["factorisations"] else f"{'-':>4}"
         out.append(f"{case:<26} {label:<12} {k:>4} {c['status'][:10]:>10} {c['iterations']:>5} "
-                   f"{c['regularised']:>4} {c['cpu']:>6.2f} {ms:>6.1f} | {per['hess']:>5.1f} "
+                   f"{c['regularised']:>4} {fac} {c['cpu']:>6.2f} {ms:>6.1f} | {per['hess']:>5.1f} "
                    f"{jac:>5.1f} {fg:>5.1f} {per['grad']:>5.1f} {per['lin']:>5.1f} {rest:>5.1f} | "
                    f"{kkt:>6} {c['nnz_je'] + c['nnz_ji']:>6} {c['nnz_h']:>6}")
     tot_it = sum(c["iterations"] for c in res["calls"])
     tot = sum(c["cpu"] for c in res["calls"])
     e = res.get("energy", float("nan"))
+    nf = sum(c.get("factorisations", 0) for c in res["calls"])
+    fac = f"{nf / max(tot_it, 1):>4.2f}" if nf else f"{'-':>4}"
     out.append(f"{case:<26} {label:<12} {'all':>4} {res['status'][:10]:>10} {tot_it:>5} "
-               f"{sum(c['regularised'] for c in res['calls']):>4} {tot:>6.2f} "
+               f"{sum(c['regularised'] for c in res['calls']):>4} {fac} {tot:>6.2f} "
                f"{1e3 * tot / max(tot_it, 1):>6.1f} | whole call {res.get('call', 0.0):.2f} s CPU "
                f"+ {res.get('children', 0.0):.2f} s compiler, "
                f"E {e / 1e6:.4f} MJ, T {res.get('duration', float('nan')):.1f} s, "
@@ -154,6 +163,8 @@ def main(argv=None) -> int:
     ap.add_argument("--keep", help="keep IPOPT's output files under this directory")
     ap.add_argument("--cold", action="store_true", help="each solve with an empty cache of "
                     "compiled point functions (the compiler's CPU is in the 'compiler' figure)")
+    ap.add_argument("--factorisations", action="store_true", help="count the KKT "
+                    "factorisations (IPOPT's files at print level 7; column 'fac', per iteration)")
     ap.add_argument("--heldout", nargs=2, type=int, metavar=("SEED", "N"),
                     help="the N held-out random plane problems of bench_heldout.py's SEED "
                          "instead of the named cases")
@@ -174,24 +185,26 @@ def main(argv=None) -> int:
         variants.append((f"variant {k + 1}", {n: json.loads(val) for n, _, val in pairs}))
         print(f"# variant {k + 1}: {v}")
     print(HEADER)
-    totals = {label: [0, 0, 0.0, 0.0, 0.0] for label, _ in variants}
+    totals = {label: [0, 0, 0.0, 0.0, 0.0, 0] for label, _ in variants}
     for case in args.cases:
         name, _, n = case.partition(":") if not case.endswith(".toml") else (case, "", "")
         label_case = Path(name).stem
         for label, var in variants:
             keep = None if args.keep is None else os.path.join(
                 args.keep, f"{label_case}_{n or 'shipped'}_{label.replace(' ', '_')}")
-            res = run_case(name, int(n or 0), var, keep, args.cold)
+            res = run_case(name, int(n or 0), var, keep, args.cold, args.factorisations)
             t = totals[label]
             t[0] += res.get("status") == "optimal"
             t[1] += sum(c["iterations"] for c in res["calls"])
             t[2] += sum(c["cpu"] for c in res["calls"])
             t[3] += res.get("call", 0.0)
             t[4] += res.get("children", 0.0)
+            t[5] += sum(c.get("factorisations", 0) for c in res["calls"])
             for line in rows(label_case + (f":{n}" if n else ""), label, res):
                 print(line, flush=True)
-    for label, (ok, it, cpu, call, cc) in totals.items():
-        print(f"# {label}: {ok}/{len(args.cases)} optimal, {it} iterations, IPOPT CPU {cpu:.2f} s "
+    for label, (ok, it, cpu, call, cc, nf) in totals.items():
+        fac = f"{nf} factorisations ({nf / max(it, 1):.2f} per iteration), " if nf else ""
+        print(f"# {label}: {ok}/{len(args.cases)} optimal, {it} iterations, {fac}IPOPT CPU {cpu:.2f} s "
               f"({1e3 * cpu / max(it, 1):.1f} ms/it), whole calls {call:.2f} s CPU + {cc:.2f} s "
               f"compiler = {call + cc:.2f} s")
     return 0
