@@ -89,3 +89,43 @@ def test_shared_nodes_drop_the_continuity_rows_and_keep_the_optimum(monkeypatch)
     assert sizes[False][0] - sizes[True][0] == 4 * N
     assert sizes[False][1] - sizes[True][1] == 4 * N
     assert energy[True] == pytest.approx(energy[False], rel=1e-4)
+
+
+def test_a_convexified_hessian_has_positive_semidefinite_point_blocks():
+    """``lagrangian_hessian(convexify=True)``: the pointwise part (all but the outer graph's own
+    Hessian) is positive semidefinite at any point and multipliers; with a selection of outputs
+    the others' terms stay exact; False is the exact Hessian."""
+    import casadi as ca
+
+    from trackopt.solvers import collocation as co
+    from trackopt.solvers import pointwise as pw
+    from trackopt.solvers.guess import default_guess
+
+    p = _traverse(4)
+    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    w, x0 = nlp.arrays()[0], nlp.arrays()[3]
+    J, g, maps = parts["J_p"], parts["g_p"], parts["maps"]
+    rng = np.random.default_rng(3)
+    lam = rng.normal(size=g.shape[0])
+    x = x0 + 1e-2 * rng.normal(size=x0.shape)
+
+    def full(h):
+        H = np.array(ca.DM(h(x, [], 1.0, lam)).full())
+        return np.triu(H) + np.triu(H, 1).T
+
+    # the outer graph's own Hessian (the objective's regularisation), linear in the placeholders
+    P = [m[2] for m in maps]
+    lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", g.shape[0])
+    phi = ca.substitute([lf * J + ca.dot(lg, g)], P, [ca.DM.zeros(q.shape) for q in P])[0]
+    Hww = np.array(ca.DM(ca.Function("h", [w, lf, lg], [ca.hessian(phi, w)[0]])(x, 1.0, lam)).full())
+    exact = full(pw.lagrangian_hessian(w, J, g, maps))
+    assert np.linalg.eigvalsh(exact - Hww).min() < -1e-6          # indefinite there
+    convex = full(pw.lagrangian_hessian(w, J, g, maps, convexify=True))
+    scale = np.abs(exact).max()
+    assert np.linalg.eigvalsh(convex - Hww).min() >= -1e-10 * scale
+    assert np.allclose(full(pw.lagrangian_hessian(w, J, g, maps, convexify=False)), exact)
+    # the dynamics' terms exact, the rest projected: the difference from the exact Hessian is
+    # the projection of the rest only, positive semidefinite
+    part = full(pw.lagrangian_hessian(w, J, g, maps, convexify=("g", "r", "sp", "hrate")))
+    assert np.linalg.eigvalsh(part - exact).min() >= -1e-10 * scale
+    assert not np.allclose(part, exact)

@@ -170,6 +170,24 @@ SLIP_TRACTION_BOUNDS = True
 #: On analytic terrain with an MX NLP: the exact Hessian from per-point SX Hessians
 #: (``pointwise.lagrangian_hessian``) instead of CasADi's Hessian of the whole graph.
 POINTWISE_HESSIAN = True
+#: With ``POINTWISE_HESSIAN``: each point's block of the Lagrangian Hessian projected onto the
+#: positive semidefinite cone (``pointwise.lagrangian_hessian(convexify=...)``: True the whole
+#: block, or the names of the stage's outputs whose terms are projected, e.g. ("sp", "hrate")),
+#: so that the KKT matrix has the right inertia at the first factorisation. Why: the shipped
+#: problems factorise 1.8 times an iteration (``bench_iteration.py --factorisations``), every
+#: regularised iteration first at delta_w = 0 with one negative eigenvalue too many (the
+#: U-turn's release: always exactly one, delta_w 0.01-1 needed). That direction (the reduced
+#: Hessian's eigenvectors at iterates of the U-turn at 20 and 60 intervals, 90 % on the
+#: curvature controls of one or two adjacent intervals, the rest their yaw and speed) carries
+#: the curvature of the track forces in kappa: the lateral resistance coefficient saturates in
+#: |kappa| (``lateral_resistance_coefficient``), so the driving track's power (the energy
+#: slacks' rows ``sp``), its thrust-law residual (``r``) and traction margin (``g``) are
+#: concave in kappa there. Measured, not adopted (round 7, ``bench_iteration.py --variant
+#: POINTWISE_CONVEX=...``): True: 1.00 factorisations an iteration and the linear solves a third
+#: cheaper, but the switchback 312 -> 6473 iterations (three solves at their caps, 16.23 MJ
+#: against 15.83), the U-turn 300 -> 490; only ("sp", "hrate"): the gentle climb 41 -> 2692
+#: iterations. The energy's curvature is what the Newton steps need.
+POINTWISE_CONVEX = False
 #: The mapped point functions carry their own (mapped SX) Jacobian (``_mapped``).
 CUSTOM_JACOBIAN = True
 #: With ``POINTWISE_HESSIAN``: the objective's gradient from per-point SX gradients of the outputs
@@ -1744,7 +1762,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         dv = parts["derivatives"]
         base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"],
                                               hessians=[v["hess"] for v in dv],
-                                              mapped=[v.get("hess_mapped") for v in dv])
+                                              mapped=[v.get("hess_mapped") for v in dv],
+                                              convexify=POINTWISE_CONVEX)
         parts["deferred"] = parts["compiled"].pop("deferred", None)
         grad_f = (objective_gradient(w, parts["J_p"], parts["maps"],
                                      gradients=[v["grad"] for v in dv])

@@ -127,7 +127,69 @@ def _constants(Q, n):
     return Q if Q is not None else ca.MX(0, n)
 
 
-def lagrangian_hessian(w, f, g, maps, hessians=None, mapped=None):
+_CALLBACKS = []          # the convexifying callbacks, alive as long as the process (CasADi holds no
+                         # reference to a Python Callback)
+
+
+class _Convexified(ca.Callback):
+    """n point Hessians (the nonzeros of ``sparsity``, a symmetric k x k pattern, block after
+    block) -> each projected onto the positive semidefinite cone (eigenvalues below zero set to
+    zero) on the dense square of its support (the rows with a nonzero), column-major, block after
+    block: numpy's batched ``eigh``."""
+
+    def __init__(self, name, sparsity, n):
+        ca.Callback.__init__(self)
+        br, bc = (np.array(v, dtype=int) for v in sparsity.get_triplet())
+        self.n, self.k = n, sparsity.size1()
+        self.support = np.unique(br)
+        m = len(self.support)
+        where = np.full(self.k, -1)
+        where[self.support] = np.arange(m)
+        self.r, self.c = where[br], where[bc]
+        self.m, self.nnz = m, len(br)
+        self.construct(name, {"enable_fd": False})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.n * self.nnz, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self.n * self.m * self.m, 1)
+
+    def eval(self, arg):
+        v = np.array(arg[0]).reshape(self.n, self.nnz)
+        H = np.zeros((self.n, self.m, self.m))
+        H[:, self.r, self.c] = v
+        lam, Q = np.linalg.eigh(H)
+        P = (Q * np.maximum(lam, 0.0)[:, None, :]) @ Q.transpose(0, 2, 1)
+        return [P.transpose(0, 2, 1).reshape(-1, 1)]        # column-major per block
+
+    def pattern(self):
+        """(rows, cols) of the output's block: the dense support, column-major."""
+        cols, rows = np.meshgrid(self.support, self.support, indexing="ij")
+        return rows.ravel(), cols.ravel()
+
+
+def _convexified_rows(point, convexify):
+    """The rows of ``point``'s stacked outputs whose Hessian terms ``lagrangian_hessian``
+    projects: all for True, none for False/None, else those of the outputs named in it."""
+    names = [point.name_out(i) for i in range(point.n_out())]
+    sizes = [point.size1_out(i) for i in range(point.n_out())]
+    off = np.cumsum([0] + sizes)
+    if convexify is True:
+        return np.arange(off[-1])
+    if not convexify:
+        return np.arange(0)
+    return np.concatenate([np.arange(off[i], off[i + 1]) for i, nm in enumerate(names)
+                           if nm in convexify] + [np.arange(0)]).astype(int)
+
+
+def lagrangian_hessian(w, f, g, maps, hessians=None, mapped=None, convexify=False):
     """``nlpsol``'s ``hess_lag`` Function (x, p, lam_f, lam_g) -> upper triangle of d2L/dx2 for
     min f s.t. g, where f and g are MX expressions of w and of placeholders P_k; ``maps`` is a
     list of (point Function, Xin, P) or (point Function, Xin, P, Q): Xin the stacked inputs of
@@ -137,7 +199,11 @@ def lagrangian_hessian(w, f, g, maps, hessians=None, mapped=None):
     zero (MX of w: a DEM's parametric cell lookup), which the Hessian does not differentiate.
     ``hessians``: each map's ``point_hessian`` (compiled), evaluated instead of the SX one;
     ``mapped``: for each map None or a Function standing for that Hessian mapped over its points
-    (the same inputs and outputs, e.g. ``compiled.Deferred``), called instead of its map."""
+    (the same inputs and outputs, e.g. ``compiled.Deferred``), called instead of its map.
+    ``convexify``: each point's block projected onto the positive semidefinite cone
+    (``_Convexified``, numerically at each evaluation): not the exact Hessian then; True for
+    the whole block, a collection of output names for the terms of those outputs only (the
+    others' exact and added)."""
     maps = normalised_maps(maps)
     nw = w.shape[0]
     lam_f = ca.MX.sym("lam_f")
@@ -162,11 +228,26 @@ def lagrangian_hessian(w, f, g, maps, hessians=None, mapped=None):
         # the blocks side by side: nonzeros block by block
         Hmap = (mapped[k] if mapped and mapped[k] is not None else hp.map(n))(
             Xin, mu, _constants(Q, n))
-        r, c = sel[:, br].ravel(), sel[:, bc].ravel()
-        keep = np.flatnonzero(r <= c)
-        rows.append(r[keep])
-        cols.append(c[keep])
-        vals.append(Hmap.nz[keep.tolist()])
+        parts = [(br, bc, Hmap.nz[:])]
+        cvx = _convexified_rows(point, convexify)
+        if cvx.size:
+            # the Hessian of the selected outputs' terms projected, the others' exact
+            mask = np.zeros((ny, 1))
+            mask[cvx] = 1.0
+            hmap = mapped[k] if mapped and mapped[k] is not None else hp.map(n)
+            cb = _Convexified(f"convex_{point.name()}_{len(_CALLBACKS)}", hp.sparsity_out(0), n)
+            _CALLBACKS.append(cb)
+            parts = [(*cb.pattern(), cb(hmap(Xin, mu * ca.repmat(ca.DM(mask), 1, n),
+                                             _constants(Q, n)).nz[:]))]
+            if cvx.size < ny:
+                parts.append((br, bc, hmap(Xin, mu * ca.repmat(ca.DM(1.0 - mask), 1, n),
+                                           _constants(Q, n)).nz[:]))
+        for pr, pc, nz in parts:
+            r, c = sel[:, pr].ravel(), sel[:, pc].ravel()
+            keep = np.flatnonzero(r <= c)
+            rows.append(r[keep])
+            cols.append(c[keep])
+            vals.append(nz[keep.tolist()])
     rows, cols = np.concatenate(rows), np.concatenate(cols)
     sp = ca.Sparsity.triplet(nw, nw, rows.tolist(), cols.tolist())
     # entries on one nonzero (a variable shared by several points) add up: a 0/1 matrix
