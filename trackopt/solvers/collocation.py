@@ -861,8 +861,22 @@ DEM_IPOPT = {"mu_strategy": "adaptive", "max_soc": 0}
 #: ``Collocation(ipopt={"mu_strategy": "adaptive"})`` restores it for one solve.
 TIME_IPOPT: dict = {}
 #: IPOPT options of every solve on analytic terrain (``_solve``; the stage's own options and
-#: the transcription's ``ipopt`` override them).
-PLANE_IPOPT: dict = {}
+#: the transcription's ``ipopt`` override them). MUMPS without its permutation and scaling
+#: (ICNTL(6) = 0: no maximum-weight matching before the ordering; ICNTL(8) = 0: no scaling of
+#: each factorisation; IPOPT's defaults 7 and 77 choose both automatically): the linear solves
+#: are 65-75 % of an iteration and 1.8 factorisations an iteration (inertia corrections, see
+#: ``POINTWISE_CONVEX``). Measured (round 7, load 5-7, ``benchmarks/bench_iteration.py`` and
+#: ``bench_heldout.py --variant 'PLANE_IPOPT={"mumps_permuting_scaling": 0, "mumps_scaling":
+#: 0}'``, CPU): the six shipped plane problems IPOPT CPU 10.14 -> 8.11 s (the switchback's
+#: release 7.5 -> 6.0 ms of linear solves an iteration at 306 against 312 iterations, the same
+#: 15.8325 MJ; the U-turn 1.82 -> 1.39 s, 300 -> 259 iterations, 55.6 -> 57.6 kJ; the obstacles
+#: 283 -> 363 iterations, 3.55 -> 3.29 s); held-out ``--seed 1 --n 10`` whole calls 70.4 ->
+#: 63.9 s (median 2.67 -> 2.00 s), the same objectives; ``--seed 2 --n 10`` 91.9 -> 84.3 s
+#: (median 6.31 -> 4.02 s), slower on 2 of 10 (250 -> 595 and 445 -> 591 iterations), the
+#: objectives the same or lower (-2.3 % and -0.2 % on two). Either alone did not do: without
+#: the scaling only, the U-turn 621 iterations; without the permutation only, 830 (its
+#: fallback) and the obstacles 502.
+PLANE_IPOPT: dict = {"mumps_permuting_scaling": 0, "mumps_scaling": 0}
 #: On a DEM too, the pointwise Hessian (``POINTWISE_HESSIAN``): each point's cell polynomial is
 #: an input of its point function (``_with_cells``) instead of terrain values computed outside.
 DEM_POINTWISE = True
