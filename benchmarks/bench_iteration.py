@@ -20,6 +20,16 @@ slacks + rows, and the nonzeros of the Jacobian and the Hessian's triangle). ``-
 keeps IPOPT's output files. ``--factorisations``: IPOPT's files at print level 7 (MUMPS' calls
 logged), and the column ``fac`` the numerical factorisations of the KKT matrix per iteration
 (1 where every first trial had the right inertia; the log's I/O adds to the CPU figures).
+
+``--curvature K [K ...]`` (small grids: dense linear algebra) instead: where the KKT matrix's
+extra negative eigenvalues live. Every IPOPT call of the solve is re-run to ``max_iter`` = K,
+and at that iterate the reduced Hessian Z' (W + Sigma_x + J_I' Sigma_s J_I) Z is formed (Z a
+basis of the null space of the equality rows' Jacobian, Sigma_x from the bound multipliers and
+the distance to the bound, Sigma_s ~ lam^2 / mu for the inequality rows' slacks: an estimate
+of IPOPT's own, which this run cannot see); printed: its count of negative eigenvalues, and for
+the lowest three their share of each variable block (v0, v1, ... in the order of ``_NLP``:
+the node states, the collocation states, the controls, the durations, the slips, the energy
+slacks) and the largest terms of v' W v by point function, output row and input pair.
 """
 
 from __future__ import annotations
@@ -76,6 +86,107 @@ _SIZES = {"nx": "Total number of variables", "ne": "Total number of equality con
           "nnz_je": "Number of nonzeros in equality constraint Jacobian",
           "nnz_ji": "Number of nonzeros in inequality constraint Jacobian",
           "nnz_h": "Number of nonzeros in Lagrangian Hessian"}
+
+
+_CURVATURE = r"""
+import json, sys
+import numpy as np
+import casadi as ca
+import trackopt
+import trackopt.solvers.collocation as co
+from trackopt.solvers import pointwise as pw
+name, n, variant, iters = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3]), json.loads(sys.argv[4])
+for k, v in variant.items():
+    setattr(co, k, v)
+run, lagr, calls, LH = co.run_ipopt, co.lagrangian_hessian, [], {}
+def lh(w, f, g, maps, *a, **kw):
+    LH.update(w=w, g=g, maps=pw.normalised_maps(maps))
+    return lagr(w, f, g, maps, *a, **kw)
+co.lagrangian_hessian = lh
+def sym(H):
+    H = np.array(ca.DM(H).full())
+    return np.triu(H) + np.triu(H, 1).T
+def terms(v, x, lam):
+    w, g, maps = LH["w"], LH["g"], LH["maps"]
+    vP = ca.vertcat(*[ca.vec(m[2]) for m in maps])
+    lg = ca.MX.sym("lg", g.shape[0])
+    mu_all = np.array(ca.Function("m", [w, lg], [ca.gradient(ca.dot(lg, g), vP)])(x, lam)).ravel()
+    out, off = [], 0
+    for fn, Xin, P, Q in maps:
+        ny, npt = P.shape
+        mu = mu_all[off:off + ny * npt].reshape(npt, ny).T
+        off += ny * npt
+        hp = pw.point_hessian(fn, pw.fixed_inputs(fn, Q))
+        sel = pw._selection(Xin, w).reshape(npt, hp.size1_in(0))
+        ins = [f"{fn.name_in(i)}{j}" for i in range(fn.n_in()) for j in range(fn.size1_in(i))]
+        outs = [f"{fn.name_out(i)}{j}" for i in range(fn.n_out()) for j in range(fn.size1_out(i))]
+        for o in range(ny):
+            T = np.zeros((len(ins), len(ins)))
+            for i in range(npt):
+                if mu[o, i]:
+                    m = np.zeros(ny); m[o] = mu[o, i]
+                    T += sym(hp(x[sel[i]], m, ca.DM(0, 1))) * np.outer(v[sel[i]], v[sel[i]])
+            a, b = np.unravel_index(np.argmax(np.abs(T)), T.shape)
+            out.append((T.sum(), f"{fn.name()}.{outs[o]} {T.sum():.2e} ({ins[a]}*{ins[b]} {T[a, b]:.2e})"))
+    out.sort(key=lambda t: t[0])
+    return "; ".join(t[1] for t in out[:4])
+def analyse(arrays, objective, problem, extra, base, k):
+    w, lbx, ubx, x0, g, lbg, ubg = arrays
+    opts = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": problem.solver.tol}
+    opts.update(base or {})
+    opts.update({(q if q.startswith("ipopt.") else "ipopt." + q): v for q, v in extra.items()})
+    opts["ipopt.max_iter"] = k
+    S = ca.nlpsol("s", "ipopt", {"x": w, "f": objective, "g": g}, opts)
+    sol = S(x0=x0, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    mu = S.stats()["iterations"]["mu"][-1]
+    x, lx, lam = (np.array(sol[q]).ravel() for q in ("x", "lam_x", "lam_g"))
+    H = sym(base["hess_lag"](x, [], 1.0, lam))
+    J = np.array(ca.DM(ca.Function("J", [w], [ca.jacobian(g, w)])(x)).full())
+    free, eq = lbx < ubx, lbg == ubg
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx = np.where(lx < 0, -lx / np.maximum(x - lbx, 1e-14), lx / np.maximum(ubx - x, 1e-14))
+    sx = np.where(np.isfinite(sx) & free, sx, 0.0)
+    Jf = J[:, free]
+    K = H[np.ix_(free, free)] + np.diag(sx[free]) + Jf[~eq].T @ ((lam[~eq] ** 2 / mu)[:, None] * Jf[~eq])
+    _, sv, Vt = np.linalg.svd(Jf[eq])
+    Z = Vt[int((sv > 1e-10 * sv[0]).sum()):].T
+    ev, V = np.linalg.eigh(Z.T @ K @ Z)
+    print(f"  iterate {k}: mu {mu:.1e}, reduced Hessian {Z.shape[1]}, {(ev < 0).sum()} negative "
+          f"eigenvalues, lowest {', '.join(f'{e:.2e}' for e in ev[:3])}", flush=True)
+    blocks = sorted(((s_.name(), s_.shape) for s_ in ca.symvar(w)), key=lambda b: int(b[0][1:]))
+    for j in np.flatnonzero(ev < 0)[:3]:
+        v = np.zeros(len(x)); v[free] = Z @ V[:, j]
+        share, off = [], 0
+        for nm, (r, c) in blocks:
+            b = v[off:off + r * c].reshape(c, r).T ** 2
+            off += r * c
+            if b.sum() > 5e-3:
+                share.append(f"{nm} {b.sum():.2f} (rows {', '.join(f'{q:.2f}' for q in b.sum(1))})")
+        print(f"    {ev[j]:.2e}: " + "; ".join(share), flush=True)
+        print(f"      most negative terms: {terms(v, x, lam)}", flush=True)
+def hooked(name_, arrays, objective, problem, extra, t_build, base=None, **kw):
+    print(f"call {len(calls)}: {problem.objective.type}, {arrays[0].shape[0]} variables", flush=True)
+    if kw.get("lam_x0") is None and "hess_lag" in (base or {}):
+        for k in iters:
+            analyse(arrays, objective, problem, extra, base, k)
+    calls.append(1)
+    return run(name_, arrays, objective, problem, extra, t_build, base, **kw)
+co.run_ipopt = hooked
+p = trackopt.load_problem(name)
+if n > 0:
+    p = p.with_options(intervals=n)
+r = trackopt.solve(p)
+print(f"result {r.status}, E {r.energy / 1e6:.4f} MJ", flush=True)
+"""
+
+
+def curvature(name: str, n: int, variant: dict, iters: list[int]) -> None:
+    """``--curvature``: the worker's report of each IPOPT call of one solve, printed."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    prob = Path(name) if name.endswith(".toml") else ROOT / "problems" / f"{name}.toml"
+    cp = subprocess.run([sys.executable, "-c", _CURVATURE, str(prob), str(n), json.dumps(variant),
+                         json.dumps(iters)], capture_output=True, text=True, env=env, cwd=str(ROOT))
+    print(cp.stdout + (cp.stderr.strip().splitlines() or [""])[-1] * (cp.returncode != 0))
 
 
 def parse(path: str) -> dict:
@@ -165,6 +276,9 @@ def main(argv=None) -> int:
                     "compiled point functions (the compiler's CPU is in the 'compiler' figure)")
     ap.add_argument("--factorisations", action="store_true", help="count the KKT "
                     "factorisations (IPOPT's files at print level 7; column 'fac', per iteration)")
+    ap.add_argument("--curvature", nargs="+", type=int, metavar="K", help="instead: the "
+                    "reduced Hessian's negative curvature at iterates K of every IPOPT call "
+                    "(dense: small grids, e.g. uturn_20deg:20)")
     ap.add_argument("--heldout", nargs=2, type=int, metavar=("SEED", "N"),
                     help="the N held-out random plane problems of bench_heldout.py's SEED "
                          "instead of the named cases")
@@ -180,6 +294,15 @@ def main(argv=None) -> int:
             path.write_text(_toml(spec))
             args.cases.append(str(path))
     variants = [] if args.no_base else [("as is", {})]
+    if args.curvature:
+        for case in args.cases:
+            name, _, n = case.partition(":") if not case.endswith(".toml") else (case, "", "")
+            for label, var in variants + [(f"variant {k + 1}", {a: json.loads(b) for a, _, b in (
+                    part.strip().partition("=") for part in v.split(" & "))})
+                                          for k, v in enumerate(args.variant)]:
+                print(f"# {case} {label}", flush=True)
+                curvature(name, int(n or 0), var, args.curvature)
+        return 0
     for k, v in enumerate(args.variant):
         pairs = [part.strip().partition("=") for part in v.split(" & ")]
         variants.append((f"variant {k + 1}", {n: json.loads(val) for n, _, val in pairs}))
