@@ -867,7 +867,7 @@ TIME_IPOPT: dict = {}
 #: are 65-75 % of an iteration and 1.8 factorisations an iteration (inertia corrections, see
 #: ``POINTWISE_CONVEX``). Measured (round 7, load 5-7, ``benchmarks/bench_iteration.py`` and
 #: ``bench_heldout.py --variant 'PLANE_IPOPT={"mumps_permuting_scaling": 0, "mumps_scaling":
-#: 0}'``, CPU): the six shipped plane problems IPOPT CPU 10.14 -> 8.11 s (the switchback's
+#: 0}'``, CPU): the six shipped plane problems IPOPT CPU 10.15 -> 8.11 s (the switchback's
 #: release 7.5 -> 6.0 ms of linear solves an iteration at 306 against 312 iterations, the same
 #: 15.8325 MJ; the U-turn 1.82 -> 1.39 s, 300 -> 259 iterations, 55.6 -> 57.6 kJ; the obstacles
 #: 283 -> 363 iterations, 3.55 -> 3.29 s); held-out ``--seed 1 --n 10`` whole calls 70.4 ->
