@@ -186,7 +186,8 @@ POINTWISE_HESSIAN = True
 #: POINTWISE_CONVEX=...``): True: 1.00 factorisations an iteration and the linear solves a third
 #: cheaper, but the switchback 312 -> 6473 iterations (three solves at their caps, 16.23 MJ
 #: against 15.83), the U-turn 300 -> 490; only ("sp", "hrate"): the gentle climb 41 -> 2692
-#: iterations. The energy's curvature is what the Newton steps need.
+#: iterations; only ("r",): the six shipped 1173 -> 3515 iterations (the U-turn 2398) at 1.38
+#: factorisations an iteration. The energy's curvature is what the Newton steps need.
 POINTWISE_CONVEX = False
 #: The mapped point functions carry their own (mapped SX) Jacobian (``_mapped``).
 CUSTOM_JACOBIAN = True
