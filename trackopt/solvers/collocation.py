@@ -871,12 +871,15 @@ TIME_IPOPT: dict = {}
 #: 0}'``, CPU): the six shipped plane problems IPOPT CPU 10.15 -> 8.11 s (the switchback's
 #: release 7.5 -> 6.0 ms of linear solves an iteration at 306 against 312 iterations, the same
 #: 15.8325 MJ; the U-turn 1.82 -> 1.39 s, 300 -> 259 iterations, 55.6 -> 57.6 kJ; the obstacles
-#: 283 -> 363 iterations, 3.55 -> 3.29 s); held-out ``--seed 1 --n 10`` whole calls 70.4 ->
-#: 63.9 s (median 2.67 -> 2.00 s), the same objectives; ``--seed 2 --n 10`` 91.9 -> 84.3 s
-#: (median 6.31 -> 4.02 s), slower on 2 of 10 (250 -> 595 and 445 -> 591 iterations), the
-#: objectives the same or lower (-2.3 % and -0.2 % on two). Either alone did not do: without
-#: the scaling only, the U-turn 621 iterations; without the permutation only, 830 (its
-#: fallback) and the obstacles 502.
+#: 283 -> 363 iterations, 3.55 -> 3.29 s; a second pair 10.66 -> 9.22 s); held-out
+#: (``bench_heldout.py --seed K --n 10 --variant 'PLANE_IPOPT={}'``, whole calls, every case's
+#: libraries in the cache for both: a case's first, cold run pays the C code generation, 0.3-0.7
+#: s, which biased a first pair) seed 1 71.4 -> 62.4 s (median 2.12 -> 1.99 s; 17.0 -> 17.1 s
+#: without the one case that fails either way), seed 2 85.5 -> 80.7 s (median 5.11 -> 3.58 s;
+#: slower on 3 of 10, e.g. 250 -> 595 and 445 -> 591 iterations), seed 3 23.6 -> 21.8 s (median
+#: 1.91 -> 1.71 s), the objectives the same or lower (seed 2: -2.3 % and -0.2 % on two). Either
+#: alone did not do: without the scaling only, the U-turn 621 iterations; without the
+#: permutation only, 830 (its fallback) and the obstacles 502.
 PLANE_IPOPT: dict = {"mumps_permuting_scaling": 0, "mumps_scaling": 0}
 #: On a DEM too, the pointwise Hessian (``POINTWISE_HESSIAN``): each point's cell polynomial is
 #: an input of its point function (``_with_cells``) instead of terrain values computed outside.
