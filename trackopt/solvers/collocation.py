@@ -170,6 +170,25 @@ SLIP_TRACTION_BOUNDS = True
 #: On analytic terrain with an MX NLP: the exact Hessian from per-point SX Hessians
 #: (``pointwise.lagrangian_hessian``) instead of CasADi's Hessian of the whole graph.
 POINTWISE_HESSIAN = True
+#: With ``POINTWISE_HESSIAN``: each point's block of the Lagrangian Hessian projected onto the
+#: positive semidefinite cone (``pointwise.lagrangian_hessian(convexify=...)``: True the whole
+#: block, or the names of the stage's outputs whose terms are projected, e.g. ("sp", "hrate")),
+#: so that the KKT matrix has the right inertia at the first factorisation. Why: the shipped
+#: problems factorise 1.8 times an iteration (``bench_iteration.py --factorisations``), every
+#: regularised iteration first at delta_w = 0 with one negative eigenvalue too many (the
+#: U-turn's release: always exactly one, delta_w 0.01-1 needed). That direction (the reduced
+#: Hessian's eigenvectors at iterates of the U-turn at 20 and 60 intervals, 90 % on the
+#: curvature controls of one or two adjacent intervals, the rest their yaw and speed) carries
+#: the curvature of the track forces in kappa: the lateral resistance coefficient saturates in
+#: |kappa| (``lateral_resistance_coefficient``), so the driving track's power (the energy
+#: slacks' rows ``sp``), its thrust-law residual (``r``) and traction margin (``g``) are
+#: concave in kappa there. Measured, not adopted (round 7, ``bench_iteration.py --variant
+#: POINTWISE_CONVEX=...``): True: 1.00 factorisations an iteration and the linear solves a third
+#: cheaper, but the switchback 312 -> 6473 iterations (three solves at their caps, 16.23 MJ
+#: against 15.83), the U-turn 300 -> 490; only ("sp", "hrate"): the gentle climb 41 -> 2692
+#: iterations; only ("r",): the six shipped 1173 -> 3515 iterations (the U-turn 2398) at 1.38
+#: factorisations an iteration. The energy's curvature is what the Newton steps need.
+POINTWISE_CONVEX = False
 #: The mapped point functions carry their own (mapped SX) Jacobian (``_mapped``).
 CUSTOM_JACOBIAN = True
 #: With ``POINTWISE_HESSIAN``: the objective's gradient from per-point SX gradients of the outputs
@@ -843,8 +862,25 @@ DEM_IPOPT = {"mu_strategy": "adaptive", "max_soc": 0}
 #: ``Collocation(ipopt={"mu_strategy": "adaptive"})`` restores it for one solve.
 TIME_IPOPT: dict = {}
 #: IPOPT options of every solve on analytic terrain (``_solve``; the stage's own options and
-#: the transcription's ``ipopt`` override them).
-PLANE_IPOPT: dict = {}
+#: the transcription's ``ipopt`` override them). MUMPS without its permutation and scaling
+#: (ICNTL(6) = 0: no maximum-weight matching before the ordering; ICNTL(8) = 0: no scaling of
+#: each factorisation; IPOPT's defaults 7 and 77 choose both automatically): the linear solves
+#: are 65-75 % of an iteration and 1.8 factorisations an iteration (inertia corrections, see
+#: ``POINTWISE_CONVEX``). Measured (round 7, load 5-7, ``benchmarks/bench_iteration.py`` and
+#: ``bench_heldout.py --variant 'PLANE_IPOPT={"mumps_permuting_scaling": 0, "mumps_scaling":
+#: 0}'``, CPU): the six shipped plane problems IPOPT CPU 10.15 -> 8.11 s (the switchback's
+#: release 7.5 -> 6.0 ms of linear solves an iteration at 306 against 312 iterations, the same
+#: 15.8325 MJ; the U-turn 1.82 -> 1.39 s, 300 -> 259 iterations, 55.6 -> 57.6 kJ; the obstacles
+#: 283 -> 363 iterations, 3.55 -> 3.29 s; a second pair 10.66 -> 9.22 s); held-out
+#: (``bench_heldout.py --seed K --n 10 --variant 'PLANE_IPOPT={}'``, whole calls, every case's
+#: libraries in the cache for both: a case's first, cold run pays the C code generation, 0.3-0.7
+#: s, which biased a first pair) seed 1 71.4 -> 62.4 s (median 2.12 -> 1.99 s; 17.0 -> 17.1 s
+#: without the one case that fails either way), seed 2 85.5 -> 80.7 s (median 5.11 -> 3.58 s;
+#: slower on 3 of 10, e.g. 250 -> 595 and 445 -> 591 iterations), seed 3 23.6 -> 21.8 s (median
+#: 1.91 -> 1.71 s), the objectives the same or lower (seed 2: -2.3 % and -0.2 % on two). Either
+#: alone did not do: without the scaling only, the U-turn 621 iterations; without the
+#: permutation only, 830 (its fallback) and the obstacles 502.
+PLANE_IPOPT: dict = {"mumps_permuting_scaling": 0, "mumps_scaling": 0}
 #: On a DEM too, the pointwise Hessian (``POINTWISE_HESSIAN``): each point's cell polynomial is
 #: an input of its point function (``_with_cells``) instead of terrain values computed outside.
 DEM_POINTWISE = True
@@ -1744,7 +1780,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         dv = parts["derivatives"]
         base["hess_lag"] = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"],
                                               hessians=[v["hess"] for v in dv],
-                                              mapped=[v.get("hess_mapped") for v in dv])
+                                              mapped=[v.get("hess_mapped") for v in dv],
+                                              convexify=POINTWISE_CONVEX)
         parts["deferred"] = parts["compiled"].pop("deferred", None)
         grad_f = (objective_gradient(w, parts["J_p"], parts["maps"],
                                      gradients=[v["grad"] for v in dv])
