@@ -175,20 +175,81 @@ def test_controls_at_interpolates_node_controls_and_repeats_interval_ones():
         assert np.allclose(dm, controls_at(U, N, tau)) and np.allclose(mx, dm)
 
 
-def test_linear_and_constant_controls_give_the_same_energy(monkeypatch):
-    """``collocation.CONTROLS``: the NLP has N + 1 control columns ("linear") or N ("constant"),
-    the Result says which, and on a smooth traverse both give the same optimum at 40 intervals
-    (within 0.05 %; measured 1.15115 and 1.15116 MJ, at 10 intervals 1.15154 and 1.15163)."""
+def test_controls_at_the_points_are_the_polynomial_through_them():
+    """``controls_at`` with ``points`` (N * d columns, ``CONTROLS`` = "points"): the values at
+    the points themselves, and between them (and on [0, tau_1]) the polynomial of degree d - 1
+    through them, so a control of that degree is reproduced exactly; numpy and CasADi agree."""
+    import casadi as ca
+
+    from trackopt.solvers.postprocess import controls_at
+    from trackopt.solvers.radau import radau_tables
+
+    N, d = 4, 3
+    pts = radau_tables(d)[0][1:]
+    te = np.linspace(0.0, 1.0, 7)
+    rng = np.random.default_rng(6)
+    c = rng.standard_normal((2, N, d))           # a quadratic per interval and control
+
+    def poly(t):
+        return sum(c[:, :, m, None] * np.asarray(t)[None, None, :] ** m for m in range(d))
+
+    U = poly(pts).reshape(2, N * d)
+    assert np.allclose(controls_at(U, N, pts, pts), U)
+    assert np.allclose(controls_at(U, N, te, pts), poly(te).reshape(2, -1))
+    dm = np.array(controls_at(ca.DM(U), N, te, pts))
+    X = ca.MX.sym("U", *U.shape)
+    mx = np.array(ca.Function("f", [X], [controls_at(X, N, te, pts)])(U))
+    assert np.allclose(dm, controls_at(U, N, te, pts)) and np.allclose(mx, dm)
+
+
+def test_linear_constant_and_point_controls_give_the_same_energy(monkeypatch):
+    """``collocation.CONTROLS``: the NLP has N + 1 control columns ("linear"), N ("constant") or
+    N d ("points"), the Result says which, and on a smooth traverse all give the same optimum
+    at 40 intervals (within 0.05 %; measured 1.15115, 1.15116 and 1.15091 MJ, at 10
+    intervals 1.15154 and 1.15163). With points of degree ``POINT_DEGREE`` = 1 the controls at
+    the three points of each interval lie on a line (the polynomial's quadratic coefficient is
+    held at zero), and the node's control (tau = 0) is that line's."""
     energy = {}
-    for kind in ("linear", "constant"):
+    for kind in ("linear", "constant", "points"):
         monkeypatch.setattr(C, "CONTROLS", kind)
         p = _traverse(40)
         nlp, parts, _ = C.transcribe(p, default_guess(p), 40, 3)
-        assert parts["U"].shape[1] == (41 if kind == "linear" else 40)
+        assert parts["U"].shape[1] == {"linear": 41, "constant": 40, "points": 120}[kind]
         r = solve(p)
         assert r.status == "optimal" and r.stats["controls"] == kind
         energy[kind] = r.energy
+        if kind == "points":
+            tau = C.radau_tables(3)[0]
+            for key in ("curvature", "accel"):
+                u = np.asarray(r.trajectory[key], float)[1:].reshape(40, 3)
+                slope = (u[:, 1] - u[:, 0]) / (tau[2] - tau[1])
+                assert np.allclose(u[:, 2], u[:, 1] + slope * (tau[3] - tau[2]),
+                                   atol=1e-6 * max(1.0, np.abs(u).max()))
     assert energy["linear"] == pytest.approx(energy["constant"], rel=5e-4)
+    assert energy["points"] == pytest.approx(energy["constant"], rel=5e-4)
+
+
+def test_rate_regularisation_of_point_controls_is_the_integral_and_sees_point_alternations():
+    """With controls at the collocation points the curvature term is r N sum (du)^2 / dtau over
+    consecutive points (across the nodes too): for u = s (normalised time) that is the integral
+    of (du/ds)^2 from the first point on, 1 - tau_1 / N; the speed term is zero for a constant
+    acceleration (a speed linear in time) and large for accelerations alternating from point to
+    point (dV/dtau at the points from the speed polynomial)."""
+    import casadi as ca
+
+    from trackopt.solvers.radau import radau_tables
+
+    N, d = 8, 3
+    tau = radau_tables(d)[0]
+    s = ((np.arange(N)[:, None] + tau[None, 1:]) / N).ravel()
+    U = ca.DM(np.vstack([s, np.zeros_like(s)]))
+    Vn, Vc = ca.DM(np.arange(N + 1)[None, :] / N), ca.DM(s[None, :])
+    term = float(C.rate_regularisation(2.0, U, Vn, N, Vc=Vc, tau=tau, points=True))
+    assert term == pytest.approx(2.0 * (1.0 - tau[1] / N), rel=1e-9)
+    U0 = ca.DM(np.zeros((2, N * d)))
+    assert abs(float(C.rate_regularisation(2.0, U0, Vn, N, Vc=Vc, tau=tau, points=True))) < 1e-12
+    wiggle = Vc + ca.DM(1e-3 * (-1.0) ** np.arange(N * d)[None, :])   # speeds off the line
+    assert float(C.rate_regularisation(2.0, U0, Vn, N, Vc=wiggle, tau=tau, points=True)) > 1.0
 
 
 def test_rate_regularisation_of_linear_controls_is_the_integral_and_sees_node_alternations():

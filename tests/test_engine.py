@@ -86,10 +86,11 @@ def test_accelerations_do_not_chatter(name):
     r = solve(p)
     assert r.status == "optimal", r.message
     d = r.stats["degree"]
-    # one value per interval (constant controls) or per node (linear controls: their interval
-    # means would average an alternation away)
-    a = np.asarray(r.trajectory["accel"])[::d] if r.stats["controls"] == "linear" else \
-        np.asarray(r.trajectory["accel"])[1::d]
+    # one value per interval (constant controls), per node (linear controls: their interval
+    # means would average an alternation away) or per point (controls at the points)
+    kind = r.stats["controls"]
+    a = np.asarray(r.trajectory["accel"])
+    a = a[::d] if kind == "linear" else a[1:] if kind == "points" else a[1::d]
     assert longest_alternation(a, 0.02 * p.limits.max_accel) <= 3
 
 

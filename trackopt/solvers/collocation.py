@@ -4,7 +4,7 @@ The transcription is a strategy object (rockit style): ``Collocation(intervals=1
 is handed to ``trackopt.solve(problem, transcription=...)``; the problem says what, this says how.
 
 States (x, y, yaw, V) on the plane of the map, controls (kappa, a) constant over each of N
-intervals (or linear in time on each, ``CONTROLS``), free final time T. Kinematics on the surface (exact on a plane):
+intervals (or linear in time on each, or at the collocation points, ``CONTROLS``), free final time T. Kinematics on the surface (exact on a plane):
 
     x' = V cos(yaw) / stretch,  y' = V sin(yaw) / stretch,  V' = a,
     yaw' = V (kappa / (d psi / d yaw) - g),
@@ -115,6 +115,38 @@ MERGE_PAIRS = True
 #: refinement to 32 intervals still broke it by 0.0014 G (constant: optimal). Better on the
 #: climbs' grid consistency, worse on the U-turn's and on held-out CPU: not adopted, "linear"
 #: kept as an option.
+#: "points" (round 7): one pair at each of the d Radau points of every interval, on a polynomial
+#: of degree ``POINT_DEGREE`` per interval, discontinuous at the nodes (the usual
+#: direct-collocation choice is degree d - 1), the node's control that polynomial at tau = 0,
+#: every limit at the nodes, the points and ``CHECK_POINTS`` (``POINT_CHECKS``), the
+#: regularisation on consecutive points (``rate_regularisation``). Why: the 100- against
+#: 400-interval gap is discretisation, not another local optimum (ad hoc, the default solve's
+#: optimum of one grid as the warm guess of the other, ``WARM_OPTIONS``, the problem's own
+#: regularisation scales): the switchback 100 from the 400 optimum 15.849 MJ (its own 15.793,
+#: 400: 15.218; 400 from the 100 optimum 15.217), the minimum-time climb 358.38 s (358.38;
+#: 400: 333.47; 400 from 100: 334.83), the U-turn 46.2 kJ (46.8; 400: 44.0; 400 from 100:
+#: 43.2). Measured (``benchmarks/bench_convergence.py --before /work/wt-start --sections grid
+#: --only steep_climb_switchback uturn_20deg steep_climb_min_time side_slope_traverse --variant
+#: 'CONTROLS="points"'``, load 5-8), 50/100/200/400 intervals, 100 against 400, CPU 400/100,
+#: points | constant: switchback 15.34/15.26/timeout (600 s)/15.00 MJ, +1.76 %, 2.5 |
+#: 16.13/15.79/15.41/15.22, +3.78 %, 13.0; minimum-time climb failed/339.2/331.1/330.0 s,
+#: +2.80 %, 2.1 | 389.1/358.4/342.1/333.5, +7.47 %, 2.4; U-turn 71.4/59.3/57.7/55.7 kJ,
+#: +6.59 %, 6.3 | 60.1/46.8/45.7/44.0, +6.31 %, 2.3; side slope 2.2039/2.2032/2.2030/2.2030
+#: MJ, +0.01 %, 4.2 | 2.2085/2.2083/2.2083/2.2083, -0.00 %; CPU at 100 intervals 2-7x on three
+#: (switchback 2.1 -> 14.7 s), the U-turn 11.3 -> 5.6 s. The optimum on the points rides a binding limit at all d points
+#: and the state polynomial bulges past it between them: the 100-interval switchback converges
+#: at 15.10 MJ (0.7 % above its 400) but breaks traction by 0.0017 G between the points (the
+#: re-check tolerance 1e-3), so it is refined to 200 intervals with ``REFINE_MARGIN`` on every
+#: limit, which costs the 15.26 (likewise the climb: 333.7 s unrefined, 339.2 refined). With
+#: the full degree d - 1 (``POINT_DEGREE = None``) the polynomials swing between the caps
+#: within an interval (the curvature +cap -> -cap from one point to the next, the speed's
+#: derivative extrapolated on [0, tau_1]): the re-check broke traction by 0.0016 G (switchback,
+#: 100 intervals, 15.03 MJ unrefined; failed after refinements to 400) and 0.0088 G (the climb,
+#: 359.1 s; 365.2 s after refinement to 200), without check points by 0.17 G (the climb at 50);
+#: with the node control held at the first point's value instead of the polynomial's by
+#: 0.11-0.22 G. Closer to the 1 % goal on the climbs, lower optima on every grid of the climbs and the side slope,
+#: but the U-turn's optima worse (as with "linear": its turns are one-interval pulses), a
+#: timeout and a failure on the grid and 2-7x the CPU elsewhere: not adopted, kept as an option.
 CONTROLS = "constant"
 #: With linear controls: local times (in (0, 1)) of each interval where every limit holds too,
 #: besides the collocation points (the middles of the two long gaps between the Radau points
@@ -127,6 +159,20 @@ CONTROLS = "constant"
 #: by 0.0011 G (failed, at tau = 0.8 at the end of the turn), with 0.4 and 0.82 by 0.0003 G
 #: (optimal within tolerance, 15.17 MJ).
 CHECK_POINTS = (0.4, 0.82)
+#: With controls at the collocation points (``CONTROLS`` = "points"): every limit also at
+#: ``CHECK_POINTS``, the controls there from each interval's polynomial (``controls_at``).
+#: Measured at 100 intervals (``POINT_DEGREE`` 1): without them the minimum-time climb still
+#: broke traction between the points by 0.0019 G after refinements to 400 (failed); with them
+#: by 0.0017 G unrefined (switchback 0.0018 G) and optimal after one refinement; with three,
+#: (0.32, 0.48, 0.82), still 0.0017 G unrefined (switchback 0.0033 G): the bulge moves to the
+#: next gap.
+POINT_CHECKS = True
+#: With controls at the collocation points: the degree of each interval's control polynomial
+#: (at most d - 1, the polynomial through the d points; lower: the points' values held on a
+#: polynomial of that degree by linear equalities, ``transcribe``). None: d - 1. 1: linear on
+#: each interval, discontinuous at the nodes (a superset of "constant" and of "linear"), within
+#: the caps wherever its ends are; measured against d - 1 in the ``CONTROLS`` comment.
+POINT_DEGREE = 1
 #: Relative inflation of obstacle radii in the NLP (see ``transcribe``).
 OBSTACLE_INFLATION = 0.01
 #: Slip above which the objective's sprocket power is capped (see ``_point_function``).
@@ -1349,7 +1395,8 @@ def time_term(problem, tT, T):
 RATE_TIME_SCALE = 100.0
 
 
-def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None, Vc=None, tau=None):
+def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None, Vc=None, tau=None,
+                        points=False):
     """The control-rate regularisation of the objective (dimensionless, like the scaled energy):
 
         w * [ int |d u_kappa / ds|^2 ds + int |d^2 (V / V_cap) / ds^2|^2 ds ],
@@ -1373,6 +1420,11 @@ def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None, Vc=Non
       differences of the node speeds, r^3 N^3 * sum (V_k+2 - 2 V_k+1 + V_k)^2, the change of
       the intervals' speed steps a_k h. Either way a convex quadratic of the state variables (on
       a h it was bilinear, and tripled the iterations of the side-slope traverse).
+    * With controls at the collocation points (``points``, ``U`` 2 x N d): both terms on the
+      differences of consecutive points (across the nodes too) over their local time steps
+      dtau: r N * sum (u_kappa,j+1 - u_kappa,j)^2 / dtau_j and r^3 N^3 * sum (q_j+1 - q_j)^2 /
+      dtau_j, q_j = dV/dtau = h a at point j from the interval's speed polynomial (linear in the
+      state variables, as above); for a smooth profile the integrals of the same two squares.
 
     Both terms are grid-independent integrals for a smooth profile (the weight does not depend on
     N: a consistent discretisation) and grow like N^2 for a chattering one.
@@ -1415,6 +1467,22 @@ def rate_regularisation(weight, U, Vn, N, duration=None, time_scale=None, Vc=Non
     dk = U[0, 1:] - U[0, :-1]
     r = max(1.0, time_scale / duration) if time_scale is not None and duration else 1.0
     d = 0 if tau is None else len(tau) - 1
+    if points and d >= 2:
+        # controls at the collocation points: the differences of consecutive points (across the
+        # nodes too) over their local time steps dtau (tau_j+1 - tau_j, tau_1 across a node)
+        dtau = np.diff(np.concatenate([tau[1:], [1.0 + tau[1]]]))
+        inv = ca.DM(np.tile(1.0 / dtau, N)[:-1]).T          # 1 x (N d - 1)
+        # the speed's slope per interval dV/dtau = h a at each point, from the speed polynomial
+        # (``radau_tables``: C[j, r] = dL_j / dtau at point r), linear in the state variables
+        _, Cd, _, _, _ = radau_tables(d)
+        q = [Cd[0, j] * Vn[:N] for j in range(1, d + 1)]
+        for j in range(1, d + 1):
+            for i in range(1, d + 1):
+                q[j - 1] = q[j - 1] + Cd[i, j] * Vc[i - 1::d]
+        qv = ca.vec(ca.vertcat(*q)).T                      # 1 x N d, interval-major
+        dq = qv[1:] - qv[:-1]
+        return (weight * r * N * ca.sum2(dk ** 2 * inv)
+                + weight * r ** 3 * N ** 3 * ca.sum2(dq ** 2 * inv))
     if U.shape[1] == N + 1 and Vc is not None and d >= 2:
         # the second derivative at tau = 1/2 of the Lagrange basis on [0, tau_1 .. tau_d]
         w2 = np.array([np.polyder(np.poly1d(np.poly(np.delete(tau, j)))
@@ -1474,11 +1542,12 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         # the goal yaw modulo 2 pi: fixed to the branch nearest the guess's final yaw
         yend = float(np.unwrap(guess.yaw)[-1]) - float(np.unwrap(guess.yaw)[0]) + st.yaw
         lbn[2, N] = ubn[2, N] = gl.yaw + 2 * math.pi * round((yend - gl.yaw) / (2 * math.pi))
-    linear = CONTROLS == "linear"
+    linear, points = CONTROLS == "linear", CONTROLS == "points" and d > 1
+    pts = tau[1:] if points else None       # the controls' local times (``controls_at``)
     clb, cub = np.repeat(zlb, N * d, 1), np.repeat(zub, N * d, 1)
     if NODE_SPEED_BOUNDS_ONLY and _external_terrain(problem.terrain):
         # each speed bound on one variable only (``NODE_SPEED_BOUNDS_ONLY``)
-        if linear:          # the speed is quadratic on each interval: bounded at every point
+        if linear or points:    # the speed is not linear on an interval: bounded at every point
             free = slice(1, N + 1) if gl.speed is None else slice(1, N)
             lbn[3, free], ubn[3, free] = -np.inf, np.inf
         else:               # linear on each interval: its node bounds bound every point
@@ -1494,9 +1563,9 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     else:
         Xn = X0 = nlp.variable(4, N + 1, lbn, ubn)
         Xc = nlp.variable(4, N * d, clb, cub)
-    # the controls (``CONTROLS``): at the N + 1 nodes, linear in time on each interval, or one
-    # per interval
-    U = nlp.variable(2, N + 1 if linear else N, -1.0, 1.0)
+    # the controls (``CONTROLS``): at the N + 1 nodes, linear in time on each interval, at the
+    # N d collocation points, or one per interval
+    U = nlp.variable(2, N + 1 if linear else N * d if points else N, -1.0, 1.0)
     if STAGEWISE_TIME:
         # the duration as one variable per interval, all equal: each interval's equations then
         # involve only its own time, so the KKT matrix stays banded (one shared T couples every
@@ -1523,11 +1592,23 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     else:
         # (degree 1 with linear controls: the one point, tau = 1, takes the next node's)
         Ui = None
-        Uc = U[:, 1:] if linear else controls_at(U, N, tau[1:])
+        Uc = U[:, 1:] if linear else U if points else controls_at(U, N, tau[1:])
     # the limits at the start node; with linear controls every other node is the last point of
     # the interval before (same state, same controls), so the start node only, since the same
     # limit twice on one point made the active set degenerate (``NODE_SPEED_BOUNDS_ONLY``)
     nn = 1 if linear else N
+    # the controls at the nodes: the interval's own (constant); with ``points`` the interval's
+    # control polynomial at tau = 0 (``controls_at``), as variables within the caps tied to the
+    # points' by equalities (every point input one NLP variable, for the pointwise Hessian)
+    Un = U[:, :nn]
+    if points:
+        Un = nlp.variable(2, N, -1.0, 1.0)
+        nlp.subject_to(Un - controls_at(U, N, [0.0], pts))
+        pd = d - 1 if POINT_DEGREE is None else min(int(POINT_DEGREE), d - 1)
+        if pd < d - 1:
+            # the coefficients of degree > pd of each interval's polynomial through its points
+            M = np.linalg.inv(np.vander(pts, d, increasing=True))[pd + 1:]   # (d-1-pd) x d
+            nlp.subject_to(ca.vec(ca.mtimes(U, ca.kron(ca.DM.eye(N), ca.DM(M.T)))))
     tc = ca.kron(tTk, ca.DM.ones(1, d)) if STAGEWISE_TIME else ca.repmat(tT, 1, N * d)
     # thrust-law slips: variables where a power is needed (every collocation point; the start
     # nodes too when a power cap is in force); the node function has no slip input elsewhere
@@ -1545,15 +1626,15 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     if power_at_nodes:
         node = _node_function(point_c, with_slip=True)
         In = nlp.variable(2, nn, -ib, ib)
-        node_in = [Xn[:, :nn], U[:, :nn], In]
+        node_in = [Xn[:, :nn], Un, In]
     else:
         point_n, rows_n = _point_function(problem, implicit_slip=implicit, traction_rows=True)
         node = _node_function(point_n, with_slip=False)
         In = None
-        node_in = [Xn[:, :nn], U[:, :nn]]
+        node_in = [Xn[:, :nn], Un]
     stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
     groups = [(stage_c, stage_in), (node, node_in)]
-    tm = np.asarray(CHECK_POINTS if linear else (), float)
+    tm = np.asarray(CHECK_POINTS if linear or (points and POINT_CHECKS) else (), float)
     nm = len(tm)
     if nm:
         # the limits also at the check points (``CHECK_POINTS``): their states, controls and slips
@@ -1567,7 +1648,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
                 poly = poly + Lm[j, i] * Xc[:, i - 1::d]
             nlp.subject_to(Xm[:, j::nm] - poly)
         Um = nlp.variable(2, N * nm, -1.0, 1.0)
-        nlp.subject_to(Um - controls_at(U, N, tm))
+        nlp.subject_to(Um - controls_at(U, N, tm, pts))
         if implicit:
             Im = nlp.variable(2, N * nm, -ib, ib)
             groups.append((_node_function(point_c, with_slip=True, name="check"), [Xm, Um, Im]))
@@ -1661,8 +1742,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     # initial guess on the grid
     tgrid = (np.arange(N)[:, None] + tau[None, 1:]).ravel() / N
     gn, gc = guess.sample(np.arange(N + 1) / N), guess.sample(tgrid)
-    # the controls at the nodes (linear) or at the middle of each interval (constant)
-    um = gn if linear else guess.sample((np.arange(N) + 0.5) / N)
+    # the controls at the nodes (linear), the collocation points or the middle of each interval
+    um = gn if linear else gc if points else guess.sample((np.arange(N) + 0.5) / N)
     shift = 2 * math.pi * round((gn["yaw"][0] - st.yaw) / (2 * math.pi))
 
     def zs(gv):
@@ -1673,8 +1754,10 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     U0 = np.vstack([np.clip(um["curvature"] / kc, -1, 1), np.clip(um["accel"] / ac, -1, 1)])
     nlp.set_initial(X0, Z0n[:, :X0.shape[1]])
     nlp.set_initial(Xc, Z0c)
-    U0c = controls_at(U0, N, tau[1:])
+    U0c = controls_at(U0, N, tau[1:], pts)
     nlp.set_initial(U, U0)
+    if points:
+        nlp.set_initial(Un, np.clip(controls_at(U0, N, [0.0], pts), -1.0, 1.0))
     if Ui is not None:
         nlp.set_initial(Ui, U0c[:, inner])
     nlp.set_initial(tTk, np.ones(tTk.shape[1]))
@@ -1683,10 +1766,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         I0c = np.clip(_thrust_slips(problem, Z0c, U0c), -ib, ib)
         nlp.set_initial(Ic, I0c)
         if power_at_nodes:
-            nlp.set_initial(In, np.clip(_thrust_slips(problem, Z0n[:, :nn], U0[:, :nn]), -ib, ib))
+            U0n = np.clip(controls_at(U0, N, [0.0], pts), -1.0, 1.0) if points else U0[:, :nn]
+            nlp.set_initial(In, np.clip(_thrust_slips(problem, Z0n[:, :nn], U0n), -ib, ib))
     if nm:
         Lm0 = np.concatenate([Z0n[:, :N, None], Z0c.reshape(4, N, d)], axis=2) @ Lm.T  # 4 x N x nm
-        Z0m, U0m = Lm0.reshape(4, N * nm), controls_at(U0, N, tm)
+        Z0m, U0m = Lm0.reshape(4, N * nm), controls_at(U0, N, tm, pts)
         nlp.set_initial(Xm, Z0m)
         nlp.set_initial(Um, U0m)
         if implicit:
@@ -1704,11 +1788,12 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     reg_scale = tuple(reg_scale) if reg_scale is not None else (scale, T0)
     smooth = rate_regularisation(problem.solver.rate_regularisation * reg_scale[0], U, Xn[3, :],
                                  N, duration=reg_scale[1], time_scale=RATE_TIME_SCALE,
-                                 Vc=Xc[3, :], tau=tau)
+                                 Vc=Xc[3, :], tau=tau, points=points)
     J = J + smooth
     if pointwise:
         J_p = J_p + smooth
-    parts = dict(Xn=Xn, Xc=Xc, U=U, tT=tT, T=T, energy_s=energy_s, J=J, objective_scale=J0,
+    parts = dict(Xn=Xn, Xc=Xc, U=U, control_points=pts, tT=tT, T=T, energy_s=energy_s, J=J,
+                 objective_scale=J0,
                  heading_rows=heading_rows,
                  reg_scale=reg_scale)
     if pointwise:
@@ -1762,7 +1847,7 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         N=N, degree=d, T=float(T_v.ravel()[0]),
         nodes=np.vstack([Xn_v[0] * LENGTH_SCALE, Xn_v[1] * LENGTH_SCALE, Xn_v[2], Xn_v[3] * Vs]),
         colloc=np.vstack([Xc_v[0] * LENGTH_SCALE, Xc_v[1] * LENGTH_SCALE, Xc_v[2], Xc_v[3] * Vs]),
-        controls=np.vstack([U_v[0] * kc, U_v[1] * ac]),
+        controls=np.vstack([U_v[0] * kc, U_v[1] * ac]), control_points=parts["control_points"],
         objective=float(J_v.ravel()[0]), energy_nlp=float(E_v.ravel()[0]) * sc["energy_scale"],
     )
     solver_stats = dict(

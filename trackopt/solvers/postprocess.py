@@ -6,7 +6,8 @@ transcriptions (quasi-steady ``Collocation`` and ``TransientCollocation``).
 * ``raw``: N, degree, T and the solution in the units ``evaluate`` takes: ``nodes`` (states at the
   N + 1 nodes), ``colloc`` (states at the N * d Radau points, interval-major), ``controls``
   (N columns, constant over each interval, or N + 1, at the nodes and linear in time on each
-  interval: ``controls_at``);
+  interval, or N * d, at the Radau points with ``control_points`` their local times:
+  ``controls_at``);
 * ``evaluate(t, Z, U)``: the trajectory dict (``trackopt.result`` module doc) at states Z and
   controls U (columns), with ``limit_<name>`` margins, x, y, heading, slope and the sprocket
   powers;
@@ -100,13 +101,24 @@ def evaluate_trajectory(problem, t, x, y, yaw, speed, curvature, accel) -> dict:
     return traj
 
 
-def controls_at(U, N, tau):
+def controls_at(U, N, tau, points=None):
     """The controls at local times ``tau`` (in [0, 1]) of each of the N intervals, interval-major
     (2 x N * len(tau)), from ``U``: N columns, constant over each interval, or N + 1, at the nodes
-    and linear in time on each interval ((1 - tau) u_k + tau u_k+1). CasADi or numpy, as ``U``."""
+    and linear in time on each interval ((1 - tau) u_k + tau u_k+1). With ``points`` (the local
+    times of the d Radau points, 0 excluded): N * d columns, the controls at those points of each
+    interval (``collocation.CONTROLS`` = "points"), the polynomial of degree d - 1 through them
+    on each interval (discontinuous at the nodes; on [0, tau_1] its extrapolation): the control
+    whose state polynomial the collocation makes (the speed's, V' = a, exactly). CasADi or
+    numpy, as ``U``."""
     sym = isinstance(U, (ca.MX, ca.SX, ca.DM))
     kron = ca.kron if sym else np.kron
     row = np.asarray(tau, float).reshape(1, -1)
+    if points is not None:
+        W = lagrange_matrix(points, np.atleast_1d(np.asarray(tau, float)))   # len(tau) x d
+        d = W.shape[1]
+        if sym:
+            return ca.mtimes(U, ca.kron(ca.DM.eye(N), ca.sparsify(ca.DM(W.T))))
+        return (np.asarray(U, float).reshape(U.shape[0], N, d) @ W.T).reshape(U.shape[0], -1)
     if U.shape[1] == N:
         return kron(U, ca.DM(np.ones_like(row)) if sym else np.ones_like(row))
     lo, hi = (ca.DM(1.0 - row), ca.DM(row)) if sym else (1.0 - row, row)
@@ -265,9 +277,12 @@ def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wordi
     tau, _, _, B, A = radau_tables(d)
     h = T / N
     nodes, colloc, U = raw["nodes"], raw["colloc"], raw["controls"]
+    pts = raw.get("control_points")         # controls at the Radau points (``controls_at``)
     # time-ordered points: node 0, then the d collocation points of each interval
     t = collocation_times(N, d, T, tau)
-    tr = evaluate(t, np.hstack([nodes[:, :1], colloc]), np.hstack([U[:, :1], controls_at(U, N, tau[1:])]))
+    u0 = U[:, :1] if pts is None else controls_at(U[:, :len(pts)], 1, [0.0], pts)
+    tr = evaluate(t, np.hstack([nodes[:, :1], colloc]),
+                  np.hstack([u0, controls_at(U, N, tau[1:], pts)]))
     rate = energy_rate(problem.objective, tr["power_left"], tr["power_right"])
     tr["cumulative_energy"], energy = cumulative_energy(rate, N, d, h, A, B)
 
@@ -278,7 +293,7 @@ def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wordi
     fz = np.hstack([np.hstack([nodes[:, k:k + 1], colloc[:, k * d:(k + 1) * d]]) @ L.T
                     for k in range(N)])
     ft = ((np.arange(N)[:, None] + te[None, :]) * h).ravel()
-    ftr = evaluate(ft, fz, controls_at(U, N, te))
+    ftr = evaluate(ft, fz, controls_at(U, N, te, pts))
     frate = energy_rate(problem.objective, ftr["power_left"], ftr["power_right"]).reshape(N, m)
     fine_energy = float(np.sum(np.trapezoid(frate, dx=h / (m - 1), axis=1)))
     fine = dict(t=ft, **{k: v for k, v in ftr.items() if k.startswith("limit_")}, x=ftr["x"],
@@ -288,7 +303,8 @@ def collocation_result(problem, raw: dict, stats: dict, evaluate, wording: Wordi
     fname, fval, _ = worst(fmargins)
     stats = dict(stats, energy_fine_grid=fine_energy,
                  fine_grid_worst={"limit": fname, "margin": float(fval)},
-                 controls="constant" if U.shape[1] == N else "linear")
+                 controls=("points" if pts is not None else
+                           "constant" if U.shape[1] == N else "linear"))
     status, msg, binding = _status(problem, stats, _limits_of(tr), tr, fmargins, ftr, wording)
     kind = "solution"
     if status == Status.FAILED and stats.get("return_status") in CONVERGED:
