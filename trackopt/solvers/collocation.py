@@ -144,8 +144,8 @@ MERGE_PAIRS = True
 #: 100 intervals, 15.03 MJ unrefined; failed after refinements to 400) and 0.0088 G (the climb,
 #: 359.1 s; 365.2 s after refinement to 200), without check points by 0.17 G (the climb at 50);
 #: with the node control held at the first point's value instead of the polynomial's by
-#: 0.11-0.22 G. Closer to the 1 % goal on the climbs, lower optima on every grid of the climbs and the side slope,
-#: but the U-turn's optima worse (as with "linear": its turns are one-interval pulses), a
+#: 0.11-0.22 G. Closer to the 1 % goal on the climbs, lower optima on every grid of the climbs
+#: and the side slope, but the U-turn's optima worse (as with "linear": its turns are one-interval pulses), a
 #: timeout and a failure on the grid and 2-7x the CPU elsewhere: not adopted, kept as an option.
 CONTROLS = "constant"
 #: With linear controls: local times (in (0, 1)) of each interval where every limit holds too,
