@@ -146,7 +146,13 @@ MERGE_PAIRS = True
 #: with the node control held at the first point's value instead of the polynomial's by
 #: 0.11-0.22 G. Closer to the 1 % goal on the climbs, lower optima on every grid of the climbs
 #: and the side slope, but the U-turn's optima worse (as with "linear": its turns are one-interval pulses), a
-#: timeout and a failure on the grid and 2-7x the CPU elsewhere: not adopted, kept as an option.
+#: timeout and a failure on the grid and 2-7x the CPU elsewhere. At the shipped intervals
+#: (``--sections shipped --before . --before-variant 'CONTROLS="points"'``) the six 13.4 ->
+#: 30.7 s of CPU (both climbs refined, 6x), the switchback 15.83 -> 15.28 MJ, the U-turn 55.6
+#: -> 80.1 kJ; held out (``bench_heldout.py --seed 1 --n 10 --variant 'CONTROLS="points"'``):
+#: the same statuses but case 3 (failed -> a 300 s timeout), the objective 0.03-3.7 % lower on
+#: all six comparable cases, CPU 1.6-7.9x (the seven optimal 18.2 -> 67.1 s). Not adopted,
+#: kept as an option (benchmarks/results/bench_convergence.md, run 6).
 CONTROLS = "constant"
 #: With linear controls: local times (in (0, 1)) of each interval where every limit holds too,
 #: besides the collocation points (the middles of the two long gaps between the Radau points
