@@ -4,7 +4,8 @@ The transcription is a strategy object (rockit style): ``Collocation(intervals=1
 is handed to ``trackopt.solve(problem, transcription=...)``; the problem says what, this says how.
 
 States (x, y, yaw, V) on the plane of the map, controls (kappa, a) constant over each of N
-intervals (or linear in time on each, or at the collocation points, ``CONTROLS``), free final time T. Kinematics on the surface (exact on a plane):
+intervals (or linear in time on each, or at the collocation points, ``CONTROLS``), free final
+time T. Kinematics on the surface (exact on a plane):
 
     x' = V cos(yaw) / stretch,  y' = V sin(yaw) / stretch,  V' = a,
     yaw' = V (kappa / (d psi / d yaw) - g),
