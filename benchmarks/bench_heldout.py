@@ -7,6 +7,7 @@ the same run, case by case, in fresh subprocesses (not a test: no timing asserti
     python benchmarks/bench_heldout.py --seed 2 --n 12 --ref A --ref B --out table.md
     python benchmarks/bench_heldout.py --seed 3 --n 10 --variant 'MERGE_PAIRS=false'
     python benchmarks/bench_heldout.py --turns 7 --n 8 --variant 'TIME_STAGE=false & RELEASE_WARM=true'
+    python benchmarks/bench_heldout.py --shipped --only uturn_20deg --variant 'STAGE_FRACTION=null'
 
 The shipped problems are what the engine's changes were measured on (``bench_engine.py``,
 ``bench_convergence.py``); these are the held-out set: report each seed separately. Every problem
@@ -51,9 +52,29 @@ hist = [h if isinstance(h, dict) else h.__dict__
 it = sum(h.get("iterations") or 0 for h in hist) if hist else s.get("iterations", 0)
 it += (s.get("homotopy") or {}).get("iterations", 0) or 0
 it += ((s.get("fallback") or {}).get("homotopy") or {}).get("iterations", 0) or 0  # 1st try's
+pl = s.get("plain") or {}          # the other of a turn's two solves (TURN_PLAIN)
+it += (pl.get("staged") or {}).get("iterations", 0) if pl.get("kept") else pl.get("iterations", 0)
 print("RESULT " + json.dumps(dict(status=str(r.status), iterations=int(it or 0), cpu=float(cpu),
       energy=float(r.energy), duration=float(r.duration))))
 """
+
+
+#: ``--shipped``: the plane problems of ``problems/`` (read from this checkout's files by every
+#: checkout: the reference's own problem files may differ).
+SHIPPED_PLANE = ("gentle_climb", "side_slope_traverse", "steep_climb_min_time",
+                 "steep_climb_switchback", "uturn_20deg", "plane_obstacles")
+
+
+def _shipped(name: str) -> dict:
+    """The spec of a shipped problem (its file's tables), its path under ``_path``."""
+    import tomllib
+
+    path = ROOT / "problems" / f"{name}.toml"
+    spec = tomllib.loads(path.read_text())
+    spec.setdefault("name", name)
+    spec.setdefault("solver", {}).setdefault("intervals", "-")
+    spec["_path"] = path
+    return spec
 
 
 def run(checkout: Path, path: Path, timeout: float, overrides: dict | None = None) -> dict:
@@ -78,6 +99,9 @@ def main(argv=None) -> int:
     ap.add_argument("--turns", type=int, default=None, metavar="SEED",
                     help="the random turning manoeuvres of bench_starts.py (U-turns, 90-degree "
                          "turns) of this seed instead of the traverses")
+    ap.add_argument("--shipped", action="store_true",
+                    help="the shipped plane problems (SHIPPED_PLANE) instead of drawn ones")
+    ap.add_argument("--only", nargs="*", default=None, help="only these cases (by name)")
     ap.add_argument("--ref", action="append", default=[], help="a reference checkout (repeatable)")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
                     help="also this checkout with a constant of trackopt.solvers.collocation set "
@@ -97,10 +121,16 @@ def main(argv=None) -> int:
         specs = turns(args.turns, args.n)
         for spec in specs:
             spec.pop("_kind", None)
+    elif args.shipped:
+        specs = [_shipped(name) for name in SHIPPED_PLANE]
     else:
         specs = draw(args.seed, args.n)
-    lines = [f"{'turns' if args.turns is not None else 'seed'} "
-             f"{args.seed if args.turns is None else args.turns}, {args.n} problems; load average at start "
+    if args.only:
+        specs = [s for s in specs if s["name"] in args.only]
+    kind = ("shipped" if args.shipped else
+            f"{'turns' if args.turns is not None else 'seed'} "
+            f"{args.seed if args.turns is None else args.turns}")
+    lines = [f"{kind}, {len(specs)} problems; load average at start "
              f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}", ""]
     head = ["case", "problem"] + [f"{name}: status, it., CPU s, objective" for name, _, _ in checkouts]
     head += [f"CPU {name}/this, objective vs this" for name, _, _ in checkouts[1:]]
@@ -109,11 +139,12 @@ def main(argv=None) -> int:
     cpu = {name: [] for name, _, _ in checkouts}
     with tempfile.TemporaryDirectory() as tmp:
         for spec in specs:
-            path = Path(tmp) / f"{spec['name']}.toml"
-            path.write_text(_toml(spec))
+            path = spec.pop("_path", None) or Path(tmp) / f"{spec['name']}.toml"
+            if not path.exists():
+                path.write_text(_toml(spec))
             res = [run(c, path, args.timeout, o) for _, c, o in checkouts]
-            desc = (f"{spec['soil']['preset']} {spec['terrain']['slope_deg']} deg, "
-                    f"{spec['objective']['type']}, N={spec['solver']['intervals']}")
+            desc = (f"{spec['soil'].get('preset', '-')} {spec['terrain'].get('slope_deg', '-')} "
+                    f"deg, {spec['objective']['type']}, N={spec['solver']['intervals']}")
             cells = [spec["name"], desc]
             for (name, _, _), r in zip(checkouts, res):
                 o = objective(spec, r)

@@ -166,3 +166,77 @@ def test_a_staged_solve_that_does_not_converge_falls_back_to_the_default_stages(
     monkeypatch.setattr(C, "STAGE_FALLBACK", False)
     r = solve(_traverse(16))
     assert "fallback" not in r.stats and r.stats["homotopy"]["intervals"] == 8
+
+
+def _uturn(intervals):
+    """A U-turn on the 15-degree plane of ``curved_traverse``: east along the contour, back west
+    12 m further down (turning share 0.3: a turn for ``multistart.auto_starts``)."""
+    from trackopt import Goal, Pose, SolverOptions
+
+    p = _traverse(intervals)
+    return p.replace(start=Pose(0.0, 0.0, 0.0, 1.0), goal=Goal(0.0, -12.0, yaw=math.pi, speed=1.0),
+                     solver=SolverOptions(intervals=intervals))
+
+
+def test_a_turn_is_also_solved_without_the_homotopy_and_the_better_is_kept(monkeypatch):
+    """``TURN_PLAIN``: a turn's answer is the better of the staged solve and the solve without
+    the homotopy from the same guess (each equal to that solve alone, 1e-9), the other recorded
+    in ``stats["plain"]``; a traverse that is no turn is solved staged alone."""
+    from trackopt.solvers.multistart import turning_share
+
+    p = _uturn(16)
+    assert turning_share(p) >= 0.07
+    monkeypatch.setattr(C, "TURN_PLAIN", False)
+    staged = solve(p)
+    plain = solve(p.with_options(homotopy="none"))
+    assert staged.status == "optimal" and plain.status == "optimal"
+    assert "plain" not in staged.stats
+    monkeypatch.setattr(C, "TURN_PLAIN", "better")
+    r = solve(p)
+    rec = r.stats["plain"]
+    assert r.status == "optimal" and r.problem is p
+    assert r.energy == pytest.approx(min(staged.energy, plain.energy), rel=1e-9)
+    assert rec["kept"] == (plain.energy < staged.energy)
+    other = plain if not rec["kept"] else staged
+    assert (rec["objective"] if not rec["kept"] else rec["staged"]["objective"]) == \
+        pytest.approx(other.energy, rel=1e-9)
+    assert rec["max_iter"] >= C.TURN_PLAIN_MIN_ITER
+    assert r.stats["solve_time"] >= max(staged.stats["solve_time"], plain.stats["solve_time"]) * 0.5
+    assert "plain" not in solve(_traverse(12)).stats
+    # a minimum-time turn has no homotopy, hence no second solve
+    assert not C.wants_plain(p.replace(objective=trackopt.Objective("time")))
+
+
+def test_a_turn_solved_without_the_homotopy_instead(monkeypatch):
+    """``TURN_PLAIN = "instead"``: a turn is the solve without the homotopy (the same energy,
+    1e-9), no stage run."""
+    p = _uturn(16)
+    plain = solve(p.with_options(homotopy="none"))
+    monkeypatch.setattr(C, "TURN_PLAIN", "instead")
+    r = solve(p)
+    assert r.status == "optimal" and "homotopy" not in r.stats and r.problem is p
+    assert r.energy == pytest.approx(plain.energy, rel=1e-9)
+
+
+def test_a_capped_minimum_time_stage_is_solved_again_with_the_retry_options(monkeypatch):
+    """``TIME_STAGE_MAX_ITER``: a minimum-time stage stopped at the cap (2 iterations) is solved
+    again from the guess with ``TIME_STAGE_RETRY_IPOPT``; the stage's record sums both, and the
+    energy is that of the stage solved without the cap (the same converged stage, 1e-6)."""
+    monkeypatch.setattr(C, "TIME_STAGE_RETRY_IPOPT", {})
+    free = solve(_traverse(12))
+    monkeypatch.setattr(C, "TIME_STAGE_MAX_ITER", 2)
+    seen = []
+    plain = C._solve
+
+    def spy(problem, guess, N, d, ipopt_extra, **kw):
+        if problem.objective.type == "time":
+            seen.append(ipopt_extra.get("max_iter"))
+        return plain(problem, guess, N, d, ipopt_extra, **kw)
+
+    monkeypatch.setattr(C, "_solve", spy)
+    r = solve(_traverse(12))
+    h = r.stats["homotopy"]
+    assert seen == [2, None] and h["converged"]
+    assert h["iterations"] - h["guided"]["iterations"] == \
+        2 + free.stats["homotopy"]["iterations"] - free.stats["homotopy"]["guided"]["iterations"]
+    assert r.status == "optimal" and r.energy == pytest.approx(free.energy, rel=1e-6)

@@ -294,6 +294,57 @@ class Collocation:
         each attempt (intervals, status, iterations, solve time, worst fine-grid margin) and the
         solve time covers all of them.
         """
+        if not wants_plain(problem):
+            return self._staged(problem, guess)
+        if TURN_PLAIN == "instead":
+            plain = self._plain(problem, guess, problem.solver.max_iter, restarts=None)
+            if str(plain.status) == "optimal":
+                return plain
+            return self._with_plain(problem, guess, self._staged(problem, guess), plain)
+        return self._with_plain(problem, guess, self._staged(problem, guess))
+
+    def _plain(self, problem, guess, cap, restarts=0):
+        """The solve of ``problem`` without the homotopy from ``guess``, at most ``cap``
+        iterations and ``restarts`` restarts (None: the problem's) (``TURN_PLAIN``)."""
+        N = self.intervals or problem.solver.intervals
+        d = self.degree or problem.solver.degree
+        progress.current().stage("plain start", f"{N} intervals from the guess, without the "
+                                                f"homotopy (a turn), at most {cap} iterations")
+        plain = self._pipeline(problem.with_options(homotopy="none"), guess, N, d, False,
+                               restarts=restarts, max_iter=cap).replace(problem=problem)
+        plain.stats["plain_max_iter"] = int(cap)
+        return plain
+
+    def _with_plain(self, problem, guess, result, plain=None):
+        """``result`` (the staged solve of a turn) or the solve of the problem without the
+        homotopy from ``guess`` (``TURN_PLAIN``; ``plain``: that solve when it is done), whichever
+        is optimal at the lower objective; ``stats["plain"]`` records the solve without the
+        homotopy (status, objective, iterations, its cap, solve time, ``kept``: it is the Result;
+        when kept, ``staged``: the staged solve's), and the solve time covers both."""
+        budget = _iterations_of(result)
+        if plain is None:
+            plain = self._plain(problem, guess, int(min(
+                problem.solver.max_iter, max(TURN_PLAIN_MIN_ITER, TURN_PLAIN_ITER_FACTOR * budget))))
+        cap = plain.stats.pop("plain_max_iter", None)
+        record = dict(status=str(plain.status), return_status=plain.stats.get("return_status"),
+                      objective=_objective_of(problem, plain), iterations=_iterations_of(plain),
+                      max_iter=cap, solve_time=float(plain.stats.get("solve_time", 0.0)))
+        staged = dict(status=str(result.status), objective=_objective_of(problem, result),
+                      iterations=budget, solve_time=float(result.stats.get("solve_time", 0.0)))
+        better = (str(plain.status) == "optimal"
+                  and (str(result.status) != "optimal"
+                       or record["objective"] < staged["objective"]))
+        total = record["solve_time"] + staged["solve_time"]
+        if better:
+            plain.stats["plain"] = dict(record, kept=True, staged=staged)
+            plain.stats["solve_time"] = total
+            return plain
+        result.stats["plain"] = dict(record, kept=False)
+        result.stats["solve_time"] = total
+        return result
+
+    def _staged(self, problem, guess):
+        """The solve of ``solve`` but the plain start of a turn (``TURN_PLAIN``)."""
         N = self.intervals or problem.solver.intervals
         d = self.degree or problem.solver.degree
         first = grid_sequence(N)[0]
@@ -494,7 +545,21 @@ class Collocation:
         progress.current().stage("homotopy", f"minimum time first, {N} intervals")
         tp = problem.replace(objective=dataclasses.replace(problem.objective, type="time"))
         attempts = []
-        r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT, **dict(self.ipopt)}, attempts)
+        if TIME_STAGE_MAX_ITER:
+            # capped, then once more from the guess with ``TIME_STAGE_RETRY_IPOPT``
+            r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT, **dict(self.ipopt),
+                                                  "max_iter": int(TIME_STAGE_MAX_ITER)},
+                                attempts, restarts=0)
+            if r.stats.get("return_status") == "Maximum_Iterations_Exceeded":
+                attempts.append(_attempt(r, N, then="retried"))
+                progress.current().stage("homotopy", f"minimum time again, {N} intervals, "
+                                                     f"with {TIME_STAGE_RETRY_IPOPT}")
+                r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT,
+                                                      **TIME_STAGE_RETRY_IPOPT,
+                                                      **dict(self.ipopt)}, attempts)
+        else:
+            r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT, **dict(self.ipopt)},
+                                attempts)
         converged = r.stats.get("return_status") in CONVERGED
         record = dict(objective="time", intervals=N, status=str(r.status), converged=converged,
                       duration=float(r.duration) if converged else None,
@@ -556,6 +621,12 @@ class Collocation:
 #: the U-turn 58.2 -> 70.9 kJ.
 TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
                     "acceptable_obj_change_tol": 1e-4, "acceptable_constr_viol_tol": 1e-6}
+#: Iteration cap of the homotopy's minimum-time stage (None: the problem's ``max_iter``, with its
+#: restarts); a stage that reaches it is solved once more from the guess with
+#: ``TIME_STAGE_RETRY_IPOPT`` over ``TIME_STAGE_IPOPT`` (``Collocation._time_first``), whose
+#: iterations the stage's record sums.
+TIME_STAGE_MAX_ITER = None
+TIME_STAGE_RETRY_IPOPT = {"mu_strategy": "adaptive"}
 #: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
 #: not adopted: mu_init 1e-3 or 1e-5 instead of 1e-4 moved the iterations both ways on the
 #: shipped problems (obstacles 196 -> 122 / 195, side slope 56 -> 89 / 50) and on two held-out
@@ -756,6 +827,50 @@ def wants_homotopy(problem) -> bool:
         return False
     mode = getattr(problem.solver, "homotopy", "auto")
     return mode == "time" or (mode == "auto" and not _external_terrain(problem.terrain))
+
+
+#: An energy or weighted turn (``multistart.turning_share`` at least
+#: ``multistart.AUTO_TURN_SHARE``) solved through the homotopy (``wants_homotopy``) is also solved
+#: without it from the same guess, at most ``TURN_PLAIN_ITER_FACTOR`` times the staged solve's
+#: iterations (at least ``TURN_PLAIN_MIN_ITER``, never above the problem's ``max_iter``; no
+#: restart), and the optimal one of lower objective is the answer (``Collocation._with_plain``):
+#: ``"better"``. ``"instead"``: a turn is solved without the homotopy (the problem's cap), the
+#: staged solve only when that is not optimal. False: the staged solve alone.
+TURN_PLAIN = False
+TURN_PLAIN_ITER_FACTOR = 2.0
+TURN_PLAIN_MIN_ITER = 200
+
+
+def wants_plain(problem) -> bool:
+    """True when ``Collocation.solve`` also solves ``problem`` without the homotopy
+    (``TURN_PLAIN``): an energy or weighted turn on analytic terrain."""
+    if not TURN_PLAIN or not wants_homotopy(problem):
+        return False
+    from .multistart import AUTO_TURN_SHARE, turning_share
+
+    return turning_share(problem) >= AUTO_TURN_SHARE
+
+
+def _objective_of(problem, result) -> float:
+    """The problem's objective of a Result (J, s or J + w s); inf when it is not optimal."""
+    if str(result.status) != "optimal":
+        return math.inf
+    obj = problem.objective
+    if obj.type == "time":
+        return float(result.duration)
+    if obj.type == "weighted":
+        return float(result.energy + obj.time_weight * result.duration)
+    return float(result.energy)
+
+
+def _iterations_of(result) -> int:
+    """IPOPT iterations of a Result: its attempts, its homotopy's stages, a fallback's first
+    try's stages."""
+    its = (sum(h.iterations or 0 for h in result.refinements) if result.refinements
+           else int(result.stats.get("iterations") or 0))
+    its += int((result.stats.get("homotopy") or {}).get("iterations") or 0)
+    its += int(((result.stats.get("fallback") or {}).get("homotopy") or {}).get("iterations") or 0)
+    return int(its)
 
 
 def _guess_from_result(result, note=None):
