@@ -618,7 +618,12 @@ class Collocation:
 #: Measured, not adopted (round 6): with ``"mu_init": 1e-2`` (the stage spends its first 30
 #: iterations at mu = 0.1 with the duration rising from 1 to 5 guess durations on the
 #: switchback) the shipped switchback's guided stage took 1101 iterations (CPU 6.1 -> 21.0 s),
-#: the U-turn 58.2 -> 70.9 kJ.
+#: the U-turn 58.2 -> 70.9 kJ. Round 7 (coarse stages), for every minimum-time stage
+#: (bench_staged.md, "Round 7"): ``"mu_strategy": "adaptive"`` or ``"mu_init": 1e-2`` cut the
+#: U-turn's stage at 100 intervals from 1030 iterations to 89 / 90 (it spent 360 iterations at
+#: mu = 0.1, 600 more at 10^-1.7 and 10^-2.5), but the five held-out and shipped sets took 227.5
+#: -> 286.9 / 246.1 s of CPU (2.2-2.8x on heldout_s2_0, s2_2, s2_5, s2_8) and turns 11 ended
+#: higher on 5 of 8: not adopted for every stage (see ``TIME_STAGE_MAX_ITER``).
 TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
                     "acceptable_obj_change_tol": 1e-4, "acceptable_constr_viol_tol": 1e-6}
 #: Iteration cap of the homotopy's minimum-time stage (None: the problem's ``max_iter``, with its
