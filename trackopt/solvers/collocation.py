@@ -629,7 +629,13 @@ TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
 #: Iteration cap of the homotopy's minimum-time stage (None: the problem's ``max_iter``, with its
 #: restarts); a stage that reaches it is solved once more from the guess with
 #: ``TIME_STAGE_RETRY_IPOPT`` over ``TIME_STAGE_IPOPT`` (``Collocation._time_first``), whose
-#: iterations the stage's record sums.
+#: iterations the stage's record sums. Why tried: the U-turn's stage at 100 intervals ran 1030
+#: iterations (see ``TIME_STAGE_IPOPT``), 89 with adaptive mu. Measured with 300, not adopted
+#: (bench_staged.md, "Round 7"): no other stage of the shipped problems (at their intervals),
+#: the U-turn at 40-80 intervals, the switchback and side slope at 100, or ``--turns 7`` runs
+#: that long (the same solves); the U-turn at 100 intervals 13.3 -> 7.5 s of CPU and at 200
+#: 15.3 -> 12.8 s, but 46.8 -> 57.2 and 45.7 -> 56.0 kJ (the long stage happened to lead to the
+#: better optimum); turn_s11_3 1.14x the CPU and +0.37 %.
 TIME_STAGE_MAX_ITER = None
 TIME_STAGE_RETRY_IPOPT = {"mu_strategy": "adaptive"}
 #: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
@@ -841,6 +847,13 @@ def wants_homotopy(problem) -> bool:
 #: restart), and the optimal one of lower objective is the answer (``Collocation._with_plain``):
 #: ``"better"``. ``"instead"``: a turn is solved without the homotopy (the problem's cap), the
 #: staged solve only when that is not optimal. False: the staged solve alone.
+#: Why tried: the shipped U-turn's default lands on 55.6 kJ, the solve without the homotopy on
+#: 48.0, the best of 8 starts 45.4 (bench_starts.md). Measured, not adopted ("better",
+#: bench_staged.md, "Round 7"): the U-turn 55.6 -> 48.0 kJ at 2.35x the CPU (2.64 -> 6.20 s),
+#: the other shipped problems untouched (no turns); ``--turns 7 --n 8`` CPU 15.2 -> 32.0 s,
+#: lower on 4 of 8 (-0.7, -1.5, -2.0, -7.4 %); ``--turns 11 --n 8`` 41.3 -> 69.0 s, lower on 1 of
+#: 8 (-0.7 %). Never higher (the better is kept), but twice the CPU of every turn, against the
+#: engine's speed goals; ``SolverOptions.starts = "auto"`` is the way to buy that quality.
 TURN_PLAIN = False
 TURN_PLAIN_ITER_FACTOR = 2.0
 TURN_PLAIN_MIN_ITER = 200
