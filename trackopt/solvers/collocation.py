@@ -635,7 +635,8 @@ TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
 #: the U-turn at 40-80 intervals, the switchback and side slope at 100, or ``--turns 7`` runs
 #: that long (the same solves); the U-turn at 100 intervals 13.3 -> 7.5 s of CPU and at 200
 #: 15.3 -> 12.8 s, but 46.8 -> 57.2 and 45.7 -> 56.0 kJ (the long stage happened to lead to the
-#: better optimum); turn_s11_3 1.14x the CPU and +0.37 %.
+#: better optimum); turn_s11_3 1.14x the CPU and +0.37 %; heldout_s1_3, which fails either way,
+#: 52.1 -> 92.6 s.
 TIME_STAGE_MAX_ITER = None
 TIME_STAGE_RETRY_IPOPT = {"mu_strategy": "adaptive"}
 #: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
@@ -852,7 +853,9 @@ def wants_homotopy(problem) -> bool:
 #: bench_staged.md, "Round 7"): the U-turn 55.6 -> 48.0 kJ at 2.35x the CPU (2.64 -> 6.20 s),
 #: the other shipped problems untouched (no turns); ``--turns 7 --n 8`` CPU 15.2 -> 32.0 s,
 #: lower on 4 of 8 (-0.7, -1.5, -2.0, -7.4 %); ``--turns 11 --n 8`` 41.3 -> 69.0 s, lower on 1 of
-#: 8 (-0.7 %). Never higher (the better is kept), but twice the CPU of every turn, against the
+#: 8 (-0.7 %); held-out seed 1 (with ``TIME_STAGE_MAX_ITER``): the same optima at 2.65x and 3.98x
+#: (heldout_s1_6, s1_8), heldout_s1_3 (fails either way) past the 250 s timeout. Never higher
+#: (the better is kept), but 1.5-4x the CPU of every turn, against the
 #: engine's speed goals; ``SolverOptions.starts = "auto"`` is the way to buy that quality.
 TURN_PLAIN = False
 TURN_PLAIN_ITER_FACTOR = 2.0
