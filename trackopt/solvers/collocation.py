@@ -293,6 +293,9 @@ class Collocation:
         stretch the overshoot between points shrinks slowly with h); ````Result.refinements`` lists
         each attempt (intervals, status, iterations, solve time, worst fine-grid margin) and the
         solve time covers all of them.
+
+        Turns (``TURN_PLAIN``, off by default, measured): an energy or weighted turn is also
+        solved without the homotopy and the better optimum kept (``stats["plain"]``).
         """
         if not wants_plain(problem):
             return self._staged(problem, guess)
