@@ -639,7 +639,7 @@ TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
 #: that long (the same solves); the U-turn at 100 intervals 13.3 -> 7.5 s of CPU and at 200
 #: 15.3 -> 12.8 s, but 46.8 -> 57.2 and 45.7 -> 56.0 kJ (the long stage happened to lead to the
 #: better optimum); turn_s11_3 1.14x the CPU and +0.37 %; heldout_s1_3, which fails either way,
-#: 52.1 -> 92.6 s.
+#: 52.1 -> 92.6 s, heldout_s2_4 34.8 -> 40.2 s.
 TIME_STAGE_MAX_ITER = None
 TIME_STAGE_RETRY_IPOPT = {"mu_strategy": "adaptive"}
 #: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
@@ -857,7 +857,8 @@ def wants_homotopy(problem) -> bool:
 #: the other shipped problems untouched (no turns); ``--turns 7 --n 8`` CPU 15.2 -> 32.0 s,
 #: lower on 4 of 8 (-0.7, -1.5, -2.0, -7.4 %); ``--turns 11 --n 8`` 41.3 -> 69.0 s, lower on 1 of
 #: 8 (-0.7 %); held-out seed 1 (with ``TIME_STAGE_MAX_ITER``): the same optima at 2.65x and 3.98x
-#: (heldout_s1_6, s1_8), heldout_s1_3 (fails either way) past the 250 s timeout. Never higher
+#: (heldout_s1_6, s1_8), heldout_s1_3 (fails either way) past the 250 s timeout; seed 2 74.4 ->
+#: 178.1 s (heldout_s2_8 7.7x), lower on 2 of 7 turns (-0.58, -0.22 %). Never higher
 #: (the better is kept), but 1.5-4x the CPU of every turn, against the
 #: engine's speed goals; ``SolverOptions.starts = "auto"`` is the way to buy that quality.
 TURN_PLAIN = False
