@@ -365,7 +365,61 @@ class Collocation:
         stretch the overshoot between points shrinks slowly with h); ````Result.refinements`` lists
         each attempt (intervals, status, iterations, solve time, worst fine-grid margin) and the
         solve time covers all of them.
+
+        Turns (``TURN_PLAIN``, off by default, measured): an energy or weighted turn is also
+        solved without the homotopy and the better optimum kept (``stats["plain"]``).
         """
+        if not wants_plain(problem):
+            return self._staged(problem, guess)
+        if TURN_PLAIN == "instead":
+            plain = self._plain(problem, guess, problem.solver.max_iter, restarts=None)
+            if str(plain.status) == "optimal":
+                return plain
+            return self._with_plain(problem, guess, self._staged(problem, guess), plain)
+        return self._with_plain(problem, guess, self._staged(problem, guess))
+
+    def _plain(self, problem, guess, cap, restarts=0):
+        """The solve of ``problem`` without the homotopy from ``guess``, at most ``cap``
+        iterations and ``restarts`` restarts (None: the problem's) (``TURN_PLAIN``)."""
+        N = self.intervals or problem.solver.intervals
+        d = self.degree or problem.solver.degree
+        progress.current().stage("plain start", f"{N} intervals from the guess, without the "
+                                                f"homotopy (a turn), at most {cap} iterations")
+        plain = self._pipeline(problem.with_options(homotopy="none"), guess, N, d, False,
+                               restarts=restarts, max_iter=cap).replace(problem=problem)
+        plain.stats["plain_max_iter"] = int(cap)
+        return plain
+
+    def _with_plain(self, problem, guess, result, plain=None):
+        """``result`` (the staged solve of a turn) or the solve of the problem without the
+        homotopy from ``guess`` (``TURN_PLAIN``; ``plain``: that solve when it is done), whichever
+        is optimal at the lower objective; ``stats["plain"]`` records the solve without the
+        homotopy (status, objective, iterations, its cap, solve time, ``kept``: it is the Result;
+        when kept, ``staged``: the staged solve's), and the solve time covers both."""
+        budget = _iterations_of(result)
+        if plain is None:
+            plain = self._plain(problem, guess, int(min(
+                problem.solver.max_iter, max(TURN_PLAIN_MIN_ITER, TURN_PLAIN_ITER_FACTOR * budget))))
+        cap = plain.stats.pop("plain_max_iter", None)
+        record = dict(status=str(plain.status), return_status=plain.stats.get("return_status"),
+                      objective=_objective_of(problem, plain), iterations=_iterations_of(plain),
+                      max_iter=cap, solve_time=float(plain.stats.get("solve_time", 0.0)))
+        staged = dict(status=str(result.status), objective=_objective_of(problem, result),
+                      iterations=budget, solve_time=float(result.stats.get("solve_time", 0.0)))
+        better = (str(plain.status) == "optimal"
+                  and (str(result.status) != "optimal"
+                       or record["objective"] < staged["objective"]))
+        total = record["solve_time"] + staged["solve_time"]
+        if better:
+            plain.stats["plain"] = dict(record, kept=True, staged=staged)
+            plain.stats["solve_time"] = total
+            return plain
+        result.stats["plain"] = dict(record, kept=False)
+        result.stats["solve_time"] = total
+        return result
+
+    def _staged(self, problem, guess):
+        """The solve of ``solve`` but the plain start of a turn (``TURN_PLAIN``)."""
         N = self.intervals or problem.solver.intervals
         d = self.degree or problem.solver.degree
         first = grid_sequence(N)[0]
@@ -566,7 +620,21 @@ class Collocation:
         progress.current().stage("homotopy", f"minimum time first, {N} intervals")
         tp = problem.replace(objective=dataclasses.replace(problem.objective, type="time"))
         attempts = []
-        r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT, **dict(self.ipopt)}, attempts)
+        if TIME_STAGE_MAX_ITER:
+            # capped, then once more from the guess with ``TIME_STAGE_RETRY_IPOPT``
+            r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT, **dict(self.ipopt),
+                                                  "max_iter": int(TIME_STAGE_MAX_ITER)},
+                                attempts, restarts=0)
+            if r.stats.get("return_status") == "Maximum_Iterations_Exceeded":
+                attempts.append(_attempt(r, N, then="retried"))
+                progress.current().stage("homotopy", f"minimum time again, {N} intervals, "
+                                                     f"with {TIME_STAGE_RETRY_IPOPT}")
+                r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT,
+                                                      **TIME_STAGE_RETRY_IPOPT,
+                                                      **dict(self.ipopt)}, attempts)
+        else:
+            r = self._restarted(tp, guess, N, d, {**TIME_STAGE_IPOPT, **dict(self.ipopt)},
+                                attempts)
         converged = r.stats.get("return_status") in CONVERGED
         record = dict(objective="time", intervals=N, status=str(r.status), converged=converged,
                       duration=float(r.duration) if converged else None,
@@ -625,9 +693,27 @@ class Collocation:
 #: Measured, not adopted (round 6): with ``"mu_init": 1e-2`` (the stage spends its first 30
 #: iterations at mu = 0.1 with the duration rising from 1 to 5 guess durations on the
 #: switchback) the shipped switchback's guided stage took 1101 iterations (CPU 6.1 -> 21.0 s),
-#: the U-turn 58.2 -> 70.9 kJ.
+#: the U-turn 58.2 -> 70.9 kJ. Round 7 (coarse stages), for every minimum-time stage
+#: (bench_staged.md, "Round 7"): ``"mu_strategy": "adaptive"`` or ``"mu_init": 1e-2`` cut the
+#: U-turn's stage at 100 intervals from 1030 iterations to 89 / 90 (it spent 360 iterations at
+#: mu = 0.1, 600 more at 10^-1.7 and 10^-2.5), but the five held-out and shipped sets took 227.5
+#: -> 286.9 / 246.1 s of CPU (2.2-2.8x on heldout_s2_0, s2_2, s2_5, s2_8) and turns 11 ended
+#: higher on 5 of 8: not adopted for every stage (see ``TIME_STAGE_MAX_ITER``).
 TIME_STAGE_IPOPT = {"acceptable_tol": 1e-3, "acceptable_iter": 5,
                     "acceptable_obj_change_tol": 1e-4, "acceptable_constr_viol_tol": 1e-6}
+#: Iteration cap of the homotopy's minimum-time stage (None: the problem's ``max_iter``, with its
+#: restarts); a stage that reaches it is solved once more from the guess with
+#: ``TIME_STAGE_RETRY_IPOPT`` over ``TIME_STAGE_IPOPT`` (``Collocation._time_first``), whose
+#: iterations the stage's record sums. Why tried: the U-turn's stage at 100 intervals ran 1030
+#: iterations (see ``TIME_STAGE_IPOPT``), 89 with adaptive mu. Measured with 300, not adopted
+#: (bench_staged.md, "Round 7"): no other stage of the shipped problems (at their intervals),
+#: the U-turn at 40-80 intervals, the switchback and side slope at 100, or ``--turns 7`` runs
+#: that long (the same solves); the U-turn at 100 intervals 13.3 -> 7.5 s of CPU and at 200
+#: 15.3 -> 12.8 s, but 46.8 -> 57.2 and 45.7 -> 56.0 kJ (the long stage happened to lead to the
+#: better optimum); turn_s11_3 1.14x the CPU and +0.37 %; heldout_s1_3, which fails either way,
+#: 52.1 -> 92.6 s, heldout_s2_4 34.8 -> 40.2 s.
+TIME_STAGE_MAX_ITER = None
+TIME_STAGE_RETRY_IPOPT = {"mu_strategy": "adaptive"}
 #: IPOPT options of the guided stage (``Collocation._guided``) over ``WARM_OPTIONS``. Measured,
 #: not adopted: mu_init 1e-3 or 1e-5 instead of 1e-4 moved the iterations both ways on the
 #: shipped problems (obstacles 196 -> 122 / 195, side slope 56 -> 89 / 50) and on two held-out
@@ -828,6 +914,60 @@ def wants_homotopy(problem) -> bool:
         return False
     mode = getattr(problem.solver, "homotopy", "auto")
     return mode == "time" or (mode == "auto" and not _external_terrain(problem.terrain))
+
+
+#: An energy or weighted turn (``multistart.turning_share`` at least
+#: ``multistart.AUTO_TURN_SHARE``) solved through the homotopy (``wants_homotopy``) is also solved
+#: without it from the same guess, at most ``TURN_PLAIN_ITER_FACTOR`` times the staged solve's
+#: iterations (at least ``TURN_PLAIN_MIN_ITER``, never above the problem's ``max_iter``; no
+#: restart), and the optimal one of lower objective is the answer (``Collocation._with_plain``):
+#: ``"better"``. ``"instead"``: a turn is solved without the homotopy (the problem's cap), the
+#: staged solve only when that is not optimal. False: the staged solve alone.
+#: Why tried: the shipped U-turn's default lands on 55.6 kJ, the solve without the homotopy on
+#: 48.0, the best of 8 starts 45.4 (bench_starts.md). Measured, not adopted ("better",
+#: bench_staged.md, "Round 7"): the U-turn 55.6 -> 48.0 kJ at 2.35x the CPU (2.64 -> 6.20 s),
+#: the other shipped problems untouched (no turns); ``--turns 7 --n 8`` CPU 15.2 -> 32.0 s,
+#: lower on 4 of 8 (-0.7, -1.5, -2.0, -7.4 %); ``--turns 11 --n 8`` 41.3 -> 69.0 s, lower on 1 of
+#: 8 (-0.7 %); held-out seed 1 (with ``TIME_STAGE_MAX_ITER``): the same optima at 2.65x and 3.98x
+#: (heldout_s1_6, s1_8), heldout_s1_3 (fails either way) past the 250 s timeout; seed 2 74.4 ->
+#: 178.1 s (heldout_s2_8 7.7x), lower on 2 of 7 turns (-0.58, -0.22 %). Never higher
+#: (the better is kept), but 1.5-4x the CPU of every turn, against the
+#: engine's speed goals; ``SolverOptions.starts = "auto"`` is the way to buy that quality.
+TURN_PLAIN = False
+TURN_PLAIN_ITER_FACTOR = 2.0
+TURN_PLAIN_MIN_ITER = 200
+
+
+def wants_plain(problem) -> bool:
+    """True when ``Collocation.solve`` also solves ``problem`` without the homotopy
+    (``TURN_PLAIN``): an energy or weighted turn on analytic terrain."""
+    if not TURN_PLAIN or not wants_homotopy(problem):
+        return False
+    from .multistart import AUTO_TURN_SHARE, turning_share
+
+    return turning_share(problem) >= AUTO_TURN_SHARE
+
+
+def _objective_of(problem, result) -> float:
+    """The problem's objective of a Result (J, s or J + w s); inf when it is not optimal."""
+    if str(result.status) != "optimal":
+        return math.inf
+    obj = problem.objective
+    if obj.type == "time":
+        return float(result.duration)
+    if obj.type == "weighted":
+        return float(result.energy + obj.time_weight * result.duration)
+    return float(result.energy)
+
+
+def _iterations_of(result) -> int:
+    """IPOPT iterations of a Result: its attempts, its homotopy's stages, a fallback's first
+    try's stages."""
+    its = (sum(h.iterations or 0 for h in result.refinements) if result.refinements
+           else int(result.stats.get("iterations") or 0))
+    its += int((result.stats.get("homotopy") or {}).get("iterations") or 0)
+    its += int(((result.stats.get("fallback") or {}).get("homotopy") or {}).get("iterations") or 0)
+    return int(its)
 
 
 def _guess_from_result(result, note=None):
