@@ -326,3 +326,54 @@ def test_held_out_energy_route_that_cycled_is_optimal():
     assert res.status == "optimal", res.message
     assert res.energy == pytest.approx(21.65e6, rel=5e-3)
     assert len(res.refinements) <= 3
+
+
+def _held_out_energy_pair(dem, p0, p1, max_iter=600):
+    from trackopt.problem import Goal, Limits, Objective, Pose, Problem, SolverOptions
+
+    (x0, y0), (x1, y1) = p0, p1
+    return Problem(vehicle=VEH, soil=t.soils["sandy_loam"], terrain=dem,
+                   start=Pose(x0, y0, math.atan2(y1 - y0, x1 - x0), 1.0), goal=Goal(x1, y1),
+                   limits=Limits(traction_margin=0.9, max_speed=3.0, max_curvature=0.02),
+                   objective=Objective("energy"),
+                   solver=SolverOptions(intervals=60, max_iter=max_iter))
+
+
+def test_stall_cap_only_on_a_dem_and_below_the_solves_own_cap(dem, monkeypatch):
+    """``collocation._stall_cap``: a DEM solve stops at ``DEM_STALL_ITER`` iterations only when
+    that is below its own cap (the problem's ``max_iter`` or the solve's ``max_iter`` option);
+    never on analytic terrain, never when the constant is None."""
+    from trackopt.solvers import collocation as col
+
+    prob = _held_out_energy_pair(dem, (15884.0, 2866.7), (18195.9, 3144.1))
+    monkeypatch.setattr(col, "DEM_STALL_ITER", 300)
+    assert col._stall_cap(prob, {}) == 300
+    assert col._stall_cap(prob, {"max_iter": 300}) is None
+    assert col._stall_cap(prob, {"ipopt.max_iter": 200}) is None
+    assert col._stall_cap(_held_out_energy_pair(dem, (15884.0, 2866.7), (18195.9, 3144.1),
+                                                max_iter=250), {}) is None
+    plane = prob.replace(terrain=Plane(0.1))
+    assert col._stall_cap(plane, {}) is None
+    monkeypatch.setattr(col, "DEM_STALL_ITER", None)
+    assert col._stall_cap(prob, {}) is None
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.environ.get("TRACKOPT_FULL"),
+                    reason="one more DEM solve (about 20 s of CPU): run with TRACKOPT_FULL=1")
+def test_held_out_energy_route_that_stalled_without_corrections_is_optimal():
+    """Held-out pair 12 of ``benchmarks/bench_planner.py --held-out --time-weight 0`` (2.2 km,
+    pure energy, 60 intervals, the default lattice seed): without IPOPT's second-order
+    corrections (``collocation.DEM_IPOPT``) its first solve took 562 iterations to an optimum
+    that broke traction between the points, and the refinements (120, 240 intervals) did too:
+    no answer in 120 s of CPU. With ``DEM_STALL_ITER`` the first solve stops at 300 and is
+    solved again from the seed with the corrections: optimal at 60 intervals, 85.19 MJ
+    (tolerance 0.5 %: another local optimum would show as a larger change)."""
+    dem = ElevationGrid.jacksboro(window=(14500.0, 18500.0, 2500.0, 6500.0))
+    prob = _held_out_energy_pair(dem, (17972.130766804094, 5363.548395642939),
+                                 (15958.655535668366, 6288.298119029652))
+    res = t.solve(prob)
+    assert res.status == "optimal", res.message
+    assert res.energy == pytest.approx(85.19e6, rel=5e-3)
+    assert res.stats.get("stalled") is not None
+    assert [h.then for h in res.refinements] == ["restarted", None]

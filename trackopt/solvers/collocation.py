@@ -398,8 +398,11 @@ class Collocation:
             warm = _guess_from_result(result)
             # a refined solve that stops at the cap is restarted like any other (Jacksboro
             # benchmark pair 9: the 120-interval refinement stopped at 600 iterations)
-            result = self._restarted(problem, warm, N, d, {**WARM_OPTIONS, **dict(self.ipopt)},
-                                     history, margin=REFINE_MARGIN, reg_scale=reg)
+            result = self._restarted(problem, warm, N, d,
+                                     {**WARM_OPTIONS, **(DEM_REFINE_IPOPT if _external_terrain(
+                                         problem.terrain) else {}), **dict(self.ipopt)},
+                                     history, margin=REFINE_MARGIN, reg_scale=reg,
+                                     stall_from=DEM_REFINE_STALL_FROM)
         return self._finish(result, history, homotopy, N)
 
     @staticmethod
@@ -510,13 +513,36 @@ class Collocation:
         return g, record
 
     def _restarted(self, problem, guess, N, d, opts, history, margin=0.0, reg_scale=None,
-                   warm=None, restarts=None):
+                   warm=None, restarts=None, stall_from=None):
         """Solve on ``N`` intervals; a solve that stops at ``max_iter`` is restarted on the same
         NLP from its last iterate's variables and multipliers (``problem.solver.restart``
         times at most), each capped attempt appended to ``history``. ``warm``: keyword
-        arguments ``x0``, ``lam_x0``, ``lam_g0`` of the first solve (``_solve``)."""
-        result = _solve(problem, guess, N, d, opts, margin=margin, reg_scale=reg_scale,
-                        **(warm or {}))
+        arguments ``x0``, ``lam_x0``, ``lam_g0`` of the first solve (``_solve``). On a DEM the
+        first solve stops at ``DEM_STALL_ITER`` and is solved again with ``DEM_STALL_IPOPT``
+        (from the guess or the last iterate: ``stall_from``, None: ``DEM_STALL_FROM``;
+        ``stats["stalled"]``) before the restarts."""
+        stall = _stall_cap(problem, opts)
+        result = _solve(problem, guess, N, d, opts if stall is None else {**opts, "max_iter": stall},
+                        margin=margin, reg_scale=reg_scale, **(warm or {}))
+        if stall is not None and result.stats.get("return_status") == "Maximum_Iterations_Exceeded":
+            # a DEM solve that has not converged in ``DEM_STALL_ITER`` iterations is solved on
+            # with IPOPT's second-order corrections (``DEM_STALL_IPOPT``); not one of the restarts
+            history.append(_attempt(result, N, then="restarted"))
+            progress.current().stage("restart", f"{N} intervals, stalled after {stall} iterations:"
+                                                f" with {DEM_STALL_IPOPT}")
+            last = result.stats
+            rest = {k: v for k, v in opts.items() if k.split(".")[-1] == "max_iter"}
+            start = stall_from or DEM_STALL_FROM
+            if start == "last":
+                result = _solve(problem, guess, N, d, {**RESTART_OPTIONS, **DEM_STALL_IPOPT,
+                                                       **dict(self.ipopt), **rest},
+                                margin=margin, x0=last.get("w"), lam_x0=last.get("lam_x"),
+                                lam_g0=last.get("lam_g"), reg_scale=reg_scale)
+            else:
+                result = _solve(problem, guess, N, d, {**opts, **DEM_STALL_IPOPT}, margin=margin,
+                                reg_scale=reg_scale, **(warm or {}))
+            result.stats["stalled"] = dict(iterations=last.get("iterations"),
+                                           options=DEM_STALL_IPOPT, start=start)
         cap = problem.solver.restart if restarts is None else restarts
         restarts = 0
         while (result.stats.get("return_status") == "Maximum_Iterations_Exceeded"
@@ -815,6 +841,39 @@ TERRAIN_INPUTS = ("z_x", "z_y", "z_xx", "z_xy", "z_yy")
 #: held-out energy pair 12, optimal in 8.9 s with the corrections, no answer in 120 s without
 #: (and pair 16 47.4 -> 75.6 s); held-out energy pairs 0-9 6/8 (0-7) -> 10/10, 0-19 19/20 now.
 DEM_IPOPT = {"mu_strategy": "adaptive", "max_soc": 0}
+#: A DEM solve (every ``Collocation._restarted`` one: the first grid, a refinement) stops after
+#: ``DEM_STALL_ITER`` iterations and is solved again with ``DEM_STALL_IPOPT`` over its options
+#: (IPOPT's second-order corrections back on), from its guess (``DEM_STALL_FROM`` "guess": on
+#: the first grid the seed) or from its last iterate and multipliers ("last", IPOPT's warm start
+#: ``RESTART_OPTIONS``; ``DEM_REFINE_STALL_FROM`` of a refinement, whose guess is the coarser
+#: solution); that second solve is not one of ``problem.solver.restart``. None: no such cap.
+#: Why: ``max_soc = 0`` (``DEM_IPOPT``) fixed the cycling of some routes and broke others.
+#: Held-out energy pair 12 (``python benchmarks/bench_planner.py --held-out --time-weight 0
+#: --only 12``, IPOPT logs of ``trackopt.solve``, load 5-6): without corrections the lattice
+#: seed's 60-interval solve wandered at mu ~ 1e-4 (objective 4.4-4.5, constraint violation
+#: 1e-3..1e-1 with full steps) for 400 iterations, then fell to another optimum (562 iterations)
+#: that broke traction between the points; its refinements (120: 478, 240: 600 + 325
+#: iterations) still broke it (by 0.033), then the RRT* seed: 95.06 MJ after 251 s of CPU
+#: (round 6: no answer in 120 s). With corrections from the start: 241 iterations, 85.19 MJ,
+#: 8.3 s. Stopped at 300 and solved again with corrections: from the seed 300 + 241, 85.19 MJ,
+#: 16.6 s; from the last iterate 300 + 42 to the same grid-exploiting optimum (200.6 s). Pair
+#: 16 (the stall in its 120-interval refinement, which on round 6's engine ran to the 600 cap at
+#: mu = 1e-11 with its objective steady to 8 digits from iteration 180, then a 6-iteration
+#: restart: 65.5 s): 300 + 228 iterations from the last iterate with corrections (53.6 s), 300 +
+#: 261 from the coarse solution (56.3 s), 300 + 370 from the last iterate without them (68.7 s),
+#: a cap of 120 then 363 (54.1 s). The four benchmark sets: ``bench_planner.md``, "Round 7".
+DEM_STALL_ITER = 300
+DEM_STALL_IPOPT = {"max_soc": 4}
+DEM_STALL_FROM = "guess"
+DEM_REFINE_STALL_FROM = "last"
+#: IPOPT options of a mesh-refinement solve on a DEM over ``WARM_OPTIONS`` (and ``DEM_IPOPT``).
+#: Measured, not adopted (round 7, with the stall cap above): ``{"mu_strategy": "monotone"}``
+#: (the adaptive update drove mu to its floor 1e-11 while the point was still infeasible, pair 16
+#: above): held-out energy pair 16 68.0 -> 29.1 s of CPU (120 intervals in 192 iterations, the
+#: same 6.255 MJ), pair 19 39.8 -> 16.0 s, pair 5 30.0 -> 38.7 s, but pair 10 optimal in 34.0 s
+#: -> no answer in 120 s (its 120-interval refinement converged to a point that broke the re-check,
+#: then 240 intervals). A lead, for a refinement that falls back to the adaptive update.
+DEM_REFINE_IPOPT: dict = {}
 #: IPOPT options of a minimum-time solve on analytic terrain (the shipped minimum-time problem
 #: and the first stage of every energy solve, ``wants_homotopy``; the transcription's ``ipopt``
 #: overrides them). With the monotone barrier update the objective (the duration per the
@@ -848,6 +907,16 @@ PLANE_IPOPT: dict = {}
 #: On a DEM too, the pointwise Hessian (``POINTWISE_HESSIAN``): each point's cell polynomial is
 #: an input of its point function (``_with_cells``) instead of terrain values computed outside.
 DEM_POINTWISE = True
+
+
+def _stall_cap(problem, opts):
+    """Iterations after which a DEM solve goes on with ``DEM_STALL_IPOPT`` (``DEM_STALL_ITER``),
+    or None: analytic terrain, no such cap, or a solve whose own cap is no larger."""
+    if DEM_STALL_ITER is None or not _external_terrain(problem.terrain):
+        return None
+    own = min([int(v) for k, v in opts.items() if k.split(".")[-1] == "max_iter"]
+              + [int(problem.solver.max_iter)])
+    return int(DEM_STALL_ITER) if DEM_STALL_ITER < own else None
 
 
 def _external_terrain(terrain) -> bool:
