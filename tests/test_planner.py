@@ -366,7 +366,7 @@ def test_held_out_energy_route_that_stalled_without_corrections_is_optimal():
     pure energy, 60 intervals, the default lattice seed): without IPOPT's second-order
     corrections (``collocation.DEM_IPOPT``) its first solve took 562 iterations to an optimum
     that broke traction between the points, and the refinements (120, 240 intervals) did too:
-    no answer in 120 s of CPU. With ``DEM_STALL_ITER`` the first solve stops at 300 and is
+    no answer in 120 s of CPU. With ``DEM_STALL_ITER`` the first solve stops at 450 and is
     solved again from the seed with the corrections: optimal at 60 intervals, 85.19 MJ
     (tolerance 0.5 %: another local optimum would show as a larger change)."""
     dem = ElevationGrid.jacksboro(window=(14500.0, 18500.0, 2500.0, 6500.0))
