@@ -870,8 +870,10 @@ DEM_IPOPT = {"mu_strategy": "adaptive", "max_soc": 0}
 #: 319, 11.3 -> 34.0 s; energy pair 6 308, 9.9 -> 17.4 s), hence 450 on the first grid
 #: (``DEM_STALL_ITER``; pair 12 then 450 + 241 iterations, 21.6 s; pairs 10, 3, 6 as without the
 #: cap: 29.3 s at 79.77 MJ, 11.0 s, 9.9 s) and 300 in a refinement (``DEM_REFINE_STALL_ITER``,
-#: whose iterations cost two to four times as much; pair 16). Chosen on these routes, held-out
-#: ones among them: check on others.
+#: whose iterations cost two to four times as much; pair 16). With 450 / 300 (CPU of plan +
+#: solve, round 6 -> 7): held-out energy 19/20 -> 20/20, median 10.5 -> 9.0 s, largest 75.6 ->
+#: 52.0 s; energy pairs 0-19, weighted held-out 0-19 and pairs 0-9 every objective as before.
+#: Chosen on these routes, held-out ones among them: check on others.
 DEM_STALL_ITER = 450
 DEM_STALL_IPOPT = {"max_soc": 4}
 DEM_STALL_FROM = "guess"
