@@ -944,8 +944,8 @@ def wants_homotopy(problem) -> bool:
     return mode == "time" or (mode == "auto" and not _external_terrain(problem.terrain))
 
 
-#: An energy or weighted turn (``multistart.turning_share`` at least
-#: ``multistart.AUTO_TURN_SHARE``) solved through the homotopy (``wants_homotopy``) is also solved
+#: An energy or weighted turn (``manoeuvre.turning_share`` at least
+#: ``manoeuvre.AUTO_TURN_SHARE``) solved through the homotopy (``wants_homotopy``) is also solved
 #: without it from the same guess, at most ``TURN_PLAIN_ITER_FACTOR`` times the staged solve's
 #: iterations (at least ``TURN_PLAIN_MIN_ITER``, never above the problem's ``max_iter``; no
 #: restart), and the optimal one of lower objective is the answer (``Collocation._with_plain``):
@@ -971,7 +971,7 @@ def wants_plain(problem) -> bool:
     (``TURN_PLAIN``): an energy or weighted turn on analytic terrain."""
     if not TURN_PLAIN or not wants_homotopy(problem):
         return False
-    from .multistart import AUTO_TURN_SHARE, turning_share
+    from .manoeuvre import AUTO_TURN_SHARE, turning_share
 
     return turning_share(problem) >= AUTO_TURN_SHARE
 
