@@ -57,3 +57,22 @@ def plane_climb(*, slope_deg: float = 10.0, goal_y: float = 40.0, goal_speed: fl
         lines += ["[limits]", "traction_margin = 0.9", "max_speed = 2.0"]
     lines += ["[solver]", f"intervals = {intervals}"]
     return "\n".join(lines) + "\n"
+
+
+#: The small study of tests/test_studies.py and tests/test_study_second_pass.py: 2 soils x 4
+#: slopes = 8 cases of a 16-interval climb; 40 deg is steeper than dry sand can carry anywhere
+#: (infeasible).
+STUDY_BASE = {
+    "vehicle": {"preset": "tang2017"}, "soil": {"preset": "dry_sand"},
+    "terrain": {"type": "plane", "slope_deg": 5.0},
+    "start": {"x": 0.0, "y": 0.0, "yaw_deg": 90.0, "speed": 1.0}, "goal": {"x": 0.0, "y": 40.0},
+    "objective": {"type": "energy"}, "solver": {"intervals": 16},
+}
+STUDY_GRID = {"soil.preset": ["dry_sand", "sandy_loam"], "terrain.slope_deg": [3.0, 6.0, 9.0, 40.0]}
+
+
+def small_study(**run):
+    """The small study (``STUDY_BASE`` x ``STUDY_GRID``) with these ``[run]`` options."""
+    from trackopt.studies import study_from_dict
+
+    return study_from_dict({"name": "small", "problem": STUDY_BASE, "grid": STUDY_GRID, "run": run})

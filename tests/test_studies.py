@@ -8,21 +8,10 @@ import pytest
 
 import trackopt
 from trackopt.studies import load_study, read_results, run_study, study_from_dict
-from _problems import plane_climb
+from _problems import STUDY_BASE, STUDY_GRID, plane_climb, small_study
 from trackopt.studies.spec import case_hash
 
-BASE = {
-    "vehicle": {"preset": "tang2017"}, "soil": {"preset": "dry_sand"},
-    "terrain": {"type": "plane", "slope_deg": 5.0},
-    "start": {"x": 0.0, "y": 0.0, "yaw_deg": 90.0, "speed": 1.0}, "goal": {"x": 0.0, "y": 40.0},
-    "objective": {"type": "energy"}, "solver": {"intervals": 16},
-}
-# 2 soils x 4 slopes = 8 cases; 40 deg is steeper than dry sand can carry anywhere (infeasible)
-GRID = {"soil.preset": ["dry_sand", "sandy_loam"], "terrain.slope_deg": [3.0, 6.0, 9.0, 40.0]}
-
-
-def small_study(**run):
-    return study_from_dict({"name": "small", "problem": BASE, "grid": GRID, "run": run})
+BASE, GRID = STUDY_BASE, STUDY_GRID
 
 
 def test_grid_expansion_and_stable_ids():

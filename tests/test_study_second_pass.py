@@ -7,29 +7,20 @@ import json
 import pytest
 
 from trackopt.studies import run_study, study_from_dict
+from _problems import STUDY_BASE, small_study
 from trackopt.studies.runner import (COLUMNS, _chains, _keep_better, _neighbours,
                                      _second_pass_pairs, stage_record)
 
-BASE = {
-    "vehicle": {"preset": "tang2017"}, "soil": {"preset": "dry_sand"},
-    "terrain": {"type": "plane", "slope_deg": 5.0},
-    "start": {"x": 0.0, "y": 0.0, "yaw_deg": 90.0, "speed": 1.0}, "goal": {"x": 0.0, "y": 40.0},
-    "objective": {"type": "energy"}, "solver": {"intervals": 16},
-}
-GRID = {"soil.preset": ["dry_sand", "sandy_loam"], "terrain.slope_deg": [3.0, 6.0, 9.0, 40.0]}
-
-
-def study(**run):
-    return study_from_dict({"name": "small", "problem": BASE, "grid": GRID, "run": run})
+BASE = STUDY_BASE
 
 
 def test_bad_warm_mode_is_named():
     with pytest.raises(ValueError, match="warm_mode"):
-        study(warm_mode="sideways")
+        small_study(warm_mode="sideways")
 
 
 def test_grid_neighbours_are_one_value_away_along_one_key():
-    st = study(warm_mode="second_pass")
+    st = small_study(warm_mode="second_pass")
     cases = st.cases()
     at = {(c.values["soil.preset"], c.values["terrain.slope_deg"]): c for c in cases}
     nbs = _neighbours(st, cases)
@@ -42,7 +33,7 @@ def test_grid_neighbours_are_one_value_away_along_one_key():
 
 
 def test_chains_longest_first():
-    assert study().warm_mode == "second_pass"                     # the default
+    assert small_study().warm_mode == "second_pass"                     # the default
     st = study_from_dict({"name": "uneven", "problem": BASE,
                           "run": {"warm_start": True, "warm_mode": "chain"},
                           "list": {"soil.preset": ["dry_sand", "sandy_loam", "sandy_loam", "sandy_loam"],
@@ -60,7 +51,7 @@ def _payload(status, energy=None, cpu=1.0, its=10, guess=True):
 
 
 def test_second_pass_keeps_the_better_answer_and_counts_both_solves():
-    st = study(warm_mode="second_pass")
+    st = small_study(warm_mode="second_pass")
     c, nb = st.cases()[:2]
     # a failed case solved from its neighbour: kept, said so, the cost of both
     won = _keep_better(_payload("failed"), _payload("optimal", 2e6, cpu=2.0, its=30), c, nb)
@@ -78,7 +69,7 @@ def test_second_pass_keeps_the_better_answer_and_counts_both_solves():
 
 
 def test_second_pass_pairs_skip_proven_cases_and_tried_neighbours():
-    st = study(warm_mode="second_pass")
+    st = small_study(warm_mode="second_pass")
     cases = st.cases()
     at = {(c.values["soil.preset"], c.values["terrain.slope_deg"]): c for c in cases}
     done = {c.case_id: _payload("optimal", 1e6) for c in cases}
@@ -92,13 +83,13 @@ def test_second_pass_pairs_skip_proven_cases_and_tried_neighbours():
     c, nb = pairs[0]
     done[c.case_id]["row"]["tried_from"] = [nb.case_id]
     assert (c, nb) not in _second_pass_pairs(st, cases, done, first)
-    assert _second_pass_pairs(study(warm_mode="chain"), cases, done, first) == []
+    assert _second_pass_pairs(small_study(warm_mode="chain"), cases, done, first) == []
 
 
 @pytest.mark.slow
 def test_second_pass_study_is_never_worse_than_its_first_pass_and_resumes(tmp_path):
-    first = run_study(study(warm_start=False), tmp_path / "cold", serial=True, progress=False)
-    rows = run_study(study(warm_mode="second_pass"), tmp_path / "sp", serial=True, progress=False)
+    first = run_study(small_study(warm_start=False), tmp_path / "cold", serial=True, progress=False)
+    rows = run_study(small_study(warm_mode="second_pass"), tmp_path / "sp", serial=True, progress=False)
     ref = {r["case_id"]: r for r in first}
     for r in rows:
         assert r["status"] == ref[r["case_id"]]["status"] or (
@@ -110,7 +101,7 @@ def test_second_pass_study_is_never_worse_than_its_first_pass_and_resumes(tmp_pa
     assert set(COLUMNS) <= set(rows[0])
     # every pair tried is recorded: running again solves nothing
     stored = {p.name: p.read_text() for p in (tmp_path / "sp" / "cases").glob("*.json")}
-    run_study(study(warm_mode="second_pass"), tmp_path / "sp", serial=True, progress=False)
+    run_study(small_study(warm_mode="second_pass"), tmp_path / "sp", serial=True, progress=False)
     assert {p.name: p.read_text() for p in (tmp_path / "sp" / "cases").glob("*.json")} == stored
 
 
@@ -130,8 +121,8 @@ def test_stage_record_counts_every_stage():
 
 @pytest.mark.slow
 def test_second_pass_on_dask_gives_the_serial_answers(tmp_path):
-    serial = run_study(study(warm_mode="second_pass"), tmp_path / "s", serial=True, progress=False)
-    dask = run_study(study(warm_mode="second_pass"), tmp_path / "d", workers=2, progress=False)
+    serial = run_study(small_study(warm_mode="second_pass"), tmp_path / "s", serial=True, progress=False)
+    dask = run_study(small_study(warm_mode="second_pass"), tmp_path / "d", workers=2, progress=False)
     ref = {r["case_id"]: r for r in serial}
     assert len(dask) == len(serial)
     for r in dask:
