@@ -50,7 +50,7 @@ import json, os, sys, time
 import trackopt
 from trackopt.solvers.collocation import Collocation
 from trackopt.solvers.guess import default_guess
-from trackopt.solvers.multistart import _objective_value, _start_problems, start_guesses
+from trackopt.solvers.multistart import _start_problems, start_guesses
 path, which, k = sys.argv[1], sys.argv[2], int(sys.argv[3])
 p = trackopt.load_problem(path)
 extra = {}
@@ -73,7 +73,7 @@ else:
         sys.exit()
     r = Collocation().solve(_start_problems(p, len(g))[i], g[i])
 cpu = time.process_time() - c0 + extra.pop("children_cpu", 0.0)
-print("RESULT " + json.dumps(dict(status=str(r.status), cpu=cpu, objective=_objective_value(p, r),
+print("RESULT " + json.dumps(dict(status=str(r.status), cpu=cpu, objective=p.objective.value(r.energy, r.duration),
       fine=r.stats.get("energy_fine_grid"), energy=r.energy, **extra)))
 """
 

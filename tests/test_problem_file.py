@@ -276,3 +276,9 @@ def test_a_bekker_soil_the_vehicle_sinks_into_without_end_is_refused():
         with pytest.raises(ValueError, match="static sinkage up to 1 m") as exc:
             problem_from_dict(_with("soil", {**bek, **moduli}))
         assert words in str(exc.value) and str(exc.value).startswith("soil: n = 1.1, k_c = ")
+
+
+def test_objective_value_is_what_each_type_minimises():
+    assert Objective("energy").value(5.0e6, 300.0) == 5.0e6
+    assert Objective("time").value(5.0e6, 300.0) == 300.0
+    assert Objective("weighted", time_weight=2000.0).value(5.0e6, 300.0) == 5.0e6 + 2000.0 * 300.0

@@ -170,6 +170,15 @@ class Objective:
         if self.type == "weighted" and self.time_weight <= 0.0:
             raise ValueError("objective.time_weight must be > 0 W for type = \"weighted\"")
 
+    def value(self, energy: float, duration: float) -> float:
+        """The objective of a trajectory of this ``energy`` (J) and ``duration`` (s): J for
+        ``energy``, s for ``time``, J + ``time_weight`` * s for ``weighted``."""
+        if self.type == "time":
+            return float(duration)
+        if self.type == "weighted":
+            return float(energy) + self.time_weight * float(duration)
+        return float(energy)
+
 
 @dataclass(frozen=True)
 class Corridor:

@@ -980,12 +980,7 @@ def _objective_of(problem, result) -> float:
     """The problem's objective of a Result (J, s or J + w s); inf when it is not optimal."""
     if str(result.status) != "optimal":
         return math.inf
-    obj = problem.objective
-    if obj.type == "time":
-        return float(result.duration)
-    if obj.type == "weighted":
-        return float(result.energy + obj.time_weight * result.duration)
-    return float(result.energy)
+    return problem.objective.value(result.energy, result.duration)
 
 
 def _iterations_of(result) -> int:

@@ -128,15 +128,6 @@ def start_guesses(problem, k: int) -> list[InitialGuess]:
     return out[:k]
 
 
-def _objective_value(problem, r) -> float:
-    obj = problem.objective
-    if obj.type == "time":
-        return r.duration
-    if obj.type == "weighted":
-        return r.energy + obj.time_weight * r.duration
-    return r.energy
-
-
 def _solve_start(transcription, problem, guess):
     """One start (a module-level function, so that a process pool can run it)."""
     return transcription.solve(problem, guess)
@@ -207,7 +198,7 @@ def multistart(problem, k: int, transcription=None, workers: int | None = None):
     else:
         n = min(workers, len(guesses)) if can_fork() else 1
     results, used = _solve_all(problem, guesses, tr, n)
-    records = [dict(start=g.note, status=r.status, objective=_objective_value(problem, r),
+    records = [dict(start=g.note, status=r.status, objective=problem.objective.value(r.energy, r.duration),
                     energy=r.energy, duration=r.duration, iterations=_iterations(r),
                     solve_time=r.stats.get("solve_time"), solve_cpu=r.stats.get("solve_cpu"))
                for g, r in zip(guesses, results)]

@@ -50,6 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..problem import Objective
 from .spec import Case, Study
 
 #: Columns of the results table after the varied keys.
@@ -374,11 +375,10 @@ def _objective(row: dict, spec: dict) -> float | None:
     obj = spec.get("objective") or {}
     kind = obj.get("type", "energy")
     e, t = row.get("energy"), row.get("duration")
-    if kind == "time":
-        return t
-    if e is None:
+    if (kind != "time" and e is None) or (kind != "energy" and t is None):
         return None
-    return e + (float(obj.get("time_weight", 0.0)) * (t or 0.0) if kind == "weighted" else 0.0)
+    return Objective(type=kind, time_weight=float(obj.get("time_weight", 0.0))).value(
+        e or 0.0, t or 0.0)
 
 
 def _second_pass_pairs(study: Study, cases: list[Case], done: dict, first: dict,
