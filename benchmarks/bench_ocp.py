@@ -57,10 +57,10 @@ def bench_slsqp(name, intervals, budget, maxiter):
 
     import trackopt
     from trackopt.solvers import default_guess
-    from trackopt.solvers.collocation import transcribe
+    from trackopt.solvers.collocation import DEFAULT_DEGREE, transcribe
 
     p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml").with_options(intervals=intervals)
-    nlp, parts, _ = transcribe(p, default_guess(p), intervals, p.solver.degree)
+    nlp, parts, _ = transcribe(p, default_guess(p), intervals, p.solver.degree or DEFAULT_DEGREE)
     w, lbx, ubx, x0, g, lbg, ubg = nlp.arrays()
     fg = ca.Function("fg", [w], [parts["J"], g]).expand()
     eq = np.nonzero(lbg == ubg)[0]

@@ -107,6 +107,32 @@ def test_energy_is_grid_consistent_on_a_climb():
     assert e[0] == pytest.approx(e[1], rel=0.01)
 
 
+def test_degree_defaults_to_the_engines_own_and_a_set_degree_is_kept(tmp_path, monkeypatch):
+    """``SolverOptions.degree`` None (the default) is the quasi-steady engine's
+    ``collocation.DEFAULT_DEGREE``; a degree the problem (or its file) sets is kept, and
+    ``Collocation(degree=...)`` wins over both."""
+    from _problems import curved_traverse, plane_climb
+
+    import trackopt.solvers.collocation as C
+    from trackopt.solvers.collocation import Collocation
+    from trackopt.solvers.guess import default_guess
+
+    assert SolverOptions().degree is None
+    with pytest.raises(ValueError, match="solver.degree"):
+        SolverOptions(degree=6)
+    p = curved_traverse(12)
+    assert solve(p).stats["degree"] == C.DEFAULT_DEGREE
+    monkeypatch.setattr(C, "DEFAULT_DEGREE", 1)
+    assert solve(p).stats["degree"] == 1
+    assert solve(curved_traverse(12, degree=2)).stats["degree"] == 2
+    q = curved_traverse(12, degree=2)
+    assert Collocation(degree=3).solve(q, default_guess(q)).stats["degree"] == 3
+    path = tmp_path / "climb.toml"
+    path.write_text(plane_climb(intervals=12) + "degree = 2\n")
+    assert trackopt.load_problem(path).solver.degree == 2
+    assert trackopt.load_problem(path).with_options(degree=None).solver.degree is None
+
+
 def test_multistart_returns_the_best_and_records_every_start():
     p = _straight_problem(20, starts=3)
     r = solve(p)

@@ -304,7 +304,9 @@ class SolverOptions:
     """How the transcription is set up (see ``trackopt.solvers.collocation``).
 
     intervals : number of collocation intervals N (2..``MAX_INTERVALS``); transcription : "collocation";
-    degree : collocation points per interval (1..5, Radau); max_iter : IPOPT iteration cap;
+    degree : collocation points per interval (1..5, Radau; None, the default: the engine's own,
+    ``collocation.DEFAULT_DEGREE`` quasi-steady, ``transient.transcription.DEFAULT_DEGREE``
+    transient); max_iter : IPOPT iteration cap;
     tol : IPOPT tolerance; verbose : print IPOPT's log; time_regularisation and
     smoothness : weights of the small regularising terms (see the collocation module;
     ``smoothness`` is the transient transcription's); rate_regularisation : weight of the
@@ -327,7 +329,7 @@ class SolverOptions:
 
     intervals: int = 100
     transcription: str = "collocation"
-    degree: int = 3
+    degree: int | None = None
     max_iter: int = 1000
     tol: float = 1e-7
     verbose: bool = False
@@ -343,7 +345,8 @@ class SolverOptions:
     def __post_init__(self):
         for n, lo, hi in (("intervals", 2, MAX_INTERVALS), ("degree", 1, 5), ("max_iter", 1, 100000),
                           ("refine", 0, 4), ("restart", 0, 3), ("workers", 0, 64)):
-            _set(self, n, check_int(f"solver.{n}", getattr(self, n), lo, hi))
+            _set(self, n, check_int(f"solver.{n}", getattr(self, n), lo, hi,
+                                    optional=n == "degree"))
         if self.starts != "auto":
             if isinstance(self.starts, str) or not isinstance(self.starts, numbers.Integral) \
                     or isinstance(self.starts, bool):

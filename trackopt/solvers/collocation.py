@@ -155,6 +155,9 @@ MERGE_PAIRS = True
 #: all six comparable cases, CPU 1.6-7.9x (the seven optimal 18.2 -> 67.1 s). Not adopted,
 #: kept as an option (benchmarks/results/bench_convergence.md, run 6).
 CONTROLS = "constant"
+#: Radau points per interval when neither ``Collocation.degree`` nor the problem's
+#: ``solver.degree`` says (issue 13, round 8: benchmarks/results/bench_convergence.md).
+DEFAULT_DEGREE = 3
 #: With linear controls: local times (in (0, 1)) of each interval where every limit holds too,
 #: besides the collocation points (the middles of the two long gaps between the Radau points
 #: 0, 0.155, 0.645, 1 of degree 3). Why: where the control bends (the switchback's turn: the
@@ -382,7 +385,7 @@ class Collocation:
         """The solve of ``problem`` without the homotopy from ``guess``, at most ``cap``
         iterations and ``restarts`` restarts (None: the problem's) (``TURN_PLAIN``)."""
         N = self.intervals or problem.solver.intervals
-        d = self.degree or problem.solver.degree
+        d = self.degree or problem.solver.degree or DEFAULT_DEGREE
         progress.current().stage("plain start", f"{N} intervals from the guess, without the "
                                                 f"homotopy (a turn), at most {cap} iterations")
         plain = self._pipeline(problem.with_options(homotopy="none"), guess, N, d, False,
@@ -421,7 +424,7 @@ class Collocation:
     def _staged(self, problem, guess):
         """The solve of ``solve`` but the plain start of a turn (``TURN_PLAIN``)."""
         N = self.intervals or problem.solver.intervals
-        d = self.degree or problem.solver.degree
+        d = self.degree or problem.solver.degree or DEFAULT_DEGREE
         first = grid_sequence(N)[0]
         staged = wants_homotopy(problem) and (stage_intervals(first) != first or TIME_STAGE_RETIME)
         if not (staged and STAGE_FALLBACK):

@@ -64,6 +64,9 @@ from .steady_check import check_steady_turns
 from .turn_envelope import check_turn_envelope
 from .warm_start import quasi_steady_warm_start, states_from_quasi_steady
 
+#: Radau points per interval when neither ``TransientCollocation.degree`` nor the problem's
+#: ``solver.degree`` says (the quasi-steady engine has its own, ``collocation.DEFAULT_DEGREE``).
+DEFAULT_DEGREE = 3
 #: IPOPT return statuses after which an L-BFGS solve is restarted with the exact Hessian.
 FALLBACK_STATUSES = ("Maximum_Iterations_Exceeded", "Restoration_Failed",
                      "Error_In_Step_Computation")
@@ -281,7 +284,7 @@ class TransientCollocation:
         if guess is None:
             guess = default_guess(problem)
         N = self.intervals or problem.solver.intervals
-        d = self.degree or problem.solver.degree
+        d = self.degree or problem.solver.degree or DEFAULT_DEGREE
         qs, check = None, None
         point, names = point_function(problem)
         envelope = check_turn_envelope(problem) if self.steady_check else None
