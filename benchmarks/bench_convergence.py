@@ -20,7 +20,8 @@ or ``--before``'s). Sections (``--sections``):
 * ``grid``: this checkout at 50/100/200/400 intervals: energy, iterations, CPU, and the
   deviation of each from the 400-interval energy (goal: 100 within 1 %); with ``--variant
   NAME=JSON`` (repeatable) also this checkout with a constant of
-  ``trackopt.solvers.collocation`` changed, e.g. ``--variant 'CONTROLS="constant"'``.
+  ``trackopt.solvers.collocation`` changed, e.g. ``--variant 'CONTROLS="constant"'`` or
+  ``--variant DEFAULT_DEGREE=2`` (the Radau degree of problems that do not set one).
 * ``homotopy``, ``lattice`` (not in the default ``--sections``): ideas measured and not adopted,
   a minimum-time solve first and the energy problem warm from it; the lattice seed of
   ``trackopt.planners`` on every problem.

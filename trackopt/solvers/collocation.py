@@ -156,7 +156,27 @@ MERGE_PAIRS = True
 #: kept as an option (benchmarks/results/bench_convergence.md, run 6).
 CONTROLS = "constant"
 #: Radau points per interval when neither ``Collocation.degree`` nor the problem's
-#: ``solver.degree`` says (issue 13, round 8: benchmarks/results/bench_convergence.md).
+#: ``solver.degree`` says. Why degree 2 was tried (issue 13, round 8): degree 5 changed no
+#: optimum (the error is the constant controls'), and 2 (points 1/3, 1) cuts each interval's
+#: block by a quarter (the switchback's KKT 7197 -> 5437 at 80 intervals). Measured
+#: (benchmarks/results/bench_convergence.md, run 7), 3 -> 2: IPOPT CPU per iteration of the
+#: shipped six's final solves 12-35 % less (the switchback 10.9 -> 8.2 ms), but 1173 -> 1923
+#: iterations (the minimum-time climb 109 -> 397), the six's IPOPT CPU 10.8 -> 13.4 s, whole
+#: calls 15.2 -> 17.6 s (``bench_convergence.py --sections shipped``: 16.6 -> 22.6 s), and
+#: worse optima at the shipped intervals: the minimum-time climb 366.5 -> 376.7 s (+2.8 %),
+#: the switchback 15.83 -> 16.00 MJ (+1.1 %; the U-turn 57.6 -> 55.3 kJ, after a refinement
+#: to 120 intervals); on the grid the climb 356.1 -> 384.2 s at 100
+#: intervals (+7.9 %), the same at 400 (332.4 / 332.9), the switchback within 0.2 % at
+#: 100-400 and failed at 50. Held out (``bench_heldout.py --variant DEFAULT_DEGREE=2``): seed 1
+#: the same statuses, CPU 83.2 -> 58.1 s, the objective +5.5 % on one energy case, -1.5 to 0 %
+#: elsewhere; seed 2 one optimal case failed (27 -> 46 s), one minimum-time case +1.95 %, CPU
+#: 145.1 -> 136.8 s. Degree 1 failed the 5x re-check after its refinements on two of the six
+#: (the minimum-time climb, the switchback). The worse optima are other local optima, not
+#: degree 2's discretisation: degree 2 from degree 3's optimum (``WARM_OPTIONS``) stays there,
+#: the climb 366.51 s, the switchback 15.82 MJ, in 28 and 39 iterations (and degree 3 from
+#: degree 2's stays at 376.5 s, 16.03 MJ): the lower degree reaches a worse basin from the
+#: default guess. Not adopted; ``DEFAULT_DEGREE = 2`` or ``[solver] degree = 2`` remain for a
+#: user who measures it on their problem.
 DEFAULT_DEGREE = 3
 #: With linear controls: local times (in (0, 1)) of each interval where every limit holds too,
 #: besides the collocation points (the middles of the two long gaps between the Radau points
