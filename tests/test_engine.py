@@ -115,6 +115,11 @@ def test_multistart_returns_the_best_and_records_every_start():
     assert len(starts) == 3 and len({s["start"] for s in starts}) == 3
     best = min(s["objective"] for s in starts if s["status"] == "optimal")
     assert starts[r.stats["best_start"]]["objective"] == best == pytest.approx(r.energy)
+    # every stage's iterations (the homotopy's too), counted as the study's rows count them
+    from trackopt.solvers.iterations import iterations
+
+    assert starts[r.stats["best_start"]]["iterations"] == iterations(r)
+    assert iterations(r) >= (r.stats.get("homotopy") or {}).get("iterations", 0)
 
 
 def test_multistart_guesses_differ_and_k_is_validated():

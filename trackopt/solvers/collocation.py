@@ -65,6 +65,7 @@ from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
 from . import compiled as compiled_mod
+from .iterations import iterations
 from .pointwise import (fixed_inputs, lagrangian_hessian, mapped_with_jacobian, normalised_maps,
                         objective_gradient, objective_rows, point_gradient, point_hessian,
                         point_jacobian)
@@ -396,13 +397,13 @@ class Collocation:
         is optimal at the lower objective; ``stats["plain"]`` records the solve without the
         homotopy (status, objective, iterations, its cap, solve time, ``kept``: it is the Result;
         when kept, ``staged``: the staged solve's), and the solve time covers both."""
-        budget = _iterations_of(result)
+        budget = iterations(result)
         if plain is None:
             plain = self._plain(problem, guess, int(min(
                 problem.solver.max_iter, max(TURN_PLAIN_MIN_ITER, TURN_PLAIN_ITER_FACTOR * budget))))
         cap = plain.stats.pop("plain_max_iter", None)
         record = dict(status=str(plain.status), return_status=plain.stats.get("return_status"),
-                      objective=_objective_of(problem, plain), iterations=_iterations_of(plain),
+                      objective=_objective_of(problem, plain), iterations=iterations(plain),
                       max_iter=cap, solve_time=float(plain.stats.get("solve_time", 0.0)))
         staged = dict(status=str(result.status), objective=_objective_of(problem, result),
                       iterations=budget, solve_time=float(result.stats.get("solve_time", 0.0)))
@@ -981,16 +982,6 @@ def _objective_of(problem, result) -> float:
     if str(result.status) != "optimal":
         return math.inf
     return problem.objective.value(result.energy, result.duration)
-
-
-def _iterations_of(result) -> int:
-    """IPOPT iterations of a Result: its attempts, its homotopy's stages, a fallback's first
-    try's stages."""
-    its = (sum(h.iterations or 0 for h in result.refinements) if result.refinements
-           else int(result.stats.get("iterations") or 0))
-    its += int((result.stats.get("homotopy") or {}).get("iterations") or 0)
-    its += int(((result.stats.get("fallback") or {}).get("homotopy") or {}).get("iterations") or 0)
-    return int(its)
 
 
 def _guess_from_result(result, note=None):

@@ -5,7 +5,8 @@ either side of an obstacle, a turn through one side of the slope or the other); 
 one nearest its start. ``multistart(problem, k)`` solves from the first ``k`` of ``start_guesses``
 and returns the optimal result of least objective (energy, duration or the weighted sum, as the
 problem asks), with every attempt recorded in ``stats["starts"]`` (label, status, objective value,
-energy, duration, iterations, solve time) and the winner's index in ``stats["best_start"]``.
+energy, duration, IPOPT iterations of every stage, ``iterations.iterations``: since round 8 with
+the homotopy's stages, solve time) and the winner's index in ``stats["best_start"]``.
 
 The guesses, in order (each one different in a way that can change which optimum IPOPT finds):
 
@@ -51,6 +52,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from .guess import InitialGuess, default_guess, switchback_guess
+from .iterations import iterations
 from .manoeuvre import AUTO_TURN_SHARE, heading_change, turning_share  # noqa: F401 (re-exported)
 
 #: Sideways amplitudes of the bent starts, as fractions of the start-goal distance.
@@ -199,7 +201,7 @@ def multistart(problem, k: int, transcription=None, workers: int | None = None):
         n = min(workers, len(guesses)) if can_fork() else 1
     results, used = _solve_all(problem, guesses, tr, n)
     records = [dict(start=g.note, status=r.status, objective=problem.objective.value(r.energy, r.duration),
-                    energy=r.energy, duration=r.duration, iterations=_iterations(r),
+                    energy=r.energy, duration=r.duration, iterations=iterations(r),
                     solve_time=r.stats.get("solve_time"), solve_cpu=r.stats.get("solve_cpu"))
                for g, r in zip(guesses, results)]
     ok = [i for i, r in enumerate(results) if r.status == "optimal"]
@@ -212,9 +214,3 @@ def multistart(problem, k: int, transcription=None, workers: int | None = None):
         r.stats["start_note"] = results[0].stats["start_note"]
     return r
 
-
-def _iterations(r):
-    """IPOPT iterations of a result, summed over its restarts and refinements."""
-    if r.refinements:
-        return sum(h.iterations or 0 for h in r.refinements)
-    return r.stats.get("iterations")

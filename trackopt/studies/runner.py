@@ -94,57 +94,10 @@ def stage_record(result) -> tuple[int, str]:
     """(IPOPT iterations of every stage of a solve, a one-line account of them): the homotopy's
     minimum-time and guided stages, each solve of the problem (grid sequence, restarts,
     refinements) and, after a fallback, what was tried first, e.g. ``time 41/30, guided 96/30,
-    60: 77 optimal``."""
-    stats = getattr(result, "stats", {}) or {}
+    60: 77 optimal`` (``trackopt.solvers.iterations.account``, the count every solver uses)."""
+    from ..solvers.iterations import account
 
-    def hom(h):
-        parts, its = [], 0
-        if h:
-            g = h.get("guided") or {}
-            # (a guided solve kept as the answer is not in the homotopy's count: its own)
-            t_its = int(h.get("iterations") or 0) - (0 if g.get("released") is False
-                                                     else int(g.get("iterations") or 0))
-            if h.get("objective") == "time":
-                parts.append(f"time {t_its}/{h.get('intervals')}"
-                             + ("" if h.get("converged") else " not converged"))
-                its += t_its
-            g = h.get("guided")
-            if g:
-                kept = g.get("released") is False
-                parts.append(f"guided {g.get('iterations')}/{g.get('intervals')}"
-                             + (" kept" if kept else "")
-                             + ("" if g.get("converged") else " not converged"))
-                if not kept:    # a kept guided solve is the final solve, counted below
-                    its += int(g.get("iterations") or 0)
-        return its, parts
-
-    total, parts = 0, []
-    fb = stats.get("fallback")
-    refs = list(getattr(result, "refinements", ()) or ())
-    if fb:
-        its, p = hom(fb.get("homotopy"))
-        n_first = 0
-        for k, r in enumerate(refs):      # the first pipeline's attempts end with then="fallback"
-            if r.then == "fallback":
-                n_first = k + 1
-                break
-        first = refs[:n_first]
-        its += sum(int(r.iterations or 0) for r in first)
-        p += [f"{r.intervals}: {r.iterations} {r.status}" for r in first]
-        total += its
-        parts.append("first " + ", ".join(p) + " | fallback")
-        refs = refs[n_first:]
-    its, p = hom(stats.get("homotopy"))
-    total += its
-    parts += p
-    if refs:
-        total += sum(int(r.iterations or 0) for r in refs)
-        parts += [f"{r.intervals}: {r.iterations} {r.status}" + (f" {r.then}" if r.then else "")
-                  for r in refs]
-    elif stats.get("iterations") is not None:
-        total += int(stats.get("iterations") or 0)
-        parts.append(f"{stats.get('intervals')}: {stats.get('iterations')} {result.status}")
-    return total, ", ".join(parts)
+    return account(result)
 
 
 def _trajectory_payload(result) -> dict | None:
