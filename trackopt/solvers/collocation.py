@@ -65,6 +65,7 @@ from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
 from . import compiled as compiled_mod
+from .iterations import account as iterations_account
 from .iterations import iterations
 from .pointwise import (fixed_inputs, lagrangian_hessian, mapped_with_jacobian, normalised_maps,
                         objective_gradient, objective_rows, point_gradient, point_hessian,
@@ -433,13 +434,24 @@ class Collocation:
             return tried
         # the coarse / re-timed stages led the problem's grid astray: the default pipeline
         progress.current().stage("fallback", f"the stages on {first} intervals, not re-timed")
-        result = self._pipeline(problem, guess, N, d, False)
         h0 = tried.stats.get("homotopy") or {}
+        before = list(tried.refinements or (_alone(tried),))
+        cap = min(STAGE_FALLBACK_MAX_ITER or math.inf, problem.solver.max_iter)
+        # the first try's minimum-time stage failed, so its solves started from the guess, and
+        # none stopped at its cap: a fallback whose stage fails too would repeat them
+        repeats = (FALLBACK_SKIP_REPEAT and h0.get("objective") == "time"
+                   and not h0.get("converged") and all((a.iterations or 0) < cap for a in before))
+        if repeats and h0.get("intervals") == first:
+            # the fallback's minimum-time stage is the first try's (same grid, same guess)
+            return self._repeated(problem, tried, before, None, first)
+        result = self._pipeline(problem, guess, N, d, False,
+                                refine=None if FALLBACK_REFINE else 0, stage_only=repeats)
         what = (f"first the stages on {h0.get('intervals')} intervals"
                 + (" with the re-timed minimum-time path" if TIME_STAGE_RETIME else "")
                 + f" ({tried.status}: {tried.stats.get('return_status')}), then the default stages")
-        before = list(tried.refinements or (_alone(tried),))
         before[-1] = dataclasses.replace(before[-1], then="fallback")
+        if isinstance(result, dict):        # (``stage_only``: the fallback's stage failed too)
+            return self._repeated(problem, tried, before, result, first, what)
         after = list(result.refinements or (_alone(result),))
         result.stats["fallback"] = dict(tried=what, status=str(tried.status),
                                         return_status=tried.stats.get("return_status"),
@@ -450,15 +462,50 @@ class Collocation:
                                       + float(tried.stats.get("solve_time", 0.0)))
         result = result.replace(refinements=tuple(before + after))
         if str(result.status) != "optimal":
-            result = result.replace(message=f"{result.message} (tried {what})")
+            its, stages = iterations_account(result)
+            skipped = ("; not refined: the fallback failed the 5x finer re-check too"
+                       if result.stats.get("fine_grid_failed") and not FALLBACK_REFINE
+                       and problem.solver.refine else "")
+            result = result.replace(message=f"{result.message} (tried {what}; IPOPT iterations "
+                                            f"{its} in all: {stages}{skipped})")
         return result
 
-    def _pipeline(self, problem, guess, N, d, staged, restarts=None, max_iter=None):
+    def _repeated(self, problem, tried, before, homotopy, first, what=""):
+        """The answer of a fallback that would repeat the first try's solves
+        (``FALLBACK_SKIP_REPEAT``): the first try's Result, and a message that says so. With
+        ``homotopy`` the fallback's minimum-time stage on ``first`` intervals ran and did not
+        converge (recorded, the first try's attempts ``before`` then in ``stats["fallback"]``);
+        without, that stage would be the first try's own (the same grid) and nothing ran."""
+        if homotopy is None:
+            result = tried
+            why = (f"the fallback (the default stages) was not run: its minimum-time stage on "
+                   f"{first} intervals is the first try's, which did not converge, and the rest "
+                   f"would repeat the first try's solves from the same guess")
+        else:
+            stats = dict(tried.stats, homotopy=homotopy,
+                         fallback=dict(tried=what, status=str(tried.status),
+                                       return_status=tried.stats.get("return_status"),
+                                       iterations=sum(h.iterations or 0 for h in before),
+                                       solve_time=float(tried.stats.get("solve_time", 0.0)),
+                                       homotopy=tried.stats.get("homotopy") or {}, repeated=True))
+            stats["solve_time"] = (float(tried.stats.get("solve_time", 0.0))
+                                   + homotopy["solve_time"])
+            result = tried.replace(stats=stats, refinements=tuple(before))
+            why = (f"tried {what}: their minimum-time stage on {first} intervals did not converge "
+                   f"either, so the rest would repeat the first try's solves from the same guess")
+        its, stages = iterations_account(result)
+        return result.replace(message=f"{tried.message} ({why}; IPOPT iterations {its} in all: "
+                                      f"{stages})")
+
+    def _pipeline(self, problem, guess, N, d, staged, restarts=None, max_iter=None, refine=None,
+                  stage_only=False):
         """The solve of ``solve`` (its docstring): with ``staged`` the homotopy's stages on
         ``stage_intervals`` and the minimum-time path re-timed (``TIME_STAGE_RETIME``), else on
         the first grid and not re-timed; ``restarts``: the restarts at the iteration cap of the
         solves after the stages (None: ``problem.solver.restart``; mesh refinement keeps its
-        own); ``max_iter``: their iteration cap (None: the problem's)."""
+        own); ``max_iter``: their iteration cap (None: the problem's); ``refine``: the mesh
+        refinements at most (None: ``problem.solver.refine``); ``stage_only``: when the
+        minimum-time stage does not converge, return its record (a dict) instead of solving on."""
         cap = ({} if max_iter is None
                else {"max_iter": int(min(max_iter, problem.solver.max_iter))})
         history = []
@@ -481,6 +528,8 @@ class Collocation:
             if not TIME_STAGE:
                 homotopy = dict(objective=None, intervals=ns, status="skipped",
                                 converged=True, duration=None, iterations=0, solve_time=0.0)
+            if stage_only and not homotopy["converged"]:
+                return homotopy
             if homotopy["converged"]:
                 # (the guided stage from the guess itself starts cold)
                 opts = {**WARM_OPTIONS, **dict(self.ipopt)} if TIME_STAGE else dict(self.ipopt)
@@ -515,8 +564,8 @@ class Collocation:
                                  warm=warm and warm[1], restarts=restarts)
         reg = reg or result.stats.get("regularisation_scale")
         refined = 0
-        while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
-               and 2 * N <= 5000):
+        refine = problem.solver.refine if refine is None else refine
+        while (result.stats.get("fine_grid_failed") and refined < refine and 2 * N <= 5000):
             history.append(_attempt(result, N, then="refined"))
             refined += 1
             N *= 2
@@ -851,6 +900,21 @@ STAGE_FALLBACK_RESTARTS = 0
 #: problem it solved (bench_staged.md, round 6), and a problem that fails either way
 #: (heldout_s1_3, heldout_s2_4) then costs 600 iterations more instead of 2000.
 STAGE_FALLBACK_MAX_ITER = 600
+#: Mesh refinements of the fallback pipeline (``Collocation._staged``): True, as many as any
+#: solve (``SolverOptions.refine``); False, none: a fallback whose converged solve breaks a
+#: limit on the 5x finer re-check is answered "failed" at once (its message says what was
+#: tried, with the iterations of every stage), not refined to 2N and 4N. Why: the first try
+#: had failed already, and the refinements from such a point failed again at the largest
+#: cost of the whole solve (the shipped study's dry sand 20 deg from its neighbour's warm start,
+#: round 7: 3303 iterations, 63.5 s, then the cold solve found the optimum in 318).
+#: Measured: see the round-8 note below (``FALLBACK_REFINE`` the variant).
+FALLBACK_REFINE = False
+#: The fallback stops after its minimum-time stage when that does not converge and the first
+#: try's did not either, none of the first try's solves having stopped at its cap
+#: (``Collocation._staged``): both then solve the problem from the guess itself, the fallback
+#: repeating the first try's iterates, so the first try's answer is the fallback's. Why:
+#: heldout_s2_4 (round 7) repeated 503 + 195 iterations to the same failure.
+FALLBACK_SKIP_REPEAT = True
 
 #: Yaw bound per interval of the guided first solve (``guided_problem``), rad; None: no guided
 #: solve.

@@ -11,7 +11,8 @@ holds (``iterations_all``); ``account(result)`` is that number with a one-line a
 * each solve of the problem (``Result.refinements``: grid sequence, restarts, DEM stall
   retries, mesh refinements; else ``stats["iterations"]``);
 * after a fallback (``stats["fallback"]``) the first try's stages (its attempts are the leading
-  ``refinements``, the last one ``then="fallback"``);
+  ``refinements``, the last one ``then="fallback"``; a fallback that stopped after its
+  minimum-time stage, ``FALLBACK_SKIP_REPEAT``, has no attempts of its own);
 * with ``TURN_PLAIN`` the other of a turn's two solves (``stats["plain"]``).
 
 Before round 8 the multi-start counted the attempts and refinements only (not the homotopy's
@@ -72,7 +73,9 @@ def account(result) -> tuple[int, str]:
     its, p = _homotopy(stats.get("homotopy"))
     total += its
     parts += p
-    if refs:
+    if fb and not refs:     # the fallback stopped after its stage (``FALLBACK_SKIP_REPEAT``)
+        pass
+    elif refs:
         total += sum(int(r.iterations or 0) for r in refs)
         parts += [f"{r.intervals}: {r.iterations} {r.status}" + (f" {r.then}" if r.then else "")
                   for r in refs]

@@ -1,0 +1,70 @@
+"""The staged solve's fallback (``Collocation._staged``) spends no iterations it need not:
+a fallback that would repeat the first try's solves is not run (``FALLBACK_SKIP_REPEAT``), a
+failed fallback is not refined (``FALLBACK_REFINE``), and the failed Result's message says what
+was tried with the iterations of every stage (``trackopt.solvers.iterations``)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from _problems import curved_traverse
+
+import trackopt
+import trackopt.solvers.collocation as C
+from trackopt import Goal, Limits, Pose, Problem, SolverOptions
+from trackopt.problem import Corridor
+from trackopt.solvers.iterations import account
+
+
+def _boxed_sprint():
+    """1 -> 1.8 m/s over 12 m at 0.05 m/s^2 inside a 3 m wide corridor: infeasible (the
+    speed-up needs 24 m), which the pre-screen does not see and IPOPT finds out locally."""
+    return Problem(trackopt.vehicles["tang2017"], trackopt.soils["dry_sand"],
+                   trackopt.Plane(math.radians(10.0)), Pose(0.0, 0.0, 0.0, 0.2),
+                   Goal(12.0, 0.0, yaw=0.0, speed=1.8),
+                   limits=Limits(max_speed=2.0, max_accel=0.05,
+                                 corridor=Corridor(-1.0, 13.0, -1.5, 1.5)),
+                   solver=SolverOptions(intervals=16))
+
+
+def test_a_fallback_that_would_repeat_the_first_try_is_not_run(monkeypatch):
+    """The first try's minimum-time stage (on the problem's 16 intervals: the fallback's own
+    stage) does not converge and its solve ends infeasible before its cap: the fallback would
+    repeat both, so the first try's answer stands and the message says why."""
+    r = trackopt.solve(_boxed_sprint())
+    assert r.status == "failed" and r.stats["return_status"] == "Infeasible_Problem_Detected"
+    assert "fallback" not in r.stats
+    its, text = account(r)
+    assert its == r.stats["homotopy"]["iterations"] + r.stats["iterations"]
+    assert "was not run" in r.message and f"IPOPT iterations {its} in all" in r.message
+    # the old way: the same solves twice, to the same answer
+    monkeypatch.setattr(C, "FALLBACK_SKIP_REPEAT", False)
+    r2 = trackopt.solve(_boxed_sprint())
+    assert r2.status == "failed" and r2.stats["fallback"]
+    assert account(r2)[0] == 2 * its - r.stats["iterations"] + r2.refinements[-1].iterations
+
+
+def _small_uturn(n):
+    p = curved_traverse(n)
+    return p.replace(start=Pose(0.0, 0.0, 0.0, 1.0), goal=Goal(0.0, -12.0, yaw=math.pi, speed=1.0),
+                     solver=SolverOptions(intervals=n))
+
+
+def test_a_failed_fallback_is_not_refined(monkeypatch):
+    """On 10 intervals the U-turn's solve breaks a limit between the points and is refined to
+    20 (optimal). With the first try capped at 2 iterations the fallback runs; its solve fails
+    the 5x finer re-check and is answered at once (``FALLBACK_REFINE`` False), its message
+    naming the limit, where, what was tried and the iterations; with ``FALLBACK_REFINE`` it is
+    refined as any solve (the price of the rule: a fallback that refinement would rescue)."""
+    monkeypatch.setattr(C, "STAGE_FALLBACK_MAX_ITER", 2)
+    r = trackopt.solve(_small_uturn(10))
+    assert r.status == "failed" and r.stats["fallback"] and r.stats.get("fine_grid_failed")
+    assert [a.intervals for a in r.refinements][-1] == 10
+    its, text = account(r)
+    assert "between the collocation points" in r.message and "at t = " in r.message
+    assert "not refined: the fallback failed the 5x finer re-check too" in r.message
+    assert f"IPOPT iterations {its} in all: first " in r.message and "| fallback" in text
+    monkeypatch.setattr(C, "FALLBACK_REFINE", True)
+    r = trackopt.solve(_small_uturn(10))
+    assert r.status == "optimal" and r.refinements[-1].intervals == 20
