@@ -68,3 +68,24 @@ def test_a_failed_fallback_is_not_refined(monkeypatch):
     monkeypatch.setattr(C, "FALLBACK_REFINE", True)
     r = trackopt.solve(_small_uturn(10))
     assert r.status == "optimal" and r.refinements[-1].intervals == 20
+
+
+def test_the_held_out_turn_through_the_downhill_side_solves():
+    name = "heldout_s2_4"
+    """Regression (round 8): heldout_s2_4 (``bench_heldout.py --seed 2``, its spec here: dry sandy loam,
+    18.2 deg, 80 intervals, headings within 41 deg of the uphill fall line not holdable) starts
+    at -113.8 deg from the fall line and ends 139.5 m away at bearing 57.3 deg: the Hermite
+    curve turns through the uphill band and the switchback that replaced it (5 legs, 344 m)
+    failed every pipeline (2536 iterations); the turn-drive-turn guess turns through the
+    downhill side. Optimal at 9.5627 MJ (the lattice seed's optimum too; 236 iterations)."""
+    from trackopt.io.problem_file import problem_from_dict
+
+    spec = {"name": name, "vehicle": {"preset": "tang2017"}, "soil": {"preset": "dry_sandy_loam"},
+            "terrain": {"type": "plane", "slope_deg": 18.2, "uphill_deg": 122.0},
+            "start": {"x": 0.0, "y": 0.0, "yaw_deg": 8.2, "speed": 1.0},
+            "goal": {"x": -139.5, "y": 1.7}, "objective": {"type": "energy"},
+            "limits": {"traction_margin": 0.83, "max_speed": 1.2}, "solver": {"intervals": 80}}
+    r = trackopt.solve(problem_from_dict(spec))
+    assert r.status == "optimal"
+    assert "from turn-drive-turn" in r.stats["initial_guess"]
+    assert r.energy == pytest.approx(9.5627e6, rel=2e-3)
