@@ -71,6 +71,48 @@ SECOND_PASS_MAX_ITER = 150
 SECOND_PASS_GAIN = 1e-5
 
 
+#: A case whose cold solve (from the default guess, on analytic terrain, no ``[seed]`` table)
+#: ends "failed" is solved once more from this planner's seed (``trackopt.planners``), and that
+#: answer kept when it is optimal (the row's ``stages`` show both, ``iterations_all`` and
+#: ``cpu_time`` include both); None: no retry. Why: the default guesses know straight driving
+#: only, and clay at 10 deg in the shipped study (at its critical heading on the fall line: the
+#: path must turn very gently) failed from every start in round 7 (cold: 4562 iterations,
+#: 49.8 s of CPU) but is optimal from the lattice seed (659 iterations, 7.4 s, round 8). A case
+#: solved optimal is untouched; a failed one pays the planner and one more solve. In the study,
+#: not in ``trackopt.solve``: measured on the study's failed cases only (tests and callers of
+#: ``trackopt.solve`` keep their answers).
+STUDY_RETRY_SEED = "lattice"
+
+
+def _retries_from_seed(problem, result) -> bool:
+    """True when a cold solve's failed answer is retried from ``STUDY_RETRY_SEED``'s seed."""
+    from ..terrain import ElevationGrid
+
+    return bool(STUDY_RETRY_SEED) and str(result.status) == "failed" and (
+        problem.model.type == "quasi_steady" and problem.seed is None
+        and not isinstance(problem.terrain, ElevationGrid))
+
+
+def _solve_from_seed(problem, result, solve, record):
+    """The solve from ``STUDY_RETRY_SEED``'s seed when it is optimal, else ``result`` (its
+    message then says the seed was tried too)."""
+    from ..planners import plan_and_seed
+
+    try:
+        path, guess = plan_and_seed(problem, planner=STUDY_RETRY_SEED)
+    except Exception as exc:  # noqa: BLE001 - a planner that finds no path is no answer
+        return result.replace(message=f"{result.message}; the {STUDY_RETRY_SEED} seed could not "
+                                      f"be made ({type(exc).__name__}: {exc})")
+    seeded = solve(problem, guess=guess)
+    record(f"{STUDY_RETRY_SEED} seed", seeded)
+    if str(seeded.status) == "optimal":
+        return seeded.replace(seed_path=path.to_dict(),
+                              seed_note=f"the default guess ended failed; solved from the "
+                                        f"{STUDY_RETRY_SEED} seed")
+    return result.replace(message=f"{result.message}; from the {STUDY_RETRY_SEED} seed too: "
+                                  f"{seeded.status}")
+
+
 def _finite_or_none(v):
     try:
         v = float(v)
@@ -172,6 +214,8 @@ def run_case(spec: dict, warm: dict | None = None, base_dir: str | None = None,
         if result is None:
             result = solve(problem)
             record("cold", result)
+            if _retries_from_seed(problem, result):
+                result = _solve_from_seed(problem, result, solve, record)
         row = _result_row(result)
         row["warm_started"] = warm_used
         row["warm_tried"] = warm is not None
