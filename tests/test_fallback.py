@@ -17,7 +17,7 @@ from trackopt.problem import Corridor
 from trackopt.solvers.iterations import account
 
 
-def _boxed_sprint():
+def _boxed_sprint(intervals=16):
     """1 -> 1.8 m/s over 12 m at 0.05 m/s^2 inside a 3 m wide corridor: infeasible (the
     speed-up needs 24 m), which the pre-screen does not see and IPOPT finds out locally."""
     return Problem(trackopt.vehicles["tang2017"], trackopt.soils["dry_sand"],
@@ -25,7 +25,7 @@ def _boxed_sprint():
                    Goal(12.0, 0.0, yaw=0.0, speed=1.8),
                    limits=Limits(max_speed=2.0, max_accel=0.05,
                                  corridor=Corridor(-1.0, 13.0, -1.5, 1.5)),
-                   solver=SolverOptions(intervals=16))
+                   solver=SolverOptions(intervals=intervals))
 
 
 def test_a_fallback_that_would_repeat_the_first_try_is_not_run(monkeypatch):
@@ -43,6 +43,21 @@ def test_a_fallback_that_would_repeat_the_first_try_is_not_run(monkeypatch):
     r2 = trackopt.solve(_boxed_sprint())
     assert r2.status == "failed" and r2.stats["fallback"]
     assert account(r2)[0] == 2 * its - r.stats["iterations"] + r2.refinements[-1].iterations
+
+
+def test_a_fallback_whose_own_stage_fails_too_stops_there():
+    """On 40 intervals the first try's stages run on 20, the fallback's on 40: that stage runs
+    (and fails), the rest would repeat the first try's solve, so it stops; both stages and the
+    first try's attempts are counted once each."""
+    r = trackopt.solve(_boxed_sprint(40))
+    fb = r.stats["fallback"]
+    assert r.status == "failed" and fb["repeated"] and fb["homotopy"]["intervals"] == 20
+    assert r.stats["homotopy"]["intervals"] == 40 and not r.stats["homotopy"]["converged"]
+    its, text = account(r)
+    assert its == (fb["homotopy"]["iterations"] + r.stats["homotopy"]["iterations"]
+                   + sum(a.iterations for a in r.refinements))
+    assert text.endswith("| fallback, time %d/40 not converged" % r.stats["homotopy"]["iterations"])
+    assert "did not converge either" in r.message
 
 
 def _small_uturn(n):

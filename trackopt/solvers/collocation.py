@@ -907,7 +907,8 @@ STAGE_FALLBACK_MAX_ITER = 600
 #: had failed already, and the refinements from such a point failed again at the largest
 #: cost of the whole solve (the shipped study's dry sand 20 deg from its neighbour's warm start,
 #: round 7: 3303 iterations, 63.5 s, then the cold solve found the optimum in 318).
-#: Measured: see the round-8 note below (``FALLBACK_REFINE`` the variant).
+#: Measured (benchmarks/results/bench_fails.md, round 8): no case of the held-out seeds 1-3 or the
+#: shipped plane problems changes; the study: see there.
 FALLBACK_REFINE = False
 #: The fallback stops after its minimum-time stage when that does not converge and the first
 #: try's did not either, none of the first try's solves having stopped at its cap
