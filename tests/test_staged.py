@@ -240,3 +240,34 @@ def test_a_capped_minimum_time_stage_is_solved_again_with_the_retry_options(monk
     assert h["iterations"] - h["guided"]["iterations"] == \
         2 + free.stats["homotopy"]["iterations"] - free.stats["homotopy"]["guided"]["iterations"]
     assert r.status == "optimal" and r.energy == pytest.approx(free.energy, rel=1e-6)
+
+
+def test_a_stage_weight_raises_the_rate_regularisation_and_never_lowers_it():
+    """``_with_rate``: the weight of a homotopy stage's control-rate regularisation."""
+    p = _traverse(12)
+    w = p.solver.rate_regularisation
+    assert C._with_rate(p, None) is p
+    assert C._with_rate(p, w / 10.0) is p
+    q = C._with_rate(p, 1e-4)
+    assert q.solver.rate_regularisation == pytest.approx(max(1e-4, w))
+    assert q.limits == p.limits and q.objective == p.objective
+
+
+def test_the_minimum_time_stage_weight_is_the_stages_own(monkeypatch):
+    """``TIME_STAGE_RATE_REGULARISATION``: the minimum-time stage solves with that weight, the
+    guided stage and the release with the problem's; the answer is optimal."""
+    monkeypatch.setattr(C, "TIME_STAGE_RATE_REGULARISATION", 1e-4)
+    seen = []
+    real = C._solve
+
+    def spy(problem, *a, **k):
+        seen.append((problem.objective.type, problem.solver.rate_regularisation))
+        return real(problem, *a, **k)
+
+    monkeypatch.setattr(C, "_solve", spy)
+    p = _traverse(12)
+    r = solve(p)
+    assert r.status == "optimal"
+    assert seen[0] == ("time", pytest.approx(1e-4))
+    assert all(w == pytest.approx(p.solver.rate_regularisation) for _, w in seen[1:])
+    assert {t for t, _ in seen[1:]} == {p.objective.type}

@@ -572,6 +572,7 @@ class Collocation:
         ``final_grid`` (the stage ran on the problem's own first grid; a coarse stage's solution
         is always released)."""
         progress.current().stage("homotopy", f"{N} intervals with a yaw bound per interval")
+        guided = _with_rate(guided, GUIDED_RATE_REGULARISATION)
         attempts = []
         if GUIDED_MAX_ITER:
             # a capped stage: its last iterate is the guess of the release (no restart)
@@ -596,7 +597,7 @@ class Collocation:
         active = bool(d_yaw.size and d_yaw.max() >= (1.0 - GUIDE_SLACK) * step)
         homotopy["guided"].update(largest_yaw_step=float(d_yaw.max()) if d_yaw.size else 0.0,
                                   released=active or str(r.status) != "optimal"
-                                  or not final_grid)
+                                  or not final_grid or GUIDED_RATE_REGULARISATION is not None)
         kept = None
         if not homotopy["guided"]["released"]:
             # that solve is the answer: its iterations and time are the Result's own, not the
@@ -622,7 +623,9 @@ class Collocation:
         ``N`` intervals from ``guess``. Returns (the guess for the energy solve: that solution
         when IPOPT converged, else ``guess``; a record for ``stats["homotopy"]``)."""
         progress.current().stage("homotopy", f"minimum time first, {N} intervals")
-        tp = problem.replace(objective=dataclasses.replace(problem.objective, type="time"))
+        tp = _with_rate(problem.replace(objective=dataclasses.replace(problem.objective,
+                                                                     type="time")),
+                        TIME_STAGE_RATE_REGULARISATION)
         attempts = []
         if TIME_STAGE_MAX_ITER:
             # capped, then once more from the guess with ``TIME_STAGE_RETRY_IPOPT``
@@ -859,6 +862,18 @@ GUIDE_HEADING_STEP = math.radians(15.0)
 #: ~2): the bound was active on neither the gentle climb nor the side slope nor the U-turn, where
 #: that solve re-solved the same optimum.
 GUIDE_SLACK = 1e-3
+#: Weight of the control-rate regularisation (``rate_regularisation``) of the guided stage
+#: (``Collocation._guided``), at least the problem's ``solver.rate_regularisation`` (None: the
+#: problem's); a guided solution on another weight is always released (it is the optimum of
+#: another objective). Measured, not adopted (round 8, one solve each, iterations of the shipped
+#: obstacles / switchback / U-turn against 363 / 306 / 259): 1e-4 303 / 266 / 446 at 3.19965 MJ /
+#: 15.883 MJ (+0.3 %) / 61.9 kJ (+7.6 %). (The same weight on both homotopy stages: 265 / 247
+#: / 263, the switchback +1.8 %; 1e-3: the switchback +2.4 %.)
+GUIDED_RATE_REGULARISATION = None
+#: Weight of the control-rate regularisation of the homotopy's minimum-time stage
+#: (``Collocation._time_first``), at least the problem's; None: the problem's. See
+#: benchmarks/results/bench_staged.md, round 8.
+TIME_STAGE_RATE_REGULARISATION = None
 
 
 def stage_intervals(N: int) -> int:
@@ -888,6 +903,15 @@ def guided_problem(problem, scale=1.0):
         return None
     return problem.replace(limits=dataclasses.replace(
         problem.limits, max_heading_step=GUIDE_HEADING_STEP * float(scale)))
+
+
+def _with_rate(problem, weight):
+    """``problem`` with a control-rate regularisation weight of at least ``weight`` (None: as it
+    is)."""
+    if weight is None or float(weight) <= problem.solver.rate_regularisation:
+        return problem
+    return problem.replace(solver=dataclasses.replace(problem.solver,
+                                                      rate_regularisation=float(weight)))
 
 
 def _per_interval(problem, scale):
