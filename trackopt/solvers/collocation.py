@@ -866,7 +866,7 @@ GUIDE_SLACK = 1e-3
 #: (``Collocation._guided``), at least the problem's ``solver.rate_regularisation`` (None: the
 #: problem's); a guided solution on another weight is always released (it is the optimum of
 #: another objective). Measured, not adopted (round 8, one solve each, iterations of the shipped
-#: obstacles / switchback / U-turn against 363 / 306 / 259): 1e-4 303 / 266 / 446 at 3.19965 MJ /
+#: obstacles / switchback / U-turn against 363 / 306 / 259): 1e-4 343 / 266 / 447 at 3.19965 MJ /
 #: 15.883 MJ (+0.3 %) / 61.9 kJ (+7.6 %). (The same weight on both homotopy stages: 265 / 247
 #: / 263, the switchback +1.8 %; 1e-3: the switchback +2.4 %.)
 GUIDED_RATE_REGULARISATION = None
