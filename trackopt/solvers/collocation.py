@@ -817,6 +817,13 @@ TIME_STAGE_RETIME = True
 #: as that combination (0.5, ``TIME_STAGE_RETIME``, ``STAGE_FALLBACK``): see ``STAGE_FALLBACK``.
 STAGE_FRACTION = 0.5
 STAGE_MIN_INTERVALS = 20
+#: IPOPT options of the release after coarse stages (over ``WARM_OPTIONS``). Measured, not
+#: adopted (round 8, benchmarks/results/bench_staged.md): the release starts from a converged
+#: coarse solution, which IPOPT's default bound_push / bound_frac (and slack_) of 1e-2 push inside
+#: its active bounds; with 1e-5 the shipped six 1173 -> 1119 iterations (the switchback 15.833 ->
+#: 15.819 MJ), but ``bench_heldout.py --turns 7`` 2069 -> 2205, ``--seed 1 --n 10`` 4835 ->
+#: 5033, ``--seed 2 --n 10`` 5915 -> 6563; with 1e-3 1115, 2028, 4609 (heldout_s1_4 +12.8 %),
+#: 6760.
 STAGE_RELEASE_IPOPT: dict = {}
 #: With ``STAGE_FRACTION``: the guided stage on the coarse grid too (False: on the problem's;
 #: measured with ``STAGE_FRACTION``, see there).
@@ -871,8 +878,15 @@ GUIDE_SLACK = 1e-3
 #: / 263, the switchback +1.8 %; 1e-3: the switchback +2.4 %.)
 GUIDED_RATE_REGULARISATION = None
 #: Weight of the control-rate regularisation of the homotopy's minimum-time stage
-#: (``Collocation._time_first``), at least the problem's; None: the problem's. See
-#: benchmarks/results/bench_staged.md, round 8.
+#: (``Collocation._time_first``), at least the problem's; None: the problem's. Why tried: the
+#: energy stages start from that path, and the obstacles' guided stage cycled on the curvature
+#: controls (bench_staged.md, round 8); a smoother start. Measured with 1e-4, not adopted:
+#: the shipped six 1173 -> 1039 iterations (the obstacles 363 -> 227, its guided stage 205 ->
+#: 96; the U-turn 57.6 -> 48.0 kJ, the switchback +0.10 %), ``--turns 7`` 2069 -> 1894 (lower
+#: on 4 of 12 by 0.4-6.4 %, turn_s7_8 +2.1 %), but ``--seed 1 --n 10`` 4835 -> 5586
+#: (heldout_s1_4 +21.3 %), ``--seed 2 --n 10`` 5915 -> 6875. The U-turn at 100 intervals 355 ->
+#: 228 iterations, 51.8 -> 49.4 kJ. Single solves with 1e-5 / 1e-3: the U-turn 59.6 kJ / 1386
+#: iterations.
 TIME_STAGE_RATE_REGULARISATION = None
 
 
