@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from . import _sym
 from ._validate import check_number, range_text
 from .constants import GRAVITY
 
@@ -282,7 +283,7 @@ class Soil(_Params):
         vehicle, tan(phi)."""
         if self.mu_max is not None:
             return self.mu_max
-        mu = math.tan(self.friction_angle)
+        mu = _sym.tan(self.friction_angle)     # (a number, or a symbol: solvers.parametric)
         if vehicle is not None:
             mu += 2.0 * vehicle.contact_area * self.cohesion / vehicle.weight
         return mu

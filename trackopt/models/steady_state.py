@@ -100,7 +100,7 @@ LIMIT_NAMES = tuple(n for n in MARGIN_NAMES if n != "pivot_margin")
 def lateral_capacity(vehicle, soil, slope):
     """Lateral capacity of the soil as a coefficient of G cos(alpha), - (docs/physics.md):
     mu_lat = tan(phi) + 2 A c / (G cos(alpha)), the Mohr-Coulomb strength of both patches."""
-    return math.tan(soil.friction_angle) + 2.0 * vehicle.contact_area * soil.cohesion / (
+    return s.tan(soil.friction_angle) + 2.0 * vehicle.contact_area * soil.cohesion / (
         vehicle.weight * s.cos(slope))
 
 

@@ -11,8 +11,6 @@ Taylor series near zero slip, where its closed form is 0/0.
 
 from __future__ import annotations
 
-import math
-
 from .. import _sym as s
 from ..constants import GRAVITY
 
@@ -113,7 +111,7 @@ def mass_coefficient(transmission_ratio):
 
 def shear_strength(soil, normal_stress):
     """Mohr-Coulomb maximum shear stress tau_max = c + sigma tan(phi), Pa (Milićević & Blagojević 2023, eq. 1)."""
-    return soil.cohesion + normal_stress * math.tan(soil.friction_angle)
+    return soil.cohesion + normal_stress * s.tan(soil.friction_angle)
 
 
 def shear_stress(soil, normal_stress, displacement):
@@ -136,7 +134,7 @@ def _thrust_shape_ratio(x):
 
 def tractive_capacity(soil, normal_load, contact_length, track_width):
     """Asymptotic shear capacity of one track A c + W tan(phi), N (Al-Milli et al. 2007, eq. 30 at i -> inf)."""
-    return contact_length * track_width * soil.cohesion + normal_load * math.tan(soil.friction_angle)
+    return contact_length * track_width * soil.cohesion + normal_load * s.tan(soil.friction_angle)
 
 
 def thrust(soil, slip, normal_load, contact_length, track_width):

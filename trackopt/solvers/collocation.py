@@ -58,13 +58,15 @@ import numpy as np
 
 from .. import progress
 from .._sym import smooth_pos
-from ..limits import evaluate_states, limit_terms, slack_energy_rate
-from ..models.steady_state import IMPLICIT_OUTPUTS, steady_state_function
+from ..limits import LimitSet, evaluate_states, limit_terms, slack_energy_rate
+from ..models.steady_state import (IMPLICIT_OUTPUTS, steady_state_expressions,
+                                   steady_state_function)
 from ..models.terramechanics import max_tractive_effort, slip_for_thrust, sprocket_rim_speed
 from ..result import Refinement
 from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_gradient,
                        stretch_from_gradient)
 from . import compiled as compiled_mod
+from .parametric import Parameters, constant_gradient
 from .pointwise import (fixed_inputs, lagrangian_hessian, mapped_with_jacobian, normalised_maps,
                         objective_gradient, objective_rows, point_gradient, point_hessian,
                         point_jacobian)
@@ -270,6 +272,13 @@ POINTWISE_GRADIENT = True
 #: tests and quick looks (the compiler dearer than their few iterations) do not.
 COMPILE = True
 COMPILE_POINTS = 240
+#: With ``POINTWISE_HESSIAN`` on analytic terrain: the vehicle, the soil, the limits, a plane's
+#: gradient and the objective's efficiencies are parameters of the point functions (an input
+#: fed with the case's numbers, ``parametric``) rather than numbers folded into their graphs, so
+#: that every case of one model structure (terrain type, set of limits, objective type) has
+#: the same C source and shares one compiled library: a study over soils and slopes compiles
+#: once. (Measured: see benchmarks/results/bench_sweep.md, round 8.)
+COMPILE_PARAMETRIC = True
 #: Below ``COMPILE_POINTS`` (and not cached): the point functions and their derivatives start in
 #: the virtual machine, and each library (each Hessian, the rest together) is compiled in the
 #: background once its evaluations have cost as much CPU as its compiler is expected to
@@ -1171,7 +1180,7 @@ def needs_slip(problem) -> bool:
     return problem.objective.type in ("energy", "weighted") or lim.power_cap(veh) is not None
 
 
-def _point_function(problem, implicit_slip=True, traction_rows=True):
+def _point_function(problem, implicit_slip=True, traction_rows=True, parametric=False):
     """SX Function of one point: (state scaled [4], control scaled [2], thrust-law slips [2])
     -> (scaled state derivative per second [4], limit terms >= 0 [m], sprocket powers per
     G * speed cap [2], thrust-law residuals per G [2]).
@@ -1191,8 +1200,27 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
     it, on the spline's polynomial pieces (``_terrain_inputs``: a parametric cell lookup, then
     one polynomial per point): inside this SX function each point's spline would be a call node,
     and the Hessian of the Lagrangian multiplied them to 26-52 calls per point (measured: Hessian
-    8x and constraint Jacobian 11x dearer than on a plane, at the same size)."""
-    veh, ter, lim = problem.vehicle, problem.terrain, problem.limits
+    8x and constraint Jacobian 11x dearer than on a plane, at the same size).
+
+    ``parametric`` (analytic terrain): the vehicle, soil, limits and a plane's gradient are
+    parameters of the function instead of numbers in its graph (``parametric.Parameters``): one
+    more input, last, ``q``, and then returns (function, rows, the numbers of q); every problem
+    of the same structure gives the same function (``COMPILE_PARAMETRIC``)."""
+    veh, ter, lim, soil = problem.vehicle, problem.terrain, problem.limits, problem.soil
+    params = grad = None
+    if parametric:
+        params = Parameters()
+        veh = params.of(veh, "vehicle")
+        soil = params.of(soil, "soil")
+        real_veh, real_lim = problem.vehicle, problem.limits
+        pcap = real_lim.power_cap(real_veh)
+        # the caps the limits choose in Python: their numbers as parameters
+        lim = params.of(lim, "limits", dict(
+            speed_cap=lambda v: params.symbol("limits.speed_cap", real_lim.speed_cap(real_veh)),
+            curvature_cap=lambda v: params.symbol("limits.curvature_cap",
+                                                  real_lim.curvature_cap(real_veh)),
+            power_cap=lambda v: None if pcap is None else params.symbol("limits.power_cap", pcap)))
+        grad = constant_gradient(ter, params)
     G = veh.weight
     Vs = lim.speed_cap(veh)
     kc, ac = lim.curvature_cap(veh), lim.max_accel
@@ -1206,21 +1234,27 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
         extra = [ca.SX.sym(n) for n in TERRAIN_INPUTS]
         zx, zy, zxx, zxy, zyy = extra
     else:                                              # one terrain evaluation per point
-        zx, zy = ter.gradient(x, y)
+        zx, zy = ter.gradient(x, y) if grad is None else grad
         zxx, zxy, zyy = ter.hessian(x, y)
     slope, psi, stretch = (slope_from_gradient(zx, zy), heading_from_gradient(zx, zy, yaw),
                            stretch_from_gradient(zx, zy, yaw))
     dpsi = ca.jacobian(psi, yaw)
     geo = geodesic_yaw_rate(zx, zy, zxx, zxy, zyy, yaw)
-    model = steady_state_function(veh, problem.soil, implicit_slip=implicit_slip)
-    res = model(slope, psi, V, kappa, a, *([sig[0], sig[1]] if implicit_slip else []))
-    out = dict(zip(model.name_out(), res))
-    terms = limit_terms(problem, out, slope)
+    if params is None:
+        model = steady_state_function(veh, soil, implicit_slip=implicit_slip)
+        res = model(slope, psi, V, kappa, a, *([sig[0], sig[1]] if implicit_slip else []))
+        out = dict(zip(model.name_out(), res))
+        terms = limit_terms(problem, out, slope)
+    else:       # the model's expressions on the stand-ins (a Function would fold nothing more)
+        out = steady_state_expressions(veh, soil, slope, psi, V, kappa, a,
+                                       thrust_slip=(sig[0], sig[1]) if implicit_slip else None)
+        terms = limit_terms(LimitSet(veh, soil, lim), out, slope)
     if not traction_rows:
         terms = [(n, e) for n, e in terms if not n.startswith("traction_")]
     dz = ca.vertcat(V * ca.cos(yaw) / stretch / LENGTH_SCALE, V * ca.sin(yaw) / stretch / LENGTH_SCALE,
                     V * (kappa / dpsi - geo), a / Vs)
-    rows = limit_rows(terms, [z, u, sig, *extra]) if MERGE_PAIRS else \
+    fixed = None if params is None else (params.vector(), params.numbers())
+    rows = limit_rows(terms, [z, u, sig, *extra], fixed=fixed) if MERGE_PAIRS else \
         [(n, e, 0.0, np.inf) for n, e in terms]
     g = ca.vertcat(*[e for _, e, _, _ in rows])
     # sprocket power for the objective: the model's F * r omega with the slip capped (smoothly) at
@@ -1234,12 +1268,17 @@ def _point_function(problem, implicit_slip=True, traction_rows=True):
         pw.append(out[f"F_{side}"] * sprocket_rim_speed(out[f"speed_{side}"], slip_c))
     p = ca.vertcat(*pw) / (G * Vs)
     r = ca.vertcat(*[out[n] for n in IMPLICIT_OUTPUTS]) if implicit_slip else ca.SX(0, 1)
+    if params is not None:
+        f = ca.Function("point", [z, u, sig, *extra, params.vector()], [dz, g, p, r],
+                        ["z", "u", "i"] + (list(TERRAIN_INPUTS) if extra else []) + ["q"],
+                        ["dz", "g", "p", "r"])
+        return f, [(n, lo, hi) for n, _, lo, hi in rows], params.numbers()
     f = ca.Function("point", [z, u, sig, *extra], [dz, g, p, r],
                     ["z", "u", "i"] + (list(TERRAIN_INPUTS) if extra else []), ["dz", "g", "p", "r"])
     return f, [(n, lo, hi) for n, _, lo, hi in rows]
 
 
-def limit_rows(terms, inputs, samples=4):
+def limit_rows(terms, inputs, samples=4, fixed=None):
     """The NLP rows of the limit terms ``terms`` ((name, SX expression >= 0), ``limits.limit_terms``)
     of the point inputs ``inputs``: a list of (name, expression, lower, upper). Two terms whose
     sum is a constant c become the one row e_1 in [0, c] (e_2 = c - e_1 >= 0 is then the upper
@@ -1249,16 +1288,22 @@ def limit_rows(terms, inputs, samples=4):
     system where the pair was two). The sum is taken as constant when its gradient vanishes and
     its value is the same at ``samples`` points drawn inside the scaled input box (the terms are
     analytic, so a sum that is not constant does not pass); on curved ground or a DEM the
-    slope varies and no pair merges. The names of a merged row are joined by "|"."""
+    slope varies and no pair merges. The names of a merged row are joined by "|".
+
+    ``fixed``: (SX symbols, their numbers) of the parameters the terms also read (a
+    parametric point function): the test and the constant are those of these numbers, so which
+    pairs merge is structure of the point function (its C source, its cache key) and the
+    constant sum a number of the NLP's bounds."""
     if len(terms) < 2:
         return [(n, e, 0.0, np.inf) for n, e in terms]
     x = ca.vertcat(*[ca.vec(v) for v in inputs])
     E = ca.vertcat(*[e for _, e in terms])
-    fn = ca.Function("terms", [x], [E, ca.jacobian(E, x)])
+    qs, qv = fixed if fixed is not None else (ca.SX(0, 1), np.zeros(0))
+    fn = ca.Function("terms", [x, qs], [E, ca.jacobian(E, x)])
     rng = np.random.default_rng(0)
     vals, jacs = [], []
     for _ in range(samples):
-        v, J = fn(rng.uniform(0.05, 0.95, x.shape[0]))
+        v, J = fn(rng.uniform(0.05, 0.95, x.shape[0]), qv)
         vals.append(np.array(v).ravel())
         jacs.append(np.array(ca.densify(J)))
     vals, jacs = np.array(vals), np.array(jacs)          # samples x m, samples x m x nx
@@ -1282,25 +1327,34 @@ def limit_rows(terms, inputs, samples=4):
     return rows
 
 
-def _stage_function(point, objective, ns):
+def _stage_function(point, objective, ns, parametric=False):
     """SX Function of one collocation point with every nonlinearity of the NLP there:
     (z, u, i, t, s, *terrain) -> (t dz [4], g [m], r [2 or 0], s - p [ns], t rate [1 if ns]),
     ``point`` the physical point function (``_point_function``), t the interval's scaled duration
     (the step is h = T0 t / N), s the energy slacks (2 per side, 1 when the sides share power, 0
     without an energy objective) and rate = ``slack_energy_rate`` of the slacks and powers. The
     collocation equations and the energy quadrature are then linear in its outputs, which the
-    pointwise Hessian needs (``pointwise.lagrangian_hessian``)."""
+    pointwise Hessian needs (``pointwise.lagrangian_hessian``).
+
+    ``parametric`` (``point`` a parametric point function): the objective's efficiencies are
+    parameters too, one more input after ``q``, ``qo`` (``parametric.Parameters``); returns
+    (function, the numbers of qo)."""
     ins = [ca.SX.sym(point.name_in(k), point.sparsity_in(k)) for k in range(point.n_in())]
     t = ca.SX.sym("t")
     sl = ca.SX.sym("s", ns)
     dz, g, p, r = point.call(ins)
     outs, names = [t * dz, g, r], ["hdz", "g", "r"]
+    params = Parameters() if parametric else None
     if ns:
         ptot = p[0] + p[1]
-        outs += [sl - (ptot if ns == 1 else p), t * slack_energy_rate(objective, ca.sum1(sl), ptot)]
+        obj = objective if params is None else params.of(objective, "objective")
+        outs += [sl - (ptot if ns == 1 else p), t * slack_energy_rate(obj, ca.sum1(sl), ptot)]
         names += ["sp", "hrate"]
-    return ca.Function("stage", ins[:3] + [t, sl] + ins[3:], outs,
-                       list(point.name_in())[:3] + ["t", "s"] + list(point.name_in())[3:], names)
+    extra_in, extra_names = ([params.vector()], ["qo"]) if params is not None else ([], [])
+    f = ca.Function("stage", ins[:3] + [t, sl] + ins[3:] + extra_in, outs,
+                    list(point.name_in())[:3] + ["t", "s"] + list(point.name_in())[3:] + extra_names,
+                    names)
+    return f if params is None else (f, params.numbers())
 
 
 def _node_function(point, with_slip, name="node"):
@@ -1880,23 +1934,32 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
     # (refinement), which keeps the rows
     bounds = implicit and SLIP_TRACTION_BOUNDS and margin == 0.0
     ib = traction_slip(problem) if bounds else SLIP_BOUND
-    point_c, rows_c = _point_function(problem, implicit_slip=implicit, traction_rows=not bounds)
+    # the problem's numbers as parameters of the point functions (``COMPILE_PARAMETRIC``):
+    # q_c, q_n their numbers, constants of every point
+    param = pointwise and COMPILE_PARAMETRIC and not _external_terrain(problem.terrain)
+    point_c, rows_c, *q_c = _point_function(problem, implicit_slip=implicit,
+                                            traction_rows=not bounds, parametric=param)
     ns = 0 if obj.type not in ("energy", "weighted") else (1 if obj.power_sharing else 2)
-    stage_c = _stage_function(point_c, obj, ns)
+    stage_c = _stage_function(point_c, obj, ns, parametric=param)
+    if param:
+        stage_c, q_o = stage_c
+        q_s = np.concatenate([q_c[0], q_o])
     Ic = nlp.variable(2, N * d, -ib, ib) if implicit else ca.DM.zeros(0, N * d)
     S = nlp.variable(ns, N * d, 0.0, np.inf) if ns else None
-    rows_n = rows_c
+    rows_n, q_n = rows_c, q_c
     if power_at_nodes:
         node = _node_function(point_c, with_slip=True)
         In = nlp.variable(2, nn, -ib, ib)
         node_in = [Xn[:, :nn], Un, In]
     else:
-        point_n, rows_n = _point_function(problem, implicit_slip=implicit, traction_rows=True)
+        point_n, rows_n, *q_n = _point_function(problem, implicit_slip=implicit,
+                                                traction_rows=True, parametric=param)
         node = _node_function(point_n, with_slip=False)
         In = None
         node_in = [Xn[:, :nn], Un]
     stage_in = [Xc, Uc, Ic, tc, S if ns else ca.DM.zeros(0, N * d)]
-    groups = [(stage_c, stage_in), (node, node_in)]
+    # (point function, its inputs, the numbers of its parameters or None)
+    groups = [(stage_c, stage_in, q_s if param else None), (node, node_in, (q_n or [None])[0])]
     tm = np.asarray(CHECK_POINTS if linear or (points and POINT_CHECKS) else (), float)
     nm = len(tm)
     if nm:
@@ -1914,9 +1977,11 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         nlp.subject_to(Um - controls_at(U, N, tm, pts))
         if implicit:
             Im = nlp.variable(2, N * nm, -ib, ib)
-            groups.append((_node_function(point_c, with_slip=True, name="check"), [Xm, Um, Im]))
+            groups.append((_node_function(point_c, with_slip=True, name="check"), [Xm, Um, Im],
+                           (q_c or [None])[0]))
         else:               # (no slips: no power cap, hence ``point_n``)
-            groups.append((_node_function(point_n, with_slip=False, name="check"), [Xm, Um]))
+            groups.append((_node_function(point_n, with_slip=False, name="check"), [Xm, Um],
+                           (q_n or [None])[0]))
     maps = []           # (point function, stacked inputs, placeholder, constants) of a pointwise Hessian
     if pointwise:
         # placeholders for the mapped point outputs: the outer graph is linear in them
@@ -1924,9 +1989,9 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         # cell and polynomial are constants of the point (``_with_cells``)
         outs = []
         dem = _external_terrain(problem.terrain)
-        for fn, ins in groups:
+        for fn, ins, qv in groups:
             n = ins[0].shape[1]
-            Q = None
+            Q = None if qv is None else ca.DM(np.repeat(qv[:, None], n, 1))
             if dem:
                 fn = _with_cells(fn, problem.terrain)
                 Q = ca.vertcat(*problem.terrain.cells(LENGTH_SCALE * ins[0][0, :],
@@ -1937,7 +2002,7 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
                                                          for k in range(fn.n_out())]).tolist()))
     else:
         outs = [_outputs(fn.map(ins[0].shape[1])(*ins, *_terrain_inputs(problem.terrain, ins[0])))
-                for fn, ins in groups]
+                for fn, ins, _ in groups]
     hdz_c, g_c, r_c = outs[0][:3]
     # the dynamics: h dz = (T0 / N) (tT dz), the point function gives tT dz
     add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d,
@@ -2040,7 +2105,8 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
             nlp.set_initial(Im, np.clip(_thrust_slips(problem, Z0m, U0m), -ib, ib))
     if S is not None:
         pv = np.array(point_c.map(N * d)(Z0c, U0c, I0c,
-                                       *_terrain_inputs(problem.terrain, Z0c, numeric=True))[2])
+                                       *_terrain_inputs(problem.terrain, Z0c, numeric=True),
+                                       *q_c)[2])
         s0 = np.maximum(pv.sum(0, keepdims=True) if obj.power_sharing else pv, 0.0) + 1e-3
         nlp.set_initial(S, s0)
     # the objective at the initial guess: the scale of the control-rate regularisation's weight
