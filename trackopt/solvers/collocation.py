@@ -279,6 +279,9 @@ COMPILE_POINTS = 240
 #: the same C source and shares one compiled library: a study over soils and slopes compiles
 #: once. (Measured: see benchmarks/results/bench_sweep.md, round 8.)
 COMPILE_PARAMETRIC = True
+#: With ``COMPILE_PARAMETRIC``: the parts of a point function that read only parameters
+#: (``casadi.extract_parametric``) are computed once per problem and fed as more parameters.
+HOIST_PARAMETRIC = True
 #: Below ``COMPILE_POINTS`` (and not cached): the point functions and their derivatives start in
 #: the virtual machine, and each library (each Hessian, the rest together) is compiled in the
 #: background once its evaluations have cost as much CPU as its compiler is expected to
@@ -1269,10 +1272,20 @@ def _point_function(problem, implicit_slip=True, traction_rows=True, parametric=
     p = ca.vertcat(*pw) / (G * Vs)
     r = ca.vertcat(*[out[n] for n in IMPLICIT_OUTPUTS]) if implicit_slip else ca.SX(0, 1)
     if params is not None:
-        f = ca.Function("point", [z, u, sig, *extra, params.vector()], [dz, g, p, r],
+        # the parts that read only parameters (the plane's slope, its sines and cosines, the
+        # soil's tan(phi), ...) computed once per problem, not at every point
+        # (``HOIST_PARAMETRIC``): more parameters, of the numbers those parts give
+        q, qv = params.vector(), params.numbers()
+        outs = [dz, g, p, r]
+        if HOIST_PARAMETRIC:
+            outs, hs, hexprs = ca.extract_parametric(outs, q)
+            if hs:
+                hv = ca.Function("hoisted", [q], [ca.vertcat(*hexprs)])(qv)
+                q, qv = ca.vertcat(q, *hs), np.concatenate([qv, np.array(hv, float).ravel()])
+        f = ca.Function("point", [z, u, sig, *extra, q], list(outs),
                         ["z", "u", "i"] + (list(TERRAIN_INPUTS) if extra else []) + ["q"],
                         ["dz", "g", "p", "r"])
-        return f, [(n, lo, hi) for n, _, lo, hi in rows], params.numbers()
+        return f, [(n, lo, hi) for n, _, lo, hi in rows], qv
     f = ca.Function("point", [z, u, sig, *extra], [dz, g, p, r],
                     ["z", "u", "i"] + (list(TERRAIN_INPUTS) if extra else []), ["dz", "g", "p", "r"])
     return f, [(n, lo, hi) for n, _, lo, hi in rows]

@@ -18,7 +18,11 @@ Hessian of a point 325 -> 60 us). Compiling costs seconds (the Hessian, 120 000 
   ``~/.cache/trackopt/compiled``) by the SHA-256 of its C source, or of a key that determines its
   functions (the serialised point function and the code deriving the Jacobian or Hessian from
   it: then a cached library needs neither their SX build nor their source): the same vehicle,
-  soil, terrain and quadrature reuse it without compiling (delete the directory to clear it);
+  soil, terrain and quadrature reuse it without compiling (delete the directory to clear it).
+  The quasi-steady point functions take the problem's numbers as an input
+  (``collocation.COMPILE_PARAMETRIC``, ``parametric``): their source, hence their library, is
+  that of the model's structure (terrain type, firm or Bekker soil, the set of limits, the
+  objective type, which numbers are zero), shared by every soil, vehicle and slope of it;
 * without a C compiler (``$CC``, else ``cc`` or ``gcc`` on the PATH), or when it fails, the SX
   Functions themselves are used (the same values, in the virtual machine): the result never
   depends on whether the compiler was there, only the time.
