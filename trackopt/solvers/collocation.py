@@ -67,7 +67,8 @@ from ..terrain import (geodesic_yaw_rate, heading_from_gradient, slope_from_grad
                        stretch_from_gradient)
 from . import compiled as compiled_mod
 from .parametric import Parameters, constant_gradient
-from .pointwise import (fixed_inputs, lagrangian_hessian, mapped_with_jacobian, normalised_maps,
+from .pointwise import (broadcast, broadcast_map, fixed_inputs, jacobian_pattern,
+                        lagrangian_hessian, lift_constants, mapped_with_jacobian, normalised_maps,
                         objective_gradient, objective_rows, point_gradient, point_hessian,
                         point_jacobian)
 from .postprocess import CONVERGED, collocation_result, controls_at, evaluate_trajectory
@@ -278,7 +279,16 @@ COMPILE_POINTS = 240
 #: that every case of one model structure (terrain type, set of limits, objective type) has
 #: the same C source and shares one compiled library: a study over soils and slopes compiles
 #: once. (Measured: see benchmarks/results/bench_sweep.md, round 8.)
-COMPILE_PARAMETRIC = True
+COMPILE_PARAMETRIC = False
+#: With ``POINTWISE_HESSIAN``: each library of ``point_derivatives`` compiled from its SX
+#: Functions with their constants as an input (``pointwise.lift_constants``): the numbers the
+#: vehicle, soil, slope and limits put in the graph are fed at evaluation, the C source is the
+#: structure's, and one library serves every case of that structure (same terrain type, set of
+#: limits, objective, soil model; numbers that change the structure, a zero, an exponent 1/n = 2,
+#: two constants equal by chance that CSE merges, compile their own). The same operations on
+#: the same numbers: the values, hence the iterates, of the folded graph to the last bit.
+#: (Measured: benchmarks/results/bench_sweep.md, round 8.)
+COMPILE_CONSTANTS_AS_INPUTS = True
 #: With ``COMPILE_PARAMETRIC``: the parts of a point function that read only parameters
 #: (``casadi.extract_parametric``) are computed once per problem and fed as more parameters.
 HOIST_PARAMETRIC = True
@@ -1428,6 +1438,8 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
             if dv[name] is not None]
     groups = [[dv["hess"]] for dv in sx] + [[sx[k][name] for k, name in keys]]
     flags = [COMPILE_FLAGS] * len(groups)
+    if COMPILE_CONSTANTS_AS_INPUTS:
+        return _lifted_derivatives(maps, sx, keys, groups, flags, points)
     if points < COMPILE_POINTS and not compiled_mod.cached(groups, flags):
         if not DEFERRED_COMPILE:
             return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
@@ -1452,6 +1464,34 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
         out[k]["hess"] = f
     for (k, name), f in zip(keys, fns[len(sx):]):
         out[k][name] = f
+    return out, dict(group.stats)
+
+
+def _lifted_derivatives(maps, sx, keys, groups, flags, points):
+    """``point_derivatives`` with ``COMPILE_CONSTANTS_AS_INPUTS``: each library compiled from
+    the SX Functions with their constants as an input (``pointwise.lift_constants``), so that
+    its C source, hence its cache entry, is that of the structure; each compiled Function is fed
+    its problem's constants (``broadcast``, and ``*_mapped``: ``broadcast_map`` over each map's
+    points), the SX Functions' values to the last bit. Below ``COMPILE_POINTS`` and not cached:
+    the SX Functions (``DEFERRED_COMPILE`` is not combined with it)."""
+    lifted = [[lift_constants(f) for f in g] for g in groups]
+    lgroups = [[fc for fc, _ in g] for g in lifted]
+    # each point function's Jacobian pattern in its library (``pointwise.jacobian_pattern``),
+    # last: CasADi's sparsity of the NLP's Jacobian
+    lgroups[-1] += [jacobian_pattern(fc, sx[k]["jac"])
+                    for (k, name), (fc, _) in zip(keys, lifted[-1]) if name == "point"]
+    if points < COMPILE_POINTS and not compiled_mod.cached(lgroups, flags):
+        return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
+                             f"{COMPILE_POINTS}, not cached)")
+    group = compiled_mod.start_group(lgroups, flags=flags)
+    fns = group.functions()
+    values = [v for g in lifted for _, v in g]
+    slots = [(k, "hess") for k in range(len(sx))] + list(keys)
+    out = [dict(dv) for dv in sx]
+    for (k, name), f, v in zip(slots, fns, values):
+        like = sx[k][name]
+        out[k][name] = broadcast(f, v, like)
+        out[k][name + "_mapped"] = broadcast_map(f, v, maps[k][2].shape[1], like)
     return out, dict(group.stats)
 
 
@@ -2175,7 +2215,8 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
                                               convexify=POINTWISE_CONVEX)
         parts["deferred"] = parts["compiled"].pop("deferred", None)
         grad_f = (objective_gradient(w, parts["J_p"], parts["maps"],
-                                     gradients=[v["grad"] for v in dv])
+                                     gradients=[v["grad"] for v in dv],
+                                     mapped=[v.get("grad_mapped") for v in dv])
                   if POINTWISE_GRADIENT else None)
         if grad_f is not None:
             base["grad_f"] = grad_f

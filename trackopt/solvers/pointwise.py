@@ -93,6 +93,97 @@ def mapped_with_jacobian(point, n, compiled=None, fixed=0, mapped=None):
                        list(point.name_out()), {"custom_jacobian": jf, "jac_penalty": 0})
 
 
+def lift_constants(f):
+    """(``f`` with its numbers as one more input, last, ``c``; their values): an SX Function of
+    the inputs of ``f`` and ``c`` that performs the operations of ``f``, in its order, each
+    constant of ``f``'s algorithm read from ``c`` instead. At ``c`` = the values it gives the
+    numbers of ``f`` to the last bit (the same operations on the same operands), and its C source
+    depends on the structure of ``f`` only: two problems that differ only in the numbers of a
+    vehicle, a soil, a slope or a limit (folded into constants when their graphs were built) have
+    one source, hence one compiled library (``compiled``). Which structure a number gives (a
+    zero that removes a term, ``x * 1`` simplified away, a branch taken in Python) stays in the
+    structure, hence in the source and the cache key."""
+    ins = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
+    n = f.n_instructions()
+    ops = [f.instruction_id(k) for k in range(n)]
+    values = [f.instruction_constant(k) for k in range(n) if ops[k] == ca.OP_CONST]
+    c = ca.SX.sym("c", len(values))
+    outs = [[None] * f.sparsity_out(i).nnz() for i in range(f.n_out())]
+    work, nc = {}, 0
+    for k, op in enumerate(ops):
+        i, o = f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_INPUT:
+            work[o[0]] = ins[i[0]].nz[i[1]]
+        elif op == ca.OP_OUTPUT:
+            outs[o[0]][o[1]] = work[i[0]]
+        elif op == ca.OP_CONST:
+            work[o[0]] = c[nc]
+            nc += 1
+        elif len(i) == 1:
+            work[o[0]] = ca.SX.unary(op, work[i[0]])
+        elif len(i) == 2:
+            work[o[0]] = ca.SX.binary(op, work[i[0]], work[i[1]])
+        else:
+            raise ValueError(f"lift_constants: operation {op} of {f.name()} not supported")
+    res = []
+    for k, nz in enumerate(outs):
+        sp = f.sparsity_out(k)
+        if any(v is None for v in nz):
+            raise ValueError(f"lift_constants: output {k} of {f.name()} not fully assigned")
+        res.append(ca.SX(sp, ca.vertcat(*nz)) if nz else ca.SX(sp))
+    # (named "lifted_<name>": a compiled "<name>" would take a "jac_<name>" of its library for
+    # its Jacobian)
+    g = ca.Function(f"lifted_{f.name()}", ins + [c], res, list(f.name_in()) + ["c"],
+                    list(f.name_out()))
+    return g, np.array(values, dtype=float)
+
+
+def jacobian_pattern(lifted, jac):
+    """For a compiled ``lifted`` point function (``lift_constants``): the Function CasADi takes
+    for its Jacobian from the same library (``jac_<name>``: its inputs and outputs in, each
+    output's Jacobian in each input out), here with the pattern of ``jac`` (the point's
+    ``point_jacobian``) and NaN values: it gives the NLP's Jacobian its sparsity (CasADi
+    propagates sparsity through the External with it; without, every output of a point
+    depends on every input), and is never evaluated (``mapped_with_jacobian`` gives the maps
+    their own Jacobian; a NaN says so if it were)."""
+    ins = [ca.SX.sym(lifted.name_in(i), lifted.sparsity_in(i)) for i in range(lifted.n_in())]
+    outs = [ca.SX.sym(f"out_{lifted.name_out(k)}", lifted.sparsity_out(k))
+            for k in range(lifted.n_out())]
+    blocks, names = [], []
+    for k in range(lifted.n_out()):
+        for i in range(lifted.n_in()):
+            nm = f"jac_{lifted.name_out(k)}_{lifted.name_in(i)}"
+            names.append(nm)
+            if i < lifted.n_in() - 1 and nm in jac.name_out():
+                sp = jac.sparsity_out(jac.name_out().index(nm))
+                blocks.append(ca.SX(ca.DM(sp, float("nan"))))
+            else:
+                blocks.append(ca.SX(lifted.size1_out(k) * lifted.size2_out(k),
+                                    lifted.size1_in(i) * lifted.size2_in(i)))
+    return ca.Function(f"jac_{lifted.name()}", ins + outs, blocks,
+                       list(lifted.name_in()) + [f"out_{n}" for n in lifted.name_out()], names)
+
+
+def broadcast_map(f, values, n, like):
+    """The MX Function of ``like``'s inputs and outputs mapped over ``n`` points that evaluates
+    ``f`` (``like`` with one more input, last, the same ``values`` at every point; e.g.
+    ``lift_constants``) mapped: what stands for ``like.map(n)``."""
+    Ins = [ca.MX.sym(like.name_in(i), like.size1_in(i), like.size2_in(i) * n)
+           for i in range(like.n_in())]
+    outs = f.map(n)(*Ins, ca.DM(np.repeat(np.asarray(values, float)[:, None], n, 1)))
+    outs = list(outs) if isinstance(outs, (list, tuple)) else [outs]
+    return ca.Function(f"{like.name()}_map{n}", Ins, outs, list(like.name_in()),
+                       list(like.name_out()))
+
+
+def broadcast(f, values, like):
+    """``like`` evaluated by ``f`` (``broadcast_map`` at one point): the same inputs and outputs."""
+    Ins = [ca.MX.sym(like.name_in(i), like.sparsity_in(i)) for i in range(like.n_in())]
+    outs = f(*Ins, ca.DM(np.asarray(values, float)))
+    outs = list(outs) if isinstance(outs, (list, tuple)) else [outs]
+    return ca.Function(like.name(), Ins, outs, list(like.name_in()), list(like.name_out()))
+
+
 def _selection(Xin, w):
     """(rows, cols) of the constant 0/1 selection A with vec(Xin) = A w (each point input one
     variable of w); raises if Xin is not such a selection."""
@@ -295,7 +386,7 @@ def point_gradient(point, rows, fixed=0):
                        ["x", "mu", "q"], ["value", "grad"], {"cse": True})
 
 
-def objective_gradient(w, f, maps, gradients=None):
+def objective_gradient(w, f, maps, gradients=None, mapped=None):
     """``nlpsol``'s ``grad_f`` Function (x, p) -> (f, df/dx) for an objective f that is an MX
     expression of w and affine in the placeholders P_k of ``maps`` (as in
     ``lagrangian_hessian``): f = f(w, 0) + sum_k mu_k' P_k with mu_k = df/dP_k constant. Each
@@ -305,8 +396,9 @@ def objective_gradient(w, f, maps, gradients=None):
     points; the gradients are scattered onto w. CasADi's own ``grad_f`` differentiates the MX
     graph instead, a reverse sweep through the whole mapped point function (every output) at
     each call. ``gradients``: each map's ``point_gradient`` (compiled, None where the objective
-    reads none of its outputs), evaluated instead of the SX ones. None when the objective reads
-    no point output (nothing to gain)."""
+    reads none of its outputs), evaluated instead of the SX ones; ``mapped``: for each map None or
+    a Function standing for that gradient mapped over its points (``broadcast_map``), called
+    instead of its map. None when the objective reads no point output (nothing to gain)."""
     maps = normalised_maps(maps)
     rows, mus = objective_rows(w, f, maps)
     if not any(r.size for r in rows):
@@ -322,7 +414,8 @@ def objective_gradient(w, f, maps, gradients=None):
         pg = gradients[k] if gradients else point_gradient(point, r, fixed_inputs(point, Q))
         nx = pg.size1_in(0)
         sel = _selection(Xin, w).reshape(n, nx)
-        v_pts, g_pts = pg.map(n)(Xin, ca.DM(mu[r, :]), _constants(Q, n))
+        gmap = mapped[k] if mapped and mapped[k] is not None else pg.map(n)
+        v_pts, g_pts = gmap(Xin, ca.DM(mu[r, :]), _constants(Q, n))
         # the gradient of point i, input j lands on w[sel[i, j]] (a shared variable adds up)
         M = ca.DM(ca.Sparsity.triplet(w.shape[0], sel.size, sel.ravel().tolist(),
                                       list(range(sel.size))), 1.0)
@@ -331,6 +424,8 @@ def objective_gradient(w, f, maps, gradients=None):
     return ca.Function("nlp_grad_f", [w, p], [value, grad], ["x", "p"], ["f", "grad_f_x"])
 
 
-__all__ = ["fixed_inputs", "lagrangian_hessian", "mapped_with_jacobian", "normalised_maps",
+__all__ = ["broadcast", "broadcast_map", "fixed_inputs", "jacobian_pattern", "lagrangian_hessian",
+           "lift_constants",
+           "mapped_with_jacobian", "normalised_maps",
            "objective_gradient", "objective_rows", "point_gradient", "point_hessian",
            "point_jacobian"]
