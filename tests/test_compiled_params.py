@@ -1,6 +1,7 @@
-"""Parametric point functions (``collocation.COMPILE_PARAMETRIC``, ``solvers.parametric``): the
-problem's numbers are an input of the compiled functions, so that problems of one model
-structure share one library, with the values of the numeric graph."""
+"""One compiled library per model structure: the point derivatives compiled with their constants
+as an input (``collocation.COMPILE_CONSTANTS_AS_INPUTS``, ``pointwise.lift_constants``: the
+folded graph's values to the last bit), and the symbolic parametric point functions
+(``COMPILE_PARAMETRIC``, ``solvers.parametric``, an option: the same values to rounding)."""
 
 import dataclasses
 import math
@@ -15,6 +16,7 @@ from trackopt.solvers import collocation as co
 from trackopt.solvers import compiled
 from trackopt.solvers.guess import default_guess
 from trackopt.solvers.parametric import Parameters
+from trackopt.solvers.pointwise import lift_constants
 
 
 def _other(p, slope_deg=22.0, **soil):
@@ -71,11 +73,38 @@ def test_parametric_point_function_gives_the_numeric_one_values(case):
                 np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-13 * max([1.0, *np.abs(a)]))
 
 
+def test_lifted_constants_give_the_folded_graphs_values_to_the_last_bit():
+    """Every point function and derivative of a transcription, its constants an input: the same
+    instructions and, at the constants, the same numbers bit for bit; two problems that differ
+    in the soil's numbers and the slope have one C source for each."""
+    co_compile = co.COMPILE
+    sources = []
+    try:
+        co.COMPILE = False
+        for q in (_traverse(4), _other(_traverse(4))):
+            _, parts, _ = co.transcribe(q, default_guess(q), 4, 3, sym=ca.MX, pointwise=True)
+            rng = np.random.default_rng(2)
+            src = []
+            for dv in parts["derivatives"]:
+                for f in (dv[k] for k in ("point", "jac", "hess", "grad") if dv[k] is not None):
+                    g, c = lift_constants(f)
+                    assert g.n_instructions() == f.n_instructions() and c.size
+                    args = [rng.uniform(-1, 1, f.sparsity_in(i).shape) for i in range(f.n_in())]
+                    for a, b in zip(f.call(args), g.call(args + [c])):
+                        np.testing.assert_array_equal(np.array(ca.densify(b)),
+                                                      np.array(ca.densify(a)))
+                    src.append(compiled.c_source([g]))
+            sources.append(src)
+    finally:
+        co.COMPILE = co_compile
+    assert sources[0] == sources[1]
+
+
 def test_problems_differing_in_soil_and_slope_share_one_library(tmp_path, monkeypatch):
     """Two problems that differ only in the soil's numbers and the plane's slope have the same
-    C source: the second finds the first's libraries in the cache, and solves to what a fresh
-    compile of its own gives (the same library, hence the same iterations and objective); a
-    soil of another structure (Bekker terms) compiles its own."""
+    C sources: the second finds the first's libraries in the cache, and solves to what a fresh
+    compile of its own gives, and to what the folded libraries give (the same iterations, the
+    same energy to the last bit); a soil of another structure (Bekker terms) compiles its own."""
     if compiled.compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setattr(co, "COMPILE_POINTS", 0)
@@ -91,14 +120,33 @@ def test_problems_differing_in_soil_and_slope_share_one_library(tmp_path, monkey
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "b"))
     fresh = trackopt.solve(q)
     assert "compiled" in fresh.stats["compiled"]["kind"].split(", ")
-    assert fresh.stats["iterations"] == shared.stats["iterations"]
-    assert fresh.energy == pytest.approx(shared.energy, rel=1e-12)
-    # and the numeric graph (its own library): the same optimum
-    monkeypatch.setattr(co, "COMPILE_PARAMETRIC", False)
-    numeric = trackopt.solve(q)
-    assert numeric.status == "optimal"
-    assert numeric.energy == pytest.approx(shared.energy, rel=1e-6)
-    monkeypatch.setattr(co, "COMPILE_PARAMETRIC", True)
+    monkeypatch.setattr(co, "COMPILE_CONSTANTS_AS_INPUTS", False)
+    folded = trackopt.solve(q)
+    for r in (fresh, folded):
+        assert r.stats["iterations"] == shared.stats["iterations"]
+        assert r.energy == shared.energy
+    monkeypatch.setattr(co, "COMPILE_CONSTANTS_AS_INPUTS", True)
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "a"))
     kind_b, libs_b = _libraries(dataclasses.replace(p, soil=trackopt.soils["sandy_loam"]))
-    assert kind_b == "compiled" and not set(libs_b) & set(libs)
+    assert "compiled" in kind_b and not set(libs_b) & set(libs)
+
+
+def test_parametric_point_functions_share_one_library_across_soils(tmp_path, monkeypatch):
+    """The option ``COMPILE_PARAMETRIC``: the same sharing, the numbers an input of the point
+    function itself; solves to the folded graph's optimum (rounding differs: 1e-6)."""
+    if compiled.compiler() is None:
+        pytest.skip("no C compiler")
+    monkeypatch.setattr(co, "COMPILE_POINTS", 0)
+    monkeypatch.setattr(co, "COMPILE_PARAMETRIC", True)
+    monkeypatch.setattr(co, "COMPILE_CONSTANTS_AS_INPUTS", False)
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
+    p = _traverse(12)
+    q = _other(p)
+    kind, libs = _libraries(p)
+    kind_q, libs_q = _libraries(q)
+    assert kind == "compiled" and kind_q == "cached" and libs_q == libs
+    shared = trackopt.solve(q)
+    monkeypatch.setattr(co, "COMPILE_PARAMETRIC", False)
+    numeric = trackopt.solve(q)
+    assert shared.status == numeric.status == "optimal"
+    assert numeric.energy == pytest.approx(shared.energy, rel=1e-6)

@@ -1438,8 +1438,10 @@ def point_derivatives(maps, J_p, w, points, allow_compile=True):
             if dv[name] is not None]
     groups = [[dv["hess"]] for dv in sx] + [[sx[k][name] for k, name in keys]]
     flags = [COMPILE_FLAGS] * len(groups)
-    if COMPILE_CONSTANTS_AS_INPUTS:
-        return _lifted_derivatives(maps, sx, keys, groups, flags, points)
+    lifted = (_lifted_derivatives(maps, sx, keys, groups, flags, points)
+              if COMPILE_CONSTANTS_AS_INPUTS else None)
+    if lifted is not None:
+        return lifted
     if points < COMPILE_POINTS and not compiled_mod.cached(groups, flags):
         if not DEFERRED_COMPILE:
             return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
@@ -1473,7 +1475,7 @@ def _lifted_derivatives(maps, sx, keys, groups, flags, points):
     its C source, hence its cache entry, is that of the structure; each compiled Function is fed
     its problem's constants (``broadcast``, and ``*_mapped``: ``broadcast_map`` over each map's
     points), the SX Functions' values to the last bit. Below ``COMPILE_POINTS`` and not cached:
-    the SX Functions (``DEFERRED_COMPILE`` is not combined with it)."""
+    the SX Functions, or None with ``DEFERRED_COMPILE`` (whose libraries keep their constants)."""
     lifted = [[lift_constants(f) for f in g] for g in groups]
     lgroups = [[fc for fc, _ in g] for g in lifted]
     # each point function's Jacobian pattern in its library (``pointwise.jacobian_pattern``),
@@ -1481,6 +1483,8 @@ def _lifted_derivatives(maps, sx, keys, groups, flags, points):
     lgroups[-1] += [jacobian_pattern(fc, sx[k]["jac"])
                     for (k, name), (fc, _) in zip(keys, lifted[-1]) if name == "point"]
     if points < COMPILE_POINTS and not compiled_mod.cached(lgroups, flags):
+        if DEFERRED_COMPILE:
+            return None
         return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
                              f"{COMPILE_POINTS}, not cached)")
     group = compiled_mod.start_group(lgroups, flags=flags)
