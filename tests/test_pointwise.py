@@ -29,12 +29,13 @@ def test_compiled_libraries_use_the_quasi_steady_flags(tmp_path, monkeypatch):
     assert libs and all(lib.endswith(".so") for lib in libs)
     hessians = [dv["hess"] for dv in co.point_derivatives(
         parts["maps"], parts["J_p"], nlp.arrays()[0], 0, allow_compile=False)[0]]
-    # the Hessians' libraries are keyed by their C source (their constants an input,
-    # ``COMPILE_CONSTANTS_AS_INPUTS``) and COMPILE_FLAGS
-    from trackopt.solvers.pointwise import lift_constants
+    # the Hessians' libraries are keyed by their C source and COMPILE_FLAGS (their constants
+    # an input, ``COMPILE_CONSTANTS_AS_INPUTS``: by the lifted Functions' serialisation)
     for h in hessians:
-        lifted = lift_constants(h)[0] if co.COMPILE_CONSTANTS_AS_INPUTS else h
-        assert str(compiled.library_path(compiled.c_source([lifted]), co.COMPILE_FLAGS)) in libs
+        path = (compiled.library_path(None, co.COMPILE_FLAGS, co._lifted_key([co._lifted(h)[0]]))
+                if co.COMPILE_CONSTANTS_AS_INPUTS else
+                compiled.library_path(compiled.c_source([h]), co.COMPILE_FLAGS))
+        assert str(path) in libs
     monkeypatch.setattr(co, "COMPILE_POINTS", 10**9)
     _, again, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
     assert again["compiled"]["kind"] == "cached"

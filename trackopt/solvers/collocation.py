@@ -1476,20 +1476,28 @@ def _lifted_derivatives(maps, sx, keys, groups, flags, points):
     its problem's constants (``broadcast``, and ``*_mapped``: ``broadcast_map`` over each map's
     points), the SX Functions' values to the last bit. Below ``COMPILE_POINTS`` and not cached:
     the SX Functions, or None with ``DEFERRED_COMPILE`` (whose libraries keep their constants)."""
-    lifted = [[lift_constants(f) for f in g] for g in groups]
-    lgroups = [[fc for fc, _ in g] for g in lifted]
+    lifted = [[_lifted(f) for f in g] for g in groups[:-1]] + [
+        [_lifted(f, sx[k]["jac"] if name == "point" else None)
+         for (k, name), f in zip(keys, groups[-1])]]
+    lgroups = [[fc for fc, _, _ in g] for g in lifted]
     # each point function's Jacobian pattern in its library (``pointwise.jacobian_pattern``),
     # last: CasADi's sparsity of the NLP's Jacobian
-    lgroups[-1] += [jacobian_pattern(fc, sx[k]["jac"])
-                    for (k, name), (fc, _) in zip(keys, lifted[-1]) if name == "point"]
-    if points < COMPILE_POINTS and not compiled_mod.cached(lgroups, flags):
+    lgroups[-1] += [pattern for (_, name), (_, _, pattern) in zip(keys, lifted[-1])
+                    if name == "point"]
+    # cached by a key that determines the library (the lifted Functions serialised: no
+    # numbers in them), so that a cached library needs no C source
+    recipes = [(_lifted_key(g), [f.name() for f in g]) for g in lgroups]
+    if points < COMPILE_POINTS and not (compiled_mod.compiler() is not None and all(
+            compiled_mod.library_path(None, fl, key).exists()
+            for (key, _), fl in zip(recipes, flags))):
         if DEFERRED_COMPILE:
             return None
         return sx, dict(kind=f"virtual machine ({points} points < COMPILE_POINTS = "
                              f"{COMPILE_POINTS}, not cached)")
-    group = compiled_mod.start_group(lgroups, flags=flags)
+    group = compiled_mod.start_group([(lambda g=g: g) for g in lgroups], flags=flags,
+                                     recipes=recipes)
     fns = group.functions()
-    values = [v for g in lifted for _, v in g]
+    values = [v for g in lifted for _, v, _ in g]
     slots = [(k, "hess") for k in range(len(sx))] + list(keys)
     out = [dict(dv) for dv in sx]
     for (k, name), f, v in zip(slots, fns, values):
@@ -1497,6 +1505,32 @@ def _lifted_derivatives(maps, sx, keys, groups, flags, points):
         out[k][name] = broadcast(f, v, like)
         out[k][name + "_mapped"] = broadcast_map(f, v, maps[k][2].shape[1], like)
     return out, dict(group.stats)
+
+
+_LIFTED: dict = {}      # serialised SX Function -> (lifted, constants, Jacobian pattern or None)
+#: Lifted Functions kept (``_lifted``): the stages, refinements and restarts of one problem
+#: transcribe the same point functions again (lifting the switchback's seven: 0.05 s).
+LIFTED_MEMO = 64
+
+
+def _lifted(f, jac=None):
+    """(``pointwise.lift_constants`` of ``f``, its constants, and for a point function with
+    its Jacobian ``jac`` the lifted function's ``jacobian_pattern``, else None); memoised by
+    ``f``'s serialisation (``LIFTED_MEMO``)."""
+    key = f.serialize() + ("" if jac is None else "\njac")
+    hit = _LIFTED.get(key)
+    if hit is None:
+        fc, values = lift_constants(f)
+        hit = (fc, values, None if jac is None else jacobian_pattern(fc, jac))
+        if len(_LIFTED) >= LIFTED_MEMO:
+            _LIFTED.pop(next(iter(_LIFTED)))
+        _LIFTED[key] = hit
+    return hit
+
+
+def _lifted_key(functions) -> str:
+    """The cache key of a library of lifted Functions: their serialisations (structure only)."""
+    return "lifted " + "\n".join(f.serialize() for f in functions)
 
 
 def _deferred(functions, flags):
