@@ -278,7 +278,14 @@ COMPILE_POINTS = 240
 #: fed with the case's numbers, ``parametric``) rather than numbers folded into their graphs, so
 #: that every case of one model structure (terrain type, set of limits, objective type) has
 #: the same C source and shares one compiled library: a study over soils and slopes compiles
-#: once. (Measured: see benchmarks/results/bench_sweep.md, round 8.)
+#: once per soil model. Measured, not adopted (round 8, benchmarks/results/bench_sweep.md): the
+#: shipped study 46 -> 14 libraries, gcc 13.3 -> 5.8 s, but other iterates everywhere (CasADi
+#: folds products of constants, c1 * (c2 * x) -> (c1 c2) * x, which symbols do not: values differ
+#: by 1e-16 relative, and the nonconvex solves follow other paths: the switchback 107 -> 63
+#: iterations and another optimum, 15.8325 -> 15.8101 MJ; the U-turn 259 -> 968 iterations),
+#: and evaluations 5-35 % dearer (the virtual machine's Jacobian 0.8 -> 1.2 ms an iteration on
+#: the side slope at 30 intervals). ``COMPILE_CONSTANTS_AS_INPUTS`` shares the libraries with
+#: the folded graph's values.
 COMPILE_PARAMETRIC = False
 #: With ``POINTWISE_HESSIAN``: each library of ``point_derivatives`` compiled from its SX
 #: Functions with their constants as an input (``pointwise.lift_constants``): the numbers the

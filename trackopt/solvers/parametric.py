@@ -27,6 +27,11 @@ numeric and is part of the structure, hence of the C source, hence of the cache 
   depend on the position (a plane) two parameters, from the terrain's own ``gradient``; any
   other terrain keeps its numbers in the graph (a new library per terrain).
 
+An option (``collocation.COMPILE_PARAMETRIC``, off): the default shares the libraries by
+compiling the folded graphs with their constants as an input (``pointwise.lift_constants``),
+which keeps their values to the last bit; the symbolic graph rounds differently (CasADi folds
+products of constants that symbols keep apart) and its nonconvex solves take other paths.
+
 Decisions the solver takes from values outside the graph are numbers in the NLP's bounds, not
 in the library: the merged limit pairs of ``collocation.limit_rows`` (which pairs merge is
 structure, in the source; the constant upper bound is a number) and the traction bound on the
