@@ -128,7 +128,7 @@ def constant_gradient(terrain, params: Parameters):
     x, y = ca.SX.sym("x"), ca.SX.sym("y")
     try:
         g = ca.vertcat(*[ca.SX(v) for v in terrain.gradient(x, y)])
-    except Exception:       # a terrain not written with trackopt._sym
+    except (TypeError, ValueError, AttributeError, RuntimeError):   # a terrain not in trackopt._sym
         return None
     if ca.depends_on(g, ca.vertcat(x, y)) or not g.is_constant():
         return None
