@@ -8,6 +8,7 @@ the same run, case by case, in fresh subprocesses (not a test: no timing asserti
     python benchmarks/bench_heldout.py --seed 3 --n 10 --variant 'MERGE_PAIRS=false'
     python benchmarks/bench_heldout.py --turns 7 --n 8 --variant 'TIME_STAGE=false & RELEASE_WARM=true'
     python benchmarks/bench_heldout.py --shipped --only uturn_20deg --variant 'STAGE_FRACTION=null'
+    python benchmarks/bench_heldout.py --seed 1 --n 10 --intervals 400 --ref /path/to/older/checkout
 
 The shipped problems are what the engine's changes were measured on (``bench_engine.py``,
 ``bench_convergence.py``); these are the held-out set: report each seed separately. Every problem
@@ -107,6 +108,9 @@ def main(argv=None) -> int:
                     help="also this checkout with a constant of trackopt.solvers.collocation set "
                          "(repeatable; several constants joined by ' & '), e.g. "
                          "'TIME_IPOPT={\"mu_strategy\": \"adaptive\"}'")
+    ap.add_argument("--intervals", type=int, default=None,
+                    help="solve every problem on this many intervals instead of its own (e.g. "
+                         "400: the grid sequence, collocation.grid_sequence)")
     ap.add_argument("--timeout", type=float, default=300.0)
     ap.add_argument("--out", help="also write the table to this file")
     args = ap.parse_args(argv)
@@ -127,9 +131,15 @@ def main(argv=None) -> int:
         specs = draw(args.seed, args.n)
     if args.only:
         specs = [s for s in specs if s["name"] in args.only]
+    if args.intervals:
+        for spec in specs:
+            spec.pop("_path", None)         # (a shipped problem: written out with the override)
+            spec.setdefault("solver", {})["intervals"] = int(args.intervals)
     kind = ("shipped" if args.shipped else
             f"{'turns' if args.turns is not None else 'seed'} "
             f"{args.seed if args.turns is None else args.turns}")
+    if args.intervals:
+        kind += f", {args.intervals} intervals"
     lines = [f"{kind}, {len(specs)} problems; load average at start "
              f"{' '.join(f'{v:.2f}' for v in os.getloadavg())}", ""]
     head = ["case", "problem"] + [f"{name}: status, it., CPU s, objective" for name, _, _ in checkouts]

@@ -18,6 +18,8 @@ from trackopt.solvers import solve
 from trackopt.solvers.collocation import traction_slip
 from trackopt.solvers.multistart import multistart, start_guesses
 
+from _problems import curved_traverse
+
 ROOT = Path(__file__).resolve().parents[1]
 TANG = trackopt.vehicles["tang2017"]
 SOILS = [trackopt.soils["dry_sand"], trackopt.soils["clay"]]
@@ -256,3 +258,97 @@ def test_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp(name, tmp_path, m
     lam = rng.standard_normal(g.shape[0])
     a, b = (np.array(ca.densify(v)) for v in (H(x, [], 0.7, lam), ref(x, 0.7, lam)))
     assert np.abs(a - b).max() <= 1e-10 * max(1.0, np.abs(b).max())
+
+
+def test_grid_sequence_halves_or_goes_straight_to_the_grid(monkeypatch):
+    from trackopt.solvers import collocation as C
+
+    assert C.grid_sequence(100) == [100] and C.grid_sequence(150) == [150]
+    assert C.grid_sequence(400) == [100, 200, 400] and C.grid_sequence(301) == [76, 151, 301]
+    monkeypatch.setattr(C, "SEQUENCE_HALVING", False)
+    assert C.grid_sequence(400) == [100, 400] and C.grid_sequence(200) == [100, 200]
+    assert C.grid_sequence(120) == [120]
+
+
+def test_resampled_blocks_are_exact_for_a_linear_function_of_time():
+    """``_resampled`` (the sequence's warm start) is linear in time between the coarse columns:
+    a row linear in time comes out exact on every kind of column, and the state polynomials
+    (``_state_polynomials``) reproduce a polynomial of the collocation degree."""
+    from trackopt.solvers import collocation as C
+    from trackopt.solvers.radau import radau_tables
+
+    d, Nc, Nf = 3, 7, 14
+    tau = radau_tables(d)[0]
+    times = {"nodes": lambda N: np.arange(N + 1) / N,
+             "intervals": lambda N: (np.arange(N) + 0.5) / N,
+             "chain": lambda N: np.arange(1, N) / N,
+             "points": lambda N: ((np.arange(N)[:, None] + tau[None, 1:]) / N).ravel()}
+    for kind, t in times.items():
+        a = np.vstack([1.0 + 2.0 * t(Nc), -3.0 * t(Nc)])
+        b = C._resampled(a, kind, Nc, Nf, d, tau)
+        inside = (t(Nf) >= t(Nc).min()) & (t(Nf) <= t(Nc).max())   # (held beyond the ends)
+        if kind == "points":            # each Radau point's own series
+            inside = np.ones(Nf * d, bool)
+            inside[:d] = inside[-d:] = False
+        assert inside.sum() > Nf // 2
+        assert np.allclose(b[:, inside], np.vstack([1.0 + 2.0 * t(Nf), -3.0 * t(Nf)])[:, inside]), kind
+        assert C._column_kind(b.shape[1], Nf, d) == kind
+    cubic = lambda s: 1.0 - s + 4.0 * s ** 2 - 2.0 * s ** 3        # noqa: E731
+    zn, zc = C._state_polynomials(cubic(times["nodes"](Nc))[None], cubic(times["points"](Nc))[None],
+                                  Nc, Nf, d, tau)
+    assert np.allclose(zn[0], cubic(times["nodes"](Nf)))
+    assert np.allclose(zc[0], cubic(times["points"](Nf)))
+
+
+def test_sequence_warm_start_of_the_same_grid_is_the_solution_itself(monkeypatch):
+    """``_warm_arrays`` onto the grid the solution is on returns its own variables and
+    multipliers (the mapping is the identity there), and onto twice the intervals arrays of
+    the finer NLP's sizes, multipliers of the limits halved (densities), the dynamics' not."""
+    from trackopt.solvers import collocation as C
+
+    # (without the homotopy: its guided stage's solution, with the yaw rows, can be the Result)
+    p = curved_traverse(12, homotopy="none")
+    monkeypatch.setattr(C, "_WARM_KEYS", ())        # keep the arrays in the Result
+    r = solve(p)
+    s = r.stats
+    w = C._warm_arrays(s, 12, s["layout"]["T0"])
+    assert np.allclose(w["x0"], s["w"]) and np.allclose(w["lam_g0"], s["lam_g"])
+    assert np.allclose(w["lam_x0"], s["lam_x"])
+    g = C._guess_from_result(r)
+    w2 = C._warm_arrays(s, 24, g.duration)
+    layout = s["layout"]
+    nx = sum(a * (C._kind_columns(C._column_kind(c, 12, layout["d"]), 24, layout["d"]))
+             for a, c in layout["x"])
+    assert w2["x0"].size == w2["lam_x0"].size == nx
+    fine = C._solve(p.with_options(intervals=24), g, 24, p.solver.degree, C.WARM_OPTIONS,
+                    reg_scale=s["regularisation_scale"])
+    assert w2["x0"].size == fine.stats["w"].size and w2["lam_g0"].size == fine.stats["lam_g"].size
+    assert C._warm_arrays({**s, "layout": {**layout, "x": layout["x"] + [(1, 5)]}}, 24, 1.0) is None
+
+
+def test_sequence_with_the_multiplier_warm_start_reaches_the_primal_warm_start_optimum(monkeypatch):
+    """A grid sequence (``SEQUENCE_ABOVE`` lowered: 12 -> 24 intervals) warm-started with the
+    resampled multipliers (``SEQUENCE_WARM`` "multipliers", the default) converges to the optimum
+    of the sequence started from the re-sampled trajectory alone ("primal") within 0.2 %, in few
+    iterations on the fine grid."""
+    from trackopt.solvers import collocation as C
+
+    monkeypatch.setattr(C, "SEQUENCE_ABOVE", 16)
+    warm = []
+    run = C.run_ipopt
+
+    def logged(name, arrays, *a, lam_x0=None, lam_g0=None, **k):
+        warm.append(lam_g0 is not None and np.size(lam_g0) == arrays[4].shape[0])
+        return run(name, arrays, *a, lam_x0=lam_x0, lam_g0=lam_g0, **k)
+    monkeypatch.setattr(C, "run_ipopt", logged)
+    out = {}
+    for mode in ("primal", "multipliers"):
+        monkeypatch.setattr(C, "SEQUENCE_WARM", mode)
+        warm.clear()
+        r = solve(curved_traverse(24))
+        assert warm[-1] == (mode == "multipliers")      # the 24-interval solve's warm start
+        assert str(r.status) == "optimal"
+        assert [h.intervals for h in r.refinements] == [12, 24]
+        out[mode] = r
+    assert out["multipliers"].energy == pytest.approx(out["primal"].energy, rel=2e-3)
+    assert out["multipliers"].refinements[-1].iterations <= 60

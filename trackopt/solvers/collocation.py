@@ -495,23 +495,25 @@ class Collocation:
                         r, attempts = kept
                         return self._finish(r.replace(problem=problem), attempts, homotopy,
                                             levels[0])
-        for n in levels[:-1]:               # the coarse grids of a fine solve
+        seq = None          # IPOPT's warm start of a sequence stage (``SEQUENCE_WARM``)
+        for i, n in enumerate(levels[:-1]):     # the coarse grids of a fine solve
             progress.current().stage("grid sequence", f"{n} intervals, then twice as many")
             coarse = self._restarted(*self._release(problem, guess, warm), n, d,
                                      {**self._release_opts(opts, warm)[0], **cap}, history,
                                      reg_scale=reg,
-                                     warm=warm and warm[1], restarts=restarts)
+                                     warm=warm[1] if warm else seq, restarts=restarts)
             warm = None
             history.append(_attempt(coarse, n, then="refined"))
             reg = reg or coarse.stats.get("regularisation_scale")
             if coarse.stats.get("return_status") not in CONVERGED:
+                seq = None
                 break           # the finer grids from the last converged one (or the guess)
             guess = _guess_from_result(coarse)
-            opts = {**WARM_OPTIONS, **dict(self.ipopt)}
+            seq, opts = _sequence_start(coarse, levels[i + 1], guess, dict(self.ipopt))
         result = self._restarted(*self._release(problem, guess, warm), N, d,
                                  {**self._release_opts(opts, warm)[0], **cap}, history,
                                  reg_scale=reg,
-                                 warm=warm and warm[1], restarts=restarts)
+                                 warm=warm[1] if warm else seq, restarts=restarts)
         reg = reg or result.stats.get("regularisation_scale")
         refined = 0
         while (result.stats.get("fine_grid_failed") and refined < problem.solver.refine
@@ -907,7 +909,7 @@ def grid_sequence(N: int) -> list[int]:
     out = [int(N)]
     while out[0] > SEQUENCE_ABOVE:
         out.insert(0, (out[0] + 1) // 2)
-    return out
+    return out if SEQUENCE_HALVING or len(out) < 3 else [out[0], out[-1]]
 
 
 def _attempt(result, N, then=None):
@@ -1003,6 +1005,124 @@ def _guess_from_result(result, note=None):
                                      "solution")
 
 
+def _column_kind(cols, N, d):
+    """What the columns of an NLP block of ``cols`` columns on ``N`` intervals of degree ``d``
+    are (``_warm_arrays``): "points" (the N d collocation points, interval-major), "nodes"
+    (N + 1), "intervals" (N), "chain" (N - 1: between consecutive intervals), "all" (the
+    nodes, then the points); None for another count."""
+    for kind, n in (("points", N * d), ("nodes", N + 1), ("intervals", N), ("chain", N - 1),
+                    ("all", N + 1 + N * d)):
+        if cols == n:
+            return kind
+    return None
+
+
+def _kind_columns(kind, N, d):
+    return {"points": N * d, "nodes": N + 1, "intervals": N, "chain": N - 1,
+            "all": N + 1 + N * d}[kind]
+
+
+def _resampled(a, kind, Nc, Nf, d, tau):
+    """The block ``a`` (rows x columns of ``kind`` on ``Nc`` intervals) on ``Nf`` intervals,
+    each row linear in time between its coarse columns (held at the ends); the points' values
+    as d series, one per Radau point (multipliers at the points are not smooth across an
+    interval: a limit binds at its end point, a quadrature weight B_j scales another)."""
+    def lin(tf, tc, v):
+        return np.vstack([np.interp(tf, tc, row) for row in v]) if v.shape[0] else v[:, :0]
+    if kind == "nodes":
+        return lin(np.arange(Nf + 1) / Nf, np.arange(Nc + 1) / Nc, a).reshape(a.shape[0], -1)
+    if kind == "intervals":
+        return lin((np.arange(Nf) + 0.5) / Nf, (np.arange(Nc) + 0.5) / Nc, a).reshape(a.shape[0], -1)
+    if kind == "chain":
+        return lin(np.arange(1, Nf) / Nf, np.arange(1, Nc) / Nc, a).reshape(a.shape[0], -1)
+    if kind == "all":
+        return np.hstack([_resampled(a[:, :Nc + 1], "nodes", Nc, Nf, d, tau),
+                          _resampled(a[:, Nc + 1:], "points", Nc, Nf, d, tau)])
+    rows = a.shape[0]
+    v = a.reshape(rows, Nc, d)
+    out = np.empty((rows, Nf, d))
+    for j in range(d):
+        out[:, :, j] = lin((np.arange(Nf) + tau[j + 1]) / Nf, (np.arange(Nc) + tau[j + 1]) / Nc,
+                           v[:, :, j]).reshape(rows, Nf)
+    return out.reshape(rows, Nf * d)
+
+
+def _state_polynomials(Zn, Zc, Nc, Nf, d, tau):
+    """The state variables (nodes ``Zn`` n x Nc+1, points ``Zc`` n x Nc d) on ``Nf`` intervals:
+    each coarse interval's collocation polynomial at the fine nodes and points."""
+    tn = np.arange(Nf + 1) / Nf
+    tp = ((np.arange(Nf)[:, None] + tau[None, 1:]) / Nf).ravel()
+
+    def at(t):
+        k = np.minimum((t * Nc).astype(int), Nc - 1)
+        L = lagrange_matrix(tau, t * Nc - k)             # len(t) x d+1, row e at its own tau
+        Z = np.concatenate([Zn[:, :Nc, None], Zc.reshape(Zn.shape[0], Nc, d)], axis=2)
+        return np.einsum("nke,ke->nk", Z[:, k, :], L)
+    return at(tn), at(tp)
+
+
+def _warm_arrays(stats, N, T0, lam_scale=True, primal=True):
+    """IPOPT's warm start of the ``N``-interval NLP from the solution of the same problem on
+    another grid (``stats``: its ``_solve`` stats, with ``w``, ``lam_x``, ``lam_g`` and
+    ``layout``), built from a guess of duration ``T0`` (s): dict(x0, lam_x0, lam_g0) of
+    ``_solve`` (x0 only with ``primal``), or None when a block's columns are not known
+    (``_column_kind``).
+
+    Every block resampled in time (``_resampled``), the state variables on each interval's
+    collocation polynomial (``_state_polynomials``), the duration per T0. The multipliers of
+    the dynamics (the collocation and continuity equations, the duration chain: the NLP's
+    ``costate`` blocks) are the costate, the same on any grid; every other multiplier (the
+    limits, the thrust law, the energy slacks, the bounds) is the step times a density and
+    is scaled by Nc / N (``lam_scale``). Measured on the switchback's optima at 100 and 200
+    intervals: the RMS of the dynamics' multipliers 100 / 200 = 0.74-1.08, the others' 2.0-2.36."""
+    L = (stats or {}).get("layout")
+    if not L or any(stats.get(k) is None for k in ("w", "lam_x", "lam_g")):
+        return None
+    Nc, d = L["N"], L["d"]
+    tau = radau_tables(d)[0]
+    ratio = Nc / N if lam_scale else 1.0
+
+    def blocks(a, shapes):
+        out, i = [], 0
+        for r, c in shapes:
+            out.append(np.asarray(a[i:i + r * c], float).reshape(c, r).T)
+            i += r * c
+        return out
+    kinds = [[_column_kind(c, Nc, d) for _, c in L[w]] for w in ("x", "g")]
+    if any(k is None for ks in kinds for k in ks):
+        return None
+    xs, lxs, lgs = (blocks(stats[k], L[w]) for k, w in (("w", "x"), ("lam_x", "x"),
+                                                           ("lam_g", "g")))
+    lam_x = [_resampled(b, k, Nc, N, d, tau) * ratio for b, k in zip(lxs, kinds[0])]
+    lam_g = []
+    for i, (b, k) in enumerate(zip(lgs, kinds[1])):
+        f = 1.0 if i in L["costate"] else ratio
+        if k == "chain":
+            f *= T0 / L["T0"]           # the chain's rows are durations per T0
+        lam_g.append(_resampled(b, k, Nc, N, d, tau) * f)
+    out = dict(lam_x0=np.concatenate([b.T.ravel() for b in lam_x]),
+               lam_g0=np.concatenate([b.T.ravel() for b in lam_g]))
+    if primal:
+        x = [_resampled(b, k, Nc, N, d, tau) for b, k in zip(xs, kinds[0])]
+        if L.get("state_blocks") == 2:
+            x[0], x[1] = _state_polynomials(xs[0], xs[1], Nc, N, d, tau)
+        if L.get("time_block") is not None:
+            x[L["time_block"]] = x[L["time_block"]] * (L["T0"] / T0)
+        out["x0"] = np.concatenate([b.T.ravel() for b in x])
+    return out
+
+
+def _sequence_start(coarse, N, guess, ipopt=None):
+    """(IPOPT's warm start or None, IPOPT options) of the ``N``-interval stage of a grid
+    sequence from the ``coarse`` solution and its ``guess`` (``SEQUENCE_WARM``,
+    ``SEQUENCE_IPOPT``; ``ipopt``: the transcription's options, over them)."""
+    seq = None
+    if SEQUENCE_WARM == "multipliers":
+        seq = _warm_arrays(coarse.stats, N, max(guess.duration, 1e-3), primal=SEQUENCE_PRIMAL)
+    base = WARM_OPTIONS if seq is None else {**RESTART_OPTIONS, **SEQUENCE_RESTART_IPOPT}
+    return seq, {**base, **SEQUENCE_IPOPT, **dict(ipopt or {})}
+
+
 #: IPOPT options of a warm re-solve (mesh refinement, restart): start near the previous point
 #: (mu_init) and accept one whose error stays below 1e-5 (constraints to 1e-6) for 5 iterations:
 #: measured on the Jacksboro steep-face route, the 160-interval refinement sat within the
@@ -1021,9 +1141,23 @@ RESTART_OPTIONS = {**WARM_OPTIONS, "warm_start_init_point": "yes", "warm_start_b
 #: 25-degree switchback, 400 intervals from the default guess did not converge in 400 s, and
 #: 100 -> 200 -> 400, each warm from the last, converged in 655 iterations (29 s of CPU).
 SEQUENCE_ABOVE = 150
+#: True: every grid of the halving (400: 100, 200, 400); False: the coarsest and N (100, 400).
+SEQUENCE_HALVING = True
+#: IPOPT options of a grid sequence's finer stages over ``WARM_OPTIONS`` (``RESTART_OPTIONS``
+#: with ``SEQUENCE_WARM`` "multipliers").
+SEQUENCE_IPOPT: dict = {"mumps_pivot_order": 0}
+#: IPOPT options of a sequence stage with IPOPT's warm start (``SEQUENCE_WARM``
+#: "multipliers") over ``RESTART_OPTIONS``.
+SEQUENCE_RESTART_IPOPT = {"mu_init": 1e-7}
+#: How a grid sequence's finer stage starts from the coarser solution: "primal" (its
+#: trajectory re-sampled, ``_guess_from_result``) or "multipliers" (IPOPT's warm start,
+#: ``_warm_arrays``: the multipliers resampled, and with ``SEQUENCE_PRIMAL`` the variables
+#: too, the states on the coarse collocation polynomials).
+SEQUENCE_WARM = "multipliers"
+SEQUENCE_PRIMAL = True
 
 #: Keys of ``_solve``'s stats that carry the solution's arrays to a warm re-solve.
-_WARM_KEYS = ("w", "lam_x", "lam_g", "heading_rows")
+_WARM_KEYS = ("w", "lam_x", "lam_g", "heading_rows", "layout")
 
 #: Margin (per weight) every limit keeps at the points in a mesh-refinement solve: the re-check
 #: tolerance, so an overshoot between points up to twice the tolerance still passes.
@@ -1463,10 +1597,14 @@ class _NLP:
         self.sym = sym
         self.x, self.lbx, self.ubx, self.x0 = [], [], [], []
         self.g, self.lbg, self.ubg = [], [], []
+        self.shapes = ([], [])      # (rows, columns) of each variable and constraint block
+        self.costate = []           # the constraint blocks of the dynamics (``_warm_arrays``)
+        self.time_block = None      # the variable block of the duration
 
     def variable(self, rows, cols=1, lb=-np.inf, ub=np.inf):
         v = self.sym.sym(f"v{len(self.x)}", rows, cols)
         n = rows * cols
+        self.shapes[0].append((rows, cols))
         self.x.append(ca.vec(v))
         self.lbx.append(np.broadcast_to(np.asarray(lb, float).ravel(order="F") if np.ndim(lb) else lb, n))
         self.ubx.append(np.broadcast_to(np.asarray(ub, float).ravel(order="F") if np.ndim(ub) else ub, n))
@@ -1484,6 +1622,7 @@ class _NLP:
     def subject_to(self, expr, lb=0.0, ub=0.0):
         e = ca.vec(expr)
         n = e.shape[0]
+        self.shapes[1].append(tuple(expr.shape))
         self.g.append(e)
         self.lbg.append(np.broadcast_to(lb, n))
         self.ubg.append(np.broadcast_to(ub, n))
@@ -1834,10 +1973,13 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
         # involve only its own time, so the KKT matrix stays banded (one shared T couples every
         # collocation equation and the Hessian gets a dense row and column)
         tTk = nlp.variable(1, N, 0.02, 50.0)
+        nlp.time_block = len(nlp.x) - 1
         nlp.subject_to(tTk[1:] - tTk[:-1])
+        nlp.costate.append(len(nlp.g) - 1)
         tT = tTk[0]
     else:
         tTk = tT = nlp.variable(1, 1, 0.02, 50.0)
+        nlp.time_block = len(nlp.x) - 1
     T = T0 * tT
 
     if linear and d > 1:
@@ -1940,8 +2082,10 @@ def transcribe(problem, guess, N, d, sym=ca.MX, margin=0.0, pointwise=False, reg
                 for fn, ins in groups]
     hdz_c, g_c, r_c = outs[0][:3]
     # the dynamics: h dz = (T0 / N) (tT dz), the point function gives tT dz
+    dyn0 = len(nlp.g)
     add_collocation_equations(nlp, Xn, Xc, hdz_c, C, D, ca.DM(T0 / N), N, d,
                               continuity=not SHARED_NODES)
+    nlp.costate.extend(range(dyn0, len(nlp.g)))
     if implicit:         # the thrust law at every point that carries slip variables
         nlp.subject_to(r_c)
         if power_at_nodes:
@@ -2080,6 +2224,9 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
     nlp, parts, sc = transcribe(problem, guess, N, d, sym=sym, margin=margin, pointwise=pointwise,
                                 reg_scale=reg_scale)
     arrays = nlp.arrays()
+    if any(v is not None and np.size(v) != np.size(a) for v, a in
+           ((x0, arrays[3]), (lam_x0, arrays[3]), (lam_g0, arrays[5]))):
+        x0 = lam_x0 = lam_g0 = None     # a warm start of another NLP's shape: from the guess
     if x0 is not None:
         arrays = (*arrays[:3], np.asarray(x0, float), *arrays[4:])
     w, g = arrays[0], arrays[4]
@@ -2123,6 +2270,9 @@ def _solve(problem, guess, N, d, ipopt_extra, margin=0.0, lam_x0=None, lam_g0=No
         initial_guess=guess.note, lam_x=stats.get("lam_x"), lam_g=stats.get("lam_g"), w=wopt,
         regularisation_scale=tuple(float(v) for v in parts["reg_scale"]),
         heading_rows=parts["heading_rows"],
+        layout=dict(x=nlp.shapes[0], g=nlp.shapes[1], costate=list(nlp.costate), N=N, d=d,
+                    T0=sc["T0"], state_blocks=0 if SHARED_NODES else 2,
+                    time_block=nlp.time_block),
     )
     if parts.get("compiled"):
         solver_stats["compiled"] = dict(parts["compiled"])
