@@ -328,7 +328,7 @@ def test_sequence_warm_start_of_the_same_grid_is_the_solution_itself(monkeypatch
 
 def test_sequence_with_the_multiplier_warm_start_reaches_the_primal_warm_start_optimum(monkeypatch):
     """A grid sequence (``SEQUENCE_ABOVE`` lowered: 12 -> 24 intervals) warm-started with the
-    resampled multipliers (``SEQUENCE_WARM`` "multipliers", the default) converges to the optimum
+    resampled multipliers (``SEQUENCE_WARM`` "multipliers", an option) converges to the optimum
     of the sequence started from the re-sampled trajectory alone ("primal") within 0.2 %, in few
     iterations on the fine grid."""
     from trackopt.solvers import collocation as C

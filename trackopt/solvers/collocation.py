@@ -348,7 +348,8 @@ class Collocation:
 
         Grid sequence: above ``SEQUENCE_ABOVE`` intervals the problem is first solved on half
         the intervals (recursively, ``grid_sequence``) and each finer grid starts from the
-        coarser solution with ``WARM_OPTIONS``; ``Result.refinements`` lists the coarse solves
+        coarser solution with ``WARM_OPTIONS`` and ``SEQUENCE_IPOPT`` (or from its variables
+        and multipliers resampled: ``SEQUENCE_WARM``); ``Result.refinements`` lists the coarse solves
         (``then="refined"``). A coarse solve that does not converge leaves the finer grids to
         start from the last converged one (or the given guess).
 
@@ -506,7 +507,8 @@ class Collocation:
             history.append(_attempt(coarse, n, then="refined"))
             reg = reg or coarse.stats.get("regularisation_scale")
             if coarse.stats.get("return_status") not in CONVERGED:
-                seq = None
+                if seq is not None:     # (no multipliers from the last converged one)
+                    seq, opts = None, {**WARM_OPTIONS, **SEQUENCE_IPOPT, **dict(self.ipopt)}
                 break           # the finer grids from the last converged one (or the guess)
             guess = _guess_from_result(coarse)
             seq, opts = _sequence_start(coarse, levels[i + 1], guess, dict(self.ipopt))
@@ -1142,18 +1144,60 @@ RESTART_OPTIONS = {**WARM_OPTIONS, "warm_start_init_point": "yes", "warm_start_b
 #: 100 -> 200 -> 400, each warm from the last, converged in 655 iterations (29 s of CPU).
 SEQUENCE_ABOVE = 150
 #: True: every grid of the halving (400: 100, 200, 400); False: the coarsest and N (100, 400).
+#: Measured, not adopted (round 8, the whole 400-interval solve, IPOPT iterations of the last
+#: stages and CPU, ``/tmp`` scripts of benchmarks/results/bench_convergence.md "Run 7"): the
+#: switchback 100 -> 400 160 iterations, 23.1 s against 85 + 125, 22.1 s (primal, mu_init 1e-6);
+#: with the multiplier warm start 143, 18.5 s against 70 + 105, 18.0 s.
 SEQUENCE_HALVING = True
-#: IPOPT options of a grid sequence's finer stages over ``WARM_OPTIONS`` (``RESTART_OPTIONS``
-#: with ``SEQUENCE_WARM`` "multipliers").
+#: IPOPT options of a grid sequence's finer stages (``_sequence_start``) over ``WARM_OPTIONS``
+#: (over ``RESTART_OPTIONS`` and ``SEQUENCE_RESTART_IPOPT`` with the multiplier warm start).
+#: AMD ordering (``mumps_pivot_order`` 0): MUMPS's automatic choice gives AMD's fill at 100
+#: intervals (the switchback's factor 0.20M doubles either way) but not at 400 (1.23M against
+#: 0.82M with AMD; 30 iterations of the 400-interval stage 3.3 -> 2.4 s of CPU). Whole solves
+#: with | without it, the same iterations (``bench_convergence.py --sections grid --variant
+#: 'SEQUENCE_IPOPT={}'``, round 8, load 5-6), 400 intervals: switchback 11.7 | 19.3 s of CPU,
+#: U-turn 15.4 | 18.5, side slope 8.2 | 8.0, minimum-time climb 7.7 | 9.8; 200: 5.4 | 8.5,
+#: 9.2 | 9.0, 2.6 | 2.9, 4.0 | 6.2 (with ``SEQUENCE_WARM`` "multipliers"). With the default
+#: primal start, against the engine before (wt-start, 9d7eeb7), 400 intervals: switchback 43.2
+#: -> 35.0 s (15.2398 -> 15.2171 MJ), side slope 23.6 -> 10.7 (256 -> 221 iterations), U-turn
+#: 20.0 -> 18.0 and climb 10.7 -> 7.7 (the same iterations and optima); held out at 400
+#: (``bench_heldout.py --seed 1 --n 10 --intervals 400 --only heldout_s1_1 heldout_s1_2
+#: heldout_s1_4``) 166.0 -> 132.6 s, the same optima (s1_4 0.11 % lower).
 SEQUENCE_IPOPT: dict = {"mumps_pivot_order": 0}
 #: IPOPT options of a sequence stage with IPOPT's warm start (``SEQUENCE_WARM``
-#: "multipliers") over ``RESTART_OPTIONS``.
+#: "multipliers") over ``RESTART_OPTIONS``. The barrier parameter decides how far the stage
+#: moves from the coarse optimum; measured (the whole 400-interval solve, iterations of the
+#: 200- and 400-interval stages, CPU of the whole solve, load 5-6; * with AMD), switchback |
+#: side slope: mu_init 1e-5*: 91 + 156, 19.2 s | -; 1e-6: 70 + 105, 18.0 s | 145 + 85, 22.8 s;
+#: 1e-7*: 87 + 92, 12.9 s | 29 + 40, 6.9 s; 1e-8: 95 + 129, 31.1 s | 35 + 23, 8.6 s; 1e-9: 100 +
+#: 196, 35.4 s | 22 + 23, 6.9 s (4.8 s*); ``"mu_strategy": "adaptive"``: - | 140 + 102, 35.1 s. The
+#: side slope's optimum stays put (2.2083 MJ on every grid), the switchback's and the U-turn's
+#: move (15.41 -> 15.21 MJ, 200 -> 400): 1e-8 in the grid section (run 7) side slope CPU
+#: 400/100 3.8 (1e-7: 6.1) but the U-turn 6.9 (2.8) on other optima (48.3 against 49.4 kJ at
+#: 400, 856 against 519 iterations). 1e-7: the compromise of these four problems.
 SEQUENCE_RESTART_IPOPT = {"mu_init": 1e-7}
 #: How a grid sequence's finer stage starts from the coarser solution: "primal" (its
-#: trajectory re-sampled, ``_guess_from_result``) or "multipliers" (IPOPT's warm start,
-#: ``_warm_arrays``: the multipliers resampled, and with ``SEQUENCE_PRIMAL`` the variables
-#: too, the states on the coarse collocation polynomials).
-SEQUENCE_WARM = "multipliers"
+#: trajectory re-sampled, ``_guess_from_result``, with ``WARM_OPTIONS``: before round 8) or
+#: "multipliers" (IPOPT's warm start, ``_warm_arrays``: the multipliers resampled, and with
+#: ``SEQUENCE_PRIMAL`` the variables too, the states on the coarse collocation polynomials; a
+#: layout it does not know falls back to "primal"). Why: from the trajectory alone with
+#: mu_init 1e-4 the switchback's 400-interval stage (from 200) spent 97 iterations at mu =
+#: 1e-4 pushed into the interior (objective 0.805 -> 1.040, the optimum 0.761), 281 in all;
+#: the side slope's, whose optimum does not move, 132. CPU 400/100 (``bench_convergence.py
+#: --sections grid``, run 7), before -> after: switchback 15.5 -> 5.0, side slope 14.4 -> 6.1,
+#: U-turn 3.6 -> 2.8, minimum-time climb 2.7 -> 2.5. Primal with mu_init 1e-6 (and AMD): the
+#: switchback 85 + 119 iterations, 16.2 s (1e-7 multipliers: 12.9 s), the side slope 30 + 147,
+#: 22.7 s (6.9 s). ``SEQUENCE_PRIMAL`` False (the variables from the guess, multipliers
+#: resampled; mu_init 1e-6): switchback 400-interval stage 123 against 102 iterations.
+#: Not adopted: held out at 400 intervals (``benchmarks/bench_heldout.py --seed 1 --n 10
+#: --intervals 400 --ref /work/wt-start``, the first five cases), "multipliers" | "primal"
+#: (wt-start): heldout_s1_1 3.404 | 3.3698 MJ (+1.0 %), 40.0 | 48.8 s of CPU; s1_2 0.23428 |
+#: 0.23287 (+0.6 %), 28.8 | 26.9 s; s1_4 0.16463 | 0.16426 (+0.22 %), 76.7 | 91.4 s; s1_0
+#: infeasible and s1_3 no answer in 240 s either way: the warm start stays by the coarse
+#: grid's local optimum, where the primal start at mu_init 1e-4 finds a lower one (on the
+#: shipped four lower or equal but the minimum-time climb at 200 intervals, 341.28 against
+#: 340.20 s). A lead for the goal (CPU 400/100 <= 5): it needs a way out of the coarse optimum.
+SEQUENCE_WARM = "primal"
 SEQUENCE_PRIMAL = True
 
 #: Keys of ``_solve``'s stats that carry the solution's arrays to a warm re-solve.
