@@ -131,7 +131,7 @@ MERGE_PAIRS = True
 #: regularisation scales): the switchback 100 from the 400 optimum 15.849 MJ (its own 15.793,
 #: 400: 15.218; 400 from the 100 optimum 15.217), the minimum-time climb 358.38 s (358.38;
 #: 400: 333.47; 400 from 100: 334.83), the U-turn 46.2 kJ (46.8; 400: 44.0; 400 from 100:
-#: 43.2). Measured (``benchmarks/bench_convergence.py --before /work/wt-start --sections grid
+#: 43.2). Measured (``benchmarks/bench_convergence.py --before <bb6b2e7> --sections grid
 #: --only steep_climb_switchback uturn_20deg steep_climb_min_time side_slope_traverse --variant
 #: 'CONTROLS="points"'``, load 5-8), 50/100/200/400 intervals, 100 against 400, CPU 400/100,
 #: points | constant: switchback 15.34/15.26/timeout (600 s)/15.00 MJ, +1.76 %, 2.5 |
@@ -1304,7 +1304,7 @@ SEQUENCE_HALVING = True
 #: 'SEQUENCE_IPOPT={}'``, round 8, load 5-6), 400 intervals: switchback 11.7 | 19.3 s of CPU,
 #: U-turn 15.4 | 18.5, side slope 8.2 | 8.0, minimum-time climb 7.7 | 9.8; 200: 5.4 | 8.5,
 #: 9.2 | 9.0, 2.6 | 2.9, 4.0 | 6.2 (with ``SEQUENCE_WARM`` "multipliers"). With the default
-#: primal start, against the engine before (wt-start, 9d7eeb7), 400 intervals: switchback 43.2
+#: primal start, against the engine before (9d7eeb7), 400 intervals: switchback 43.2
 #: -> 35.0 s (15.2398 -> 15.2171 MJ), side slope 23.6 -> 10.7 (256 -> 221 iterations), U-turn
 #: 20.0 -> 18.0 and climb 10.7 -> 7.7 (the same iterations and optima); held out at 400
 #: (``bench_heldout.py --seed 1 --n 10 --intervals 400 --only heldout_s1_1 heldout_s1_2
@@ -1337,7 +1337,7 @@ SEQUENCE_RESTART_IPOPT = {"mu_init": 1e-7}
 #: resampled; mu_init 1e-6): switchback 400-interval stage 123 against 102 iterations.
 #: Not adopted: held out at 400 intervals (``benchmarks/bench_heldout.py --seed 1 --n 10
 #: --intervals 400 --ref <9d7eeb7>``, the first five cases), "multipliers" | "primal"
-#: (wt-start): heldout_s1_1 3.404 | 3.3698 MJ (+1.0 %), 40.0 | 48.8 s of CPU; s1_2 0.23428 |
+#: (9d7eeb7): heldout_s1_1 3.404 | 3.3698 MJ (+1.0 %), 40.0 | 48.8 s of CPU; s1_2 0.23428 |
 #: 0.23287 (+0.6 %), 28.8 | 26.9 s; s1_4 0.16463 | 0.16426 (+0.22 %), 76.7 | 91.4 s; s1_0
 #: infeasible and s1_3 no answer in 240 s either way: the warm start stays by the coarse
 #: grid's local optimum, where the primal start at mu_init 1e-4 finds a lower one (on the
