@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 import subprocess
@@ -49,3 +50,54 @@ def run_worker(checkout: Path, worker: str, args: list[str], timeout: float) -> 
             return dict(json.loads(line[7:]), wall=time.perf_counter() - t0)
     tail = (cp.stderr.strip().splitlines() or ["?"])[-1]
     return dict(status="error", message=tail[:100], wall=time.perf_counter() - t0)
+
+
+#: The modules of the quasi-steady engine, bottom up (collocation.py split in round 8); a
+#: checkout from before has only "collocation" (the worker code runs on other checkouts too).
+ENGINE_MODULES = ("ipopt_run", "point_functions", "transcription", "collocation")
+
+
+def engine_module(name: str):
+    """The module of ``trackopt.solvers`` whose code reads the engine name ``name`` (a constant,
+    or a function the engine calls): the one that defines it, else the one that imports it;
+    ValueError when no engine module or several have it."""
+    import importlib
+
+    own, other = [], []
+    for m in ENGINE_MODULES:
+        try:
+            mod = importlib.import_module(f"trackopt.solvers.{m}")
+        except ModuleNotFoundError:
+            continue
+        if name in vars(mod):
+            v = vars(mod)[name]
+            home = getattr(v, "__module__", None) if callable(v) else mod.__name__
+            (own if home in (mod.__name__, None) else other).append(mod)
+    found = own or other
+    if len(found) != 1:
+        raise ValueError(f"{name}: in {len(found)} engine modules ({[m.__name__ for m in found]}); "
+                         f"known ones: {ENGINE_MODULES}")
+    return found[0]
+
+
+def set_engine_constant(name: str, value) -> None:
+    """Set an engine constant (a ``--variant NAME=JSON``) in the one module that reads it."""
+    setattr(engine_module(name), name, value)
+
+
+class Engine:
+    """The engine's names as attributes, as ``trackopt.solvers.collocation``'s were before its
+    split: reading or setting ``NAME`` (``setattr(Engine(), NAME, value)``, ``Engine().f = spy``)
+    reaches the module that reads it (``engine_module``)."""
+
+    def __getattr__(self, name):
+        return getattr(engine_module(name), name)
+
+    def __setattr__(self, name, value):
+        setattr(engine_module(name), name, value)
+
+
+#: The source of ``engine_module``, ``set_engine_constant`` and ``Engine`` for the benchmarks'
+#: worker code (``python -c``, run on any checkout).
+ENGINE_LOOKUP = (f"ENGINE_MODULES = {ENGINE_MODULES!r}\n" + inspect.getsource(engine_module)
+                 + inspect.getsource(set_engine_constant) + inspect.getsource(Engine))

@@ -15,12 +15,12 @@ or ``--before``'s). Sections (``--sections``):
   (intervals:iterations, ``t`` the minimum-time first stage, ``r`` restarted, ``+`` solved
   next on twice the intervals or the next stage), CPU and
   wall time of the whole ``trackopt.solve`` call in the worker (build included), energy;
-  ``--before-variant NAME=JSON`` sets a constant of ``trackopt.solvers.collocation`` in the
+  ``--before-variant NAME=JSON`` sets a constant of the engine (``trackopt.solvers``) in the
   before run (``--before . --before-variant 'CONTROLS="constant"'``: this engine against itself).
 * ``grid``: this checkout at 50/100/200/400 intervals: energy, iterations, CPU, and the
   deviation of each from the 400-interval energy (goal: 100 within 1 %); with ``--variant
   NAME=JSON`` (repeatable) also this checkout with a constant of
-  ``trackopt.solvers.collocation`` changed, e.g. ``--variant 'CONTROLS="constant"'`` or
+  the engine (``trackopt.solvers``) changed, e.g. ``--variant 'CONTROLS="constant"'`` or
   ``--variant DEFAULT_DEGREE=2`` (the Radau degree of problems that do not set one).
 * ``homotopy``, ``lattice`` (not in the default ``--sections``): ideas measured and not adopted,
   a minimum-time solve first and the energy problem warm from it; the lattice seed of
@@ -43,15 +43,15 @@ import sys
 import time
 from pathlib import Path
 
-from _cases import plane_problems
+from _cases import ENGINE_LOOKUP, plane_problems
 
 ROOT = Path(__file__).resolve().parents[1]
 GRID = (50, 100, 200, 400)
 
-_WORKER = r"""
+_WORKER = ENGINE_LOOKUP + r"""
 import json, sys, time
 import trackopt
-import trackopt.solvers.collocation as collocation
+collocation = Engine()  # the engine's names, wherever they are (_cases.Engine)
 path, n, k = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 for name, value in json.loads(sys.argv[4]).items():   # a --variant: an engine constant changed
     setattr(collocation, name, value)
@@ -139,11 +139,11 @@ def main(argv=None):
     ap.add_argument("--out", help="also write the tables to this file")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
                     help="grid section: also this checkout with a constant of "
-                         "trackopt.solvers.collocation set (repeatable), e.g. "
+                         "the engine (trackopt.solvers) set (repeatable), e.g. "
                          "'CONTROLS=\"constant\"'")
     ap.add_argument("--before-variant", action="append", default=[], metavar="NAME=JSON",
                     help="shipped section: the 'before' run with a constant of "
-                         "trackopt.solvers.collocation set (repeatable), e.g. --before . "
+                         "the engine (trackopt.solvers) set (repeatable), e.g. --before . "
                          "--before-variant 'CONTROLS=\"constant\"': this checkout against itself "
                          "with that constant")
     a = ap.parse_args(argv)

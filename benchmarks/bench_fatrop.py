@@ -8,7 +8,7 @@ FATROP (in the casadi wheel) exploits an optimal-control structure: variables or
 x_0 u_0 x_1 u_1 ... x_N, and in each stage first the gap-closing rows x_(k+1) - f(x_k, u_k)
 (x_(k+1) with coefficient one, in its variables' order), then the stage's own rows, which may
 read only x_k and u_k; ``structure_detection = "auto"`` finds the stages from that pattern.
-The engine's NLP (``collocation.transcribe``, expanded SX) is reordered to it: x_k = the node
+The engine's NLP (``transcription.transcribe``, expanded SX) is reordered to it: x_k = the node
 state and the interval's duration variable, u_k = the control, the collocation states, slips and
 energy slacks; the end-of-interval equations and the equal-duration rows are the gap-closing
 ones; the heading-step and obstacle-step rows, which read the next node, are written on the
@@ -36,11 +36,11 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import trackopt  # noqa: E402
-from trackopt.solvers import collocation as co  # noqa: E402
+from trackopt.solvers import transcription  # noqa: E402
 
 #: FATROP's stages close their gaps with x_(k+1) - f(x_k, u_k) rows: the node states as variables
 #: of their own, tied to the intervals' last points (``SHARED_NODES`` off).
-co.SHARED_NODES = False
+transcription.SHARED_NODES = False
 
 DEFAULT = ("gentle_climb", "side_slope_traverse", "steep_climb_switchback", "uturn_20deg",
            "plane_obstacles")
@@ -68,11 +68,11 @@ def stages(nlp, N, d):
 
 def stagewise(problem, guess, N, d):
     """The engine's NLP of ``problem`` (SX) in FATROP's order: (nlp dict, solver arguments)."""
-    nlp, parts, _ = co.transcribe(problem, guess, N, d, sym=ca.SX)
+    nlp, parts, _ = transcription.transcribe(problem, guess, N, d, sym=ca.SX)
     w, lbx, ubx, x0, g, lbg, ubg = nlp.arrays()
     stage, isx = stages(nlp, N, d)
     Xn, Xc = parts["Xn"], parts["Xc"]
-    D = co.radau_tables(d)[2]
+    D = transcription.radau_tables(d)[2]
     end = D[0] * Xn[:, :N]
     for j in range(1, d + 1):
         end = end + D[j] * Xc[:, j - 1::d]
@@ -126,18 +126,18 @@ def main(argv=None):
             p = p.with_options(intervals=int(n))
         p = p.replace(solver=dataclasses.replace(p.solver, rate_regularisation=0.0))
         calls = []
-        inner = co._solve
+        inner = transcription._solve
 
         def spy(problem, guess, N, d, ipopt_extra, margin=0.0, _inner=inner, **kw):
             if margin == 0.0 and len(calls) < 2:
                 calls.append((problem, guess, N, d))
             return _inner(problem, guess, N, d, ipopt_extra, margin=margin, **kw)
 
-        co._solve = spy
+        transcription._solve = spy
         try:
             trackopt.solve(p)
         finally:
-            co._solve = inner
+            transcription._solve = inner
         for problem, guess, N, d in calls:
             prob, args = stagewise(problem, guess, N, d)
             for solver in ("ipopt", "fatrop"):

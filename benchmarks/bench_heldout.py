@@ -31,16 +31,16 @@ import sys
 import tempfile
 from pathlib import Path
 
-from _cases import run_worker
+from _cases import ENGINE_LOOKUP, run_worker
 from _random_problems import draw, turns
 from _random_problems import toml as _toml
 
 ROOT = Path(__file__).resolve().parents[1]
 
-_WORKER = r"""
+_WORKER = ENGINE_LOOKUP + r"""
 import json, sys, time
 import trackopt
-import trackopt.solvers.collocation as collocation
+collocation = Engine()  # the engine's names, wherever they are (_cases.Engine)
 for name, value in json.loads(sys.argv[2]).items():   # a --variant: an engine constant changed
     setattr(collocation, name, value)
 p = trackopt.load_problem(sys.argv[1])
@@ -105,7 +105,7 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", default=None, help="only these cases (by name)")
     ap.add_argument("--ref", action="append", default=[], help="a reference checkout (repeatable)")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
-                    help="also this checkout with a constant of trackopt.solvers.collocation set "
+                    help="also this checkout with a constant of the engine (trackopt.solvers) set "
                          "(repeatable; several constants joined by ' & '), e.g. "
                          "'TIME_IPOPT={\"mu_strategy\": \"adaptive\"}'")
     ap.add_argument("--intervals", type=int, default=None,

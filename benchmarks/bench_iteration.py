@@ -6,7 +6,7 @@
 
 Every case is solved by ``trackopt.solve`` (the whole staged pipeline) in a fresh process with
 this checkout first on the path, once as it is and once per ``--variant`` (engine constants of
-``trackopt.solvers.collocation`` set, several joined by " & "); every IPOPT call of the solve
+the engine (``trackopt.solvers``) set, several joined by " & "); every IPOPT call of the solve
 (the minimum-time stage, the guided stage, the energy solve, restarts, refinements) writes IPOPT's
 own timing statistics (``print_timing_statistics``, CPU) to a file, which is read back. Columns
 per IPOPT call: iterations, the iterations on which IPOPT regularised the Hessian (its
@@ -43,13 +43,15 @@ import sys
 import tempfile
 from pathlib import Path
 
+from _cases import ENGINE_LOOKUP
+
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ("steep_climb_switchback", "uturn_20deg", "plane_obstacles")
 
-_WORKER = r"""
+_WORKER = ENGINE_LOOKUP + r"""
 import json, os, resource, sys, time
 import trackopt
-import trackopt.solvers.collocation as co
+co = Engine()  # the engine's names, wherever they are (_cases.Engine)
 name, n, variant, out = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3]), sys.argv[4]
 for k, v in variant.items():
     setattr(co, k, v)
@@ -88,12 +90,12 @@ _SIZES = {"nx": "Total number of variables", "ne": "Total number of equality con
           "nnz_h": "Number of nonzeros in Lagrangian Hessian"}
 
 
-_CURVATURE = r"""
+_CURVATURE = ENGINE_LOOKUP + r"""
 import json, sys
 import numpy as np
 import casadi as ca
 import trackopt
-import trackopt.solvers.collocation as co
+co = Engine()  # the engine's names, wherever they are (_cases.Engine)
 from trackopt.solvers import pointwise as pw
 name, n, variant, iters = sys.argv[1], int(sys.argv[2]), json.loads(sys.argv[3]), json.loads(sys.argv[4])
 for k, v in variant.items():
@@ -268,7 +270,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("cases", nargs="*", default=list(DEFAULT), help="name or name:intervals")
     ap.add_argument("--variant", action="append", default=[], metavar="NAME=JSON",
-                    help="also with a constant of trackopt.solvers.collocation set (repeatable; "
+                    help="also with a constant of the engine (trackopt.solvers) set (repeatable; "
                          "several joined by ' & ')")
     ap.add_argument("--no-base", action="store_true", help="the variants only")
     ap.add_argument("--keep", help="keep IPOPT's output files under this directory")

@@ -57,7 +57,8 @@ def bench_slsqp(name, intervals, budget, maxiter):
 
     import trackopt
     from trackopt.solvers import default_guess
-    from trackopt.solvers.collocation import DEFAULT_DEGREE, transcribe
+    from trackopt.solvers.collocation import DEFAULT_DEGREE
+    from trackopt.solvers.transcription import transcribe
 
     p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml").with_options(intervals=intervals)
     nlp, parts, _ = transcribe(p, default_guess(p), intervals, p.solver.degree or DEFAULT_DEGREE)

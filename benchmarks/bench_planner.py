@@ -80,7 +80,7 @@ def main(argv=None):
                     help="CPU s: as --timeout, but the child is stopped after this much CPU time "
                          "(RLIMIT_CPU; steadier than wall time on a shared machine)")
     ap.add_argument("--variant", type=str, default=None, metavar="NAME=JSON",
-                    help="a constant of trackopt.solvers.collocation set for this run (several "
+                    help="a constant of the engine (trackopt.solvers) set for this run (several "
                          "joined by ' & '), e.g. 'DEM_IPOPT={\"mu_strategy\": \"adaptive\"}': "
                          "measure an engine option before it becomes the default")
     ap.add_argument("--rows-out", type=str, default=None, help="write the rows as JSON here")
@@ -119,13 +119,14 @@ def main(argv=None):
     if args.variant:            # NAME=JSON, or several joined by " & " (children get it too)
         import json
 
-        import trackopt.solvers.collocation as collocation
+        from _cases import set_engine_constant
 
         for part in args.variant.split(" & "):
             name, _, value = part.strip().partition("=")
-            if not hasattr(collocation, name):
-                raise SystemExit(f"--variant: trackopt.solvers.collocation has no {name}")
-            setattr(collocation, name, json.loads(value))
+            try:
+                set_engine_constant(name, json.loads(value))
+            except ValueError as exc:
+                raise SystemExit(f"--variant: {exc}") from None
     if args.held_out:
         args.draw_seed = 1
     if args.shipped:

@@ -5,7 +5,7 @@
     python benchmarks/bench_regularisation.py --weights 0 1e-9 --time-scales none 100
     python benchmarks/bench_regularisation.py --weights 0 1e-9 --controls constant
 
-For each problem, regularisation time scale (``collocation.RATE_TIME_SCALE`` in s, "none": the
+For each problem, regularisation time scale (``transcription.RATE_TIME_SCALE`` in s, "none": the
 normalised time; default: the module's) and ``[solver] rate_regularisation`` weight: the
 status, the energy (and its change against the first weight given; the duration and its change
 for a minimum-time problem), the duration, the number of sign alternations of the interval
@@ -50,24 +50,24 @@ def main(argv=None) -> int:
                     "(default: the module's)")
     ap.add_argument("--only", nargs="*", help="problem names (default: every plane problem)")
     ap.add_argument("--controls", choices=("linear", "constant"),
-                    help="``collocation.CONTROLS`` (default: the module's)")
+                    help="``transcription.CONTROLS`` (default: the module's)")
     a = ap.parse_args(argv)
     import trackopt
-    from trackopt.solvers import collocation
+    from trackopt.solvers import transcription
 
     if a.controls:
-        collocation.CONTROLS = a.controls
-    print(f"controls: {collocation.CONTROLS}")
+        transcription.CONTROLS = a.controls
+    print(f"controls: {transcription.CONTROLS}")
 
     scales = ([None if v == "none" else float(v) for v in a.time_scales] if a.time_scales
-              else [collocation.RATE_TIME_SCALE])
+              else [transcription.RATE_TIME_SCALE])
     print(f"{'problem':24} {'t_r':>5} {'weight':>8} {'status':>10} {'E [kJ]':>12} {'dJ %':>7} "
           f"{'T [s]':>8} {'alt':>4} {'run':>4} {'cpu s':>6}")
     for name in a.only or plane_problems():
         base = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
         timed = base.objective.type == "time"
         for ts in scales:
-            collocation.RATE_TIME_SCALE = ts
+            transcription.RATE_TIME_SCALE = ts
             j_ref = None
             for w in a.weights:
                 p = base.replace(solver=dataclasses.replace(base.solver, rate_regularisation=w))

@@ -52,7 +52,7 @@ import numpy as np
 
 import trackopt
 import trackopt.solvers.transient as tc
-from trackopt.solvers.collocation import LENGTH_SCALE
+from trackopt.solvers.point_functions import LENGTH_SCALE
 from trackopt.solvers.transient import TransientCollocation
 from trackopt.models.transient import OUTPUT_NAMES, transient_outputs_function
 from trackopt.solvers.guess import default_guess

@@ -49,15 +49,15 @@ def test_deferred_compile_keeps_the_iterates_of_the_virtual_machine(tmp_path, mo
     """A solve whose libraries are compiled as soon as possible (no budget) takes the iterations
     of the pure virtual machine and finds the same objective (to 1e-9); its stats say which
     libraries were compiled."""
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import point_functions
 
     if compiled.compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
     out = {}
     for deferred, per in ((False, 1.0), (True, 0.0)):
-        monkeypatch.setattr(co, "DEFERRED_COMPILE", deferred)
-        monkeypatch.setattr(co, "COMPILE_CPU_PER_INSTRUCTION", per)
+        monkeypatch.setattr(point_functions, "DEFERRED_COMPILE", deferred)
+        monkeypatch.setattr(point_functions, "COMPILE_CPU_PER_INSTRUCTION", per)
         r = trackopt.solve(_traverse(12))
         assert r.status == "optimal"
         out[deferred] = (r.stats["iterations"], r.stats["homotopy"]["iterations"], r.energy,

@@ -1,5 +1,5 @@
 """One compiled library per model structure: the point derivatives compiled with their constants
-as an input (``collocation.COMPILE_CONSTANTS_AS_INPUTS``, ``pointwise.lift_constants``: the
+as an input (``point_functions.COMPILE_CONSTANTS_AS_INPUTS``, ``pointwise.lift_constants``: the
 folded graph's values to the last bit), and the symbolic parametric point functions
 (``COMPILE_PARAMETRIC``, ``solvers.parametric``, an option: the same values to rounding)."""
 
@@ -12,7 +12,8 @@ import pytest
 
 import trackopt
 from _problems import curved_traverse as _traverse
-from trackopt.solvers import collocation as co
+from trackopt.solvers import point_functions
+from trackopt.solvers import transcription
 from trackopt.solvers import compiled
 from trackopt.solvers.guess import default_guess
 from trackopt.solvers.parametric import Parameters
@@ -27,7 +28,7 @@ def _other(p, slope_deg=22.0, **soil):
 
 
 def _libraries(p, N=4):
-    _, parts, _ = co.transcribe(p, default_guess(p), N, 3, sym=ca.MX, pointwise=True)
+    _, parts, _ = transcription.transcribe(p, default_guess(p), N, 3, sym=ca.MX, pointwise=True)
     return parts["compiled"]["kind"], sorted(parts["compiled"]["libraries"])
 
 
@@ -61,8 +62,8 @@ def test_parametric_point_function_gives_the_numeric_one_values(case):
     if case == "bekker":
         p = dataclasses.replace(p, soil=trackopt.soils["sandy_loam"])
     for implicit in (True, False):
-        fn, rows = co._point_function(p, implicit_slip=implicit)
-        fp, rows_p, q = co._point_function(p, implicit_slip=implicit, parametric=True)
+        fn, rows = point_functions._point_function(p, implicit_slip=implicit)
+        fp, rows_p, q = point_functions._point_function(p, implicit_slip=implicit, parametric=True)
         assert [r[0] for r in rows] == [r[0] for r in rows_p]
         np.testing.assert_allclose([r[2] for r in rows], [r[2] for r in rows_p], rtol=1e-13)
         rng = np.random.default_rng(4)
@@ -77,12 +78,12 @@ def test_lifted_constants_give_the_folded_graphs_values_to_the_last_bit():
     """Every point function and derivative of a transcription, its constants an input: the same
     instructions and, at the constants, the same numbers bit for bit; two problems that differ
     in the soil's numbers and the slope have one C source for each."""
-    co_compile = co.COMPILE
+    co_compile = point_functions.COMPILE
     sources = []
     try:
-        co.COMPILE = False
+        point_functions.COMPILE = False
         for q in (_traverse(4), _other(_traverse(4))):
-            _, parts, _ = co.transcribe(q, default_guess(q), 4, 3, sym=ca.MX, pointwise=True)
+            _, parts, _ = transcription.transcribe(q, default_guess(q), 4, 3, sym=ca.MX, pointwise=True)
             rng = np.random.default_rng(2)
             src = []
             for dv in parts["derivatives"]:
@@ -96,7 +97,7 @@ def test_lifted_constants_give_the_folded_graphs_values_to_the_last_bit():
                     src.append(compiled.c_source([g]))
             sources.append(src)
     finally:
-        co.COMPILE = co_compile
+        point_functions.COMPILE = co_compile
     assert sources[0] == sources[1]
 
 
@@ -107,7 +108,7 @@ def test_problems_differing_in_soil_and_slope_share_one_library(tmp_path, monkey
     same energy to the last bit); a soil of another structure (Bekker terms) compiles its own."""
     if compiled.compiler() is None:
         pytest.skip("no C compiler")
-    monkeypatch.setattr(co, "COMPILE_POINTS", 0)
+    monkeypatch.setattr(point_functions, "COMPILE_POINTS", 0)
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "a"))
     p = _traverse(12)
     q = _other(p)
@@ -120,12 +121,12 @@ def test_problems_differing_in_soil_and_slope_share_one_library(tmp_path, monkey
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "b"))
     fresh = trackopt.solve(q)
     assert "compiled" in fresh.stats["compiled"]["kind"].split(", ")
-    monkeypatch.setattr(co, "COMPILE_CONSTANTS_AS_INPUTS", False)
+    monkeypatch.setattr(point_functions, "COMPILE_CONSTANTS_AS_INPUTS", False)
     folded = trackopt.solve(q)
     for r in (fresh, folded):
         assert r.stats["iterations"] == shared.stats["iterations"]
         assert r.energy == shared.energy
-    monkeypatch.setattr(co, "COMPILE_CONSTANTS_AS_INPUTS", True)
+    monkeypatch.setattr(point_functions, "COMPILE_CONSTANTS_AS_INPUTS", True)
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "a"))
     kind_b, libs_b = _libraries(dataclasses.replace(p, soil=trackopt.soils["sandy_loam"]))
     assert "compiled" in kind_b and not set(libs_b) & set(libs)
@@ -136,9 +137,9 @@ def test_parametric_point_functions_share_one_library_across_soils(tmp_path, mon
     function itself; solves to the folded graph's optimum (rounding differs: 1e-6)."""
     if compiled.compiler() is None:
         pytest.skip("no C compiler")
-    monkeypatch.setattr(co, "COMPILE_POINTS", 0)
-    monkeypatch.setattr(co, "COMPILE_PARAMETRIC", True)
-    monkeypatch.setattr(co, "COMPILE_CONSTANTS_AS_INPUTS", False)
+    monkeypatch.setattr(point_functions, "COMPILE_POINTS", 0)
+    monkeypatch.setattr(transcription, "COMPILE_PARAMETRIC", True)
+    monkeypatch.setattr(point_functions, "COMPILE_CONSTANTS_AS_INPUTS", False)
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
     p = _traverse(12)
     q = _other(p)
@@ -146,7 +147,7 @@ def test_parametric_point_functions_share_one_library_across_soils(tmp_path, mon
     kind_q, libs_q = _libraries(q)
     assert kind == "compiled" and kind_q == "cached" and libs_q == libs
     shared = trackopt.solve(q)
-    monkeypatch.setattr(co, "COMPILE_PARAMETRIC", False)
+    monkeypatch.setattr(transcription, "COMPILE_PARAMETRIC", False)
     numeric = trackopt.solve(q)
     assert shared.status == numeric.status == "optimal"
     assert numeric.energy == pytest.approx(shared.energy, rel=1e-6)

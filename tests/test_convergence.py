@@ -18,6 +18,7 @@ from _problems import curved_traverse
 from trackopt import Limits, SolverOptions
 from trackopt.solvers import solve
 from trackopt.solvers import collocation as C
+from trackopt.solvers import transcription
 from trackopt.solvers.guess import default_guess
 from trackopt.solvers.multistart import can_fork, multistart, start_workers
 
@@ -77,10 +78,10 @@ def test_a_warm_start_from_an_optimum_stops_at_once():
     cold start takes tens (about 90)."""
     p = _traverse(30)
     g = default_guess(p)
-    r = C._solve(p, g, 30, 3, {})
+    r = transcription._solve(p, g, 30, 3, {})
     assert r.status == "optimal" and r.stats["iterations"] > 10
-    again = C._solve(p, g, 30, 3, {**C.RESTART_OPTIONS, "mu_init": 1e-9},
-                     x0=r.stats["w"], lam_x0=r.stats["lam_x"], lam_g0=r.stats["lam_g"])
+    again = transcription._solve(p, g, 30, 3, {**C.RESTART_OPTIONS, "mu_init": 1e-9},
+                                 x0=r.stats["w"], lam_x0=r.stats["lam_x"], lam_g0=r.stats["lam_g"])
     assert again.status == "optimal" and again.stats["iterations"] <= 5
     assert again.energy == pytest.approx(r.energy, rel=1e-4)
     assert np.all(np.isfinite(again.stats["lam_g"]))
@@ -116,7 +117,7 @@ def test_the_yaw_bound_per_interval_is_off_by_default_and_honoured_when_set():
     step = math.radians(4.0)
     bound = free.replace(limits=Limits(max_speed=2.0, traction_margin=0.9, max_heading_step=step))
     g = default_guess(free)
-    rows = [C.transcribe(p, g, 12, 3)[0].arrays()[4].shape[0] for p in (free, bound)]
+    rows = [transcription.transcribe(p, g, 12, 3)[0].arrays()[4].shape[0] for p in (free, bound)]
     assert rows[1] - rows[0] == 12
     r = solve(bound)
     assert r.status == "optimal"
@@ -144,8 +145,8 @@ def test_a_solve_is_guided_by_a_yaw_bound_then_released_with_the_same_regularisa
     assert "yaw bound per interval" in r.stats["initial_guess"]
     p = _traverse(12, homotopy="none")
     g = default_guess(p)
-    own = C._solve(p, g, 12, 3, {})
-    kept = C._solve(p, g, 12, 3, {}, reg_scale=(2.5, 7.0))
+    own = transcription._solve(p, g, 12, 3, {})
+    kept = transcription._solve(p, g, 12, 3, {}, reg_scale=(2.5, 7.0))
     assert kept.stats["regularisation_scale"] == (2.5, 7.0)
     assert own.stats["regularisation_scale"] != (2.5, 7.0)
     assert C.guided_problem(_traverse(12).replace(limits=Limits(max_heading_step=0.3))) is None
@@ -203,7 +204,7 @@ def test_controls_at_the_points_are_the_polynomial_through_them():
 
 
 def test_linear_constant_and_point_controls_give_the_same_energy(monkeypatch):
-    """``collocation.CONTROLS``: the NLP has N + 1 control columns ("linear"), N ("constant") or
+    """``transcription.CONTROLS``: the NLP has N + 1 control columns ("linear"), N ("constant") or
     N d ("points"), the Result says which, and on a smooth traverse all give the same optimum
     at 40 intervals (within 0.05 %; measured 1.15115, 1.15116 and 1.15091 MJ, at 10
     intervals 1.15154 and 1.15163). With points of degree ``POINT_DEGREE`` = 1 the controls at
@@ -211,15 +212,15 @@ def test_linear_constant_and_point_controls_give_the_same_energy(monkeypatch):
     held at zero), and the node's control (tau = 0) is that line's."""
     energy = {}
     for kind in ("linear", "constant", "points"):
-        monkeypatch.setattr(C, "CONTROLS", kind)
+        monkeypatch.setattr(transcription, "CONTROLS", kind)
         p = _traverse(40)
-        nlp, parts, _ = C.transcribe(p, default_guess(p), 40, 3)
+        nlp, parts, _ = transcription.transcribe(p, default_guess(p), 40, 3)
         assert parts["U"].shape[1] == {"linear": 41, "constant": 40, "points": 120}[kind]
         r = solve(p)
         assert r.status == "optimal" and r.stats["controls"] == kind
         energy[kind] = r.energy
         if kind == "points":
-            tau = C.radau_tables(3)[0]
+            tau = transcription.radau_tables(3)[0]
             for key in ("curvature", "accel"):
                 u = np.asarray(r.trajectory[key], float)[1:].reshape(40, 3)
                 slope = (u[:, 1] - u[:, 0]) / (tau[2] - tau[1])
@@ -244,12 +245,12 @@ def test_rate_regularisation_of_point_controls_is_the_integral_and_sees_point_al
     s = ((np.arange(N)[:, None] + tau[None, 1:]) / N).ravel()
     U = ca.DM(np.vstack([s, np.zeros_like(s)]))
     Vn, Vc = ca.DM(np.arange(N + 1)[None, :] / N), ca.DM(s[None, :])
-    term = float(C.rate_regularisation(2.0, U, Vn, N, Vc=Vc, tau=tau, points=True))
+    term = float(transcription.rate_regularisation(2.0, U, Vn, N, Vc=Vc, tau=tau, points=True))
     assert term == pytest.approx(2.0 * (1.0 - tau[1] / N), rel=1e-9)
     U0 = ca.DM(np.zeros((2, N * d)))
-    assert abs(float(C.rate_regularisation(2.0, U0, Vn, N, Vc=Vc, tau=tau, points=True))) < 1e-12
+    assert abs(float(transcription.rate_regularisation(2.0, U0, Vn, N, Vc=Vc, tau=tau, points=True))) < 1e-12
     wiggle = Vc + ca.DM(1e-3 * (-1.0) ** np.arange(N * d)[None, :])   # speeds off the line
-    assert float(C.rate_regularisation(2.0, U0, Vn, N, Vc=wiggle, tau=tau, points=True)) > 1.0
+    assert float(transcription.rate_regularisation(2.0, U0, Vn, N, Vc=wiggle, tau=tau, points=True)) > 1.0
 
 
 def test_rate_regularisation_of_linear_controls_is_the_integral_and_sees_node_alternations():
@@ -280,7 +281,7 @@ def test_rate_regularisation_of_linear_controls_is_the_integral_and_sees_node_al
     for a in (rng.standard_normal(N + 1), np.array([(-1.0) ** k for k in range(N + 1)])):
         Vn, Vc = speeds(a)
         U = ca.DM(np.vstack([np.zeros(N + 1), a]))
-        term = float(C.rate_regularisation(2.0, U, Vn, N, Vc=Vc, tau=tau))
+        term = float(transcription.rate_regularisation(2.0, U, Vn, N, Vc=Vc, tau=tau))
         assert term == pytest.approx(2.0 * N * np.sum(np.diff(a) ** 2), rel=1e-9)
     d2 = np.diff(np.array(Vn).ravel(), 2)               # alternating: the node form sees nothing
     assert np.abs(d2).max() < 1e-12 and term > 100.0
@@ -300,7 +301,7 @@ def test_the_energy_quadrature_integrates_at_every_degree(monkeypatch):
         for q in range(2 * d - 1):
             assert B[1:] @ tau[1:] ** q == pytest.approx(1.0 / (q + 1), abs=1e-12)
     for kind in ("constant", "linear"):
-        monkeypatch.setattr(C, "CONTROLS", kind)
+        monkeypatch.setattr(transcription, "CONTROLS", kind)
         energy = {}
         for d in (1, 3):
             r = solve(_traverse(30, degree=d))

@@ -15,7 +15,7 @@ from trackopt.models import terramechanics as tm
 from trackopt.models.steady_state import (IMPLICIT_OUTPUTS, OUTPUT_NAMES, steady_state_function)
 from trackopt.problem import Goal, Limits, Pose, Problem, SolverOptions
 from trackopt.solvers import solve
-from trackopt.solvers.collocation import traction_slip
+from trackopt.solvers.point_functions import traction_slip
 from trackopt.solvers.multistart import multistart, start_guesses
 
 from _problems import curved_traverse
@@ -168,12 +168,12 @@ def test_pointwise_gradient_is_casadis_gradient_of_the_objective(name):
     regularisation) at a random point."""
     import casadi as ca
 
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import transcription
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.pointwise import objective_gradient
 
     p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
-    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    nlp, parts, _ = transcription.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
     w, _, _, x0, _, _, _ = nlp.arrays()
     grad = objective_gradient(w, parts["J_p"], parts["maps"])
     ref = ca.Function("ref", [w], [parts["J"], ca.gradient(parts["J"], w)])
@@ -189,29 +189,31 @@ def test_compiled_point_functions_equal_the_sx_ones(tmp_path, monkeypatch):
     Functions' values; without a compiler they are the SX Functions themselves."""
     import casadi as ca
 
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import point_functions
+    from trackopt.solvers import transcription
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.compiled import compiler
 
     if compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setenv("TRACKOPT_CACHE", str(tmp_path))
-    monkeypatch.setattr(co, "COMPILE_POINTS", 0)
+    monkeypatch.setattr(point_functions, "COMPILE_POINTS", 0)
     p = trackopt.load_problem(ROOT / "problems" / "steep_climb_switchback.toml")
-    nlp, parts, _ = co.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)
+    nlp, parts, _ = transcription.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)
     assert parts["compiled"]["kind"] == "compiled"
     # below COMPILE_POINTS: the cached libraries when there are some, else no compiler at all
     # (a first solve of a small problem does not pay ~1.3 s of compiler for ~2 ms an iteration)
-    monkeypatch.setattr(co, "COMPILE_POINTS", 10**9)
-    assert co.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)[1][
+    monkeypatch.setattr(point_functions, "COMPILE_POINTS", 10**9)
+    assert transcription.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)[1][
         "compiled"]["kind"] == "cached"
     monkeypatch.setenv("TRACKOPT_CACHE", str(tmp_path / "empty"))
-    kind = co.transcribe(p, default_guess(p), 2, 3, sym=ca.MX, pointwise=True)[1]["compiled"]["kind"]
+    kind = transcription.transcribe(p, default_guess(p), 2, 3, sym=ca.MX,
+                                    pointwise=True)[1]["compiled"]["kind"]
     assert kind.startswith("virtual machine") and "not cached" in kind
     assert not (tmp_path / "empty").exists() or not any((tmp_path / "empty").iterdir())
     w = nlp.arrays()[0]
-    monkeypatch.setattr(co, "COMPILE", False)
-    sx, stats = co.point_derivatives(parts["maps"], parts["J_p"], w, 100)
+    monkeypatch.setattr(point_functions, "COMPILE", False)
+    sx, stats = point_functions.point_derivatives(parts["maps"], parts["J_p"], w, 100)
     assert stats["kind"].startswith("virtual machine")
     rng = np.random.default_rng(3)
     for cv, sv in zip(parts["derivatives"], sx):
@@ -234,21 +236,21 @@ def test_limit_rows_merge_pairs_with_a_constant_sum_only_on_a_plane():
     import casadi as ca
 
     from trackopt.limits import limit_terms
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import point_functions
 
     p = trackopt.load_problem(ROOT / "problems" / "steep_climb_min_time.toml")
     model = steady_state_function(p.vehicle, p.soil)
     x, b = ca.SX.sym("x", 4), ca.SX.sym("slope")      # heading, speed, curvature, accel
     slope = math.radians(25.0)
     res = dict(zip(model.name_out(), model(slope, x[0], x[1], x[2], x[3])))
-    rows = co.limit_rows(limit_terms(p, res, slope), [x])
+    rows = point_functions.limit_rows(limit_terms(p, res, slope), [x])
     merged = {r[0]: r[3] for r in rows if "|" in r[0]}
     assert set(merged) == {"side_slide|side_slide", "rollover_left|rollover_right"}
     assert merged["rollover_left|rollover_right"] == pytest.approx(
         math.cos(slope) - 2 * p.limits.rollover_margin, rel=1e-12)
     assert sum(r[0].startswith("traction_") for r in rows) == 4
     res = dict(zip(model.name_out(), model(b, x[0], x[1], x[2], x[3])))
-    rows = co.limit_rows(limit_terms(p, res, b), [x, b])
+    rows = point_functions.limit_rows(limit_terms(p, res, b), [x, b])
     assert all("|" not in r[0] and r[2:] == (0.0, np.inf) for r in rows)
 
 
@@ -256,12 +258,12 @@ def test_pointwise_gradient_is_none_for_minimum_time():
     """A minimum-time objective reads no point output: CasADi's own gradient is kept."""
     import casadi as ca
 
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import transcription
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.pointwise import objective_gradient
 
     p = trackopt.load_problem(ROOT / "problems" / "steep_climb_min_time.toml")
-    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    nlp, parts, _ = transcription.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
     assert objective_gradient(nlp.arrays()[0], parts["J_p"], parts["maps"]) is None
 
 
@@ -274,12 +276,12 @@ def test_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp(name, tmp_path, m
     import casadi as ca
 
     monkeypatch.setenv("TRACKOPT_CACHE", str(tmp_path))
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import transcription
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.pointwise import lagrangian_hessian
 
     p = trackopt.load_problem(ROOT / "problems" / f"{name}.toml")
-    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    nlp, parts, _ = transcription.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
     w, _, _, x0, g, _, _ = nlp.arrays()
     H = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
     lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", g.shape[0])
@@ -336,6 +338,7 @@ def test_sequence_warm_start_of_the_same_grid_is_the_solution_itself(monkeypatch
     multipliers (the mapping is the identity there), and onto twice the intervals arrays of
     the finer NLP's sizes, multipliers of the limits halved (densities), the dynamics' not."""
     from trackopt.solvers import collocation as C
+    from trackopt.solvers import transcription
 
     # (without the homotopy: its guided stage's solution, with the yaw rows, can be the Result)
     p = curved_traverse(12, homotopy="none")
@@ -351,8 +354,8 @@ def test_sequence_warm_start_of_the_same_grid_is_the_solution_itself(monkeypatch
     nx = sum(a * (C._kind_columns(C._column_kind(c, 12, layout["d"]), 24, layout["d"]))
              for a, c in layout["x"])
     assert w2["x0"].size == w2["lam_x0"].size == nx
-    fine = C._solve(p.with_options(intervals=24), g, 24, p.solver.degree, C.WARM_OPTIONS,
-                    reg_scale=s["regularisation_scale"])
+    fine = transcription._solve(p.with_options(intervals=24), g, 24, p.solver.degree, C.WARM_OPTIONS,
+                                reg_scale=s["regularisation_scale"])
     assert w2["x0"].size == fine.stats["w"].size and w2["lam_g0"].size == fine.stats["lam_g"].size
     assert C._warm_arrays({**s, "layout": {**layout, "x": layout["x"] + [(1, 5)]}}, 24, 1.0) is None
 
@@ -363,15 +366,16 @@ def test_sequence_with_the_multiplier_warm_start_reaches_the_primal_warm_start_o
     of the sequence started from the re-sampled trajectory alone ("primal") within 0.2 %, in few
     iterations on the fine grid."""
     from trackopt.solvers import collocation as C
+    from trackopt.solvers import ipopt_run
 
     monkeypatch.setattr(C, "SEQUENCE_ABOVE", 16)
     warm = []
-    run = C.run_ipopt
+    run = ipopt_run.run_ipopt
 
     def logged(name, arrays, *a, lam_x0=None, lam_g0=None, **k):
         warm.append(lam_g0 is not None and np.size(lam_g0) == arrays[4].shape[0])
         return run(name, arrays, *a, lam_x0=lam_x0, lam_g0=lam_g0, **k)
-    monkeypatch.setattr(C, "run_ipopt", logged)
+    monkeypatch.setattr(ipopt_run, "run_ipopt", logged)
     out = {}
     for mode in ("primal", "multipliers"):
         monkeypatch.setattr(C, "SEQUENCE_WARM", mode)

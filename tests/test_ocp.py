@@ -285,7 +285,7 @@ def _geodesic_curvature_of_ocp_path(terrain, kappa, dem_inputs=False):
     steering kappa on ``terrain`` and return the geodesic curvature of the 3-D curve it traces,
     by finite differences (rad/m)."""
 
-    from trackopt.solvers.collocation import LENGTH_SCALE, _point_function, _terrain_inputs
+    from trackopt.solvers.point_functions import LENGTH_SCALE, _point_function, _terrain_inputs
 
     veh = trackopt.vehicles["tang2017"]
     prob = Problem(veh, trackopt.soils["dry_sand"], terrain, Pose(60.0, 40.0, 0.7, 1.0),

@@ -310,7 +310,7 @@ def test_bad_time_weight_is_a_clear_input_error(dem, tw):
 def test_held_out_energy_route_that_cycled_is_optimal():
     """Held-out pair 1 of ``benchmarks/bench_planner.py --held-out --time-weight 0`` (2.3 km,
     pure energy, 60 intervals, the default lattice seed): with IPOPT's second-order corrections
-    (``collocation.DEM_IPOPT`` before ``max_soc = 0``) its solves cycled and gave no answer in
+    (``transcription.DEM_IPOPT`` before ``max_soc = 0``) its solves cycled and gave no answer in
     120 s of CPU; now optimal, refined once, at 21.65 MJ (tolerance 0.5 %: another local optimum
     of the same valley would show as a larger change)."""
     from trackopt.problem import Goal, Limits, Objective, Pose, Problem, SolverOptions
@@ -364,7 +364,7 @@ def test_stall_cap_only_on_a_dem_and_below_the_solves_own_cap(dem, monkeypatch):
 def test_held_out_energy_route_that_stalled_without_corrections_is_optimal():
     """Held-out pair 12 of ``benchmarks/bench_planner.py --held-out --time-weight 0`` (2.2 km,
     pure energy, 60 intervals, the default lattice seed): without IPOPT's second-order
-    corrections (``collocation.DEM_IPOPT``) its first solve took 562 iterations to an optimum
+    corrections (``transcription.DEM_IPOPT``) its first solve took 562 iterations to an optimum
     that broke traction between the points, and the refinements (120, 240 intervals) did too:
     no answer in 120 s of CPU. With ``DEM_STALL_ITER`` the first solve stops at 450 and is
     solved again from the seed with the corrections: optimal at 60 intervals, 85.19 MJ

@@ -14,37 +14,39 @@ def test_compiled_libraries_use_the_quasi_steady_flags(tmp_path, monkeypatch):
     key), and a second transcription of the same problem finds them in the cache."""
     import casadi as ca
 
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import point_functions
+    from trackopt.solvers import transcription
     from trackopt.solvers import compiled
     from trackopt.solvers.guess import default_guess
 
     if compiled.compiler() is None:
         pytest.skip("no C compiler")
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
-    monkeypatch.setattr(co, "COMPILE_POINTS", 0)
+    monkeypatch.setattr(point_functions, "COMPILE_POINTS", 0)
     p = _traverse(4)
-    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    nlp, parts, _ = transcription.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
     assert parts["compiled"]["kind"] == "compiled"
     libs = sorted(parts["compiled"]["libraries"])
     assert libs and all(lib.endswith(".so") for lib in libs)
-    hessians = [dv["hess"] for dv in co.point_derivatives(
+    hessians = [dv["hess"] for dv in point_functions.point_derivatives(
         parts["maps"], parts["J_p"], nlp.arrays()[0], 0, allow_compile=False)[0]]
     # the Hessians' libraries are keyed by their C source and COMPILE_FLAGS (their constants
     # an input, ``COMPILE_CONSTANTS_AS_INPUTS``: by the lifted Functions' serialisation)
     for h in hessians:
-        path = (compiled.library_path(None, co.COMPILE_FLAGS, co._lifted_key([co._lifted(h)[0]]))
-                if co.COMPILE_CONSTANTS_AS_INPUTS else
-                compiled.library_path(compiled.c_source([h]), co.COMPILE_FLAGS))
+        path = (compiled.library_path(None, point_functions.COMPILE_FLAGS,
+                                      point_functions._lifted_key([point_functions._lifted(h)[0]]))
+                if point_functions.COMPILE_CONSTANTS_AS_INPUTS else
+                compiled.library_path(compiled.c_source([h]), point_functions.COMPILE_FLAGS))
         assert str(path) in libs
-    monkeypatch.setattr(co, "COMPILE_POINTS", 10**9)
-    _, again, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    monkeypatch.setattr(point_functions, "COMPILE_POINTS", 10**9)
+    _, again, _ = transcription.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
     assert again["compiled"]["kind"] == "cached"
 
 
 def test_a_compiled_solve_takes_the_virtual_machines_iterations(tmp_path, monkeypatch):
     """The compiled point derivatives change the time of an iteration, not the iterates: the
     same IPOPT iterations and the same objective (to 1e-9) as the virtual machine."""
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import point_functions
     from trackopt.solvers import compiled
 
     if compiled.compiler() is None:
@@ -52,7 +54,7 @@ def test_a_compiled_solve_takes_the_virtual_machines_iterations(tmp_path, monkey
     monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path))
     out = {}
     for points in (10**9, 0):
-        monkeypatch.setattr(co, "COMPILE_POINTS", points)
+        monkeypatch.setattr(point_functions, "COMPILE_POINTS", points)
         r = trackopt.solve(_traverse(12))
         assert r.status == "optimal"
         out[points] = (r.stats["iterations"], r.stats["homotopy"]["iterations"], r.energy,
@@ -69,6 +71,7 @@ def test_shared_nodes_drop_the_continuity_rows_and_keep_the_optimum(monkeypatch)
     import casadi as ca
 
     from trackopt.solvers import collocation as co
+    from trackopt.solvers import transcription
     from trackopt.solvers.guess import default_guess
 
     N, d = 12, 3
@@ -79,8 +82,8 @@ def test_shared_nodes_drop_the_continuity_rows_and_keep_the_optimum(monkeypatch)
     monkeypatch.setattr(co, "TIME_STAGE_RETIME", False)
     monkeypatch.setattr(co, "STAGE_FRACTION", None)
     for shared in (False, True):
-        monkeypatch.setattr(co, "SHARED_NODES", shared)
-        nlp, parts, _ = co.transcribe(p, default_guess(p), N, d, sym=ca.MX, pointwise=True)
+        monkeypatch.setattr(transcription, "SHARED_NODES", shared)
+        nlp, parts, _ = transcription.transcribe(p, default_guess(p), N, d, sym=ca.MX, pointwise=True)
         w, g = nlp.arrays()[0], nlp.arrays()[4]
         sizes[shared] = (w.shape[0], g.shape[0])
         if shared:
@@ -101,12 +104,12 @@ def test_a_convexified_hessian_has_positive_semidefinite_point_blocks():
     the others' terms stay exact; False is the exact Hessian."""
     import casadi as ca
 
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import transcription
     from trackopt.solvers import pointwise as pw
     from trackopt.solvers.guess import default_guess
 
     p = _traverse(4)
-    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    nlp, parts, _ = transcription.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
     w, x0 = nlp.arrays()[0], nlp.arrays()[3]
     J, g, maps = parts["J_p"], parts["g_p"], parts["maps"]
     rng = np.random.default_rng(3)

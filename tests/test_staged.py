@@ -13,6 +13,7 @@ import trackopt
 from _problems import curved_traverse
 from trackopt import Limits
 from trackopt.solvers import collocation as C
+from trackopt.solvers import transcription
 from trackopt.solvers import solve
 from trackopt.solvers.guess import _guess_speed, default_guess, retimed
 
@@ -47,13 +48,13 @@ def test_a_warm_release_drops_the_yaw_rows_and_reaches_the_cold_releases_optimum
     the constraints without the yaw rows (an array of another size would raise)."""
     monkeypatch.setattr(C, "GUIDE_HEADING_STEP", math.radians(6.0))
     seen = []
-    plain = C._solve
+    plain = transcription._solve
 
     def spy(problem, guess, N, d, ipopt_extra, **kw):
         seen.append(kw.get("lam_g0") is not None)
         return plain(problem, guess, N, d, ipopt_extra, **kw)
 
-    monkeypatch.setattr(C, "_solve", spy)
+    monkeypatch.setattr(transcription, "_solve", spy)
     out = {}
     for warm in (False, True):
         monkeypatch.setattr(C, "RELEASE_WARM", warm)
@@ -71,13 +72,13 @@ def test_the_yaw_rows_are_recorded_where_transcribe_puts_them():
     bound = free.replace(limits=Limits(max_speed=2.0, traction_margin=0.9,
                                        max_heading_step=math.radians(4.0)))
     g = default_guess(free)
-    nlp, parts, _ = C.transcribe(bound, g, 12, 3)
+    nlp, parts, _ = transcription.transcribe(bound, g, 12, 3)
     a, b = parts["heading_rows"]
     assert b - a == 12
     lbg, ubg = nlp.arrays()[5], nlp.arrays()[6]
     np.testing.assert_allclose(ubg[a:b], math.radians(4.0))
     np.testing.assert_allclose(lbg[a:b], -math.radians(4.0))
-    assert C.transcribe(free, g, 12, 3)[1]["heading_rows"] is None
+    assert transcription.transcribe(free, g, 12, 3)[1]["heading_rows"] is None
 
 
 def test_stage_intervals_scale_with_the_grid_and_keep_a_floor(monkeypatch):
@@ -226,14 +227,14 @@ def test_a_capped_minimum_time_stage_is_solved_again_with_the_retry_options(monk
     free = solve(_traverse(12))
     monkeypatch.setattr(C, "TIME_STAGE_MAX_ITER", 2)
     seen = []
-    plain = C._solve
+    plain = transcription._solve
 
     def spy(problem, guess, N, d, ipopt_extra, **kw):
         if problem.objective.type == "time":
             seen.append(ipopt_extra.get("max_iter"))
         return plain(problem, guess, N, d, ipopt_extra, **kw)
 
-    monkeypatch.setattr(C, "_solve", spy)
+    monkeypatch.setattr(transcription, "_solve", spy)
     r = solve(_traverse(12))
     h = r.stats["homotopy"]
     assert seen == [2, None] and h["converged"]
@@ -258,13 +259,13 @@ def test_the_minimum_time_stage_weight_is_the_stages_own(monkeypatch):
     guided stage and the release with the problem's; the answer is optimal."""
     monkeypatch.setattr(C, "TIME_STAGE_RATE_REGULARISATION", 1e-4)
     seen = []
-    real = C._solve
+    real = transcription._solve
 
     def spy(problem, *a, **k):
         seen.append((problem.objective.type, problem.solver.rate_regularisation))
         return real(problem, *a, **k)
 
-    monkeypatch.setattr(C, "_solve", spy)
+    monkeypatch.setattr(transcription, "_solve", spy)
     p = _traverse(12)
     r = solve(p)
     assert r.status == "optimal"

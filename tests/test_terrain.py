@@ -215,16 +215,16 @@ def test_dem_pointwise_hessian_is_casadis_hessian_of_the_whole_nlp():
     from pathlib import Path
 
     import trackopt
-    from trackopt.solvers import collocation as co
+    from trackopt.solvers import transcription
     from trackopt.solvers.guess import default_guess
     from trackopt.solvers.pointwise import lagrangian_hessian
 
     root = Path(__file__).resolve().parent.parent
     p = trackopt.load_problem(root / "problems" / "jacksboro_ridge_energy.toml")
-    nlp, parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
+    nlp, parts, _ = transcription.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=True)
     w, _, _, x0, g, _, _ = nlp.arrays()
     H = lagrangian_hessian(w, parts["J_p"], parts["g_p"], parts["maps"])
-    ref_nlp, ref_parts, _ = co.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=False)
+    ref_nlp, ref_parts, _ = transcription.transcribe(p, default_guess(p), 4, 3, sym=ca.MX, pointwise=False)
     w2, _, _, _, g2, _, _ = ref_nlp.arrays()
     lf, lg = ca.MX.sym("lf"), ca.MX.sym("lg", g2.shape[0])
     ref = ca.Function("ref", [w2, lf, lg], [ca.triu(ca.hessian(lf * ref_parts["J"] + ca.dot(lg, g2),
@@ -247,7 +247,7 @@ def test_dem_energy_time_term_counts_seconds_not_guess_durations():
     from pathlib import Path
 
     import trackopt
-    from trackopt.solvers.collocation import DEM_TIME_UNIT, time_term
+    from trackopt.solvers.transcription import DEM_TIME_UNIT, time_term
 
     root = Path(__file__).resolve().parent.parent
     dem = trackopt.load_problem(root / "problems" / "jacksboro_ridge_energy.toml")

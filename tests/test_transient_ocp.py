@@ -607,11 +607,11 @@ def test_cli_writes_the_json_of_a_transient_result(tmp_path, capsys):
 
 def test_transient_positions_are_bounded_by_the_terrain_extent_as_quasi_steady():
     """The transient transcription bounds every position by the corridor and the terrain's extent
-    (collocation.position_box), as the quasi-steady one does; it used to take the corridor only,
+    (transcription.position_box), as the quasi-steady one does; it used to take the corridor only,
     so a transient path could leave a DEM where its B-spline extrapolates."""
     import dataclasses
 
-    from trackopt.solvers.collocation import position_box
+    from trackopt.solvers.transcription import position_box
     from trackopt.solvers.transient.model import scales
     from trackopt.solvers.transient_collocation import states_from_quasi_steady
     from trackopt.terrain import Hills

@@ -1,6 +1,6 @@
 """Point functions and their derivatives compiled to machine code, cached on disk: used by the
 transient engine (``transient.transcription``) and by the quasi-steady one
-(``collocation.point_derivatives``).
+(``point_functions.point_derivatives``).
 
 CasADi evaluates an SX Function in its virtual machine, one instruction at a time; the same
 Function generated as C and compiled (``gcc -O1``, the Hessian ``-Og``: ``FLAGS``,
@@ -20,7 +20,7 @@ Hessian of a point 325 -> 60 us). Compiling costs seconds (the Hessian, 120 000 
   it: then a cached library needs neither their SX build nor their source): the same vehicle,
   soil, terrain and quadrature reuse it without compiling (delete the directory to clear it).
   The quasi-steady point functions take the problem's numbers as an input
-  (``collocation.COMPILE_PARAMETRIC``, ``parametric``): their source, hence their library, is
+  (``transcription.COMPILE_PARAMETRIC``, ``parametric``): their source, hence their library, is
   that of the model's structure (terrain type, firm or Bekker soil, the set of limits, the
   objective type, which numbers are zero), shared by every soil, vehicle and slope of it;
 * without a C compiler (``$CC``, else ``cc`` or ``gcc`` on the PATH), or when it fails, the SX

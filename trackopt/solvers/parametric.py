@@ -1,7 +1,7 @@
 """A problem's numbers as symbols of its point functions: one compiled library per model structure.
 
 The quasi-steady engine compiles its point functions and their derivatives to C
-(``collocation.point_derivatives``, ``compiled``) and caches each library by its C source. With
+(``point_functions.point_derivatives``, ``compiled``) and caches each library by its C source. With
 the vehicle, the soil, the plane's gradient, the limits and the objective's efficiencies folded
 into the SX graph as numbers, each case of a study (a soil, a slope) was a new source, hence a
 new compiler run and a new cache entry. ``Parameters`` makes those numbers symbols instead: the
@@ -27,15 +27,15 @@ numeric and is part of the structure, hence of the C source, hence of the cache 
   depend on the position (a plane) two parameters, from the terrain's own ``gradient``; any
   other terrain keeps its numbers in the graph (a new library per terrain).
 
-An option (``collocation.COMPILE_PARAMETRIC``, off): the default shares the libraries by
+An option (``transcription.COMPILE_PARAMETRIC``, off): the default shares the libraries by
 compiling the folded graphs with their constants as an input (``pointwise.lift_constants``),
 which keeps their values to the last bit; the symbolic graph rounds differently (CasADi folds
 products of constants that symbols keep apart) and its nonconvex solves take other paths.
 
 Decisions the solver takes from values outside the graph are numbers in the NLP's bounds, not
-in the library: the merged limit pairs of ``collocation.limit_rows`` (which pairs merge is
+in the library: the merged limit pairs of ``point_functions.limit_rows`` (which pairs merge is
 structure, in the source; the constant upper bound is a number) and the traction bound on the
-slips (``collocation.traction_slip``).
+slips (``point_functions.traction_slip``).
 """
 
 from __future__ import annotations

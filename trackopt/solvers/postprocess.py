@@ -106,7 +106,7 @@ def controls_at(U, N, tau, points=None):
     (2 x N * len(tau)), from ``U``: N columns, constant over each interval, or N + 1, at the nodes
     and linear in time on each interval ((1 - tau) u_k + tau u_k+1). With ``points`` (the local
     times of the d Radau points, 0 excluded): N * d columns, the controls at those points of each
-    interval (``collocation.CONTROLS`` = "points"), the polynomial of degree d - 1 through them
+    interval (``transcription.CONTROLS`` = "points"), the polynomial of degree d - 1 through them
     on each interval (discontinuous at the nodes; on [0, tau_1] its extrapolation): the control
     whose state polynomial the collocation makes (the speed's, V' = a, exactly). CasADi or
     numpy, as ``U``."""

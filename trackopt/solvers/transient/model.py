@@ -33,7 +33,7 @@ import casadi as ca
 from ...limits import TRANSIENT_LIMIT_TEXT as LIMIT_TEXT
 from ...limits import transient_limit_terms as limit_terms
 from ...models.transient import OUTPUT_NAMES, pose_rates, transient_outputs_function
-from ..collocation import LENGTH_SCALE
+from ..point_functions import LENGTH_SCALE
 
 #: Gauss-Legendre nodes per patch panel (along, across the track) used by the OCP unless the
 #: problem's ``model.quadrature`` says otherwise: chosen by the accuracy/speed trade-off measured

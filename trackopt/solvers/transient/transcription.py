@@ -50,8 +50,9 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..collocation import (OBSTACLE_INFLATION, _NLP, add_collocation_equations, add_energy_slacks,
-                           add_obstacle_steps, objective_expression, position_box, run_ipopt)
+from ..ipopt_run import _NLP, run_ipopt
+from ..transcription import (OBSTACLE_INFLATION, add_collocation_equations, add_energy_slacks,
+                             add_obstacle_steps, objective_expression, position_box)
 from ..radau import radau_tables
 from .. import compiled as compiled_mod
 from . import hessian as hessian_mod
