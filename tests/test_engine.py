@@ -354,7 +354,8 @@ def test_sequence_warm_start_of_the_same_grid_is_the_solution_itself(monkeypatch
     nx = sum(a * (C._kind_columns(C._column_kind(c, 12, layout["d"]), 24, layout["d"]))
              for a, c in layout["x"])
     assert w2["x0"].size == w2["lam_x0"].size == nx
-    fine = transcription._solve(p.with_options(intervals=24), g, 24, p.solver.degree, C.WARM_OPTIONS,
+    fine = transcription._solve(p.with_options(intervals=24), g, 24, p.solver.degree or C.DEFAULT_DEGREE,
+                                C.WARM_OPTIONS,
                                 reg_scale=s["regularisation_scale"])
     assert w2["x0"].size == fine.stats["w"].size and w2["lam_g0"].size == fine.stats["lam_g"].size
     assert C._warm_arrays({**s, "layout": {**layout, "x": layout["x"] + [(1, 5)]}}, 24, 1.0) is None
