@@ -87,8 +87,10 @@ def set_engine_constant(name: str, value) -> None:
 
 class Engine:
     """The engine's names as attributes, as ``trackopt.solvers.collocation``'s were before its
-    split: reading or setting ``NAME`` (``setattr(Engine(), NAME, value)``, ``Engine().f = spy``)
-    reaches the module that reads it (``engine_module``)."""
+    split: reading or setting a constant ``NAME`` (``setattr(Engine(), NAME, value)``) reaches the
+    module that reads it (``engine_module``). A function is set in its defining module only: a
+    module that imported it by name (``from .point_functions import _point_function``) keeps its
+    own reference, so a spy on such a function must be set there too."""
 
     def __getattr__(self, name):
         return getattr(engine_module(name), name)

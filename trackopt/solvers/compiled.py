@@ -20,7 +20,8 @@ Hessian of a point 325 -> 60 us). Compiling costs seconds (the Hessian, 120 000 
   it: then a cached library needs neither their SX build nor their source): the same vehicle,
   soil, terrain and quadrature reuse it without compiling (delete the directory to clear it).
   The quasi-steady point functions take the problem's numbers as an input
-  (``transcription.COMPILE_PARAMETRIC``, ``parametric``): their source, hence their library, is
+  (``point_functions.COMPILE_CONSTANTS_AS_INPUTS``, ``pointwise.lift_constants``; the symbolic
+  ``transcription.COMPILE_PARAMETRIC`` is an option, off): their source, hence their library, is
   that of the model's structure (terrain type, firm or Bekker soil, the set of limits, the
   objective type, which numbers are zero), shared by every soil, vehicle and slope of it;
 * without a C compiler (``$CC``, else ``cc`` or ``gcc`` on the PATH), or when it fails, the SX

@@ -100,7 +100,7 @@ def _solve_from_seed(problem, result, solve, record):
 
     try:
         path, guess = plan_and_seed(problem, planner=STUDY_RETRY_SEED)
-    except Exception as exc:  # noqa: BLE001 - a planner that finds no path is no answer
+    except (ValueError, RuntimeError, ImportError) as exc:  # no path (PlanningError), no backend
         return result.replace(message=f"{result.message}; the {STUDY_RETRY_SEED} seed could not "
                                       f"be made ({type(exc).__name__}: {exc})")
     seeded = solve(problem, guess=guess)
