@@ -59,6 +59,7 @@ def test_a_failed_cold_case_is_solved_from_the_lattice_seed(stand_ins):
     assert calls == ["cold", "plan lattice", "seeded"]
     assert row["status"] == "optimal" and row["iterations_all"] == 100 + 300
     assert row["stages"].startswith("cold: ") and "|| lattice seed: " in row["stages"]
+    assert row["solve_time"] == pytest.approx(0.2)     # both solves' (0.1 s each)
 
 
 def test_a_seed_that_fails_too_keeps_the_first_answer_and_says_so(stand_ins):
@@ -66,7 +67,7 @@ def test_a_seed_that_fails_too_keeps_the_first_answer_and_says_so(stand_ins):
     answers += ["failed", "-", "failed"]
     row = runner.run_case(dict(STUDY_BASE))["row"]
     assert row["status"] == "failed" and "from the lattice seed too: failed" in row["message"]
-    assert row["iterations_all"] == 400
+    assert row["iterations_all"] == 400 and row["solve_time"] == pytest.approx(0.2)
 
 
 @pytest.mark.parametrize("case", ["optimal", "seeded", "off"])

@@ -105,12 +105,16 @@ def _solve_from_seed(problem, result, solve, record):
                                       f"be made ({type(exc).__name__}: {exc})")
     seeded = solve(problem, guess=guess)
     record(f"{STUDY_RETRY_SEED} seed", seeded)
+    # the row's solve time covers both solves, as its CPU and iterations do
+    times = [_finite_or_none((r.stats or {}).get("solve_time")) for r in (result, seeded)]
+    both = sum(times) if None not in times else None
     if str(seeded.status) == "optimal":
         return seeded.replace(seed_path=path.to_dict(),
                               seed_note=f"the default guess ended failed; solved from the "
-                                        f"{STUDY_RETRY_SEED} seed")
+                                        f"{STUDY_RETRY_SEED} seed",
+                              stats={**seeded.stats, "solve_time": both})
     return result.replace(message=f"{result.message}; from the {STUDY_RETRY_SEED} seed too: "
-                                  f"{seeded.status}")
+                                  f"{seeded.status}", stats={**result.stats, "solve_time": both})
 
 
 def _finite_or_none(v):
