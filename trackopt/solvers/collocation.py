@@ -203,11 +203,7 @@ class Collocation:
         if isinstance(result, dict):        # (``stage_only``: the fallback's stage failed too)
             return self._repeated(problem, tried, before, result, first, what)
         after = list(result.refinements or (_alone(result),))
-        result.stats["fallback"] = dict(tried=what, status=str(tried.status),
-                                        return_status=tried.stats.get("return_status"),
-                                        iterations=sum(h.iterations or 0 for h in before),
-                                        solve_time=float(tried.stats.get("solve_time", 0.0)),
-                                        homotopy=h0)
+        result.stats["fallback"] = _fallback_record(tried, what, before)
         result.stats["solve_time"] = (float(result.stats.get("solve_time", 0.0))
                                       + float(tried.stats.get("solve_time", 0.0)))
         result = result.replace(refinements=tuple(before + after))
@@ -233,11 +229,7 @@ class Collocation:
                    f"would repeat the first try's solves from the same guess")
         else:
             stats = dict(tried.stats, homotopy=homotopy,
-                         fallback=dict(tried=what, status=str(tried.status),
-                                       return_status=tried.stats.get("return_status"),
-                                       iterations=sum(h.iterations or 0 for h in before),
-                                       solve_time=float(tried.stats.get("solve_time", 0.0)),
-                                       homotopy=tried.stats.get("homotopy") or {}, repeated=True))
+                         fallback=_fallback_record(tried, what, before, repeated=True))
             stats["solve_time"] = (float(tried.stats.get("solve_time", 0.0))
                                    + homotopy["solve_time"])
             result = tried.replace(stats=stats, refinements=tuple(before))
@@ -767,6 +759,16 @@ def grid_sequence(N: int) -> list[int]:
     while out[0] > SEQUENCE_ABOVE:
         out.insert(0, (out[0] + 1) // 2)
     return out if SEQUENCE_HALVING or len(out) < 3 else [out[0], out[-1]]
+
+
+def _fallback_record(tried, what, before, **extra):
+    """``stats["fallback"]`` of a Result answered after a fallback: what was tried first
+    (``what``), its status, IPOPT iterations (its attempts ``before``), solve time, homotopy."""
+    return dict(tried=what, status=str(tried.status),
+                return_status=tried.stats.get("return_status"),
+                iterations=sum(h.iterations or 0 for h in before),
+                solve_time=float(tried.stats.get("solve_time", 0.0)),
+                homotopy=tried.stats.get("homotopy") or {}, **extra)
 
 
 def _attempt(result, N, then=None):

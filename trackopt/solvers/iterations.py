@@ -73,13 +73,12 @@ def account(result) -> tuple[int, str]:
     its, p = _homotopy(stats.get("homotopy"))
     total += its
     parts += p
-    if fb and not refs:     # the fallback stopped after its stage (``FALLBACK_SKIP_REPEAT``)
-        pass
-    elif refs:
+    if refs:
         total += sum(int(r.iterations or 0) for r in refs)
         parts += [f"{r.intervals}: {r.iterations} {r.status}" + (f" {r.then}" if r.then else "")
                   for r in refs]
-    elif stats.get("iterations") is not None:
+    elif not fb and stats.get("iterations") is not None:
+        # (after a fallback that stopped after its stage, ``FALLBACK_SKIP_REPEAT``, nothing more)
         total += int(stats.get("iterations") or 0)
         parts.append(f"{stats.get('intervals')}: {stats.get('iterations')} {result.status}")
     pl = stats.get("plain")
